@@ -1,0 +1,564 @@
+//! The C side: FMI 2.0 types with the layout of the standard headers, and one
+//! generic function per FMI function that [`crate::export_fmi2!`] wraps in
+//! an `extern "C"` symbol.
+//!
+//! Each function here turns raw pointers into references and slices, refusing
+//! NULL where the standard does not allow it, and runs the body under
+//! `catch_unwind`: no panic ever crosses into the importer. A panic puts the
+//! instance into the error state (from which `fmi2Reset` or
+//! `fmi2SetFMUstate` recover) and returns `fmi2Error` with the message logged.
+
+#![allow(non_camel_case_types, clippy::missing_safety_doc)]
+
+use crate::description::model_description;
+use crate::instance::{Instance, Value, LIVE_TAG};
+use crate::logging::Logger;
+use crate::model::Model;
+use crate::snapshot::{self, Boxed};
+use crate::state::State;
+use crate::variables::{Access, BaseType};
+use std::ffi::{c_void, CStr};
+use std::os::raw::{c_char, c_int, c_uint};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::ptr;
+
+pub type fmi2Component = *mut c_void;
+pub type fmi2ComponentEnvironment = *mut c_void;
+pub type fmi2FMUstate = *mut c_void;
+pub type fmi2ValueReference = c_uint;
+pub type fmi2Boolean = c_int;
+pub type fmi2String = *const c_char;
+
+
+/// `fmi2Type`: the only type this layer instantiates.
+pub const FMI2_CO_SIMULATION: c_int = 1;
+/// `fmi2StatusKind` values.
+pub const FMI2_LAST_SUCCESSFUL_TIME: c_int = 2;
+pub const FMI2_TERMINATED: c_int = 3;
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum fmi2Status {
+    OK = 0,
+    Warning = 1,
+    Discard = 2,
+    Error = 3,
+    Fatal = 4,
+    Pending = 5,
+}
+
+pub type fmi2CallbackLogger = unsafe extern "C" fn(
+    fmi2ComponentEnvironment,
+    fmi2String,
+    fmi2Status,
+    fmi2String,
+    fmi2String,
+    ...
+);
+pub type fmi2CallbackAllocateMemory = unsafe extern "C" fn(usize, usize) -> *mut c_void;
+pub type fmi2CallbackFreeMemory = unsafe extern "C" fn(*mut c_void);
+pub type fmi2StepFinished = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status);
+
+/// `fmi2CallbackFunctions`, field for field.
+#[repr(C)]
+pub struct fmi2CallbackFunctions {
+    pub logger: Option<fmi2CallbackLogger>,
+    pub allocate_memory: Option<fmi2CallbackAllocateMemory>,
+    pub free_memory: Option<fmi2CallbackFreeMemory>,
+    pub step_finished: Option<fmi2StepFinished>,
+    pub component_environment: fmi2ComponentEnvironment,
+}
+
+pub fn types_platform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+pub fn version() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".to_string())
+}
+
+/// The instance behind `c`, if `c` is a live instance of this layer.
+unsafe fn instance<'a, M: Model>(c: fmi2Component) -> Option<&'a mut Instance<M>> {
+    if c.is_null() {
+        return None;
+    }
+    let inst = c as *mut Instance<M>;
+    // SAFETY: `c` came from `instantiate` (checked by the tag, which is the
+    // first field of the repr(C) struct); a foreign pointer fails the check.
+    if (*inst).tag != LIVE_TAG {
+        return None;
+    }
+    Some(&mut *inst)
+}
+
+/// Runs `body` on the instance behind `c`, catching panics.
+unsafe fn with_instance<M: Model>(
+    c: fmi2Component,
+    function: &str,
+    body: impl FnOnce(&mut Instance<M>) -> fmi2Status,
+) -> fmi2Status {
+    let Some(inst) = instance::<M>(c) else {
+        return fmi2Status::Error;
+    };
+    let raw: *mut Instance<M> = inst;
+    match catch_unwind(AssertUnwindSafe(|| body(&mut *raw))) {
+        Ok(status) => status,
+        Err(payload) => {
+            let message = panic_message(payload.as_ref());
+            let _ = catch_unwind(AssertUnwindSafe(|| {
+                let inst = &mut *raw;
+                inst.state = State::Error;
+                inst.fail(
+                    fmi2Status::Error,
+                    &format!("{function}: internal error ({message}); the instance is now in the error state: fmi2Reset or fmi2SetFMUstate recover it"),
+                );
+            }));
+            fmi2Status::Error
+        }
+    }
+}
+
+unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str, function: &str) -> Result<&'a [T], String> {
+    if n == 0 {
+        Ok(&[])
+    } else if p.is_null() {
+        Err(format!("{function}: argument '{what}' is NULL but nvr = {n}"))
+    } else {
+        Ok(std::slice::from_raw_parts(p, n))
+    }
+}
+
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str, function: &str) -> Result<&'a mut [T], String> {
+    if n == 0 {
+        Ok(&mut [])
+    } else if p.is_null() {
+        Err(format!("{function}: argument '{what}' is NULL but nvr = {n}"))
+    } else {
+        Ok(std::slice::from_raw_parts_mut(p, n))
+    }
+}
+
+unsafe fn c_str<'a>(p: *const c_char, what: &str, function: &str) -> Result<&'a str, String> {
+    if p.is_null() {
+        return Err(format!("{function}: {what} is NULL"));
+    }
+    CStr::from_ptr(p).to_str().map_err(|_| format!("{function}: {what} is not valid UTF-8"))
+}
+
+pub unsafe fn instantiate<M: Model>(
+    name: fmi2String,
+    kind: c_int,
+    guid: fmi2String,
+    _resources: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    logging_on: fmi2Boolean,
+) -> fmi2Component {
+    let made = catch_unwind(AssertUnwindSafe(|| {
+        if functions.is_null() {
+            return ptr::null_mut();
+        }
+        let f = &*functions;
+        let instance_name = if name.is_null() { None } else { Some(CStr::from_ptr(name).to_string_lossy().into_owned()) };
+        let logger = Logger::new(f.logger, f.component_environment, instance_name.as_deref().unwrap_or("?"), logging_on != 0);
+        let refuse = |why: String| {
+            logger.status(fmi2Status::Error, &format!("fmi2Instantiate: {why}"));
+            ptr::null_mut()
+        };
+        match instance_name.as_deref() {
+            None => return refuse("instanceName is NULL".into()),
+            Some("") => return refuse("instanceName is empty".into()),
+            Some(_) => {}
+        }
+        if kind != FMI2_CO_SIMULATION {
+            return refuse(format!("fmuType {kind} requested, but this FMU implements Co-Simulation (fmuType 1) only"));
+        }
+        let expected = model_description_guid::<M>();
+        let given = match c_str(guid, "fmuGUID", "fmi2Instantiate") {
+            Ok(g) => g,
+            Err(e) => return refuse(e.trim_start_matches("fmi2Instantiate: ").to_string()),
+        };
+        if given != expected {
+            return refuse(format!("GUID mismatch: the importer expects {given}, this binary is {expected} (modelDescription.xml and binary are from different builds)"));
+        }
+        let inst = Box::new(Instance::<M>::new(expected, logger.clone(), logging_on != 0));
+        inst.logger.call(&format!("fmi2Instantiate: instance '{}' of {}", inst.logger.instance_name(), M::info().model_identifier));
+        Box::into_raw(inst) as fmi2Component
+    }));
+    made.unwrap_or(ptr::null_mut())
+}
+
+fn model_description_guid<M: Model>() -> String {
+    model_description::content_guid(&model_description::<M>())
+}
+
+pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
+    if let Some(inst) = instance::<M>(c) {
+        let _ = catch_unwind(AssertUnwindSafe(|| {
+            inst.logger.call("fmi2FreeInstance");
+            inst.tag = 0;
+            drop(Box::from_raw(inst as *mut Instance<M>));
+        }));
+    }
+}
+
+pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: usize, categories: *const fmi2String) -> fmi2Status {
+    with_instance::<M>(c, "fmi2SetDebugLogging", |inst| {
+        let f = "fmi2SetDebugLogging";
+        let names = match slice(categories, n, "categories", f).and_then(|cats| {
+            cats.iter().map(|p| c_str(*p, "a category name", f).map(str::to_string)).collect::<Result<Vec<_>, _>>()
+        }) {
+            Ok(names) => names,
+            Err(e) => return inst.fail(fmi2Status::Error, &e),
+        };
+        inst.set_debug_logging(on != 0, &names)
+    })
+}
+
+pub unsafe fn setup_experiment<M: Model>(c: fmi2Component, tol_defined: fmi2Boolean, tol: f64, start: f64, stop_defined: fmi2Boolean, stop: f64) -> fmi2Status {
+    with_instance::<M>(c, "fmi2SetupExperiment", |inst| {
+        inst.logger.call(&format!("fmi2SetupExperiment(toleranceDefined={tol_defined}, tolerance={tol}, startTime={start}, stopTimeDefined={stop_defined}, stopTime={stop})"));
+        inst.setup_experiment((tol_defined != 0).then_some(tol), start, (stop_defined != 0).then_some(stop))
+    })
+}
+
+pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    with_instance::<M>(c, "fmi2EnterInitializationMode", |inst| {
+        inst.logger.call("fmi2EnterInitializationMode");
+        inst.enter_initialization_mode()
+    })
+}
+
+pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    with_instance::<M>(c, "fmi2ExitInitializationMode", |inst| {
+        inst.logger.call("fmi2ExitInitializationMode");
+        inst.exit_initialization_mode()
+    })
+}
+
+pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
+    with_instance::<M>(c, "fmi2Terminate", |inst| {
+        inst.logger.call("fmi2Terminate");
+        inst.terminate()
+    })
+}
+
+pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
+    with_instance::<M>(c, "fmi2Reset", |inst| {
+        inst.logger.call("fmi2Reset");
+        inst.reset()
+    })
+}
+
+/// The shared body of the four `fmi2Get*` functions.
+unsafe fn get_typed<M: Model, T>(
+    c: fmi2Component,
+    function: &str,
+    base: BaseType,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut T,
+    read: impl Fn(&Access<M>, &M, &mut Vec<std::ffi::CString>) -> T,
+) -> fmi2Status {
+    with_instance::<M>(c, function, |inst| {
+        let (vrs, out) = match slice(vr, n, "vr", function).and_then(|v| Ok((v, slice_mut(value, n, "value", function)?))) {
+            Ok(pair) => pair,
+            Err(e) => return inst.fail(fmi2Status::Error, &e),
+        };
+        let status = inst.get_values(base, function, vrs, |i, access, model, strings| out[i] = read(access, model, strings));
+        if inst.logger.traces_calls() {
+            inst.logger.call(&format!("{function}(vr={vrs:?}) -> {status:?}"));
+        }
+        status
+    })
+}
+
+pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *mut f64) -> fmi2Status {
+    get_typed::<M, f64>(c, "fmi2GetReal", BaseType::Real, vr, n, value, |a, m, _| match a {
+        Access::Real { get, .. } => get(m),
+        _ => unreachable!("checked by get_values"),
+    })
+}
+
+pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *mut c_int) -> fmi2Status {
+    get_typed::<M, c_int>(c, "fmi2GetInteger", BaseType::Integer, vr, n, value, |a, m, _| match a {
+        Access::Integer { get, .. } => get(m),
+        _ => unreachable!("checked by get_values"),
+    })
+}
+
+pub unsafe fn get_boolean<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *mut fmi2Boolean) -> fmi2Status {
+    get_typed::<M, fmi2Boolean>(c, "fmi2GetBoolean", BaseType::Boolean, vr, n, value, |a, m, _| match a {
+        Access::Boolean { get, .. } => get(m) as fmi2Boolean,
+        _ => unreachable!("checked by get_values"),
+    })
+}
+
+pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *mut fmi2String) -> fmi2Status {
+    get_typed::<M, fmi2String>(c, "fmi2GetString", BaseType::String, vr, n, value, |a, m, strings| match a {
+        Access::String { get, .. } => Instance::<M>::keep_string(strings, &get(m)),
+        _ => unreachable!("checked by get_values"),
+    })
+}
+
+/// The shared body of the four `fmi2Set*` functions.
+unsafe fn set_typed<'v, M: Model, T: Copy>(
+    c: fmi2Component,
+    function: &str,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const T,
+    convert: impl Fn(T) -> Result<Value<'v>, String>,
+) -> fmi2Status {
+    with_instance::<M>(c, function, |inst| {
+        let converted = slice(vr, n, "vr", function).and_then(|vrs| {
+            let values = slice(value, n, "value", function)?;
+            let values = values.iter().map(|v| convert(*v)).collect::<Result<Vec<_>, _>>()?;
+            Ok((vrs, values))
+        });
+        let (vrs, values) = match converted {
+            Ok(pair) => pair,
+            Err(e) => return inst.fail(fmi2Status::Error, &e),
+        };
+        if inst.logger.traces_calls() {
+            inst.logger.call(&format!("{function}(vr={vrs:?})"));
+        }
+        inst.set_values(function, vrs, &values)
+    })
+}
+
+pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *const f64) -> fmi2Status {
+    set_typed::<M, f64>(c, "fmi2SetReal", vr, n, value, |x| Ok(Value::Real(x)))
+}
+
+pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *const c_int) -> fmi2Status {
+    set_typed::<M, c_int>(c, "fmi2SetInteger", vr, n, value, |x| Ok(Value::Integer(x)))
+}
+
+pub unsafe fn set_boolean<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *const fmi2Boolean) -> fmi2Status {
+    set_typed::<M, fmi2Boolean>(c, "fmi2SetBoolean", vr, n, value, |x| Ok(Value::Boolean(x != 0)))
+}
+
+pub unsafe fn set_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *const fmi2String) -> fmi2Status {
+    set_typed::<M, fmi2String>(c, "fmi2SetString", vr, n, value, |p| {
+        c_str(p, "a string value", "fmi2SetString").map(Value::String)
+    })
+}
+
+pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_set_prior: fmi2Boolean) -> fmi2Status {
+    with_instance::<M>(c, "fmi2DoStep", |inst| {
+        let status = inst.do_step(t, h);
+        if inst.logger.traces_calls() {
+            inst.logger.call(&format!("fmi2DoStep(t={t}, h={h}) -> {status:?}"));
+        }
+        status
+    })
+}
+
+/// A function the FMU declares it does not support: logs why, `fmi2Error`.
+pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &str, why: &str) -> fmi2Status {
+    with_instance::<M>(c, function, |inst| inst.fail(fmi2Status::Error, &format!("{function} is not supported: {why}")))
+}
+
+/// The live snapshot behind an `fmi2FMUstate`, if it is one of ours.
+unsafe fn boxed<'a, M: Model>(s: fmi2FMUstate) -> Option<&'a mut Boxed<M>> {
+    if s.is_null() {
+        return None;
+    }
+    let b = s as *mut Boxed<M>;
+    ((*b).tag == snapshot::LIVE_TAG).then(|| &mut *b)
+}
+
+fn new_boxed<M: Model>(guid: &str, snapshot: snapshot::Snapshot<M>) -> fmi2FMUstate {
+    Box::into_raw(Box::new(Boxed { tag: snapshot::LIVE_TAG, guid: guid.to_string(), snapshot })) as fmi2FMUstate
+}
+
+/// Stores `snapshot` in `*out`: into the state already there if it is ours, else a new one.
+unsafe fn store_state<M: Model>(inst: &Instance<M>, out: *mut fmi2FMUstate, snapshot: snapshot::Snapshot<M>) {
+    match boxed::<M>(*out) {
+        Some(existing) if existing.guid == inst.guid => existing.snapshot = snapshot,
+        _ => *out = new_boxed(&inst.guid, snapshot),
+    }
+}
+
+/// The snapshot behind `s` if it is a live state of this very FMU.
+unsafe fn our_state<'a, M: Model>(inst: &Instance<M>, s: fmi2FMUstate, function: &str) -> Result<&'a snapshot::Snapshot<M>, fmi2Status> {
+    match boxed::<M>(s) {
+        None if s.is_null() => Err(inst.fail(fmi2Status::Error, &format!("{function}: FMUstate is NULL"))),
+        None => Err(inst.fail(fmi2Status::Error, &format!("{function}: FMUstate is not a live state of this FMU (freed, or from another FMU)"))),
+        Some(b) if b.guid != inst.guid => Err(inst.fail(fmi2Status::Error, &format!("{function}: FMUstate belongs to the FMU with GUID {}", b.guid))),
+        Some(b) => Ok(&b.snapshot),
+    }
+}
+
+pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
+    with_instance::<M>(c, "fmi2GetFMUstate", |inst| {
+        inst.logger.call("fmi2GetFMUstate");
+        if s.is_null() {
+            return inst.fail(fmi2Status::Error, "fmi2GetFMUstate: FMUstate pointer is NULL");
+        }
+        store_state(inst, s, inst.snapshot());
+        fmi2Status::OK
+    })
+}
+
+pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status {
+    with_instance::<M>(c, "fmi2SetFMUstate", |inst| {
+        inst.logger.call("fmi2SetFMUstate");
+        match our_state(inst, s, "fmi2SetFMUstate") {
+            Ok(snapshot) => {
+                inst.restore(snapshot);
+                fmi2Status::OK
+            }
+            Err(status) => status,
+        }
+    })
+}
+
+pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
+    with_instance::<M>(c, "fmi2FreeFMUstate", |inst| {
+        inst.logger.call("fmi2FreeFMUstate");
+        if s.is_null() {
+            return inst.fail(fmi2Status::Error, "fmi2FreeFMUstate: FMUstate pointer is NULL");
+        }
+        if (*s).is_null() {
+            return fmi2Status::OK;
+        }
+        match boxed::<M>(*s) {
+            Some(b) => {
+                b.tag = 0;
+                drop(Box::from_raw(b as *mut Boxed<M>));
+                *s = ptr::null_mut();
+                fmi2Status::OK
+            }
+            None => inst.fail(fmi2Status::Error, "fmi2FreeFMUstate: FMUstate is not a live state of this FMU"),
+        }
+    })
+}
+
+pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, s: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+    with_instance::<M>(c, "fmi2SerializedFMUstateSize", |inst| {
+        let f = "fmi2SerializedFMUstateSize";
+        if size.is_null() {
+            return inst.fail(fmi2Status::Error, &format!("{f}: size pointer is NULL"));
+        }
+        let bytes = match our_state(inst, s, f) {
+            Ok(snapshot) => inst.serialize(snapshot),
+            Err(status) => return status,
+        };
+        match bytes {
+            Ok(bytes) => {
+                *size = bytes.len();
+                fmi2Status::OK
+            }
+            Err(e) => inst.fail(fmi2Status::Error, &format!("{f}: {e}")),
+        }
+    })
+}
+
+pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, s: fmi2FMUstate, out: *mut c_char, size: usize) -> fmi2Status {
+    with_instance::<M>(c, "fmi2SerializeFMUstate", |inst| {
+        let f = "fmi2SerializeFMUstate";
+        if out.is_null() {
+            return inst.fail(fmi2Status::Error, &format!("{f}: serializedState is NULL"));
+        }
+        let bytes = match our_state(inst, s, f).map(|snapshot| inst.serialize(snapshot)) {
+            Ok(Ok(bytes)) => bytes,
+            Ok(Err(e)) => return inst.fail(fmi2Status::Error, &format!("{f}: {e}")),
+            Err(status) => return status,
+        };
+        if size < bytes.len() {
+            return inst.fail(fmi2Status::Error, &format!("{f}: buffer of {size} bytes is too small for {} bytes", bytes.len()));
+        }
+        ptr::copy_nonoverlapping(bytes.as_ptr(), out as *mut u8, bytes.len());
+        fmi2Status::OK
+    })
+}
+
+pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, bytes: *const c_char, size: usize, s: *mut fmi2FMUstate) -> fmi2Status {
+    with_instance::<M>(c, "fmi2DeSerializeFMUstate", |inst| {
+        let f = "fmi2DeSerializeFMUstate";
+        if s.is_null() {
+            return inst.fail(fmi2Status::Error, &format!("{f}: FMUstate pointer is NULL"));
+        }
+        if bytes.is_null() {
+            return inst.fail(fmi2Status::Error, &format!("{f}: serializedState is NULL"));
+        }
+        let data = std::slice::from_raw_parts(bytes as *const u8, size);
+        match inst.deserialize(data) {
+            Ok(snapshot) => {
+                store_state(inst, s, snapshot);
+                fmi2Status::OK
+            }
+            Err(e) => inst.fail(fmi2Status::Error, &format!("{f}: {e}")),
+        }
+    })
+}
+
+unsafe fn status_query<M: Model, T>(
+    c: fmi2Component,
+    function: &str,
+    kind: c_int,
+    out: *mut T,
+    answer: impl FnOnce(&Instance<M>, c_int) -> Option<Result<T, fmi2Status>>,
+) -> fmi2Status {
+    with_instance::<M>(c, function, |inst| {
+        if out.is_null() {
+            return inst.fail(fmi2Status::Error, &format!("{function}: value pointer is NULL"));
+        }
+        match answer(inst, kind) {
+            Some(Ok(v)) => {
+                *out = v;
+                fmi2Status::OK
+            }
+            Some(Err(status)) => status,
+            None => inst.fail(
+                fmi2Status::Discard,
+                &format!("{function}: status kind {kind} is not available (fmi2DoStep is synchronous)"),
+            ),
+        }
+    })
+}
+
+pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: c_int, v: *mut fmi2Status) -> fmi2Status {
+    status_query::<M, fmi2Status>(c, "fmi2GetStatus", kind, v, |_, _| None)
+}
+
+pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: c_int, v: *mut f64) -> fmi2Status {
+    status_query::<M, f64>(c, "fmi2GetRealStatus", kind, v, |inst, kind| {
+        (kind == FMI2_LAST_SUCCESSFUL_TIME).then(|| inst.last_successful_time())
+    })
+}
+
+pub unsafe fn get_integer_status<M: Model>(c: fmi2Component, kind: c_int, v: *mut c_int) -> fmi2Status {
+    status_query::<M, c_int>(c, "fmi2GetIntegerStatus", kind, v, |_, _| None)
+}
+
+pub unsafe fn get_boolean_status<M: Model>(c: fmi2Component, kind: c_int, v: *mut fmi2Boolean) -> fmi2Status {
+    status_query::<M, fmi2Boolean>(c, "fmi2GetBooleanStatus", kind, v, |inst, kind| {
+        (kind == FMI2_TERMINATED).then(|| inst.terminated().map(|t| t as fmi2Boolean))
+    })
+}
+
+pub unsafe fn get_string_status<M: Model>(c: fmi2Component, kind: c_int, v: *mut fmi2String) -> fmi2Status {
+    status_query::<M, fmi2String>(c, "fmi2GetStringStatus", kind, v, |_, _| None)
+}
+
+/// Writes the generated `modelDescription.xml` into `buf`, snprintf-style.
+pub unsafe fn model_description_xml<M: Model>(buf: *mut c_char, len: usize) -> usize {
+    let xml = catch_unwind(|| model_description::to_xml(&model_description::<M>())).unwrap_or_default();
+    if !buf.is_null() && len > 0 {
+        let n = xml.len().min(len - 1);
+        ptr::copy_nonoverlapping(xml.as_ptr(), buf as *mut u8, n);
+        *buf.add(n) = 0;
+    }
+    xml.len()
+}

@@ -1,0 +1,367 @@
+//! One FMU instance: the state machine, argument checks, value-reference
+//! dispatch and FMU states, in safe Rust. [`crate::ffi`] turns C pointers
+//! into the slices these methods take.
+//!
+//! Every method returns the FMI status and logs the reason for anything but
+//! `fmi2OK`. A rejected call changes nothing: arguments are checked in full
+//! before the first value is written.
+
+use crate::ffi::fmi2Status;
+use crate::logging::{to_c_string, Logger};
+use crate::model::Model;
+use crate::snapshot::{self, Snapshot};
+use crate::state::{Call, State};
+use crate::variables::{Access, BaseType, Variable};
+use std::ffi::CString;
+
+/// Marks live instances, so a stale or foreign pointer is refused.
+pub const LIVE_TAG: u64 = 0x464d_4932_494e_5354;
+
+/// Relative tolerance on `currentCommunicationPoint` against the instance time.
+pub const TIME_TOLERANCE: f64 = 1e-9;
+
+/// A value on its way into the model, by base type.
+pub enum Value<'a> {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(&'a str),
+}
+
+impl Value<'_> {
+    fn base_type(&self) -> BaseType {
+        match self {
+            Value::Real(_) => BaseType::Real,
+            Value::Integer(_) => BaseType::Integer,
+            Value::Boolean(_) => BaseType::Boolean,
+            Value::String(_) => BaseType::String,
+        }
+    }
+}
+
+#[repr(C)]
+pub struct Instance<M: Model> {
+    /// First field, so that [`crate::ffi`] can check it before trusting the rest.
+    pub tag: u64,
+    pub guid: String,
+    pub logger: Logger,
+    logging_on: bool,
+    variables: Vec<Variable<M>>,
+    pub state: State,
+    pub time: f64,
+    last_successful_time: f64,
+    outputs_stale: bool,
+    pub model: M,
+    /// Keeps the strings returned by `fmi2GetString` alive until the next call.
+    strings: Vec<CString>,
+}
+
+impl<M: Model> Instance<M> {
+    pub fn new(guid: String, logger: Logger, logging_on: bool) -> Self {
+        Instance {
+            tag: LIVE_TAG,
+            guid,
+            logger,
+            logging_on,
+            variables: M::variables(),
+            state: State::Instantiated,
+            time: 0.0,
+            last_successful_time: 0.0,
+            outputs_stale: true,
+            model: M::new(),
+            strings: Vec::new(),
+        }
+    }
+
+    /// Logs `message` for a call that returns `status`, and returns it.
+    pub fn fail(&self, status: fmi2Status, message: &str) -> fmi2Status {
+        self.logger.status(status, message);
+        status
+    }
+
+    fn check_sequence(&self, call: Call, function: &str) -> Result<(), fmi2Status> {
+        if call.allowed_in(self.state) {
+            Ok(())
+        } else {
+            Err(self.fail(
+                fmi2Status::Error,
+                &format!("{function}: illegal call sequence: not allowed in state {:?}", self.state),
+            ))
+        }
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> fmi2Status {
+        match self.logger.set_categories(on, categories) {
+            Ok(()) => fmi2Status::OK,
+            Err(e) => self.fail(fmi2Status::Error, &format!("fmi2SetDebugLogging: {e}")),
+        }
+    }
+
+    pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> fmi2Status {
+        if let Err(s) = self.check_sequence(Call::SetupExperiment, "fmi2SetupExperiment") {
+            return s;
+        }
+        if !start.is_finite() {
+            return self.fail(fmi2Status::Error, &format!("fmi2SetupExperiment: startTime {start} is not finite"));
+        }
+        if let Some(stop) = stop {
+            if !(stop >= start) {
+                return self.fail(fmi2Status::Error, &format!("fmi2SetupExperiment: stopTime {stop} is before startTime {start}"));
+            }
+        }
+        if let Some(tol) = tolerance {
+            self.logger.call(&format!(
+                "fmi2SetupExperiment: tolerance {tol} noted; the integrator's tolerances are the parameters of this FMU"
+            ));
+        }
+        self.time = start;
+        self.last_successful_time = start;
+        fmi2Status::OK
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> fmi2Status {
+        if let Err(s) = self.check_sequence(Call::EnterInitializationMode, "fmi2EnterInitializationMode") {
+            return s;
+        }
+        self.state = State::InitializationMode;
+        self.outputs_stale = true;
+        fmi2Status::OK
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> fmi2Status {
+        if let Err(s) = self.check_sequence(Call::ExitInitializationMode, "fmi2ExitInitializationMode") {
+            return s;
+        }
+        if let Err(e) = self.model.exit_initialization(self.time) {
+            return self.fail(fmi2Status::Error, &format!("fmi2ExitInitializationMode: {e}"));
+        }
+        self.state = State::StepComplete;
+        self.last_successful_time = self.time;
+        self.outputs_stale = true;
+        fmi2Status::OK
+    }
+
+    pub fn terminate(&mut self) -> fmi2Status {
+        if let Err(s) = self.check_sequence(Call::Terminate, "fmi2Terminate") {
+            return s;
+        }
+        self.state = State::Terminated;
+        fmi2Status::OK
+    }
+
+    /// Back to the freshly instantiated state, start values included.
+    pub fn reset(&mut self) -> fmi2Status {
+        let mut logger = self.logger.clone();
+        let _ = logger.set_categories(true, &[]);
+        let _ = logger.set_categories(self.logging_on, &["logCalls".to_string()]);
+        *self = Instance::new(std::mem::take(&mut self.guid), logger, self.logging_on);
+        fmi2Status::OK
+    }
+
+    fn variable(&self, vr: u32, base: BaseType, function: &str) -> Result<&Variable<M>, fmi2Status> {
+        match self.variables.get(vr as usize) {
+            Some(v) if v.base_type() == base => Ok(v),
+            Some(v) => Err(self.fail(
+                fmi2Status::Error,
+                &format!("{function}: value reference {vr} is '{}', a {}, not a {}", v.name, v.base_type().name(), base.name()),
+            )),
+            None => Err(self.fail(
+                fmi2Status::Error,
+                &format!("{function}: unknown value reference {vr} (this FMU has {} variables)", self.variables.len()),
+            )),
+        }
+    }
+
+    fn refresh_outputs(&mut self) {
+        if self.outputs_stale {
+            self.model.update_outputs();
+            self.outputs_stale = false;
+        }
+    }
+
+    /// `fmi2GetReal` and friends: `read` stores the value of variable `v` at
+    /// position `i` of the caller's array.
+    pub fn get_values(
+        &mut self,
+        base: BaseType,
+        function: &str,
+        vrs: &[u32],
+        mut read: impl FnMut(usize, &Access<M>, &M, &mut Vec<CString>),
+    ) -> fmi2Status {
+        if let Err(s) = self.check_sequence(Call::GetValues, function) {
+            return s;
+        }
+        for &vr in vrs {
+            if let Err(s) = self.variable(vr, base, function) {
+                return s;
+            }
+        }
+        self.refresh_outputs();
+        if base == BaseType::String {
+            self.strings.clear();
+        }
+        for (i, &vr) in vrs.iter().enumerate() {
+            read(i, &self.variables[vr as usize].access, &self.model, &mut self.strings);
+        }
+        fmi2Status::OK
+    }
+
+    /// Keeps `s` alive until the next `fmi2GetString` and returns its pointer.
+    pub fn keep_string(strings: &mut Vec<CString>, s: &str) -> *const std::os::raw::c_char {
+        strings.push(to_c_string(s));
+        strings.last().expect("just pushed").as_ptr()
+    }
+
+    fn check_value(&self, v: &Variable<M>, value: &Value, function: &str) -> Result<(), String> {
+        let allowed = match self.state {
+            State::Instantiated | State::InitializationMode => v.settable_before_init(),
+            _ => v.settable_after_init(),
+        };
+        if !allowed {
+            let why = match v.causality {
+                model_description::Causality::Output => "it is an output".to_string(),
+                model_description::Causality::Parameter => format!(
+                    "it is a {:?} parameter and can be set only before fmi2ExitInitializationMode",
+                    v.variability
+                )
+                .to_lowercase(),
+                other => format!("its causality is {other:?}"),
+            };
+            return Err(format!("{function}: cannot set '{}' in state {:?}: {why}", v.name, self.state));
+        }
+        match (&v.access, value) {
+            (Access::Real { min, max, .. }, Value::Real(x)) => {
+                if !x.is_finite() {
+                    return Err(format!("{function}: '{}' = {x} rejected: values must be finite", v.name));
+                }
+                check_range(v.name, *x, *min, *max, function)
+            }
+            (Access::Integer { min, max, .. }, Value::Integer(x)) => {
+                check_range(v.name, f64::from(*x), min.map(f64::from), max.map(f64::from), function)
+            }
+            _ => Ok(()),
+        }
+    }
+
+    /// `fmi2SetReal` and friends. All values are checked before any is applied.
+    pub fn set_values(&mut self, function: &str, vrs: &[u32], values: &[Value]) -> fmi2Status {
+        if let Err(s) = self.check_sequence(Call::SetValues, function) {
+            return s;
+        }
+        for (&vr, value) in vrs.iter().zip(values) {
+            let v = match self.variable(vr, value.base_type(), function) {
+                Ok(v) => v,
+                Err(s) => return s,
+            };
+            if let Err(e) = self.check_value(v, value, function) {
+                return self.fail(fmi2Status::Error, &e);
+            }
+        }
+        // Only a String setter can refuse a value after the checks above.
+        let before = values.iter().any(|v| matches!(v, Value::String(_))).then(|| self.model.clone());
+        for (&vr, value) in vrs.iter().zip(values) {
+            let v = &self.variables[vr as usize];
+            let applied = match (&v.access, value) {
+                (Access::Real { set: Some(set), .. }, Value::Real(x)) => {
+                    set(&mut self.model, *x);
+                    Ok(())
+                }
+                (Access::Integer { set: Some(set), .. }, Value::Integer(x)) => {
+                    set(&mut self.model, *x);
+                    Ok(())
+                }
+                (Access::Boolean { set: Some(set), .. }, Value::Boolean(x)) => {
+                    set(&mut self.model, *x);
+                    Ok(())
+                }
+                (Access::String { set: Some(set), .. }, Value::String(s)) => {
+                    set(&mut self.model, s).map_err(|e| format!("{function}: '{}' rejected: {e}", v.name))
+                }
+                _ => Err(format!("{function}: '{}' has no setter", v.name)),
+            };
+            if let Err(e) = applied {
+                if let Some(before) = before {
+                    self.model = before;
+                }
+                return self.fail(fmi2Status::Error, &e);
+            }
+        }
+        self.outputs_stale = true;
+        fmi2Status::OK
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> fmi2Status {
+        if let Err(s) = self.check_sequence(Call::DoStep, "fmi2DoStep") {
+            return s;
+        }
+        if !(h > 0.0 && h.is_finite()) {
+            return self.fail(fmi2Status::Error, &format!("fmi2DoStep: communicationStepSize {h} must be positive and finite"));
+        }
+        let tolerance = TIME_TOLERANCE * self.time.abs().max(h).max(1.0);
+        if !t.is_finite() || (t - self.time).abs() > tolerance {
+            return self.fail(
+                fmi2Status::Error,
+                &format!("fmi2DoStep: currentCommunicationPoint {t} does not match the FMU's time {}", self.time),
+            );
+        }
+        match self.model.do_step(t, h) {
+            Ok(()) => {
+                self.time = t + h;
+                self.last_successful_time = self.time;
+                self.outputs_stale = true;
+                fmi2Status::OK
+            }
+            Err(e) => {
+                self.state = State::StepFailed;
+                self.fail(fmi2Status::Discard, &format!("fmi2DoStep: step from t = {t} by {h} s discarded: {e}"))
+            }
+        }
+    }
+
+    pub fn last_successful_time(&self) -> Result<f64, fmi2Status> {
+        self.check_sequence(Call::GetStatus, "fmi2GetRealStatus")?;
+        Ok(self.last_successful_time)
+    }
+
+    pub fn terminated(&self) -> Result<bool, fmi2Status> {
+        self.check_sequence(Call::GetStatus, "fmi2GetBooleanStatus")?;
+        Ok(false)
+    }
+
+    pub fn snapshot(&self) -> Snapshot<M> {
+        Snapshot {
+            state: self.state,
+            time: self.time,
+            last_successful_time: self.last_successful_time,
+            outputs_stale: self.outputs_stale,
+            model: self.model.clone(),
+        }
+    }
+
+    pub fn restore(&mut self, s: &Snapshot<M>) {
+        self.state = s.state;
+        self.time = s.time;
+        self.last_successful_time = s.last_successful_time;
+        self.outputs_stale = s.outputs_stale;
+        self.model = s.model.clone();
+    }
+
+    pub fn serialize(&self, s: &Snapshot<M>) -> Result<Vec<u8>, String> {
+        snapshot::serialize(&self.guid, s)
+    }
+
+    pub fn deserialize(&self, bytes: &[u8]) -> Result<Snapshot<M>, String> {
+        snapshot::deserialize(&self.guid, bytes)
+    }
+}
+
+fn check_range(name: &str, x: f64, min: Option<f64>, max: Option<f64>, function: &str) -> Result<(), String> {
+    let below = min.is_some_and(|lo| x < lo);
+    let above = max.is_some_and(|hi| x > hi);
+    if below || above {
+        let lo = min.map_or("-inf".to_string(), |v| v.to_string());
+        let hi = max.map_or("+inf".to_string(), |v| v.to_string());
+        return Err(format!("{function}: '{name}' = {x} is outside its allowed range [{lo}, {hi}]"));
+    }
+    Ok(())
+}

@@ -1,0 +1,50 @@
+//! What a model provides to the FMI layer.
+
+use crate::variables::Variable;
+use model_description::DefaultExperiment;
+use serde::{de::DeserializeOwned, Serialize};
+
+/// Static facts about a model, written into the model description.
+#[derive(Clone, Debug)]
+pub struct ModelInfo {
+    pub model_name: &'static str,
+    /// The archive's base name and the shared library's name.
+    pub model_identifier: &'static str,
+    pub description: &'static str,
+    pub author: &'static str,
+    pub version: &'static str,
+    pub default_experiment: DefaultExperiment,
+}
+
+/// A co-simulation model, in safe Rust and without any C.
+///
+/// The layer owns the call sequence, the argument checks and the value
+/// references; the model owns its numbers. `Clone` gives `fmi2GetFMUstate`,
+/// `Serialize`/`Deserialize` give `fmi2SerializeFMUstate`: everything a model
+/// needs to continue a run must be in the value itself.
+pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
+    /// Name, identifier, description, default experiment.
+    fn info() -> ModelInfo;
+
+    /// Every variable, in the order of the model description. Value
+    /// references are the positions in this list.
+    fn variables() -> Vec<Variable<Self>>;
+
+    /// A fresh instance holding the start values of every variable (the
+    /// model description's `start` attributes are read from it).
+    fn new() -> Self;
+
+    /// Called by `fmi2ExitInitializationMode`: check the parameters as a
+    /// whole (each one is already within its declared min/max) and set up the
+    /// initial state. An `Err` message names the offending parameter and its
+    /// allowed range; the instance then stays in initialization mode.
+    fn exit_initialization(&mut self, start_time: f64) -> Result<(), String>;
+
+    /// Advance from `time` to `time + step` with the inputs held. On `Err` the
+    /// layer reports `fmi2Discard`; the model should leave its state as it was.
+    fn do_step(&mut self, time: f64, step: f64) -> Result<(), String>;
+
+    /// Bring output values up to date with the current state and inputs.
+    /// The layer calls it before outputs are read after anything changed.
+    fn update_outputs(&mut self) {}
+}

@@ -1,0 +1,101 @@
+//! FMU states: in-memory snapshots (`fmi2GetFMUstate`) and their
+//! serialized form (`fmi2SerializeFMUstate`).
+//!
+//! Serialized layout (all integers little-endian):
+//!
+//! | bytes | content |
+//! |---|---|
+//! | 8 | magic `FMI2RSST` |
+//! | 4 | format version ([`FORMAT_VERSION`]) |
+//! | 4 + n | GUID length n and the GUID (UTF-8) of the FMU that wrote it |
+//! | 8 + p | payload length p and the payload: postcard encoding of [`Snapshot`] |
+//! | 32 | SHA-256 of everything before |
+//!
+//! It holds values only, never pointers, so a state written by one instance
+//! restores into any other instance of the same FMU, in this process or
+//! another, after the writer is long gone.
+
+use crate::model::Model;
+use crate::state::State;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+pub const MAGIC: &[u8; 8] = b"FMI2RSST";
+pub const FORMAT_VERSION: u32 = 1;
+/// Marks live in-memory snapshots, so a pointer that is not ours is refused.
+pub const LIVE_TAG: u64 = 0x464d_4932_5354_4154;
+
+/// Everything needed to continue a run exactly.
+#[derive(Clone, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Snapshot<M: Model> {
+    pub state: State,
+    pub time: f64,
+    pub last_successful_time: f64,
+    pub outputs_stale: bool,
+    pub model: M,
+}
+
+/// What `fmi2FMUstate` points to.
+#[repr(C)]
+pub struct Boxed<M: Model> {
+    pub tag: u64,
+    pub guid: String,
+    pub snapshot: Snapshot<M>,
+}
+
+/// The serialized bytes of `snapshot`, written by the FMU with `guid`.
+pub fn serialize<M: Model>(guid: &str, snapshot: &Snapshot<M>) -> Result<Vec<u8>, String> {
+    let payload = postcard::to_stdvec(snapshot).map_err(|e| format!("cannot encode the FMU state: {e}"))?;
+    let mut out = Vec::with_capacity(8 + 4 + 4 + guid.len() + 8 + payload.len() + 32);
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(guid.len() as u32).to_le_bytes());
+    out.extend_from_slice(guid.as_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&payload);
+    let digest = Sha256::digest(&out);
+    out.extend_from_slice(&digest);
+    Ok(out)
+}
+
+/// Reads bytes written by [`serialize`], refusing corrupt, truncated or
+/// foreign data (another FMU, another format version) with a message.
+pub fn deserialize<M: Model>(guid: &str, bytes: &[u8]) -> Result<Snapshot<M>, String> {
+    let mut rest = bytes;
+    let mut take = |n: usize, what: &str| -> Result<&[u8], String> {
+        if rest.len() < n {
+            return Err(format!("serialized FMU state is truncated ({} bytes) in its {what}", bytes.len()));
+        }
+        let (head, tail) = rest.split_at(n);
+        rest = tail;
+        Ok(head)
+    };
+    if take(8, "magic")? != MAGIC {
+        return Err("these bytes are not a serialized FMU state of this FMI layer (bad magic)".into());
+    }
+    let version = u32::from_le_bytes(take(4, "version")?.try_into().unwrap());
+    if version != FORMAT_VERSION {
+        return Err(format!("serialized FMU state has format version {version}; this FMU reads version {FORMAT_VERSION}"));
+    }
+    let guid_len = u32::from_le_bytes(take(4, "GUID length")?.try_into().unwrap()) as usize;
+    let their_guid = take(guid_len, "GUID")?;
+    if their_guid != guid.as_bytes() {
+        return Err(format!(
+            "serialized FMU state belongs to the FMU with GUID {}, not to this one ({guid})",
+            String::from_utf8_lossy(their_guid)
+        ));
+    }
+    let payload_len = u64::from_le_bytes(take(8, "payload length")?.try_into().unwrap());
+    let payload_len = usize::try_from(payload_len).map_err(|_| "serialized FMU state: payload length overflows".to_string())?;
+    let payload = take(payload_len, "payload")?;
+    let checksum = take(32, "checksum")?;
+    if !rest.is_empty() {
+        return Err(format!("serialized FMU state has {} unexpected trailing bytes", rest.len()));
+    }
+    let covered = &bytes[..bytes.len() - 32];
+    if Sha256::digest(covered).as_slice() != checksum {
+        return Err("serialized FMU state is corrupt (checksum mismatch)".into());
+    }
+    postcard::from_bytes(payload).map_err(|e| format!("serialized FMU state cannot be decoded: {e}"))
+}

@@ -1,0 +1,145 @@
+//! The declaration of a model's variables, with the functions that read and
+//! write them. The same list drives value-reference dispatch in the binary and
+//! the `ModelVariables` of the generated description.
+
+use model_description::{Causality, Initial, Variability};
+
+/// How a variable is read and written, by base type.
+pub enum Access<M> {
+    Real {
+        unit: Option<&'static str>,
+        min: Option<f64>,
+        max: Option<f64>,
+        get: fn(&M) -> f64,
+        set: Option<fn(&mut M, f64)>,
+    },
+    Integer {
+        min: Option<i32>,
+        max: Option<i32>,
+        get: fn(&M) -> i32,
+        set: Option<fn(&mut M, i32)>,
+    },
+    Boolean {
+        get: fn(&M) -> bool,
+        set: Option<fn(&mut M, bool)>,
+    },
+    String {
+        get: fn(&M) -> String,
+        /// May reject a value (a message saying why) before anything changes.
+        set: Option<fn(&mut M, &str) -> Result<(), String>>,
+    },
+}
+
+/// The four FMI base types.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BaseType {
+    Real,
+    Integer,
+    Boolean,
+    String,
+}
+
+impl BaseType {
+    pub fn name(self) -> &'static str {
+        match self {
+            BaseType::Real => "Real",
+            BaseType::Integer => "Integer",
+            BaseType::Boolean => "Boolean",
+            BaseType::String => "String",
+        }
+    }
+}
+
+/// One scalar variable of model `M`.
+pub struct Variable<M> {
+    pub name: &'static str,
+    pub description: &'static str,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub initial: Option<Initial>,
+    pub access: Access<M>,
+    /// For outputs: names of the inputs it depends on directly (`None`: all).
+    pub depends_on: Option<Vec<&'static str>>,
+}
+
+impl<M> Variable<M> {
+    fn new(name: &'static str, description: &'static str, causality: Causality, variability: Variability, access: Access<M>) -> Self {
+        Variable { name, description, causality, variability, initial: None, access, depends_on: None }
+    }
+
+    /// A fixed Real parameter (settable until `fmi2ExitInitializationMode`).
+    pub fn parameter(name: &'static str, description: &'static str, unit: Option<&'static str>, get: fn(&M) -> f64, set: fn(&mut M, f64)) -> Self {
+        Self::new(name, description, Causality::Parameter, Variability::Fixed, Access::Real { unit, min: None, max: None, get, set: Some(set) })
+    }
+
+    /// A fixed Integer parameter.
+    pub fn integer_parameter(name: &'static str, description: &'static str, get: fn(&M) -> i32, set: fn(&mut M, i32)) -> Self {
+        Self::new(name, description, Causality::Parameter, Variability::Fixed, Access::Integer { min: None, max: None, get, set: Some(set) })
+    }
+
+    /// A fixed String parameter; `set` may reject a value.
+    pub fn string_parameter(name: &'static str, description: &'static str, get: fn(&M) -> String, set: fn(&mut M, &str) -> Result<(), String>) -> Self {
+        Self::new(name, description, Causality::Parameter, Variability::Fixed, Access::String { get, set: Some(set) })
+    }
+
+    /// A continuous Real input.
+    pub fn input(name: &'static str, description: &'static str, unit: Option<&'static str>, get: fn(&M) -> f64, set: fn(&mut M, f64)) -> Self {
+        Self::new(name, description, Causality::Input, Variability::Continuous, Access::Real { unit, min: None, max: None, get, set: Some(set) })
+    }
+
+    /// A continuous Real output.
+    pub fn output(name: &'static str, description: &'static str, unit: Option<&'static str>, get: fn(&M) -> f64) -> Self {
+        Self::new(name, description, Causality::Output, Variability::Continuous, Access::Real { unit, min: None, max: None, get, set: None })
+    }
+
+    /// Allowed range of a Real or Integer variable (inclusive, as in FMI).
+    pub fn range(mut self, lo: Option<f64>, hi: Option<f64>) -> Self {
+        match &mut self.access {
+            Access::Real { min, max, .. } => {
+                *min = lo;
+                *max = hi;
+            }
+            Access::Integer { min, max, .. } => {
+                *min = lo.map(|x| x as i32);
+                *max = hi.map(|x| x as i32);
+            }
+            _ => panic!("variable '{}': only Real and Integer variables have a range", self.name),
+        }
+        self
+    }
+
+    /// Declares a parameter tunable (settable between steps).
+    pub fn tunable(mut self) -> Self {
+        self.variability = Variability::Tunable;
+        self
+    }
+
+    /// Declares the inputs this output depends on directly (empty: none).
+    pub fn depends_on(mut self, inputs: &[&'static str]) -> Self {
+        self.depends_on = Some(inputs.to_vec());
+        self
+    }
+
+    pub fn base_type(&self) -> BaseType {
+        match self.access {
+            Access::Real { .. } => BaseType::Real,
+            Access::Integer { .. } => BaseType::Integer,
+            Access::Boolean { .. } => BaseType::Boolean,
+            Access::String { .. } => BaseType::String,
+        }
+    }
+
+    /// Whether the standard lets the importer set it before initialization
+    /// is done (instantiated and initialization mode).
+    pub fn settable_before_init(&self) -> bool {
+        self.causality == Causality::Input
+            || (self.variability != Variability::Constant
+                && matches!(self.causality, Causality::Parameter))
+    }
+
+    /// Whether the importer may set it once the FMU is initialized.
+    pub fn settable_after_init(&self) -> bool {
+        self.causality == Causality::Input
+            || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
+    }
+}

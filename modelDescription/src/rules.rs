@@ -1,0 +1,140 @@
+//! The FMI 2.0 consistency rules a model description must satisfy.
+//!
+//! [`check`] is run before any XML is written, so a model whose declaration
+//! breaks the standard fails its own unit tests instead of an importer.
+
+use crate::types::*;
+use crate::units::si_unit;
+use std::collections::HashSet;
+
+/// Every rule violation found, one message each; empty if the description is valid.
+pub fn check(md: &ModelDescription) -> Vec<String> {
+    let mut errors = Vec::new();
+    let mut names = HashSet::new();
+    let mut refs = HashSet::new();
+    for v in &md.variables {
+        if !names.insert(v.name.as_str()) {
+            errors.push(format!("duplicate variable name '{}'", v.name));
+        }
+        if !refs.insert((v.value_reference, std::mem::discriminant(&v.attributes))) {
+            errors.push(format!("duplicate value reference {} for '{}'", v.value_reference, v.name));
+        }
+        check_variable(md, v, &mut errors);
+    }
+    let e = &md.default_experiment;
+    if !(e.start_time.is_finite() && e.stop_time > e.start_time && e.step_size > 0.0) {
+        errors.push("DefaultExperiment needs startTime < stopTime and stepSize > 0".into());
+    }
+    if md.co_simulation.model_identifier.is_empty()
+        || !md.co_simulation.model_identifier.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+    {
+        errors.push("modelIdentifier must be a non-empty C identifier".into());
+    }
+    errors
+}
+
+fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<String>) {
+    use Causality as C;
+    use Variability as V;
+    let mut err = |msg: String| errors.push(format!("variable '{}': {msg}", v.name));
+    if v.description.trim().is_empty() {
+        err("has no description".into());
+    }
+    let is_real = matches!(v.attributes, TypeAttributes::Real { .. });
+    let combination_ok = match (v.causality, v.variability) {
+        (C::Parameter | C::CalculatedParameter, V::Fixed | V::Tunable) => true,
+        (C::Input, V::Discrete) => true,
+        (C::Input, V::Continuous) => is_real,
+        (C::Output | C::Local, V::Constant | V::Discrete) => true,
+        (C::Output | C::Local, V::Continuous) => is_real,
+        (C::Local, V::Fixed | V::Tunable) => true,
+        (C::Independent, V::Continuous) => is_real,
+        _ => false,
+    };
+    if !combination_ok {
+        err(format!("causality {:?} with variability {:?} is not allowed", v.causality, v.variability));
+    }
+    let initial_ok = match (v.causality, v.initial) {
+        (_, None) => true,
+        (C::Parameter, Some(i)) => i == Initial::Exact,
+        (C::CalculatedParameter, Some(i)) => i != Initial::Exact,
+        (C::Input | C::Independent, Some(_)) => false,
+        (C::Output | C::Local, Some(i)) => v.variability != V::Constant || i == Initial::Exact,
+    };
+    if !initial_ok {
+        err(format!("initial {:?} is not allowed for causality {:?}", v.initial, v.causality));
+    }
+    let needs_start = v.causality == C::Input
+        || matches!(v.effective_initial(), Some(Initial::Exact) | Some(Initial::Approx));
+    let forbids_start = v.causality == C::Independent
+        || v.effective_initial() == Some(Initial::Calculated);
+    match (&v.start, needs_start, forbids_start) {
+        (None, true, _) => err("needs a start value".into()),
+        (Some(_), _, true) => err("must not have a start value (initial calculated)".into()),
+        _ => {}
+    }
+    match (&v.attributes, &v.start) {
+        (TypeAttributes::Real { unit, min, max }, start) => {
+            if let Some(u) = unit {
+                if si_unit(u).is_none() {
+                    err(format!("unit '{u}' has no definition"));
+                }
+            }
+            check_range(*min, *max, start.as_ref().map(|s| match s {
+                StartValue::Real(x) => Some(*x),
+                _ => None,
+            }), &mut err);
+            if let Some(s) = start {
+                if !matches!(s, StartValue::Real(x) if x.is_finite()) {
+                    err("start must be a finite Real".into());
+                }
+            }
+        }
+        (TypeAttributes::Integer { min, max }, start) => {
+            check_range(min.map(f64::from), max.map(f64::from), start.as_ref().map(|s| match s {
+                StartValue::Integer(x) => Some(f64::from(*x)),
+                _ => None,
+            }), &mut err);
+        }
+        (TypeAttributes::Boolean, Some(s)) if !matches!(s, StartValue::Boolean(_)) => {
+            err("start must be a Boolean".into())
+        }
+        (TypeAttributes::String, Some(s)) if !matches!(s, StartValue::String(_)) => {
+            err("start must be a String".into())
+        }
+        _ => {}
+    }
+    if let Some(deps) = &v.output_dependencies {
+        if v.causality != C::Output {
+            err("only outputs declare dependencies".into());
+        }
+        for vr in deps {
+            let is_input = md.variables.iter().any(|w| w.value_reference == *vr && w.causality == C::Input);
+            if !is_input {
+                err(format!("depends on value reference {vr}, which is not an input"));
+            }
+        }
+    }
+}
+
+fn check_range(
+    min: Option<f64>,
+    max: Option<f64>,
+    start: Option<Option<f64>>,
+    err: &mut impl FnMut(String),
+) {
+    if let (Some(lo), Some(hi)) = (min, max) {
+        if lo > hi {
+            err(format!("min {lo} exceeds max {hi}"));
+        }
+    }
+    match start {
+        Some(None) => err("start value has the wrong type".into()),
+        Some(Some(s)) => {
+            if min.is_some_and(|lo| s < lo) || max.is_some_and(|hi| s > hi) {
+                err(format!("start {s} outside [{min:?}, {max:?}]"));
+            }
+        }
+        None => {}
+    }
+}

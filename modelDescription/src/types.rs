@@ -1,0 +1,172 @@
+//! The declaration of an FMI 2.0 Co-Simulation model.
+
+/// `causality` of a scalar variable (FMI 2.0, section 2.2.7).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+    Independent,
+}
+
+/// `variability` of a scalar variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+/// `initial` of a scalar variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+/// The base type of a variable, with its type-specific attributes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TypeAttributes {
+    Real {
+        /// Name of a unit that [`crate::si_unit`] knows, `None` if dimensionless.
+        unit: Option<&'static str>,
+        min: Option<f64>,
+        max: Option<f64>,
+    },
+    Integer {
+        min: Option<i32>,
+        max: Option<i32>,
+    },
+    Boolean,
+    String,
+}
+
+/// A start value, of the variable's own type.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StartValue {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(String),
+}
+
+/// One `ScalarVariable`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScalarVariable {
+    pub name: String,
+    pub value_reference: u32,
+    pub description: String,
+    pub causality: Causality,
+    pub variability: Variability,
+    /// `None` means the standard's default for this causality and variability.
+    pub initial: Option<Initial>,
+    pub attributes: TypeAttributes,
+    pub start: Option<StartValue>,
+    /// For outputs: the inputs (by value reference) this output depends on
+    /// directly, within the same communication point. `None`: unknown (all).
+    pub output_dependencies: Option<Vec<u32>>,
+}
+
+impl ScalarVariable {
+    /// The `initial` in force, explicit or by the standard's defaults
+    /// (FMI 2.0, table in section 2.2.7).
+    pub fn effective_initial(&self) -> Option<Initial> {
+        if self.initial.is_some() {
+            return self.initial;
+        }
+        use Causality as C;
+        use Variability as V;
+        match (self.causality, self.variability) {
+            (C::Input, _) | (C::Independent, _) => None,
+            (_, V::Constant) => Some(Initial::Exact),
+            (C::Parameter, _) => Some(Initial::Exact),
+            (C::CalculatedParameter, _) | (C::Output, _) | (C::Local, _) => {
+                Some(Initial::Calculated)
+            }
+        }
+    }
+}
+
+/// The `CoSimulation` element's capability flags.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CoSimulationCapabilities {
+    pub model_identifier: String,
+    pub can_handle_variable_communication_step_size: bool,
+    pub can_get_and_set_fmu_state: bool,
+    pub can_serialize_fmu_state: bool,
+}
+
+/// `DefaultExperiment`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DefaultExperiment {
+    pub start_time: f64,
+    pub stop_time: f64,
+    pub step_size: f64,
+}
+
+/// A log category the FMU understands in `fmi2SetDebugLogging`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogCategory {
+    pub name: &'static str,
+    pub description: &'static str,
+}
+
+/// A whole model description, minus the GUID (which is derived from it).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelDescription {
+    pub model_name: String,
+    pub description: String,
+    pub author: String,
+    pub version: String,
+    pub generation_tool: String,
+    pub co_simulation: CoSimulationCapabilities,
+    pub log_categories: Vec<LogCategory>,
+    pub default_experiment: DefaultExperiment,
+    pub variables: Vec<ScalarVariable>,
+}
+
+impl ModelDescription {
+    /// 1-based indices (into `variables`) of every output, ascending.
+    pub fn output_indices(&self) -> Vec<usize> {
+        self.indices_where(|v| v.causality == Causality::Output)
+    }
+
+    /// 1-based indices of the required `InitialUnknowns` of a Co-Simulation
+    /// FMU: outputs with initial approx or calculated, and calculated
+    /// parameters (FMI 2.0, section 2.2.8), ascending.
+    pub fn initial_unknown_indices(&self) -> Vec<usize> {
+        self.indices_where(|v| match v.causality {
+            Causality::Output => matches!(
+                v.effective_initial(),
+                Some(Initial::Approx) | Some(Initial::Calculated)
+            ),
+            Causality::CalculatedParameter => true,
+            _ => false,
+        })
+    }
+
+    /// The 1-based index of the variable with this value reference and base type.
+    pub fn index_of_value_reference(&self, vr: u32, same_type_as: &TypeAttributes) -> Option<usize> {
+        self.variables
+            .iter()
+            .position(|v| {
+                v.value_reference == vr
+                    && std::mem::discriminant(&v.attributes) == std::mem::discriminant(same_type_as)
+            })
+            .map(|i| i + 1)
+    }
+
+    fn indices_where(&self, keep: impl Fn(&ScalarVariable) -> bool) -> Vec<usize> {
+        self.variables
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| keep(v))
+            .map(|(i, _)| i + 1)
+            .collect()
+    }
+}

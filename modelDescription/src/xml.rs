@@ -1,0 +1,554 @@
+//! `modelDescription.xml` written with quick-xml's serde serializer, and the
+//! GUID as a hash of the written content.
+//!
+//! The structs below mirror the XML schema one to one (`@name` fields are
+//! attributes); they are private so that the only way in is the typed
+//! declaration of [`crate::types`].
+
+use crate::types::*;
+use crate::units::si_unit;
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+/// The complete `modelDescription.xml` for `md`, GUID included.
+///
+/// Panics only if `md` breaks the rules of [`crate::rules::check`], which is a
+/// programming error of the model's declaration caught by its unit tests.
+pub fn to_xml(md: &ModelDescription) -> String {
+    let guid = content_guid(md);
+    render(md, &guid)
+}
+
+/// The GUID: a SHA-256 of the description written without a GUID, formatted
+/// as a UUID. It changes exactly when the interface (or any text in the
+/// description) changes, never from one build to the next.
+pub fn content_guid(md: &ModelDescription) -> String {
+    let digest = Sha256::digest(render(md, "").as_bytes());
+    let h: String = digest.iter().take(16).map(|b| format!("{b:02x}")).collect();
+    format!("{{{}-{}-{}-{}-{}}}", &h[0..8], &h[8..12], &h[12..16], &h[16..20], &h[20..32])
+}
+
+fn render(md: &ModelDescription, guid: &str) -> String {
+    let problems = crate::rules::check(md);
+    assert!(problems.is_empty(), "invalid model description: {problems:#?}");
+    let doc = Document::from_description(md, guid);
+    let mut body = String::new();
+    let mut ser = quick_xml::se::Serializer::with_root(&mut body, Some("fmiModelDescription"))
+        .expect("static root name is valid");
+    ser.indent(' ', 2);
+    doc.serialize(ser).expect("serializing plain structs to a String cannot fail");
+    format!("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n{body}\n")
+}
+
+/// Shortest text that parses back to exactly `x` (Rust's `Display` for f64).
+fn real(x: f64) -> String {
+    format!("{x}")
+}
+
+fn flag(b: bool) -> &'static str {
+    if b {
+        "true"
+    } else {
+        "false"
+    }
+}
+
+#[derive(Serialize)]
+struct Document {
+    #[serde(rename = "@fmiVersion")]
+    fmi_version: &'static str,
+    #[serde(rename = "@modelName")]
+    model_name: String,
+    #[serde(rename = "@guid")]
+    guid: String,
+    #[serde(rename = "@description")]
+    description: String,
+    #[serde(rename = "@author")]
+    author: String,
+    #[serde(rename = "@version")]
+    version: String,
+    #[serde(rename = "@generationTool")]
+    generation_tool: String,
+    #[serde(rename = "@variableNamingConvention")]
+    variable_naming_convention: &'static str,
+    #[serde(rename = "@numberOfEventIndicators")]
+    number_of_event_indicators: u32,
+    #[serde(rename = "CoSimulation")]
+    co_simulation: CoSimulation,
+    #[serde(rename = "UnitDefinitions", skip_serializing_if = "UnitDefinitions::is_empty")]
+    unit_definitions: UnitDefinitions,
+    #[serde(rename = "LogCategories")]
+    log_categories: LogCategories,
+    #[serde(rename = "DefaultExperiment")]
+    default_experiment: Experiment,
+    #[serde(rename = "ModelVariables")]
+    model_variables: ModelVariables,
+    #[serde(rename = "ModelStructure")]
+    model_structure: ModelStructure,
+}
+
+#[derive(Serialize)]
+struct CoSimulation {
+    #[serde(rename = "@modelIdentifier")]
+    model_identifier: String,
+    #[serde(rename = "@needsExecutionTool")]
+    needs_execution_tool: &'static str,
+    #[serde(rename = "@canHandleVariableCommunicationStepSize")]
+    can_handle_variable_communication_step_size: &'static str,
+    #[serde(rename = "@canInterpolateInputs")]
+    can_interpolate_inputs: &'static str,
+    #[serde(rename = "@maxOutputDerivativeOrder")]
+    max_output_derivative_order: u32,
+    #[serde(rename = "@canRunAsynchronuously")]
+    can_run_asynchronuously: &'static str,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
+    can_be_instantiated_only_once_per_process: &'static str,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
+    can_not_use_memory_management_functions: &'static str,
+    #[serde(rename = "@canGetAndSetFMUstate")]
+    can_get_and_set_fmu_state: &'static str,
+    #[serde(rename = "@canSerializeFMUstate")]
+    can_serialize_fmu_state: &'static str,
+    #[serde(rename = "@providesDirectionalDerivative")]
+    provides_directional_derivative: &'static str,
+}
+
+#[derive(Serialize)]
+struct UnitDefinitions {
+    #[serde(rename = "Unit")]
+    units: Vec<UnitXml>,
+}
+
+impl UnitDefinitions {
+    fn is_empty(&self) -> bool {
+        self.units.is_empty()
+    }
+}
+
+#[derive(Serialize)]
+struct UnitXml {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "BaseUnit")]
+    base: BaseUnitXml,
+}
+
+#[derive(Serialize)]
+struct BaseUnitXml {
+    #[serde(rename = "@kg", skip_serializing_if = "is_zero")]
+    kg: i32,
+    #[serde(rename = "@m", skip_serializing_if = "is_zero")]
+    m: i32,
+    #[serde(rename = "@s", skip_serializing_if = "is_zero")]
+    s: i32,
+    #[serde(rename = "@A", skip_serializing_if = "is_zero")]
+    a: i32,
+    #[serde(rename = "@K", skip_serializing_if = "is_zero")]
+    k: i32,
+    #[serde(rename = "@mol", skip_serializing_if = "is_zero")]
+    mol: i32,
+    #[serde(rename = "@cd", skip_serializing_if = "is_zero")]
+    cd: i32,
+    #[serde(rename = "@rad", skip_serializing_if = "is_zero")]
+    rad: i32,
+}
+
+fn is_zero(x: &i32) -> bool {
+    *x == 0
+}
+
+#[derive(Serialize)]
+struct LogCategories {
+    #[serde(rename = "Category")]
+    categories: Vec<CategoryXml>,
+}
+
+#[derive(Serialize)]
+struct CategoryXml {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@description")]
+    description: &'static str,
+}
+
+#[derive(Serialize)]
+struct Experiment {
+    #[serde(rename = "@startTime")]
+    start_time: String,
+    #[serde(rename = "@stopTime")]
+    stop_time: String,
+    #[serde(rename = "@stepSize")]
+    step_size: String,
+}
+
+#[derive(Serialize)]
+struct ModelVariables {
+    #[serde(rename = "ScalarVariable")]
+    variables: Vec<ScalarVariableXml>,
+}
+
+#[derive(Serialize)]
+struct ScalarVariableXml {
+    #[serde(rename = "@name")]
+    name: String,
+    #[serde(rename = "@valueReference")]
+    value_reference: u32,
+    #[serde(rename = "@description")]
+    description: String,
+    #[serde(rename = "@causality")]
+    causality: &'static str,
+    #[serde(rename = "@variability")]
+    variability: &'static str,
+    #[serde(rename = "@initial", skip_serializing_if = "Option::is_none")]
+    initial: Option<&'static str>,
+    #[serde(rename = "$value")]
+    kind: TypeXml,
+}
+
+#[derive(Serialize)]
+enum TypeXml {
+    Real {
+        #[serde(rename = "@unit", skip_serializing_if = "Option::is_none")]
+        unit: Option<&'static str>,
+        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+        start: Option<String>,
+        #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
+        min: Option<String>,
+        #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
+        max: Option<String>,
+    },
+    Integer {
+        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+        start: Option<i32>,
+        #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
+        min: Option<i32>,
+        #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
+        max: Option<i32>,
+    },
+    Boolean {
+        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+        start: Option<&'static str>,
+    },
+    String {
+        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+        start: Option<String>,
+    },
+}
+
+#[derive(Serialize)]
+struct ModelStructure {
+    #[serde(rename = "Outputs", skip_serializing_if = "Unknowns::is_empty")]
+    outputs: Unknowns,
+    #[serde(rename = "InitialUnknowns", skip_serializing_if = "Unknowns::is_empty")]
+    initial_unknowns: Unknowns,
+}
+
+#[derive(Serialize)]
+struct Unknowns {
+    #[serde(rename = "Unknown")]
+    unknowns: Vec<UnknownXml>,
+}
+
+impl Unknowns {
+    fn is_empty(&self) -> bool {
+        self.unknowns.is_empty()
+    }
+}
+
+#[derive(Serialize)]
+struct UnknownXml {
+    #[serde(rename = "@index")]
+    index: usize,
+    #[serde(rename = "@dependencies", skip_serializing_if = "Option::is_none")]
+    dependencies: Option<String>,
+}
+
+fn causality_name(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "parameter",
+        Causality::CalculatedParameter => "calculatedParameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+        Causality::Local => "local",
+        Causality::Independent => "independent",
+    }
+}
+
+fn variability_name(v: Variability) -> &'static str {
+    match v {
+        Variability::Constant => "constant",
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Discrete => "discrete",
+        Variability::Continuous => "continuous",
+    }
+}
+
+fn initial_name(i: Initial) -> &'static str {
+    match i {
+        Initial::Exact => "exact",
+        Initial::Approx => "approx",
+        Initial::Calculated => "calculated",
+    }
+}
+
+impl Document {
+    fn from_description(md: &ModelDescription, guid: &str) -> Self {
+        let cs = &md.co_simulation;
+        let mut unit_names: Vec<&'static str> = md
+            .variables
+            .iter()
+            .filter_map(|v| match v.attributes {
+                TypeAttributes::Real { unit, .. } => unit,
+                _ => None,
+            })
+            .collect();
+        unit_names.sort_unstable();
+        unit_names.dedup();
+        let units = unit_names
+            .into_iter()
+            .filter_map(si_unit)
+            .map(|u| UnitXml {
+                name: u.name,
+                base: BaseUnitXml {
+                    kg: u.base.kg,
+                    m: u.base.m,
+                    s: u.base.s,
+                    a: u.base.a,
+                    k: u.base.k,
+                    mol: u.base.mol,
+                    cd: u.base.cd,
+                    rad: u.base.rad,
+                },
+            })
+            .collect();
+        let outputs = md
+            .output_indices()
+            .into_iter()
+            .map(|index| UnknownXml {
+                index,
+                dependencies: md.variables[index - 1]
+                    .output_dependencies
+                    .as_ref()
+                    .map(|deps| dependency_list(md, deps)),
+            })
+            .collect();
+        let initial_unknowns = md
+            .initial_unknown_indices()
+            .into_iter()
+            .map(|index| UnknownXml { index, dependencies: None })
+            .collect();
+        Document {
+            fmi_version: "2.0",
+            model_name: md.model_name.clone(),
+            guid: guid.to_string(),
+            description: md.description.clone(),
+            author: md.author.clone(),
+            version: md.version.clone(),
+            generation_tool: md.generation_tool.clone(),
+            variable_naming_convention: "flat",
+            number_of_event_indicators: 0,
+            co_simulation: CoSimulation {
+                model_identifier: cs.model_identifier.clone(),
+                needs_execution_tool: "false",
+                can_handle_variable_communication_step_size: flag(
+                    cs.can_handle_variable_communication_step_size,
+                ),
+                can_interpolate_inputs: "false",
+                max_output_derivative_order: 0,
+                can_run_asynchronuously: "false",
+                can_be_instantiated_only_once_per_process: "false",
+                can_not_use_memory_management_functions: "true",
+                can_get_and_set_fmu_state: flag(cs.can_get_and_set_fmu_state),
+                can_serialize_fmu_state: flag(cs.can_serialize_fmu_state),
+                provides_directional_derivative: "false",
+            },
+            unit_definitions: UnitDefinitions { units },
+            log_categories: LogCategories {
+                categories: md
+                    .log_categories
+                    .iter()
+                    .map(|c| CategoryXml { name: c.name, description: c.description })
+                    .collect(),
+            },
+            default_experiment: Experiment {
+                start_time: real(md.default_experiment.start_time),
+                stop_time: real(md.default_experiment.stop_time),
+                step_size: real(md.default_experiment.step_size),
+            },
+            model_variables: ModelVariables {
+                variables: md.variables.iter().map(variable_xml).collect(),
+            },
+            model_structure: ModelStructure {
+                outputs: Unknowns { unknowns: outputs },
+                initial_unknowns: Unknowns { unknowns: initial_unknowns },
+            },
+        }
+    }
+}
+
+/// Space-separated 1-based indices of the inputs with these value references.
+fn dependency_list(md: &ModelDescription, deps: &[u32]) -> String {
+    let mut indices: Vec<usize> = deps
+        .iter()
+        .filter_map(|vr| {
+            md.variables
+                .iter()
+                .position(|v| v.value_reference == *vr && v.causality == Causality::Input)
+                .map(|i| i + 1)
+        })
+        .collect();
+    indices.sort_unstable();
+    indices.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
+}
+
+fn variable_xml(v: &ScalarVariable) -> ScalarVariableXml {
+    let kind = match (&v.attributes, &v.start) {
+        (TypeAttributes::Real { unit, min, max }, start) => TypeXml::Real {
+            unit: *unit,
+            start: match start {
+                Some(StartValue::Real(x)) => Some(real(*x)),
+                _ => None,
+            },
+            min: min.map(real),
+            max: max.map(real),
+        },
+        (TypeAttributes::Integer { min, max }, start) => TypeXml::Integer {
+            start: match start {
+                Some(StartValue::Integer(x)) => Some(*x),
+                _ => None,
+            },
+            min: *min,
+            max: *max,
+        },
+        (TypeAttributes::Boolean, start) => TypeXml::Boolean {
+            start: match start {
+                Some(StartValue::Boolean(b)) => Some(flag(*b)),
+                _ => None,
+            },
+        },
+        (TypeAttributes::String, start) => TypeXml::String {
+            start: match start {
+                Some(StartValue::String(s)) => Some(s.clone()),
+                _ => None,
+            },
+        },
+    };
+    ScalarVariableXml {
+        name: v.name.clone(),
+        value_reference: v.value_reference,
+        description: v.description.clone(),
+        causality: causality_name(v.causality),
+        variability: variability_name(v.variability),
+        initial: v.initial.map(initial_name),
+        kind,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn real_var(name: &str, vr: u32, causality: Causality, variability: Variability, start: Option<f64>) -> ScalarVariable {
+        ScalarVariable {
+            name: name.into(),
+            value_reference: vr,
+            description: format!("the {name}"),
+            causality,
+            variability,
+            initial: None,
+            attributes: TypeAttributes::Real { unit: Some("m"), min: Some(0.0), max: None },
+            start: start.map(StartValue::Real),
+            output_dependencies: None,
+        }
+    }
+
+    fn sample() -> ModelDescription {
+        let mut out = real_var("y", 2, Causality::Output, Variability::Continuous, None);
+        out.output_dependencies = Some(vec![]);
+        let mut out2 = real_var("z", 3, Causality::Output, Variability::Continuous, None);
+        out2.output_dependencies = Some(vec![1]);
+        ModelDescription {
+            model_name: "Sample".into(),
+            description: "a sample & <test>".into(),
+            author: "me".into(),
+            version: "1".into(),
+            generation_tool: "unit test".into(),
+            co_simulation: CoSimulationCapabilities {
+                model_identifier: "Sample".into(),
+                can_handle_variable_communication_step_size: true,
+                can_get_and_set_fmu_state: true,
+                can_serialize_fmu_state: true,
+            },
+            log_categories: vec![LogCategory { name: "logAll", description: "everything" }],
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
+            variables: vec![
+                real_var("p", 0, Causality::Parameter, Variability::Fixed, Some(0.1)),
+                real_var("u", 1, Causality::Input, Variability::Continuous, Some(0.0)),
+                out,
+                out2,
+            ],
+        }
+    }
+
+    #[test]
+    fn writes_the_expected_elements_and_attributes() {
+        let xml = to_xml(&sample());
+        for needle in [
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>",
+            "fmiVersion=\"2.0\"",
+            "description=\"a sample &amp; &lt;test&gt;\"",
+            "<CoSimulation modelIdentifier=\"Sample\"",
+            "canBeInstantiatedOnlyOncePerProcess=\"false\"",
+            "<Unit name=\"m\">",
+            "<BaseUnit m=\"1\"/>",
+            "<DefaultExperiment startTime=\"0\" stopTime=\"10\" stepSize=\"0.001\"/>",
+            "<Real unit=\"m\" start=\"0.1\" min=\"0\"/>",
+            "<Unknown index=\"3\" dependencies=\"\"/>",
+            "<Unknown index=\"4\" dependencies=\"2\"/>",
+            "<InitialUnknowns>",
+        ] {
+            assert!(xml.contains(needle), "missing {needle} in\n{xml}");
+        }
+    }
+
+    #[test]
+    fn guid_is_stable_and_follows_the_content() {
+        let a = content_guid(&sample());
+        assert_eq!(a, content_guid(&sample()));
+        assert_eq!(a.len(), 38);
+        let mut changed = sample();
+        changed.variables[0].start = Some(StartValue::Real(0.2));
+        assert_ne!(a, content_guid(&changed));
+        assert!(to_xml(&sample()).contains(&format!("guid=\"{a}\"")));
+    }
+
+    #[test]
+    fn reals_round_trip_through_text() {
+        for x in [0.67, 8081.416666666667, 1e-9, -0.8, 70000.0, 0.1 + 0.2] {
+            assert_eq!(real(x).parse::<f64>().unwrap(), x);
+        }
+    }
+
+    #[test]
+    fn rules_catch_broken_declarations() {
+        let cases: Vec<(&str, Box<dyn Fn(&mut ModelDescription)>)> = vec![
+            ("needs a start value", Box::new(|md| md.variables[1].start = None)),
+            ("must not have a start value", Box::new(|md| md.variables[2].start = Some(StartValue::Real(1.0)))),
+            ("duplicate variable name", Box::new(|md| md.variables[1].name = "p".into())),
+            ("duplicate value reference", Box::new(|md| md.variables[1].value_reference = 0)),
+            ("outside", Box::new(|md| md.variables[0].start = Some(StartValue::Real(-1.0)))),
+            ("not allowed", Box::new(|md| md.variables[0].variability = Variability::Continuous)),
+            ("has no definition", Box::new(|md| md.variables[0].attributes = TypeAttributes::Real { unit: Some("furlong"), min: None, max: None })),
+            ("not an input", Box::new(|md| md.variables[3].output_dependencies = Some(vec![0]))),
+            ("no description", Box::new(|md| md.variables[0].description.clear())),
+        ];
+        assert!(crate::rules::check(&sample()).is_empty());
+        for (expected, breakit) in cases {
+            let mut md = sample();
+            breakit(&mut md);
+            let errors = crate::rules::check(&md);
+            assert!(errors.iter().any(|e| e.contains(expected)), "{expected}: got {errors:?}");
+        }
+    }
+}

@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# The main job: builds the FMUs, runs the scenarios through fmpy and writes
+# CSV files and plots into results/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/build.sh
+python=$(scripts/venv.sh)
+"$python" tests/main_job.py --fmus dist --out results "$@"

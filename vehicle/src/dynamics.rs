@@ -1,0 +1,240 @@
+//! Planar rigid-body dynamics of the skid-steered vehicle: track speeds, forces of section 2.3 and the
+//! body-frame Newton-Euler equations (eq. 20 as corrected in MODEL_NOTES 3).
+//!
+//! Sign convention (paper, MODEL_NOTES 1): x_B forward, y_B to the left of x_B in the usual x-y plane,
+//! yaw counter-clockwise. The track called "left" sits at body `y = -b/2`, so it runs faster when the
+//! yaw rate is positive: `V_l = vx + (b/2) omega`, `V_r = vx - (b/2) omega`, and a left track
+//! running faster turns the vehicle towards increasing theta.
+
+use serde::{Deserialize, Serialize};
+
+use crate::friction::{lateral_friction, longitudinal_resistance};
+use crate::params::PlantParams;
+use crate::terramechanics::{slip_for_traction, slip_ratio, traction_force};
+
+/// Body-frame velocity of C (vx forward, vy lateral, m/s) and yaw rate omega (rad/s).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Twist {
+    pub vx: f64,
+    pub vy: f64,
+    pub omega: f64,
+}
+
+/// Inertial position of C (m) and heading theta (rad).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+}
+
+/// What drives the tracks during a step.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Drive {
+    /// Sprocket angular speeds, rad/s; the tractive forces follow from the slip (eqs. 2, 23).
+    SprocketSpeeds { omega_l: f64, omega_r: f64 },
+    /// Tractive forces applied as commanded, N, unlimited (the paper's ideal loop).
+    TractiveForces { f_l: f64, f_r: f64 },
+}
+
+impl Drive {
+    /// True when both commands are finite.
+    pub fn is_finite(&self) -> bool {
+        match *self {
+            Drive::SprocketSpeeds { omega_l, omega_r } => omega_l.is_finite() && omega_r.is_finite(),
+            Drive::TractiveForces { f_l, f_r } => f_l.is_finite() && f_r.is_finite(),
+        }
+    }
+}
+
+/// All forces on the vehicle at one instant (N, N m) and the track slips.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Forces {
+    /// Tractive forces of the left and right tracks, N (eq. 23).
+    pub f_l: f64,
+    pub f_r: f64,
+    /// Longitudinal resistances, N, signed along each track's velocity (eq. 24).
+    pub r_l: f64,
+    pub r_r: f64,
+    /// Lateral friction force on the vehicle, N (eq. 25).
+    pub f_y: f64,
+    /// Lateral friction moment on the vehicle about C, N m (eq. 27, corrected sign).
+    pub m_z: f64,
+    /// Slip ratios of the left and right tracks (eq. 2, normalised to [-1, 1]).
+    pub sigma_l: f64,
+    pub sigma_r: f64,
+}
+
+/// Longitudinal speeds of the left and right track centre lines, m/s: `vx ± (b/2) omega` (eq. 2).
+pub fn track_speeds(twist: &Twist, b: f64) -> (f64, f64) {
+    let d = 0.5 * b * twist.omega;
+    (twist.vx + d, twist.vx - d)
+}
+
+/// Forces of section 2.3 (eqs. 22-27) for the given twist and drive.
+pub fn forces(p: &PlantParams, twist: &Twist, drive: &Drive) -> Forces {
+    let v = &p.vehicle;
+    let t = &p.terrain;
+    let w = p.weight();
+    let fm = p.max_traction();
+    let (vl, vr) = track_speeds(twist, v.b);
+    let (f_l, f_r, sigma_l, sigma_r) = match *drive {
+        Drive::SprocketSpeeds { omega_l, omega_r } => {
+            let sl = slip_ratio(omega_l, vl, v.r, p.reg.v_eps);
+            let sr = slip_ratio(omega_r, vr, v.r, p.reg.v_eps);
+            (traction_force(sl, fm, v.l, t.k), traction_force(sr, fm, v.l, t.k), sl, sr)
+        }
+        Drive::TractiveForces { f_l, f_r } => (
+            f_l,
+            f_r,
+            slip_for_traction(f_l, fm, v.l, t.k).slip,
+            slip_for_traction(f_r, fm, v.l, t.k).slip,
+        ),
+    };
+    let r_l = longitudinal_resistance(vl, t.mu_l, w, p.reg.v_fric);
+    let r_r = longitudinal_resistance(vr, t.mu_l, w, p.reg.v_fric);
+    let (f_y, m_z) = lateral_friction(twist.vy, twist.omega, v.l, t.mu_t, w, p.reg.v_fric);
+    Forces { f_l, f_r, r_l, r_r, f_y, m_z, sigma_l, sigma_r }
+}
+
+/// Body-frame Newton-Euler (eq. 20, corrected per MODEL_NOTES 3):
+/// `m (vx' - omega vy) = F_l + F_r - R_l - R_r`, `m (vy' + omega vx) = F_y`,
+/// `I omega' = (F_l - F_r) b/2 - (R_l - R_r) b/2 + M_z`.
+///
+/// Moment of the resistances: `R_l` acts along -x at `y = -b/2`, moment `y Fx - ... = (-b/2)(-(-R_l))`
+/// i.e. `-R_l b/2`; `R_r` at `y = +b/2` gives `+R_r b/2`. When both tracks roll forward (R_l = R_r)
+/// this vanishes as in eq. (26); in a spin in place it adds `-mu_l W b/2` against the rotation.
+pub fn twist_rate(p: &PlantParams, twist: &Twist, f: &Forces) -> Twist {
+    let v = &p.vehicle;
+    let half_b = 0.5 * v.b;
+    // Sums grouped so that the left/right mirror image is reproduced bit for bit.
+    let fx = (f.f_l + f.f_r) - (f.r_l + f.r_r);
+    let mz = (f.f_l - f.f_r) * half_b - (f.r_l - f.r_r) * half_b + f.m_z;
+    Twist {
+        vx: fx / v.m + twist.omega * twist.vy,
+        vy: f.f_y / v.m - twist.omega * twist.vx,
+        omega: mz / v.inertia,
+    }
+}
+
+/// Pose rates (eq. 5 with the rotation matrix of eq. 4): `x' = vx cos th - vy sin th`,
+/// `y' = vx sin th + vy cos th`, `theta' = omega`.
+pub fn pose_rate(pose: &Pose, twist: &Twist) -> Pose {
+    let (s, c) = pose.theta.sin_cos();
+    Pose {
+        x: twist.vx * c - twist.vy * s,
+        y: twist.vx * s + twist.vy * c,
+        theta: twist.omega,
+    }
+}
+
+/// Slip angle alpha = atan(vy/vx), rad (eq. 1a); 0 at vx = vy = 0, ±pi/2 at vx = 0. For vx < 0 it
+/// is measured from the -x_B direction (the direction of travel when reversing).
+pub fn slip_angle(twist: &Twist) -> f64 {
+    if twist.vx == 0.0 && twist.vy == 0.0 {
+        0.0
+    } else {
+        (twist.vy / twist.vx).atan()
+    }
+}
+
+/// Offset of the instantaneous centre of rotation along x_B, m (eq. 13): `u = -vy/omega`, regularised
+/// as `-vy omega / (omega^2 + 1e-12)` so it stays finite (and tends to 0) as omega -> 0.
+pub fn icr_offset(twist: &Twist) -> f64 {
+    -twist.vy * twist.omega / (twist.omega * twist.omega + 1e-12)
+}
+
+/// Kinetic energy `m (vx^2 + vy^2)/2 + I omega^2/2`, J.
+pub fn kinetic_energy(p: &PlantParams, twist: &Twist) -> f64 {
+    0.5 * p.vehicle.m * (twist.vx * twist.vx + twist.vy * twist.vy)
+        + 0.5 * p.vehicle.inertia * twist.omega * twist.omega
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn track_speeds_left_is_faster_for_positive_yaw() {
+        let (vl, vr) = track_speeds(&Twist { vx: 2.0, vy: 0.3, omega: 1.0 }, 1.1);
+        assert!((vl - 2.55).abs() < 1e-15 && (vr - 1.45).abs() < 1e-15);
+        // rigid-body check: velocity of the point (0, -b/2) is vx - omega * y = vx + omega b/2
+        let y_left = -0.55;
+        assert!((vl - (2.0 - 1.0 * y_left)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn moments_from_lever_arms() {
+        // Each force on its own: moment = x Fy - y Fx with the left track at y = -b/2.
+        let p = PlantParams::default();
+        let (b, inertia) = (p.vehicle.b, p.vehicle.inertia);
+        let tw = Twist::default();
+        let cases = [
+            // (f_l, f_r, r_l, r_r, m_z, expected moment)
+            (100.0, 0.0, 0.0, 0.0, 0.0, -(-b / 2.0) * 100.0),
+            (0.0, 100.0, 0.0, 0.0, 0.0, -(b / 2.0) * 100.0),
+            (0.0, 0.0, 100.0, 0.0, 0.0, -(-b / 2.0) * -100.0),
+            (0.0, 0.0, 0.0, 100.0, 0.0, -(b / 2.0) * -100.0),
+            (0.0, 0.0, 0.0, 0.0, 7.0, 7.0),
+        ];
+        for (f_l, f_r, r_l, r_r, m_z, want) in cases {
+            let f = Forces { f_l, f_r, r_l, r_r, f_y: 0.0, m_z, sigma_l: 0.0, sigma_r: 0.0 };
+            let rate = twist_rate(&p, &tw, &f);
+            assert!((rate.omega * inertia - want).abs() < 1e-9, "{f:?}");
+            let fx = f_l + f_r - r_l - r_r;
+            assert!((rate.vx * p.vehicle.m - fx).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn coriolis_terms() {
+        let p = PlantParams::default();
+        let tw = Twist { vx: 3.0, vy: -1.0, omega: 0.5 };
+        let rate = twist_rate(&p, &tw, &Forces::default());
+        assert!((rate.vx - 0.5 * -1.0).abs() < 1e-15);
+        assert!((rate.vy + 0.5 * 3.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn pose_rate_rotation() {
+        let tw = Twist { vx: 2.0, vy: 1.0, omega: 0.3 };
+        let cases = [
+            (0.0, (2.0, 1.0)),
+            (std::f64::consts::FRAC_PI_2, (-1.0, 2.0)),
+            (std::f64::consts::PI, (-2.0, -1.0)),
+        ];
+        for (th, (xd, yd)) in cases {
+            let r = pose_rate(&Pose { x: 5.0, y: 6.0, theta: th }, &tw);
+            assert!((r.x - xd).abs() < 1e-12 && (r.y - yd).abs() < 1e-12 && r.theta == 0.3);
+        }
+    }
+
+    #[test]
+    fn forces_sprocket_and_ideal() {
+        let p = PlantParams::default();
+        let tw = Twist { vx: 7.5, vy: 0.0, omega: 0.0 };
+        let f = forces(&p, &tw, &Drive::SprocketSpeeds { omega_l: 16.0, omega_r: 16.0 });
+        assert!((f.sigma_l - (1.0 - 7.5 / 8.0)).abs() < 1e-15);
+        assert_eq!(f.f_l, f.f_r);
+        assert!(f.f_l > 0.0);
+        assert!((f.r_l - 0.6 * p.weight() / 2.0).abs() < 1e-9);
+        let f = forces(&p, &tw, &Drive::TractiveForces { f_l: 5000.0, f_r: -1e9 });
+        assert_eq!((f.f_l, f.f_r), (5000.0, -1e9));
+        assert_eq!(f.sigma_r, -1.0);
+        assert!(f.sigma_l > 0.0 && f.sigma_l < 0.01);
+    }
+
+    #[test]
+    fn slip_angle_and_icr() {
+        let cases = [
+            (Twist { vx: 0.0, vy: 0.0, omega: 0.0 }, 0.0, 0.0),
+            (Twist { vx: 8.0, vy: -1.6, omega: 0.8 }, (-0.2f64).atan(), 2.0),
+            (Twist { vx: 1.0, vy: 0.5, omega: 0.0 }, 0.5f64.atan(), 0.0),
+            (Twist { vx: 0.0, vy: 1.0, omega: -1.0 }, std::f64::consts::FRAC_PI_2, 1.0),
+        ];
+        for (tw, alpha, u) in cases {
+            assert!((slip_angle(&tw) - alpha).abs() < 1e-12, "{tw:?}");
+            assert!((icr_offset(&tw) - u).abs() < 1e-9, "{tw:?}");
+        }
+    }
+}

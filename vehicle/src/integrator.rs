@@ -1,0 +1,622 @@
+//! Error-controlled, L-stable, stiffly accurate SDIRK of order 4 with an embedded order-3 solution
+//! (Hairer & Wanner, Solving ODEs II, Table IV.6.5, "SDIRK4", gamma = 1/4), specialised to the
+//! structure of the plant:
+//!
+//! * a 3-component "fast" part `v' = f(v)` (the twist), autonomous, stiff: solved per stage by
+//!   simplified Newton with `W = I - h gamma J`;
+//! * an "angle" `a' = g(v)` and a 2-component "position" `p' = q(v, a)` (the pose), whose stage
+//!   equations are explicit once the fast stage is known (angle first, then position).
+//!
+//! The error estimate `y - yhat` has its fast part filtered by `W^{-1}` (Hairer's trick for stiff
+//! components); its weighted RMS norm over all six components drives a standard step-size controller.
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Diagonal coefficient gamma of the SDIRK tableau.
+pub const GAMMA: f64 = 0.25;
+/// Nodes c_i.
+pub const C: [f64; 5] = [0.25, 0.75, 11.0 / 20.0, 0.5, 1.0];
+/// Strictly lower part of A (row i holds a_ij, j < i); the diagonal is GAMMA.
+pub const A: [[f64; 4]; 5] = [
+    [0.0, 0.0, 0.0, 0.0],
+    [0.5, 0.0, 0.0, 0.0],
+    [17.0 / 50.0, -1.0 / 25.0, 0.0, 0.0],
+    [371.0 / 1360.0, -137.0 / 2720.0, 15.0 / 544.0, 0.0],
+    [25.0 / 24.0, -49.0 / 48.0, 125.0 / 16.0, -85.0 / 12.0],
+];
+/// Weights of the order-4 solution (= last row of A with gamma: stiffly accurate).
+pub const B: [f64; 5] = [25.0 / 24.0, -49.0 / 48.0, 125.0 / 16.0, -85.0 / 12.0, 0.25];
+/// Weights of the embedded order-3 solution.
+pub const BHAT: [f64; 5] = [59.0 / 48.0, -17.0 / 96.0, 225.0 / 32.0, -85.0 / 12.0, 0.0];
+
+/// Integration tolerances and limits.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tolerances {
+    /// Relative tolerance (default 1e-8).
+    pub rtol: f64,
+    /// Absolute tolerance, in the units of each state component (default 1e-9).
+    pub atol: f64,
+    /// Smallest internal step, s, below which the integration fails (default 1e-14).
+    pub h_min: f64,
+    /// First internal step tried by a fresh plant, s (default 1e-5).
+    pub h_initial: f64,
+    /// Maximum number of internal step attempts per call (default 200 000).
+    pub max_steps_per_call: u64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Self { rtol: 1e-8, atol: 1e-9, h_min: 1e-14, h_initial: 1e-5, max_steps_per_call: 200_000 }
+    }
+}
+
+impl Tolerances {
+    /// Checks all tolerances are finite and positive.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, x) in [("rtol", self.rtol), ("atol", self.atol), ("h_min", self.h_min), ("h_initial", self.h_initial)] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(format!("tolerance {name} = {x} must be finite and > 0"));
+            }
+        }
+        if self.max_steps_per_call == 0 {
+            return Err("tolerance max_steps_per_call must be >= 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// Work counters of one call.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StepStats {
+    /// Accepted internal steps.
+    pub steps: u64,
+    /// Steps rejected by the error test.
+    pub rejections: u64,
+    /// Steps abandoned because Newton did not converge (step halved).
+    pub newton_failures: u64,
+    /// Evaluations of the fast right-hand side (including those for Jacobians).
+    pub rhs_evals: u64,
+    /// Jacobian evaluations.
+    pub jacobian_evals: u64,
+}
+
+impl StepStats {
+    /// Adds the counters of `o`.
+    pub fn add(&mut self, o: &StepStats) {
+        self.steps += o.steps;
+        self.rejections += o.rejections;
+        self.newton_failures += o.newton_failures;
+        self.rhs_evals += o.rhs_evals;
+        self.jacobian_evals += o.jacobian_evals;
+    }
+}
+
+/// Why an integration failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum IntegratorError {
+    /// A state, step or input value was NaN or infinite.
+    NonFinite(String),
+    /// The step size fell below `h_min`.
+    StepTooSmall { h: f64, t: f64 },
+    /// More than `max_steps_per_call` attempts.
+    TooManySteps { t: f64, steps: u64 },
+}
+
+impl std::fmt::Display for IntegratorError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            IntegratorError::NonFinite(s) => write!(f, "non-finite value: {s}"),
+            IntegratorError::StepTooSmall { h, t } => {
+                write!(f, "step size {h:e} s below h_min at {t:e} s into the communication step")
+            }
+            IntegratorError::TooManySteps { t, steps } => {
+                write!(f, "more than {steps} internal steps; stopped at {t:e} s into the communication step")
+            }
+        }
+    }
+}
+
+impl std::error::Error for IntegratorError {}
+
+/// A system of the split structure described in the module documentation.
+pub trait SplitSystem {
+    /// Rate of the fast (stiff, autonomous) part.
+    fn fast_rate(&self, v: &Vector3<f64>) -> Vector3<f64>;
+    /// Jacobian of `fast_rate` at `v` given `f0 = fast_rate(v)`; returns the number of extra RHS
+    /// evaluations it used. Default: forward differences.
+    fn fast_jacobian(&self, v: &Vector3<f64>, f0: &Vector3<f64>) -> (Matrix3<f64>, u64) {
+        (fd_jacobian(|x| self.fast_rate(x), v, f0), 3)
+    }
+    /// Rate of the angle; depends on the fast part only.
+    fn angle_rate(&self, v: &Vector3<f64>) -> f64;
+    /// Rates of the two position components; depend on the fast part and the angle.
+    fn position_rate(&self, v: &Vector3<f64>, angle: f64) -> [f64; 2];
+}
+
+/// Forward-difference Jacobian of `f` at `v` (`f0 = f(v)`), with increments `sqrt(eps) max(|v_j|, 1e-2)`
+/// signed like `v_j` (so that mirror-image states see mirror-image increments).
+pub fn fd_jacobian<F: Fn(&Vector3<f64>) -> Vector3<f64>>(f: F, v: &Vector3<f64>, f0: &Vector3<f64>) -> Matrix3<f64> {
+    let mut j = Matrix3::zeros();
+    for c in 0..3 {
+        let mut d = f64::EPSILON.sqrt() * v[c].abs().max(1e-2);
+        if v[c] < 0.0 {
+            d = -d;
+        }
+        let mut x = *v;
+        x[c] += d;
+        let d = x[c] - v[c];
+        let col = (f(&x) - f0) / d;
+        j.set_column(c, &col);
+    }
+    j
+}
+
+/// State of a split system: fast part, angle, position.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SplitState {
+    pub v: [f64; 3],
+    pub angle: f64,
+    pub pos: [f64; 2],
+}
+
+impl SplitState {
+    fn is_finite(&self) -> bool {
+        self.v.iter().chain(self.pos.iter()).all(|x| x.is_finite()) && self.angle.is_finite()
+    }
+}
+
+/// Integrator memory carried from call to call (part of the plant state).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Memory {
+    /// Proposed next internal step, s.
+    pub h_next: f64,
+    /// Last Newton contraction estimate theta/(1-theta).
+    pub eta: f64,
+}
+
+/// Result of one attempted step.
+#[derive(Clone, Copy, Debug)]
+pub struct Attempt {
+    /// Order-4 solution.
+    pub y1: SplitState,
+    /// Weighted RMS norm of the (filtered) error estimate; accept when <= 1.
+    pub err: f64,
+}
+
+#[inline]
+fn sc(atol: f64, rtol: f64, a: f64, b: f64) -> f64 {
+    atol + rtol * a.abs().max(b.abs())
+}
+
+/// Newton tolerance in the scaled norm (Hairer's choice).
+fn newton_tol(rtol: f64) -> f64 {
+    (10.0 * f64::EPSILON / rtol).max(0.03f64.min(rtol.sqrt()))
+}
+
+const MAX_NEWTON: usize = 8;
+
+/// One SDIRK4 step of size `h` from `y0` (`f0 = fast_rate(y0.v)`, `winv = (I - h gamma J)^{-1}`).
+/// Returns `None` when Newton fails to converge or produces non-finite values.
+#[allow(clippy::too_many_arguments)]
+pub fn attempt_step<S: SplitSystem>(
+    sys: &S,
+    y0: &SplitState,
+    f0: &Vector3<f64>,
+    winv: &Matrix3<f64>,
+    h: f64,
+    tol: &Tolerances,
+    eta: &mut f64,
+    stats: &mut StepStats,
+) -> Option<Attempt> {
+    let v0 = Vector3::new(y0.v[0], y0.v[1], y0.v[2]);
+    let hg = h * GAMMA;
+    let ntol = newton_tol(tol.rtol);
+    let scv = Vector3::new(
+        tol.atol + tol.rtol * v0[0].abs(),
+        tol.atol + tol.rtol * v0[1].abs(),
+        tol.atol + tol.rtol * v0[2].abs(),
+    );
+    let mut k = [Vector3::zeros(); 5]; // fast stage derivatives
+    let mut ka = [0.0f64; 5]; // angle stage derivatives
+    let mut kp = [[0.0f64; 2]; 5]; // position stage derivatives
+    let mut z = v0;
+    let mut ang = y0.angle;
+    let mut pos = y0.pos;
+    *eta = eta.max(f64::EPSILON).powf(0.8);
+    for i in 0..5 {
+        let mut base = v0;
+        let mut base_a = y0.angle;
+        let mut base_p = y0.pos;
+        for j in 0..i {
+            let a = h * A[i][j];
+            base += k[j] * a;
+            base_a += a * ka[j];
+            base_p[0] += a * kp[j][0];
+            base_p[1] += a * kp[j][1];
+        }
+        let guess = if i == 0 { *f0 } else { k[i - 1] };
+        z = base + guess * hg;
+        let mut prev = 0.0;
+        let mut converged = false;
+        for it in 0..MAX_NEWTON {
+            let fz = sys.fast_rate(&z);
+            stats.rhs_evals += 1;
+            let res = base + fz * hg - z;
+            let dz = winv * res;
+            z += dz;
+            let n = ((dz[0] / scv[0]).powi(2) + (dz[1] / scv[1]).powi(2) + (dz[2] / scv[2]).powi(2)).sqrt()
+                * (1.0 / 3f64.sqrt());
+            if !n.is_finite() {
+                return None;
+            }
+            if it > 0 {
+                let theta = n / prev;
+                if theta >= 0.99 {
+                    return None;
+                }
+                *eta = theta / (1.0 - theta);
+                // predicted error after the remaining iterations still too large: give up early
+                if theta.powi((MAX_NEWTON - 1 - it) as i32) / (1.0 - theta) * n > ntol {
+                    return None;
+                }
+            }
+            if *eta * n <= ntol || n == 0.0 {
+                converged = true;
+                break;
+            }
+            prev = n;
+        }
+        if !converged {
+            return None;
+        }
+        k[i] = (z - base) / hg;
+        ka[i] = sys.angle_rate(&z);
+        ang = base_a + hg * ka[i];
+        kp[i] = sys.position_rate(&z, ang);
+        pos = [base_p[0] + hg * kp[i][0], base_p[1] + hg * kp[i][1]];
+    }
+    // Stiffly accurate: the solution is the last stage.
+    let y1 = SplitState { v: [z[0], z[1], z[2]], angle: ang, pos };
+    if !y1.is_finite() {
+        return None;
+    }
+    let mut ev = Vector3::zeros();
+    let mut ea = 0.0;
+    let mut ep = [0.0; 2];
+    for i in 0..5 {
+        let d = h * (B[i] - BHAT[i]);
+        ev += k[i] * d;
+        ea += d * ka[i];
+        ep[0] += d * kp[i][0];
+        ep[1] += d * kp[i][1];
+    }
+    let ev = winv * ev;
+    let (rt, at) = (tol.rtol, tol.atol);
+    let mut s = 0.0;
+    for c in 0..3 {
+        s += (ev[c] / sc(at, rt, y0.v[c], y1.v[c])).powi(2);
+    }
+    s += (ea / sc(at, rt, y0.angle, y1.angle)).powi(2);
+    s += (ep[0] / sc(at, rt, y0.pos[0], y1.pos[0])).powi(2);
+    s += (ep[1] / sc(at, rt, y0.pos[1], y1.pos[1])).powi(2);
+    let err = (s / 6.0).sqrt();
+    if !err.is_finite() {
+        return None;
+    }
+    Some(Attempt { y1, err })
+}
+
+const SAFETY: f64 = 0.9;
+const FAC_MIN: f64 = 0.2;
+const FAC_MAX: f64 = 5.0;
+
+/// Advances `y` over a span of `span` seconds (the communication step) with error-controlled internal
+/// steps, landing exactly on the end. `mem.h_next` is used as the first try and updated with the
+/// proposal for the next call. On error `y` and `mem` are left untouched.
+pub fn integrate<S: SplitSystem>(
+    sys: &S,
+    y: &mut SplitState,
+    mem: &mut Memory,
+    span: f64,
+    tol: &Tolerances,
+) -> Result<StepStats, IntegratorError> {
+    let mut stats = StepStats::default();
+    if !span.is_finite() || span < 0.0 {
+        return Err(IntegratorError::NonFinite(format!("communication step {span} must be finite and >= 0")));
+    }
+    if !y.is_finite() {
+        return Err(IntegratorError::NonFinite(format!("state {y:?}")));
+    }
+    if let Err(e) = tol.validate() {
+        return Err(IntegratorError::NonFinite(e));
+    }
+    if span == 0.0 {
+        return Ok(stats);
+    }
+    let mut y0 = *y;
+    let mut eta = if mem.eta.is_finite() && mem.eta >= 0.0 { mem.eta } else { 1.0 };
+    let mut h = if mem.h_next.is_finite() && mem.h_next > 0.0 { mem.h_next } else { tol.h_initial };
+    let mut t = 0.0;
+    let mut v0 = Vector3::from(y0.v);
+    let mut f0 = sys.fast_rate(&v0);
+    stats.rhs_evals += 1;
+    if !(f0[0].is_finite() && f0[1].is_finite() && f0[2].is_finite()) {
+        return Err(IntegratorError::NonFinite(format!("right-hand side {f0:?} at state {y0:?}")));
+    }
+    let mut jac: Option<Matrix3<f64>> = None;
+    let mut last_rejected = false;
+    let mut attempts = 0u64;
+    loop {
+        let remaining = span - t;
+        if remaining <= 0.0 {
+            break;
+        }
+        attempts += 1;
+        if attempts > tol.max_steps_per_call {
+            return Err(IntegratorError::TooManySteps { t, steps: tol.max_steps_per_call });
+        }
+        let landing = h >= remaining;
+        let h_step = if landing {
+            remaining
+        } else if h > 0.5 * remaining {
+            0.5 * remaining // avoid a sliver at the end
+        } else {
+            h
+        };
+        if !landing && h_step < tol.h_min {
+            return Err(IntegratorError::StepTooSmall { h: h_step, t });
+        }
+        let j = match jac {
+            Some(j) => j,
+            None => {
+                let (j, n) = sys.fast_jacobian(&v0, &f0);
+                stats.rhs_evals += n;
+                stats.jacobian_evals += 1;
+                jac = Some(j);
+                j
+            }
+        };
+        let w = Matrix3::identity() - j * (h_step * GAMMA);
+        let att = match w.try_inverse() {
+            Some(winv) => attempt_step(sys, &y0, &f0, &winv, h_step, tol, &mut eta, &mut stats),
+            None => None,
+        };
+        let Some(att) = att else {
+            stats.newton_failures += 1;
+            h = 0.5 * h_step;
+            last_rejected = true;
+            if h < tol.h_min && h < 0.5 * remaining {
+                return Err(IntegratorError::StepTooSmall { h, t });
+            }
+            continue;
+        };
+        let fac = if att.err > 0.0 { SAFETY * att.err.powf(-0.25) } else { FAC_MAX };
+        if att.err <= 1.0 {
+            stats.steps += 1;
+            t = if landing { span } else { t + h_step };
+            y0 = att.y1;
+            v0 = Vector3::from(y0.v);
+            f0 = sys.fast_rate(&v0);
+            stats.rhs_evals += 1;
+            jac = None;
+            let mut fac = fac.clamp(FAC_MIN, FAC_MAX);
+            if last_rejected {
+                fac = fac.min(1.0);
+            }
+            let h_new = h_step * fac;
+            // a step shortened to land on the end does not shrink the proposal
+            h = if h_step < h && fac >= 1.0 { h_new.max(h) } else { h_new };
+            last_rejected = false;
+        } else {
+            stats.rejections += 1;
+            h = h_step * fac.clamp(FAC_MIN, 1.0);
+            last_rejected = true;
+        }
+    }
+    *y = y0;
+    mem.h_next = h;
+    mem.eta = eta;
+    Ok(stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn full_a() -> [[f64; 5]; 5] {
+        let mut a = [[0.0; 5]; 5];
+        for i in 0..5 {
+            for j in 0..i {
+                a[i][j] = A[i][j];
+            }
+            a[i][i] = GAMMA;
+        }
+        a
+    }
+
+    #[test]
+    fn order_conditions() {
+        let a = full_a();
+        for i in 0..5 {
+            let s: f64 = a[i].iter().sum();
+            assert!((s - C[i]).abs() < 1e-15, "row sum {i}");
+        }
+        // stiffly accurate
+        for j in 0..5 {
+            assert_eq!(a[4][j], B[j]);
+        }
+        let ac = |i: usize, f: &dyn Fn(usize) -> f64| (0..5).map(|j| a[i][j] * f(j)).sum::<f64>();
+        let conds = |b: &[f64; 5]| -> Vec<(f64, f64)> {
+            let s = |f: &dyn Fn(usize) -> f64| (0..5).map(|i| b[i] * f(i)).sum::<f64>();
+            vec![
+                (s(&|_| 1.0), 1.0),
+                (s(&|i| C[i]), 0.5),
+                (s(&|i| C[i] * C[i]), 1.0 / 3.0),
+                (s(&|i| ac(i, &|j| C[j])), 1.0 / 6.0),
+                (s(&|i| C[i].powi(3)), 0.25),
+                (s(&|i| C[i] * ac(i, &|j| C[j])), 1.0 / 8.0),
+                (s(&|i| ac(i, &|j| C[j] * C[j])), 1.0 / 12.0),
+                (s(&|i| ac(i, &|j| ac(j, &|k| C[k]))), 1.0 / 24.0),
+            ]
+        };
+        for (n, (got, want)) in conds(&B).into_iter().enumerate() {
+            assert!((got - want).abs() < 1e-13, "b condition {n}: {got} vs {want}");
+        }
+        let ch = conds(&BHAT);
+        for (n, (got, want)) in ch.iter().take(4).enumerate() {
+            assert!((got - want).abs() < 1e-13, "bhat condition {n}: {got} vs {want}");
+        }
+        // the embedded solution is genuinely of order 3 only
+        assert!(ch[4..].iter().any(|(g, w)| (g - w).abs() > 1e-6));
+        // L-stability: R(inf) = 1 - b^T A^{-1} 1 = 0 for stiffly accurate methods with invertible A
+        let mut x = [0.0; 5]; // solve A x = 1 (lower triangular)
+        for i in 0..5 {
+            let s: f64 = (0..i).map(|j| a[i][j] * x[j]).sum();
+            x[i] = (1.0 - s) / a[i][i];
+        }
+        let r_inf = 1.0 - (0..5).map(|i| B[i] * x[i]).sum::<f64>();
+        assert!(r_inf.abs() < 1e-12, "R(inf) = {r_inf}");
+    }
+
+    /// Test problem: fast part (y, c, s) with y' = lambda (y - c) - s, c' = -s, s' = c, so that
+    /// y = cos t when y(0) = 1; angle' = s (angle = 1 - cos t); pos' = (angle, y) (pos = (t - sin t, sin t)).
+    struct Prothero {
+        lambda: f64,
+    }
+
+    impl SplitSystem for Prothero {
+        fn fast_rate(&self, v: &Vector3<f64>) -> Vector3<f64> {
+            Vector3::new(self.lambda * (v[0] - v[1]) - v[2], -v[2], v[1])
+        }
+        fn angle_rate(&self, v: &Vector3<f64>) -> f64 {
+            v[2]
+        }
+        fn position_rate(&self, v: &Vector3<f64>, angle: f64) -> [f64; 2] {
+            [angle, v[0]]
+        }
+    }
+
+    fn exact(t: f64) -> SplitState {
+        SplitState { v: [t.cos(), t.cos(), t.sin()], angle: 1.0 - t.cos(), pos: [t - t.sin(), t.sin()] }
+    }
+
+    fn max_err(a: &SplitState, b: &SplitState) -> f64 {
+        let mut m: f64 = (a.angle - b.angle).abs();
+        for c in 0..3 {
+            m = m.max((a.v[c] - b.v[c]).abs());
+        }
+        m.max((a.pos[0] - b.pos[0]).abs()).max((a.pos[1] - b.pos[1]).abs())
+    }
+
+    fn fixed_steps(sys: &Prothero, n: usize, t_end: f64) -> SplitState {
+        let tol = Tolerances { rtol: 1e-6, atol: 1e-6, ..Default::default() };
+        let h = t_end / n as f64;
+        let mut y = exact(0.0);
+        let mut eta = 1.0;
+        let mut stats = StepStats::default();
+        for _ in 0..n {
+            let v = Vector3::from(y.v);
+            let f0 = sys.fast_rate(&v);
+            let (j, _) = sys.fast_jacobian(&v, &f0);
+            let winv = (Matrix3::identity() - j * (h * GAMMA)).try_inverse().unwrap();
+            // tight Newton: the problem is linear, so Newton is exact up to the FD Jacobian
+            let att = attempt_step(sys, &y, &f0, &winv, h, &Tolerances { rtol: 1e-14, atol: 1e-14, ..tol }, &mut eta, &mut stats)
+                .unwrap();
+            y = att.y1;
+        }
+        y
+    }
+
+    #[test]
+    fn fixed_step_convergence_is_order_four() {
+        let sys = Prothero { lambda: -1.0 };
+        let errs: Vec<f64> = [10, 20, 40, 80].iter().map(|&n| max_err(&fixed_steps(&sys, n, 2.0), &exact(2.0))).collect();
+        for w in errs.windows(2) {
+            let order = (w[0] / w[1]).log2();
+            assert!(order > 3.7 && order < 4.5, "observed order {order} from {errs:?}");
+        }
+    }
+
+    #[test]
+    fn error_controlled_on_stiff_problem_tracks_tolerance() {
+        let mut prev_err = f64::INFINITY;
+        for &lambda in &[-1e2, -1e6] {
+            for &rt in &[1e-4, 1e-6, 1e-8, 1e-10] {
+                let sys = Prothero { lambda };
+                let tol = Tolerances { rtol: rt, atol: rt, ..Default::default() };
+                let mut y = exact(0.0);
+                let mut mem = Memory { h_next: 1e-3, eta: 1.0 };
+                let mut total = StepStats::default();
+                // many communication steps of 0.1 s
+                for _ in 0..20 {
+                    let s = integrate(&sys, &mut y, &mut mem, 0.1, &tol).unwrap();
+                    total.add(&s);
+                }
+                let e = max_err(&y, &exact(2.0));
+                assert!(e < 50.0 * rt, "lambda {lambda} rtol {rt}: error {e}");
+                // stiffness does not force tiny steps
+                assert!(total.steps < 2000, "lambda {lambda} rtol {rt}: {total:?}");
+                if lambda == -1e6 {
+                    assert!(e <= 1.01 * prev_err, "error must not grow as the tolerance shrinks");
+                    prev_err = e;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn stiff_transient_is_damped() {
+        // y(0) = 2: transient e^{lambda t} with lambda = -1e6 must vanish (L-stability), no oscillation
+        let sys = Prothero { lambda: -1e6 };
+        let tol = Tolerances::default();
+        let mut y = exact(0.0);
+        y.v[0] = 2.0;
+        let mut mem = Memory { h_next: 1e-2, eta: 1.0 };
+        integrate(&sys, &mut y, &mut mem, 1.0, &tol).unwrap();
+        // after the transient, y follows the slow solution (cos t) to within the tolerance; the pos[1]
+        // integral picks up the transient's area 1/|lambda|.
+        assert!((y.v[0] - 1f64.cos()).abs() < 1e-7, "{}", y.v[0]);
+        assert!((y.pos[1] - (1f64.sin() + 1e-6)).abs() < 1e-7);
+    }
+
+    #[test]
+    fn rejects_bad_input_and_leaves_state() {
+        let sys = Prothero { lambda: -1.0 };
+        let tol = Tolerances::default();
+        let mut y = exact(0.0);
+        let mut mem = Memory { h_next: 1e-3, eta: 1.0 };
+        assert!(integrate(&sys, &mut y, &mut mem, f64::NAN, &tol).is_err());
+        assert!(integrate(&sys, &mut y, &mut mem, -1.0, &tol).is_err());
+        let mut bad = y;
+        bad.v[1] = f64::INFINITY;
+        assert!(matches!(integrate(&sys, &mut bad, &mut mem, 0.1, &tol), Err(IntegratorError::NonFinite(_))));
+        let tight = Tolerances { max_steps_per_call: 3, ..tol };
+        let before = (y, mem);
+        assert!(matches!(integrate(&sys, &mut y, &mut mem, 10.0, &tight), Err(IntegratorError::TooManySteps { .. })));
+        assert_eq!(before, (y, mem));
+        assert_eq!(integrate(&sys, &mut y, &mut mem, 0.0, &tol).unwrap(), StepStats::default());
+    }
+
+    #[test]
+    fn blow_up_fails_with_step_too_small_not_a_hang() {
+        // v' = v^2 from v = 1 blows up at t = 1: the integrator must stop with an error.
+        struct Blow;
+        impl SplitSystem for Blow {
+            fn fast_rate(&self, v: &Vector3<f64>) -> Vector3<f64> {
+                Vector3::new(v[0] * v[0], 0.0, 0.0)
+            }
+            fn angle_rate(&self, _: &Vector3<f64>) -> f64 {
+                0.0
+            }
+            fn position_rate(&self, _: &Vector3<f64>, _: f64) -> [f64; 2] {
+                [0.0, 0.0]
+            }
+        }
+        let mut y = SplitState { v: [1.0, 0.0, 0.0], angle: 0.0, pos: [0.0; 2] };
+        let mut mem = Memory { h_next: 1e-3, eta: 1.0 };
+        let r = integrate(&Blow, &mut y, &mut mem, 2.0, &Tolerances::default());
+        assert!(r.is_err(), "{r:?}");
+        assert_eq!(y.v[0], 1.0);
+    }
+}

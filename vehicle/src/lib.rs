@@ -1,0 +1,16 @@
+//! Physics of a tracked vehicle skid-steering on hard ground with slip (Zou, Angeles, Hassani 2018,
+//! sections 2.1-2.3, with the corrections of MODEL_NOTES): parameters, terramechanics, friction,
+//! Newton-Euler dynamics, a stiff error-controlled integrator, and the plant that ties them together.
+//! Knows nothing of FMI or C. SI units throughout.
+
+pub mod dynamics;
+pub mod friction;
+pub mod integrator;
+pub mod params;
+pub mod plant;
+pub mod terramechanics;
+
+pub use dynamics::{Drive, Forces, Pose, Twist};
+pub use integrator::{StepStats, Tolerances};
+pub use params::{PlantParams, Regularisation, TerrainParams, VehicleParams};
+pub use plant::{Plant, PlantError, PlantOutputs, PlantState};
