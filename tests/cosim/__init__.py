@@ -61,11 +61,13 @@ class LogMessage:
 class Fmu:
     """One instance of an FMU, stepped by the caller."""
 
-    def __init__(self, fmu_path, instance_name="instance", logging_on=False, guid=None):
+    def __init__(self, fmu_path, instance_name="instance", logging_on=False, guid=None, messages=None):
+        """`messages`: a list to collect this instance's log into (default: a
+        new one), so that a refused instantiation can still be inspected."""
         self.description, self.unzipdir = unpacked(fmu_path)
         md = self.description
         self.variables = {v.name: v for v in md.modelVariables}
-        self.messages: list[LogMessage] = []
+        self.messages: list[LogMessage] = [] if messages is None else messages
         self._callbacks = fmi2CallbackFunctions()
         self._logger = fmi2CallbackLoggerTYPE(self._log)
         self._callbacks.logger = self._logger

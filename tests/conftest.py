@@ -1,0 +1,23 @@
+"""Shared fixtures: the packaged FMUs (built by scripts/build.sh into dist/)."""
+
+import pathlib
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tests"))
+
+DIST = ROOT / "dist"
+
+
+def fmu_path(name: str) -> pathlib.Path:
+    path = DIST / f"{name}.fmu"
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run scripts/build.sh first (scripts/test.sh does)")
+    return path
+
+
+@pytest.fixture(scope="session")
+def plant_fmu() -> pathlib.Path:
+    return fmu_path("TrackedVehiclePlant")

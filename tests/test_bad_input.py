@@ -1,0 +1,195 @@
+"""Bad input from the importer's side, through fmpy's low-level API: each
+case asserts the status, the logged message, and that the instance (and the
+process) carries on."""
+
+import ctypes
+import math
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from cosim import FMICallException, Fmu
+
+ERROR, DISCARD = 3, 2
+
+
+def status_of(call, *args):
+    try:
+        call(*args)
+        return 0
+    except FMICallException as e:
+        return e.status
+
+
+def plant(plant_fmu, initialized=True):
+    fmu = Fmu(plant_fmu, instance_name="bad")
+    if initialized:
+        fmu.initialize()
+    else:
+        fmu.slave.setupExperiment(startTime=0.0)
+    return fmu
+
+
+# (case, initialized?, action, message that must be logged)
+CASES = [
+    ("NaN input", True, lambda f: f.slave.setReal([f.vr("omega_l_cmd")], [math.nan]), "'omega_l_cmd' = NaN rejected: values must be finite"),
+    ("infinite input", True, lambda f: f.slave.setReal([f.vr("F_l_cmd")], [math.inf]), "'F_l_cmd' = inf rejected"),
+    ("bad value last of several", True, lambda f: f.slave.setReal([f.vr("omega_l_cmd"), f.vr("omega_r_cmd")], [5.0, -math.inf]), "'omega_r_cmd' = -inf rejected"),
+    ("unknown value reference", True, lambda f: f.slave.getReal([99999]), "unknown value reference 99999"),
+    ("wrong base type", True, lambda f: f.slave.getReal([f.vr("actuation")]), "'actuation', a Integer, not a Real"),
+    ("set an output", True, lambda f: f.slave.setReal([f.vr("x")], [1.0]), "cannot set 'x'"),
+    ("fixed parameter after init", True, lambda f: f.slave.setReal([f.vr("m")], [4000.0]), "can be set only before fmi2ExitInitializationMode"),
+    ("parameter below range", False, lambda f: f.slave.setReal([f.vr("m")], [-1.0]), "'m' = -1 is outside its allowed range [0, +inf]"),
+    ("parameter above range", False, lambda f: f.slave.setReal([f.vr("phi")], [2.0]), "'phi' = 2 is outside its allowed range [0, 1.5707963267948966]"),
+    ("integer out of range", False, lambda f: f.slave.setInteger([f.vr("actuation")], [2]), "'actuation' = 2 is outside its allowed range [0, 1]"),
+    ("step before initialization", False, lambda f: f.slave.doStep(0.0, 1e-3), "fmi2DoStep: illegal call sequence"),
+    ("exit without enter", False, lambda f: f.slave.exitInitializationMode(), "fmi2ExitInitializationMode: illegal call sequence"),
+    ("get in instantiated", False, lambda f: f.slave.getReal([f.vr("x")]), "fmi2GetReal: illegal call sequence"),
+    ("setup after init", True, lambda f: f.slave.setupExperiment(startTime=0.0), "fmi2SetupExperiment: illegal call sequence"),
+    ("time mismatch", True, lambda f: f.slave.doStep(5.0, 1e-3), "currentCommunicationPoint 5 does not match the FMU's time 0"),
+    ("negative step", True, lambda f: f.slave.doStep(0.0, -1e-3), "communicationStepSize -0.001 must be positive"),
+    ("zero step", True, lambda f: f.slave.doStep(0.0, 0.0), "communicationStepSize 0 must be positive"),
+    ("corrupt serialized state", True, lambda f: f.slave.deSerializeFMUstate(corrupt(f)), "corrupt (checksum mismatch)"),
+    ("foreign bytes as state", True, lambda f: f.slave.deSerializeFMUstate(b"certainly not an FMU state"), "bad magic"),
+    ("truncated state", True, lambda f: f.slave.deSerializeFMUstate(serialized(f)[:20]), "truncated"),
+    ("derivatives not supported", True, lambda f: f.slave.getRealOutputDerivatives([f.vr("x")], [1]), "fmi2GetRealOutputDerivatives is not supported"),
+]
+
+
+def serialized(fmu):
+    state = fmu.slave.getFMUstate()
+    data = fmu.slave.serializeFMUstate(state)
+    fmu.slave.freeFMUstate(state)
+    return bytes(data)
+
+
+def corrupt(fmu):
+    data = bytearray(serialized(fmu))
+    data[len(data) // 2] ^= 0x55
+    return bytes(data)
+
+
+@pytest.mark.parametrize("case, initialized, action, message", CASES, ids=[c[0] for c in CASES])
+def test_bad_call_is_refused_with_a_message_and_the_instance_carries_on(plant_fmu, case, initialized, action, message):
+    fmu = plant(plant_fmu, initialized)
+    before = fmu.get("omega_l_cmd") if initialized else None
+    assert status_of(action, fmu) == ERROR
+    assert any(message in m for m in fmu.errors()), f"{message!r} not in {fmu.errors()}"
+    if initialized:
+        assert fmu.get("omega_l_cmd") == before, "a refused call changes nothing"
+        fmu.set(omega_l_cmd=3.0, omega_r_cmd=3.0)
+        fmu.step(1e-3)  # still usable
+        assert fmu.get("v") > 0
+    else:
+        fmu.slave.enterInitializationMode()
+        fmu.slave.exitInitializationMode()
+    fmu.free()
+
+
+@pytest.mark.parametrize("name, value, why", [("m", 0.0, "m"), ("I", 0.0, "I"), ("phi", math.pi / 2, "phi"), ("K", 0.0, "K")])
+def test_parameters_are_checked_as_a_whole_at_exit_initialization(plant_fmu, name, value, why):
+    fmu = plant(plant_fmu, initialized=False)
+    fmu.set(**{name: value})
+    fmu.slave.enterInitializationMode()
+    assert status_of(fmu.slave.exitInitializationMode) == ERROR
+    assert any(why in m and "fmi2ExitInitializationMode" in m for m in fmu.errors()), fmu.errors()
+    fmu.set(**{name: {"m": 3700.0, "I": 8000.0, "phi": 0.5, "K": 0.02}[name]})
+    fmu.slave.exitInitializationMode()  # corrected, it goes on
+    fmu.free()
+
+
+def test_wrong_guid_is_refused_at_instantiation(plant_fmu):
+    messages = []
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        Fmu(plant_fmu, guid="{00000000-0000-0000-0000-000000000000}", messages=messages)
+    assert any("GUID mismatch" in m.message for m in messages), messages
+
+
+def test_wrong_fmu_type_is_refused_at_instantiation(plant_fmu):
+    fmu = plant(plant_fmu)
+    dll = fmu.slave.dll
+    dll.fmi2Instantiate.restype = ctypes.c_void_p
+    md = fmu.description
+    c = dll.fmi2Instantiate(b"me", 0, md.guid.encode(), b"file:///tmp", ctypes.byref(fmu._callbacks), 0, 0)
+    assert c is None
+    assert any("fmuType 0 requested" in m for m in fmu.errors())
+    assert dll.fmi2Instantiate(b"me", 1, md.guid.encode(), None, None, 0, 0) is None  # NULL callbacks
+    fmu.free()
+
+
+def test_null_pointers_are_refused(plant_fmu):
+    fmu = plant(plant_fmu)
+    dll, c = fmu.slave.dll, fmu.slave.component
+    assert dll.fmi2GetReal(c, None, 1, None) == ERROR
+    assert any("argument 'vr' is NULL but nvr = 1" in m for m in fmu.errors())
+    vr = (ctypes.c_uint * 1)(fmu.vr("x"))
+    assert dll.fmi2GetReal(c, vr, 1, None) == ERROR
+    assert dll.fmi2SetReal(c, None, 1, None) == ERROR
+    assert dll.fmi2GetReal(c, None, 0, None) == 0, "nvr = 0 with NULL is fine"
+    assert dll.fmi2GetFMUstate(c, None) == ERROR
+    assert dll.fmi2SetFMUstate(c, None) == ERROR
+    assert dll.fmi2SerializedFMUstateSize(c, None, None) == ERROR
+    assert dll.fmi2GetRealStatus(c, 2, None) == ERROR
+    assert dll.fmi2DoStep(None, ctypes.c_double(0.0), ctypes.c_double(1e-3), 1) == ERROR
+    fmu.free()
+
+
+def test_percent_signs_in_messages_reach_the_importer_literally(plant_fmu):
+    fmu = plant(plant_fmu)
+    names = (ctypes.c_char_p * 1)(b"bogus%s%n%d")
+    assert fmu.slave.dll.fmi2SetDebugLogging(fmu.slave.component, 1, 1, names) == ERROR
+    assert any("unknown log category 'bogus%s%n%d'" in m for m in fmu.errors()), fmu.errors()
+    fmu.free()
+
+
+def test_status_queries(plant_fmu):
+    fmu = plant(plant_fmu)
+    fmu.step(1e-3)
+    assert fmu.slave.getRealStatus(2) == pytest.approx(1e-3)  # fmi2LastSuccessfulTime
+    assert fmu.slave.getBooleanStatus(3) is False or fmu.slave.getBooleanStatus(3) == 0  # fmi2Terminated
+    assert status_of(fmu.slave.getStatus, 0) == DISCARD
+    assert status_of(fmu.slave.getRealStatus, 0) == DISCARD
+    fmu.free()
+
+
+def test_reset_returns_to_start_values(plant_fmu):
+    fmu = plant(plant_fmu, initialized=False)
+    fmu.set(x0=5.0, m=4000.0)
+    fmu.slave.enterInitializationMode()
+    fmu.slave.exitInitializationMode()
+    fmu.set(omega_l_cmd=8.0, omega_r_cmd=8.0)
+    fmu.step(0.1)
+    fmu.slave.reset()
+    fmu.initialize()
+    assert fmu.get("x") == 0.0 and fmu.get("v") == 0.0 and fmu.get("omega_l_cmd") == 0.0
+    fmu.free()
+
+
+def test_the_importer_survives_a_barrage_of_null_calls(plant_fmu):
+    """Every FMI function with a NULL instance, in a separate process: a crash
+    there shows as a signal, not as a dead test run."""
+    script = textwrap.dedent(f"""
+        import ctypes, sys
+        from cosim import Fmu
+        fmu = Fmu({str(plant_fmu)!r})
+        dll = ctypes.CDLL(fmu.slave.dll._name)  # fresh function objects, no argtypes
+        calls = ["fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
+                 "fmi2Terminate", "fmi2Reset", "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean",
+                 "fmi2GetString", "fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2SetString",
+                 "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate", "fmi2SerializedFMUstateSize",
+                 "fmi2SerializeFMUstate", "fmi2DeSerializeFMUstate", "fmi2SetDebugLogging",
+                 "fmi2GetStatus", "fmi2GetRealStatus", "fmi2GetIntegerStatus", "fmi2GetBooleanStatus",
+                 "fmi2GetStringStatus", "fmi2CancelStep", "fmi2GetDirectionalDerivative",
+                 "fmi2SetRealInputDerivatives", "fmi2GetRealOutputDerivatives"]
+        for name in calls:
+            status = getattr(dll, name)(None, 0, 0, 0, 0, 0, 0, 0)
+            assert status == 3, (name, status)
+        getattr(dll, "fmi2FreeInstance")(None)
+        print("survived", len(calls))
+    """)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60,
+                          cwd=str(plant_fmu.parent.parent / "tests"))
+    assert done.returncode == 0, done.stderr
+    assert "survived 29" in done.stdout

@@ -1,0 +1,108 @@
+"""The packaged FMUs as an importer sees them: archive layout, validation,
+the generated description, documentation, and fmpy's own simulate_fmu."""
+
+import xml.etree.ElementTree as ET
+import zipfile
+
+import pytest
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+
+import paper
+
+INTERFACE_PLANT = {
+    "input": ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"],
+    "parameter": ["actuation", "m", "I", "r", "l", "h", "b", "K", "c", "phi", "mu_l", "mu_t", "g",
+                  "x0", "y0", "theta0", "v0", "omega0"],
+    "output": ["x", "y", "theta", "v", "v_lat", "omega", "alpha", "beta", "u_icr",
+               "sigma_l", "sigma_r", "F_l", "F_r"],
+}
+
+
+def description(fmu):
+    with zipfile.ZipFile(fmu) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+def test_archive_layout(plant_fmu):
+    with zipfile.ZipFile(plant_fmu) as z:
+        names = z.namelist()
+        assert sorted(names) == sorted([
+            "modelDescription.xml",
+            "binaries/linux64/TrackedVehiclePlant.so",
+            "documentation/index.html",
+        ])
+        for info in z.infolist():
+            assert info.compress_type == zipfile.ZIP_DEFLATED, info.filename
+            assert not info.filename.startswith(("./", "/")) and "\\" not in info.filename
+
+
+def test_fmpy_validate_finds_no_problem(plant_fmu):
+    assert validate_fmu(str(plant_fmu)) == []
+
+
+def test_description_attributes(plant_fmu):
+    root = description(plant_fmu)
+    assert root.get("fmiVersion") == "2.0"
+    assert root.get("generationTool")
+    cs = root.find("CoSimulation")
+    assert cs.get("modelIdentifier") == "TrackedVehiclePlant"
+    for flag in ["canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate", "canSerializeFMUstate"]:
+        assert cs.get(flag) == "true", flag
+    assert cs.get("canBeInstantiatedOnlyOncePerProcess") == "false"
+    exp = root.find("DefaultExperiment")
+    assert (float(exp.get("startTime")), float(exp.get("stopTime")), float(exp.get("stepSize"))) == (0.0, 10.0, 0.001)
+    units = {u.get("name") for u in root.find("UnitDefinitions")}
+    variables = root.find("ModelVariables").findall("ScalarVariable")
+    by_name = {v.get("name"): v for v in variables}
+    for causality, names in INTERFACE_PLANT.items():
+        for name in names:
+            assert by_name[name].get("causality") == causality, name
+    for v in variables:
+        assert v.get("description"), v.get("name")
+        real = v.find("Real")
+        if real is not None and real.get("unit"):
+            assert real.get("unit") in units
+    dimensionless = {"mu_l", "mu_t", "sigma_l", "sigma_r", "rtol", "atol"}
+    for v in variables:
+        real = v.find("Real")
+        if real is not None and v.get("name") not in dimensionless:
+            assert real.get("unit"), f"{v.get('name')} has no unit"
+
+
+def test_model_structure_lists_every_output_and_the_initial_unknowns(plant_fmu):
+    root = description(plant_fmu)
+    variables = root.find("ModelVariables").findall("ScalarVariable")
+    outputs = [i + 1 for i, v in enumerate(variables) if v.get("causality") == "output"]
+    structure = root.find("ModelStructure")
+    listed = [int(u.get("index")) for u in structure.find("Outputs")]
+    assert listed == outputs
+    initial = [int(u.get("index")) for u in structure.find("InitialUnknowns")]
+    assert initial == sorted(initial) == outputs  # every output is initial="calculated"
+
+
+def test_table_1_defaults(plant_fmu):
+    root = description(plant_fmu)
+    start = {v.get("name"): v[0].get("start") for v in root.find("ModelVariables")}
+    expected = {"m": paper.M, "r": paper.R, "l": paper.L, "h": paper.H, "b": paper.B, "K": paper.K,
+                "c": paper.C, "phi": paper.PHI, "mu_l": paper.MU_L, "mu_t": paper.MU_T, "g": paper.G,
+                "I": paper.I}
+    for name, value in expected.items():
+        assert float(start[name]) == pytest.approx(value, rel=1e-15), name
+    assert start["actuation"] == "0"
+
+
+def test_documentation_describes_every_variable(plant_fmu):
+    with zipfile.ZipFile(plant_fmu) as z:
+        html = z.read("documentation/index.html").decode()
+    root = description(plant_fmu)
+    for v in root.find("ModelVariables"):
+        assert f"<code>{v.get('name')}</code>" in html, v.get("name")
+    for phrase in ["Sign convention", "Janosi-Hanamoto", "eq. (25)", "SDIRK"]:
+        assert phrase in html
+
+
+def test_simulate_fmu_runs_the_default_experiment(plant_fmu):
+    result = simulate_fmu(str(plant_fmu), start_values={"omega_l_cmd": 10.0, "omega_r_cmd": 10.0})
+    assert result["time"][-1] == pytest.approx(10.0)
+    assert result["x"][-1] > 40.0  # about 5 m/s for most of 10 s
