@@ -213,6 +213,9 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
 pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: usize, categories: *const fmi2String) -> fmi2Status {
     with_instance::<M>(c, "fmi2SetDebugLogging", |inst| {
         let f = "fmi2SetDebugLogging";
+        if n > 0 && categories.is_null() {
+            return inst.fail(fmi2Status::Error, &format!("{f}: argument 'categories' is NULL but nCategories = {n}"));
+        }
         let names = match slice(categories, n, "categories", f).and_then(|cats| {
             cats.iter().map(|p| c_str(*p, "a category name", f).map(str::to_string)).collect::<Result<Vec<_>, _>>()
         }) {

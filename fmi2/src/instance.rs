@@ -50,6 +50,8 @@ pub struct Instance<M: Model> {
     pub state: State,
     pub time: f64,
     last_successful_time: f64,
+    /// `stopTime` of `fmi2SetupExperiment`, if defined: no step may pass it.
+    stop_time: Option<f64>,
     outputs_stale: bool,
     pub model: M,
     /// Keeps the strings returned by `fmi2GetString` alive until the next call.
@@ -67,6 +69,7 @@ impl<M: Model> Instance<M> {
             state: State::Instantiated,
             time: 0.0,
             last_successful_time: 0.0,
+            stop_time: None,
             outputs_stale: true,
             model: M::new(),
             strings: Vec::new(),
@@ -116,6 +119,7 @@ impl<M: Model> Instance<M> {
         }
         self.time = start;
         self.last_successful_time = start;
+        self.stop_time = stop;
         fmi2Status::OK
     }
 
@@ -221,10 +225,9 @@ impl<M: Model> Instance<M> {
             let why = match v.causality {
                 model_description::Causality::Output => "it is an output".to_string(),
                 model_description::Causality::Parameter => format!(
-                    "it is a {:?} parameter and can be set only before fmi2ExitInitializationMode",
-                    v.variability
-                )
-                .to_lowercase(),
+                    "it is a {} parameter and can be set only before fmi2ExitInitializationMode",
+                    format!("{:?}", v.variability).to_lowercase()
+                ),
                 other => format!("its causality is {other:?}"),
             };
             return Err(format!("{function}: cannot set '{}' in state {:?}: {why}", v.name, self.state));
@@ -304,6 +307,14 @@ impl<M: Model> Instance<M> {
                 &format!("fmi2DoStep: currentCommunicationPoint {t} does not match the FMU's time {}", self.time),
             );
         }
+        if let Some(stop) = self.stop_time {
+            if t + h > stop + tolerance {
+                return self.fail(
+                    fmi2Status::Error,
+                    &format!("fmi2DoStep: the step from {t} by {h} s ends after stopTime {stop} set by fmi2SetupExperiment"),
+                );
+            }
+        }
         match self.model.do_step(t, h) {
             Ok(()) => {
                 self.time = t + h;
@@ -333,6 +344,7 @@ impl<M: Model> Instance<M> {
             state: self.state,
             time: self.time,
             last_successful_time: self.last_successful_time,
+            stop_time: self.stop_time,
             outputs_stale: self.outputs_stale,
             model: self.model.clone(),
         }
@@ -342,6 +354,7 @@ impl<M: Model> Instance<M> {
         self.state = s.state;
         self.time = s.time;
         self.last_successful_time = s.last_successful_time;
+        self.stop_time = s.stop_time;
         self.outputs_stale = s.outputs_stale;
         self.model = s.model.clone();
     }

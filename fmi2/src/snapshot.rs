@@ -32,6 +32,7 @@ pub struct Snapshot<M: Model> {
     pub state: State,
     pub time: f64,
     pub last_successful_time: f64,
+    pub stop_time: Option<f64>,
     pub outputs_stale: bool,
     pub model: M,
 }
