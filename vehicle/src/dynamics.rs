@@ -8,9 +8,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::friction::{lateral_friction, longitudinal_resistance};
+use crate::friction::{lateral_friction, lateral_friction_with_slopes, longitudinal_resistance};
 use crate::params::PlantParams;
-use crate::terramechanics::{slip_for_traction, slip_ratio, traction_force};
+use crate::terramechanics::{
+    slip_for_traction, slip_ratio, slip_ratio_track_speed_slope, traction_force, traction_force_slope,
+};
 
 /// Body-frame velocity of C (vx forward, vy lateral, m/s) and yaw rate omega (rad/s).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -73,28 +75,99 @@ pub fn track_speeds(twist: &Twist, b: f64) -> (f64, f64) {
 
 /// Forces of section 2.3 (eqs. 22-27) for the given twist and drive.
 pub fn forces(p: &PlantParams, twist: &Twist, drive: &Drive) -> Forces {
-    let v = &p.vehicle;
-    let t = &p.terrain;
-    let w = p.weight();
-    let fm = p.max_traction();
-    let (vl, vr) = track_speeds(twist, v.b);
-    let (f_l, f_r, sigma_l, sigma_r) = match *drive {
-        Drive::SprocketSpeeds { omega_l, omega_r } => {
-            let sl = slip_ratio(omega_l, vl, v.r, p.reg.v_eps);
-            let sr = slip_ratio(omega_r, vr, v.r, p.reg.v_eps);
-            (traction_force(sl, fm, v.l, t.k), traction_force(sr, fm, v.l, t.k), sl, sr)
+    ForceModel::new(p).forces(twist, drive)
+}
+
+/// The force laws with the derived constants (W, F_m) precomputed, for repeated evaluation.
+#[derive(Clone, Copy, Debug)]
+pub struct ForceModel<'a> {
+    pub params: &'a PlantParams,
+    /// Weight W, N.
+    pub weight: f64,
+    /// Maximum traction per track F_m, N (eq. 22).
+    pub f_max: f64,
+}
+
+impl<'a> ForceModel<'a> {
+    /// Precomputes W and F_m.
+    pub fn new(params: &'a PlantParams) -> Self {
+        Self { params, weight: params.weight(), f_max: params.max_traction() }
+    }
+
+    /// Forces of section 2.3 (eqs. 22-27), including the slips (for a force drive they are obtained
+    /// by inverting eq. 23, ±1 when saturated).
+    pub fn forces(&self, twist: &Twist, drive: &Drive) -> Forces {
+        let mut f = self.forces_no_sigma(twist, drive);
+        if let Drive::TractiveForces { f_l, f_r } = *drive {
+            let (l, k) = (self.params.vehicle.l, self.params.terrain.k);
+            f.sigma_l = slip_for_traction(f_l, self.f_max, l, k).slip;
+            f.sigma_r = slip_for_traction(f_r, self.f_max, l, k).slip;
         }
-        Drive::TractiveForces { f_l, f_r } => (
-            f_l,
-            f_r,
-            slip_for_traction(f_l, fm, v.l, t.k).slip,
-            slip_for_traction(f_r, fm, v.l, t.k).slip,
-        ),
-    };
-    let r_l = longitudinal_resistance(vl, t.mu_l, w, p.reg.v_fric);
-    let r_r = longitudinal_resistance(vr, t.mu_l, w, p.reg.v_fric);
-    let (f_y, m_z) = lateral_friction(twist.vy, twist.omega, v.l, t.mu_t, w, p.reg.v_fric);
-    Forces { f_l, f_r, r_l, r_r, f_y, m_z, sigma_l, sigma_r }
+        f
+    }
+
+    /// As [`ForceModel::forces`] but without inverting the traction law for a force drive (sigma = 0
+    /// then); the dynamics do not need it.
+    #[inline]
+    pub fn forces_no_sigma(&self, twist: &Twist, drive: &Drive) -> Forces {
+        let p = self.params;
+        let v = &p.vehicle;
+        let t = &p.terrain;
+        let w = self.weight;
+        let fm = self.f_max;
+        let (vl, vr) = track_speeds(twist, v.b);
+        let (f_l, f_r, sigma_l, sigma_r) = match *drive {
+            Drive::SprocketSpeeds { omega_l, omega_r } => {
+                let sl = slip_ratio(omega_l, vl, v.r, p.reg.v_eps);
+                let sr = slip_ratio(omega_r, vr, v.r, p.reg.v_eps);
+                (traction_force(sl, fm, v.l, t.k), traction_force(sr, fm, v.l, t.k), sl, sr)
+            }
+            Drive::TractiveForces { f_l, f_r } => (f_l, f_r, 0.0, 0.0),
+        };
+        let r_l = longitudinal_resistance(vl, t.mu_l, w, p.reg.v_fric);
+        let r_r = longitudinal_resistance(vr, t.mu_l, w, p.reg.v_fric);
+        let (f_y, m_z) = lateral_friction(twist.vy, twist.omega, v.l, t.mu_t, w, p.reg.v_fric);
+        Forces { f_l, f_r, r_l, r_r, f_y, m_z, sigma_l, sigma_r }
+    }
+
+    /// Twist rate (eq. 20 corrected, see [`twist_rate`]) for the given twist and drive.
+    #[inline]
+    pub fn twist_rate(&self, twist: &Twist, drive: &Drive) -> Twist {
+        twist_rate(self.params, twist, &self.forces_no_sigma(twist, drive))
+    }
+
+    /// Analytic Jacobian d(twist rate)/d(vx, vy, omega), rows (vx', vy', omega'); one-sided at the
+    /// kinks of the regularised laws.
+    pub fn twist_jacobian(&self, twist: &Twist, drive: &Drive) -> [[f64; 3]; 3] {
+        let p = self.params;
+        let v = &p.vehicle;
+        let t = &p.terrain;
+        let (vl, vr) = track_speeds(twist, v.b);
+        let (dfl, dfr) = match *drive {
+            Drive::SprocketSpeeds { omega_l, omega_r } => {
+                let e = p.reg.v_eps;
+                let sl = slip_ratio(omega_l, vl, v.r, e);
+                let sr = slip_ratio(omega_r, vr, v.r, e);
+                (
+                    traction_force_slope(sl, self.f_max, v.l, t.k) * slip_ratio_track_speed_slope(omega_l, vl, v.r, e),
+                    traction_force_slope(sr, self.f_max, v.l, t.k) * slip_ratio_track_speed_slope(omega_r, vr, v.r, e),
+                )
+            }
+            Drive::TractiveForces { .. } => (0.0, 0.0),
+        };
+        let wf = p.reg.v_fric;
+        let dr = |vt: f64| if wf > 0.0 && vt.abs() < wf { t.mu_l * 0.5 * self.weight / wf } else { 0.0 };
+        let a_l = dfl - dr(vl);
+        let a_r = dfr - dr(vr);
+        let (_, _, lj) = lateral_friction_with_slopes(twist.vy, twist.omega, v.l, t.mu_t, self.weight, wf);
+        let hb = 0.5 * v.b;
+        let (m, i) = (v.m, v.inertia);
+        [
+            [(a_l + a_r) / m, twist.omega, hb * (a_l - a_r) / m + twist.vy],
+            [-twist.omega, lj[0][0] / m, lj[0][1] / m - twist.vx],
+            [hb * (a_l - a_r) / i, lj[1][0] / i, (hb * hb * (a_l + a_r) + lj[1][1]) / i],
+        ]
+    }
 }
 
 /// Body-frame Newton-Euler (eq. 20, corrected per MODEL_NOTES 3):
@@ -191,7 +264,7 @@ mod tests {
         let p = PlantParams::default();
         let tw = Twist { vx: 3.0, vy: -1.0, omega: 0.5 };
         let rate = twist_rate(&p, &tw, &Forces::default());
-        assert!((rate.vx - 0.5 * -1.0).abs() < 1e-15);
+        assert!((rate.vx + 0.5).abs() < 1e-15);
         assert!((rate.vy + 0.5 * 3.0).abs() < 1e-15);
     }
 
@@ -222,6 +295,47 @@ mod tests {
         assert_eq!((f.f_l, f.f_r), (5000.0, -1e9));
         assert_eq!(f.sigma_r, -1.0);
         assert!(f.sigma_l > 0.0 && f.sigma_l < 0.01);
+    }
+
+    #[test]
+    fn analytic_jacobian_matches_finite_differences() {
+        let p = PlantParams::default();
+        let fm = ForceModel::new(&p);
+        let states = [
+            Twist { vx: 7.5, vy: 0.0, omega: 0.0 },
+            Twist { vx: 8.0, vy: -1.6, omega: 0.8 },
+            Twist { vx: 0.003, vy: 0.002, omega: -0.001 },
+            Twist { vx: 0.0, vy: 0.0, omega: 3.5 },
+            Twist { vx: -2.0, vy: 0.5, omega: -0.3 },
+            Twist { vx: 1.0, vy: 3.0, omega: 0.2 },
+        ];
+        let drives = [
+            Drive::SprocketSpeeds { omega_l: 16.0, omega_r: 16.0 },
+            Drive::SprocketSpeeds { omega_l: 18.0, omega_r: 14.0 },
+            Drive::SprocketSpeeds { omega_l: 4.0, omega_r: -4.0 },
+            Drive::SprocketSpeeds { omega_l: 0.01, omega_r: 0.0 },
+            Drive::TractiveForces { f_l: 1000.0, f_r: -2000.0 },
+        ];
+        for tw in states {
+            for d in drives {
+                let j = fm.twist_jacobian(&tw, &d);
+                let x = [tw.vx, tw.vy, tw.omega];
+                for c in 0..3 {
+                    let h = 1e-7 * x[c].abs().max(0.1);
+                    let mut xp = x;
+                    let mut xm = x;
+                    xp[c] += h;
+                    xm[c] -= h;
+                    let rp = fm.twist_rate(&Twist { vx: xp[0], vy: xp[1], omega: xp[2] }, &d);
+                    let rm = fm.twist_rate(&Twist { vx: xm[0], vy: xm[1], omega: xm[2] }, &d);
+                    let col = [(rp.vx - rm.vx) / (2.0 * h), (rp.vy - rm.vy) / (2.0 * h), (rp.omega - rm.omega) / (2.0 * h)];
+                    for r in 0..3 {
+                        let scale = j[r].iter().fold(1.0f64, |a, b| a.max(b.abs()));
+                        assert!((j[r][c] - col[r]).abs() <= 1e-4 * scale, "{tw:?} {d:?} J[{r}][{c}] = {} vs {}", j[r][c], col[r]);
+                    }
+                }
+            }
+        }
     }
 
     #[test]

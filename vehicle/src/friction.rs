@@ -38,6 +38,20 @@ pub fn lateral_friction(
     weight: f64,
     v_fric: f64,
 ) -> (f64, f64) {
+    let (f, m, _) = lateral_friction_with_slopes(v_lat, omega, l, mu_t, weight, v_fric);
+    (f, m)
+}
+
+/// [`lateral_friction`] together with its partial derivatives
+/// `[[dF_y/dv_lat, dF_y/domega], [dM_z/dv_lat, dM_z/domega]]` (from the ramp pieces of the footprint).
+pub fn lateral_friction_with_slopes(
+    v_lat: f64,
+    omega: f64,
+    l: f64,
+    mu_t: f64,
+    weight: f64,
+    v_fric: f64,
+) -> (f64, f64, [[f64; 2]; 2]) {
     let q = mu_t * weight / l; // line load of both tracks together, N/m
     let half = 0.5 * l;
     let width = v_fric.max(0.0);
@@ -59,6 +73,8 @@ pub fn lateral_friction(
     cuts[n] = 1.0;
     let mut force = 0.0;
     let mut moment = 0.0;
+    // integrals over the ramp pieces of 1, x, x^2, divided by the ramp width
+    let (mut i0, mut i1, mut i2) = (0.0, 0.0, 0.0);
     for k in 0..n {
         let xa = -half + cuts[k] * l;
         let xb = if k + 1 == n { half } else { -half + cuts[k + 1] * l };
@@ -70,13 +86,19 @@ pub fn lateral_friction(
         let gm = v_lat + omega * xm;
         let sm = ramp_sign(gm, width);
         // slope of ramp_sign(g(x)) on this piece: omega/width inside the ramp, 0 where saturated
-        let slope = if width > 0.0 && gm.abs() < width { omega / width } else { 0.0 };
+        let in_ramp = width > 0.0 && gm.abs() < width;
+        let slope = if in_ramp { omega / width } else { 0.0 };
         let sa = sm - slope * 0.5 * dx;
         let sb = sm + slope * 0.5 * dx;
         force += dx * sm;
         moment += dx / 6.0 * (xa * sa + 4.0 * xm * sm + xb * sb);
+        if in_ramp {
+            i0 += dx / width;
+            i1 += dx * xm / width;
+            i2 += dx * (xa * xa + xa * xb + xb * xb) / (3.0 * width);
+        }
     }
-    (-q * force, -q * moment)
+    (-q * force, -q * moment, [[-q * i0, -q * i1], [-q * i1, -q * i2]])
 }
 
 #[cfg(test)]
@@ -203,6 +225,26 @@ mod tests {
             let (bf, bm) = brute(v, om, w);
             assert!((fy - bf).abs() <= 1e-5 * W, "{v} {om}: {fy} vs {bf}");
             assert!((mz - bm).abs() <= 1e-5 * W * L, "{v} {om}: {mz} vs {bm}");
+        }
+    }
+
+    #[test]
+    fn slopes_match_finite_differences() {
+        let w = 0.05;
+        for &(v, om) in &[(0.01, 0.02), (-1.6, 0.8), (0.2, 0.1), (0.03, 0.0), (0.0, 0.004), (1.0, 0.3)] {
+            let (_, _, j) = lateral_friction_with_slopes(v, om, L, MU, W, w);
+            let h = 1e-7;
+            let fd = |dv: f64, dom: f64| {
+                let (f1, m1) = lateral_friction(v + dv, om + dom, L, MU, W, w);
+                let (f0, m0) = lateral_friction(v - dv, om - dom, L, MU, W, w);
+                ((f1 - f0) / (2.0 * h), (m1 - m0) / (2.0 * h))
+            };
+            let (fv, mv) = fd(h, 0.0);
+            let (fo, mo) = fd(0.0, h);
+            let scale = MU * W / w * L * L;
+            for (a, b) in [(j[0][0], fv), (j[0][1], fo), (j[1][0], mv), (j[1][1], mo)] {
+                assert!((a - b).abs() <= 1e-6 * scale, "{v} {om}: {a} vs {b}");
+            }
         }
     }
 

@@ -41,23 +41,28 @@ pub struct Tolerances {
     pub h_min: f64,
     /// First internal step tried by a fresh plant, s (default 1e-5).
     pub h_initial: f64,
+    /// Largest internal step (and step proposal), s (default 1.0).
+    pub h_max: f64,
     /// Maximum number of internal step attempts per call (default 200 000).
     pub max_steps_per_call: u64,
 }
 
 impl Default for Tolerances {
     fn default() -> Self {
-        Self { rtol: 1e-8, atol: 1e-9, h_min: 1e-14, h_initial: 1e-5, max_steps_per_call: 200_000 }
+        Self { rtol: 1e-8, atol: 1e-9, h_min: 1e-14, h_initial: 1e-5, h_max: 1.0, max_steps_per_call: 200_000 }
     }
 }
 
 impl Tolerances {
     /// Checks all tolerances are finite and positive.
     pub fn validate(&self) -> Result<(), String> {
-        for (name, x) in [("rtol", self.rtol), ("atol", self.atol), ("h_min", self.h_min), ("h_initial", self.h_initial)] {
+        for (name, x) in [("rtol", self.rtol), ("atol", self.atol), ("h_min", self.h_min), ("h_initial", self.h_initial), ("h_max", self.h_max)] {
             if !(x.is_finite() && x > 0.0) {
                 return Err(format!("tolerance {name} = {x} must be finite and > 0"));
             }
+        }
+        if self.h_max < self.h_min {
+            return Err(format!("tolerance h_max = {} must be >= h_min = {}", self.h_max, self.h_min));
         }
         if self.max_steps_per_call == 0 {
             return Err("tolerance max_steps_per_call must be >= 1".into());
@@ -337,6 +342,7 @@ pub fn integrate<S: SplitSystem>(
     let mut y0 = *y;
     let mut eta = if mem.eta.is_finite() && mem.eta >= 0.0 { mem.eta } else { 1.0 };
     let mut h = if mem.h_next.is_finite() && mem.h_next > 0.0 { mem.h_next } else { tol.h_initial };
+    h = h.min(tol.h_max);
     let mut t = 0.0;
     let mut v0 = Vector3::from(y0.v);
     let mut f0 = sys.fast_rate(&v0);
@@ -397,8 +403,10 @@ pub fn integrate<S: SplitSystem>(
             t = if landing { span } else { t + h_step };
             y0 = att.y1;
             v0 = Vector3::from(y0.v);
-            f0 = sys.fast_rate(&v0);
-            stats.rhs_evals += 1;
+            if t < span {
+                f0 = sys.fast_rate(&v0);
+                stats.rhs_evals += 1;
+            }
             jac = None;
             let mut fac = fac.clamp(FAC_MIN, FAC_MAX);
             if last_rejected {
@@ -407,6 +415,7 @@ pub fn integrate<S: SplitSystem>(
             let h_new = h_step * fac;
             // a step shortened to land on the end does not shrink the proposal
             h = if h_step < h && fac >= 1.0 { h_new.max(h) } else { h_new };
+            h = h.min(tol.h_max);
             last_rejected = false;
         } else {
             stats.rejections += 1;

@@ -3,6 +3,9 @@
 //! Newton-Euler dynamics, a stiff error-controlled integrator, and the plant that ties them together.
 //! Knows nothing of FMI or C. SI units throughout.
 
+// `!(x > 0.0)` is used on purpose: it is also true for NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod dynamics;
 pub mod friction;
 pub mod integrator;

@@ -149,7 +149,7 @@ mod tests {
         assert_eq!(p.vehicle.l, 5.0);
         assert_eq!(p.vehicle.h, 0.3);
         assert_eq!(p.vehicle.b, 1.1);
-        assert!((p.vehicle.inertia - 8081.416_666_666_667).abs() < 1e-9);
+        assert!((p.vehicle.inertia - 8_081.416_666_666_667).abs() < 1e-9);
         assert_eq!(p.terrain, TerrainParams { k: 0.02, c: 70000.0, phi: 0.67, mu_l: 0.6, mu_t: 0.8, g: 9.81 });
         assert_eq!(p.reg, Regularisation { v_eps: 0.01, v_fric: 0.01 });
         assert!(p.validate().is_ok());
@@ -162,7 +162,7 @@ mod tests {
         assert!((p.weight() - w).abs() < 1e-9);
         let fm = 0.3 * 5.0 * 70000.0 + w / 2.0 * 0.67f64.tan();
         assert!((p.max_traction() - fm).abs() < 1e-9);
-        assert!((p.gyration_length() - (8081.416_666_666_667f64 / 3700.0).sqrt()).abs() < 1e-12);
+        assert!((p.gyration_length() - (8_081.416_666_666_667_f64 / 3700.0).sqrt()).abs() < 1e-12);
     }
 
     #[test]

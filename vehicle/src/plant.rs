@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{forces, pose_rate, slip_angle, icr_offset, track_speeds, twist_rate, Drive, Pose, Twist};
+use crate::dynamics::{forces, icr_offset, pose_rate, slip_angle, track_speeds, Drive, ForceModel, Pose, Twist};
 use crate::integrator::{integrate, IntegratorError, Memory, SplitState, SplitSystem, StepStats, Tolerances};
 use crate::params::PlantParams;
 
@@ -89,7 +89,7 @@ pub struct PlantOutputs {
 
 /// The plant's equations in the integrator's split form, for a held drive.
 pub struct PlantSystem<'a> {
-    pub params: &'a PlantParams,
+    pub model: ForceModel<'a>,
     pub drive: Drive,
 }
 
@@ -97,11 +97,12 @@ impl SplitSystem for PlantSystem<'_> {
     #[inline]
     fn fast_rate(&self, v: &Vector3<f64>) -> Vector3<f64> {
         let tw = Twist { vx: v[0], vy: v[1], omega: v[2] };
-        let r = twist_rate(self.params, &tw, &forces(self.params, &tw, &self.drive));
+        let r = self.model.twist_rate(&tw, &self.drive);
         Vector3::new(r.vx, r.vy, r.omega)
     }
-    fn fast_jacobian(&self, v: &Vector3<f64>, f0: &Vector3<f64>) -> (Matrix3<f64>, u64) {
-        (crate::integrator::fd_jacobian(|x| self.fast_rate(x), v, f0), 3)
+    fn fast_jacobian(&self, v: &Vector3<f64>, _f0: &Vector3<f64>) -> (Matrix3<f64>, u64) {
+        let j = self.model.twist_jacobian(&Twist { vx: v[0], vy: v[1], omega: v[2] }, &self.drive);
+        (Matrix3::from_fn(|r, c| j[r][c]), 0)
     }
     #[inline]
     fn angle_rate(&self, v: &Vector3<f64>) -> f64 {
@@ -139,7 +140,7 @@ impl Plant {
             pos: [s.pose.x, s.pose.y],
         };
         let mut mem = Memory { h_next: s.h_next, eta: s.newton_eta };
-        let sys = PlantSystem { params: &self.params, drive: *drive };
+        let sys = PlantSystem { model: ForceModel::new(&self.params), drive: *drive };
         let stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
         self.state = PlantState {
             pose: Pose { x: y.pos[0], y: y.pos[1], theta: y.angle },
@@ -184,7 +185,7 @@ impl Plant {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::kinetic_energy;
+    use crate::dynamics::{kinetic_energy, twist_rate};
     use crate::terramechanics::{slip_for_traction, sprocket_speed_for_slip};
 
     fn plant_at(twist: Twist) -> Plant {
@@ -232,6 +233,7 @@ mod tests {
         let s_star = bisect(|s| naive_eq23(s, fm, l, k) - target, 1e-12, 1.0);
         let v_star = pr.vehicle.r * w * (1.0 - s_star);
         let tw = p.state.twist;
+        eprintln!("t1: vx {} vs closed form {v_star} (s* = {s_star}), rel {:e}", tw.vx, (tw.vx - v_star) / v_star);
         assert!(((tw.vx - v_star) / v_star).abs() < 1e-6, "vx {} vs {v_star}", tw.vx);
         assert!(tw.vy.abs() < 1e-12 && tw.omega.abs() < 1e-12, "{tw:?}");
         assert!(p.state.pose.y.abs() < 1e-9 && p.state.pose.theta.abs() < 1e-12);
@@ -247,6 +249,7 @@ mod tests {
         let (w, l, b) = (pr.weight(), pr.vehicle.l, pr.vehicle.b);
         let want = pr.terrain.mu_t * w * l / 4.0 + pr.terrain.mu_l * w * b / 2.0;
         let got = (o.f_l - o.f_r) * b / 2.0;
+        eprintln!("t2: (F_l - F_r) b/2 = {got} vs {want}, rel {:e}; omega {}", (got - want) / want, o.omega);
         assert!(((got - want) / want).abs() < 1e-3, "{got} vs {want}");
         assert!(o.v.abs() < 1e-9 && o.v_lat.abs() < 1e-9 && o.u_icr.abs() < 1e-6, "{o:?}");
         assert!(o.omega > 0.0, "left forward, right backward turns towards +theta");
@@ -282,12 +285,29 @@ mod tests {
         let radius = o.v.hypot(o.v_lat) / o.omega.abs();
         assert!((radius - 10.0).abs() < 0.5, "R = {radius}");
         let u_want = o.v * o.omega.abs() * l / (2.0 * mu_t * g);
+        eprintln!("t3: v {} omega {} R {radius}: u {} vs {u_want} rel {:e}; F_y {} vs m omega vx {}", o.v, o.omega, o.u_icr, (o.u_icr - u_want) / u_want, o.f_y, m * o.omega * o.v);
         assert!(((o.u_icr - u_want) / u_want).abs() < 1e-3, "u {} vs {u_want}", o.u_icr);
         assert!(o.u_icr > 0.0 && o.u_icr < l / 2.0, "ICR ahead of C, inside the footprint");
         assert!((o.alpha - (o.v_lat / o.v).atan()).abs() < 1e-12);
         assert!(o.alpha < 0.0, "CG slides outward (to -y for a left turn)");
         let fy_want = m * o.omega * o.v;
         assert!(((o.f_y - fy_want) / fy_want).abs() < 1e-6, "{} vs {fy_want}", o.f_y);
+        // the path follows the rotation matrix of eq. (4): position increments over a short step match
+        // (vx cos th - vy sin th, vx sin th + vy cos th) at the mid-step heading, course angle theta + alpha
+        let before = p.state;
+        let hh = 1e-4;
+        p.advance(&d, hh).unwrap();
+        let after = p.state;
+        let th = 0.5 * (before.pose.theta + after.pose.theta);
+        let (vx, vy) = (before.twist.vx, before.twist.vy);
+        let xd = (after.pose.x - before.pose.x) / hh;
+        let yd = (after.pose.y - before.pose.y) / hh;
+        assert!((xd - (vx * th.cos() - vy * th.sin())).abs() < 1e-6, "x rate {xd}");
+        assert!((yd - (vx * th.sin() + vy * th.cos())).abs() < 1e-6, "y rate {yd}");
+        let course = yd.atan2(xd);
+        let beta = th + o.alpha;
+        let dc = (course - beta + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
+        assert!(dc.abs() < 1e-6, "course {course} vs beta {beta}");
         // settled
         let rate = twist_rate(&pr, &p.state.twist, &forces(&pr, &p.state.twist, &d));
         assert!(rate.vx.abs() < 1e-6 && rate.vy.abs() < 1e-6 && rate.omega.abs() < 1e-6, "{rate:?}");
@@ -302,6 +322,7 @@ mod tests {
             for x in [s.pose.x, s.pose.y, s.pose.theta, s.twist.vx, s.twist.vy, s.twist.omega] {
                 assert_eq!(x, 0.0);
             }
+            assert!(s.h_next.is_finite() && s.h_next <= p.tol.h_max);
         }
     }
 
@@ -352,6 +373,8 @@ mod tests {
     fn rel_close(a: &PlantState, b: &PlantState, tol: f64) -> Result<(), String> {
         let va = [a.pose.x, a.pose.y, a.pose.theta, a.twist.vx, a.twist.vy, a.twist.omega];
         let vb = [b.pose.x, b.pose.y, b.pose.theta, b.twist.vx, b.twist.vy, b.twist.omega];
+        let dev = va.iter().zip(vb.iter()).map(|(x, y)| (x - y).abs() / x.abs().max(1.0)).fold(0.0, f64::max);
+        eprintln!("max relative deviation {dev:e}");
         for (x, y) in va.iter().zip(vb.iter()) {
             if (x - y).abs() > tol * x.abs().max(1.0) {
                 return Err(format!("{va:?} vs {vb:?}"));
@@ -464,6 +487,9 @@ mod tests {
         let q0 = q.clone();
         assert!(q.advance(&sprockets(1.0, 1.0), 1e-3).is_err());
         assert_eq!(format!("{q:?}"), format!("{q0:?}"));
+        let mut q = p.clone();
+        q.tol.rtol = 0.0;
+        assert!(matches!(q.advance(&sprockets(1.0, 1.0), 1e-3), Err(PlantError::InvalidParameters(_))));
         let mut q = p.clone();
         q.tol.max_steps_per_call = 1;
         let q0 = q.clone();

@@ -40,6 +40,24 @@ pub fn slip_ratio(sprocket_speed: f64, track_speed: f64, r: f64, v_eps: f64) -> 
     ((a - track_speed) / d).clamp(-1.0, 1.0)
 }
 
+/// Partial derivative of [`slip_ratio`] with respect to the track speed `V`, per (m/s); 0 where the
+/// ratio is clamped at ±1 (one-sided value at the kinks of the max).
+pub fn slip_ratio_track_speed_slope(sprocket_speed: f64, track_speed: f64, r: f64, v_eps: f64) -> f64 {
+    let a = r * sprocket_speed;
+    let (aa, av) = (a.abs(), track_speed.abs());
+    let d = aa.max(av).max(v_eps);
+    if !(d > 0.0) || (a - track_speed).abs() >= d {
+        return 0.0;
+    }
+    if d == aa {
+        -1.0 / aa
+    } else if d == av {
+        -a / (track_speed * av)
+    } else {
+        -1.0 / v_eps
+    }
+}
+
 /// Sprocket speed (rad/s) that gives slip ratio `i` at track speed `track_speed` (m/s): the exact
 /// inverse of [`slip_ratio`] for |i| < 1.
 ///
