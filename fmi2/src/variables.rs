@@ -82,6 +82,11 @@ impl<M> Variable<M> {
         Self::new(name, description, Causality::Parameter, Variability::Fixed, Access::String { get, set: Some(set) })
     }
 
+    /// A fixed Boolean parameter.
+    pub fn boolean_parameter(name: &'static str, description: &'static str, get: fn(&M) -> bool, set: fn(&mut M, bool)) -> Self {
+        Self::new(name, description, Causality::Parameter, Variability::Fixed, Access::Boolean { get, set: Some(set) })
+    }
+
     /// A continuous Real input.
     pub fn input(name: &'static str, description: &'static str, unit: Option<&'static str>, get: fn(&M) -> f64, set: fn(&mut M, f64)) -> Self {
         Self::new(name, description, Causality::Input, Variability::Continuous, Access::Real { unit, min: None, max: None, get, set: Some(set) })

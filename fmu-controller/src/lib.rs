@@ -1,1 +1,316 @@
-//! placeholder
+//! `TrackedVehicleController.fmu`: the paper's tracking controller as an FMI
+//! 2.0 Co-Simulation unit.
+//!
+//! Glue only: the law is in the `control` crate, the C ABI in `fmi2`. The
+//! controller is a sampled-data system: its outputs at a communication point
+//! are the law evaluated on the inputs at that point (direct feedthrough);
+//! `fmi2DoStep` advances its integral and derivative filter.
+
+use control::controller::{ControlOutput, Controller, Options, Reference, TwistLimits};
+use control::law::{Feedback, Gains};
+use control::actuation::ActuatorLimits;
+use control::reference::{Circle, WaypointPath};
+use fmi2::model_description::DefaultExperiment;
+use fmi2::{Model, ModelInfo, Variable};
+use serde::{Deserialize, Serialize};
+use vehicle::PlantParams;
+
+/// Which reference (parameter `trajectory`).
+pub const TRAJECTORY_CIRCLE: i32 = 0;
+pub const TRAJECTORY_WAYPOINTS: i32 = 1;
+
+/// A bench of blast holes: two rows 10 m apart, driven as a U.
+pub const DEFAULT_WAYPOINTS: &str = "0,0; 12,0; 24,0; 30,5; 24,10; 12,10; 0,10";
+
+/// The FMU's parameters beyond gains and vehicle: reference and options.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Settings {
+    pub trajectory: i32,
+    pub circle: Circle,
+    pub waypoints: String,
+    pub path_accel: f64,
+    pub limit_traction: bool,
+    pub slip_max: f64,
+    pub limit_sprocket_speed: bool,
+    pub omega_sprocket_max: f64,
+    pub anti_windup: bool,
+    pub filter_derivative: bool,
+    pub tau_d: f64,
+    pub limit_twist: bool,
+    pub v_c_max: f64,
+    pub omega_c_max: f64,
+    pub a_lat_max: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        let e = Options::engineered();
+        let twist = e.twist_limits.expect("engineered options limit the twist");
+        Settings {
+            trajectory: TRAJECTORY_CIRCLE,
+            circle: Circle { x0: 0.0, y0: 0.0, theta0: 0.0, v: 8.0, omega: -0.8 },
+            waypoints: DEFAULT_WAYPOINTS.to_string(),
+            path_accel: 0.5,
+            limit_traction: true,
+            slip_max: e.actuator.slip_max.expect("engineered"),
+            limit_sprocket_speed: true,
+            omega_sprocket_max: e.actuator.sprocket_speed_max.expect("engineered"),
+            anti_windup: e.anti_windup,
+            filter_derivative: true,
+            tau_d: e.derivative_filter.expect("engineered"),
+            limit_twist: true,
+            v_c_max: twist.v_max,
+            omega_c_max: twist.omega_max,
+            a_lat_max: twist.lateral_accel_max,
+        }
+    }
+}
+
+impl Settings {
+    fn options(&self) -> Options {
+        Options {
+            actuator: ActuatorLimits {
+                slip_max: self.limit_traction.then_some(self.slip_max),
+                sprocket_speed_max: self.limit_sprocket_speed.then_some(self.omega_sprocket_max),
+            },
+            anti_windup: self.anti_windup,
+            derivative_filter: self.filter_derivative.then_some(self.tau_d),
+            twist_limits: self.limit_twist.then_some(TwistLimits {
+                v_max: self.v_c_max,
+                omega_max: self.omega_c_max,
+                lateral_accel_max: self.a_lat_max,
+            }),
+        }
+    }
+
+    fn reference(&self) -> Result<Reference, String> {
+        match self.trajectory {
+            TRAJECTORY_WAYPOINTS => WaypointPath::parse(&self.waypoints, self.circle.v, self.path_accel)
+                .map(Reference::Waypoints)
+                .map_err(|e| format!("waypoints: {e}")),
+            _ => Ok(Reference::Circle(self.circle.clone())),
+        }
+    }
+}
+
+/// One controller instance.
+#[derive(Clone, Serialize, Deserialize)]
+pub struct TrackedVehicleController {
+    pub model: PlantParams,
+    pub gains: Gains,
+    pub settings: Settings,
+    pub feedback: Feedback,
+    /// `None` until `fmi2ExitInitializationMode`.
+    pub controller: Option<Controller>,
+    pub time: f64,
+    pub out: ControlOutput,
+}
+
+impl TrackedVehicleController {
+    fn build(&self) -> Result<Controller, String> {
+        Ok(Controller::new(self.model, self.gains, self.settings.options(), self.settings.reference()?))
+    }
+}
+
+impl fmu_common::HasPlantParams for TrackedVehicleController {
+    fn plant_params(&self) -> &PlantParams {
+        &self.model
+    }
+    fn plant_params_mut(&mut self) -> &mut PlantParams {
+        &mut self.model
+    }
+}
+
+/// A Real parameter bound to a field.
+macro_rules! parameter {
+    ($name:literal, $unit:expr, $lo:expr, $hi:expr, $desc:literal, $($field:ident).+) => {
+        Variable::parameter($name, $desc, $unit, |s: &TrackedVehicleController| s.$($field).+, |s: &mut TrackedVehicleController, v| s.$($field).+ = v)
+            .range($lo, $hi)
+    };
+}
+
+/// A Boolean parameter bound to a field of the settings.
+macro_rules! switch {
+    ($name:literal, $desc:literal, $field:ident) => {
+        Variable::boolean_parameter($name, $desc, |s: &TrackedVehicleController| s.settings.$field, |s: &mut TrackedVehicleController, v| s.settings.$field = v)
+    };
+}
+
+/// A Real output computed from the last evaluation of the law.
+macro_rules! output {
+    ($name:literal, $unit:expr, $desc:literal, |$o:ident| $e:expr) => {
+        Variable::output($name, $desc, $unit, |s: &TrackedVehicleController| {
+            let $o = &s.out;
+            $e
+        })
+        .depends_on(INPUTS)
+    };
+}
+
+const INPUTS: &[&str] = &["x", "y", "theta", "v", "v_lat", "omega"];
+const POSITIVE: Option<f64> = Some(0.0);
+const NONE: Option<f64> = None;
+
+fn flag(b: bool) -> f64 {
+    if b {
+        1.0
+    } else {
+        0.0
+    }
+}
+
+impl Model for TrackedVehicleController {
+    fn info() -> ModelInfo {
+        ModelInfo {
+            model_name: "TrackedVehicleController",
+            model_identifier: "TrackedVehicleController",
+            description: "Trajectory tracking of a tracked vehicle: Kanayama kinematic law backstepped into a modified PID computed-torque controller, with slip (Zou, Angeles & Hassani 2018)",
+            author: "tracked-fmus developers",
+            version: env!("CARGO_PKG_VERSION"),
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
+        }
+    }
+
+    fn new() -> Self {
+        let mut s = TrackedVehicleController {
+            model: PlantParams::default(),
+            gains: Gains::default(),
+            settings: Settings::default(),
+            feedback: Feedback::default(),
+            controller: None,
+            time: 0.0,
+            out: ControlOutput::default(),
+        };
+        s.update_outputs();
+        s
+    }
+
+    fn variables() -> Vec<Variable<Self>> {
+        let m = Some("m");
+        let ms = Some("m/s");
+        let rad = Some("rad");
+        let rads = Some("rad/s");
+        let n = Some("N");
+        let mut vars = vec![
+            // Inputs: the fed-back state.
+            Variable::input("x", "Fed-back inertial x of C", m, |s: &Self| s.feedback.x, |s, v| s.feedback.x = v),
+            Variable::input("y", "Fed-back inertial y of C", m, |s: &Self| s.feedback.y, |s, v| s.feedback.y = v),
+            Variable::input("theta", "Fed-back heading", rad, |s: &Self| s.feedback.theta, |s, v| s.feedback.theta = v),
+            Variable::input("v", "Fed-back body-frame forward velocity of C", ms, |s: &Self| s.feedback.v, |s, v| s.feedback.v = v),
+            Variable::input("v_lat", "Fed-back body-frame lateral velocity of C", ms, |s: &Self| s.feedback.v_lat, |s, v| s.feedback.v_lat = v),
+            Variable::input("omega", "Fed-back yaw rate", rads, |s: &Self| s.feedback.omega, |s, v| s.feedback.omega = v),
+            // Outputs: commands.
+            output!("omega_l_cmd", rads, "Left sprocket angular velocity command (traction law and slip inverted, eqs. 23, 2a)", |o| o.left.sprocket_speed),
+            output!("omega_r_cmd", rads, "Right sprocket angular velocity command (eqs. 23, 2b)", |o| o.right.sprocket_speed),
+            output!("F_l_cmd", n, "Left tractive force of eq. (42), after the traction limit when it is on", |o| o.left.force),
+            output!("F_r_cmd", n, "Right tractive force of eq. (42), after the traction limit when it is on", |o| o.right.force),
+            // Outputs: reference and errors.
+            output!("x_ref", m, "Reference x (eq. 35)", |o| o.reference.x),
+            output!("y_ref", m, "Reference y (eq. 35)", |o| o.reference.y),
+            output!("theta_ref", rad, "Reference heading (eq. 35)", |o| o.reference.theta),
+            output!("v_ref_t", ms, "Reference speed at this instant", |o| o.reference.v),
+            output!("omega_ref_t", rads, "Reference yaw rate at this instant", |o| o.reference.omega),
+            output!("e1", m, "Forward pose error in the body frame (eq. 36)", |o| o.e[0]),
+            output!("e2", m, "Lateral pose error in the body frame (eq. 36)", |o| o.e[1]),
+            Variable::output("e3", "Heading error theta_ref - beta, beta = theta + alpha (eq. 36 divided by L)", rad, |s: &Self| {
+                s.out.e[2] / s.model.gyration_length()
+            })
+            .depends_on(INPUTS),
+            output!("v_c", ms, "Auxiliary forward velocity command (eq. 38)", |o| o.v_c),
+            output!("omega_c", rads, "Auxiliary yaw-rate command (eq. 38)", |o| o.omega_c),
+            // Outputs: what a user tuning it wants to see.
+            output!("e_v1", ms, "Twist error v_c - v (eq. 41)", |o| o.e_v[0]),
+            output!("e_v2", ms, "Homogeneous twist error L (omega_c - omega) (eq. 41)", |o| o.e_v[1]),
+            output!("u_model", m, "Instantaneous-centre offset used in the reduced model, limited to |u| <= l/2", |o| o.u),
+            output!("F_l_demand", n, "Left tractive force demanded by eq. (42) before any limit", |o| o.f_l_demand),
+            output!("F_r_demand", n, "Right tractive force demanded by eq. (42) before any limit", |o| o.f_r_demand),
+            output!("sigma_l_cmd", None, "Slip ratio the left command asks for", |o| o.left.slip),
+            output!("sigma_r_cmd", None, "Slip ratio the right command asks for", |o| o.right.slip),
+            output!("lyapunov_V", Some("J"), "Lyapunov function of eq. (44)", |o| o.lyapunov),
+            output!("traction_limited", None, "1 while a demanded force exceeds the traction limit, else 0", |o| flag(o.left.traction_limited || o.right.traction_limited)),
+            output!("sprocket_limited", None, "1 while a sprocket command is clipped to omega_sprocket_max, else 0", |o| flag(o.left.speed_limited || o.right.speed_limited)),
+            output!("twist_limited", None, "1 while the kinematic command (38) is clipped by the twist limits, else 0", |o| flag(o.twist_limited)),
+            // Parameters: gains (section 4).
+            parameter!("k_x", Some("1/s"), POSITIVE, NONE, "Kinematic gain on the forward error (eq. 38)", gains.k_x),
+            parameter!("k_y", None, POSITIVE, NONE, "Kinematic gain on the lateral error, 1/m^2 (eq. 38)", gains.k_y),
+            parameter!("k_theta", None, POSITIVE, NONE, "Kinematic gain on the heading error, 1/m (eq. 38)", gains.k_theta),
+            parameter!("k_p", Some("1/s"), POSITIVE, NONE, "Proportional gain of the computed-torque law (eq. 42)", gains.k_p),
+            parameter!("k_i", None, POSITIVE, NONE, "Integral gain of the computed-torque law (eq. 42), N/m", gains.k_i),
+            parameter!("k_d", Some("kg"), POSITIVE, NONE, "Derivative gain of the computed-torque law (eq. 42)", gains.k_d),
+            // Parameters: reference.
+            Variable::integer_parameter("trajectory", "0: eq. (35) with constant v_ref, omega_ref (a circle; a straight line for omega_ref = 0); 1: smooth path through the waypoints at v_ref", |s: &Self| s.settings.trajectory, |s, v| s.settings.trajectory = v)
+                .range(Some(0.0), Some(1.0)),
+            parameter!("v_ref", ms, NONE, NONE, "Reference speed v_r (eq. 35); cruise speed on a waypoint path", settings.circle.v),
+            parameter!("omega_ref", rads, NONE, NONE, "Reference yaw rate omega_r (eq. 35)", settings.circle.omega),
+            parameter!("x_ref0", m, NONE, NONE, "Reference x at t = 0 (eq. 35)", settings.circle.x0),
+            parameter!("y_ref0", m, NONE, NONE, "Reference y at t = 0 (eq. 35)", settings.circle.y0),
+            parameter!("theta_ref0", rad, NONE, NONE, "Reference heading at t = 0 (eq. 35)", settings.circle.theta0),
+            Variable::string_parameter("waypoints", "Waypoints of the path (trajectory = 1): 'x1,y1; x2,y2; ...' in m", |s: &Self| s.settings.waypoints.clone(), |s, text| {
+                WaypointPath::parse(text, 1.0, 1.0)?;
+                s.settings.waypoints = text.to_string();
+                Ok(())
+            }),
+            parameter!("path_accel", Some("m/s2"), Some(1e-6), NONE, "Acceleration and deceleration of the speed profile along a waypoint path", settings.path_accel),
+            // Parameters: engineering beyond the paper (each can be switched off).
+            switch!("limit_traction", "Clip demanded forces to the traction at slip_max (off: the paper's law verbatim)", limit_traction),
+            parameter!("slip_max", None, Some(1e-6), Some(1.0), "Largest slip ratio commanded when limit_traction is on", settings.slip_max),
+            switch!("limit_sprocket_speed", "Clip sprocket commands to omega_sprocket_max", limit_sprocket_speed),
+            parameter!("omega_sprocket_max", rads, Some(1e-6), NONE, "Sprocket speed limit when limit_sprocket_speed is on", settings.omega_sprocket_max),
+            switch!("anti_windup", "Freeze the integral term while an actuator limit is active", anti_windup),
+            switch!("filter_derivative", "Derivative term from the analytic v_c' and a filtered derivative of the measured twist (off: backward difference of e_v)", filter_derivative),
+            parameter!("tau_d", Some("s"), Some(1e-6), NONE, "Time constant of the derivative filter", settings.tau_d),
+            switch!("limit_twist", "Clip the kinematic command (38) to v_c_max, omega_c_max and a_lat_max", limit_twist),
+            parameter!("v_c_max", ms, Some(0.0), NONE, "Limit of |v_c|", settings.v_c_max),
+            parameter!("omega_c_max", rads, Some(0.0), NONE, "Limit of |omega_c|", settings.omega_c_max),
+            parameter!("a_lat_max", Some("m/s2"), Some(0.0), NONE, "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.a_lat_max),
+        ];
+        vars.extend(fmu_common::plant_parameters());
+        vars
+    }
+
+    fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
+        self.model.validate()?;
+        self.controller = Some(self.build()?);
+        self.time = start_time;
+        Ok(())
+    }
+
+    fn do_step(&mut self, time: f64, step: f64) -> Result<(), String> {
+        let fb = self.feedback;
+        let controller = self.controller.as_mut().ok_or("the controller is not initialised")?;
+        let out = controller.evaluate(time, &fb);
+        controller.advance(step, &fb, &out);
+        self.time = time + step;
+        Ok(())
+    }
+
+    fn update_outputs(&mut self) {
+        let evaluated = match &self.controller {
+            Some(c) => Some(c.evaluate(self.time, &self.feedback)),
+            None => self.build().ok().map(|c| c.evaluate(self.time, &self.feedback)),
+        };
+        self.out = evaluated.unwrap_or_default();
+    }
+}
+
+fmi2::export_fmi2!(TrackedVehicleController);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use fmi2::model_description::rules;
+
+    #[test]
+    fn description_is_valid_and_has_the_interface_names() {
+        let md = fmi2::description::model_description::<TrackedVehicleController>();
+        assert_eq!(rules::check(&md), Vec::<String>::new());
+        let names: Vec<&str> = md.variables.iter().map(|v| v.name.as_str()).collect();
+        for name in [
+            "x", "y", "theta", "v", "v_lat", "omega", "omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd", "x_ref", "y_ref",
+            "theta_ref", "e1", "e2", "e3", "v_c", "omega_c", "k_x", "k_y", "k_theta", "k_p", "k_i", "k_d", "v_ref",
+            "omega_ref", "x_ref0", "y_ref0", "theta_ref0", "m", "I", "r", "l", "h", "b", "K", "c", "phi", "mu_l", "mu_t", "g",
+        ] {
+            assert!(names.contains(&name), "{name} missing");
+        }
+    }
+}

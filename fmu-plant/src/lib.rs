@@ -82,8 +82,16 @@ macro_rules! output {
     };
 }
 
-const POSITIVE: Option<f64> = Some(0.0);
 const NONE: Option<f64> = None;
+
+impl fmu_common::HasPlantParams for TrackedVehiclePlant {
+    fn plant_params(&self) -> &PlantParams {
+        &self.params
+    }
+    fn plant_params_mut(&mut self) -> &mut PlantParams {
+        &mut self.params
+    }
+}
 
 impl Model for TrackedVehiclePlant {
     fn info() -> ModelInfo {
@@ -117,7 +125,7 @@ impl Model for TrackedVehiclePlant {
         let ms = Some("m/s");
         let rads = Some("rad/s");
         let n = Some("N");
-        vec![
+        let mut variables = vec![
             // Inputs.
             Variable::input("omega_l_cmd", "Left sprocket angular velocity command (actuation = 0)", rads, |s: &Self| s.cmd.omega_l, |s, v| s.cmd.omega_l = v),
             Variable::input("omega_r_cmd", "Right sprocket angular velocity command (actuation = 0)", rads, |s: &Self| s.cmd.omega_r, |s, v| s.cmd.omega_r = v),
@@ -147,20 +155,6 @@ impl Model for TrackedVehiclePlant {
             // Parameters: actuation.
             Variable::integer_parameter("actuation", "0: sprocket speeds drive the tracks through slip (Fig. 4); 1: commanded tractive forces act directly (the paper's ideal loop)", |s: &Self| s.actuation, |s, v| s.actuation = v)
                 .range(Some(0.0), Some(1.0)),
-            // Parameters: vehicle (Table 1).
-            parameter!("m", Some("kg"), POSITIVE, NONE, "Vehicle mass (Table 1)", params.vehicle.m),
-            parameter!("I", Some("kg.m2"), POSITIVE, NONE, "Yaw moment of inertia about C (default: uniform box over the footprint, m (l^2 + b^2)/12)", params.vehicle.inertia),
-            parameter!("r", m, POSITIVE, NONE, "Sprocket pitch radius (Table 1)", params.vehicle.r),
-            parameter!("l", m, POSITIVE, NONE, "Track contact length (Table 1)", params.vehicle.l),
-            parameter!("h", m, POSITIVE, NONE, "Track width (Table 1)", params.vehicle.h),
-            parameter!("b", m, POSITIVE, NONE, "Tread: distance between the track centre lines (Table 1)", params.vehicle.b),
-            // Parameters: terrain (Table 1).
-            parameter!("K", m, POSITIVE, NONE, "Soil shear deformation modulus (eq. 23, Table 1)", params.terrain.k),
-            parameter!("c", Some("Pa"), POSITIVE, NONE, "Apparent cohesion of the terrain (eq. 22, Table 1)", params.terrain.c),
-            parameter!("phi", rad, POSITIVE, Some(1.5707963267948966), "Angle of internal shearing resistance (eq. 22, Table 1)", params.terrain.phi),
-            parameter!("mu_l", None, POSITIVE, NONE, "Coefficient of longitudinal motion resistance (eq. 24, Table 1)", params.terrain.mu_l),
-            parameter!("mu_t", None, POSITIVE, NONE, "Coefficient of lateral motion resistance (eqs. 25, 27, Table 1)", params.terrain.mu_t),
-            parameter!("g", Some("m/s2"), POSITIVE, NONE, "Gravitational acceleration", params.terrain.g),
             // Parameters: initial state.
             parameter!("x0", m, NONE, NONE, "Initial x of C", initial.x0),
             parameter!("y0", m, NONE, NONE, "Initial y of C", initial.y0),
@@ -168,11 +162,11 @@ impl Model for TrackedVehiclePlant {
             parameter!("v0", ms, NONE, NONE, "Initial forward velocity", initial.v0),
             parameter!("omega0", rads, NONE, NONE, "Initial yaw rate", initial.omega0),
             // Parameters: regularisation and numerics.
-            parameter!("v_eps", ms, POSITIVE, NONE, "Floor of the slip-ratio denominator, which keeps the slip defined at standstill", params.reg.v_eps),
-            parameter!("v_fric", ms, POSITIVE, NONE, "Half-width of the linear ramp that regularises Coulomb friction near zero velocity", params.reg.v_fric),
             parameter!("rtol", None, Some(1e-14), Some(1e-2), "Relative tolerance of the internal SDIRK4 integrator", tolerances.rtol),
             parameter!("atol", None, Some(1e-16), Some(1.0), "Absolute tolerance of the internal SDIRK4 integrator (units of each state)", tolerances.atol),
-        ]
+        ];
+        variables.extend(fmu_common::plant_parameters());
+        variables
     }
 
     fn exit_initialization(&mut self, _start_time: f64) -> Result<(), String> {

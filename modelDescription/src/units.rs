@@ -37,6 +37,7 @@ const UNITS: &[Unit] = &[
     unit("rad/s2", 0, 0, -2, 1),
     unit("N", 1, 1, -2, 0),
     unit("N.m", 1, 2, -2, 0),
+    unit("J", 1, 2, -2, 0),
     unit("Pa", 1, -1, -2, 0),
     unit("kg.m2", 1, 2, 0, 0),
 ];

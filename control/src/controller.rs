@@ -1,0 +1,236 @@
+//! The tracking controller of the paper's Fig. 4 as a sampled-data system:
+//! at each sample it evaluates the law on the fed-back state ([`Controller::evaluate`]),
+//! between samples it advances its integral and derivative filter
+//! ([`Controller::advance`]).
+//!
+//! Everything beyond the paper's law is an [`Options`] switch, so that
+//! [`Options::paper`] runs eq. (42) verbatim and [`Options::engineered`]
+//! adds what a real plant with slip and traction limits needs (MODEL_NOTES 8).
+
+use crate::actuation::{sprocket_command, ActuatorLimits, TrackCommand};
+use crate::law::*;
+use crate::reference::{Circle, RefSample, WaypointPath};
+use serde::{Deserialize, Serialize};
+use vehicle::PlantParams;
+
+/// The reference motion.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Reference {
+    /// Eq. (35) with constant twist: a circle, or a straight line when omega = 0.
+    Circle(Circle),
+    /// A smooth path through waypoints at a cruise speed.
+    Waypoints(WaypointPath),
+}
+
+impl Reference {
+    pub fn sample(&self, t: f64) -> RefSample {
+        match self {
+            Reference::Circle(c) => c.sample(t),
+            Reference::Waypoints(w) => w.sample(t),
+        }
+    }
+}
+
+/// Limits on the auxiliary twist command (38), so that the dynamic loop is
+/// never asked for what the terrain cannot give.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TwistLimits {
+    /// |v_c| bound, m/s.
+    pub v_max: f64,
+    /// |omega_c| bound, rad/s.
+    pub omega_max: f64,
+    /// |v_c omega_c| bound: the lateral acceleration of the commanded turn, m/s^2.
+    pub lateral_accel_max: f64,
+}
+
+/// What is added to the paper's law; each can be switched off.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Options {
+    /// Traction and sprocket-speed limits of the actuation.
+    pub actuator: ActuatorLimits,
+    /// Freeze the integral of eq. (42) while an actuator limit is active.
+    pub anti_windup: bool,
+    /// `Some(tau_d)`: the derivative term uses the analytic `v_c'` minus a
+    /// first-order filtered derivative of the measured twist (time constant
+    /// `tau_d`, s), so steps are not differentiated. `None`: backward
+    /// difference of `e_v` over the sample (the paper's `k_d e_v'` verbatim).
+    pub derivative_filter: Option<f64>,
+    /// Limits on the kinematic command (38).
+    pub twist_limits: Option<TwistLimits>,
+}
+
+impl Options {
+    /// Eq. (42) exactly as printed: no limits, no anti-windup, raw derivative.
+    pub fn paper() -> Self {
+        Options {
+            actuator: ActuatorLimits { slip_max: None, sprocket_speed_max: None },
+            anti_windup: false,
+            derivative_filter: None,
+            twist_limits: None,
+        }
+    }
+
+    /// The default of the FMU: works on the real plant with the paper's gains.
+    pub fn engineered() -> Self {
+        Options {
+            actuator: ActuatorLimits { slip_max: Some(0.2), sprocket_speed_max: Some(40.0) },
+            anti_windup: true,
+            derivative_filter: Some(0.02),
+            twist_limits: Some(TwistLimits { v_max: 12.0, omega_max: 1.5, lateral_accel_max: 7.0 }),
+        }
+    }
+}
+
+/// Memory between samples.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControllerState {
+    /// `int e_v dt`, m.
+    pub integral: Vec2,
+    /// Low-passed `(v, v_lat, omega)` of the derivative filter.
+    pub filtered: [f64; 3],
+    /// The previous sample's `(v, v_lat, omega)`, `e_v` and step, for backward differences.
+    pub previous: Option<([f64; 3], Vec2, f64)>,
+}
+
+/// Everything the controller computes at one sample.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControlOutput {
+    pub reference: RefSample,
+    /// Pose error (36), `e3` in m (homogeneous; `e3 / L` in rad).
+    pub e: [f64; 3],
+    /// Auxiliary twist command (38) after any twist limit: m/s and rad/s.
+    pub v_c: f64,
+    pub omega_c: f64,
+    /// Homogeneous twist error `[v_c - v, L (omega_c - omega)]`, m/s.
+    pub e_v: Vec2,
+    /// Instantaneous-centre offset used by the model, m.
+    pub u: f64,
+    /// Track forces demanded by eq. (42), before any limit, N.
+    pub f_l_demand: f64,
+    pub f_r_demand: f64,
+    pub left: TrackCommand,
+    pub right: TrackCommand,
+    /// Lyapunov function (44), J.
+    pub lyapunov: f64,
+    pub twist_limited: bool,
+}
+
+impl ControlOutput {
+    pub fn actuator_limited(&self) -> bool {
+        self.left.traction_limited || self.right.traction_limited || self.left.speed_limited || self.right.speed_limited
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Controller {
+    /// The vehicle and terrain the controller believes in.
+    pub model: PlantParams,
+    pub gains: Gains,
+    pub options: Options,
+    pub reference: Reference,
+    pub state: ControllerState,
+}
+
+fn twist_of(fb: &Feedback) -> [f64; 3] {
+    [fb.v, fb.v_lat, fb.omega]
+}
+
+impl Controller {
+    pub fn new(model: PlantParams, gains: Gains, options: Options, reference: Reference) -> Self {
+        Controller { model, gains, options, reference, state: ControllerState::default() }
+    }
+
+    /// Estimated rate of the fed-back twist: filtered derivative, or backward
+    /// difference, or zero before the first step.
+    fn twist_rate(&self, fb: &Feedback) -> TwistRate {
+        let now = twist_of(fb);
+        let rate: [f64; 3] = match (self.options.derivative_filter, self.state.previous) {
+            (_, None) => [0.0; 3],
+            (Some(tau), Some(_)) => std::array::from_fn(|k| (now[k] - self.state.filtered[k]) / tau),
+            (None, Some((prev, _, h))) => std::array::from_fn(|k| (now[k] - prev[k]) / h),
+        };
+        TwistRate { v_dot: rate[0], v_lat_dot: rate[1], omega_dot: rate[2] }
+    }
+
+    /// The law at time `t` for the fed-back state `fb`.
+    pub fn evaluate(&self, t: f64, fb: &Feedback) -> ControlOutput {
+        let p = &self.model;
+        let g = &self.gains;
+        let big_l = p.gyration_length();
+        let rate = self.twist_rate(fb);
+        let alpha = slip_angle(fb.v, fb.v_lat);
+        let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, &rate);
+        let (u, u_dot) = icr_offset_and_rate(fb.v_lat, fb.omega, &rate, p.vehicle.l / 2.0);
+
+        let r = self.reference.sample(t);
+        let e = pose_error(&r, fb, alpha, big_l);
+        let e_dot = pose_error_rate(&r, fb, &e, alpha_dot, big_l);
+        let (mut v_c, mut omega_c) = kinematic_command(&r, &e, g, big_l);
+        let (mut v_c_dot, mut omega_c_dot) = kinematic_command_rate(&r, &e, &e_dot, g, big_l);
+        let mut twist_limited = false;
+        if let Some(lim) = self.options.twist_limits {
+            if v_c.abs() > lim.v_max {
+                v_c = lim.v_max.copysign(v_c);
+                v_c_dot = 0.0;
+                twist_limited = true;
+            }
+            let omega_max = lim.omega_max.min(lim.lateral_accel_max / v_c.abs().max(1e-9));
+            if omega_c.abs() > omega_max {
+                omega_c = omega_max.copysign(omega_c);
+                omega_c_dot = 0.0;
+                twist_limited = true;
+            }
+        }
+
+        let command = [v_c, big_l * omega_c];
+        let command_dot = [v_c_dot, big_l * omega_c_dot];
+        let e_v = [command[0] - fb.v, command[1] - big_l * fb.omega];
+        let e_v_dot = match (self.options.derivative_filter, self.state.previous) {
+            (Some(_), _) => [command_dot[0] - rate.v_dot, command_dot[1] - big_l * rate.omega_dot],
+            (None, Some((_, prev, h))) => [(e_v[0] - prev[0]) / h, (e_v[1] - prev[1]) / h],
+            (None, None) => [0.0; 2],
+        };
+        let model = reduced_model(p, fb.v, fb.omega, u, u_dot);
+        let w = computed_torque(&model, &command, &command_dot, &e_v, &self.state.integral, &e_v_dot, g);
+        let (f_l, f_r) = track_forces(&model, &w);
+        let half_b = p.vehicle.b / 2.0;
+        let left = sprocket_command(p, f_l, fb.v + half_b * fb.omega, &self.options.actuator);
+        let right = sprocket_command(p, f_r, fb.v - half_b * fb.omega, &self.options.actuator);
+        ControlOutput {
+            reference: r,
+            e,
+            v_c,
+            omega_c,
+            e_v,
+            u,
+            f_l_demand: f_l,
+            f_r_demand: f_r,
+            left,
+            right,
+            lyapunov: lyapunov(&model, &e_v, &self.state.integral, g),
+            twist_limited,
+        }
+    }
+
+    /// Advances the memory over one sample of `h` seconds after `evaluate`
+    /// gave `out` for `fb`.
+    pub fn advance(&mut self, h: f64, fb: &Feedback, out: &ControlOutput) {
+        let frozen = self.options.anti_windup && out.actuator_limited();
+        if !frozen {
+            for k in 0..2 {
+                self.state.integral[k] += h * out.e_v[k];
+            }
+        }
+        let now = twist_of(fb);
+        match (self.options.derivative_filter, self.state.previous) {
+            (Some(tau), Some(_)) => {
+                let a = -(-h / tau).exp_m1();
+                for k in 0..3 {
+                    self.state.filtered[k] += a * (now[k] - self.state.filtered[k]);
+                }
+            }
+            _ => self.state.filtered = now,
+        }
+        self.state.previous = Some((now, out.e_v, h));
+    }
+}

@@ -1,0 +1,360 @@
+//! The tracking law as pure functions: pose error (eq. 36) and its rate
+//! (eq. 37), the Kanayama kinematic command (eq. 38) and its rate (eq. 39),
+//! the reduced dynamic model (eq. 31) and the modified PID computed-torque
+//! law (eq. 42) with its Lyapunov function (eq. 44).
+//!
+//! Twists are homogeneous (MODEL_NOTES 2): `[v, L omega]`, both in m/s, with
+//! `L = sqrt(I/m)` the radius of gyration and `v` the body-frame forward
+//! velocity of C (the `v` for which eq. 19 holds).
+
+use crate::reference::RefSample;
+use serde::{Deserialize, Serialize};
+use vehicle::friction::{lateral_friction, longitudinal_resistance};
+use vehicle::PlantParams;
+
+/// A 2-vector (homogeneous twist, generalized force).
+pub type Vec2 = [f64; 2];
+/// A 2x2 matrix, row-major.
+pub type Mat2 = [[f64; 2]; 2];
+
+/// The gains of eqs. (38) and (42); defaults are the paper's (section 4).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Gains {
+    pub k_x: f64,
+    pub k_y: f64,
+    pub k_theta: f64,
+    pub k_p: f64,
+    pub k_i: f64,
+    pub k_d: f64,
+}
+
+impl Default for Gains {
+    fn default() -> Self {
+        Gains { k_x: 12.0, k_y: 6.3, k_theta: 3.3, k_p: 36.0, k_i: 30.0, k_d: 16.0 }
+    }
+}
+
+/// The state fed back to the controller (true or estimated).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Feedback {
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    /// Body-frame forward velocity of C, m/s.
+    pub v: f64,
+    /// Body-frame lateral velocity of C, m/s.
+    pub v_lat: f64,
+    /// Yaw rate, rad/s.
+    pub omega: f64,
+}
+
+impl Feedback {
+    pub fn is_finite(&self) -> bool {
+        [self.x, self.y, self.theta, self.v, self.v_lat, self.omega].iter().all(|x| x.is_finite())
+    }
+}
+
+/// Rates of the fed-back twist `(v', v_lat', omega')`, estimated by the caller.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TwistRate {
+    pub v_dot: f64,
+    pub v_lat_dot: f64,
+    pub omega_dot: f64,
+}
+
+/// `a` wrapped into (-pi, pi].
+pub fn wrap_angle(a: f64) -> f64 {
+    let w = a.sin().atan2(a.cos());
+    if w == -std::f64::consts::PI {
+        std::f64::consts::PI
+    } else {
+        w
+    }
+}
+
+/// Slip angle `alpha = atan(v_lat / v)` (eq. 1a), 0 at rest.
+pub fn slip_angle(v: f64, v_lat: f64) -> f64 {
+    vehicle::dynamics::slip_angle(&vehicle::Twist { vx: v, vy: v_lat, omega: 0.0 })
+}
+
+/// Rate of the slip angle from the twist and its rate, rad/s.
+pub fn slip_angle_rate(v: f64, v_lat: f64, rate: &TwistRate) -> f64 {
+    let n = v * v + v_lat * v_lat;
+    if n < 1e-12 {
+        0.0
+    } else {
+        (v * rate.v_lat_dot - v_lat * rate.v_dot) / n
+    }
+}
+
+/// Floor of `omega^2` in the instantaneous-centre offset, (rad/s)^2.
+const OMEGA_EPS2: f64 = 1e-12;
+
+/// Instantaneous-centre offset `u = -v_lat / omega` (eq. 13), regularised at
+/// `omega = 0` and limited to the footprint `|u| <= l/2`, where the reduced
+/// model (31) and the friction closed forms hold; and its rate.
+pub fn icr_offset_and_rate(v_lat: f64, omega: f64, rate: &TwistRate, half_length: f64) -> (f64, f64) {
+    let d = omega * omega + OMEGA_EPS2;
+    let u = -v_lat * omega / d;
+    if u.abs() >= half_length {
+        return (u.clamp(-half_length, half_length), 0.0);
+    }
+    let u_dot = -(rate.v_lat_dot * omega + v_lat * rate.omega_dot) / d
+        + v_lat * omega * 2.0 * omega * rate.omega_dot / (d * d);
+    (u, u_dot)
+}
+
+/// Pose error in the body frame, eq. (36): `[e1, e2, e3]` with
+/// `e3 = L (theta_r - beta)`, `beta = theta + alpha`, the heading difference
+/// wrapped into (-pi, pi].
+pub fn pose_error(r: &RefSample, fb: &Feedback, alpha: f64, gyration: f64) -> [f64; 3] {
+    let (s, c) = fb.theta.sin_cos();
+    let (dx, dy) = (r.x - fb.x, r.y - fb.y);
+    [c * dx + s * dy, -s * dx + c * dy, gyration * wrap_angle(r.theta - (fb.theta + alpha))]
+}
+
+/// Rate of the pose error, eq. (37) written with the body-frame twist:
+/// `e1' = omega e2 + v_r cos(theta_r - theta) - v`,
+/// `e2' = -omega e1 + v_r sin(theta_r - theta) - v_lat`,
+/// `e3' = L (omega_r - omega - alpha')`.
+pub fn pose_error_rate(r: &RefSample, fb: &Feedback, e: &[f64; 3], alpha_dot: f64, gyration: f64) -> [f64; 3] {
+    let d = r.theta - fb.theta;
+    [
+        fb.omega * e[1] + r.v * d.cos() - fb.v,
+        -fb.omega * e[0] + r.v * d.sin() - fb.v_lat,
+        gyration * (r.omega - fb.omega - alpha_dot),
+    ]
+}
+
+/// Kanayama's auxiliary twist command, eq. (38): `(v_c, omega_c)`.
+pub fn kinematic_command(r: &RefSample, e: &[f64; 3], g: &Gains, gyration: f64) -> (f64, f64) {
+    let a = e[2] / gyration;
+    (
+        r.v * a.cos() + g.k_x * e[0],
+        r.omega + r.v * (g.k_y * e[1] + g.k_theta * a.sin()),
+    )
+}
+
+/// Time derivative of the command, eq. (39) (eq. 40 when the reference twist
+/// is constant), from the analytic error rate: `(v_c', omega_c')`.
+pub fn kinematic_command_rate(r: &RefSample, e: &[f64; 3], e_dot: &[f64; 3], g: &Gains, gyration: f64) -> (f64, f64) {
+    let a = e[2] / gyration;
+    let (s, c) = a.sin_cos();
+    (
+        r.v_dot * c - r.v * s * e_dot[2] / gyration + g.k_x * e_dot[0],
+        r.omega_dot + r.v_dot * (g.k_y * e[1] + g.k_theta * s) + r.v * (g.k_y * e_dot[1] + g.k_theta * c * e_dot[2] / gyration),
+    )
+}
+
+/// The reduced model of eq. (31) at one state: `M~ v' + C~ v + f~1 + f~2 = B~ tau`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReducedModel {
+    /// `m diag(1, 1 + u^2/L^2)`.
+    pub mass: Mat2,
+    /// `m [[0, u omega/L], [-u omega/L, u u'/L^2]]`.
+    pub coriolis: Mat2,
+    /// `[[1, 1], [b/2L, -b/2L]]`.
+    pub input: Mat2,
+    /// Longitudinal resistances `[R_l + R_r, (R_l - R_r) b/2L]` (eq. 24, each opposing its track).
+    pub f1: Vec2,
+    /// Lateral friction about the instantaneous centre `[0, (u F_y - M_z)/L]`: for
+    /// `|u| < l/2`, `sgn(omega) mu_t W (u^2 + l^2/4)/(L l)` (MODEL_NOTES 4).
+    pub f2: Vec2,
+    /// The instantaneous-centre offset it was built with, m.
+    pub u: f64,
+    /// Radius of gyration `L`, m.
+    pub gyration: f64,
+}
+
+/// Eq. (31) at the fed-back twist `(v, omega)` with instantaneous-centre
+/// offset `u` and its rate `u_dot`, for the controller's own parameters.
+pub fn reduced_model(p: &PlantParams, v: f64, omega: f64, u: f64, u_dot: f64) -> ReducedModel {
+    let m = p.vehicle.m;
+    let big_l = p.gyration_length();
+    let half_b = p.vehicle.b / 2.0;
+    let w = p.weight();
+    let (v_l, v_r) = (v + half_b * omega, v - half_b * omega);
+    let r_l = longitudinal_resistance(v_l, p.terrain.mu_l, w, p.reg.v_fric);
+    let r_r = longitudinal_resistance(v_r, p.terrain.mu_l, w, p.reg.v_fric);
+    // Lateral slip velocity of C implied by the constraint (13).
+    let (f_y, m_z) = lateral_friction(-u * omega, omega, p.vehicle.l, p.terrain.mu_t, w, p.reg.v_fric);
+    ReducedModel {
+        mass: [[m, 0.0], [0.0, m * (1.0 + u * u / (big_l * big_l))]],
+        coriolis: [[0.0, m * u * omega / big_l], [-m * u * omega / big_l, m * u * u_dot / (big_l * big_l)]],
+        input: [[1.0, 1.0], [half_b / big_l, -half_b / big_l]],
+        f1: [r_l + r_r, (r_l - r_r) * half_b / big_l],
+        f2: [0.0, (u * f_y - m_z) / big_l],
+        u,
+        gyration: big_l,
+    }
+}
+
+pub fn mat_vec(a: &Mat2, x: &Vec2) -> Vec2 {
+    [a[0][0] * x[0] + a[0][1] * x[1], a[1][0] * x[0] + a[1][1] * x[1]]
+}
+
+/// The modified PID computed-torque law, eq. (42): the generalized force
+/// `B~ tau = M~(v_c' + k_p e_v) + C~ v_c + f~1 + f~2 + k_p e_v + k_i int(e_v) + k_d e_v'`.
+pub fn computed_torque(model: &ReducedModel, v_c: &Vec2, v_c_dot: &Vec2, e_v: &Vec2, e_v_int: &Vec2, e_v_dot: &Vec2, g: &Gains) -> Vec2 {
+    let accel = [v_c_dot[0] + g.k_p * e_v[0], v_c_dot[1] + g.k_p * e_v[1]];
+    let inertial = mat_vec(&model.mass, &accel);
+    let coriolis = mat_vec(&model.coriolis, v_c);
+    std::array::from_fn(|k| {
+        inertial[k] + coriolis[k] + model.f1[k] + model.f2[k] + g.k_p * e_v[k] + g.k_i * e_v_int[k] + g.k_d * e_v_dot[k]
+    })
+}
+
+/// The track forces `tau = [F_l, F_r]` with `B~ tau = w`: `B~` is constant
+/// and invertible, `F_l = (w1 + (2L/b) w2)/2`, `F_r = (w1 - (2L/b) w2)/2`.
+pub fn track_forces(model: &ReducedModel, w: &Vec2) -> (f64, f64) {
+    let lever = 1.0 / model.input[1][0];
+    ((w[0] + lever * w[1]) / 2.0, (w[0] - lever * w[1]) / 2.0)
+}
+
+/// Lyapunov function of eq. (44):
+/// `V = 1/2 e_v^T (M~ + k_d 1) e_v + 1/2 k_i |int(e_v)|^2`, J.
+pub fn lyapunov(model: &ReducedModel, e_v: &Vec2, e_v_int: &Vec2, g: &Gains) -> f64 {
+    let me = mat_vec(&model.mass, e_v);
+    0.5 * (e_v[0] * (me[0] + g.k_d * e_v[0]) + e_v[1] * (me[1] + g.k_d * e_v[1]))
+        + 0.5 * g.k_i * (e_v_int[0] * e_v_int[0] + e_v_int[1] * e_v_int[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> PlantParams {
+        PlantParams::default()
+    }
+
+    #[test]
+    fn reduced_model_friction_matches_the_corrected_closed_form() {
+        // MODEL_NOTES 4: f~2 = sgn(omega) mu_t W (u^2 + l^2/4) / (L l) for |u| < l/2,
+        // resisting (positive for omega > 0) at u = 0 - not (3u^2 - l^2/4) as printed.
+        let mut p = params();
+        p.reg.v_fric = 1e-9;
+        let (mu_t, w, l, big_l) = (p.terrain.mu_t, p.weight(), p.vehicle.l, p.gyration_length());
+        for (omega, u) in [(0.8, 0.0), (0.8, 1.2), (0.8, -2.0), (-0.5, 0.7), (-2.0, -1.9)] {
+            let model = reduced_model(&p, 5.0, omega, u, 0.0);
+            let expected = omega.signum() * mu_t * w * (u * u + l * l / 4.0) / (big_l * l);
+            assert!((model.f2[1] - expected).abs() < 1e-6 * expected.abs(), "omega {omega}, u {u}: {} vs {expected}", model.f2[1]);
+            assert_eq!(model.f2[0], 0.0);
+        }
+    }
+
+    #[test]
+    fn track_forces_invert_the_input_matrix() {
+        let model = reduced_model(&params(), 3.0, 0.4, 0.5, 0.1);
+        for w in [[1000.0, 0.0], [0.0, 500.0], [-2e4, 3e4]] {
+            let (f_l, f_r) = track_forces(&model, &w);
+            let back = mat_vec(&model.input, &[f_l, f_r]);
+            let tol = 1e-12 * (1.0 + w[0].abs() + w[1].abs());
+            assert!((back[0] - w[0]).abs() < tol && (back[1] - w[1]).abs() < tol, "{w:?} -> {back:?}");
+        }
+        // Positive generalized yaw force = left track pushes harder (sign convention).
+        let (f_l, f_r) = track_forces(&model, &[0.0, 100.0]);
+        assert!(f_l > 0.0 && f_r < 0.0);
+    }
+
+    #[test]
+    fn mass_derivative_minus_twice_coriolis_is_skew_symmetric_along_a_trajectory() {
+        // Eq. (32): d/dt M~ - 2 C~ is skew-symmetric. Along u(t) = 1.5 sin(t),
+        // omega(t) = 0.8 cos(0.3 t), with d/dt M~ by central differences.
+        let p = params();
+        let u = |t: f64| 1.5 * t.sin();
+        let u_dot = |t: f64| 1.5 * t.cos();
+        let omega = |t: f64| 0.8 * (0.3 * t).cos();
+        for t in [0.0, 0.4, 1.3, 2.9] {
+            let h = 1e-6;
+            let m_plus = reduced_model(&p, 5.0, omega(t + h), u(t + h), 0.0).mass;
+            let m_minus = reduced_model(&p, 5.0, omega(t - h), u(t - h), 0.0).mass;
+            let c = reduced_model(&p, 5.0, omega(t), u(t), u_dot(t)).coriolis;
+            let d: Mat2 = std::array::from_fn(|i| std::array::from_fn(|j| (m_plus[i][j] - m_minus[i][j]) / (2.0 * h) - 2.0 * c[i][j]));
+            let scale = p.vehicle.m;
+            for i in 0..2 {
+                for j in 0..2 {
+                    assert!((d[i][j] + d[j][i]).abs() < 1e-6 * scale, "t {t}: D = {d:?}");
+                }
+            }
+            assert!(d[0][1].abs() > 1e-3 * scale || omega(t) * u(t) == 0.0, "skew part present");
+        }
+    }
+
+    #[test]
+    fn pose_error_rate_is_the_derivative_of_the_pose_error() {
+        // Move reference and vehicle along known motions; compare eq. (37) with
+        // central differences of eq. (36).
+        let big_l = 1.48;
+        let reference = |t: f64| {
+            // A circle that starts at (0, 1) heading 0.3 rad (eq. 35 integrated).
+            let (v, w, th0) = (8.0, -0.8, 0.3);
+            let th = th0 + w * t;
+            let (x, y) = ((v / w) * (th.sin() - f64::sin(th0)), 1.0 - (v / w) * (th.cos() - f64::cos(th0)));
+            RefSample { x, y, theta: th, v, omega: w, v_dot: 0.0, omega_dot: 0.0 }
+        };
+        let vehicle = |t: f64| {
+            // Body twist (v, v_lat, omega) and its integral, with a slip angle that varies.
+            let theta = 0.1 + 0.5 * t;
+            let (v, v_lat) = (3.0 + t, -0.4 * t);
+            Feedback { x: 2.0 * t, y: -t, theta, v, v_lat, omega: 0.5 }
+        };
+        // Make the vehicle's pose consistent with its twist: x' = v cos - v_lat sin etc.
+        // (build it by integrating the twist numerically on a fine grid).
+        let n = 200_000;
+        let t_end = 1.0;
+        let dt = t_end / n as f64;
+        let mut pose = (0.0, 0.0, 0.1);
+        let mut samples = Vec::with_capacity(n + 1);
+        for k in 0..=n {
+            let t = k as f64 * dt;
+            let f = vehicle(t);
+            samples.push(Feedback { x: pose.0, y: pose.1, theta: pose.2, ..f });
+            let (s, c) = pose.2.sin_cos();
+            pose.0 += dt * (f.v * c - f.v_lat * s);
+            pose.1 += dt * (f.v * s + f.v_lat * c);
+            pose.2 += dt * f.omega;
+        }
+        let at = |k: usize| {
+            let fb = samples[k];
+            let alpha = slip_angle(fb.v, fb.v_lat);
+            pose_error(&reference(k as f64 * dt), &fb, alpha, big_l)
+        };
+        for k in [50_000usize, 100_000, 150_000] {
+            let t = k as f64 * dt;
+            let fb = samples[k];
+            let rate = TwistRate { v_dot: 1.0, v_lat_dot: -0.4, omega_dot: 0.0 };
+            let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, &rate);
+            let e = at(k);
+            let analytic = pose_error_rate(&reference(t), &fb, &e, alpha_dot, big_l);
+            let (ep, em) = (at(k + 1), at(k - 1));
+            for i in 0..3 {
+                let numeric = (ep[i] - em[i]) / (2.0 * dt);
+                assert!((numeric - analytic[i]).abs() < 1e-4 * (1.0 + analytic[i].abs()), "e{} at t {t}: {numeric} vs {}", i + 1, analytic[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn kinematic_command_rate_is_the_derivative_of_the_command() {
+        let g = Gains::default();
+        let big_l = 1.48;
+        let r = |t: f64| RefSample { x: 0.0, y: 0.0, theta: 0.0, v: 8.0 + 0.5 * t, omega: -0.8 + 0.1 * t, v_dot: 0.5, omega_dot: 0.1 };
+        let e = |t: f64| [0.3 * t.sin(), 0.2 - 0.1 * t * t, 0.4 * (2.0 * t).cos()];
+        let e_dot = |t: f64| [0.3 * t.cos(), -0.2 * t, -0.8 * (2.0 * t).sin()];
+        for t in [0.1, 0.7, 1.9] {
+            let h = 1e-6;
+            let (vp, wp) = kinematic_command(&r(t + h), &e(t + h), &g, big_l);
+            let (vm, wm) = kinematic_command(&r(t - h), &e(t - h), &g, big_l);
+            let (dv, dw) = kinematic_command_rate(&r(t), &e(t), &e_dot(t), &g, big_l);
+            assert!(((vp - vm) / (2.0 * h) - dv).abs() < 1e-6, "v_c' at {t}");
+            assert!(((wp - wm) / (2.0 * h) - dw).abs() < 1e-6, "omega_c' at {t}");
+        }
+    }
+
+    #[test]
+    fn angles_wrap_into_the_half_open_interval() {
+        for (a, w) in [(0.0, 0.0), (3.5, 3.5 - 2.0 * std::f64::consts::PI), (-std::f64::consts::PI, std::f64::consts::PI), (7.0, 7.0 - 2.0 * std::f64::consts::PI)] {
+            assert!((wrap_angle(a) - w).abs() < 1e-12, "{a}");
+        }
+    }
+}
