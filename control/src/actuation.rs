@@ -21,7 +21,8 @@ pub struct ActuatorLimits {
 /// One track's command and what limited it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TrackCommand {
-    /// The force the controller will get (after clipping), N.
+    /// The demanded force after the `slip_max` clip (beyond the terrain's
+    /// limit when `traction_limited` says so), N.
     pub force: f64,
     /// Slip ratio that develops it.
     pub slip: f64,
@@ -58,7 +59,7 @@ pub fn sprocket_command(p: &PlantParams, force: f64, track_speed: f64, limits: &
         }
     }
     TrackCommand {
-        force: if slip.saturated { traction_force(slip.slip, f_max, l, k) } else { demanded },
+        force: demanded,
         slip: slip.slip,
         sprocket_speed: w,
         traction_limited,
@@ -94,6 +95,7 @@ mod tests {
         let cap = traction_force(0.2, p.max_traction(), p.vehicle.l, p.terrain.k);
         let cmd = sprocket_command(&p, 1e7, 8.0, &limits);
         assert!(cmd.traction_limited && (cmd.force - cap).abs() < 1e-9 && (cmd.slip - 0.2).abs() < 1e-9);
+        // Without a slip cap the demanded force passes (for the ideal loop), flagged.
         assert!((cmd.sprocket_speed - 8.0 / (0.8 * p.vehicle.r)).abs() < 1e-9);
         let cmd = sprocket_command(&p, -1e7, 8.0, &limits);
         assert!(cmd.traction_limited && cmd.force < 0.0);

@@ -57,6 +57,9 @@ pub struct Options {
     pub derivative_filter: Option<f64>,
     /// Limits on the kinematic command (38).
     pub twist_limits: Option<TwistLimits>,
+    /// Speed below which the slip angle fades out of the heading error, m/s
+    /// (see [`slip_angle`]).
+    pub v_alpha: f64,
 }
 
 impl Options {
@@ -67,6 +70,7 @@ impl Options {
             anti_windup: false,
             derivative_filter: None,
             twist_limits: None,
+            v_alpha: 0.3,
         }
     }
 
@@ -77,6 +81,7 @@ impl Options {
             anti_windup: true,
             derivative_filter: Some(0.02),
             twist_limits: Some(TwistLimits { v_max: 12.0, omega_max: 1.5, lateral_accel_max: 7.0 }),
+            v_alpha: 0.3,
         }
     }
 }
@@ -158,8 +163,8 @@ impl Controller {
         let g = &self.gains;
         let big_l = p.gyration_length();
         let rate = self.twist_rate(fb);
-        let alpha = slip_angle(fb.v, fb.v_lat);
-        let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, &rate);
+        let alpha = slip_angle(fb.v, fb.v_lat, self.options.v_alpha);
+        let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, self.options.v_alpha, &rate);
         let (u, u_dot) = icr_offset_and_rate(fb.v_lat, fb.omega, &rate, p.vehicle.l / 2.0);
 
         let r = self.reference.sample(t);

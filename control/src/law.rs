@@ -72,19 +72,25 @@ pub fn wrap_angle(a: f64) -> f64 {
     }
 }
 
-/// Slip angle `alpha = atan(v_lat / v)` (eq. 1a), 0 at rest.
-pub fn slip_angle(v: f64, v_lat: f64) -> f64 {
-    vehicle::dynamics::slip_angle(&vehicle::Twist { vx: v, vy: v_lat, omega: 0.0 })
+/// Slip angle of eq. (1a) as the controller uses it:
+/// `alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))`. It is `atan(v_lat / v)`
+/// when moving (`|v| >> v_alpha`), but stays small and smooth at standstill,
+/// where the direction of a vanishing velocity means nothing and would
+/// otherwise swing the slip-corrected heading `beta` by up to 90 degrees.
+pub fn slip_angle(v: f64, v_lat: f64, v_alpha: f64) -> f64 {
+    (v_lat / (v * v + v_alpha * v_alpha).sqrt()).atan()
 }
 
-/// Rate of the slip angle from the twist and its rate, rad/s.
-pub fn slip_angle_rate(v: f64, v_lat: f64, rate: &TwistRate) -> f64 {
-    let n = v * v + v_lat * v_lat;
-    if n < 1e-12 {
-        0.0
-    } else {
-        (v * rate.v_lat_dot - v_lat * rate.v_dot) / n
+/// Time derivative of [`slip_angle`] from the twist and its rate, rad/s.
+pub fn slip_angle_rate(v: f64, v_lat: f64, v_alpha: f64, rate: &TwistRate) -> f64 {
+    let n2 = v * v + v_alpha * v_alpha;
+    if n2 == 0.0 {
+        return 0.0;
     }
+    let n = n2.sqrt();
+    let s = v_lat / n;
+    let s_dot = rate.v_lat_dot / n - v_lat * v * rate.v_dot / (n2 * n);
+    s_dot / (1.0 + s * s)
 }
 
 /// Floor of `omega^2` in the instantaneous-centre offset, (rad/s)^2.
@@ -316,14 +322,14 @@ mod tests {
         }
         let at = |k: usize| {
             let fb = samples[k];
-            let alpha = slip_angle(fb.v, fb.v_lat);
+            let alpha = slip_angle(fb.v, fb.v_lat, 0.3);
             pose_error(&reference(k as f64 * dt), &fb, alpha, big_l)
         };
         for k in [50_000usize, 100_000, 150_000] {
             let t = k as f64 * dt;
             let fb = samples[k];
             let rate = TwistRate { v_dot: 1.0, v_lat_dot: -0.4, omega_dot: 0.0 };
-            let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, &rate);
+            let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, 0.3, &rate);
             let e = at(k);
             let analytic = pose_error_rate(&reference(t), &fb, &e, alpha_dot, big_l);
             let (ep, em) = (at(k + 1), at(k - 1));

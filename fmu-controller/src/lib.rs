@@ -40,6 +40,7 @@ pub struct Settings {
     pub v_c_max: f64,
     pub omega_c_max: f64,
     pub a_lat_max: f64,
+    pub v_alpha: f64,
 }
 
 impl Default for Settings {
@@ -62,6 +63,7 @@ impl Default for Settings {
             v_c_max: twist.v_max,
             omega_c_max: twist.omega_max,
             a_lat_max: twist.lateral_accel_max,
+            v_alpha: e.v_alpha,
         }
     }
 }
@@ -80,6 +82,7 @@ impl Settings {
                 omega_max: self.omega_c_max,
                 lateral_accel_max: self.a_lat_max,
             }),
+            v_alpha: self.v_alpha,
         }
     }
 
@@ -262,6 +265,7 @@ impl Model for TrackedVehicleController {
             switch!("limit_twist", "Clip the kinematic command (38) to v_c_max, omega_c_max and a_lat_max", limit_twist),
             parameter!("v_c_max", ms, Some(0.0), NONE, "Limit of |v_c|", settings.v_c_max),
             parameter!("omega_c_max", rads, Some(0.0), NONE, "Limit of |omega_c|", settings.omega_c_max),
+            parameter!("v_alpha", ms, Some(1e-6), NONE, "Speed below which the slip angle fades out of the heading error: alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))", settings.v_alpha),
             parameter!("a_lat_max", Some("m/s2"), Some(0.0), NONE, "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.a_lat_max),
         ];
         vars.extend(fmu_common::plant_parameters());

@@ -163,4 +163,61 @@ def run(fmu: Fmu, t_end: float, h: float, outputs, inputs=None, record_every=1):
     return result
 
 
-__all__ = ["Fmu", "FMICallException", "LogMessage", "run", "unpacked"]
+
+
+class System:
+    """FMU instances connected output -> input by name, stepped together.
+
+    `connections` are `(source, output, target, input)` tuples of instance
+    names and variable names, applied in the order given at every
+    communication point before the step: list them so that an output with
+    direct feedthrough is read after the inputs it depends on were set (for
+    plant -> controller -> plant: plant outputs to the controller first, then
+    the controller's commands to the plant).
+    """
+
+    def __init__(self, instances: dict[str, Fmu], connections):
+        self.fmus = instances
+        self.connections = []
+        for src, out, dst, inp in connections:
+            s, d = instances[src], instances[dst]
+            self.connections.append((s.slave, s.vr(out), d.slave, d.vr(inp), f"{src}.{out} -> {dst}.{inp}"))
+        self.time = 0.0
+
+    def propagate(self):
+        for s, vr_out, d, vr_in, _ in self.connections:
+            d.setReal([vr_in], s.getReal([vr_out]))
+
+    def run(self, t_end: float, h: float, record: dict[str, list[str]], record_every=1, progress=None):
+        """Steps to `t_end`; returns {'time': ..., 'inst.var': ...} arrays of
+        the recorded outputs at every `record_every`-th point."""
+        vrs = {name: [self.fmus[name].vr(v) for v in names] for name, names in record.items()}
+        columns = ["time"] + [f"{name}.{v}" for name, names in record.items() for v in names]
+        rows = []
+        t0 = self.time
+        n = int(round((t_end - t0) / h))
+        for k in range(n + 1):
+            self.propagate()
+            if k % record_every == 0 or k == n:
+                row = [self.time]
+                for name, vr in vrs.items():
+                    row.extend(self.fmus[name].slave.getReal(vr))
+                rows.append(row)
+            if k == n:
+                break
+            for fmu in self.fmus.values():
+                fmu.slave.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+            self.time = t0 + (k + 1) * h
+            for fmu in self.fmus.values():
+                fmu.time = self.time
+            if progress is not None and (k + 1) % 1000 == 0:
+                progress(self.time, t_end)
+        data = np.array(rows)
+        return {c: data[:, i] for i, c in enumerate(columns)}
+
+    def free(self):
+        for fmu in self.fmus.values():
+            fmu.free()
+
+
+__all__ = ["Fmu", "FMICallException", "LogMessage", "System", "run", "unpacked"]

@@ -1,0 +1,121 @@
+"""The closed-loop scenarios of the paper and of a drill rig, shared by the
+main job (which writes CSV files and plots) and the regression tests (which
+assert their metrics).
+
+Each scenario connects plant -> controller -> plant through fmpy's low-level
+API (perfect state feedback) and returns every recorded output.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cosim import Fmu, System
+
+STATE = ["x", "y", "theta", "v", "v_lat", "omega"]
+COMMANDS = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"]
+PLANT_RECORD = STATE + ["alpha", "beta", "u_icr", "sigma_l", "sigma_r", "F_l", "F_r"]
+CONTROLLER_RECORD = COMMANDS + ["x_ref", "y_ref", "theta_ref", "e1", "e2", "e3", "v_c", "omega_c",
+                                "e_v1", "e_v2", "lyapunov_V", "F_l_demand", "F_r_demand",
+                                "traction_limited", "sprocket_limited", "twist_limited"]
+
+#: The paper's start (section 4): vehicle at [-1, -2, 0] at rest.
+PAPER_START = {"x0": -1.0, "y0": -2.0, "theta0": 0.0}
+
+#: Every engineering addition switched off: eq. (42) verbatim.
+PAPER_LAW = {"limit_traction": False, "limit_sprocket_speed": False, "anti_windup": False,
+             "filter_derivative": False, "limit_twist": False}
+
+
+@dataclass
+class Scenario:
+    name: str
+    title: str
+    plant: dict = field(default_factory=dict)
+    controller: dict = field(default_factory=dict)
+    t_end: float = 10.0
+    h: float = 1e-3
+    #: metrics are taken over t >= t_metrics
+    t_metrics: float = 2.0
+    #: circle (centre x, centre y, radius) of the reference, or None for a path
+    circle: tuple | None = (0.0, -10.0, 10.0)
+
+
+SCENARIOS = {
+    s.name: s
+    for s in [
+        Scenario("A_ideal_loop", "A: paper's ideal loop (tractive forces act as commanded, eq. 42 verbatim)",
+                 plant={**PAPER_START, "actuation": 1}, controller=dict(PAPER_LAW)),
+        Scenario("B_paper_law_real_plant", "B: paper's law verbatim on the real plant (sprocket speeds, slip)",
+                 plant=dict(PAPER_START), controller=dict(PAPER_LAW), t_metrics=5.0),
+        Scenario("B_engineered_real_plant", "B: engineered controller (limits, anti-windup, filtered derivative) on the real plant",
+                 plant=dict(PAPER_START), controller={}, t_metrics=5.0),
+        Scenario("C_tramming_circle", "C: drill-rig tramming, 1 m/s on a 10 m circle",
+                 plant=dict(PAPER_START), controller={"v_ref": 1.0, "omega_ref": -0.1}, t_end=20.0, t_metrics=5.0),
+        Scenario("C_tramming_waypoints", "C: drill-rig tramming, 1 m/s along a waypoint path (bench pattern)",
+                 plant=dict(PAPER_START), controller={"v_ref": 1.0, "trajectory": 1}, t_end=90.0, t_metrics=5.0,
+                 circle=None),
+    ]
+}
+
+
+def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overrides=None, controller_overrides=None):
+    """Runs one scenario; returns {'time', 'plant.x', ..., 'controller.e1', ...}."""
+    plant = Fmu(fmus / "TrackedVehiclePlant.fmu", instance_name="plant")
+    controller = Fmu(fmus / "TrackedVehicleController.fmu", instance_name="controller")
+    plant.initialize(**{**scenario.plant, **(plant_overrides or {})})
+    controller.initialize(**{**scenario.controller, **(controller_overrides or {})})
+    system = System(
+        {"plant": plant, "controller": controller},
+        [("plant", s, "controller", s) for s in STATE] + [("controller", c, "plant", c) for c in COMMANDS],
+    )
+    try:
+        return system.run(scenario.t_end, scenario.h, {"plant": PLANT_RECORD, "controller": CONTROLLER_RECORD},
+                          progress=progress)
+    finally:
+        system.free()
+
+
+def distance_to_polyline(px, py, qx, qy):
+    """Distance of each point (px, py) to the polyline through (qx, qy)."""
+    ax, ay, bx, by = qx[:-1], qy[:-1], qx[1:], qy[1:]
+    dx, dy = bx - ax, by - ay
+    seg2 = np.maximum(dx * dx + dy * dy, 1e-300)
+    out = np.empty_like(px)
+    for k, (x, y) in enumerate(zip(px, py)):
+        s = np.clip(((x - ax) * dx + (y - ay) * dy) / seg2, 0.0, 1.0)
+        out[k] = np.sqrt(np.min((ax + s * dx - x) ** 2 + (ay + s * dy - y) ** 2))
+    return out
+
+
+def metrics(scenario: Scenario, data) -> dict:
+    """The figures each scenario reports."""
+    t = data["time"]
+    x, y, v = data["plant.x"], data["plant.y"], data["plant.v"]
+    late = t >= scenario.t_metrics - 1e-9
+    if scenario.circle is not None:
+        cx, cy, radius = scenario.circle
+        distance = np.abs(np.hypot(x - cx, y - cy) - radius)
+    else:
+        distance = distance_to_polyline(x[late], y[late], data["controller.x_ref"], data["controller.y_ref"])
+        distance = np.concatenate([np.full(np.count_nonzero(~late), np.nan), distance])
+    heading = np.abs(data["controller.e3"])  # theta_ref - (theta + alpha), rad
+    v_ref = data["controller.v_c"] * 0 + scenario.controller.get("v_ref", 8.0)
+    outside = np.abs(v - v_ref) > 0.01 * np.abs(v_ref)
+    settle = float(t[np.nonzero(outside)[0][-1] + 1]) if outside.any() and np.nonzero(outside)[0][-1] + 1 < len(t) else (0.0 if not outside.any() else math.inf)
+    speed_ok = np.abs(data["plant.omega"]) < 3.0
+    return {
+        "speed_settles_within_1pct_at_s": settle,
+        "distance_max_m": float(np.nanmax(distance[late])),
+        "distance_rms_m": float(np.sqrt(np.nanmean(distance[late] ** 2))),
+        "heading_error_max_deg": float(np.degrees(heading[late].max())),
+        "heading_error_rms_deg": float(np.degrees(np.sqrt(np.mean(heading[late] ** 2)))),
+        "max_abs_yaw_rate_rad_s": float(np.abs(data["plant.omega"]).max()),
+        "no_spin_out": bool(speed_ok[late].all()),
+        "final_lyapunov_J": float(data["controller.lyapunov_V"][-1]),
+        "t_metrics_s": scenario.t_metrics,
+    }
