@@ -28,7 +28,8 @@ PAPER_START = {"x0": -1.0, "y0": -2.0, "theta0": 0.0}
 
 #: Every engineering addition switched off: eq. (42) verbatim.
 PAPER_LAW = {"limit_traction": False, "limit_sprocket_speed": False, "anti_windup": False,
-             "filter_derivative": False, "limit_twist": False}
+             "filter_derivative": False, "limit_twist": False, "limit_gains": False,
+             "predict_track_speed": False}
 
 
 @dataclass
@@ -80,42 +81,70 @@ def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overri
         system.free()
 
 
-def distance_to_polyline(px, py, qx, qy):
-    """Distance of each point (px, py) to the polyline through (qx, qy)."""
+def nearest_on_polyline(px, py, qx, qy):
+    """Distance of each point (px, py) to the polyline through (qx, qy), and
+    the direction of the polyline there (rad)."""
     ax, ay, bx, by = qx[:-1], qy[:-1], qx[1:], qy[1:]
     dx, dy = bx - ax, by - ay
-    seg2 = np.maximum(dx * dx + dy * dy, 1e-300)
-    out = np.empty_like(px)
+    keep = dx * dx + dy * dy > 1e-18
+    ax, ay, dx, dy = ax[keep], ay[keep], dx[keep], dy[keep]
+    seg2 = dx * dx + dy * dy
+    distance = np.empty_like(px)
+    direction = np.empty_like(px)
     for k, (x, y) in enumerate(zip(px, py)):
         s = np.clip(((x - ax) * dx + (y - ay) * dy) / seg2, 0.0, 1.0)
-        out[k] = np.sqrt(np.min((ax + s * dx - x) ** 2 + (ay + s * dy - y) ** 2))
-    return out
+        d2 = (ax + s * dx - x) ** 2 + (ay + s * dy - y) ** 2
+        j = int(np.argmin(d2))
+        distance[k] = math.sqrt(d2[j])
+        direction[k] = math.atan2(dy[j], dx[j])
+    return distance, direction
+
+
+def wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def path_errors(scenario: Scenario, data):
+    """Distance of C to the reference path and the course error: the
+    direction of C's velocity (beta = theta + alpha) against the path's
+    tangent at the nearest point, rad. Independent of the time-indexing of
+    the reference (an along-track lag is not a path error)."""
+    x, y, beta = data["plant.x"], data["plant.y"], data["plant.beta"]
+    if scenario.circle is not None:
+        cx, cy, radius = scenario.circle
+        clockwise = scenario.controller.get("omega_ref", -0.8) < 0
+        distance = np.abs(np.hypot(x - cx, y - cy) - radius)
+        tangent = np.arctan2(y - cy, x - cx) + (-np.pi / 2 if clockwise else np.pi / 2)
+    else:
+        distance, tangent = nearest_on_polyline(x, y, data["controller.x_ref"], data["controller.y_ref"])
+    return distance, wrap(beta - tangent)
 
 
 def metrics(scenario: Scenario, data) -> dict:
-    """The figures each scenario reports."""
+    """The figures each scenario reports, over t >= scenario.t_metrics."""
     t = data["time"]
-    x, y, v = data["plant.x"], data["plant.y"], data["plant.v"]
     late = t >= scenario.t_metrics - 1e-9
-    if scenario.circle is not None:
-        cx, cy, radius = scenario.circle
-        distance = np.abs(np.hypot(x - cx, y - cy) - radius)
+    part = {k: v[late] for k, v in data.items()}
+    distance, course = path_errors(scenario, part)
+    v = np.hypot(data["plant.v"], data["plant.v_lat"])  # speed of C along its path
+    v_ref = scenario.controller.get("v_ref", 8.0)
+    outside = np.nonzero(np.abs(v - v_ref) > 0.01 * abs(v_ref))[0]
+    if len(outside) == 0:
+        settle = 0.0
+    elif outside[-1] + 1 < len(t):
+        settle = float(t[outside[-1] + 1])
     else:
-        distance = distance_to_polyline(x[late], y[late], data["controller.x_ref"], data["controller.y_ref"])
-        distance = np.concatenate([np.full(np.count_nonzero(~late), np.nan), distance])
-    heading = np.abs(data["controller.e3"])  # theta_ref - (theta + alpha), rad
-    v_ref = data["controller.v_c"] * 0 + scenario.controller.get("v_ref", 8.0)
-    outside = np.abs(v - v_ref) > 0.01 * np.abs(v_ref)
-    settle = float(t[np.nonzero(outside)[0][-1] + 1]) if outside.any() and np.nonzero(outside)[0][-1] + 1 < len(t) else (0.0 if not outside.any() else math.inf)
-    speed_ok = np.abs(data["plant.omega"]) < 3.0
+        settle = math.inf
+    e3 = np.abs(part["controller.e3"])
     return {
-        "speed_settles_within_1pct_at_s": settle,
-        "distance_max_m": float(np.nanmax(distance[late])),
-        "distance_rms_m": float(np.sqrt(np.nanmean(distance[late] ** 2))),
-        "heading_error_max_deg": float(np.degrees(heading[late].max())),
-        "heading_error_rms_deg": float(np.degrees(np.sqrt(np.mean(heading[late] ** 2)))),
+        "speed_within_1pct_from_s": settle,
+        "distance_max_m": float(distance.max()),
+        "distance_rms_m": float(np.sqrt(np.mean(distance**2))),
+        "course_error_max_deg": float(np.degrees(np.abs(course).max())),
+        "course_error_rms_deg": float(np.degrees(np.sqrt(np.mean(course**2)))),
+        "e3_max_deg": float(np.degrees(e3.max())),
+        "along_track_lag_final_m": float(data["controller.e1"][-1]),
         "max_abs_yaw_rate_rad_s": float(np.abs(data["plant.omega"]).max()),
-        "no_spin_out": bool(speed_ok[late].all()),
-        "final_lyapunov_J": float(data["controller.lyapunov_V"][-1]),
+        "spin_out": bool(np.abs(part["plant.omega"]).max() > 3.0 or np.abs(course).max() > np.pi / 2),
         "t_metrics_s": scenario.t_metrics,
     }

@@ -29,6 +29,20 @@ impl Reference {
             Reference::Waypoints(w) => w.sample(t),
         }
     }
+
+    /// The largest reference speed and yaw rate, m/s and rad/s.
+    pub fn peak_twist(&self) -> (f64, f64) {
+        match self {
+            Reference::Circle(c) => (c.v.abs(), c.omega.abs()),
+            Reference::Waypoints(w) => {
+                let n = 4000;
+                let kappa = (0..=n)
+                    .map(|k| w.geometry_at(w.length() * k as f64 / n as f64).kappa.abs())
+                    .fold(0.0, f64::max);
+                (w.peak_speed(), w.peak_speed() * kappa)
+            }
+        }
+    }
 }
 
 /// Limits on the auxiliary twist command (38), so that the dynamic loop is
@@ -41,6 +55,15 @@ pub struct TwistLimits {
     pub omega_max: f64,
     /// |v_c omega_c| bound: the lateral acceleration of the commanded turn, m/s^2.
     pub lateral_accel_max: f64,
+    /// |v_c| may exceed the reference speed by at most this to make up an
+    /// along-track lag, m/s.
+    pub catch_up_speed: f64,
+    /// Largest angle at which the law steers back towards the path, rad: the
+    /// lateral error enters eq. (38) through `e2_max tanh(e2 / e2_max)` with
+    /// `k_y e2_max = k_theta sin(approach_angle_max)`. Without it a lateral
+    /// error large against `k_theta / k_y` asks the vehicle to turn beyond a
+    /// right angle and it circles.
+    pub approach_angle_max: f64,
 }
 
 /// What is added to the paper's law; each can be switched off.
@@ -60,6 +83,12 @@ pub struct Options {
     /// Speed below which the slip angle fades out of the heading error, m/s
     /// (see [`slip_angle`]).
     pub v_alpha: f64,
+    /// Limit the kinematic gains below the course response's
+    /// right-half-plane zero (see [`slip_limited_gains`]).
+    pub gain_limit: Option<GainMargins>,
+    /// Invert the slip law at the track speeds predicted for the end of the
+    /// sample instead of the measured ones.
+    pub predict_track_speed: bool,
 }
 
 impl Options {
@@ -71,6 +100,8 @@ impl Options {
             derivative_filter: None,
             twist_limits: None,
             v_alpha: 0.3,
+            gain_limit: None,
+            predict_track_speed: false,
         }
     }
 
@@ -80,8 +111,16 @@ impl Options {
             actuator: ActuatorLimits { slip_max: Some(0.2), sprocket_speed_max: Some(40.0) },
             anti_windup: true,
             derivative_filter: Some(0.02),
-            twist_limits: Some(TwistLimits { v_max: 12.0, omega_max: 1.5, lateral_accel_max: 7.0 }),
+            twist_limits: Some(TwistLimits {
+                v_max: 12.0,
+                omega_max: 1.5,
+                lateral_accel_max: 7.0,
+                catch_up_speed: 1.0,
+                approach_angle_max: 1.0,
+            }),
             v_alpha: 0.3,
+            gain_limit: Some(GainMargins::default()),
+            predict_track_speed: true,
         }
     }
 }
@@ -133,6 +172,9 @@ pub struct Controller {
     pub gains: Gains,
     pub options: Options,
     pub reference: Reference,
+    /// The gains in use: `gains`, limited by `options.gain_limit` for this
+    /// reference (fixed at construction).
+    pub effective_gains: Gains,
     pub state: ControllerState,
 }
 
@@ -142,7 +184,14 @@ fn twist_of(fb: &Feedback) -> [f64; 3] {
 
 impl Controller {
     pub fn new(model: PlantParams, gains: Gains, options: Options, reference: Reference) -> Self {
-        Controller { model, gains, options, reference, state: ControllerState::default() }
+        let effective_gains = match options.gain_limit {
+            Some(margins) => {
+                let (v_r, omega_r) = reference.peak_twist();
+                slip_limited_gains(&gains, &model, v_r, omega_r, &margins)
+            }
+            None => gains,
+        };
+        Controller { model, gains, options, reference, effective_gains, state: ControllerState::default() }
     }
 
     /// Estimated rate of the fed-back twist: filtered derivative, or backward
@@ -160,7 +209,7 @@ impl Controller {
     /// The law at time `t` for the fed-back state `fb`.
     pub fn evaluate(&self, t: f64, fb: &Feedback) -> ControlOutput {
         let p = &self.model;
-        let g = &self.gains;
+        let g = &self.effective_gains;
         let big_l = p.gyration_length();
         let rate = self.twist_rate(fb);
         let alpha = slip_angle(fb.v, fb.v_lat, self.options.v_alpha);
@@ -170,19 +219,35 @@ impl Controller {
         let r = self.reference.sample(t);
         let e = pose_error(&r, fb, alpha, big_l);
         let e_dot = pose_error_rate(&r, fb, &e, alpha_dot, big_l);
-        let (mut v_c, mut omega_c) = kinematic_command(&r, &e, g, big_l);
-        let (mut v_c_dot, mut omega_c_dot) = kinematic_command_rate(&r, &e, &e_dot, g, big_l);
+        // The errors the kinematic law sees: the lateral one bounded when the
+        // twist is limited (see TwistLimits::approach_angle_max).
+        let (mut e_k, mut e_k_dot) = (e, e_dot);
+        if let Some(lim) = self.options.twist_limits {
+            let e2_max = g.k_theta * lim.approach_angle_max.sin() / g.k_y.max(1e-12);
+            let th = (e[1] / e2_max).tanh();
+            e_k[1] = e2_max * th;
+            e_k_dot[1] = (1.0 - th * th) * e_dot[1];
+        }
+        let (mut v_c, mut omega_c) = kinematic_command(&r, &e_k, g, big_l);
+        let (mut v_c_dot, mut omega_c_dot) = kinematic_command_rate(&r, &e_k, &e_k_dot, g, big_l);
         let mut twist_limited = false;
         if let Some(lim) = self.options.twist_limits {
-            if v_c.abs() > lim.v_max {
-                v_c = lim.v_max.copysign(v_c);
-                v_c_dot = 0.0;
+            // Turning has priority over speed: the yaw command corrects the
+            // lateral and heading errors, and an along-track error can be
+            // made up later. So the speed yields to the lateral-acceleration
+            // limit, not the turn.
+            if omega_c.abs() > lim.omega_max {
+                omega_c = lim.omega_max.copysign(omega_c);
+                omega_c_dot = 0.0;
                 twist_limited = true;
             }
-            let omega_max = lim.omega_max.min(lim.lateral_accel_max / v_c.abs().max(1e-9));
-            if omega_c.abs() > omega_max {
-                omega_c = omega_max.copysign(omega_c);
-                omega_c_dot = 0.0;
+            let v_max = lim
+                .v_max
+                .min(r.v.abs() + lim.catch_up_speed)
+                .min(lim.lateral_accel_max / omega_c.abs().max(1e-9));
+            if v_c.abs() > v_max {
+                v_c = v_max.copysign(v_c);
+                v_c_dot = 0.0;
                 twist_limited = true;
             }
         }
@@ -198,9 +263,18 @@ impl Controller {
         let model = reduced_model(p, fb.v, fb.omega, u, u_dot);
         let w = computed_torque(&model, &command, &command_dot, &e_v, &self.state.integral, &e_v_dot, g);
         let (f_l, f_r) = track_forces(&model, &w);
+        // Track speeds at which the slip law is inverted: measured now, or
+        // predicted for the end of the coming sample from the acceleration
+        // the law asks for (the sprocket speed is held over the sample while
+        // the track speed moves, which near standstill is most of the story).
         let half_b = p.vehicle.b / 2.0;
-        let left = sprocket_command(p, f_l, fb.v + half_b * fb.omega, &self.options.actuator);
-        let right = sprocket_command(p, f_r, fb.v - half_b * fb.omega, &self.options.actuator);
+        let (mut v_track, mut w_track) = (fb.v, fb.omega);
+        if let (true, Some((_, _, h))) = (self.options.predict_track_speed, self.state.previous) {
+            v_track += h * (command_dot[0] + g.k_p * e_v[0]);
+            w_track += h * (command_dot[1] + g.k_p * e_v[1]) / big_l;
+        }
+        let left = sprocket_command(p, f_l, v_track + half_b * w_track, &self.options.actuator);
+        let right = sprocket_command(p, f_r, v_track - half_b * w_track, &self.options.actuator);
         ControlOutput {
             reference: r,
             e,

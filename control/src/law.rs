@@ -110,6 +110,48 @@ pub fn icr_offset_and_rate(v_lat: f64, omega: f64, rate: &TwistRate, half_length
     (u, u_dot)
 }
 
+/// The right-half-plane zero of the course response, rad/s.
+///
+/// Linearise the lateral dynamics `m (v_lat' + omega v) = F_y` with the
+/// footprint friction `F_y = -2 mu_t W v_lat / (l |omega|)` (eq. 25 with
+/// `u = -v_lat/omega`) about a steady turn. A change of yaw rate `dw` moves
+/// the direction of C's velocity, `beta = theta + alpha`, as
+/// `d(beta') = (a - s)/(a + s) dw` with `a = 2 mu_t g / (l |omega|)`: at first
+/// the vehicle slides outwards and its course turns the wrong way. A loop
+/// that steers the course (the kinematic law 38) must stay well below `a`
+/// (about 3.9 rad/s in the paper's 8 m/s, 10 m turn; 31 rad/s at 1 m/s).
+pub fn course_response_zero(p: &PlantParams, omega: f64) -> f64 {
+    2.0 * p.terrain.mu_t * p.terrain.g / (p.vehicle.l * omega.abs().max(1e-9))
+}
+
+/// How far below [`course_response_zero`] the kinematic loops stay.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GainMargins {
+    /// `v_r k_theta <= a / heading` (heading-loop crossover).
+    pub heading: f64,
+    /// `v_r sqrt(k_y) <= a / lateral` (lateral-error natural frequency).
+    pub lateral: f64,
+}
+
+impl Default for GainMargins {
+    fn default() -> Self {
+        GainMargins { heading: 2.5, lateral: 3.5 }
+    }
+}
+
+/// The kinematic gains of eq. (38) limited so that, for a reference at speed
+/// `v_r` turning at up to `omega_r`, the course loops stay below the
+/// right-half-plane zero; gains already below the limits are kept.
+pub fn slip_limited_gains(g: &Gains, p: &PlantParams, v_r: f64, omega_r: f64, m: &GainMargins) -> Gains {
+    let a = course_response_zero(p, omega_r);
+    let v = v_r.abs().max(1e-9);
+    Gains {
+        k_theta: g.k_theta.min(a / (m.heading * v)),
+        k_y: g.k_y.min((a / (m.lateral * v)).powi(2)),
+        ..*g
+    }
+}
+
 /// Pose error in the body frame, eq. (36): `[e1, e2, e3]` with
 /// `e3 = L (theta_r - beta)`, `beta = theta + alpha`, the heading difference
 /// wrapped into (-pi, pi].
@@ -355,6 +397,22 @@ mod tests {
             assert!(((vp - vm) / (2.0 * h) - dv).abs() < 1e-6, "v_c' at {t}");
             assert!(((wp - wm) / (2.0 * h) - dw).abs() < 1e-6, "omega_c' at {t}");
         }
+    }
+
+    #[test]
+    fn gains_are_limited_only_where_sliding_makes_the_course_lag() {
+        let p = params();
+        let g = Gains::default();
+        // The paper's turn: a = 2 0.8 9.81 / (5 0.8) = 3.924 rad/s.
+        let a = course_response_zero(&p, -0.8);
+        assert!((a - 3.924).abs() < 1e-9);
+        let fast = slip_limited_gains(&g, &p, 8.0, -0.8, &GainMargins::default());
+        assert!((fast.k_theta - a / 20.0).abs() < 1e-12 && (fast.k_y - (a / 28.0).powi(2)).abs() < 1e-12);
+        assert_eq!((fast.k_x, fast.k_p, fast.k_i, fast.k_d), (g.k_x, g.k_p, g.k_i, g.k_d));
+        // Tramming at 1 m/s on the same circle: the paper's gains stand.
+        assert_eq!(slip_limited_gains(&g, &p, 1.0, -0.1, &GainMargins::default()), g);
+        // A straight line never limits.
+        assert_eq!(slip_limited_gains(&g, &p, 8.0, 0.0, &GainMargins::default()), g);
     }
 
     #[test]

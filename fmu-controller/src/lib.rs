@@ -7,7 +7,7 @@
 //! `fmi2DoStep` advances its integral and derivative filter.
 
 use control::controller::{ControlOutput, Controller, Options, Reference, TwistLimits};
-use control::law::{Feedback, Gains};
+use control::law::{Feedback, GainMargins, Gains};
 use control::actuation::ActuatorLimits;
 use control::reference::{Circle, WaypointPath};
 use fmi2::model_description::DefaultExperiment;
@@ -40,7 +40,13 @@ pub struct Settings {
     pub v_c_max: f64,
     pub omega_c_max: f64,
     pub a_lat_max: f64,
+    pub catch_up_speed: f64,
+    pub approach_angle_max: f64,
     pub v_alpha: f64,
+    pub limit_gains: bool,
+    pub predict_track_speed: bool,
+    pub heading_margin: f64,
+    pub lateral_margin: f64,
 }
 
 impl Default for Settings {
@@ -63,7 +69,13 @@ impl Default for Settings {
             v_c_max: twist.v_max,
             omega_c_max: twist.omega_max,
             a_lat_max: twist.lateral_accel_max,
+            catch_up_speed: twist.catch_up_speed,
+            approach_angle_max: twist.approach_angle_max,
             v_alpha: e.v_alpha,
+            limit_gains: true,
+            predict_track_speed: e.predict_track_speed,
+            heading_margin: GainMargins::default().heading,
+            lateral_margin: GainMargins::default().lateral,
         }
     }
 }
@@ -81,8 +93,12 @@ impl Settings {
                 v_max: self.v_c_max,
                 omega_max: self.omega_c_max,
                 lateral_accel_max: self.a_lat_max,
+                catch_up_speed: self.catch_up_speed,
+                approach_angle_max: self.approach_angle_max,
             }),
             v_alpha: self.v_alpha,
+            predict_track_speed: self.predict_track_speed,
+            gain_limit: self.limit_gains.then_some(GainMargins { heading: self.heading_margin, lateral: self.lateral_margin }),
         }
     }
 
@@ -265,8 +281,16 @@ impl Model for TrackedVehicleController {
             switch!("limit_twist", "Clip the kinematic command (38) to v_c_max, omega_c_max and a_lat_max", limit_twist),
             parameter!("v_c_max", ms, Some(0.0), NONE, "Limit of |v_c|", settings.v_c_max),
             parameter!("omega_c_max", rads, Some(0.0), NONE, "Limit of |omega_c|", settings.omega_c_max),
+            switch!("predict_track_speed", "Invert the slip law (eq. 2) at the track speeds predicted for the end of the sample, not the measured ones", predict_track_speed),
+            switch!("limit_gains", "Limit k_theta and k_y so that the course loops stay below the right-half-plane zero a = 2 mu_t g / (l |omega_ref|) of the sliding vehicle (off: the gains as set)", limit_gains),
+            parameter!("heading_margin", None, Some(1.0), NONE, "limit_gains: v_ref k_theta <= a / heading_margin", settings.heading_margin),
+            parameter!("lateral_margin", None, Some(1.0), NONE, "limit_gains: v_ref sqrt(k_y) <= a / lateral_margin", settings.lateral_margin),
+            Variable::output("k_theta_eff", "Heading gain in use (k_theta after limit_gains)", None, |s: &Self| s.controller.as_ref().map_or(s.gains.k_theta, |c| c.effective_gains.k_theta)).depends_on(&[]),
+            Variable::output("k_y_eff", "Lateral gain in use (k_y after limit_gains)", None, |s: &Self| s.controller.as_ref().map_or(s.gains.k_y, |c| c.effective_gains.k_y)).depends_on(&[]),
             parameter!("v_alpha", ms, Some(1e-6), NONE, "Speed below which the slip angle fades out of the heading error: alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))", settings.v_alpha),
             parameter!("a_lat_max", Some("m/s2"), Some(0.0), NONE, "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.a_lat_max),
+            parameter!("catch_up_speed", ms, Some(0.0), NONE, "limit_twist: |v_c| <= |v_ref| + catch_up_speed while making up an along-track lag", settings.catch_up_speed),
+            parameter!("approach_angle_max", rad, Some(1e-3), Some(1.5707963267948966), "limit_twist: largest angle at which the law steers back to the path (the lateral error enters eq. 38 through e2_max tanh(e2/e2_max))", settings.approach_angle_max),
         ];
         vars.extend(fmu_common::plant_parameters());
         vars
