@@ -49,7 +49,9 @@ class Scenario:
 SCENARIOS = {
     s.name: s
     for s in [
-        Scenario("A_ideal_loop", "A: paper's ideal loop (tractive forces act as commanded, eq. 42 verbatim)",
+        Scenario("A_ideal_loop_no_slip", "A: paper's ideal loop on the model the law was designed on (forces as commanded, no lateral slip, eq. 42 verbatim)",
+                 plant={**PAPER_START, "actuation": 1, "lateral_slip": False}, controller=dict(PAPER_LAW)),
+        Scenario("A_ideal_loop", "A: paper's ideal loop on the sliding plant (forces as commanded, eq. 42 verbatim)",
                  plant={**PAPER_START, "actuation": 1}, controller=dict(PAPER_LAW)),
         Scenario("B_paper_law_real_plant", "B: paper's law verbatim on the real plant (sprocket speeds, slip)",
                  plant=dict(PAPER_START), controller=dict(PAPER_LAW), t_metrics=5.0),
@@ -75,8 +77,10 @@ def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overri
         [("plant", s, "controller", s) for s in STATE] + [("controller", c, "plant", c) for c in COMMANDS],
     )
     try:
-        return system.run(scenario.t_end, scenario.h, {"plant": PLANT_RECORD, "controller": CONTROLLER_RECORD},
+        data = system.run(scenario.t_end, scenario.h, {"plant": PLANT_RECORD, "controller": CONTROLLER_RECORD},
                           progress=progress)
+        data["failure"] = system.failure
+        return data
     finally:
         system.free()
 
@@ -123,8 +127,13 @@ def path_errors(scenario: Scenario, data):
 def metrics(scenario: Scenario, data) -> dict:
     """The figures each scenario reports, over t >= scenario.t_metrics."""
     t = data["time"]
+    if data.get("failure") is not None or t[-1] < scenario.t_metrics:
+        t_fail, why = data.get("failure") or (t[-1], "")
+        return {"failed_at_s": float(t_fail), "failure": why, "spin_out": True,
+                "max_abs_yaw_rate_rad_s": float(np.abs(data["plant.omega"]).max()),
+                "max_abs_force_N": float(np.abs(data["controller.F_l_cmd"]).max())}
     late = t >= scenario.t_metrics - 1e-9
-    part = {k: v[late] for k, v in data.items()}
+    part = {k: v[late] for k, v in data.items() if isinstance(v, np.ndarray)}
     distance, course = path_errors(scenario, part)
     v = np.hypot(data["plant.v"], data["plant.v_lat"])  # speed of C along its path
     v_ref = scenario.controller.get("v_ref", 8.0)

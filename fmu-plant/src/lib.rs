@@ -39,6 +39,8 @@ pub struct TrackedVehiclePlant {
     pub params: PlantParams,
     pub tolerances: Tolerances,
     pub actuation: i32,
+    /// See `vehicle::Plant::lateral_slip`.
+    pub lateral_slip: bool,
     pub initial: InitialState,
     pub cmd: Commands,
     /// `None` until `fmi2ExitInitializationMode`: until then the state
@@ -58,12 +60,14 @@ impl TrackedVehiclePlant {
 
     fn initial_plant(&self) -> Plant {
         let i = &self.initial;
-        Plant::new(
+        let mut plant = Plant::new(
             self.params,
             self.tolerances,
             Pose { x: i.x0, y: i.y0, theta: i.theta0 },
             Twist { vx: i.v0, vy: 0.0, omega: i.omega0 },
-        )
+        );
+        plant.lateral_slip = self.lateral_slip;
+        plant
     }
 }
 
@@ -110,6 +114,7 @@ impl Model for TrackedVehiclePlant {
             params: PlantParams::default(),
             tolerances: Tolerances::default(),
             actuation: ACTUATION_SPROCKET_SPEEDS,
+            lateral_slip: true,
             initial: InitialState::default(),
             cmd: Commands::default(),
             plant: None,
@@ -155,6 +160,7 @@ impl Model for TrackedVehiclePlant {
             // Parameters: actuation.
             Variable::integer_parameter("actuation", "0: sprocket speeds drive the tracks through slip (Fig. 4); 1: commanded tractive forces act directly (the paper's ideal loop)", |s: &Self| s.actuation, |s, v| s.actuation = v)
                 .range(Some(0.0), Some(1.0)),
+            Variable::boolean_parameter("lateral_slip", "true: the vehicle slides sideways under the footprint friction (eq. 20b, default); false: the nonholonomic constraint (13) with u = 0 holds exactly, v_lat = 0 (the reduced model 33 the paper's controller was designed on)", |s: &Self| s.lateral_slip, |s, v| s.lateral_slip = v),
             // Parameters: initial state.
             parameter!("x0", m, NONE, NONE, "Initial x of C", initial.x0),
             parameter!("y0", m, NONE, NONE, "Initial y of C", initial.y0),

@@ -33,6 +33,17 @@ _libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
 _libc.free.argtypes = [ctypes.c_void_p]
 
 _extracted: dict[str, str] = {}
+_by_id: dict[int, "Fmu"] = {}
+_next_id = 0
+
+
+def _route_message(env, instance, status, category, message):
+    fmu = _by_id.get(env or 0)
+    if fmu is not None:
+        fmu._log(env, instance, status, category, message)
+
+
+_route = fmi2CallbackLoggerTYPE(_route_message)
 _descriptions: dict[str, object] = {}
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
@@ -69,8 +80,15 @@ class Fmu:
         self.variables = {v.name: v for v in md.modelVariables}
         self.messages: list[LogMessage] = [] if messages is None else messages
         self._callbacks = fmi2CallbackFunctions()
-        self._logger = fmi2CallbackLoggerTYPE(self._log)
-        self._callbacks.logger = self._logger
+        # fmpy's native printf proxy keeps one Python logger for the whole
+        # process, so every instance logs through the same function, which
+        # routes each message by the componentEnvironment we hand the FMU.
+        global _next_id
+        _next_id += 1
+        self._id = _next_id
+        _by_id[self._id] = self
+        self._callbacks.componentEnvironment = ctypes.c_void_p(self._id)
+        self._callbacks.logger = _route
         self._alloc = fmi2CallbackAllocateMemoryTYPE(lambda n, size: _libc.calloc(n, size))
         self._free = fmi2CallbackFreeMemoryTYPE(lambda p: _libc.free(p))
         self._callbacks.allocateMemory = self._alloc
@@ -134,9 +152,13 @@ class Fmu:
 
     def free(self):
         if self.slave is not None:
-            self.slave.terminate()
+            try:
+                self.slave.terminate()
+            except FMICallException:
+                pass  # e.g. after an fmi2Error: freeing is still allowed
             self.slave.freeInstance()
             self.slave = None
+        _by_id.pop(self._id, None)
 
     def errors(self) -> list[str]:
         return [m.message for m in self.messages if m.status >= 2]
@@ -190,10 +212,13 @@ class System:
 
     def run(self, t_end: float, h: float, record: dict[str, list[str]], record_every=1, progress=None):
         """Steps to `t_end`; returns {'time': ..., 'inst.var': ...} arrays of
-        the recorded outputs at every `record_every`-th point."""
+        the recorded outputs at every `record_every`-th point. A step that an
+        FMU discards ends the run early: `self.failure` is then
+        `(time, messages)`, else None."""
         vrs = {name: [self.fmus[name].vr(v) for v in names] for name, names in record.items()}
         columns = ["time"] + [f"{name}.{v}" for name, names in record.items() for v in names]
         rows = []
+        self.failure = None
         t0 = self.time
         n = int(round((t_end - t0) / h))
         for k in range(n + 1):
@@ -205,8 +230,15 @@ class System:
                 rows.append(row)
             if k == n:
                 break
-            for fmu in self.fmus.values():
-                fmu.slave.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+            try:
+                for fmu in self.fmus.values():
+                    fmu.slave.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+            except FMICallException as e:
+                if e.status != 2:  # only fmi2Discard ends a run gracefully
+                    raise
+                failed = [f"{name}: {m}" for name, f in self.fmus.items() for m in f.errors()]
+                self.failure = (self.time, "; ".join(failed) or str(e))
+                break
             self.time = t0 + (k + 1) * h
             for fmu in self.fmus.values():
                 fmu.time = self.time

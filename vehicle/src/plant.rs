@@ -25,6 +25,12 @@ pub struct PlantState {
 pub struct Plant {
     pub params: PlantParams,
     pub tol: Tolerances,
+    /// `true` (default): the lateral velocity is a state under the footprint
+    /// friction (eq. 20b). `false`: the nonholonomic constraint (13) with
+    /// `u = 0` is enforced, `v_lat = 0` at all times (a lateral constraint
+    /// force takes whatever is needed), which is the reduced model (33) in
+    /// its unicycle case: the model the paper's law was designed on.
+    pub lateral_slip: bool,
     pub state: PlantState,
 }
 
@@ -90,6 +96,8 @@ pub struct PlantOutputs {
 /// The plant's equations in the integrator's split form, for a held drive.
 pub struct PlantSystem<'a> {
     pub model: ForceModel<'a>,
+    /// See [`Plant::lateral_slip`].
+    pub lateral_slip: bool,
     pub drive: Drive,
 }
 
@@ -98,11 +106,11 @@ impl SplitSystem for PlantSystem<'_> {
     fn fast_rate(&self, v: &Vector3<f64>) -> Vector3<f64> {
         let tw = Twist { vx: v[0], vy: v[1], omega: v[2] };
         let r = self.model.twist_rate(&tw, &self.drive);
-        Vector3::new(r.vx, r.vy, r.omega)
+        Vector3::new(r.vx, if self.lateral_slip { r.vy } else { 0.0 }, r.omega)
     }
     fn fast_jacobian(&self, v: &Vector3<f64>, _f0: &Vector3<f64>) -> (Matrix3<f64>, u64) {
         let j = self.model.twist_jacobian(&Twist { vx: v[0], vy: v[1], omega: v[2] }, &self.drive);
-        (Matrix3::from_fn(|r, c| j[r][c]), 0)
+        (Matrix3::from_fn(|r, c| if r == 1 && !self.lateral_slip { 0.0 } else { j[r][c] }), 0)
     }
     #[inline]
     fn angle_rate(&self, v: &Vector3<f64>) -> f64 {
@@ -119,7 +127,7 @@ impl Plant {
     /// A plant at the given initial pose and twist.
     pub fn new(params: PlantParams, tol: Tolerances, pose: Pose, twist: Twist) -> Self {
         let h_next = tol.h_initial;
-        Self { params, tol, state: PlantState { pose, twist, h_next, newton_eta: 1.0 } }
+        Self { params, tol, lateral_slip: true, state: PlantState { pose, twist, h_next, newton_eta: 1.0 } }
     }
 
     /// Integrates the plant over `[t, t + h]` (h in s) with `drive` held constant. On error the state
@@ -140,7 +148,7 @@ impl Plant {
             pos: [s.pose.x, s.pose.y],
         };
         let mut mem = Memory { h_next: s.h_next, eta: s.newton_eta };
-        let sys = PlantSystem { model: ForceModel::new(&self.params), drive: *drive };
+        let sys = PlantSystem { model: ForceModel::new(&self.params), drive: *drive, lateral_slip: self.lateral_slip };
         let stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
         self.state = PlantState {
             pose: Pose { x: y.pos[0], y: y.pos[1], theta: y.angle },
@@ -174,11 +182,38 @@ impl Plant {
             f_r: f.f_r,
             r_l: f.r_l,
             r_r: f.r_r,
-            f_y: f.f_y,
+            // Without lateral slip F_y is the constraint force that keeps v_lat = 0.
+            f_y: if self.lateral_slip { f.f_y } else { p.vehicle.m * s.twist.omega * s.twist.vx },
             m_z: f.m_z,
             v_l,
             v_r,
         }
+    }
+}
+
+#[cfg(test)]
+mod lateral_constraint_tests {
+    use super::*;
+
+    #[test]
+    fn without_lateral_slip_the_vehicle_turns_about_c_like_a_unicycle() {
+        // Reduced model (33) with u = 0: no sideways velocity ever, and in a
+        // steady turn the turning moment balances Wong's full mu_t W l / 4 plus
+        // the resistances' moment (both tracks forward: none).
+        let mut plant = Plant::new(PlantParams::default(), Tolerances::default(), Pose::default(), Twist::default());
+        plant.lateral_slip = false;
+        let drive = Drive::SprocketSpeeds { omega_l: 17.5, omega_r: 14.5 };
+        for _ in 0..5000 {
+            plant.advance(&drive, 1e-3).unwrap();
+            assert_eq!(plant.state.twist.vy, 0.0);
+        }
+        let out = plant.outputs(&drive);
+        let p = PlantParams::default();
+        let wong = p.terrain.mu_t * p.weight() * p.vehicle.l / 4.0;
+        assert!(out.omega > 0.1);
+        assert!(((out.f_l - out.f_r) * p.vehicle.b / 2.0 - wong).abs() < 1e-3 * wong, "{} vs {wong}", (out.f_l - out.f_r) * p.vehicle.b / 2.0);
+        assert!((out.f_y - p.vehicle.m * out.omega * out.v).abs() < 1e-9 * out.f_y.abs());
+        assert_eq!(out.u_icr, 0.0);
     }
 }
 
