@@ -21,3 +21,8 @@ def fmu_path(name: str) -> pathlib.Path:
 @pytest.fixture(scope="session")
 def plant_fmu() -> pathlib.Path:
     return fmu_path("TrackedVehiclePlant")
+
+
+@pytest.fixture(scope="session")
+def controller_fmu() -> pathlib.Path:
+    return fmu_path("TrackedVehicleController")

@@ -1,13 +1,15 @@
 """The main job: runs the scenarios through fmpy and writes one CSV per
-scenario and the plots into the output folder.
+scenario, its plots, and a summary of the metrics into the output folder.
 
-    python tests/main_job.py --fmus dist --out results
+    python tests/main_job.py --fmus dist --out results [SCENARIO ...]
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import json
+import math
 import pathlib
 import sys
 import time
@@ -19,14 +21,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import scenarios as S  # noqa: E402
 from cosim import Fmu, run  # noqa: E402
 
 PLANT_OUTPUTS = ["x", "y", "theta", "v", "v_lat", "omega", "alpha", "u_icr",
                  "sigma_l", "sigma_r", "F_l", "F_r"]
 
 
-def write_csv(path: pathlib.Path, data: dict[str, np.ndarray]):
-    names = list(data)
+def write_csv(path: pathlib.Path, data: dict):
+    names = [n for n, v in data.items() if isinstance(v, np.ndarray)]
     with path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(names)
@@ -34,14 +37,21 @@ def write_csv(path: pathlib.Path, data: dict[str, np.ndarray]):
             w.writerow([f"{x:.10g}" for x in row])
 
 
-def progress(label: str, t: float, t_end: float):
-    print(f"\r  {label}: t = {t:5.2f} / {t_end:.2f} s", end="", flush=True)
+class Progress:
+    def __init__(self, label):
+        self.label, self.last = label, 0.0
+
+    def __call__(self, t, t_end):
+        now = time.perf_counter()
+        if now - self.last > 0.5 or t >= t_end:
+            self.last = now
+            print(f"\r  {self.label}: t = {t:6.2f} / {t_end:.2f} s", end="", flush=True)
 
 
 def plant_open_loop(fmus: pathlib.Path, out: pathlib.Path):
-    """The paper's vehicle driven by fixed sprocket speeds from the paper's
-    start pose: 8 m/s straight for 2 s, then left faster (counter-clockwise
-    turn, about 10 m radius), then right faster."""
+    """The paper's vehicle driven by fixed sprocket speeds: 8 m/s straight for
+    2 s, then left faster (counter-clockwise, about 10 m radius), then right
+    faster. Shows the sliding turn the controller has to live with."""
     fmu = Fmu(fmus / "TrackedVehiclePlant.fmu", instance_name="plant")
     fmu.initialize(x0=-1.0, y0=-2.0)
 
@@ -52,28 +62,21 @@ def plant_open_loop(fmus: pathlib.Path, out: pathlib.Path):
             return {"omega_l_cmd": 16.88, "omega_r_cmd": 15.12}
         return {"omega_l_cmd": 15.12, "omega_r_cmd": 16.88}
 
-    chunks = []
-    for t_end in np.arange(1.0, 10.0 + 1e-9, 1.0):
-        chunks.append(run(fmu, t_end, 1e-3, PLANT_OUTPUTS, inputs=commands, record_every=10))
-        progress("plant_open_loop", fmu.time, 10.0)
-    print()
+    data = run(fmu, 10.0, 1e-3, PLANT_OUTPUTS, inputs=commands, record_every=10)
     fmu.free()
-    data = {k: np.concatenate([c[k][1:] if i else c[k] for i, c in enumerate(chunks)]) for k in chunks[0]}
     write_csv(out / "plant_open_loop.csv", data)
-
     fig, ax = plt.subplots(2, 2, figsize=(11, 8))
     ax[0, 0].plot(data["x"], data["y"])
     ax[0, 0].plot(data["x"][0], data["y"][0], "o", label="start")
     ax[0, 0].set(xlabel="x [m]", ylabel="y [m]", title="Path of C", aspect="equal")
     ax[0, 0].legend()
-    ax[0, 1].plot(data["time"], data["v"], label="v")
-    ax[0, 1].plot(data["time"], data["v_lat"], label="v_lat")
-    ax[0, 1].plot(data["time"], data["omega"], label="omega [rad/s]")
+    for name in ["v", "v_lat", "omega"]:
+        ax[0, 1].plot(data["time"], data[name], label=name)
     ax[0, 1].set(xlabel="t [s]", title="Twist [m/s, rad/s]")
     ax[0, 1].legend()
-    ax[1, 0].plot(data["time"], data["sigma_l"], label="sigma_l")
-    ax[1, 0].plot(data["time"], data["sigma_r"], label="sigma_r")
-    ax[1, 0].set(xlabel="t [s]", title="Track slips", yscale="symlog", ylim=(-1, 1))
+    for name in ["sigma_l", "sigma_r"]:
+        ax[1, 0].plot(data["time"], data[name], label=name)
+    ax[1, 0].set(xlabel="t [s]", title="Track slips")
     ax[1, 0].set_yscale("symlog", linthresh=1e-3)
     ax[1, 0].legend()
     ax[1, 1].plot(data["time"], data["u_icr"], label="u_icr [m]")
@@ -85,26 +88,102 @@ def plant_open_loop(fmus: pathlib.Path, out: pathlib.Path):
     fig.savefig(out / "plant_open_loop.png", dpi=110)
     plt.close(fig)
     steady = data["time"] > 5.0
-    print(f"    steady left turn: v = {data['v'][steady][0]:.3f} m/s, omega = {data['omega'][steady][0]:.4f} rad/s, "
-          f"u = {data['u_icr'][steady][0]:.3f} m")
+    return {"steady_left_turn": {"v": float(data["v"][steady][0]), "omega": float(data["omega"][steady][0]),
+                                 "u_icr": float(data["u_icr"][steady][0])}}
 
 
-SCENARIOS = {
-    "plant_open_loop": plant_open_loop,
-}
+def plot_scenario(scenario: S.Scenario, data, m, path: pathlib.Path):
+    """The analogues of the paper's Figs. 5-10 plus the tracking errors."""
+    t = data["time"]
+    g = lambda name: data[name]  # noqa: E731
+    fig, ax = plt.subplots(3, 3, figsize=(15, 12))
+    speed = np.hypot(g("plant.v"), g("plant.v_lat"))
+    ax[0, 0].plot(t, speed, label="|c'| (speed of C)")
+    ax[0, 0].plot(t, g("plant.v"), label="v (body forward)", lw=0.8)
+    ax[0, 0].plot(t, g("controller.v_c"), "--", label="v_c (eq. 38)", lw=0.8)
+    ax[0, 0].plot(t, g("controller.v_ref_t") if "controller.v_ref_t" in data else 0 * t, ":", label="v_ref")
+    ax[0, 0].set(xlabel="t [s]", ylabel="m/s", title="Velocity (cf. Fig. 5)", ylim=(-2, 14))
+    ax[0, 0].legend(fontsize=8)
+    ax[0, 1].plot(t, g("plant.omega"), label="omega")
+    ax[0, 1].plot(t, g("controller.omega_c"), "--", label="omega_c (eq. 38)", lw=0.8)
+    ax[0, 1].set(xlabel="t [s]", ylabel="rad/s", title="Yaw rate (cf. Fig. 6)", ylim=(-3, 3))
+    ax[0, 1].legend(fontsize=8)
+    for name, ref, label in [("x", "x_ref", "x [m]"), ("y", "y_ref", "y [m]"), ("theta", "theta_ref", "theta [rad]")]:
+        line, = ax[0, 2].plot(t, g(f"plant.{name}"), label=label)
+        ax[0, 2].plot(t, g(f"controller.{ref}"), "--", color=line.get_color(), lw=0.8)
+    ax[0, 2].set(xlabel="t [s]", title="Pose (cf. Fig. 7), dashed: reference")
+    ax[0, 2].legend(fontsize=8)
+    ax[1, 0].plot(g("controller.x_ref"), g("controller.y_ref"), "--", color="gray", label="reference")
+    ax[1, 0].plot(g("plant.x"), g("plant.y"), label="vehicle (C)")
+    ax[1, 0].plot(g("plant.x")[0], g("plant.y")[0], "o", label="start")
+    ax[1, 0].set(xlabel="x [m]", ylabel="y [m]", title="Path (cf. Fig. 8)", aspect="equal")
+    ax[1, 0].legend(fontsize=8)
+    ax[1, 1].plot(t, g("controller.omega_l_cmd"), label="omega_l_cmd")
+    ax[1, 1].plot(t, g("controller.omega_r_cmd"), label="omega_r_cmd")
+    ax[1, 1].set(xlabel="t [s]", ylabel="rad/s", title="Sprocket speeds (cf. Fig. 9)", ylim=(-45, 45))
+    ax[1, 1].legend(fontsize=8)
+    ax[1, 2].plot(t, g("plant.sigma_l"), label="sigma_l")
+    ax[1, 2].plot(t, g("plant.sigma_r"), label="sigma_r")
+    ax[1, 2].set(xlabel="t [s]", title="Track slips (cf. Fig. 10)")
+    ax[1, 2].set_yscale("symlog", linthresh=1e-3)
+    ax[1, 2].legend(fontsize=8)
+    every = slice(None, None, max(1, int(round(0.01 / scenario.h))))
+    sampled = {k: v[every] for k, v in data.items() if isinstance(v, np.ndarray)}
+    sampled["controller.x_ref"], sampled["controller.y_ref"] = g("controller.x_ref"), g("controller.y_ref")
+    distance, course = S.path_errors(scenario, sampled)
+    ts = t[every]
+    ax[2, 0].semilogy(ts, np.maximum(distance, 1e-6))
+    ax[2, 0].axvline(scenario.t_metrics, color="gray", ls=":")
+    ax[2, 0].set(xlabel="t [s]", ylabel="m", title="Distance of C to the reference path")
+    ax[2, 1].plot(ts, np.degrees(course), label="course error (beta vs path tangent)")
+    ax[2, 1].plot(t, np.degrees(g("controller.e3")), lw=0.8, label="e3 (theta_ref - beta)")
+    ax[2, 1].set(xlabel="t [s]", ylabel="deg", title="Heading errors", ylim=(-30, 30))
+    ax[2, 1].legend(fontsize=8)
+    ax[2, 2].plot(t, g("controller.e1"), label="e1 (along)")
+    ax[2, 2].plot(t, g("controller.e2"), label="e2 (lateral)")
+    ax[2, 2].set(xlabel="t [s]", ylabel="m", title="Pose error in the body frame (eq. 36)", ylim=(-3, 3))
+    ax[2, 2].legend(fontsize=8)
+    summary = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}" for k, v in m.items()
+                        if k in ("distance_max_m", "course_error_max_deg", "speed_within_1pct_from_s", "failed_at_s"))
+    fig.suptitle(f"{scenario.title}\n{summary}", fontsize=11)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def closed_loop(name: str):
+    def job(fmus: pathlib.Path, out: pathlib.Path):
+        scenario = S.SCENARIOS[name]
+        data = S.simulate(fmus, scenario, progress=Progress(name))
+        print()
+        m = S.metrics(scenario, data)
+        write_csv(out / f"{name}.csv", data)
+        plot_scenario(scenario, data, m, out / f"{name}.png")
+        return m
+    job.__doc__ = S.SCENARIOS[name].title
+    return job
+
+
+JOBS = {"plant_open_loop": plant_open_loop, **{name: closed_loop(name) for name in S.SCENARIOS}}
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--fmus", default="dist", type=pathlib.Path)
     p.add_argument("--out", default="results", type=pathlib.Path)
-    p.add_argument("scenarios", nargs="*", default=list(SCENARIOS), help="which scenarios (default: all)")
+    p.add_argument("jobs", nargs="*", default=list(JOBS), help=f"which (default: all): {', '.join(JOBS)}")
     args = p.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
-    for name in args.scenarios:
+    summary = {}
+    for name in args.jobs:
         start = time.perf_counter()
-        SCENARIOS[name](args.fmus, args.out)
-        print(f"  {name}: {time.perf_counter() - start:.1f} s wall time -> {args.out}/{name}.csv, .png")
+        summary[name] = JOBS[name](args.fmus, args.out)
+        wall = time.perf_counter() - start
+        print(f"  {name}: {wall:.1f} s wall time -> {args.out}/{name}.csv, {name}.png")
+        for k, v in summary[name].items():
+            print(f"      {k}: {v:.4g}" if isinstance(v, float) and math.isfinite(v) else f"      {k}: {v}")
+    (args.out / "metrics.json").write_text(json.dumps(summary, indent=2, default=str))
+    print(f"metrics of every job: {args.out}/metrics.json")
 
 
 if __name__ == "__main__":

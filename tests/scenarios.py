@@ -19,7 +19,7 @@ from cosim import Fmu, System
 STATE = ["x", "y", "theta", "v", "v_lat", "omega"]
 COMMANDS = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"]
 PLANT_RECORD = STATE + ["alpha", "beta", "u_icr", "sigma_l", "sigma_r", "F_l", "F_r"]
-CONTROLLER_RECORD = COMMANDS + ["x_ref", "y_ref", "theta_ref", "e1", "e2", "e3", "v_c", "omega_c",
+CONTROLLER_RECORD = COMMANDS + ["x_ref", "y_ref", "theta_ref", "v_ref_t", "omega_ref_t", "e1", "e2", "e3", "v_c", "omega_c",
                                 "e_v1", "e_v2", "lyapunov_V", "F_l_demand", "F_r_demand",
                                 "traction_limited", "sprocket_limited", "twist_limited"]
 
@@ -120,7 +120,10 @@ def path_errors(scenario: Scenario, data):
         distance = np.abs(np.hypot(x - cx, y - cy) - radius)
         tangent = np.arctan2(y - cy, x - cx) + (-np.pi / 2 if clockwise else np.pi / 2)
     else:
-        distance, tangent = nearest_on_polyline(x, y, data["controller.x_ref"], data["controller.y_ref"])
+        # The reference drawn as a polyline through its samples every 10 ms
+        # (1 cm apart at 1 m/s: the chord error on a 5 m radius is 3 um).
+        step = max(1, int(round(0.01 / scenario.h)))
+        distance, tangent = nearest_on_polyline(x, y, data["controller.x_ref"][::step], data["controller.y_ref"][::step])
     return distance, wrap(beta - tangent)
 
 
@@ -134,6 +137,10 @@ def metrics(scenario: Scenario, data) -> dict:
                 "max_abs_force_N": float(np.abs(data["controller.F_l_cmd"]).max())}
     late = t >= scenario.t_metrics - 1e-9
     part = {k: v[late] for k, v in data.items() if isinstance(v, np.ndarray)}
+    if scenario.circle is None:  # against a polyline: every 10 ms is plenty
+        step = max(1, int(round(0.01 / scenario.h)))
+        part = {k: v[::step] for k, v in part.items()}
+        part["controller.x_ref"], part["controller.y_ref"] = data["controller.x_ref"], data["controller.y_ref"]
     distance, course = path_errors(scenario, part)
     v = np.hypot(data["plant.v"], data["plant.v_lat"])  # speed of C along its path
     v_ref = scenario.controller.get("v_ref", 8.0)
