@@ -89,6 +89,11 @@ pub struct Options {
     /// Invert the slip law at the track speeds predicted for the end of the
     /// sample instead of the measured ones.
     pub predict_track_speed: bool,
+    /// Evaluate the Coulomb terms f~1, f~2 of the model at the commanded
+    /// twist `(v_c, omega_c)` instead of the measured one, so that a model
+    /// that overestimates friction cannot kick the vehicle through zero
+    /// yaw rate ("desired compensation").
+    pub friction_at_command: bool,
 }
 
 impl Options {
@@ -102,6 +107,7 @@ impl Options {
             v_alpha: 0.3,
             gain_limit: None,
             predict_track_speed: false,
+            friction_at_command: false,
         }
     }
 
@@ -121,6 +127,7 @@ impl Options {
             v_alpha: 0.3,
             gain_limit: Some(GainMargins::default()),
             predict_track_speed: true,
+            friction_at_command: true,
         }
     }
 }
@@ -175,6 +182,8 @@ pub struct Controller {
     /// The gains in use: `gains`, limited by `options.gain_limit` for this
     /// reference (fixed at construction).
     pub effective_gains: Gains,
+    /// Largest |omega_c| the gain limit allows (see [`yaw_rate_cap`]), rad/s.
+    pub omega_c_cap: f64,
     pub state: ControllerState,
 }
 
@@ -184,14 +193,15 @@ fn twist_of(fb: &Feedback) -> [f64; 3] {
 
 impl Controller {
     pub fn new(model: PlantParams, gains: Gains, options: Options, reference: Reference) -> Self {
-        let effective_gains = match options.gain_limit {
+        let (effective_gains, omega_c_cap) = match options.gain_limit {
             Some(margins) => {
                 let (v_r, omega_r) = reference.peak_twist();
-                slip_limited_gains(&gains, &model, v_r, omega_r, &margins)
+                let g = slip_limited_gains(&gains, &model, v_r, omega_r, &margins);
+                (g, yaw_rate_cap(&g, &model, v_r, &margins))
             }
-            None => gains,
+            None => (gains, f64::INFINITY),
         };
-        Controller { model, gains, options, reference, effective_gains, state: ControllerState::default() }
+        Controller { model, gains, options, reference, effective_gains, omega_c_cap, state: ControllerState::default() }
     }
 
     /// Estimated rate of the fed-back twist: filtered derivative, or backward
@@ -231,16 +241,17 @@ impl Controller {
         let (mut v_c, mut omega_c) = kinematic_command(&r, &e_k, g, big_l);
         let (mut v_c_dot, mut omega_c_dot) = kinematic_command_rate(&r, &e_k, &e_k_dot, g, big_l);
         let mut twist_limited = false;
+        // Turning has priority over speed: the yaw command corrects the
+        // lateral and heading errors, and an along-track error can be made
+        // up later. So the speed yields to the lateral-acceleration limit,
+        // not the turn.
+        let omega_max = self.omega_c_cap.min(self.options.twist_limits.map_or(f64::INFINITY, |l| l.omega_max));
+        if omega_c.abs() > omega_max {
+            omega_c = omega_max.copysign(omega_c);
+            omega_c_dot = 0.0;
+            twist_limited = true;
+        }
         if let Some(lim) = self.options.twist_limits {
-            // Turning has priority over speed: the yaw command corrects the
-            // lateral and heading errors, and an along-track error can be
-            // made up later. So the speed yields to the lateral-acceleration
-            // limit, not the turn.
-            if omega_c.abs() > lim.omega_max {
-                omega_c = lim.omega_max.copysign(omega_c);
-                omega_c_dot = 0.0;
-                twist_limited = true;
-            }
             let v_max = lim
                 .v_max
                 .min(r.v.abs() + lim.catch_up_speed)
@@ -260,7 +271,12 @@ impl Controller {
             (None, Some((_, prev, h))) => [(e_v[0] - prev[0]) / h, (e_v[1] - prev[1]) / h],
             (None, None) => [0.0; 2],
         };
-        let model = reduced_model(p, fb.v, fb.omega, u, u_dot);
+        let mut model = reduced_model(p, fb.v, fb.omega, u, u_dot);
+        if self.options.friction_at_command {
+            let at_command = reduced_model(p, v_c, omega_c, u, u_dot);
+            model.f1 = at_command.f1;
+            model.f2 = at_command.f2;
+        }
         let w = computed_torque(&model, &command, &command_dot, &e_v, &self.state.integral, &e_v_dot, g);
         let (f_l, f_r) = track_forces(&model, &w);
         // Track speeds at which the slip law is inverted: measured now, or

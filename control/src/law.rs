@@ -131,11 +131,14 @@ pub struct GainMargins {
     pub heading: f64,
     /// `v_r sqrt(k_y) <= a / lateral` (lateral-error natural frequency).
     pub lateral: f64,
+    /// `v_r k_theta <= a(omega_c) / yaw` even at the largest yaw-rate command
+    /// (see [`yaw_rate_cap`]).
+    pub yaw: f64,
 }
 
 impl Default for GainMargins {
     fn default() -> Self {
-        GainMargins { heading: 2.5, lateral: 3.5 }
+        GainMargins { heading: 2.5, lateral: 3.5, yaw: 1.2 }
     }
 }
 
@@ -265,6 +268,15 @@ pub fn lyapunov(model: &ReducedModel, e_v: &Vec2, e_v_int: &Vec2, g: &Gains) -> 
     let me = mat_vec(&model.mass, e_v);
     0.5 * (e_v[0] * (me[0] + g.k_d * e_v[0]) + e_v[1] * (me[1] + g.k_d * e_v[1]))
         + 0.5 * g.k_i * (e_v_int[0] * e_v_int[0] + e_v_int[1] * e_v_int[1])
+}
+
+/// The largest yaw-rate command for which the course loop with gain
+/// `k_theta` at speed `v_r` stays below the right-half-plane zero of the
+/// turn it makes: `a(omega) = 2 mu_t g / (l |omega|) >= yaw v_r k_theta`.
+/// A transient that turns faster than the reference moves the zero down with
+/// it; at 1 m/s with the paper's gains this caps the yaw rate at 0.8 rad/s.
+pub fn yaw_rate_cap(g: &Gains, p: &PlantParams, v_r: f64, m: &GainMargins) -> f64 {
+    2.0 * p.terrain.mu_t * p.terrain.g / (p.vehicle.l * m.yaw * v_r.abs().max(1e-9) * g.k_theta.max(1e-12))
 }
 
 #[cfg(test)]
@@ -413,6 +425,14 @@ mod tests {
         assert_eq!(slip_limited_gains(&g, &p, 1.0, -0.1, &GainMargins::default()), g);
         // A straight line never limits.
         assert_eq!(slip_limited_gains(&g, &p, 8.0, 0.0, &GainMargins::default()), g);
+        // The yaw-rate cap keeps the zero above the heading loop at the cap:
+        // a(cap) = yaw v_r k_theta.
+        for (v_r, gains) in [(8.0, fast), (1.0, g)] {
+            let cap = yaw_rate_cap(&gains, &p, v_r, &GainMargins::default());
+            let a = course_response_zero(&p, cap);
+            assert!((a - 1.2 * v_r * gains.k_theta).abs() < 1e-9 * a);
+        }
+        assert!((yaw_rate_cap(&g, &p, 1.0, &GainMargins::default()) - 0.7927).abs() < 1e-3);
     }
 
     #[test]

@@ -45,8 +45,10 @@ pub struct Settings {
     pub v_alpha: f64,
     pub limit_gains: bool,
     pub predict_track_speed: bool,
+    pub friction_at_command: bool,
     pub heading_margin: f64,
     pub lateral_margin: f64,
+    pub yaw_margin: f64,
 }
 
 impl Default for Settings {
@@ -74,8 +76,10 @@ impl Default for Settings {
             v_alpha: e.v_alpha,
             limit_gains: true,
             predict_track_speed: e.predict_track_speed,
+            friction_at_command: e.friction_at_command,
             heading_margin: GainMargins::default().heading,
             lateral_margin: GainMargins::default().lateral,
+            yaw_margin: GainMargins::default().yaw,
         }
     }
 }
@@ -98,7 +102,8 @@ impl Settings {
             }),
             v_alpha: self.v_alpha,
             predict_track_speed: self.predict_track_speed,
-            gain_limit: self.limit_gains.then_some(GainMargins { heading: self.heading_margin, lateral: self.lateral_margin }),
+            friction_at_command: self.friction_at_command,
+            gain_limit: self.limit_gains.then_some(GainMargins { heading: self.heading_margin, lateral: self.lateral_margin, yaw: self.yaw_margin }),
         }
     }
 
@@ -282,9 +287,11 @@ impl Model for TrackedVehicleController {
             parameter!("v_c_max", ms, Some(0.0), NONE, "Limit of |v_c|", settings.v_c_max),
             parameter!("omega_c_max", rads, Some(0.0), NONE, "Limit of |omega_c|", settings.omega_c_max),
             switch!("predict_track_speed", "Invert the slip law (eq. 2) at the track speeds predicted for the end of the sample, not the measured ones", predict_track_speed),
+            switch!("friction_at_command", "Evaluate the Coulomb terms f~1, f~2 of eq. (42) at the commanded twist (v_c, omega_c) instead of the measured one", friction_at_command),
             switch!("limit_gains", "Limit k_theta and k_y so that the course loops stay below the right-half-plane zero a = 2 mu_t g / (l |omega_ref|) of the sliding vehicle (off: the gains as set)", limit_gains),
             parameter!("heading_margin", None, Some(1.0), NONE, "limit_gains: v_ref k_theta <= a / heading_margin", settings.heading_margin),
             parameter!("lateral_margin", None, Some(1.0), NONE, "limit_gains: v_ref sqrt(k_y) <= a / lateral_margin", settings.lateral_margin),
+            parameter!("yaw_margin", None, Some(1.0), NONE, "limit_gains: |omega_c| capped so that a(omega_c) >= yaw_margin v_ref k_theta", settings.yaw_margin),
             Variable::output("k_theta_eff", "Heading gain in use (k_theta after limit_gains)", None, |s: &Self| s.controller.as_ref().map_or(s.gains.k_theta, |c| c.effective_gains.k_theta)).depends_on(&[]),
             Variable::output("k_y_eff", "Lateral gain in use (k_y after limit_gains)", None, |s: &Self| s.controller.as_ref().map_or(s.gains.k_y, |c| c.effective_gains.k_y)).depends_on(&[]),
             parameter!("v_alpha", ms, Some(1e-6), NONE, "Speed below which the slip angle fades out of the heading error: alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))", settings.v_alpha),

@@ -1,0 +1,122 @@
+"""The controller FMU on its own: interface, conformance, the law's outputs
+at a known state, and bad input."""
+
+import math
+import zipfile
+
+import pytest
+from fmpy.validation import validate_fmu
+
+from cosim import FMICallException, Fmu
+
+ERROR = 3
+
+
+def controller(controller_fmu, **parameters):
+    fmu = Fmu(controller_fmu, instance_name="controller")
+    fmu.initialize(**parameters)
+    return fmu
+
+
+def status_of(call, *args):
+    try:
+        call(*args)
+        return 0
+    except FMICallException as e:
+        return e.status
+
+
+def test_validates_and_is_laid_out_like_the_plant(controller_fmu):
+    assert validate_fmu(str(controller_fmu)) == []
+    with zipfile.ZipFile(controller_fmu) as z:
+        assert sorted(z.namelist()) == sorted([
+            "modelDescription.xml", "binaries/linux64/TrackedVehicleController.so", "documentation/index.html"])
+
+
+def test_interface_names(controller_fmu):
+    fmu = controller(controller_fmu)
+    for name, causality in [("x", "input"), ("v_lat", "input"), ("omega_l_cmd", "output"), ("F_r_cmd", "output"),
+                            ("x_ref", "output"), ("e3", "output"), ("v_c", "output"), ("omega_c", "output"),
+                            ("k_theta", "parameter"), ("omega_ref", "parameter"), ("theta_ref0", "parameter"),
+                            ("mu_t", "parameter"), ("I", "parameter")]:
+        assert fmu.variables[name].causality == causality, name
+    fmu.free()
+
+
+def test_paper_start_gives_the_papers_first_command(controller_fmu):
+    # MODEL_NOTES 8: from [-1, -2, 0] at rest against the reference at the
+    # origin, eq. (38) asks for v_c = 8 + 12 * 1 = 20 m/s and
+    # omega_c = -0.8 + 8 (6.3 * 2) = 100 rad/s (paper's law, no limits).
+    fmu = controller(controller_fmu, limit_twist=False, limit_gains=False)
+    fmu.set(x=-1.0, y=-2.0)
+    e1, e2, e3, v_c, w_c = fmu.get("e1", "e2", "e3", "v_c", "omega_c")
+    assert (e1, e2, e3) == pytest.approx((1.0, 2.0, 0.0), abs=1e-12)
+    assert v_c == pytest.approx(20.0, rel=1e-12)
+    assert w_c == pytest.approx(100.0, rel=1e-12)
+    # Turning left (omega_c > 0) needs the left track to pull harder.
+    f_l, f_r = fmu.get("F_l_demand", "F_r_demand")
+    assert f_l > f_r
+    fmu.free()
+
+
+def test_reference_follows_eq_35(controller_fmu):
+    fmu = controller(controller_fmu)
+    for _ in range(1000):
+        fmu.step(1e-3)
+    x, y, th = fmu.get("x_ref", "y_ref", "theta_ref")
+    assert th == pytest.approx(-0.8, rel=1e-12)
+    assert (x, y) == pytest.approx((10 * math.sin(0.8), -10 + 10 * math.cos(0.8)), rel=1e-12)
+    fmu.free()
+
+
+@pytest.mark.parametrize("name", ["x", "y", "theta", "v", "v_lat", "omega"])
+@pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
+def test_non_finite_state_is_refused(controller_fmu, name, value):
+    fmu = controller(controller_fmu)
+    assert status_of(fmu.slave.setReal, [fmu.vr(name)], [value]) == ERROR
+    assert any(f"'{name}'" in m and "must be finite" in m for m in fmu.errors())
+    assert math.isfinite(fmu.get("omega_l_cmd"))
+    fmu.free()
+
+
+@pytest.mark.parametrize("text, why", [
+    ("", "at least 2"),
+    ("   ", "at least 2"),
+    ("0,0", "at least 2"),
+    ("0,0; 1", "pair 2"),
+    ("0,0; 1,x", "pair 2"),
+    ("0,0; nan,1", "not finite"),
+    ("0,0; 0,0", "1e-6 m apart"),
+])
+def test_malformed_waypoints_are_refused_with_the_reason(controller_fmu, text, why):
+    fmu = Fmu(controller_fmu, instance_name="controller")
+    fmu.slave.setupExperiment(startTime=0.0)
+    assert status_of(fmu.slave.setString, [fmu.vr("waypoints")], [text]) == ERROR
+    messages = " ".join(fmu.errors())
+    assert "waypoints" in messages and why in messages, messages
+    # The previous (default) path is kept: initialization still works.
+    fmu.set(trajectory=1)
+    fmu.slave.enterInitializationMode()
+    fmu.slave.exitInitializationMode()
+    fmu.free()
+
+
+def test_waypoints_round_trip(controller_fmu):
+    fmu = Fmu(controller_fmu, instance_name="controller")
+    fmu.slave.setupExperiment(startTime=0.0)
+    fmu.slave.setString([fmu.vr("waypoints")], ["0,0; 5,0; 10,3"])
+    fmu.set(trajectory=1, v_ref=1.0)
+    fmu.slave.enterInitializationMode()
+    fmu.slave.exitInitializationMode()
+    assert fmu.slave.getString([fmu.vr("waypoints")])[0] == b"0,0; 5,0; 10,3"
+    fmu.free()
+
+
+def test_controller_parameters_are_checked_at_initialization(controller_fmu):
+    fmu = Fmu(controller_fmu, instance_name="controller")
+    fmu.slave.setupExperiment(startTime=0.0)
+    fmu.set(m=0.0)
+    fmu.slave.enterInitializationMode()
+    assert status_of(fmu.slave.exitInitializationMode) == ERROR
+    assert any("m" in msg and "fmi2ExitInitializationMode" in msg for msg in fmu.errors())
+    fmu.free()
