@@ -5,6 +5,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/build.sh >/dev/null
 cargo build --release --locked -q -p fmu-tests
-./target/release/bench-fmu dist/TrackedVehiclePlant.fmu
+./target/release/bench-fmu dist
 python=$(scripts/venv.sh)
-"$python" tests/bench_fmpy.py dist/TrackedVehiclePlant.fmu
+"$python" tests/bench_fmpy.py dist

@@ -21,6 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import robustness  # noqa: E402
 import scenarios as S  # noqa: E402
 from cosim import Fmu, run  # noqa: E402
 
@@ -164,7 +165,20 @@ def closed_loop(name: str):
     return job
 
 
-JOBS = {"plant_open_loop": plant_open_loop, **{name: closed_loop(name) for name in S.SCENARIOS}}
+def robustness_study(fmus: pathlib.Path, out: pathlib.Path):
+    """The engineered controller on plants that differ from its model by
+    +-20 % in mu_t, c, phi and m: writes the README's table."""
+    text = robustness.table(robustness.study(fmus))
+    (out / "robustness.md").write_text(text + "\n")
+    print(text)
+    return {"table": str(out / "robustness.md")}
+
+
+JOBS = {
+    "plant_open_loop": plant_open_loop,
+    **{name: closed_loop(name) for name in S.SCENARIOS},
+    "robustness": robustness_study,
+}
 
 
 def main():

@@ -24,11 +24,11 @@ def variants():
         for factor in (0.8, 1.2):
             change = {name: value * factor}
             if name == "m":  # a heavier or lighter vehicle of the same shape
-                change["I"] = S_BOX_INERTIA(value * factor)
+                change["I"] = box_inertia(value * factor)
             yield f"{name} {'-' if factor < 1 else '+'}20 %", change
 
 
-def S_BOX_INERTIA(m, l=5.0, b=1.1):
+def box_inertia(m, l=5.0, b=1.1):
     return m * (l * l + b * b) / 12.0
 
 

@@ -131,6 +131,18 @@ impl Instance<'_> {
         value
     }
 
+    /// Sets Real variables by value reference.
+    #[inline]
+    pub fn set_many(&self, vrs: &[u32], values: &[f64]) {
+        assert_eq!(unsafe { (self.set_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_ptr()) }, fmi2Status::OK);
+    }
+
+    /// Reads Real variables by value reference.
+    #[inline]
+    pub fn get_many(&self, vrs: &[u32], values: &mut [f64]) {
+        assert_eq!(unsafe { (self.get_real)(self.c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr()) }, fmi2Status::OK);
+    }
+
     /// One `fmi2DoStep` of `h` seconds.
     #[inline]
     pub fn step(&mut self, h: f64) {
