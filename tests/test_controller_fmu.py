@@ -120,3 +120,14 @@ def test_controller_parameters_are_checked_at_initialization(controller_fmu):
     assert status_of(fmu.slave.exitInitializationMode) == ERROR
     assert any("m" in msg and "fmi2ExitInitializationMode" in msg for msg in fmu.errors())
     fmu.free()
+
+
+def test_documentation_describes_every_variable(controller_fmu):
+    import xml.etree.ElementTree as ET
+    with zipfile.ZipFile(controller_fmu) as z:
+        html = z.read("documentation/index.html").decode()
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    for v in root.find("ModelVariables"):
+        assert f"<code>{v.get('name')}</code>" in html, v.get("name")
+    for phrase in ["eq. 42", "right-half-plane zero", "MODEL_NOTES 4"]:
+        assert phrase in html, phrase
