@@ -10,17 +10,9 @@ import textwrap
 
 import pytest
 
-from cosim import FMICallException, Fmu
+from cosim import Fmu, status_of
 
 ERROR, DISCARD = 3, 2
-
-
-def status_of(call, *args):
-    try:
-        call(*args)
-        return 0
-    except FMICallException as e:
-        return e.status
 
 
 def plant(plant_fmu, initialized=True):

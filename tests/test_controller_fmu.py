@@ -7,7 +7,7 @@ import zipfile
 import pytest
 from fmpy.validation import validate_fmu
 
-from cosim import FMICallException, Fmu
+from cosim import Fmu, status_of
 
 ERROR = 3
 
@@ -16,14 +16,6 @@ def controller(controller_fmu, **parameters):
     fmu = Fmu(controller_fmu, instance_name="controller")
     fmu.initialize(**parameters)
     return fmu
-
-
-def status_of(call, *args):
-    try:
-        call(*args)
-        return 0
-    except FMICallException as e:
-        return e.status
 
 
 def test_validates_and_is_laid_out_like_the_plant(controller_fmu):

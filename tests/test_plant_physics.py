@@ -135,11 +135,17 @@ def drive(fmu, t_end, h=1e-3):
     return np.array(fmu.get(*STATE))
 
 
-def test_get_and_set_fmu_state_continue_identically(plant_fmu):
+@pytest.fixture(scope="module")
+def unsplit_run(plant_fmu):
+    """The state at t = 2 s of a run with varying commands, never interrupted."""
     reference = make(plant_fmu, name="reference")
     expected = drive(reference, 2.0)
     reference.free()
+    return expected
 
+
+def test_get_and_set_fmu_state_continue_identically(plant_fmu, unsplit_run):
+    expected = unsplit_run
     fmu = make(plant_fmu, name="split")
     drive(fmu, 1.0)
     state = fmu.slave.getFMUstate()
@@ -152,11 +158,8 @@ def test_get_and_set_fmu_state_continue_identically(plant_fmu):
     fmu.free()
 
 
-def test_serialized_state_restores_into_a_fresh_instance(plant_fmu):
-    reference = make(plant_fmu, name="reference")
-    expected = drive(reference, 2.0)
-    reference.free()
-
+def test_serialized_state_restores_into_a_fresh_instance(plant_fmu, unsplit_run):
+    expected = unsplit_run
     first = make(plant_fmu, name="first")
     drive(first, 1.0)
     state = first.slave.getFMUstate()

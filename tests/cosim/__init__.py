@@ -164,6 +164,15 @@ class Fmu:
         return [m.message for m in self.messages if m.status >= 2]
 
 
+def status_of(call, *args) -> int:
+    """The FMI status a call through fmpy returned (fmpy raises above Warning)."""
+    try:
+        call(*args)
+        return 0
+    except FMICallException as e:
+        return e.status
+
+
 def run(fmu: Fmu, t_end: float, h: float, outputs, inputs=None, record_every=1):
     """Step `fmu` to `t_end` by `h`; `inputs(t)` (a dict) is applied before
     each step. Returns a dict of numpy arrays: 'time' and each output."""
@@ -252,4 +261,4 @@ class System:
             fmu.free()
 
 
-__all__ = ["Fmu", "FMICallException", "LogMessage", "System", "run", "unpacked"]
+__all__ = ["Fmu", "FMICallException", "LogMessage", "System", "run", "status_of", "unpacked"]
