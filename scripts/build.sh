@@ -3,7 +3,7 @@
 # Usage: scripts/build.sh            (writes dist/*.fmu)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-FMU_CRATES=(fmu-plant fmu-controller)
+FMU_CRATES=(fmu-plant fmu-controller fmu-estimator)
 packages=()
 for c in "${FMU_CRATES[@]}"; do packages+=(-p "$c"); done
 cargo build --release --locked "${packages[@]}" -p packaging

@@ -128,6 +128,9 @@ pub struct TrackedVehicleController {
     pub controller: Option<Controller>,
     pub time: f64,
     pub out: ControlOutput,
+    /// The time and feedback `out` was evaluated for (so a step right after
+    /// the outputs were read does not evaluate the law again).
+    pub out_for: Option<(f64, Feedback)>,
 }
 
 impl TrackedVehicleController {
@@ -204,6 +207,7 @@ impl Model for TrackedVehicleController {
             controller: None,
             time: 0.0,
             out: ControlOutput::default(),
+            out_for: None,
         };
         s.update_outputs();
         s
@@ -312,10 +316,12 @@ impl Model for TrackedVehicleController {
 
     fn do_step(&mut self, time: f64, step: f64) -> Result<(), String> {
         let fb = self.feedback;
+        let cached = (self.out_for == Some((self.time, fb))).then_some(self.out);
         let controller = self.controller.as_mut().ok_or("the controller is not initialised")?;
-        let out = controller.evaluate(time, &fb);
+        let out = cached.unwrap_or_else(|| controller.evaluate(self.time, &fb));
         controller.advance(step, &fb, &out);
         self.time = time + step;
+        self.out_for = None;
         Ok(())
     }
 
@@ -324,6 +330,7 @@ impl Model for TrackedVehicleController {
             Some(c) => Some(c.evaluate(self.time, &self.feedback)),
             None => self.build().ok().map(|c| c.evaluate(self.time, &self.feedback)),
         };
+        self.out_for = self.controller.is_some().then_some((self.time, self.feedback));
         self.out = evaluated.unwrap_or_default();
     }
 }

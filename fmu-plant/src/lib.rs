@@ -8,7 +8,7 @@
 use fmi2::model_description::DefaultExperiment;
 use fmi2::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
-use vehicle::{Drive, Plant, PlantOutputs, PlantParams, Pose, Tolerances, Twist};
+use vehicle::{Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, Tolerances, Twist};
 
 /// How the plant is actuated (parameter `actuation`).
 pub const ACTUATION_SPROCKET_SPEEDS: i32 = 0;
@@ -41,7 +41,14 @@ pub struct TrackedVehiclePlant {
     pub actuation: i32,
     /// See `vehicle::Plant::lateral_slip`.
     pub lateral_slip: bool,
+    /// The drive of the last step, which the sensor outputs read under
+    /// (`None` before the first step: the current commands).
+    pub sensor_drive: Option<Drive>,
     pub initial: InitialState,
+    /// Sensor geometry and noise (parameters `acc*_p*`, `gps_p*`, `*_noise_std`, `gps_period`, `seed`).
+    pub sensors: SensorParams,
+    /// Start time of the run, s (set by `fmi2ExitInitializationMode`).
+    pub start_time: f64,
     pub cmd: Commands,
     /// `None` until `fmi2ExitInitializationMode`: until then the state
     /// follows the initial-state parameters.
@@ -67,6 +74,8 @@ impl TrackedVehiclePlant {
             Twist { vx: i.v0, vy: 0.0, omega: i.omega0 },
         );
         plant.lateral_slip = self.lateral_slip;
+        plant.sensors = self.sensors;
+        plant.set_start_time(self.start_time);
         plant
     }
 }
@@ -75,6 +84,10 @@ impl TrackedVehiclePlant {
 macro_rules! parameter {
     ($name:literal, $unit:expr, $lo:expr, $hi:expr, $desc:literal, $($field:ident).+) => {
         Variable::parameter($name, $desc, $unit, |s: &TrackedVehiclePlant| s.$($field).+, |s: &mut TrackedVehiclePlant, v| s.$($field).+ = v)
+            .range($lo, $hi)
+    };
+    ($name:literal, $unit:expr, $lo:expr, $hi:expr, $desc:literal, $($field:ident).+ $([$i:literal])+) => {
+        Variable::parameter($name, $desc, $unit, |s: &TrackedVehiclePlant| s.$($field).+$([$i])+, |s: &mut TrackedVehiclePlant, v| s.$($field).+$([$i])+ = v)
             .range($lo, $hi)
     };
 }
@@ -86,7 +99,22 @@ macro_rules! output {
     };
 }
 
+/// A Real output bound to an element of the cached sensor outputs.
+macro_rules! sensor_output {
+    ($name:literal, $unit:expr, $desc:literal, $field:ident $([$i:literal])+, $deps:expr) => {
+        Variable::output($name, $desc, $unit, |s: &TrackedVehiclePlant| s.out.$field$([$i])+).depends_on($deps)
+    };
+}
+
 const NONE: Option<f64> = None;
+/// Accelerations (and so the accelerometers) and the encoders depend directly on the held commands.
+/// The sensors read the state at the communication point under the drive
+/// that acted up to it (the left limit): a reading never depends on a command
+/// set at the same point, so plant -> estimator -> controller -> plant is not
+/// an algebraic loop.
+const ACC_DEPS: &[&str] = &[];
+/// Pose-like outputs depend on no input directly.
+const NO_DEPS: &[&str] = &[];
 
 impl fmu_common::HasPlantParams for TrackedVehiclePlant {
     fn plant_params(&self) -> &PlantParams {
@@ -115,7 +143,10 @@ impl Model for TrackedVehiclePlant {
             tolerances: Tolerances::default(),
             actuation: ACTUATION_SPROCKET_SPEEDS,
             lateral_slip: true,
+            sensor_drive: None,
             initial: InitialState::default(),
+            sensors: SensorParams::default(),
+            start_time: 0.0,
             cmd: Commands::default(),
             plant: None,
             out: PlantOutputs::default(),
@@ -130,6 +161,7 @@ impl Model for TrackedVehiclePlant {
         let ms = Some("m/s");
         let rads = Some("rad/s");
         let n = Some("N");
+        let ms2 = Some("m/s2");
         let mut variables = vec![
             // Inputs.
             Variable::input("omega_l_cmd", "Left sprocket angular velocity command (actuation = 0)", rads, |s: &Self| s.cmd.omega_l, |s, v| s.cmd.omega_l = v),
@@ -157,6 +189,17 @@ impl Model for TrackedVehiclePlant {
             output!("M_z", Some("N.m"), "Lateral friction moment on the vehicle about C (eq. 27, sign corrected: opposes rotation)", m_z, []),
             output!("V_l", ms, "Forward speed of the left track, v + (b/2) omega", v_l, []),
             output!("V_r", ms, "Forward speed of the right track, v - (b/2) omega", v_r, []),
+            // Outputs: sensors (exact unless the noise parameters are set).
+            sensor_output!("acc1_x", ms2, "Reading of accelerometer 1, body-frame x axis (specific force on level ground)", acc[0][0], ACC_DEPS),
+            sensor_output!("acc1_y", ms2, "Reading of accelerometer 1, body-frame y axis (specific force on level ground)", acc[0][1], ACC_DEPS),
+            sensor_output!("acc2_x", ms2, "Reading of accelerometer 2, body-frame x axis (specific force on level ground)", acc[1][0], ACC_DEPS),
+            sensor_output!("acc2_y", ms2, "Reading of accelerometer 2, body-frame y axis (specific force on level ground)", acc[1][1], ACC_DEPS),
+            sensor_output!("acc3_x", ms2, "Reading of accelerometer 3, body-frame x axis (specific force on level ground)", acc[2][0], ACC_DEPS),
+            sensor_output!("acc3_y", ms2, "Reading of accelerometer 3, body-frame y axis (specific force on level ground)", acc[2][1], ACC_DEPS),
+            sensor_output!("gps_x", m, "GPS antenna inertial x: x + (R(theta) [gps_px, gps_py])_x, held over gps_period, with noise", gps[0], NO_DEPS),
+            sensor_output!("gps_y", m, "GPS antenna inertial y: y + (R(theta) [gps_px, gps_py])_y, held over gps_period, with noise", gps[1], NO_DEPS),
+            sensor_output!("enc_l", rads, "Left track encoder: sprocket angular velocity (actuation = 1: the speed that produces the developed slip)", enc[0], ACC_DEPS),
+            sensor_output!("enc_r", rads, "Right track encoder: sprocket angular velocity (actuation = 1: the speed that produces the developed slip)", enc[1], ACC_DEPS),
             // Parameters: actuation.
             Variable::integer_parameter("actuation", "0: sprocket speeds drive the tracks through slip (Fig. 4); 1: commanded tractive forces act directly (the paper's ideal loop)", |s: &Self| s.actuation, |s, v| s.actuation = v)
                 .range(Some(0.0), Some(1.0)),
@@ -167,6 +210,21 @@ impl Model for TrackedVehiclePlant {
             parameter!("theta0", rad, NONE, NONE, "Initial heading", initial.theta0),
             parameter!("v0", ms, NONE, NONE, "Initial forward velocity", initial.v0),
             parameter!("omega0", rads, NONE, NONE, "Initial yaw rate", initial.omega0),
+            // Parameters: sensors.
+            parameter!("acc_noise_std", ms2, Some(0.0), NONE, "Accelerometer noise standard deviation, white, each axis", sensors.acc_noise_std),
+            parameter!("gps_noise_std", m, Some(0.0), NONE, "GPS noise standard deviation, white, each axis (one draw per GPS sample)", sensors.gps_noise_std),
+            parameter!("gps_period", Some("s"), Some(0.0), NONE, "GPS sample period (sample-and-hold, sample 0 at the start time); 0 = a fresh sample at every communication point", sensors.gps_period),
+            parameter!("enc_noise_std", rads, Some(0.0), NONE, "Encoder noise standard deviation, white, each track", sensors.enc_noise_std),
+            Variable::integer_parameter("seed", "Seed of the sensor noise (same seed, same noise, whatever the communication step)", |s: &Self| s.sensors.seed.min(i32::MAX as u64) as i32, |s, v| s.sensors.seed = v.max(0) as u64)
+                .range(Some(0.0), NONE),
+            parameter!("acc1_px", m, NONE, NONE, "Body-frame x of accelerometer 1 relative to C", sensors.acc_positions[0][0]),
+            parameter!("acc1_py", m, NONE, NONE, "Body-frame y of accelerometer 1 relative to C", sensors.acc_positions[0][1]),
+            parameter!("acc2_px", m, NONE, NONE, "Body-frame x of accelerometer 2 relative to C", sensors.acc_positions[1][0]),
+            parameter!("acc2_py", m, NONE, NONE, "Body-frame y of accelerometer 2 relative to C", sensors.acc_positions[1][1]),
+            parameter!("acc3_px", m, NONE, NONE, "Body-frame x of accelerometer 3 relative to C", sensors.acc_positions[2][0]),
+            parameter!("acc3_py", m, NONE, NONE, "Body-frame y of accelerometer 3 relative to C", sensors.acc_positions[2][1]),
+            parameter!("gps_px", m, NONE, NONE, "Body-frame x of the GPS antenna relative to C (lever arm)", sensors.gps_offset[0]),
+            parameter!("gps_py", m, NONE, NONE, "Body-frame y of the GPS antenna relative to C (lever arm)", sensors.gps_offset[1]),
             // Parameters: regularisation and numerics.
             parameter!("rtol", None, Some(1e-14), Some(1e-2), "Relative tolerance of the internal SDIRK4 integrator", tolerances.rtol),
             parameter!("atol", None, Some(1e-16), Some(1.0), "Absolute tolerance of the internal SDIRK4 integrator (units of each state)", tolerances.atol),
@@ -175,9 +233,14 @@ impl Model for TrackedVehiclePlant {
         variables
     }
 
-    fn exit_initialization(&mut self, _start_time: f64) -> Result<(), String> {
+    fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
         self.params.validate()?;
         self.tolerances.validate()?;
+        self.sensors.validate_geometry()?;
+        if !start_time.is_finite() {
+            return Err(format!("start time {start_time} must be finite"));
+        }
+        self.start_time = start_time;
         self.plant = Some(self.initial_plant());
         Ok(())
     }
@@ -185,15 +248,28 @@ impl Model for TrackedVehiclePlant {
     fn do_step(&mut self, _time: f64, step: f64) -> Result<(), String> {
         let drive = self.drive();
         let plant = self.plant.as_mut().ok_or("the plant is not initialised")?;
-        plant.advance(&drive, step).map(|_| ()).map_err(|e| e.to_string())
+        plant.advance(&drive, step).map_err(|e| e.to_string())?;
+        self.sensor_drive = Some(drive);
+        Ok(())
     }
 
     fn update_outputs(&mut self) {
         let drive = self.drive();
-        self.out = match &self.plant {
-            Some(plant) => plant.outputs(&drive),
-            None => self.initial_plant().outputs(&drive),
+        let fresh;
+        let plant = match &self.plant {
+            Some(plant) => plant,
+            None => {
+                fresh = self.initial_plant();
+                &fresh
+            }
         };
+        self.out = plant.outputs(&drive);
+        // The sensors see the drive that acted up to now (see ACC_DEPS).
+        if let Some(earlier) = self.sensor_drive.filter(|d| *d != drive) {
+            let left = plant.outputs(&earlier);
+            self.out.acc = left.acc;
+            self.out.enc = left.enc;
+        }
     }
 }
 
@@ -262,5 +338,87 @@ mod tests {
         ] {
             assert!(md.contains(needle), "{needle}");
         }
+    }
+
+    #[test]
+    fn sensor_variables_are_declared_with_their_dependencies() {
+        let md = fmi2::description::model_description::<TrackedVehiclePlant>();
+        let find = |name: &str| md.variables.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
+        let cmds: Vec<u32> = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"].iter().map(|n| find(n).value_reference).collect();
+        for name in ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "enc_l", "enc_r"] {
+            let v = find(name);
+            assert_eq!(v.causality, Causality::Output, "{name}");
+            // Read under the drive of the last step: no direct feedthrough.
+            assert_eq!(v.output_dependencies, Some(vec![]), "{name}");
+            assert!(!cmds.is_empty());
+        }
+        for name in ["gps_x", "gps_y"] {
+            assert_eq!(find(name).causality, Causality::Output);
+            assert_eq!(find(name).output_dependencies, Some(vec![]), "{name}");
+        }
+        for name in ["acc_noise_std", "gps_noise_std", "gps_period", "enc_noise_std", "seed", "acc1_px", "acc1_py", "acc2_px", "acc2_py", "acc3_px", "acc3_py", "gps_px", "gps_py"] {
+            assert_eq!(find(name).causality, Causality::Parameter, "{name}");
+        }
+        let xml = fmi2::model_description::to_xml(&md);
+        for needle in [r#"start="0.4330127018922193""#, r#"start="-0.4330127018922193""#, r#"start="-0.25""#, r#"unit="m/s2""#] {
+            assert!(xml.contains(needle), "{needle}");
+        }
+    }
+
+    fn initialised(f: impl Fn(&mut TrackedVehiclePlant)) -> Result<TrackedVehiclePlant, String> {
+        let mut s = <TrackedVehiclePlant as Model>::new();
+        f(&mut s);
+        s.exit_initialization(0.0).map(|_| s)
+    }
+
+    #[test]
+    fn degenerate_accelerometer_geometry_is_rejected_at_initialization() {
+        type Case = (fn(&mut TrackedVehiclePlant), &'static str);
+        let cases: [Case; 3] = [
+            (|s| s.sensors.acc_positions[1] = s.sensors.acc_positions[0], "coincide"),
+            (|s| s.sensors.acc_positions = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], "collinear"),
+            (|s| s.sensors.gps_period = -1.0, "gps_period"),
+        ];
+        for (f, what) in cases {
+            let e = initialised(f).err().expect("must be rejected");
+            assert!(e.contains(what) && (e.contains("acc") || e.contains("gps")), "{e}");
+        }
+        assert!(initialised(|_| {}).is_ok());
+    }
+
+    #[test]
+    fn steps_produce_sensor_outputs_and_state_round_trips() {
+        let mut s = initialised(|s| {
+            s.cmd.omega_l = 17.0;
+            s.cmd.omega_r = 14.0;
+            s.sensors.gps_period = 0.1;
+            s.sensors.gps_noise_std = 0.2;
+            s.sensors.acc_noise_std = 0.05;
+            s.sensors.seed = 4;
+        })
+        .unwrap();
+        let mut t = 0.0;
+        for _ in 0..500 {
+            s.do_step(t, 1e-3).unwrap();
+            t += 1e-3;
+        }
+        s.update_outputs();
+        let plant = s.plant.as_ref().unwrap();
+        assert!((plant.state.time - 0.5).abs() < 1e-12);
+        assert_eq!(plant.state.gps_hold.index, 5);
+        let o = s.out;
+        assert_eq!(o.enc, [17.0, 14.0]);
+        for x in o.acc.iter().flatten().chain(o.gps.iter()) {
+            assert!(x.is_finite());
+        }
+        let mut copy = s.clone();
+        for _ in 0..50 {
+            s.do_step(t, 1e-3).unwrap();
+            copy.do_step(t, 1e-3).unwrap();
+            t += 1e-3;
+        }
+        s.update_outputs();
+        copy.update_outputs();
+        assert_eq!(s.out, copy.out);
     }
 }

@@ -11,9 +11,11 @@ pub mod friction;
 pub mod integrator;
 pub mod params;
 pub mod plant;
+pub mod sensors;
 pub mod terramechanics;
 
 pub use dynamics::{Drive, Forces, Pose, Twist};
 pub use integrator::{StepStats, Tolerances};
 pub use params::{PlantParams, Regularisation, TerrainParams, VehicleParams};
 pub use plant::{Plant, PlantError, PlantOutputs, PlantState};
+pub use sensors::{GpsHold, SensorParams};

@@ -4,9 +4,14 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{forces, icr_offset, pose_rate, slip_angle, track_speeds, Drive, ForceModel, Pose, Twist};
+use crate::dynamics::{forces, icr_offset, pose_rate, slip_angle, track_speeds, twist_rate, Drive, ForceModel, Pose, Twist};
 use crate::integrator::{integrate, IntegratorError, Memory, SplitState, SplitSystem, StepStats, Tolerances};
 use crate::params::PlantParams;
+use crate::sensors::{
+    accelerometer_readings, channel, gps_position, gps_sample_index, time_tick, with_noise, GpsHold, SensorParams,
+    GPS_INSTANT_TOL,
+};
+use crate::terramechanics::sprocket_speed_for_slip;
 
 /// Complete dynamic state of the plant; cloning or (de)serialising it and continuing reproduces a run
 /// bit for bit.
@@ -18,6 +23,12 @@ pub struct PlantState {
     pub h_next: f64,
     /// Integrator memory: last Newton contraction estimate.
     pub newton_eta: f64,
+    /// Simulation time of this state, s (drives the sensor noise ticks and the GPS sample instants).
+    pub time: f64,
+    /// Start time of the run, s: GPS sample k is taken at `start_time + k gps_period`.
+    pub start_time: f64,
+    /// The GPS sample currently held (sample-and-hold, `gps_period > 0`).
+    pub gps_hold: GpsHold,
 }
 
 /// A tracked-vehicle plant: parameters, tolerances and state.
@@ -31,6 +42,8 @@ pub struct Plant {
     /// force takes whatever is needed), which is the reduced model (33) in
     /// its unicycle case: the model the paper's law was designed on.
     pub lateral_slip: bool,
+    /// Sensor geometry and noise (default: exact sensors, see [`SensorParams`]).
+    pub sensors: SensorParams,
     pub state: PlantState,
 }
 
@@ -91,6 +104,12 @@ pub struct PlantOutputs {
     /// Track longitudinal speeds, m/s.
     pub v_l: f64,
     pub v_r: f64,
+    /// Accelerometer readings: body-frame specific force at the three mounting points, m/s^2 (with noise).
+    pub acc: [[f64; 2]; 3],
+    /// GPS antenna position (held sample when `gps_period > 0`, with noise), m.
+    pub gps: [f64; 2],
+    /// Encoder readings: left and right sprocket angular velocities, rad/s (with noise).
+    pub enc: [f64; 2],
 }
 
 /// The plant's equations in the integrator's split form, for a held drive.
@@ -127,7 +146,17 @@ impl Plant {
     /// A plant at the given initial pose and twist.
     pub fn new(params: PlantParams, tol: Tolerances, pose: Pose, twist: Twist) -> Self {
         let h_next = tol.h_initial;
-        Self { params, tol, lateral_slip: true, state: PlantState { pose, twist, h_next, newton_eta: 1.0 } }
+        let gps_hold = GpsHold { index: 0, pose };
+        let state = PlantState { pose, twist, h_next, newton_eta: 1.0, time: 0.0, start_time: 0.0, gps_hold };
+        Self { params, tol, lateral_slip: true, sensors: SensorParams::default(), state }
+    }
+
+    /// Starts the run at time `t0`, s: sets the current and start times and takes GPS sample 0 at the
+    /// current pose (call after setting the initial pose, before the first `advance`).
+    pub fn set_start_time(&mut self, t0: f64) {
+        self.state.time = t0;
+        self.state.start_time = t0;
+        self.state.gps_hold = GpsHold { index: 0, pose: self.state.pose };
     }
 
     /// Integrates the plant over `[t, t + h]` (h in s) with `drive` held constant. On error the state
@@ -141,6 +170,7 @@ impl Plant {
         if !(h.is_finite() && h >= 0.0) {
             return Err(PlantError::InvalidInput(format!("communication step {h} must be finite and >= 0")));
         }
+        self.sensors.validate().map_err(PlantError::InvalidParameters)?;
         let s = &self.state;
         let mut y = SplitState {
             v: [s.twist.vx, s.twist.vy, s.twist.omega],
@@ -149,12 +179,41 @@ impl Plant {
         };
         let mut mem = Memory { h_next: s.h_next, eta: s.newton_eta };
         let sys = PlantSystem { model: ForceModel::new(&self.params), drive: *drive, lateral_slip: self.lateral_slip };
-        let stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
+        let (t, t0, period) = (s.time, s.start_time, self.sensors.gps_period);
+        let t_end = t + h;
+        let mut hold = s.gps_hold;
+        let k_end = gps_sample_index(t_end, t0, period);
+        let pose_of = |y: &SplitState| Pose { x: y.pos[0], y: y.pos[1], theta: y.angle };
+        let mut stats = StepStats::default();
+        if period > 0.0 && k_end > hold.index {
+            // Only the last sample instant inside the step matters for the held output: split there.
+            let t_k = t0 + k_end as f64 * period;
+            let first = (t_k - t).clamp(0.0, h);
+            let slack = GPS_INSTANT_TOL * period;
+            if first <= slack {
+                // the instant is (within rounding) the start of the step
+                hold = GpsHold { index: k_end, pose: pose_of(&y) };
+                stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
+            } else if h - first <= slack {
+                // ... or its end
+                stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
+                hold = GpsHold { index: k_end, pose: pose_of(&y) };
+            } else {
+                stats.add(&integrate(&sys, &mut y, &mut mem, first, &self.tol).map_err(PlantError::Integration)?);
+                hold = GpsHold { index: k_end, pose: pose_of(&y) };
+                stats.add(&integrate(&sys, &mut y, &mut mem, h - first, &self.tol).map_err(PlantError::Integration)?);
+            }
+        } else {
+            stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
+        }
         self.state = PlantState {
-            pose: Pose { x: y.pos[0], y: y.pos[1], theta: y.angle },
+            pose: pose_of(&y),
             twist: Twist { vx: y.v[0], vy: y.v[1], omega: y.v[2] },
             h_next: mem.h_next,
             newton_eta: mem.eta,
+            time: t_end,
+            start_time: t0,
+            gps_hold: hold,
         };
         Ok(stats)
     }
@@ -166,6 +225,7 @@ impl Plant {
         let f = forces(p, &s.twist, drive);
         let (v_l, v_r) = track_speeds(&s.twist, p.vehicle.b);
         let alpha = slip_angle(&s.twist);
+        let (acc, gps, enc) = self.sensor_readings(drive, &f);
         PlantOutputs {
             x: s.pose.x,
             y: s.pose.y,
@@ -187,6 +247,57 @@ impl Plant {
             m_z: f.m_z,
             v_l,
             v_r,
+            acc,
+            gps,
+            enc,
+        }
+    }
+
+    /// Sensor readings (accelerometers, GPS, encoders) at the current state and time, noise included;
+    /// `f` are the forces at the current state for `drive`.
+    fn sensor_readings(&self, drive: &Drive, f: &crate::dynamics::Forces) -> ([[f64; 2]; 3], [f64; 2], [f64; 2]) {
+        let p = &self.params;
+        let s = &self.state;
+        let sn = &self.sensors;
+        let tick = time_tick(s.time);
+        // The plant's own accelerations (eq. 20), with the lateral constraint when it is on.
+        let mut rate = twist_rate(p, &s.twist, f);
+        if !self.lateral_slip {
+            rate.vy = 0.0;
+        }
+        let mut acc = accelerometer_readings(&s.twist, &rate, &sn.acc_positions);
+        for (a, ch) in acc.iter_mut().zip(channel::ACC.iter()) {
+            for axis in 0..2 {
+                a[axis] = with_noise(a[axis], sn.acc_noise_std, sn.seed, ch[axis], tick);
+            }
+        }
+        let (gps_pose, gps_tick) =
+            if sn.gps_period > 0.0 { (s.gps_hold.pose, s.gps_hold.index) } else { (s.pose, tick) };
+        let g = gps_position(&gps_pose, &sn.gps_offset);
+        let gps = [
+            with_noise(g[0], sn.gps_noise_std, sn.seed, channel::GPS_X, gps_tick),
+            with_noise(g[1], sn.gps_noise_std, sn.seed, channel::GPS_Y, gps_tick),
+        ];
+        let w = encoder_speeds(p, &s.twist, drive, f);
+        let enc = [
+            with_noise(w[0], sn.enc_noise_std, sn.seed, channel::ENC_L, tick),
+            with_noise(w[1], sn.enc_noise_std, sn.seed, channel::ENC_R, tick),
+        ];
+        (acc, gps, enc)
+    }
+}
+
+/// Noise-free encoder readings (left, right sprocket speeds, rad/s): the commanded speeds for a
+/// sprocket drive; for a force drive, the sprocket speed that would produce the developed slip
+/// (`f.sigma_*`, eq. 23 inverted) at the track's speed (eq. 2 inverted), i.e. what an encoder would
+/// read if the force were produced by that slip (very large, but finite, when the force saturates).
+pub fn encoder_speeds(p: &PlantParams, twist: &Twist, drive: &Drive, f: &crate::dynamics::Forces) -> [f64; 2] {
+    match *drive {
+        Drive::SprocketSpeeds { omega_l, omega_r } => [omega_l, omega_r],
+        Drive::TractiveForces { .. } => {
+            let (v_l, v_r) = track_speeds(twist, p.vehicle.b);
+            let (r, e) = (p.vehicle.r, p.reg.v_eps);
+            [sprocket_speed_for_slip(f.sigma_l, v_l, r, e), sprocket_speed_for_slip(f.sigma_r, v_r, r, e)]
         }
     }
 }
@@ -221,7 +332,7 @@ mod lateral_constraint_tests {
 mod tests {
     use super::*;
     use crate::dynamics::{kinetic_energy, twist_rate};
-    use crate::terramechanics::{slip_for_traction, sprocket_speed_for_slip};
+    use crate::terramechanics::slip_for_traction;
 
     fn plant_at(twist: Twist) -> Plant {
         Plant::new(PlantParams::default(), Tolerances::default(), Pose::default(), twist)
@@ -546,5 +657,281 @@ mod tests {
                 assert!(x.is_finite(), "{o:?}");
             }
         }
+    }
+
+    // ---- sensors ----
+
+    fn sensor_plant(sensors: SensorParams) -> Plant {
+        let mut p = plant_at(Twist::default());
+        p.sensors = sensors;
+        p
+    }
+
+    #[test]
+    fn s1_steady_turn_accelerometers_are_constant_and_match_the_closed_form() {
+        let d = turn_drive(8.0, 0.8);
+        let mut p = plant_at(Twist::default());
+        run(&mut p, d, 15.0, 1e-3);
+        let first = p.outputs(&d);
+        for _ in 0..500 {
+            p.advance(&d, 1e-3).unwrap();
+            let o = p.outputs(&d);
+            for i in 0..3 {
+                for ax in 0..2 {
+                    assert!((o.acc[i][ax] - first.acc[i][ax]).abs() < 1e-6, "{:?} vs {:?}", o.acc, first.acc);
+                }
+            }
+        }
+        // steady: a_C = (-omega vy, omega vx), a_i = a_C - omega^2 r_i
+        let o = p.outputs(&d);
+        let (w, vx, vy) = (o.omega, o.v, o.v_lat);
+        for (a, r) in o.acc.iter().zip(p.sensors.acc_positions.iter()) {
+            let want = [-w * vy - w * w * r[0], w * vx - w * w * r[1]];
+            assert!((a[0] - want[0]).abs() < 1e-5 && (a[1] - want[1]).abs() < 1e-5, "{a:?} vs {want:?}");
+        }
+        // the mean over the centred triangle is a_C; its lateral part is the centripetal F_y / m
+        let mean_y = o.acc.iter().map(|a| a[1]).sum::<f64>() / 3.0;
+        assert!((mean_y - o.f_y / PlantParams::default().vehicle.m).abs() < 1e-6 * mean_y.abs());
+        // encoders read the commanded sprocket speeds exactly
+        let Drive::SprocketSpeeds { omega_l, omega_r } = d else { unreachable!() };
+        assert_eq!(o.enc, [omega_l, omega_r]);
+        assert_eq!(o.gps, [o.x, o.y]);
+    }
+
+    #[test]
+    fn s2_accelerometers_use_the_plant_accelerations_also_without_lateral_slip() {
+        let d = sprockets(14.0, 11.0);
+        for lateral in [true, false] {
+            let mut p = plant_at(Twist { vx: 2.0, vy: 0.0, omega: 0.1 });
+            p.lateral_slip = lateral;
+            run(&mut p, d, 0.3, 1e-3);
+            // body-frame acceleration of C from the velocity change over a short step
+            let before = p.state;
+            let o = p.outputs(&d);
+            let hh = 1e-6;
+            p.advance(&d, hh).unwrap();
+            let after = p.state;
+            let rate = Twist {
+                vx: (after.twist.vx - before.twist.vx) / hh,
+                vy: (after.twist.vy - before.twist.vy) / hh,
+                omega: (after.twist.omega - before.twist.omega) / hh,
+            };
+            let want = crate::sensors::accelerometer_readings(&before.twist, &rate, &p.sensors.acc_positions);
+            for i in 0..3 {
+                for ax in 0..2 {
+                    assert!((o.acc[i][ax] - want[i][ax]).abs() < 1e-3 * want[i][ax].abs().max(1.0), "lateral {lateral}: {:?} vs {want:?}", o.acc);
+                }
+            }
+            if !lateral {
+                assert!((o.acc.iter().map(|a| a[1]).sum::<f64>() / 3.0 - before.twist.omega * before.twist.vx).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn s3_force_drive_encoders_invert_the_developed_slip() {
+        let pr = PlantParams::default();
+        let d = Drive::TractiveForces { f_l: 30_000.0, f_r: 20_000.0 };
+        let mut p = plant_at(Twist { vx: 3.0, vy: 0.0, omega: 0.0 });
+        run(&mut p, d, 0.5, 1e-3);
+        let o = p.outputs(&d);
+        let (r, e) = (pr.vehicle.r, pr.reg.v_eps);
+        for (w, vt, sigma) in [(o.enc[0], o.v_l, o.sigma_l), (o.enc[1], o.v_r, o.sigma_r)] {
+            assert!(w.is_finite() && w > 0.0);
+            // slip_ratio(enc, V) reproduces the developed slip, and so the commanded force through eq. 23
+            let back = crate::terramechanics::slip_ratio(w, vt, r, e);
+            assert!((back - sigma).abs() < 1e-12, "{back} vs {sigma}");
+        }
+        assert!(o.enc[0] > o.enc[1]);
+    }
+
+    #[test]
+    fn s4_gps_lever_arm_rotates_with_the_plant_heading() {
+        let d = sprockets(4.0, -4.0);
+        let mut p = sensor_plant(SensorParams { gps_offset: [1.5, -0.5], ..SensorParams::default() });
+        for _ in 0..200 {
+            p.advance(&d, 5e-3).unwrap();
+            let o = p.outputs(&d);
+            let (s, c) = o.theta.sin_cos();
+            let want = [o.x + 1.5 * c + 0.5 * s, o.y + 1.5 * s - 0.5 * c];
+            assert!((o.gps[0] - want[0]).abs() < 1e-12 && (o.gps[1] - want[1]).abs() < 1e-12);
+        }
+        assert!(p.state.pose.theta > 1.0, "must have turned");
+    }
+
+    fn gps_run(h: f64, period: f64, t_end: f64, noise: f64) -> Vec<(u64, [f64; 2], f64, [f64; 2])> {
+        // (index, held value, time, exact current antenna position) after every step
+        let d = turn_drive(8.0, 0.8);
+        let mut p = sensor_plant(SensorParams { gps_period: period, gps_offset: [0.8, 0.3], gps_noise_std: noise, seed: 3, ..SensorParams::default() });
+        p.state.twist = Twist { vx: 6.0, vy: 0.0, omega: 0.5 };
+        let n = (t_end / h).round() as usize;
+        let mut v = Vec::with_capacity(n);
+        for _ in 0..n {
+            p.advance(&d, h).unwrap();
+            let o = p.outputs(&d);
+            v.push((p.state.gps_hold.index, o.gps, p.state.time, gps_position(&p.state.pose, &p.sensors.gps_offset)));
+        }
+        v
+    }
+
+    #[test]
+    fn s5_gps_sample_and_hold_is_exact_and_step_independent() {
+        let period = 0.05;
+        let a = gps_run(1e-3, period, 1.0, 0.0);
+        let b = gps_run(7e-4, period, 1.0, 0.0);
+        // holds exactly between samples; index = floor(t / period)
+        for run in [&a, &b] {
+            for w in run.windows(2) {
+                if w[0].0 == w[1].0 {
+                    assert_eq!(w[0].1, w[1].1, "held value changed without a new sample");
+                } else {
+                    assert_eq!(w[1].0, w[0].0 + 1);
+                }
+            }
+            for (k, _, t, _) in run.iter() {
+                assert_eq!(*k, (t / period + 1e-6).floor() as u64, "t {t}");
+            }
+        }
+        // with h = 1e-3 the sample instants are communication points: the held value is the position there
+        for (k, g, t, exact) in a.iter() {
+            if ((t / period) - *k as f64).abs() < 1e-6 {
+                assert!((g[0] - exact[0]).abs() < 1e-12 && (g[1] - exact[1]).abs() < 1e-12);
+            }
+        }
+        // the same sample index holds the same value whatever the step
+        let mut compared = 0;
+        let mut dev: f64 = 0.0;
+        for (k, g, _, _) in b.iter() {
+            if let Some((_, ga, _, _)) = a.iter().find(|x| x.0 == *k) {
+                dev = dev.max((g[0] - ga[0]).abs()).max((g[1] - ga[1]).abs());
+                compared += 1;
+            }
+        }
+        eprintln!("s5: max deviation of held GPS between h = 1e-3 and 7e-4: {dev:e} m over {compared} steps");
+        assert!(compared > 1000 && dev < 1e-9, "{dev}");
+        assert!(a.last().unwrap().0 >= 19 && b.last().unwrap().0 >= 19);
+    }
+
+    #[test]
+    fn s6_gps_noise_is_per_sample_and_step_independent() {
+        let a = gps_run(1e-3, 0.1, 0.6, 0.5);
+        let b = gps_run(2.5e-3, 0.1, 0.6, 0.5);
+        let c = gps_run(1e-3, 0.1, 0.6, 0.0);
+        for (k, g, _, _) in b.iter() {
+            let ga = a.iter().find(|x| x.0 == *k).unwrap().1;
+            assert!((g[0] - ga[0]).abs() < 1e-9 && (g[1] - ga[1]).abs() < 1e-9);
+        }
+        // noisy held values are also constant between samples, and differ from the exact ones
+        for w in a.windows(2) {
+            if w[0].0 == w[1].0 {
+                assert_eq!(w[0].1, w[1].1);
+            }
+        }
+        let diff = a.iter().zip(c.iter()).map(|(x, y)| (x.1[0] - y.1[0]).abs()).fold(0.0, f64::max);
+        assert!(diff > 0.05, "{diff}");
+    }
+
+    #[test]
+    fn s7_noise_reproducible_step_independent_and_exact_at_zero() {
+        let d = turn_drive(8.0, 0.8);
+        let noisy = SensorParams { acc_noise_std: 0.2, gps_noise_std: 0.5, enc_noise_std: 0.1, seed: 11, ..SensorParams::default() };
+        let at_one = |sensors: SensorParams, h: f64| {
+            let mut p = sensor_plant(sensors);
+            run(&mut p, d, 1.0, h);
+            (p.outputs(&d), p)
+        };
+        let (o1, p1) = at_one(noisy, 1e-3);
+        let (o2, _) = at_one(noisy, 1e-4);
+        let (o3, _) = at_one(noisy, 1e-3);
+        let (o4, _) = at_one(SensorParams { seed: 12, ..noisy }, 1e-3);
+        let (clean, _) = at_one(SensorParams::default(), 1e-3);
+        assert_eq!(time_tick(p1.state.time), 1_000_000);
+        let flat = |o: &PlantOutputs| [o.acc[0][0], o.acc[0][1], o.acc[1][0], o.acc[1][1], o.acc[2][0], o.acc[2][1], o.gps[0], o.gps[1], o.enc[0], o.enc[1]];
+        assert_eq!(flat(&o1), flat(&o3), "same seed, same values");
+        for (x, y) in flat(&o1).iter().zip(flat(&o2).iter()) {
+            assert!((x - y).abs() < 1e-6, "step-independent: {x} vs {y}");
+        }
+        for ((x, y), z) in flat(&o1).iter().zip(flat(&o4).iter()).zip(flat(&clean).iter()) {
+            assert_ne!(x, y, "different seed, different values");
+            assert_ne!(x, z, "noise present");
+        }
+        // zero std: exactly the noise-free readings, computed independently
+        let mut p = plant_at(Twist::default());
+        run(&mut p, d, 1.0, 1e-3);
+        let f = forces(&p.params, &p.state.twist, &d);
+        let rate = twist_rate(&p.params, &p.state.twist, &f);
+        let acc = crate::sensors::accelerometer_readings(&p.state.twist, &rate, &SensorParams::default().acc_positions);
+        assert_eq!(clean.acc, acc);
+        assert_eq!(clean.gps, [p.state.pose.x, p.state.pose.y]);
+        // the physics does not depend on the noise
+        assert_eq!((o1.x, o1.y, o1.theta), (clean.x, clean.y, clean.theta));
+    }
+
+    #[test]
+    fn s8_output_noise_statistics_over_many_ticks() {
+        let std = 0.3;
+        let mut p = sensor_plant(SensorParams { acc_noise_std: std, enc_noise_std: std, seed: 99, ..SensorParams::default() });
+        let d = sprockets(0.0, 0.0); // at rest: exact readings are 0 (acc) and 0 (enc)
+        let n = 20_000;
+        let mut sums = [0.0f64; 8];
+        let mut sq = [0.0f64; 8];
+        for _ in 0..n {
+            p.advance(&d, 1e-3).unwrap();
+            let o = p.outputs(&d);
+            let v = [o.acc[0][0], o.acc[0][1], o.acc[1][0], o.acc[1][1], o.acc[2][0], o.acc[2][1], o.enc[0], o.enc[1]];
+            for c in 0..8 {
+                sums[c] += v[c];
+                sq[c] += v[c] * v[c];
+            }
+        }
+        for c in 0..8 {
+            let mean = sums[c] / n as f64;
+            let sd = (sq[c] / n as f64 - mean * mean).sqrt();
+            assert!(mean.abs() < 5.0 * std / (n as f64).sqrt(), "channel {c}: mean {mean}");
+            assert!((sd - std).abs() < 0.05 * std, "channel {c}: std {sd}");
+        }
+    }
+
+    #[test]
+    fn s9_clone_and_serde_carry_time_and_gps_hold_bit_identically() {
+        let d = turn_drive(8.0, 0.8);
+        let mut p = sensor_plant(SensorParams { gps_period: 0.033, gps_noise_std: 0.1, acc_noise_std: 0.1, seed: 5, ..SensorParams::default() });
+        run(&mut p, d, 0.5, 1e-3);
+        let mut restored: Plant = postcard::from_bytes(&postcard::to_stdvec(&p).unwrap()).unwrap();
+        assert_eq!(restored, p);
+        for _ in 0..300 {
+            p.advance(&d, 7e-4).unwrap();
+            restored.advance(&d, 7e-4).unwrap();
+        }
+        assert_eq!(restored, p);
+        assert_eq!(postcard::to_stdvec(&p.outputs(&d)).unwrap(), postcard::to_stdvec(&restored.outputs(&d)).unwrap());
+    }
+
+    #[test]
+    fn s10_start_time_and_bad_sensor_parameters() {
+        let d = sprockets(10.0, 10.0);
+        let mut p = sensor_plant(SensorParams { gps_period: 0.1, ..SensorParams::default() });
+        p.state.pose = Pose { x: 1.0, y: 2.0, theta: 0.0 };
+        p.set_start_time(5.0);
+        assert_eq!(p.state.gps_hold, GpsHold { index: 0, pose: p.state.pose });
+        assert_eq!(p.outputs(&d).gps, [1.0, 2.0]);
+        run(&mut p, d, 0.25, 1e-3);
+        assert!((p.state.time - 5.25).abs() < 1e-12);
+        assert_eq!(p.state.gps_hold.index, 2);
+        let mut q = p.clone();
+        q.sensors.gps_period = -1.0;
+        let q0 = q.clone();
+        assert!(matches!(q.advance(&d, 1e-3), Err(PlantError::InvalidParameters(e)) if e.contains("gps_period")));
+        assert_eq!(q, q0);
+        // a failed step leaves the time and the hold untouched
+        let mut q = p.clone();
+        q.tol.max_steps_per_call = 1;
+        let q0 = q.clone();
+        assert!(q.advance(&sprockets(100.0, -100.0), 10.0).is_err());
+        assert_eq!(q, q0);
+        // huge step with a tiny period: one split, no hang
+        let mut q = sensor_plant(SensorParams { gps_period: 1e-9, ..SensorParams::default() });
+        q.advance(&d, 0.5).unwrap();
+        assert_eq!(q.state.gps_hold.index, gps_sample_index(0.5, 0.0, 1e-9));
     }
 }

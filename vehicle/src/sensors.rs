@@ -1,0 +1,404 @@
+//! The plant's sensors (paper section 3.1, MODEL_NOTES 10): three biaxial accelerometers, a GPS
+//! antenna with a lever arm and sample-and-hold, two sprocket encoders; white Gaussian noise that is
+//! reproducible from a seed and independent of the communication step.
+//!
+//! Noise scheme: every channel (see [`channel`]) draws its sample at integer `tick` from a
+//! counter-based generator `hash(seed, channel, tick)` plus Box-Muller, so a reading depends only on
+//! (seed, channel, tick), never on how many steps led there. `tick` is the sample time quantised to
+//! whole microseconds ([`time_tick`]) for the accelerometers, the encoders and an unsampled GPS
+//! (`gps_period = 0`), and the GPS sample index `k` when `gps_period > 0`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::dynamics::{Pose, Twist};
+
+/// Channel ids of the noise generator: one independent white sequence each.
+pub mod channel {
+    /// Accelerometer i (0-based), axis x (0) or y (1): `ACC[i][axis]`.
+    pub const ACC: [[u64; 2]; 3] = [[0, 1], [2, 3], [4, 5]];
+    pub const GPS_X: u64 = 6;
+    pub const GPS_Y: u64 = 7;
+    pub const ENC_L: u64 = 8;
+    pub const ENC_R: u64 = 9;
+}
+
+/// Sine of the smallest angle of the accelerometer triangle (2 area / longest side^2, up to a factor)
+/// below which the points count as collinear.
+pub const COLLINEAR_TOL: f64 = 1e-6;
+/// Distance, m, below which two accelerometer mounting points count as coincident.
+pub const COINCIDENT_TOL: f64 = 1e-6;
+
+/// Sensor geometry and imperfections (INTERFACE.md, plant parameters).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorParams {
+    /// Body-frame mounting points r_i of the three biaxial accelerometers relative to C, m.
+    pub acc_positions: [[f64; 2]; 3],
+    /// GPS antenna lever arm in the body frame relative to C, m.
+    pub gps_offset: [f64; 2],
+    /// Accelerometer noise standard deviation per axis, m/s^2.
+    pub acc_noise_std: f64,
+    /// GPS noise standard deviation per axis, m.
+    pub gps_noise_std: f64,
+    /// GPS sample period, s; 0 = a fresh sample at every communication point.
+    pub gps_period: f64,
+    /// Encoder noise standard deviation, rad/s.
+    pub enc_noise_std: f64,
+    /// Seed of the noise generator (same seed, same noise).
+    pub seed: u64,
+}
+
+impl Default for SensorParams {
+    fn default() -> Self {
+        Self {
+            acc_positions: [[0.0, 0.5], [-0.4330127018922193, -0.25], [0.4330127018922193, -0.25]],
+            gps_offset: [0.0, 0.0],
+            acc_noise_std: 0.0,
+            gps_noise_std: 0.0,
+            gps_period: 0.0,
+            enc_noise_std: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+impl SensorParams {
+    /// Checks every value is finite, the noise figures and the GPS period >= 0; the error names the parameter.
+    pub fn validate(&self) -> Result<(), String> {
+        for (i, p) in self.acc_positions.iter().enumerate() {
+            for (axis, x) in ["px", "py"].iter().zip(p.iter()) {
+                if !x.is_finite() {
+                    return Err(format!("acc{}_{axis} = {x} must be finite (m)", i + 1));
+                }
+            }
+        }
+        for (axis, x) in ["gps_px", "gps_py"].iter().zip(self.gps_offset.iter()) {
+            if !x.is_finite() {
+                return Err(format!("{axis} = {x} must be finite (m)"));
+            }
+        }
+        for (name, x) in [
+            ("acc_noise_std (m/s^2)", self.acc_noise_std),
+            ("gps_noise_std (m)", self.gps_noise_std),
+            ("gps_period (s)", self.gps_period),
+            ("enc_noise_std (rad/s)", self.enc_noise_std),
+        ] {
+            if !(x.is_finite() && x >= 0.0) {
+                return Err(format!("{name} = {x} must be finite and >= 0"));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the accelerometer triangle is non-degenerate (no two points coincide, not collinear), as
+    /// the estimator's least-squares problem (MODEL_NOTES 10) needs; the error names the parameters.
+    pub fn validate_geometry(&self) -> Result<(), String> {
+        self.validate()?;
+        let p = &self.acc_positions;
+        let mut longest: f64 = 0.0;
+        for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+            let d = (p[i][0] - p[j][0]).hypot(p[i][1] - p[j][1]);
+            if !(d > COINCIDENT_TOL) {
+                return Err(format!(
+                    "accelerometers {a} and {b} coincide: (acc{a}_px, acc{a}_py) = ({}, {}) and (acc{b}_px, acc{b}_py) = ({}, {}) are {d} m apart (need > {COINCIDENT_TOL} m)",
+                    p[i][0], p[i][1], p[j][0], p[j][1],
+                    a = i + 1,
+                    b = j + 1
+                ));
+            }
+            longest = longest.max(d);
+        }
+        let cross = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
+        if !(cross.abs() > COLLINEAR_TOL * longest * longest) {
+            return Err(format!(
+                "accelerometers 1, 2, 3 at (acc1_px, acc1_py) = ({}, {}), (acc2_px, acc2_py) = ({}, {}), (acc3_px, acc3_py) = ({}, {}) are (nearly) collinear: the estimator needs a non-degenerate triangle",
+                p[0][0], p[0][1], p[1][0], p[1][1], p[2][0], p[2][1]
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Body-frame specific force at each mounting point on level ground (MODEL_NOTES 10):
+/// `a_i = a_C + omega' E r_i - omega^2 r_i`, `a_C = (vx' - omega vy, vy' + omega vx)`; `rate` is the
+/// time derivative of the twist components (as returned by `twist_rate`).
+pub fn accelerometer_readings(twist: &Twist, rate: &Twist, positions: &[[f64; 2]; 3]) -> [[f64; 2]; 3] {
+    let a_c = [rate.vx - twist.omega * twist.vy, rate.vy + twist.omega * twist.vx];
+    let w2 = twist.omega * twist.omega;
+    let wd = rate.omega;
+    positions.map(|r| [a_c[0] - wd * r[1] - w2 * r[0], a_c[1] + wd * r[0] - w2 * r[1]])
+}
+
+/// Inertial antenna position `(x, y) + R(theta) offset`, m.
+pub fn gps_position(pose: &Pose, offset: &[f64; 2]) -> [f64; 2] {
+    let (s, c) = pose.theta.sin_cos();
+    [pose.x + c * offset[0] - s * offset[1], pose.y + s * offset[0] + c * offset[1]]
+}
+
+/// Noise tick of a time-sampled channel: the time in whole microseconds (saturating, never panics).
+pub fn time_tick(t: f64) -> u64 {
+    // `as` saturates and maps NaN to 0; negative times wrap to distinct ticks.
+    ((t * 1e6).round() as i64) as u64
+}
+
+/// SplitMix64 finaliser: a bijective 64-bit mixing function.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Standard normal sample for (seed, channel, tick): counter-based hash plus Box-Muller; |z| < 8.6.
+pub fn standard_normal(seed: u64, channel: u64, tick: u64) -> f64 {
+    let key = mix(mix(mix(seed) ^ channel.wrapping_mul(0xD1B5_4A32_D192_ED03)) ^ tick);
+    let a = mix(key ^ 0x1);
+    let b = mix(key ^ 0x2);
+    let u1 = ((a >> 11) as f64 + 1.0) * (1.0 / (1u64 << 53) as f64); // (0, 1]
+    let u2 = (b >> 11) as f64 * (1.0 / (1u64 << 53) as f64); // [0, 1)
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// `value` plus white Gaussian noise of standard deviation `std` on (seed, channel, tick); exactly
+/// `value` when `std` is 0 (or not positive).
+pub fn with_noise(value: f64, std: f64, seed: u64, channel: u64, tick: u64) -> f64 {
+    if !(std > 0.0) {
+        return value;
+    }
+    value + std * standard_normal(seed, channel, tick)
+}
+
+/// The GPS sample held between sample instants: its index k and the pose of C at `t_k`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GpsHold {
+    /// Sample index k: the sample was taken at `t_k = start_time + k gps_period`.
+    pub index: u64,
+    /// Pose of C at `t_k` (the antenna position follows with the lever arm at output time).
+    pub pose: Pose,
+}
+
+/// Fraction of a GPS period by which a time may fall short of a sample instant and still count as
+/// having reached it (absorbs the rounding of accumulated communication times).
+pub const GPS_INSTANT_TOL: f64 = 1e-6;
+
+/// Index of the last GPS sample instant `t_k = t0 + k period <= t` (with [`GPS_INSTANT_TOL`]); 0
+/// before the start or when `period` is not positive.
+pub fn gps_sample_index(t: f64, t0: f64, period: f64) -> u64 {
+    if !(period > 0.0) {
+        return 0;
+    }
+    let k = ((t - t0) / period + GPS_INSTANT_TOL).floor();
+    if k > 0.0 {
+        k as u64 // saturates for huge values
+    } else {
+        0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const DEFAULT: [[f64; 2]; 3] = [[0.0, 0.5], [-0.4330127018922193, -0.25], [0.4330127018922193, -0.25]];
+
+    fn close(a: f64, b: f64, tol: f64) -> bool {
+        (a - b).abs() <= tol * a.abs().max(b.abs()).max(1.0)
+    }
+
+    #[test]
+    fn default_geometry_is_an_equilateral_triangle_centred_on_c() {
+        let p = SensorParams::default();
+        assert_eq!(p.acc_positions, DEFAULT);
+        for r in p.acc_positions {
+            assert!(close(r[0].hypot(r[1]), 0.5, 1e-15));
+        }
+        let sum = p.acc_positions.iter().fold([0.0, 0.0], |s, r| [s[0] + r[0], s[1] + r[1]]);
+        assert!(sum[0].abs() < 1e-15 && sum[1].abs() < 1e-15);
+        p.validate_geometry().unwrap();
+    }
+
+    #[test]
+    fn validation_names_the_parameter() {
+        type Case = (fn(&mut SensorParams), &'static str);
+        let cases: Vec<Case> = vec![
+            (|p| p.acc_noise_std = -1.0, "acc_noise_std"),
+            (|p| p.gps_noise_std = f64::NAN, "gps_noise_std"),
+            (|p| p.gps_period = -0.1, "gps_period"),
+            (|p| p.enc_noise_std = f64::INFINITY, "enc_noise_std"),
+            (|p| p.acc_positions[1][1] = f64::NAN, "acc2_py"),
+            (|p| p.gps_offset[0] = f64::INFINITY, "gps_px"),
+        ];
+        for (f, name) in cases {
+            let mut p = SensorParams::default();
+            f(&mut p);
+            let e = p.validate().unwrap_err();
+            assert!(e.contains(name), "{e}");
+        }
+    }
+
+    #[test]
+    fn degenerate_geometry_is_rejected_with_the_parameter_names() {
+        let cases: [([[f64; 2]; 3], &str, &str); 4] = [
+            ([[0.0, 0.0], [0.0, 0.0], [1.0, 0.0]], "coincide", "acc2_px"),
+            ([[0.0, 0.0], [1.0, 1.0], [1.0, 1.0]], "coincide", "acc3_py"),
+            ([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]], "collinear", "acc3_px"),
+            ([[-1.0, 0.0], [0.0, 1e-9], [1.0, 0.0]], "collinear", "acc1_px"),
+        ];
+        for (pos, what, name) in cases {
+            let p = SensorParams { acc_positions: pos, ..SensorParams::default() };
+            let e = p.validate_geometry().unwrap_err();
+            assert!(e.contains(what) && e.contains(name), "{e}");
+        }
+        let ok = SensorParams { acc_positions: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]], ..SensorParams::default() };
+        ok.validate_geometry().unwrap();
+    }
+
+    #[test]
+    fn pure_spin_and_straight_acceleration_closed_forms() {
+        // (twist, rate, expected reading at r as a function of r)
+        let w = 0.9;
+        let spin = Twist { vx: 0.0, vy: 0.0, omega: w };
+        let still = Twist::default();
+        for r in DEFAULT.iter().chain([[2.0, -3.0], [0.0, 0.0]].iter()) {
+            let a = accelerometer_readings(&spin, &still, &[*r; 3]);
+            assert!(close(a[0][0], -w * w * r[0], 1e-15) && close(a[0][1], -w * w * r[1], 1e-15), "{a:?}");
+            // straight line, accelerating: a_C everywhere
+            let a = accelerometer_readings(&Twist { vx: 3.0, vy: 0.0, omega: 0.0 }, &Twist { vx: 1.5, vy: -0.2, omega: 0.0 }, &[*r; 3]);
+            assert_eq!(a[2], [1.5, -0.2]);
+            // yaw acceleration from rest: tangential omega' E r
+            let a = accelerometer_readings(&still, &Twist { vx: 0.0, vy: 0.0, omega: 2.0 }, &[*r; 3]);
+            assert_eq!(a[1], [-2.0 * r[1], 2.0 * r[0]]);
+        }
+        // steady circle at C: a_C = omega x v points to the centre
+        let a = accelerometer_readings(&Twist { vx: 8.0, vy: 0.0, omega: -0.8 }, &still, &[[0.0, 0.0]; 3]);
+        assert!(close(a[0][1], -6.4, 1e-15) && a[0][0] == 0.0);
+    }
+
+    /// Analytic planar trajectory: C(t), theta(t).
+    fn traj(t: f64) -> ([f64; 2], f64) {
+        let c = [3.0 * t + 0.4 * t * t + 0.5 * (1.3 * t).sin(), -1.0 + 2.0 * t - 0.3 * t * t * t + 0.2 * (0.7 * t).cos()];
+        let th = 0.3 + 0.8 * t - 0.25 * t * t + 0.1 * (2.0 * t).sin();
+        (c, th)
+    }
+
+    fn rot_t(th: f64, v: [f64; 2]) -> [f64; 2] {
+        let (s, c) = th.sin_cos();
+        [c * v[0] + s * v[1], -s * v[0] + c * v[1]]
+    }
+
+    /// Twist of the analytic trajectory at t, by central differences.
+    fn twist_at(t: f64, d: f64) -> Twist {
+        let (cp, thp) = traj(t + d);
+        let (cm, thm) = traj(t - d);
+        let (_, th) = traj(t);
+        let v = rot_t(th, [(cp[0] - cm[0]) / (2.0 * d), (cp[1] - cm[1]) / (2.0 * d)]);
+        Twist { vx: v[0], vy: v[1], omega: (thp - thm) / (2.0 * d) }
+    }
+
+    #[test]
+    fn general_motion_matches_the_second_derivative_of_the_mounting_point() {
+        let r = [[0.7, -0.4], [-1.2, 0.9], [0.0, 2.0]];
+        for t in [0.0, 0.37, 1.1, 2.5] {
+            let d = 1e-3;
+            let tw = twist_at(t, 1e-5);
+            let (tp, tm) = (twist_at(t + d, 1e-5), twist_at(t - d, 1e-5));
+            let rate = Twist { vx: (tp.vx - tm.vx) / (2.0 * d), vy: (tp.vy - tm.vy) / (2.0 * d), omega: (tp.omega - tm.omega) / (2.0 * d) };
+            let got = accelerometer_readings(&tw, &rate, &r);
+            let (_, th) = traj(t);
+            for (i, ri) in r.iter().enumerate() {
+                let p = |tt: f64| {
+                    let (c, th) = traj(tt);
+                    let (s, co) = th.sin_cos();
+                    [c[0] + co * ri[0] - s * ri[1], c[1] + s * ri[0] + co * ri[1]]
+                };
+                let h = 1e-3;
+                let (pp, p0, pm) = (p(t + h), p(t), p(t - h));
+                let acc = [(pp[0] - 2.0 * p0[0] + pm[0]) / (h * h), (pp[1] - 2.0 * p0[1] + pm[1]) / (h * h)];
+                let want = rot_t(th, acc);
+                for ax in 0..2 {
+                    assert!((got[i][ax] - want[ax]).abs() < 1e-4, "t {t} point {i} axis {ax}: {} vs {}", got[i][ax], want[ax]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn gps_lever_arm_rotates_with_the_heading() {
+        let off = [1.0, 0.5];
+        let cases = [
+            (0.0, [11.0, -1.5]),
+            (std::f64::consts::FRAC_PI_2, [9.5, -1.0]),
+            (std::f64::consts::PI, [9.0, -2.5]),
+            (-std::f64::consts::FRAC_PI_2, [10.5, -3.0]),
+        ];
+        for (th, want) in cases {
+            let g = gps_position(&Pose { x: 10.0, y: -2.0, theta: th }, &off);
+            assert!((g[0] - want[0]).abs() < 1e-14 && (g[1] - want[1]).abs() < 1e-14, "theta {th}: {g:?} vs {want:?}");
+        }
+        assert_eq!(gps_position(&Pose { x: 1.0, y: 2.0, theta: 0.7 }, &[0.0, 0.0]), [1.0, 2.0]);
+    }
+
+    #[test]
+    fn noise_is_reproducible_independent_per_channel_and_exact_at_zero_std() {
+        assert_eq!(standard_normal(7, 3, 1000), standard_normal(7, 3, 1000));
+        assert_ne!(standard_normal(7, 3, 1000), standard_normal(8, 3, 1000));
+        assert_ne!(standard_normal(7, 3, 1000), standard_normal(7, 4, 1000));
+        assert_ne!(standard_normal(7, 3, 1000), standard_normal(7, 3, 1001));
+        for v in [0.0, -0.0, 1.5, -3.25e7] {
+            let got = with_noise(v, 0.0, 1, 2, 3);
+            assert_eq!(got.to_bits(), f64::to_bits(v));
+        }
+        assert_eq!(time_tick(1.0), 1_000_000);
+        assert_eq!(time_tick(0.999_999_999_7), 1_000_000);
+        assert_eq!(time_tick(f64::NAN), 0);
+        let _ = time_tick(f64::INFINITY);
+        let _ = time_tick(-1e300);
+    }
+
+    #[test]
+    fn noise_statistics() {
+        let n = 200_000u64;
+        for (seed, ch) in [(0u64, channel::ACC[0][0]), (42, channel::GPS_Y), (u64::MAX, channel::ENC_R)] {
+            let (mut s1, mut s2, mut cross, mut prev) = (0.0, 0.0, 0.0, 0.0);
+            for k in 0..n {
+                let z = standard_normal(seed, ch, k);
+                assert!(z.is_finite() && z.abs() < 9.0);
+                s1 += z;
+                s2 += z * z;
+                cross += z * prev;
+                prev = z;
+            }
+            let nf = n as f64;
+            let mean = s1 / nf;
+            let std = (s2 / nf - mean * mean).sqrt();
+            // 5-sigma bounds: mean ~ 1/sqrt(n) = 0.0022, std ~ 1/sqrt(2n) = 0.0016
+            assert!(mean.abs() < 0.012, "seed {seed} ch {ch}: mean {mean}");
+            assert!((std - 1.0).abs() < 0.01, "seed {seed} ch {ch}: std {std}");
+            assert!((cross / nf).abs() < 0.012, "lag-1 correlation {}", cross / nf);
+        }
+        // channels are uncorrelated with each other
+        let c: f64 = (0..n).map(|k| standard_normal(5, channel::GPS_X, k) * standard_normal(5, channel::GPS_Y, k)).sum::<f64>() / n as f64;
+        assert!(c.abs() < 0.012, "cross-channel correlation {c}");
+        // scaled
+        let std = 0.3;
+        let s2: f64 = (0..n).map(|k| (with_noise(2.0, std, 9, 1, k) - 2.0).powi(2)).sum::<f64>() / n as f64;
+        assert!((s2.sqrt() - std).abs() < 0.01 * std, "{}", s2.sqrt());
+    }
+
+    #[test]
+    fn gps_sample_index_table() {
+        for (t, t0, period, want) in [
+            (0.0, 0.0, 0.1, 0),
+            (0.0999, 0.0, 0.1, 0),
+            (0.1, 0.0, 0.1, 1),
+            (0.1 + 0.2 - 0.3 + 0.3 - 1e-15, 0.0, 0.1, 3),
+            (0.35, 0.0, 0.1, 3),
+            (2.0, 1.0, 0.5, 2),
+            (0.5, 1.0, 0.5, 0),
+            (5.0, 0.0, 0.0, 0),
+            (f64::NAN, 0.0, 0.1, 0),
+            (1e300, 0.0, 1e-300, u64::MAX),
+        ] {
+            assert_eq!(gps_sample_index(t, t0, period), want, "t {t} t0 {t0} period {period}");
+        }
+    }
+}
