@@ -152,6 +152,26 @@ def plot_scenario(scenario: S.Scenario, data, m, path: pathlib.Path):
     plt.close(fig)
 
 
+def plot_estimation(scenario: S.Scenario, data, path: pathlib.Path):
+    """Estimated against true pose and twist, and the estimation errors."""
+    t = data["time"]
+    fig, ax = plt.subplots(2, 3, figsize=(15, 8))
+    for k, (name, unit) in enumerate([("x", "m"), ("y", "m"), ("theta", "rad"), ("v", "m/s"), ("v_lat", "m/s"), ("omega", "rad/s")]):
+        a = ax[k // 3, k % 3]
+        a.plot(t, data[f"plant.{name}"], label=f"true {name}")
+        a.plot(t, data[f"estimator.{name}"], "--", label=f"estimated {name}")
+        err = data[f"estimator.{name}"] - data[f"plant.{name}"]
+        b = a.twinx()
+        b.plot(t, err, color="red", lw=0.6, label="error")
+        b.set_ylabel(f"error [{unit}]", color="red")
+        a.set(xlabel="t [s]", ylabel=unit, title=name)
+        a.legend(fontsize=8, loc="upper left")
+    fig.suptitle(f"{scenario.title}: estimate against truth")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
 def closed_loop(name: str):
     def job(fmus: pathlib.Path, out: pathlib.Path):
         scenario = S.SCENARIOS[name]
@@ -160,6 +180,8 @@ def closed_loop(name: str):
         m = S.metrics(scenario, data)
         write_csv(out / f"{name}.csv", data)
         plot_scenario(scenario, data, m, out / f"{name}.png")
+        if scenario.estimator is not None:
+            plot_estimation(scenario, data, out / f"{name}_estimation.png")
         return m
     job.__doc__ = S.SCENARIOS[name].title
     return job

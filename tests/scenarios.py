@@ -17,6 +17,11 @@ import numpy as np
 from cosim import Fmu, System
 
 STATE = ["x", "y", "theta", "v", "v_lat", "omega"]
+SENSORS = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"]
+ESTIMATOR_RECORD = STATE + ["theta_ddot", "std_x", "std_y", "std_theta"]
+
+#: The noise figures of the estimator issue's test (also set in the estimator).
+NOISY = {"acc_noise_std": 0.02, "gps_noise_std": 0.02, "gps_period": 0.1, "enc_noise_std": 0.01, "seed": 1}
 COMMANDS = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"]
 PLANT_RECORD = STATE + ["alpha", "beta", "u_icr", "sigma_l", "sigma_r", "F_l", "F_r"]
 CONTROLLER_RECORD = COMMANDS + ["x_ref", "y_ref", "theta_ref", "v_ref_t", "omega_ref_t", "e1", "e2", "e3", "v_c", "omega_c",
@@ -44,6 +49,11 @@ class Scenario:
     t_metrics: float = 2.0
     #: circle (centre x, centre y, radius) of the reference, or None for a path
     circle: tuple | None = (0.0, -10.0, 10.0)
+    #: None: perfect state feedback; else the estimator's parameters (the
+    #: loop is then plant -> estimator -> controller -> plant)
+    estimator: dict | None = None
+    #: sensor noise figures, set in the plant and (but the seed) in the estimator
+    sensors: dict = field(default_factory=dict)
 
 
 SCENARIOS = {
@@ -62,6 +72,13 @@ SCENARIOS = {
         Scenario("C_tramming_waypoints", "C: drill-rig tramming, 1 m/s along a waypoint path (bench pattern)",
                  plant=dict(PAPER_START), controller={"v_ref": 1.0, "trajectory": 1}, t_end=90.0, t_metrics=5.0,
                  circle=None),
+        Scenario("D_estimated_paper_exact", "D: paper's scenario, engineered controller, estimator in the loop, exact sensors",
+                 plant=dict(PAPER_START), controller={}, t_metrics=5.0, estimator={}),
+        Scenario("D_estimated_paper_noisy", "D: paper's scenario, estimator in the loop, noisy sensors (acc 0.02, GPS 0.02 at 10 Hz, enc 0.01)",
+                 plant=dict(PAPER_START), controller={}, t_metrics=5.0, estimator={}, sensors=dict(NOISY)),
+        Scenario("D_estimated_tramming_noisy", "D: tramming 1 m/s on a 10 m circle, estimator in the loop, noisy sensors",
+                 plant=dict(PAPER_START), controller={"v_ref": 1.0, "omega_ref": -0.1}, t_end=20.0, t_metrics=5.0,
+                 estimator={}, sensors=dict(NOISY)),
     ]
 }
 
@@ -70,15 +87,22 @@ def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overri
     """Runs one scenario; returns {'time', 'plant.x', ..., 'controller.e1', ...}."""
     plant = Fmu(fmus / "TrackedVehiclePlant.fmu", instance_name="plant")
     controller = Fmu(fmus / "TrackedVehicleController.fmu", instance_name="controller")
-    plant.initialize(**{**scenario.plant, **(plant_overrides or {})})
+    plant.initialize(**{**scenario.plant, **scenario.sensors, **(plant_overrides or {})})
     controller.initialize(**{**scenario.controller, **(controller_overrides or {})})
-    system = System(
-        {"plant": plant, "controller": controller},
-        [("plant", s, "controller", s) for s in STATE] + [("controller", c, "plant", c) for c in COMMANDS],
-    )
+    fmus_by_name = {"plant": plant, "controller": controller}
+    record = {"plant": PLANT_RECORD, "controller": CONTROLLER_RECORD}
+    if scenario.estimator is None:
+        feedback = [("plant", s, "controller", s) for s in STATE]
+    else:
+        estimator = Fmu(fmus / "TrackedVehicleEstimator.fmu", instance_name="estimator")
+        noise = {k: v for k, v in scenario.sensors.items() if k != "seed"}
+        estimator.initialize(**{"theta0": scenario.plant.get("theta0", 0.0), **noise, **scenario.estimator})
+        fmus_by_name["estimator"] = estimator
+        record["estimator"] = ESTIMATOR_RECORD
+        feedback = [("plant", s, "estimator", s) for s in SENSORS] + [("estimator", s, "controller", s) for s in STATE]
+    system = System(fmus_by_name, feedback + [("controller", c, "plant", c) for c in COMMANDS])
     try:
-        data = system.run(scenario.t_end, scenario.h, {"plant": PLANT_RECORD, "controller": CONTROLLER_RECORD},
-                          progress=progress)
+        data = system.run(scenario.t_end, scenario.h, record, progress=progress)
         data["failure"] = system.failure
         return data
     finally:
@@ -152,7 +176,22 @@ def metrics(scenario: Scenario, data) -> dict:
     else:
         settle = math.inf
     e3 = np.abs(part["controller.e3"])
+    estimation = {}
+    if scenario.estimator is not None:
+        ex = np.hypot(data["estimator.x"] - data["plant.x"], data["estimator.y"] - data["plant.y"])
+        eth = np.abs(wrap(data["estimator.theta"] - data["plant.theta"]))
+        ew = np.abs(data["estimator.omega"] - data["plant.omega"])
+        window = (t >= 2.0 - 1e-9) & (t <= 10.0 + 1e-9)
+        rms = lambda a: float(np.sqrt(np.mean(a[window] ** 2)))  # noqa: E731
+        estimation = {
+            "est_position_max_m": float(ex.max()),
+            "est_heading_max_rad": float(eth.max()),
+            "est_position_rms_2_10_m": rms(ex),
+            "est_heading_rms_2_10_deg": float(np.degrees(rms(eth))),
+            "est_yaw_rate_rms_2_10_rad_s": rms(ew),
+        }
     return {
+        **estimation,
         "speed_within_1pct_from_s": settle,
         "distance_max_m": float(distance.max()),
         "distance_rms_m": float(np.sqrt(np.mean(distance**2))),

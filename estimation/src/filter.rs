@@ -92,6 +92,12 @@ pub struct FilterSettings {
     pub use_encoders: bool,
     /// Use the strapdown's `theta_dot^2` as a yaw-rate magnitude measurement.
     pub use_yaw_rate_magnitude: bool,
+    /// Hold the readings at the END of each step over the step (for sensors
+    /// read at a communication point under the drive that acted up to it,
+    /// the left limit: the end reading belongs to the step's drive, the start
+    /// reading to the previous one). `false`: interpolate linearly between
+    /// the readings at both ends (instantaneous samples of a smooth motion).
+    pub hold_end_readings: bool,
 }
 
 impl FilterSettings {
@@ -108,6 +114,7 @@ impl FilterSettings {
             slip_corr_time: 1.0,
             use_encoders: true,
             use_yaw_rate_magnitude: true,
+            hold_end_readings: false,
         }
     }
 
@@ -494,8 +501,11 @@ impl Estimator {
         qc.fixed_view_mut::<3, 3>(3, 3).copy_from(&qu);
         let (mut s, mut p) = (b.s, b.p);
         for k in 0..n {
-            let ua = lerp(u0, u1, k as f64 / n as f64);
-            let ub = lerp(u0, u1, (k + 1) as f64 / n as f64);
+            let (ua, ub) = if self.settings.hold_end_readings {
+                (*u1, *u1)
+            } else {
+                (lerp(u0, u1, k as f64 / n as f64), lerp(u0, u1, (k + 1) as f64 / n as f64))
+            };
             let s1 = rk4(&s, &ua, &ub, dt);
             let f = (process_jacobian(&s) + process_jacobian(&s1)) * 0.5;
             let phi = Mat6::identity() + f * dt + f * f * (dt * dt / 2.0);

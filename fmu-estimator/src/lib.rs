@@ -27,6 +27,10 @@ pub struct TrackedVehicleEstimator {
     pub noise: SensorNoise,
     pub init: InitialState,
     pub use_encoders: bool,
+    pub hold_end_readings: bool,
+    /// Process noise densities (see `FilterSettings`).
+    pub accel_psd: f64,
+    pub yaw_accel_psd: f64,
     pub readings: Readings,
     /// `None` until `fmi2ExitInitializationMode`.
     pub estimator: Option<Estimator>,
@@ -41,6 +45,9 @@ impl TrackedVehicleEstimator {
     fn settings(&self) -> FilterSettings {
         let mut s = FilterSettings::from_sensor_noise(self.noise.acc_noise_std, self.noise.gps_noise_std, self.noise.enc_noise_std);
         s.use_encoders = self.use_encoders;
+        s.hold_end_readings = self.hold_end_readings;
+        s.accel_psd = self.accel_psd;
+        s.yaw_accel_psd = self.yaw_accel_psd;
         s
     }
 
@@ -103,6 +110,13 @@ impl Model for TrackedVehicleEstimator {
             noise: SensorNoise { acc_noise_std: 0.0, gps_noise_std: 0.0, gps_period: 0.0, enc_noise_std: 0.0 },
             init: InitialState::default(),
             use_encoders: true,
+            hold_end_readings: true,
+            // Tuned in the closed loop on the plant (the paper's scenario and
+            // tramming): the plant's slip transients are faster than a 1 ms
+            // sample resolves, and a small process noise then trusts the
+            // integrated accelerations too long.
+            accel_psd: 0.1,
+            yaw_accel_psd: 0.1,
             readings: Readings { acc: [[0.0; 2]; 3], gps: [0.0; 2], gps_new: true, enc: [0.0; 2] },
             estimator: None,
             start_time: 0.0,
@@ -161,6 +175,9 @@ impl Model for TrackedVehicleEstimator {
             parameter!("gps_noise_std", m, NONNEG, NONE, "GPS white noise, each axis (floored at 1e-3 in the filter)", s => s.noise.gps_noise_std),
             parameter!("gps_period", Some("s"), NONNEG, NONE, "GPS sample period (0: every communication point)", s => s.noise.gps_period),
             parameter!("enc_noise_std", rads, NONNEG, NONE, "Encoder white noise (floored at 1e-3 in the filter)", s => s.noise.enc_noise_std),
+            Variable::boolean_parameter("hold_end_readings", "true: each reading stands for the step that ends at it (sensors read under the drive that acted up to the communication point, as the plant's are); false: interpolate linearly between consecutive readings", |s: &Self| s.hold_end_readings, |s, v| s.hold_end_readings = v),
+            parameter!("accel_psd", None, NONNEG, NONE, "Process noise: PSD of unmodelled body acceleration, m^2/s^3", s => s.accel_psd),
+            parameter!("yaw_accel_psd", None, NONNEG, NONE, "Process noise: PSD of unmodelled yaw acceleration, rad^2/s^3", s => s.yaw_accel_psd),
             Variable::boolean_parameter("use_encoders", "Fuse the track encoders (with an uncertainty that covers the slip)", |s: &Self| s.use_encoders, |s, v| s.use_encoders = v),
             // Parameters: initialisation (the position comes from the first GPS fix).
             parameter!("theta0", rad, NONE, NONE, "Initial heading", s => s.init.theta),
