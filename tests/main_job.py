@@ -21,6 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import estimation_table  # noqa: E402
 import robustness  # noqa: E402
 import scenarios as S  # noqa: E402
 from cosim import Fmu, run  # noqa: E402
@@ -196,10 +197,20 @@ def robustness_study(fmus: pathlib.Path, out: pathlib.Path):
     return {"table": str(out / "robustness.md")}
 
 
+def estimation_study(fmus: pathlib.Path, out: pathlib.Path):
+    """Estimation errors against accelerometer and GPS noise levels in the
+    three-FMU loop of the paper's scenario: writes the README's table."""
+    text = estimation_table.table(estimation_table.study(fmus))
+    (out / "estimation.md").write_text(text + "\n")
+    print(text)
+    return {"table": str(out / "estimation.md")}
+
+
 JOBS = {
     "plant_open_loop": plant_open_loop,
     **{name: closed_loop(name) for name in S.SCENARIOS},
     "robustness": robustness_study,
+    "estimation": estimation_study,
 }
 
 

@@ -83,7 +83,8 @@ SCENARIOS = {
 }
 
 
-def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overrides=None, controller_overrides=None):
+def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overrides=None, controller_overrides=None,
+             estimator_overrides=None, before_step=None):
     """Runs one scenario; returns {'time', 'plant.x', ..., 'controller.e1', ...}."""
     plant = Fmu(fmus / "TrackedVehiclePlant.fmu", instance_name="plant")
     controller = Fmu(fmus / "TrackedVehicleController.fmu", instance_name="controller")
@@ -96,13 +97,14 @@ def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overri
     else:
         estimator = Fmu(fmus / "TrackedVehicleEstimator.fmu", instance_name="estimator")
         noise = {k: v for k, v in scenario.sensors.items() if k != "seed"}
-        estimator.initialize(**{"theta0": scenario.plant.get("theta0", 0.0), **noise, **scenario.estimator})
+        estimator.initialize(**{"theta0": scenario.plant.get("theta0", 0.0), **noise, **scenario.estimator,
+                                **(estimator_overrides or {})})
         fmus_by_name["estimator"] = estimator
         record["estimator"] = ESTIMATOR_RECORD
         feedback = [("plant", s, "estimator", s) for s in SENSORS] + [("estimator", s, "controller", s) for s in STATE]
     system = System(fmus_by_name, feedback + [("controller", c, "plant", c) for c in COMMANDS])
     try:
-        data = system.run(scenario.t_end, scenario.h, record, progress=progress)
+        data = system.run(scenario.t_end, scenario.h, record, progress=progress, before_step=before_step)
         data["failure"] = system.failure
         return data
     finally:

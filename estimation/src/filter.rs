@@ -98,6 +98,35 @@ pub struct FilterSettings {
     /// reading to the previous one). `false`: interpolate linearly between
     /// the readings at both ends (instantaneous samples of a smooth motion).
     pub hold_end_readings: bool,
+    /// Vehicle-model aid for the lateral velocity, which GPS and encoders
+    /// hardly see (a heading error and a lateral-velocity error of
+    /// `v dtheta` give the same track over the ground). `None`: not used.
+    pub lateral_aid: Option<LateralAid>,
+}
+
+/// The footprint friction of the plant (eq. 25) read backwards: while the
+/// instantaneous centre lies on the footprint (`|u| < l/2`), the measured
+/// lateral specific force is `a_Cy = 2 sgn(omega) mu_t g u / l`, so
+/// `v_lat = -u omega = -a_Cy l |omega| / (2 mu_t g)`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LateralAid {
+    /// Lateral friction coefficient mu_t (Table 1).
+    pub mu_t: f64,
+    /// Gravity, m/s^2.
+    pub g: f64,
+    /// Track contact length l, m.
+    pub l: f64,
+    /// Std of the model's lateral velocity (model mismatch), m/s.
+    pub std: f64,
+    /// Used only while `|u| <= fraction * l/2` and `|omega| >= omega_min`.
+    pub fraction: f64,
+    pub omega_min: f64,
+}
+
+impl Default for LateralAid {
+    fn default() -> Self {
+        LateralAid { mu_t: 0.8, g: 9.81, l: 5.0, std: 0.02, fraction: 0.9, omega_min: 0.05 }
+    }
 }
 
 impl FilterSettings {
@@ -115,6 +144,7 @@ impl FilterSettings {
             use_encoders: true,
             use_yaw_rate_magnitude: true,
             hold_end_readings: false,
+            lateral_aid: None,
         }
     }
 
@@ -537,6 +567,18 @@ impl Estimator {
                 hrow[axis] = 1.0;
                 hrow[ITH] = dl[axis];
                 scalar_update(b, &hrow, r.gps[axis] - pred, self.settings.gps_var());
+            }
+        }
+        if let Some(aid) = self.settings.lateral_aid {
+            let w = b.s[IW];
+            let u = sol.a_c[1] * aid.l / (2.0 * aid.mu_t * aid.g) * w.signum();
+            if w.abs() >= aid.omega_min && u.abs() <= aid.fraction * aid.l / 2.0 {
+                let gain = aid.l * w.abs() / (2.0 * aid.mu_t * aid.g);
+                let z = -sol.a_c[1] * gain;
+                let mut hrow = [0.0; 6];
+                hrow[IVL] = 1.0;
+                let var = aid.std * aid.std + gain * gain * self.settings.acc_var() * self.strapdown.unit_covariance()[1][1];
+                scalar_update(b, &hrow, z - b.s[IVL], var);
             }
         }
         if self.settings.use_encoders {

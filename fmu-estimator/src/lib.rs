@@ -6,7 +6,7 @@
 //! corrected with the readings at that point (direct feedthrough);
 //! `fmi2DoStep` commits that correction and predicts over the step.
 
-use estimation::{Estimate, Estimator, FilterSettings, InitialState, Readings, SensorGeometry};
+use estimation::{Estimate, Estimator, FilterSettings, InitialState, LateralAid, Readings, SensorGeometry};
 use fmi2::model_description::DefaultExperiment;
 use fmi2::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
@@ -31,6 +31,9 @@ pub struct TrackedVehicleEstimator {
     /// Process noise densities (see `FilterSettings`).
     pub accel_psd: f64,
     pub yaw_accel_psd: f64,
+    /// The lateral-velocity aid from the footprint friction, when `use_lateral_aid`.
+    pub use_lateral_aid: bool,
+    pub lateral_aid: LateralAid,
     pub readings: Readings,
     /// `None` until `fmi2ExitInitializationMode`.
     pub estimator: Option<Estimator>,
@@ -38,6 +41,8 @@ pub struct TrackedVehicleEstimator {
     pub time: f64,
     /// Index of the last GPS sample the filter has used.
     pub last_gps_sample: Option<i64>,
+    /// Input `gps_valid`: 0 while the receiver has no fix (a dropout).
+    pub gps_valid: f64,
     pub out: Estimate,
 }
 
@@ -48,6 +53,7 @@ impl TrackedVehicleEstimator {
         s.hold_end_readings = self.hold_end_readings;
         s.accel_psd = self.accel_psd;
         s.yaw_accel_psd = self.yaw_accel_psd;
+        s.lateral_aid = self.use_lateral_aid.then_some(self.lateral_aid);
         s
     }
 
@@ -62,7 +68,8 @@ impl TrackedVehicleEstimator {
     }
 
     fn readings_now(&self) -> Readings {
-        Readings { gps_new: self.last_gps_sample != Some(self.gps_sample()), ..self.readings.clone() }
+        let fresh = self.last_gps_sample != Some(self.gps_sample());
+        Readings { gps_new: fresh && self.gps_valid > 0.5, ..self.readings.clone() }
     }
 }
 
@@ -88,7 +95,7 @@ macro_rules! output {
     };
 }
 
-const INPUTS: &[&str] = &["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"];
+const INPUTS: &[&str] = &["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r", "gps_valid"];
 const NONNEG: Option<f64> = Some(0.0);
 const NONE: Option<f64> = None;
 
@@ -117,11 +124,14 @@ impl Model for TrackedVehicleEstimator {
             // integrated accelerations too long.
             accel_psd: 0.1,
             yaw_accel_psd: 0.1,
+            use_lateral_aid: true,
+            lateral_aid: LateralAid::default(),
             readings: Readings { acc: [[0.0; 2]; 3], gps: [0.0; 2], gps_new: true, enc: [0.0; 2] },
             estimator: None,
             start_time: 0.0,
             time: 0.0,
             last_gps_sample: None,
+            gps_valid: 1.0,
             out: Estimate::default(),
         };
         s.update_outputs();
@@ -146,6 +156,8 @@ impl Model for TrackedVehicleEstimator {
             reading!("gps_y", m, "GPS antenna position, inertial y (held between samples)", s => s.readings.gps[1]),
             reading!("enc_l", rads, "Left track encoder: sprocket angular velocity", s => s.readings.enc[0]),
             reading!("enc_r", rads, "Right track encoder: sprocket angular velocity", s => s.readings.enc[1]),
+            Variable::input("gps_valid", "1 while the GPS has a fix, 0 during a dropout (the GPS inputs are then ignored and the filter dead-reckons)", None, |s: &Self| s.gps_valid, |s, v| s.gps_valid = v)
+                .range(Some(0.0), Some(1.0)),
             // Outputs: the estimate (same meaning as the plant's outputs).
             output!("x", m, "Estimated inertial x of the centre of mass C", x),
             output!("y", m, "Estimated inertial y of C", y),
@@ -178,6 +190,11 @@ impl Model for TrackedVehicleEstimator {
             Variable::boolean_parameter("hold_end_readings", "true: each reading stands for the step that ends at it (sensors read under the drive that acted up to the communication point, as the plant's are); false: interpolate linearly between consecutive readings", |s: &Self| s.hold_end_readings, |s, v| s.hold_end_readings = v),
             parameter!("accel_psd", None, NONNEG, NONE, "Process noise: PSD of unmodelled body acceleration, m^2/s^3", s => s.accel_psd),
             parameter!("yaw_accel_psd", None, NONNEG, NONE, "Process noise: PSD of unmodelled yaw acceleration, rad^2/s^3", s => s.yaw_accel_psd),
+            Variable::boolean_parameter("use_lateral_aid", "Aid the lateral velocity with the footprint friction read backwards: v_lat = -a_Cy l |omega| / (2 mu_t g) while the instantaneous centre lies on the footprint (eq. 25)", |s: &Self| s.use_lateral_aid, |s, v| s.use_lateral_aid = v),
+            parameter!("mu_t", None, Some(0.0), NONE, "Lateral friction coefficient for the lateral aid (Table 1)", s => s.lateral_aid.mu_t),
+            parameter!("g", Some("m/s2"), Some(0.0), NONE, "Gravitational acceleration for the lateral aid", s => s.lateral_aid.g),
+            parameter!("l", m, Some(0.0), NONE, "Track contact length for the lateral aid (Table 1)", s => s.lateral_aid.l),
+            parameter!("lateral_aid_std", ms, Some(1e-9), NONE, "Uncertainty of the lateral aid (model mismatch)", s => s.lateral_aid.std),
             Variable::boolean_parameter("use_encoders", "Fuse the track encoders (with an uncertainty that covers the slip)", |s: &Self| s.use_encoders, |s, v| s.use_encoders = v),
             // Parameters: initialisation (the position comes from the first GPS fix).
             parameter!("theta0", rad, NONE, NONE, "Initial heading", s => s.init.theta),

@@ -219,11 +219,13 @@ class System:
         for s, vr_out, d, vr_in, _ in self.connections:
             d.setReal([vr_in], s.getReal([vr_out]))
 
-    def run(self, t_end: float, h: float, record: dict[str, list[str]], record_every=1, progress=None):
+    def run(self, t_end: float, h: float, record: dict[str, list[str]], record_every=1, progress=None, before_step=None):
         """Steps to `t_end`; returns {'time': ..., 'inst.var': ...} arrays of
         the recorded outputs at every `record_every`-th point. A step that an
         FMU discards ends the run early: `self.failure` is then
-        `(time, messages)`, else None."""
+        `(time, messages)`, else None. `before_step(system)`, if given, runs
+        at every communication point after the connections (to script an
+        event, such as a sensor dropout)."""
         vrs = {name: [self.fmus[name].vr(v) for v in names] for name, names in record.items()}
         columns = ["time"] + [f"{name}.{v}" for name, names in record.items() for v in names]
         rows = []
@@ -232,6 +234,8 @@ class System:
         n = int(round((t_end - t0) / h))
         for k in range(n + 1):
             self.propagate()
+            if before_step is not None:
+                before_step(self)
             if k % record_every == 0 or k == n:
                 row = [self.time]
                 for name, vr in vrs.items():
