@@ -188,29 +188,22 @@ def closed_loop(name: str):
     return job
 
 
-def robustness_study(fmus: pathlib.Path, out: pathlib.Path):
-    """The engineered controller on plants that differ from its model by
-    +-20 % in mu_t, c, phi and m: writes the README's table."""
-    text = robustness.table(robustness.study(fmus))
-    (out / "robustness.md").write_text(text + "\n")
-    print(text)
-    return {"table": str(out / "robustness.md")}
-
-
-def estimation_study(fmus: pathlib.Path, out: pathlib.Path):
-    """Estimation errors against accelerometer and GPS noise levels in the
-    three-FMU loop of the paper's scenario: writes the README's table."""
-    text = estimation_table.table(estimation_table.study(fmus))
-    (out / "estimation.md").write_text(text + "\n")
-    print(text)
-    return {"table": str(out / "estimation.md")}
+def study_job(module, filename: str):
+    """A main-job entry that runs a study module and writes its table."""
+    def job(fmus: pathlib.Path, out: pathlib.Path):
+        text = module.table(module.study(fmus))
+        (out / filename).write_text(text + "\n")
+        print(text)
+        return {"table": str(out / filename)}
+    job.__doc__ = module.__doc__
+    return job
 
 
 JOBS = {
     "plant_open_loop": plant_open_loop,
     **{name: closed_loop(name) for name in S.SCENARIOS},
-    "robustness": robustness_study,
-    "estimation": estimation_study,
+    "robustness": study_job(robustness, "robustness.md"),
+    "estimation": study_job(estimation_table, "estimation.md"),
 }
 
 

@@ -7,7 +7,6 @@ nominal Table 1 values). Prints a Markdown table (and writes it with --out).
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 import sys
 
@@ -60,17 +59,5 @@ def table(rows) -> str:
     return "\n".join(lines)
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--fmus", default="dist", type=pathlib.Path)
-    p.add_argument("--out", type=pathlib.Path)
-    args = p.parse_args()
-    text = table(study(args.fmus))
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
-
-
 if __name__ == "__main__":
-    main()
+    S.study_main(__doc__, study, table)

@@ -205,3 +205,19 @@ def metrics(scenario: Scenario, data) -> dict:
         "spin_out": bool(np.abs(part["plant.omega"]).max() > 3.0 or np.abs(course).max() > np.pi / 2),
         "t_metrics_s": scenario.t_metrics,
     }
+
+
+def study_main(doc: str, study, table):
+    """Command line of a study script: `--fmus DIR [--out FILE]`, prints the
+    Markdown table of `table(study(fmus))` and writes it to FILE."""
+    import argparse
+
+    p = argparse.ArgumentParser(description=doc)
+    p.add_argument("--fmus", default="dist", type=pathlib.Path)
+    p.add_argument("--out", type=pathlib.Path)
+    args = p.parse_args()
+    text = table(study(args.fmus))
+    print(text)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text + "\n")

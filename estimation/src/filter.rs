@@ -298,13 +298,9 @@ pub struct Estimate {
     pub acc_residual: f64,
 }
 
-/// Slip angle alpha = atan(v_lat/v) (eq. 1a), 0 at rest, ±pi/2 at v = 0 (the plant's definition).
+/// Slip angle alpha = atan(v_lat/v) (eq. 1a), 0 at rest: the plant's own definition.
 pub fn slip_angle(v: f64, v_lat: f64) -> f64 {
-    if v == 0.0 && v_lat == 0.0 {
-        0.0
-    } else {
-        (v_lat / v).atan()
-    }
+    vehicle::dynamics::slip_angle(&vehicle::Twist { vx: v, vy: v_lat, omega: 0.0 })
 }
 
 /// Process model `s' = f(s, u)`, `u = [a_Cx, a_Cy, theta_ddot]` (body-frame Newton kinematics).
