@@ -107,13 +107,11 @@ macro_rules! sensor_output {
 }
 
 const NONE: Option<f64> = None;
-/// Accelerations (and so the accelerometers) and the encoders depend directly on the held commands.
-/// The sensors read the state at the communication point under the drive
-/// that acted up to it (the left limit): a reading never depends on a command
-/// set at the same point, so plant -> estimator -> controller -> plant is not
-/// an algebraic loop.
-const ACC_DEPS: &[&str] = &[];
-/// Pose-like outputs depend on no input directly.
+/// Outputs that depend on no input directly: the pose and twist, and the
+/// sensors, which read the state at the communication point under the drive
+/// that acted up to it (the left limit), so that a reading never depends on a
+/// command set at the same point and plant -> estimator -> controller ->
+/// plant is not an algebraic loop.
 const NO_DEPS: &[&str] = &[];
 
 impl fmu_common::HasPlantParams for TrackedVehiclePlant {
@@ -190,16 +188,16 @@ impl Model for TrackedVehiclePlant {
             output!("V_l", ms, "Forward speed of the left track, v + (b/2) omega", v_l, []),
             output!("V_r", ms, "Forward speed of the right track, v - (b/2) omega", v_r, []),
             // Outputs: sensors (exact unless the noise parameters are set).
-            sensor_output!("acc1_x", ms2, "Reading of accelerometer 1, body-frame x axis (specific force on level ground)", acc[0][0], ACC_DEPS),
-            sensor_output!("acc1_y", ms2, "Reading of accelerometer 1, body-frame y axis (specific force on level ground)", acc[0][1], ACC_DEPS),
-            sensor_output!("acc2_x", ms2, "Reading of accelerometer 2, body-frame x axis (specific force on level ground)", acc[1][0], ACC_DEPS),
-            sensor_output!("acc2_y", ms2, "Reading of accelerometer 2, body-frame y axis (specific force on level ground)", acc[1][1], ACC_DEPS),
-            sensor_output!("acc3_x", ms2, "Reading of accelerometer 3, body-frame x axis (specific force on level ground)", acc[2][0], ACC_DEPS),
-            sensor_output!("acc3_y", ms2, "Reading of accelerometer 3, body-frame y axis (specific force on level ground)", acc[2][1], ACC_DEPS),
+            sensor_output!("acc1_x", ms2, "Reading of accelerometer 1, body-frame x axis (specific force on level ground)", acc[0][0], NO_DEPS),
+            sensor_output!("acc1_y", ms2, "Reading of accelerometer 1, body-frame y axis (specific force on level ground)", acc[0][1], NO_DEPS),
+            sensor_output!("acc2_x", ms2, "Reading of accelerometer 2, body-frame x axis (specific force on level ground)", acc[1][0], NO_DEPS),
+            sensor_output!("acc2_y", ms2, "Reading of accelerometer 2, body-frame y axis (specific force on level ground)", acc[1][1], NO_DEPS),
+            sensor_output!("acc3_x", ms2, "Reading of accelerometer 3, body-frame x axis (specific force on level ground)", acc[2][0], NO_DEPS),
+            sensor_output!("acc3_y", ms2, "Reading of accelerometer 3, body-frame y axis (specific force on level ground)", acc[2][1], NO_DEPS),
             sensor_output!("gps_x", m, "GPS antenna inertial x: x + (R(theta) [gps_px, gps_py])_x, held over gps_period, with noise", gps[0], NO_DEPS),
             sensor_output!("gps_y", m, "GPS antenna inertial y: y + (R(theta) [gps_px, gps_py])_y, held over gps_period, with noise", gps[1], NO_DEPS),
-            sensor_output!("enc_l", rads, "Left track encoder: sprocket angular velocity (actuation = 1: the speed that produces the developed slip)", enc[0], ACC_DEPS),
-            sensor_output!("enc_r", rads, "Right track encoder: sprocket angular velocity (actuation = 1: the speed that produces the developed slip)", enc[1], ACC_DEPS),
+            sensor_output!("enc_l", rads, "Left track encoder: sprocket angular velocity (actuation = 1: the speed that produces the developed slip)", enc[0], NO_DEPS),
+            sensor_output!("enc_r", rads, "Right track encoder: sprocket angular velocity (actuation = 1: the speed that produces the developed slip)", enc[1], NO_DEPS),
             // Parameters: actuation.
             Variable::integer_parameter("actuation", "0: sprocket speeds drive the tracks through slip (Fig. 4); 1: commanded tractive forces act directly (the paper's ideal loop)", |s: &Self| s.actuation, |s, v| s.actuation = v)
                 .range(Some(0.0), Some(1.0)),
@@ -264,7 +262,7 @@ impl Model for TrackedVehiclePlant {
             }
         };
         self.out = plant.outputs(&drive);
-        // The sensors see the drive that acted up to now (see ACC_DEPS).
+        // The sensors see the drive that acted up to now (see NO_DEPS).
         if let Some(earlier) = self.sensor_drive.filter(|d| *d != drive) {
             let left = plant.outputs(&earlier);
             self.out.acc = left.acc;
