@@ -34,6 +34,9 @@ pub struct TrackedVehicleEstimator {
     /// The lateral-velocity aid from the footprint friction, when `use_lateral_aid`.
     pub use_lateral_aid: bool,
     pub lateral_aid: LateralAid,
+    /// Slip model of the encoders (see `FilterSettings`).
+    pub slip_std: f64,
+    pub slip_corr_time: f64,
     pub readings: Readings,
     /// `None` until `fmi2ExitInitializationMode`.
     pub estimator: Option<Estimator>,
@@ -54,6 +57,8 @@ impl TrackedVehicleEstimator {
         s.accel_psd = self.accel_psd;
         s.yaw_accel_psd = self.yaw_accel_psd;
         s.lateral_aid = self.use_lateral_aid.then_some(self.lateral_aid);
+        s.slip_std = self.slip_std;
+        s.slip_corr_time = self.slip_corr_time;
         s
     }
 
@@ -126,6 +131,8 @@ impl Model for TrackedVehicleEstimator {
             yaw_accel_psd: 0.1,
             use_lateral_aid: true,
             lateral_aid: LateralAid::default(),
+            slip_std: FilterSettings::default().slip_std,
+            slip_corr_time: FilterSettings::default().slip_corr_time,
             readings: Readings { acc: [[0.0; 2]; 3], gps: [0.0; 2], gps_new: true, enc: [0.0; 2] },
             estimator: None,
             start_time: 0.0,
@@ -195,6 +202,8 @@ impl Model for TrackedVehicleEstimator {
             parameter!("g", Some("m/s2"), Some(0.0), NONE, "Gravitational acceleration for the lateral aid", s => s.lateral_aid.g),
             parameter!("l", m, Some(0.0), NONE, "Track contact length for the lateral aid (Table 1)", s => s.lateral_aid.l),
             parameter!("lateral_aid_std", ms, Some(1e-9), NONE, "Uncertainty of the lateral aid (model mismatch)", s => s.lateral_aid.std),
+            parameter!("slip_std", None, NONNEG, NONE, "Encoders: std of the track slip as a fraction of r w", s => s.slip_std),
+            parameter!("slip_corr_time", Some("s"), NONNEG, NONE, "Encoders: correlation time of the slip error (its variance per sample is scaled by slip_corr_time / h)", s => s.slip_corr_time),
             Variable::boolean_parameter("use_encoders", "Fuse the track encoders (with an uncertainty that covers the slip)", |s: &Self| s.use_encoders, |s, v| s.use_encoders = v),
             // Parameters: initialisation (the position comes from the first GPS fix).
             parameter!("theta0", rad, NONE, NONE, "Initial heading", s => s.init.theta),
