@@ -2,6 +2,8 @@
 at a known state, and bad input."""
 
 import math
+
+import numpy as np
 import zipfile
 
 import pytest
@@ -123,3 +125,13 @@ def test_documentation_describes_every_variable(controller_fmu):
         assert f"<code>{v.get('name')}</code>" in html, v.get("name")
     for phrase in ["eq. 42", "right-half-plane zero", "MODEL_NOTES 4"]:
         assert phrase in html, phrase
+
+
+def test_simulate_fmu_runs_the_default_experiment(controller_fmu):
+    from fmpy import simulate_fmu
+    result = simulate_fmu(str(controller_fmu))
+    assert result["time"][-1] == pytest.approx(10.0)
+    # With the vehicle held at rest at the origin the reference runs away on
+    # its circle and the commands sit at their limits - finite, never NaN.
+    assert np.all(np.isfinite(result["omega_l_cmd"])) and np.all(np.isfinite(result["F_r_cmd"]))
+    assert result["theta_ref"][-1] == pytest.approx(-8.0, rel=1e-12)

@@ -144,3 +144,11 @@ def test_sensor_noise_is_the_same_whatever_the_communication_step(plant_fmu):
         again.step(1e-3)
     np.testing.assert_array_equal(np.array(again.get(*S.SENSORS)), readings[1e-3])
     again.free()
+
+
+def test_simulate_fmu_runs_the_default_experiment(estimator_fmu):
+    from fmpy import simulate_fmu
+    result = simulate_fmu(str(estimator_fmu))
+    assert result["time"][-1] == pytest.approx(10.0)
+    # All readings zero: the vehicle is at rest at the origin.
+    assert np.all(np.abs(result["x"]) < 1e-9) and np.all(np.abs(result["omega"]) < 1e-9)
