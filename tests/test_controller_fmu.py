@@ -2,10 +2,9 @@
 at a known state, and bad input."""
 
 import math
-
-import numpy as np
 import zipfile
 
+import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
