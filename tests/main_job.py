@@ -129,11 +129,9 @@ def plot_scenario(scenario: S.Scenario, data, m, path: pathlib.Path):
     ax[1, 2].set(xlabel="t [s]", title="Track slips (cf. Fig. 10)")
     ax[1, 2].set_yscale("symlog", linthresh=1e-3)
     ax[1, 2].legend(fontsize=8)
-    every = slice(None, None, max(1, int(round(0.01 / scenario.h))))
-    sampled = {k: v[every] for k, v in data.items() if isinstance(v, np.ndarray)}
-    sampled["controller.x_ref"], sampled["controller.y_ref"] = g("controller.x_ref"), g("controller.y_ref")
-    distance, course = S.path_errors(scenario, sampled)
-    ts = t[every]
+    idx = S.path_points(scenario, t)
+    distance, course = S.path_errors(scenario, data, idx)
+    ts = t[idx]
     ax[2, 0].semilogy(ts, np.maximum(distance, 1e-6))
     ax[2, 0].axvline(scenario.t_metrics, color="gray", ls=":")
     ax[2, 0].set(xlabel="t [s]", ylabel="m", title="Distance of C to the reference path")

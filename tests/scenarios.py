@@ -134,21 +134,33 @@ def wrap(a):
     return (a + np.pi) % (2 * np.pi) - np.pi
 
 
-def path_errors(scenario: Scenario, data):
-    """Distance of C to the reference path and the course error: the
-    direction of C's velocity (beta = theta + alpha) against the path's
-    tangent at the nearest point, rad. Independent of the time-indexing of
-    the reference (an along-track lag is not a path error)."""
-    x, y, beta = data["plant.x"], data["plant.y"], data["plant.beta"]
+def ten_ms(scenario: Scenario) -> int:
+    """Samples in 10 ms: the spacing at which C is checked against a
+    polyline reference, and at which that polyline is drawn (1 cm apart at
+    1 m/s: the chord error on a 5 m radius is 3 um)."""
+    return max(1, int(round(0.01 / scenario.h)))
+
+
+def path_points(scenario: Scenario, t, t_from=-math.inf):
+    """Indices of the samples at which C is checked against the path: every
+    one from `t_from` on against a circle, every 10 ms against a polyline."""
+    idx = np.nonzero(t >= t_from - 1e-9)[0]
+    return idx if scenario.circle is not None else idx[::ten_ms(scenario)]
+
+
+def path_errors(scenario: Scenario, data, idx):
+    """At the samples `idx`: distance of C to the reference path and the
+    course error, the direction of C's velocity (beta = theta + alpha)
+    against the path's tangent at the nearest point, rad. Independent of the
+    time-indexing of the reference (an along-track lag is not a path error)."""
+    x, y, beta = data["plant.x"][idx], data["plant.y"][idx], data["plant.beta"][idx]
     if scenario.circle is not None:
         cx, cy, radius = scenario.circle
         clockwise = scenario.controller.get("omega_ref", -0.8) < 0
         distance = np.abs(np.hypot(x - cx, y - cy) - radius)
         tangent = np.arctan2(y - cy, x - cx) + (-np.pi / 2 if clockwise else np.pi / 2)
     else:
-        # The reference drawn as a polyline through its samples every 10 ms
-        # (1 cm apart at 1 m/s: the chord error on a 5 m radius is 3 um).
-        step = max(1, int(round(0.01 / scenario.h)))
+        step = ten_ms(scenario)
         distance, tangent = nearest_on_polyline(x, y, data["controller.x_ref"][::step], data["controller.y_ref"][::step])
     return distance, wrap(beta - tangent)
 
@@ -161,13 +173,9 @@ def metrics(scenario: Scenario, data) -> dict:
         return {"failed_at_s": float(t_fail), "failure": why, "spin_out": True,
                 "max_abs_yaw_rate_rad_s": float(np.abs(data["plant.omega"]).max()),
                 "max_abs_force_N": float(np.abs(data["controller.F_l_cmd"]).max())}
-    late = t >= scenario.t_metrics - 1e-9
-    part = {k: v[late] for k, v in data.items() if isinstance(v, np.ndarray)}
-    if scenario.circle is None:  # against a polyline: every 10 ms is plenty
-        step = max(1, int(round(0.01 / scenario.h)))
-        part = {k: v[::step] for k, v in part.items()}
-        part["controller.x_ref"], part["controller.y_ref"] = data["controller.x_ref"], data["controller.y_ref"]
-    distance, course = path_errors(scenario, part)
+    idx = path_points(scenario, t, scenario.t_metrics)
+    part = {k: v[idx] for k, v in data.items() if isinstance(v, np.ndarray)}
+    distance, course = path_errors(scenario, data, idx)
     v = np.hypot(data["plant.v"], data["plant.v_lat"])  # speed of C along its path
     v_ref = scenario.controller.get("v_ref", 8.0)
     outside = np.nonzero(np.abs(v - v_ref) > 0.01 * abs(v_ref))[0]
