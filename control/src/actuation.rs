@@ -58,13 +58,7 @@ pub fn sprocket_command(p: &PlantParams, force: f64, track_speed: f64, limits: &
             speed_limited = true;
         }
     }
-    TrackCommand {
-        force: demanded,
-        slip: slip.slip,
-        sprocket_speed: w,
-        traction_limited,
-        speed_limited,
-    }
+    TrackCommand { force: demanded, slip: slip.slip, sprocket_speed: w, traction_limited, speed_limited }
 }
 
 #[cfg(test)]

@@ -36,9 +36,8 @@ impl Reference {
             Reference::Circle(c) => (c.v.abs(), c.omega.abs()),
             Reference::Waypoints(w) => {
                 let n = 4000;
-                let kappa = (0..=n)
-                    .map(|k| w.geometry_at(w.length() * k as f64 / n as f64).kappa.abs())
-                    .fold(0.0, f64::max);
+                let kappa =
+                    (0..=n).map(|k| w.geometry_at(w.length() * k as f64 / n as f64).kappa.abs()).fold(0.0, f64::max);
                 (w.peak_speed(), w.peak_speed() * kappa)
             }
         }
@@ -252,10 +251,8 @@ impl Controller {
             twist_limited = true;
         }
         if let Some(lim) = self.options.twist_limits {
-            let v_max = lim
-                .v_max
-                .min(r.v.abs() + lim.catch_up_speed)
-                .min(lim.lateral_accel_max / omega_c.abs().max(1e-9));
+            let v_max =
+                lim.v_max.min(r.v.abs() + lim.catch_up_speed).min(lim.lateral_accel_max / omega_c.abs().max(1e-9));
             if v_c.abs() > v_max {
                 v_c = v_max.copysign(v_c);
                 v_c_dot = 0.0;

@@ -105,8 +105,8 @@ pub fn icr_offset_and_rate(v_lat: f64, omega: f64, rate: &TwistRate, half_length
     if u.abs() >= half_length {
         return (u.clamp(-half_length, half_length), 0.0);
     }
-    let u_dot = -(rate.v_lat_dot * omega + v_lat * rate.omega_dot) / d
-        + v_lat * omega * 2.0 * omega * rate.omega_dot / (d * d);
+    let u_dot =
+        -(rate.v_lat_dot * omega + v_lat * rate.omega_dot) / d + v_lat * omega * 2.0 * omega * rate.omega_dot / (d * d);
     (u, u_dot)
 }
 
@@ -148,11 +148,7 @@ impl Default for GainMargins {
 pub fn slip_limited_gains(g: &Gains, p: &PlantParams, v_r: f64, omega_r: f64, m: &GainMargins) -> Gains {
     let a = course_response_zero(p, omega_r);
     let v = v_r.abs().max(1e-9);
-    Gains {
-        k_theta: g.k_theta.min(a / (m.heading * v)),
-        k_y: g.k_y.min((a / (m.lateral * v)).powi(2)),
-        ..*g
-    }
+    Gains { k_theta: g.k_theta.min(a / (m.heading * v)), k_y: g.k_y.min((a / (m.lateral * v)).powi(2)), ..*g }
 }
 
 /// Pose error in the body frame, eq. (36): `[e1, e2, e3]` with
@@ -180,10 +176,7 @@ pub fn pose_error_rate(r: &RefSample, fb: &Feedback, e: &[f64; 3], alpha_dot: f6
 /// Kanayama's auxiliary twist command, eq. (38): `(v_c, omega_c)`.
 pub fn kinematic_command(r: &RefSample, e: &[f64; 3], g: &Gains, gyration: f64) -> (f64, f64) {
     let a = e[2] / gyration;
-    (
-        r.v * a.cos() + g.k_x * e[0],
-        r.omega + r.v * (g.k_y * e[1] + g.k_theta * a.sin()),
-    )
+    (r.v * a.cos() + g.k_x * e[0], r.omega + r.v * (g.k_y * e[1] + g.k_theta * a.sin()))
 }
 
 /// Time derivative of the command, eq. (39) (eq. 40 when the reference twist
@@ -193,7 +186,9 @@ pub fn kinematic_command_rate(r: &RefSample, e: &[f64; 3], e_dot: &[f64; 3], g: 
     let (s, c) = a.sin_cos();
     (
         r.v_dot * c - r.v * s * e_dot[2] / gyration + g.k_x * e_dot[0],
-        r.omega_dot + r.v_dot * (g.k_y * e[1] + g.k_theta * s) + r.v * (g.k_y * e_dot[1] + g.k_theta * c * e_dot[2] / gyration),
+        r.omega_dot
+            + r.v_dot * (g.k_y * e[1] + g.k_theta * s)
+            + r.v * (g.k_y * e_dot[1] + g.k_theta * c * e_dot[2] / gyration),
     )
 }
 
@@ -246,7 +241,15 @@ pub fn mat_vec(a: &Mat2, x: &Vec2) -> Vec2 {
 
 /// The modified PID computed-torque law, eq. (42): the generalized force
 /// `B~ tau = M~(v_c' + k_p e_v) + C~ v_c + f~1 + f~2 + k_p e_v + k_i int(e_v) + k_d e_v'`.
-pub fn computed_torque(model: &ReducedModel, v_c: &Vec2, v_c_dot: &Vec2, e_v: &Vec2, e_v_int: &Vec2, e_v_dot: &Vec2, g: &Gains) -> Vec2 {
+pub fn computed_torque(
+    model: &ReducedModel,
+    v_c: &Vec2,
+    v_c_dot: &Vec2,
+    e_v: &Vec2,
+    e_v_int: &Vec2,
+    e_v_dot: &Vec2,
+    g: &Gains,
+) -> Vec2 {
     let accel = [v_c_dot[0] + g.k_p * e_v[0], v_c_dot[1] + g.k_p * e_v[1]];
     let inertial = mat_vec(&model.mass, &accel);
     let coriolis = mat_vec(&model.coriolis, v_c);
@@ -297,7 +300,11 @@ mod tests {
         for (omega, u) in [(0.8, 0.0), (0.8, 1.2), (0.8, -2.0), (-0.5, 0.7), (-2.0, -1.9)] {
             let model = reduced_model(&p, 5.0, omega, u, 0.0);
             let expected = omega.signum() * mu_t * w * (u * u + l * l / 4.0) / (big_l * l);
-            assert!((model.f2[1] - expected).abs() < 1e-6 * expected.abs(), "omega {omega}, u {u}: {} vs {expected}", model.f2[1]);
+            assert!(
+                (model.f2[1] - expected).abs() < 1e-6 * expected.abs(),
+                "omega {omega}, u {u}: {} vs {expected}",
+                model.f2[1]
+            );
             assert_eq!(model.f2[0], 0.0);
         }
     }
@@ -329,7 +336,9 @@ mod tests {
             let m_plus = reduced_model(&p, 5.0, omega(t + h), u(t + h), 0.0).mass;
             let m_minus = reduced_model(&p, 5.0, omega(t - h), u(t - h), 0.0).mass;
             let c = reduced_model(&p, 5.0, omega(t), u(t), u_dot(t)).coriolis;
-            let d: Mat2 = std::array::from_fn(|i| std::array::from_fn(|j| (m_plus[i][j] - m_minus[i][j]) / (2.0 * h) - 2.0 * c[i][j]));
+            let d: Mat2 = std::array::from_fn(|i| {
+                std::array::from_fn(|j| (m_plus[i][j] - m_minus[i][j]) / (2.0 * h) - 2.0 * c[i][j])
+            });
             let scale = p.vehicle.m;
             for i in 0..2 {
                 for j in 0..2 {
@@ -389,7 +398,12 @@ mod tests {
             let (ep, em) = (at(k + 1), at(k - 1));
             for i in 0..3 {
                 let numeric = (ep[i] - em[i]) / (2.0 * dt);
-                assert!((numeric - analytic[i]).abs() < 1e-4 * (1.0 + analytic[i].abs()), "e{} at t {t}: {numeric} vs {}", i + 1, analytic[i]);
+                assert!(
+                    (numeric - analytic[i]).abs() < 1e-4 * (1.0 + analytic[i].abs()),
+                    "e{} at t {t}: {numeric} vs {}",
+                    i + 1,
+                    analytic[i]
+                );
             }
         }
     }
@@ -398,7 +412,15 @@ mod tests {
     fn kinematic_command_rate_is_the_derivative_of_the_command() {
         let g = Gains::default();
         let big_l = 1.48;
-        let r = |t: f64| RefSample { x: 0.0, y: 0.0, theta: 0.0, v: 8.0 + 0.5 * t, omega: -0.8 + 0.1 * t, v_dot: 0.5, omega_dot: 0.1 };
+        let r = |t: f64| RefSample {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+            v: 8.0 + 0.5 * t,
+            omega: -0.8 + 0.1 * t,
+            v_dot: 0.5,
+            omega_dot: 0.1,
+        };
         let e = |t: f64| [0.3 * t.sin(), 0.2 - 0.1 * t * t, 0.4 * (2.0 * t).cos()];
         let e_dot = |t: f64| [0.3 * t.cos(), -0.2 * t, -0.8 * (2.0 * t).sin()];
         for t in [0.1, 0.7, 1.9] {
@@ -437,7 +459,12 @@ mod tests {
 
     #[test]
     fn angles_wrap_into_the_half_open_interval() {
-        for (a, w) in [(0.0, 0.0), (3.5, 3.5 - 2.0 * std::f64::consts::PI), (-std::f64::consts::PI, std::f64::consts::PI), (7.0, 7.0 - 2.0 * std::f64::consts::PI)] {
+        for (a, w) in [
+            (0.0, 0.0),
+            (3.5, 3.5 - 2.0 * std::f64::consts::PI),
+            (-std::f64::consts::PI, std::f64::consts::PI),
+            (7.0, 7.0 - 2.0 * std::f64::consts::PI),
+        ] {
             assert!((wrap_angle(a) - w).abs() < 1e-12, "{a}");
         }
     }

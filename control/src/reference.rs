@@ -83,13 +83,7 @@ impl Circle {
     /// +x, `v_r = 8 m/s`, `omega_r = -0.8 rad/s` (clockwise circle of radius
     /// 10 m centred at (0, -10)).
     pub fn paper() -> Self {
-        Circle {
-            x0: 0.0,
-            y0: 0.0,
-            theta0: 0.0,
-            v: 8.0,
-            omega: -0.8,
-        }
+        Circle { x0: 0.0, y0: 0.0, theta0: 0.0, v: 8.0, omega: -0.8 }
     }
 
     /// Exact closed form:
@@ -119,10 +113,7 @@ impl Circle {
             return None;
         }
         let r = self.v / self.omega;
-        Some((
-            self.x0 - r * self.theta0.sin(),
-            self.y0 + r * self.theta0.cos(),
-        ))
+        Some((self.x0 - r * self.theta0.sin(), self.y0 + r * self.theta0.cos()))
     }
 
     /// Radius `|v / omega|` (infinite for a straight line).
@@ -222,10 +213,7 @@ impl Segment {
     #[inline]
     fn velocity(&self, tau: f64) -> (f64, f64) {
         let (a, b) = (&self.cx, &self.cy);
-        (
-            a[1] + tau * (2.0 * a[2] + tau * 3.0 * a[3]),
-            b[1] + tau * (2.0 * b[2] + tau * 3.0 * b[3]),
-        )
+        (a[1] + tau * (2.0 * a[2] + tau * 3.0 * a[3]), b[1] + tau * (2.0 * b[2] + tau * 3.0 * b[3]))
     }
 
     #[inline]
@@ -306,25 +294,11 @@ impl SpeedProfile {
         if 2.0 * d_acc <= length {
             let t1 = cruise / accel;
             let t2 = t1 + (length - 2.0 * d_acc) / cruise;
-            SpeedProfile {
-                length,
-                accel,
-                v_peak: cruise,
-                t1,
-                t2,
-                t_end: t2 + t1,
-            }
+            SpeedProfile { length, accel, v_peak: cruise, t1, t2, t_end: t2 + t1 }
         } else {
             let v_peak = (accel * length).sqrt();
             let t1 = v_peak / accel;
-            SpeedProfile {
-                length,
-                accel,
-                v_peak,
-                t1,
-                t2: t1,
-                t_end: 2.0 * t1,
-            }
+            SpeedProfile { length, accel, v_peak, t1, t2: t1, t_end: 2.0 * t1 }
         }
     }
 
@@ -438,25 +412,17 @@ impl WaypointPath {
     /// back on itself, e.g. `A, B, A`).
     pub fn new(points: &[(f64, f64)], cruise_speed: f64, accel: f64) -> Result<Self, String> {
         if !(cruise_speed.is_finite() && cruise_speed > 0.0) {
-            return Err(format!(
-                "cruise_speed must be finite and > 0, got {cruise_speed}"
-            ));
+            return Err(format!("cruise_speed must be finite and > 0, got {cruise_speed}"));
         }
         if !(accel.is_finite() && accel > 0.0) {
             return Err(format!("accel must be finite and > 0, got {accel}"));
         }
         if points.len() < 2 {
-            return Err(format!(
-                "a waypoint path needs at least 2 points, got {}",
-                points.len()
-            ));
+            return Err(format!("a waypoint path needs at least 2 points, got {}", points.len()));
         }
         for (i, &(x, y)) in points.iter().enumerate() {
             if !(x.is_finite() && y.is_finite()) {
-                return Err(format!(
-                    "waypoint {} ({x}, {y}) has a non-finite coordinate",
-                    i + 1
-                ));
+                return Err(format!("waypoint {} ({x}, {y}) has a non-finite coordinate", i + 1));
             }
         }
         let n = points.len();
@@ -485,13 +451,8 @@ impl WaypointPath {
                 (m[i + 1] - m[i]) / (6.0 * hi),
             ]
         };
-        let segments: Vec<Segment> = (0..n - 1)
-            .map(|i| Segment {
-                h: h[i],
-                cx: coeffs(&xs, &mx, i),
-                cy: coeffs(&ys, &my, i),
-            })
-            .collect();
+        let segments: Vec<Segment> =
+            (0..n - 1).map(|i| Segment { h: h[i], cx: coeffs(&xs, &mx, i), cy: coeffs(&ys, &my, i) }).collect();
 
         // Reject (near) cusps: the tangent direction would be undefined.
         const MIN_PARAM_SPEED: f64 = 1e-6; // |dr/du|, dimensionless (chord parameter)
@@ -527,11 +488,7 @@ impl WaypointPath {
                 .rev()
                 .map(|k| {
                     let a = seg.h * k as f64 / INITIAL_CELLS as f64;
-                    let b = if k + 1 == INITIAL_CELLS {
-                        seg.h
-                    } else {
-                        seg.h * (k + 1) as f64 / INITIAL_CELLS as f64
-                    };
+                    let b = if k + 1 == INITIAL_CELLS { seg.h } else { seg.h * (k + 1) as f64 / INITIAL_CELLS as f64 };
                     (a, b)
                 })
                 .collect();
@@ -541,18 +498,10 @@ impl WaypointPath {
                 let halves = seg.arc_length(a, m) + seg.arc_length(m, b);
                 let tol = 1e-13_f64.max(1e-15 * whole.abs());
                 let (ha, hm, hb) = (seg.raw_heading(a), seg.raw_heading(m), seg.raw_heading(b));
-                let smooth_heading = wrap(hm - ha).abs() < MAX_HEADING_STEP
-                    && wrap(hb - hm).abs() < MAX_HEADING_STEP;
+                let smooth_heading = wrap(hm - ha).abs() < MAX_HEADING_STEP && wrap(hb - hm).abs() < MAX_HEADING_STEP;
                 if (whole - halves).abs() <= tol && smooth_heading {
                     theta += wrap(ha - theta);
-                    cells.push(Cell {
-                        seg: i,
-                        tau0: a,
-                        tau1: b,
-                        s0: s,
-                        s1: s + whole,
-                        theta0: theta,
-                    });
+                    cells.push(Cell { seg: i, tau0: a, tau1: b, s0: s, s1: s + whole, theta0: theta });
                     s += whole;
                 } else if b - a < min_width {
                     return Err(format!(
@@ -572,9 +521,7 @@ impl WaypointPath {
         let theta_end = cell.theta0 + wrap(last.raw_heading(last.h) - cell.theta0);
         let length = s;
         if !(length.is_finite() && length > 0.0) {
-            return Err(format!(
-                "the path length is not a positive finite number ({length})"
-            ));
+            return Err(format!("the path length is not a positive finite number ({length})"));
         }
         Ok(WaypointPath {
             points: points.to_vec(),
@@ -618,38 +565,20 @@ impl WaypointPath {
     /// Geometry at arc length `s` (clamped to `[0, length()]`; NaN gives NaN).
     pub fn geometry_at(&self, s: f64) -> PathPoint {
         if s.is_nan() {
-            return PathPoint {
-                x: f64::NAN,
-                y: f64::NAN,
-                theta: f64::NAN,
-                kappa: f64::NAN,
-                dkappa_ds: f64::NAN,
-            };
+            return PathPoint { x: f64::NAN, y: f64::NAN, theta: f64::NAN, kappa: f64::NAN, dkappa_ds: f64::NAN };
         }
         let length = self.profile.length;
         if s >= length {
             let seg = self.segments.last().unwrap();
             let (x, y) = *self.points.last().unwrap();
             let (kappa, dkappa_ds) = curvature(&seg.derivs(seg.h));
-            return PathPoint {
-                x,
-                y,
-                theta: self.theta_end,
-                kappa,
-                dkappa_ds,
-            };
+            return PathPoint { x, y, theta: self.theta_end, kappa, dkappa_ds };
         }
         if s <= 0.0 {
             let seg = &self.segments[0];
             let (x, y) = self.points[0];
             let (kappa, dkappa_ds) = curvature(&seg.derivs(0.0));
-            return PathPoint {
-                x,
-                y,
-                theta: self.theta_start,
-                kappa,
-                dkappa_ds,
-            };
+            return PathPoint { x, y, theta: self.theta_start, kappa, dkappa_ds };
         }
         // Binary search for the cell containing s.
         let idx = self.cells.partition_point(|c| c.s0 <= s).saturating_sub(1);
@@ -659,13 +588,7 @@ impl WaypointPath {
         let d = seg.derivs(tau);
         let (kappa, dkappa_ds) = curvature(&d);
         let theta = cell.theta0 + wrap(d.y1.atan2(d.x1) - cell.theta0);
-        PathPoint {
-            x: d.x,
-            y: d.y,
-            theta,
-            kappa,
-            dkappa_ds,
-        }
+        PathPoint { x: d.x, y: d.y, theta, kappa, dkappa_ds }
     }
 
     /// Total arc length, m.
@@ -723,11 +646,7 @@ impl TryFrom<WaypointPathSpec> for WaypointPath {
 
 impl From<WaypointPath> for WaypointPathSpec {
     fn from(p: WaypointPath) -> Self {
-        WaypointPathSpec {
-            points: p.points,
-            cruise_speed: p.cruise_speed,
-            accel: p.accel,
-        }
+        WaypointPathSpec { points: p.points, cruise_speed: p.cruise_speed, accel: p.accel }
     }
 }
 
@@ -778,11 +697,7 @@ fn invert_arc_length(seg: &Segment, cell: &Cell, ds: f64) -> f64 {
             tau = newton.clamp(cell.tau0, cell.tau1);
             break;
         }
-        tau = if newton > lo && newton < hi {
-            newton
-        } else {
-            0.5 * (lo + hi)
-        };
+        tau = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
         if hi - lo <= 1e-15 * (1.0 + tau.abs()) {
             break;
         }
@@ -813,17 +728,13 @@ pub fn parse_points(text: &str) -> Result<Vec<(f64, f64)>, String> {
         let mut xy = [0.0; 2];
         for (c, (tok, name)) in tokens.iter().zip(["x", "y"]).enumerate() {
             if tok.is_empty() {
-                return Err(format!(
-                    "waypoint pair {k} ('{pair}'): the {name} coordinate is empty"
-                ));
+                return Err(format!("waypoint pair {k} ('{pair}'): the {name} coordinate is empty"));
             }
-            let val: f64 = tok
-                .parse()
-                .map_err(|_| format!("waypoint pair {k} ('{pair}'): cannot parse the {name} coordinate '{tok}' as a number"))?;
+            let val: f64 = tok.parse().map_err(|_| {
+                format!("waypoint pair {k} ('{pair}'): cannot parse the {name} coordinate '{tok}' as a number")
+            })?;
             if !val.is_finite() {
-                return Err(format!(
-                    "waypoint pair {k} ('{pair}'): the {name} coordinate '{tok}' is not finite"
-                ));
+                return Err(format!("waypoint pair {k} ('{pair}'): the {name} coordinate '{tok}' is not finite"));
             }
             xy[c] = val;
         }
@@ -851,11 +762,7 @@ mod tests {
         let (xs, ws) = gauss_legendre();
         for deg in 0..=31 {
             let num: f64 = xs.iter().zip(ws).map(|(x, w)| w * x.powi(deg)).sum();
-            let exact = if deg % 2 == 1 {
-                0.0
-            } else {
-                2.0 / (deg as f64 + 1.0)
-            };
+            let exact = if deg % 2 == 1 { 0.0 } else { 2.0 / (deg as f64 + 1.0) };
             assert!(close(num, exact, 1e-14), "degree {deg}: {num} vs {exact}");
         }
     }
@@ -864,56 +771,20 @@ mod tests {
 
     #[test]
     fn reference_sinc_is_accurate_across_the_series_switch() {
-        for &u in &[
-            0.0, 1e-300, 1e-12, 1e-6, 3e-5, 9.999e-5, 1e-4, 1.0001e-4, 1e-3, 0.5, 3.0, -2e-5, -7.0,
-        ] {
+        for &u in &[0.0, 1e-300, 1e-12, 1e-6, 3e-5, 9.999e-5, 1e-4, 1.0001e-4, 1e-3, 0.5, 3.0, -2e-5, -7.0] {
             let want = if u == 0.0 { 1.0 } else { f64::sin(u) / u };
-            assert!(
-                close(sinc(u), want, 2e-16),
-                "sinc({u}) = {} vs {want}",
-                sinc(u)
-            );
+            assert!(close(sinc(u), want, 2e-16), "sinc({u}) = {} vs {want}", sinc(u));
         }
     }
 
     fn circles() -> Vec<Circle> {
         vec![
             Circle::paper(),
-            Circle {
-                x0: 1.0,
-                y0: -2.0,
-                theta0: 0.7,
-                v: 3.0,
-                omega: 0.4,
-            },
-            Circle {
-                x0: -5.0,
-                y0: 4.0,
-                theta0: -2.5,
-                v: -2.0,
-                omega: 1.3,
-            },
-            Circle {
-                x0: 0.0,
-                y0: 0.0,
-                theta0: 1.0,
-                v: 5.0,
-                omega: 0.0,
-            },
-            Circle {
-                x0: 0.0,
-                y0: 0.0,
-                theta0: 1.0,
-                v: 5.0,
-                omega: 1e-12,
-            },
-            Circle {
-                x0: 2.0,
-                y0: 3.0,
-                theta0: 3.0,
-                v: 1.0,
-                omega: 1e-5,
-            },
+            Circle { x0: 1.0, y0: -2.0, theta0: 0.7, v: 3.0, omega: 0.4 },
+            Circle { x0: -5.0, y0: 4.0, theta0: -2.5, v: -2.0, omega: 1.3 },
+            Circle { x0: 0.0, y0: 0.0, theta0: 1.0, v: 5.0, omega: 0.0 },
+            Circle { x0: 0.0, y0: 0.0, theta0: 1.0, v: 5.0, omega: 1e-12 },
+            Circle { x0: 2.0, y0: 3.0, theta0: 3.0, v: 1.0, omega: 1e-5 },
         ]
     }
 
@@ -930,10 +801,7 @@ mod tests {
                 assert!(close(dx, s.v * s.theta.cos(), 1e-7), "{c:?} t={t}: x' {dx}");
                 assert!(close(dy, s.v * s.theta.sin(), 1e-7), "{c:?} t={t}: y' {dy}");
                 assert!(close(dth, s.omega, 1e-7), "{c:?} t={t}: theta' {dth}");
-                assert_eq!(
-                    (s.v, s.omega, s.v_dot, s.omega_dot),
-                    (c.v, c.omega, 0.0, 0.0)
-                );
+                assert_eq!((s.v, s.omega, s.v_dot, s.omega_dot), (c.v, c.omega, 0.0, 0.0));
             }
             let s0 = c.sample(0.0);
             assert_eq!((s0.x, s0.y, s0.theta), (c.x0, c.y0, c.theta0));
@@ -942,17 +810,8 @@ mod tests {
 
     #[test]
     fn reference_circle_zero_omega_is_a_line_and_tiny_omega_agrees() {
-        let line = Circle {
-            x0: 1.0,
-            y0: 2.0,
-            theta0: 0.3,
-            v: 4.0,
-            omega: 0.0,
-        };
-        let tiny = Circle {
-            omega: 1e-12,
-            ..line.clone()
-        };
+        let line = Circle { x0: 1.0, y0: 2.0, theta0: 0.3, v: 4.0, omega: 0.0 };
+        let tiny = Circle { omega: 1e-12, ..line.clone() };
         for k in 0..=100 {
             let t = 0.1 * k as f64;
             let a = line.sample(t);
@@ -963,10 +822,7 @@ mod tests {
             // Exact deviation of the tiny-omega circle from the line is
             // ~ v omega t^2 / 2 <= 2e-10 * ... m here: well below 1e-12 * scale.
             let tol = 1e-12 * (1.0 + 4.0 * t) + 0.5 * 4.0 * 1e-12 * t * t;
-            assert!(
-                close(a.x, b.x, tol) && close(a.y, b.y, tol),
-                "t={t}: {a:?} vs {b:?}"
-            );
+            assert!(close(a.x, b.x, tol) && close(a.y, b.y, tol), "t={t}: {a:?} vs {b:?}");
             assert!(close(a.theta, b.theta, 1e-12 * t + 1e-15));
         }
         assert_eq!(line.centre(), None);
@@ -977,13 +833,7 @@ mod tests {
     fn reference_circle_small_omega_matches_naive_formula() {
         // Away from the cancellation regime the sinc form equals the textbook one.
         for &w in &[1e-3, 0.1, -0.8, 2.0] {
-            let c = Circle {
-                x0: 0.5,
-                y0: -0.5,
-                theta0: 0.9,
-                v: 8.0,
-                omega: w,
-            };
+            let c = Circle { x0: 0.5, y0: -0.5, theta0: 0.9, v: 8.0, omega: w };
             for k in 0..50 {
                 let t = 0.2 * k as f64;
                 let s = c.sample(t);
@@ -1028,49 +878,16 @@ mod tests {
         vec![
             (
                 "zigzag",
-                WaypointPath::new(
-                    &[
-                        (0.0, 0.0),
-                        (10.0, 5.0),
-                        (20.0, -3.0),
-                        (25.0, 8.0),
-                        (15.0, 20.0),
-                    ],
-                    3.0,
-                    0.8,
-                )
-                .unwrap(),
+                WaypointPath::new(&[(0.0, 0.0), (10.0, 5.0), (20.0, -3.0), (25.0, 8.0), (15.0, 20.0)], 3.0, 0.8)
+                    .unwrap(),
             ),
-            (
-                "two",
-                WaypointPath::new(&[(1.0, 1.0), (-4.0, 6.0)], 2.0, 0.5).unwrap(),
-            ),
-            (
-                "arc",
-                WaypointPath::new(&circle_points(10.0, 0.0, PI, 13), 2.5, 1.0).unwrap(),
-            ),
-            (
-                "loop",
-                WaypointPath::new(&circle_points(5.0, 0.0, 3.0 * PI, 25), 2.0, 1.0).unwrap(),
-            ),
-            (
-                "short",
-                WaypointPath::new(&[(0.0, 0.0), (0.5, 0.2), (1.0, 0.0)], 5.0, 1.0).unwrap(),
-            ),
+            ("two", WaypointPath::new(&[(1.0, 1.0), (-4.0, 6.0)], 2.0, 0.5).unwrap()),
+            ("arc", WaypointPath::new(&circle_points(10.0, 0.0, PI, 13), 2.5, 1.0).unwrap()),
+            ("loop", WaypointPath::new(&circle_points(5.0, 0.0, 3.0 * PI, 25), 2.0, 1.0).unwrap()),
+            ("short", WaypointPath::new(&[(0.0, 0.0), (0.5, 0.2), (1.0, 0.0)], 5.0, 1.0).unwrap()),
             (
                 "uneven",
-                WaypointPath::new(
-                    &[
-                        (0.0, 0.0),
-                        (0.1, 0.05),
-                        (8.0, 1.0),
-                        (8.3, 1.2),
-                        (30.0, -10.0),
-                    ],
-                    4.0,
-                    1.5,
-                )
-                .unwrap(),
+                WaypointPath::new(&[(0.0, 0.0), (0.1, 0.05), (8.0, 1.0), (8.3, 1.2), (30.0, -10.0)], 4.0, 1.5).unwrap(),
             ),
         ]
     }
@@ -1084,15 +901,9 @@ mod tests {
             assert_eq!(*ss.last().unwrap(), p.length());
             for (i, (&s, &(x, y))) in ss.iter().zip(p.points()).enumerate() {
                 let g = p.geometry_at(s);
-                assert!(
-                    close(g.x, x, 1e-9) && close(g.y, y, 1e-9),
-                    "{name} waypoint {i}: {g:?} vs ({x},{y})"
-                );
+                assert!(close(g.x, x, 1e-9) && close(g.y, y, 1e-9), "{name} waypoint {i}: {g:?} vs ({x},{y})");
                 let r = p.sample(p.time_at_arc_length(s));
-                assert!(
-                    close(r.x, x, 1e-9) && close(r.y, y, 1e-9),
-                    "{name} waypoint {i} via time: {r:?}"
-                );
+                assert!(close(r.x, x, 1e-9) && close(r.y, y, 1e-9), "{name} waypoint {i} via time: {r:?}");
             }
         }
     }
@@ -1106,31 +917,18 @@ mod tests {
                 let m = 2000;
                 let mut len = 0.0;
                 for k in 0..m {
-                    len += seg.arc_length(
-                        seg.h * k as f64 / m as f64,
-                        seg.h * (k + 1) as f64 / m as f64,
-                    );
+                    len += seg.arc_length(seg.h * k as f64 / m as f64, seg.h * (k + 1) as f64 / m as f64);
                 }
                 total += len;
                 let table = p.knot_s[i + 1] - p.knot_s[i];
-                assert!(
-                    close(table, len, 1e-10),
-                    "{name} segment {i}: {table} vs {len}"
-                );
+                assert!(close(table, len, 1e-10), "{name} segment {i}: {table} vs {len}");
             }
-            assert!(
-                close(p.length(), total, 1e-9),
-                "{name}: {} vs {total}",
-                p.length()
-            );
+            assert!(close(p.length(), total, 1e-9), "{name}: {} vs {total}", p.length());
             // Arc length inversion: distance along the curve between nearby
             // samples ~ their chord.
             let n = 2000;
             for k in 0..n {
-                let (s0, s1) = (
-                    p.length() * k as f64 / n as f64,
-                    p.length() * (k + 1) as f64 / n as f64,
-                );
+                let (s0, s1) = (p.length() * k as f64 / n as f64, p.length() * (k + 1) as f64 / n as f64);
                 let (a, b) = (p.geometry_at(s0), p.geometry_at(s1));
                 let chord = (b.x - a.x).hypot(b.y - a.y);
                 let ds = s1 - s0;
@@ -1155,26 +953,15 @@ mod tests {
                 let t = -1.0 + (p.duration() + 2.0) * k as f64 / n as f64;
                 // s(t) is only C1 at the profile switches: FD error O(a h) there.
                 let (t1, t2) = p.profile_switch_times();
-                if [0.0, t1, t2, p.duration()]
-                    .iter()
-                    .any(|&tk| (t - tk).abs() <= 2.0 * h)
-                {
+                if [0.0, t1, t2, p.duration()].iter().any(|&tk| (t - tk).abs() <= 2.0 * h) {
                     continue;
                 }
                 let (a, b, s) = (p.sample(t - h), p.sample(t + h), p.sample(t));
                 let dx = (b.x - a.x) / (2.0 * h);
                 let dy = (b.y - a.y) / (2.0 * h);
                 let tol = 1e-6 * (1.0 + s.v);
-                assert!(
-                    close(dx, s.v * s.theta.cos(), tol),
-                    "{name} t={t}: x' {dx} vs {}",
-                    s.v * s.theta.cos()
-                );
-                assert!(
-                    close(dy, s.v * s.theta.sin(), tol),
-                    "{name} t={t}: y' {dy} vs {}",
-                    s.v * s.theta.sin()
-                );
+                assert!(close(dx, s.v * s.theta.cos(), tol), "{name} t={t}: x' {dx} vs {}", s.v * s.theta.cos());
+                assert!(close(dy, s.v * s.theta.sin(), tol), "{name} t={t}: y' {dy} vs {}", s.v * s.theta.sin());
             }
         }
     }
@@ -1194,31 +981,19 @@ mod tests {
                 let tol = 1e-5 * (1.0 + s.omega.abs() + s.v);
                 // theta is C1 in t everywhere.
                 let dth = (b.theta - a.theta) / (2.0 * h);
-                assert!(
-                    close(dth, s.omega, tol),
-                    "{name} t={t}: theta' {dth} vs omega {}",
-                    s.omega
-                );
+                assert!(close(dth, s.omega, tol), "{name} t={t}: theta' {dth} vs omega {}", s.omega);
                 if kinks.iter().any(|&tk| (t - tk).abs() <= 2.0 * h) {
                     continue;
                 }
                 let dv = (b.v - a.v) / (2.0 * h);
-                assert!(
-                    close(dv, s.v_dot, 1e-6),
-                    "{name} t={t}: v' {dv} vs {}",
-                    s.v_dot
-                );
+                assert!(close(dv, s.v_dot, 1e-6), "{name} t={t}: v' {dv} vs {}", s.v_dot);
                 // dkappa/ds jumps at interior waypoints (C2 spline).
                 let (sa, sb) = (p.profile.eval(t - h).0, p.profile.eval(t + h).0);
                 if ss.iter().any(|&sk| sa - 1e-9 <= sk && sk <= sb + 1e-9) {
                     continue;
                 }
                 let dw = (b.omega - a.omega) / (2.0 * h);
-                assert!(
-                    close(dw, s.omega_dot, tol),
-                    "{name} t={t}: omega' {dw} vs {}",
-                    s.omega_dot
-                );
+                assert!(close(dw, s.omega_dot, tol), "{name} t={t}: omega' {dw} vs {}", s.omega_dot);
                 checked += 1;
             }
             assert!(checked > n / 3, "{name}: only {checked} points checked");
@@ -1240,20 +1015,12 @@ mod tests {
             let pts = circle_points(r, 0.3, 0.3 + span, n);
             let p = WaypointPath::new(&pts, 1.0, 1.0).unwrap();
             let exact = r * span;
-            assert!(
-                ((p.length() - exact) / exact).abs() < ltol,
-                "R={r} span={span}: {} vs {exact}",
-                p.length()
-            );
+            assert!(((p.length() - exact) / exact).abs() < ltol, "R={r} span={span}: {} vs {exact}", p.length());
             // Middle third: curvature ~ 1/R (counter-clockwise, positive).
             for k in 0..=20 {
                 let s = p.length() * (1.0 / 3.0 + k as f64 / 60.0);
                 let g = p.geometry_at(s);
-                assert!(
-                    ((g.kappa * r) - 1.0).abs() < ktol,
-                    "R={r} span={span} s={s}: kappa {}",
-                    g.kappa
-                );
+                assert!(((g.kappa * r) - 1.0).abs() < ktol, "R={r} span={span} s={s}: kappa {}", g.kappa);
                 assert!(close(g.x.hypot(g.y), r, r * ktol));
             }
         }
@@ -1275,11 +1042,7 @@ mod tests {
             for k in 0..=50 {
                 let t = p.duration() * k as f64 / 50.0;
                 let s = p.sample(t);
-                assert!(
-                    close(s.theta, heading, 1e-12),
-                    "{a:?}->{b:?}: theta {}",
-                    s.theta
-                );
+                assert!(close(s.theta, heading, 1e-12), "{a:?}->{b:?}: theta {}", s.theta);
                 assert_eq!((s.omega, s.omega_dot), (0.0, 0.0));
                 // On the segment.
                 let cross = (s.x - a.0) * (b.1 - a.1) - (s.y - a.1) * (b.0 - a.0);
@@ -1301,30 +1064,20 @@ mod tests {
             let th0 = p.sample(0.0).theta;
             let th1 = p.sample(p.duration()).theta;
             // The natural end conditions bend the end tangents a little.
-            assert!(
-                close(th1 - th0, span, 0.25),
-                "turns={turns}: heading grows by {}",
-                th1 - th0
-            );
+            assert!(close(th1 - th0, span, 0.25), "turns={turns}: heading grows by {}", th1 - th0);
             // Between interior waypoints the tangent follows the circle's.
             let ss = p.waypoint_arc_lengths();
             let (i, j) = (6, n - 7);
             let dth = p.geometry_at(ss[j]).theta - p.geometry_at(ss[i]).theta;
             let want = span * (j - i) as f64 / (n - 1) as f64;
-            assert!(
-                close(dth, want, 1e-3),
-                "turns={turns}: interior heading change {dth} vs {want}"
-            );
+            assert!(close(dth, want, 1e-3), "turns={turns}: interior heading change {dth} vs {want}");
             // Continuous and monotone along the path.
             let mut prev = th0;
             for k in 1..=2000 {
                 let th = p.geometry_at(p.length() * k as f64 / 2000.0).theta;
                 let d = th - prev;
                 assert!(d.abs() < 0.05, "jump {d} at k={k}");
-                assert!(
-                    if ccw { d > -1e-9 } else { d < 1e-9 },
-                    "non-monotone at k={k}"
-                );
+                assert!(if ccw { d > -1e-9 } else { d < 1e-9 }, "non-monotone at k={k}");
                 prev = th;
             }
             // Pure function of t: sampling out of order gives the same answer.
@@ -1343,11 +1096,7 @@ mod tests {
             for &dt in &[0.0, 1e-9, 1.0, 1e6] {
                 let s = p.sample(p.duration() + dt);
                 assert_eq!((s.x, s.y), (xe, ye), "{name}");
-                assert_eq!(
-                    (s.v, s.omega, s.v_dot, s.omega_dot),
-                    (0.0, 0.0, 0.0, 0.0),
-                    "{name}"
-                );
+                assert_eq!((s.v, s.omega, s.v_dot, s.omega_dot), (0.0, 0.0, 0.0, 0.0), "{name}");
             }
             let s = p.sample(f64::INFINITY);
             assert_eq!((s.x, s.y, s.v), (xe, ye, 0.0));
@@ -1363,10 +1112,7 @@ mod tests {
             let (x0, y0) = p.points()[0];
             for &t in &[0.0, -1.0, f64::NEG_INFINITY] {
                 let s = p.sample(t);
-                assert_eq!(
-                    (s.x, s.y, s.v, s.omega, s.v_dot, s.omega_dot),
-                    (x0, y0, 0.0, 0.0, 0.0, 0.0)
-                );
+                assert_eq!((s.x, s.y, s.v, s.omega, s.v_dot, s.omega_dot), (x0, y0, 0.0, 0.0, 0.0, 0.0));
             }
             assert!(p.sample(f64::NAN).x.is_nan());
         }
@@ -1409,10 +1155,7 @@ mod tests {
                 // Arc length covered: x on a straight line along +x.
                 let (sx, _, _) = p.profile.eval(t);
                 assert!(close(s.x, sx, 1e-9));
-                assert!(
-                    close(p.time_at_arc_length(sx), t, 1e-6),
-                    "time_at inverse at t={t}"
-                );
+                assert!(close(p.time_at_arc_length(sx), t, 1e-6), "time_at inverse at t={t}");
             }
             assert!(close(vmax, p.peak_speed(), 1e-3 * vc));
             assert!(close(p.sample(t1 * 0.5).v, a * t1 * 0.5, 1e-12));
@@ -1427,30 +1170,10 @@ mod tests {
             (vec![], 1.0, 1.0, "at least 2 points"),
             (vec![(1.0, 2.0)], 1.0, 1.0, "at least 2 points"),
             (vec![(0.0, 0.0), (f64::NAN, 1.0)], 1.0, 1.0, "non-finite"),
-            (
-                vec![(0.0, 0.0), (1.0, f64::INFINITY)],
-                1.0,
-                1.0,
-                "non-finite",
-            ),
-            (
-                vec![(0.0, 0.0), (1.0, 1.0), (1.0, 1.0)],
-                1.0,
-                1.0,
-                "waypoints 2",
-            ),
-            (
-                vec![(0.0, 0.0), (1.0, 1.0), (1.0, 1.0 + 1e-7)],
-                1.0,
-                1.0,
-                "apart",
-            ),
-            (
-                vec![(0.0, 0.0), (1.0, 0.0), (0.0, 0.0)],
-                1.0,
-                1.0,
-                "doubles back",
-            ),
+            (vec![(0.0, 0.0), (1.0, f64::INFINITY)], 1.0, 1.0, "non-finite"),
+            (vec![(0.0, 0.0), (1.0, 1.0), (1.0, 1.0)], 1.0, 1.0, "waypoints 2"),
+            (vec![(0.0, 0.0), (1.0, 1.0), (1.0, 1.0 + 1e-7)], 1.0, 1.0, "apart"),
+            (vec![(0.0, 0.0), (1.0, 0.0), (0.0, 0.0)], 1.0, 1.0, "doubles back"),
             (vec![(-1e308, 0.0), (1e308, 0.0)], 1.0, 1.0, "finite"),
             (ok.to_vec(), 0.0, 1.0, "cruise_speed"),
             (ok.to_vec(), -1.0, 1.0, "cruise_speed"),
@@ -1468,45 +1191,21 @@ mod tests {
         }
         // Points exactly 1e-6 apart are fine; non-consecutive duplicates too.
         assert!(WaypointPath::new(&[(0.0, 0.0), (1e-6, 0.0)], 1.0, 1.0).is_ok());
-        assert!(WaypointPath::new(
-            &[
-                (0.0, 0.0),
-                (1.0, 0.0),
-                (1.0, 1.0),
-                (0.0, 1.0),
-                (0.0, 0.0),
-                (1.0, 0.0)
-            ],
-            1.0,
-            1.0
-        )
-        .is_ok());
+        assert!(WaypointPath::new(&[(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.0, 0.0), (1.0, 0.0)], 1.0, 1.0)
+            .is_ok());
     }
 
     #[test]
     fn reference_parse_round_trip_and_formats() {
-        let pts = vec![
-            (0.0, 0.0),
-            (1.25, -3.5),
-            (1e-3, 7.0 / 3.0),
-            (-42.0, 0.1 + 0.2),
-            (5e10, -1e-10),
-        ];
-        let text = pts
-            .iter()
-            .map(|(x, y)| format!("{x},{y}"))
-            .collect::<Vec<_>>()
-            .join("; ");
+        let pts = vec![(0.0, 0.0), (1.25, -3.5), (1e-3, 7.0 / 3.0), (-42.0, 0.1 + 0.2), (5e10, -1e-10)];
+        let text = pts.iter().map(|(x, y)| format!("{x},{y}")).collect::<Vec<_>>().join("; ");
         let p = WaypointPath::parse(&text, 2.0, 1.0).unwrap();
         assert_eq!(p.points(), &pts[..]);
         assert_eq!(p, WaypointPath::new(&pts, 2.0, 1.0).unwrap());
         let cases: [(&str, &[(f64, f64)]); 6] = [
             ("0,0;1,1", &[(0.0, 0.0), (1.0, 1.0)]),
             ("  0 , 0 ;  1 ,  1  ;", &[(0.0, 0.0), (1.0, 1.0)]),
-            (
-                "0 0\n1 1\n\n  2\t3  \n",
-                &[(0.0, 0.0), (1.0, 1.0), (2.0, 3.0)],
-            ),
+            ("0 0\n1 1\n\n  2\t3  \n", &[(0.0, 0.0), (1.0, 1.0), (2.0, 3.0)]),
             ("0,0\r\n1.5e1, -2\r\n", &[(0.0, 0.0), (15.0, -2.0)]),
             (";;0 0;\n;1 1;;\n", &[(0.0, 0.0), (1.0, 1.0)]),
             ("-1,+2\n3 4; 5,6", &[(-1.0, 2.0), (3.0, 4.0), (5.0, 6.0)]),
@@ -1518,11 +1217,7 @@ mod tests {
         // Serde form is the spec; rebuilding from it gives an equal path.
         let spec: WaypointPathSpec = p.clone().into();
         assert_eq!(WaypointPath::try_from(spec).unwrap(), p);
-        let bad = WaypointPathSpec {
-            points: vec![(0.0, 0.0)],
-            cruise_speed: 1.0,
-            accel: 1.0,
-        };
+        let bad = WaypointPathSpec { points: vec![(0.0, 0.0)], cruise_speed: 1.0, accel: 1.0 };
         assert!(WaypointPath::try_from(bad).is_err());
     }
 
@@ -1548,15 +1243,10 @@ mod tests {
         for (text, m1, m2) in cases {
             match WaypointPath::parse(text, 1.0, 1.0) {
                 Ok(_) => panic!("{text:?} accepted"),
-                Err(e) => assert!(
-                    e.contains(m1) && e.contains(m2),
-                    "{text:?}: '{e}' lacks '{m1}'/'{m2}'"
-                ),
+                Err(e) => assert!(e.contains(m1) && e.contains(m2), "{text:?}: '{e}' lacks '{m1}'/'{m2}'"),
             }
         }
-        assert!(WaypointPath::parse("0,0;1,1", 0.0, 1.0)
-            .unwrap_err()
-            .contains("cruise_speed"));
+        assert!(WaypointPath::parse("0,0;1,1", 0.0, 1.0).unwrap_err().contains("cruise_speed"));
     }
 
     // ----- performance -----
@@ -1616,10 +1306,6 @@ mod tests {
         assert_eq!(allocs, 0, "sample allocated {allocs} times");
         // One control step is 1 ms; a sample must take a tiny fraction of it.
         assert!(per < 20e-6, "sample takes {:.2} us", per * 1e6);
-        eprintln!(
-            "WaypointPath::sample + Circle::sample: {:.3} us, {} cells",
-            per * 1e6,
-            p.cells.len()
-        );
+        eprintln!("WaypointPath::sample + Circle::sample: {:.3} us, {} cells", per * 1e6, p.cells.len());
     }
 }

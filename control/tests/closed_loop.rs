@@ -27,7 +27,14 @@ fn scale(s: f64, a: &Vec2) -> Vec2 {
 /// and ups' depends on the law's output. Both are linear, so solve
 /// `(1 + k_d M^-1) w = A + k_d v_c' + k_d M^-1 (C ups + f)` for w = B tau,
 /// then ups' = M^-1 (w - C ups - f).
-fn closed_loop_rate(model: &ReducedModel, ups: &Vec2, command: &Vec2, command_dot: &Vec2, integral: &Vec2, g: &Gains) -> (Vec2, Vec2) {
+fn closed_loop_rate(
+    model: &ReducedModel,
+    ups: &Vec2,
+    command: &Vec2,
+    command_dot: &Vec2,
+    integral: &Vec2,
+    g: &Gains,
+) -> (Vec2, Vec2) {
     let e_v = [command[0] - ups[0], command[1] - ups[1]];
     let a = computed_torque(model, command, command_dot, &e_v, integral, &[0.0, 0.0], g);
     let m_inv = inverse(&model.mass);
@@ -95,7 +102,9 @@ fn twist_error_obeys_eq_43_and_the_lyapunov_function_never_increases() {
         let (_, e_v) = lyap(t, &y);
         let e_v_dot = [command_dot[0] - r[3], command_dot[1] - big_l * r[4]];
         let mk = [[model.mass[0][0] + g.k_d, model.mass[0][1]], [model.mass[1][0], model.mass[1][1] + g.k_d]];
-        let ck: Mat2 = std::array::from_fn(|i| std::array::from_fn(|j| model.coriolis[i][j] + g.k_p * model.mass[i][j] + g.k_p * ((i == j) as u8 as f64)));
+        let ck: Mat2 = std::array::from_fn(|i| {
+            std::array::from_fn(|j| model.coriolis[i][j] + g.k_p * model.mass[i][j] + g.k_p * ((i == j) as u8 as f64))
+        });
         let a = mat_vec(&mk, &e_v_dot);
         let b = mat_vec(&ck, &e_v);
         for i in 0..2 {
@@ -103,12 +112,16 @@ fn twist_error_obeys_eq_43_and_the_lyapunov_function_never_increases() {
             max_residual = max_residual.max(residual);
         }
         // Eq. (46): V' = -e_v^T (k_p M~ + k_p) e_v <= 0.
-        let expected_rate = -(e_v[0] * (g.k_p * model.mass[0][0] + g.k_p) * e_v[0] + e_v[1] * (g.k_p * model.mass[1][1] + g.k_p) * e_v[1]);
+        let expected_rate = -(e_v[0] * (g.k_p * model.mass[0][0] + g.k_p) * e_v[0]
+            + e_v[1] * (g.k_p * model.mass[1][1] + g.k_p) * e_v[1]);
         y = rk4(&y, dt, &rate, t);
         let (v_now, _) = lyap(t + dt, &y);
         assert!(v_now <= v_prev * (1.0 + 1e-12) + 1e-12, "V grew at t = {t}: {v_prev} -> {v_now}");
         let numeric_rate = (v_now - v_prev) / dt;
-        assert!((numeric_rate - expected_rate).abs() <= 0.02 * expected_rate.abs() + 1e-6 * v0, "t = {t}: V' {numeric_rate} vs eq. 46 {expected_rate}");
+        assert!(
+            (numeric_rate - expected_rate).abs() <= 0.02 * expected_rate.abs() + 1e-6 * v0,
+            "t = {t}: V' {numeric_rate} vs eq. 46 {expected_rate}"
+        );
         v_prev = v_now;
     }
     assert!(max_residual < 1e-9, "eq. (43) residual {max_residual}");
@@ -133,7 +146,14 @@ fn backstepping_converges_onto_the_papers_circle() {
         let (v_c, omega_c) = kinematic_command(&r, &e, &g, big_l);
         let (v_c_dot, omega_c_dot) = kinematic_command_rate(&r, &e, &e_dot, &g, big_l);
         let model = reduced_model(&p, y[3], y[4], 0.0, 0.0);
-        let (ups_dot, e_v) = closed_loop_rate(&model, &[y[3], big_l * y[4]], &[v_c, big_l * omega_c], &[v_c_dot, big_l * omega_c_dot], &[y[5], y[6]], &g);
+        let (ups_dot, e_v) = closed_loop_rate(
+            &model,
+            &[y[3], big_l * y[4]],
+            &[v_c, big_l * omega_c],
+            &[v_c_dot, big_l * omega_c_dot],
+            &[y[5], y[6]],
+            &g,
+        );
         let (s, c) = y[2].sin_cos();
         [y[3] * c, y[3] * s, y[4], ups_dot[0], ups_dot[1] / big_l, e_v[0], e_v[1]]
     };

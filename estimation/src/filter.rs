@@ -224,7 +224,9 @@ impl InitialState {
                 return Err(format!("initial {name} must be finite, got {v}"));
             }
         }
-        for (name, v) in [("theta_std", self.theta_std), ("position_std", self.position_std), ("twist_std", self.twist_std)] {
+        for (name, v) in
+            [("theta_std", self.theta_std), ("position_std", self.position_std), ("twist_std", self.twist_std)]
+        {
             if v < 0.0 {
                 return Err(format!("initial {name} must be >= 0, got {v}"));
             }
@@ -256,7 +258,9 @@ impl Readings {
                 }
             }
         }
-        for (name, v) in [("gps_x", self.gps[0]), ("gps_y", self.gps[1]), ("enc_l", self.enc[0]), ("enc_r", self.enc[1])] {
+        for (name, v) in
+            [("gps_x", self.gps[0]), ("gps_y", self.gps[1]), ("enc_l", self.enc[0]), ("enc_r", self.enc[1])]
+        {
             if !v.is_finite() {
                 return Err(format!("reading {name} is not finite: {v}"));
             }
@@ -573,7 +577,8 @@ impl Estimator {
                 let z = -sol.a_c[1] * gain;
                 let mut hrow = [0.0; 6];
                 hrow[IVL] = 1.0;
-                let var = aid.std * aid.std + gain * gain * self.settings.acc_var() * self.strapdown.unit_covariance()[1][1];
+                let var =
+                    aid.std * aid.std + gain * gain * self.settings.acc_var() * self.strapdown.unit_covariance()[1][1];
                 scalar_update(b, &hrow, z - b.s[IVL], var);
             }
         }
@@ -609,7 +614,11 @@ impl Estimator {
             Ok(e) => e,
             Err(_) => {
                 let sol = StrapdownSolution { a_c: [0.0; 2], theta_ddot: 0.0, theta_dot_sq: 0.0, residual_norm: 0.0 };
-                let b = if self.initialised { self.belief() } else { self.prior([0.0; 2], self.settings.gps_var(), Mat6::zeros()) };
+                let b = if self.initialised {
+                    self.belief()
+                } else {
+                    self.prior([0.0; 2], self.settings.gps_var(), Mat6::zeros())
+                };
                 self.to_estimate(&b, &sol)
             }
         }

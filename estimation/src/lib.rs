@@ -18,7 +18,7 @@ pub mod strapdown;
 mod testsim;
 
 pub use filter::{
-    slip_angle, Estimate, Estimator, FilterSettings, InitialState, LateralAid, Readings, SensorGeometry,
-    ACC_STD_FLOOR, ENC_STD_FLOOR, GPS_STD_FLOOR,
+    slip_angle, Estimate, Estimator, FilterSettings, InitialState, LateralAid, Readings, SensorGeometry, ACC_STD_FLOOR,
+    ENC_STD_FLOOR, GPS_STD_FLOOR,
 };
 pub use strapdown::{Strapdown, StrapdownSolution, DEFAULT_ACC_POSITIONS};

@@ -11,11 +11,8 @@ use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
 /// Default mounting points: equilateral triangle of circumradius 0.5 m centred on C, m.
-pub const DEFAULT_ACC_POSITIONS: [[f64; 2]; 3] = [
-    [0.0, 0.5],
-    [-0.4330127018922193, -0.25],
-    [0.4330127018922193, -0.25],
-];
+pub const DEFAULT_ACC_POSITIONS: [[f64; 2]; 3] =
+    [[0.0, 0.5], [-0.4330127018922193, -0.25], [0.4330127018922193, -0.25]];
 
 /// Two mounting points closer than this are coincident, m.
 const COINCIDENT_TOL: f64 = 1e-6;
@@ -164,9 +161,7 @@ impl Strapdown {
     /// Readings of an exact rigid-body motion: `a_i = a_C + theta_ddot E r_i - theta_dot^2 r_i`.
     pub fn readings(&self, a_c: [f64; 2], theta_ddot: f64, theta_dot: f64) -> [[f64; 2]; 3] {
         let w2 = theta_dot * theta_dot;
-        self.positions.map(|r| {
-            [a_c[0] - theta_ddot * r[1] - w2 * r[0], a_c[1] + theta_ddot * r[0] - w2 * r[1]]
-        })
+        self.positions.map(|r| [a_c[0] - theta_ddot * r[1] - w2 * r[0], a_c[1] + theta_ddot * r[0] - w2 * r[1]])
     }
 }
 
@@ -234,10 +229,9 @@ mod tests {
         }
         // tiny (but valid-looking) array: ill-conditioned in theta_ddot / theta_dot^2 against a_C
         // and an array far from C (theta_ddot, theta_dot^2 nearly confounded with a_C)
-        for pos in [
-            [[0.0, 5e-5], [-4.3e-5, -2.5e-5], [4.3e-5, -2.5e-5]],
-            [[500.0, 0.5], [499.57, -0.25], [500.43, -0.25]],
-        ] {
+        for pos in
+            [[[0.0, 5e-5], [-4.3e-5, -2.5e-5], [4.3e-5, -2.5e-5]], [[500.0, 0.5], [499.57, -0.25], [500.43, -0.25]]]
+        {
             let e = Strapdown::new(pos).unwrap_err();
             assert!(e.contains("ill-conditioned"), "{pos:?}: {e}");
         }

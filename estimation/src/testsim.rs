@@ -150,7 +150,13 @@ pub struct Noise {
 }
 
 /// Plant-like sensor readings of a truth sample; slip grows with turning and acceleration.
-pub fn readings(g: &SensorGeometry, tr: &Truth, noise: &Noise, rng: &mut Rng, gps: Option<[f64; 2]>) -> (Readings, [f64; 2]) {
+pub fn readings(
+    g: &SensorGeometry,
+    tr: &Truth,
+    noise: &Noise,
+    rng: &mut Rng,
+    gps: Option<[f64; 2]>,
+) -> (Readings, [f64; 2]) {
     let w2 = tr.omega * tr.omega;
     let acc = g.acc_positions.map(|r| {
         [
@@ -162,18 +168,13 @@ pub fn readings(g: &SensorGeometry, tr: &Truth, noise: &Noise, rng: &mut Rng, gp
     let [gx, gy] = g.gps_lever_arm;
     let fix = match gps {
         Some(f) => f,
-        None => [
-            tr.x + c * gx - s * gy + noise.gps * rng.gauss(),
-            tr.y + s * gx + c * gy + noise.gps * rng.gauss(),
-        ],
+        None => [tr.x + c * gx - s * gy + noise.gps * rng.gauss(), tr.y + s * gx + c * gy + noise.gps * rng.gauss()],
     };
     let sigma = 0.001 + 0.005 * tr.omega.abs() + 0.005 * tr.a_c[0].abs();
     let vl = tr.v + g.tread / 2.0 * tr.omega;
     let vr = tr.v - g.tread / 2.0 * tr.omega;
     let r = g.sprocket_radius;
-    let enc = [
-        vl / (r * (1.0 - sigma)) + noise.enc * rng.gauss(),
-        vr / (r * (1.0 - sigma * 0.8)) + noise.enc * rng.gauss(),
-    ];
+    let enc =
+        [vl / (r * (1.0 - sigma)) + noise.enc * rng.gauss(), vr / (r * (1.0 - sigma * 0.8)) + noise.enc * rng.gauss()];
     (Readings { acc, gps: fix, gps_new: gps.is_none(), enc }, fix)
 }

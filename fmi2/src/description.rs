@@ -15,9 +15,8 @@ pub fn model_description<M: Model>() -> ModelDescription {
     let vars = M::variables();
     let fresh = M::new();
     let vr_of = |name: &str| {
-        vars.iter()
-            .position(|v| v.name == name)
-            .unwrap_or_else(|| panic!("dependency on unknown variable '{name}'")) as u32
+        vars.iter().position(|v| v.name == name).unwrap_or_else(|| panic!("dependency on unknown variable '{name}'"))
+            as u32
     };
     let variables = vars
         .iter()
@@ -63,10 +62,7 @@ pub fn model_description<M: Model>() -> ModelDescription {
             can_get_and_set_fmu_state: true,
             can_serialize_fmu_state: true,
         },
-        log_categories: CATEGORIES
-            .iter()
-            .map(|(name, description)| LogCategory { name, description })
-            .collect(),
+        log_categories: CATEGORIES.iter().map(|(name, description)| LogCategory { name, description }).collect(),
         default_experiment: info.default_experiment,
         variables,
     }

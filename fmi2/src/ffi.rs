@@ -29,7 +29,6 @@ pub type fmi2ValueReference = c_uint;
 pub type fmi2Boolean = c_int;
 pub type fmi2String = *const c_char;
 
-
 /// `fmi2Type`: the only type this layer instantiates.
 pub const FMI2_CO_SIMULATION: c_int = 1;
 /// `fmi2StatusKind` values.
@@ -47,14 +46,8 @@ pub enum fmi2Status {
     Pending = 5,
 }
 
-pub type fmi2CallbackLogger = unsafe extern "C" fn(
-    fmi2ComponentEnvironment,
-    fmi2String,
-    fmi2Status,
-    fmi2String,
-    fmi2String,
-    ...
-);
+pub type fmi2CallbackLogger =
+    unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
 pub type fmi2CallbackAllocateMemory = unsafe extern "C" fn(usize, usize) -> *mut c_void;
 pub type fmi2CallbackFreeMemory = unsafe extern "C" fn(*mut c_void);
 pub type fmi2StepFinished = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status);
@@ -167,8 +160,10 @@ pub unsafe fn instantiate<M: Model>(
             return ptr::null_mut();
         }
         let f = &*functions;
-        let instance_name = if name.is_null() { None } else { Some(CStr::from_ptr(name).to_string_lossy().into_owned()) };
-        let logger = Logger::new(f.logger, f.component_environment, instance_name.as_deref().unwrap_or("?"), logging_on != 0);
+        let instance_name =
+            if name.is_null() { None } else { Some(CStr::from_ptr(name).to_string_lossy().into_owned()) };
+        let logger =
+            Logger::new(f.logger, f.component_environment, instance_name.as_deref().unwrap_or("?"), logging_on != 0);
         let refuse = |why: String| {
             logger.status(fmi2Status::Error, &format!("fmi2Instantiate: {why}"));
             ptr::null_mut()
@@ -190,7 +185,11 @@ pub unsafe fn instantiate<M: Model>(
             return refuse(format!("GUID mismatch: the importer expects {given}, this binary is {expected} (modelDescription.xml and binary are from different builds)"));
         }
         let inst = Box::new(Instance::<M>::new(expected, logger.clone(), logging_on != 0));
-        inst.logger.call(&format!("fmi2Instantiate: instance '{}' of {}", inst.logger.instance_name(), M::info().model_identifier));
+        inst.logger.call(&format!(
+            "fmi2Instantiate: instance '{}' of {}",
+            inst.logger.instance_name(),
+            M::info().model_identifier
+        ));
         Box::into_raw(inst) as fmi2Component
     }));
     made.unwrap_or(ptr::null_mut())
@@ -210,7 +209,12 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     }
 }
 
-pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: usize, categories: *const fmi2String) -> fmi2Status {
+pub unsafe fn set_debug_logging<M: Model>(
+    c: fmi2Component,
+    on: fmi2Boolean,
+    n: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
     with_instance::<M>(c, "fmi2SetDebugLogging", |inst| {
         let f = "fmi2SetDebugLogging";
         if n > 0 && categories.is_null() {
@@ -226,7 +230,14 @@ pub unsafe fn set_debug_logging<M: Model>(c: fmi2Component, on: fmi2Boolean, n: 
     })
 }
 
-pub unsafe fn setup_experiment<M: Model>(c: fmi2Component, tol_defined: fmi2Boolean, tol: f64, start: f64, stop_defined: fmi2Boolean, stop: f64) -> fmi2Status {
+pub unsafe fn setup_experiment<M: Model>(
+    c: fmi2Component,
+    tol_defined: fmi2Boolean,
+    tol: f64,
+    start: f64,
+    stop_defined: fmi2Boolean,
+    stop: f64,
+) -> fmi2Status {
     with_instance::<M>(c, "fmi2SetupExperiment", |inst| {
         inst.logger.call(&format!("fmi2SetupExperiment(toleranceDefined={tol_defined}, tolerance={tol}, startTime={start}, stopTimeDefined={stop_defined}, stopTime={stop})"));
         inst.setup_experiment((tol_defined != 0).then_some(tol), start, (stop_defined != 0).then_some(stop))
@@ -272,11 +283,13 @@ unsafe fn get_typed<M: Model, T>(
     read: impl Fn(&Access<M>, &M, &mut Vec<std::ffi::CString>) -> T,
 ) -> fmi2Status {
     with_instance::<M>(c, function, |inst| {
-        let (vrs, out) = match slice(vr, n, "vr", function).and_then(|v| Ok((v, slice_mut(value, n, "value", function)?))) {
-            Ok(pair) => pair,
-            Err(e) => return inst.fail(fmi2Status::Error, &e),
-        };
-        let status = inst.get_values(base, function, vrs, |i, access, model, strings| out[i] = read(access, model, strings));
+        let (vrs, out) =
+            match slice(vr, n, "vr", function).and_then(|v| Ok((v, slice_mut(value, n, "value", function)?))) {
+                Ok(pair) => pair,
+                Err(e) => return inst.fail(fmi2Status::Error, &e),
+            };
+        let status =
+            inst.get_values(base, function, vrs, |i, access, model, strings| out[i] = read(access, model, strings));
         if inst.logger.traces_calls() {
             inst.logger.call(&format!("{function}(vr={vrs:?}) -> {status:?}"));
         }
@@ -284,28 +297,48 @@ unsafe fn get_typed<M: Model, T>(
     })
 }
 
-pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *mut f64) -> fmi2Status {
+pub unsafe fn get_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut f64,
+) -> fmi2Status {
     get_typed::<M, f64>(c, "fmi2GetReal", BaseType::Real, vr, n, value, |a, m, _| match a {
         Access::Real { get, .. } => get(m),
         _ => unreachable!("checked by get_values"),
     })
 }
 
-pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *mut c_int) -> fmi2Status {
+pub unsafe fn get_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut c_int,
+) -> fmi2Status {
     get_typed::<M, c_int>(c, "fmi2GetInteger", BaseType::Integer, vr, n, value, |a, m, _| match a {
         Access::Integer { get, .. } => get(m),
         _ => unreachable!("checked by get_values"),
     })
 }
 
-pub unsafe fn get_boolean<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *mut fmi2Boolean) -> fmi2Status {
+pub unsafe fn get_boolean<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
     get_typed::<M, fmi2Boolean>(c, "fmi2GetBoolean", BaseType::Boolean, vr, n, value, |a, m, _| match a {
         Access::Boolean { get, .. } => get(m) as fmi2Boolean,
         _ => unreachable!("checked by get_values"),
     })
 }
 
-pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *mut fmi2String) -> fmi2Status {
+pub unsafe fn get_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut fmi2String,
+) -> fmi2Status {
     get_typed::<M, fmi2String>(c, "fmi2GetString", BaseType::String, vr, n, value, |a, m, strings| match a {
         Access::String { get, .. } => Instance::<M>::keep_string(strings, &get(m)),
         _ => unreachable!("checked by get_values"),
@@ -338,19 +371,39 @@ unsafe fn set_typed<'v, M: Model, T: Copy>(
     })
 }
 
-pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *const f64) -> fmi2Status {
+pub unsafe fn set_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const f64,
+) -> fmi2Status {
     set_typed::<M, f64>(c, "fmi2SetReal", vr, n, value, |x| Ok(Value::Real(x)))
 }
 
-pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *const c_int) -> fmi2Status {
+pub unsafe fn set_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const c_int,
+) -> fmi2Status {
     set_typed::<M, c_int>(c, "fmi2SetInteger", vr, n, value, |x| Ok(Value::Integer(x)))
 }
 
-pub unsafe fn set_boolean<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *const fmi2Boolean) -> fmi2Status {
+pub unsafe fn set_boolean<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
     set_typed::<M, fmi2Boolean>(c, "fmi2SetBoolean", vr, n, value, |x| Ok(Value::Boolean(x != 0)))
 }
 
-pub unsafe fn set_string<M: Model>(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, value: *const fmi2String) -> fmi2Status {
+pub unsafe fn set_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
     set_typed::<M, fmi2String>(c, "fmi2SetString", vr, n, value, |p| {
         c_str(p, "a string value", "fmi2SetString").map(Value::String)
     })
@@ -393,11 +446,20 @@ unsafe fn store_state<M: Model>(inst: &Instance<M>, out: *mut fmi2FMUstate, snap
 }
 
 /// The snapshot behind `s` if it is a live state of this very FMU.
-unsafe fn our_state<'a, M: Model>(inst: &Instance<M>, s: fmi2FMUstate, function: &str) -> Result<&'a snapshot::Snapshot<M>, fmi2Status> {
+unsafe fn our_state<'a, M: Model>(
+    inst: &Instance<M>,
+    s: fmi2FMUstate,
+    function: &str,
+) -> Result<&'a snapshot::Snapshot<M>, fmi2Status> {
     match boxed::<M>(s) {
         None if s.is_null() => Err(inst.fail(fmi2Status::Error, &format!("{function}: FMUstate is NULL"))),
-        None => Err(inst.fail(fmi2Status::Error, &format!("{function}: FMUstate is not a live state of this FMU (freed, or from another FMU)"))),
-        Some(b) if b.guid != inst.guid => Err(inst.fail(fmi2Status::Error, &format!("{function}: FMUstate belongs to the FMU with GUID {}", b.guid))),
+        None => Err(inst.fail(
+            fmi2Status::Error,
+            &format!("{function}: FMUstate is not a live state of this FMU (freed, or from another FMU)"),
+        )),
+        Some(b) if b.guid != inst.guid => {
+            Err(inst.fail(fmi2Status::Error, &format!("{function}: FMUstate belongs to the FMU with GUID {}", b.guid)))
+        }
         Some(b) => Ok(&b.snapshot),
     }
 }
@@ -467,7 +529,12 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(c: fmi2Component, s: fmi2FMUst
     })
 }
 
-pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, s: fmi2FMUstate, out: *mut c_char, size: usize) -> fmi2Status {
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    s: fmi2FMUstate,
+    out: *mut c_char,
+    size: usize,
+) -> fmi2Status {
     with_instance::<M>(c, "fmi2SerializeFMUstate", |inst| {
         let f = "fmi2SerializeFMUstate";
         if out.is_null() {
@@ -479,14 +546,22 @@ pub unsafe fn serialize_fmu_state<M: Model>(c: fmi2Component, s: fmi2FMUstate, o
             Err(status) => return status,
         };
         if size < bytes.len() {
-            return inst.fail(fmi2Status::Error, &format!("{f}: buffer of {size} bytes is too small for {} bytes", bytes.len()));
+            return inst.fail(
+                fmi2Status::Error,
+                &format!("{f}: buffer of {size} bytes is too small for {} bytes", bytes.len()),
+            );
         }
         ptr::copy_nonoverlapping(bytes.as_ptr(), out as *mut u8, bytes.len());
         fmi2Status::OK
     })
 }
 
-pub unsafe fn deserialize_fmu_state<M: Model>(c: fmi2Component, bytes: *const c_char, size: usize, s: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe fn deserialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    bytes: *const c_char,
+    size: usize,
+    s: *mut fmi2FMUstate,
+) -> fmi2Status {
     with_instance::<M>(c, "fmi2DeSerializeFMUstate", |inst| {
         let f = "fmi2DeSerializeFMUstate";
         if s.is_null() {

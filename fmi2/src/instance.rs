@@ -109,7 +109,10 @@ impl<M: Model> Instance<M> {
         }
         if let Some(stop) = stop {
             if !(stop >= start) {
-                return self.fail(fmi2Status::Error, &format!("fmi2SetupExperiment: stopTime {stop} is before startTime {start}"));
+                return self.fail(
+                    fmi2Status::Error,
+                    &format!("fmi2SetupExperiment: stopTime {stop} is before startTime {start}"),
+                );
             }
         }
         if let Some(tol) = tolerance {
@@ -167,7 +170,12 @@ impl<M: Model> Instance<M> {
             Some(v) if v.base_type() == base => Ok(v),
             Some(v) => Err(self.fail(
                 fmi2Status::Error,
-                &format!("{function}: value reference {vr} is '{}', a {}, not a {}", v.name, v.base_type().name(), base.name()),
+                &format!(
+                    "{function}: value reference {vr} is '{}', a {}, not a {}",
+                    v.name,
+                    v.base_type().name(),
+                    base.name()
+                ),
             )),
             None => Err(self.fail(
                 fmi2Status::Error,
@@ -298,7 +306,10 @@ impl<M: Model> Instance<M> {
             return s;
         }
         if !(h > 0.0 && h.is_finite()) {
-            return self.fail(fmi2Status::Error, &format!("fmi2DoStep: communicationStepSize {h} must be positive and finite"));
+            return self.fail(
+                fmi2Status::Error,
+                &format!("fmi2DoStep: communicationStepSize {h} must be positive and finite"),
+            );
         }
         let tolerance = TIME_TOLERANCE * self.time.abs().max(h).max(1.0);
         if !t.is_finite() || (t - self.time).abs() > tolerance {
@@ -311,7 +322,9 @@ impl<M: Model> Instance<M> {
             if t + h > stop + tolerance {
                 return self.fail(
                     fmi2Status::Error,
-                    &format!("fmi2DoStep: the step from {t} by {h} s ends after stopTime {stop} set by fmi2SetupExperiment"),
+                    &format!(
+                        "fmi2DoStep: the step from {t} by {h} s ends after stopTime {stop} set by fmi2SetupExperiment"
+                    ),
                 );
             }
         }

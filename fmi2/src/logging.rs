@@ -26,7 +26,12 @@ pub struct Logger {
 
 impl Logger {
     /// Status messages are on from the start, call tracing only with `logging_on`.
-    pub fn new(callback: Option<fmi2CallbackLogger>, environment: fmi2ComponentEnvironment, instance_name: &str, logging_on: bool) -> Self {
+    pub fn new(
+        callback: Option<fmi2CallbackLogger>,
+        environment: fmi2ComponentEnvironment,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Self {
         let mut enabled = [true; 5];
         enabled[CALLS] = logging_on;
         Logger { callback, environment, instance_name: to_c_string(instance_name), enabled }

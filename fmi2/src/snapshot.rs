@@ -77,7 +77,9 @@ pub fn deserialize<M: Model>(guid: &str, bytes: &[u8]) -> Result<Snapshot<M>, St
     }
     let version = u32::from_le_bytes(take(4, "version")?.try_into().unwrap());
     if version != FORMAT_VERSION {
-        return Err(format!("serialized FMU state has format version {version}; this FMU reads version {FORMAT_VERSION}"));
+        return Err(format!(
+            "serialized FMU state has format version {version}; this FMU reads version {FORMAT_VERSION}"
+        ));
     }
     let guid_len = u32::from_le_bytes(take(4, "GUID length")?.try_into().unwrap()) as usize;
     let their_guid = take(guid_len, "GUID")?;
@@ -88,7 +90,8 @@ pub fn deserialize<M: Model>(guid: &str, bytes: &[u8]) -> Result<Snapshot<M>, St
         ));
     }
     let payload_len = u64::from_le_bytes(take(8, "payload length")?.try_into().unwrap());
-    let payload_len = usize::try_from(payload_len).map_err(|_| "serialized FMU state: payload length overflows".to_string())?;
+    let payload_len =
+        usize::try_from(payload_len).map_err(|_| "serialized FMU state: payload length overflows".to_string())?;
     let payload = take(payload_len, "payload")?;
     let checksum = take(32, "checksum")?;
     if !rest.is_empty() {

@@ -63,38 +63,100 @@ pub struct Variable<M> {
 }
 
 impl<M> Variable<M> {
-    fn new(name: &'static str, description: &'static str, causality: Causality, variability: Variability, access: Access<M>) -> Self {
+    fn new(
+        name: &'static str,
+        description: &'static str,
+        causality: Causality,
+        variability: Variability,
+        access: Access<M>,
+    ) -> Self {
         Variable { name, description, causality, variability, initial: None, access, depends_on: None }
     }
 
     /// A fixed Real parameter (settable until `fmi2ExitInitializationMode`).
-    pub fn parameter(name: &'static str, description: &'static str, unit: Option<&'static str>, get: fn(&M) -> f64, set: fn(&mut M, f64)) -> Self {
-        Self::new(name, description, Causality::Parameter, Variability::Fixed, Access::Real { unit, min: None, max: None, get, set: Some(set) })
+    pub fn parameter(
+        name: &'static str,
+        description: &'static str,
+        unit: Option<&'static str>,
+        get: fn(&M) -> f64,
+        set: fn(&mut M, f64),
+    ) -> Self {
+        Self::new(
+            name,
+            description,
+            Causality::Parameter,
+            Variability::Fixed,
+            Access::Real { unit, min: None, max: None, get, set: Some(set) },
+        )
     }
 
     /// A fixed Integer parameter.
-    pub fn integer_parameter(name: &'static str, description: &'static str, get: fn(&M) -> i32, set: fn(&mut M, i32)) -> Self {
-        Self::new(name, description, Causality::Parameter, Variability::Fixed, Access::Integer { min: None, max: None, get, set: Some(set) })
+    pub fn integer_parameter(
+        name: &'static str,
+        description: &'static str,
+        get: fn(&M) -> i32,
+        set: fn(&mut M, i32),
+    ) -> Self {
+        Self::new(
+            name,
+            description,
+            Causality::Parameter,
+            Variability::Fixed,
+            Access::Integer { min: None, max: None, get, set: Some(set) },
+        )
     }
 
     /// A fixed String parameter; `set` may reject a value.
-    pub fn string_parameter(name: &'static str, description: &'static str, get: fn(&M) -> String, set: fn(&mut M, &str) -> Result<(), String>) -> Self {
+    pub fn string_parameter(
+        name: &'static str,
+        description: &'static str,
+        get: fn(&M) -> String,
+        set: fn(&mut M, &str) -> Result<(), String>,
+    ) -> Self {
         Self::new(name, description, Causality::Parameter, Variability::Fixed, Access::String { get, set: Some(set) })
     }
 
     /// A fixed Boolean parameter.
-    pub fn boolean_parameter(name: &'static str, description: &'static str, get: fn(&M) -> bool, set: fn(&mut M, bool)) -> Self {
+    pub fn boolean_parameter(
+        name: &'static str,
+        description: &'static str,
+        get: fn(&M) -> bool,
+        set: fn(&mut M, bool),
+    ) -> Self {
         Self::new(name, description, Causality::Parameter, Variability::Fixed, Access::Boolean { get, set: Some(set) })
     }
 
     /// A continuous Real input.
-    pub fn input(name: &'static str, description: &'static str, unit: Option<&'static str>, get: fn(&M) -> f64, set: fn(&mut M, f64)) -> Self {
-        Self::new(name, description, Causality::Input, Variability::Continuous, Access::Real { unit, min: None, max: None, get, set: Some(set) })
+    pub fn input(
+        name: &'static str,
+        description: &'static str,
+        unit: Option<&'static str>,
+        get: fn(&M) -> f64,
+        set: fn(&mut M, f64),
+    ) -> Self {
+        Self::new(
+            name,
+            description,
+            Causality::Input,
+            Variability::Continuous,
+            Access::Real { unit, min: None, max: None, get, set: Some(set) },
+        )
     }
 
     /// A continuous Real output.
-    pub fn output(name: &'static str, description: &'static str, unit: Option<&'static str>, get: fn(&M) -> f64) -> Self {
-        Self::new(name, description, Causality::Output, Variability::Continuous, Access::Real { unit, min: None, max: None, get, set: None })
+    pub fn output(
+        name: &'static str,
+        description: &'static str,
+        unit: Option<&'static str>,
+        get: fn(&M) -> f64,
+    ) -> Self {
+        Self::new(
+            name,
+            description,
+            Causality::Output,
+            Variability::Continuous,
+            Access::Real { unit, min: None, max: None, get, set: None },
+        )
     }
 
     /// Allowed range of a Real or Integer variable (inclusive, as in FMI).
@@ -138,8 +200,7 @@ impl<M> Variable<M> {
     /// is done (instantiated and initialization mode).
     pub fn settable_before_init(&self) -> bool {
         self.causality == Causality::Input
-            || (self.variability != Variability::Constant
-                && matches!(self.causality, Causality::Parameter))
+            || (self.variability != Variability::Constant && matches!(self.causality, Causality::Parameter))
     }
 
     /// Whether the importer may set it once the FMU is initialized.

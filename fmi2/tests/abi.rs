@@ -74,7 +74,8 @@ impl Model for Toy {
     fn variables() -> Vec<Variable<Self>> {
         vec![
             Variable::<Toy>::input("u", "Input of the lag", None, |m| m.u, |m, v| m.u = v),
-            Variable::<Toy>::parameter("T", "Time constant", Some("s"), |m| m.t, |m, v| m.t = v).range(Some(1e-6), None),
+            Variable::<Toy>::parameter("T", "Time constant", Some("s"), |m| m.t, |m, v| m.t = v)
+                .range(Some(1e-6), None),
             Variable::<Toy>::parameter("gain", "Output gain of y", None, |m| m.gain, |m, v| m.gain = v).tunable(),
             Variable::<Toy>::integer_parameter("mode", "0: exact, 1: forward Euler", |m| m.mode, |m, v| m.mode = v)
                 .range(Some(0.0), Some(1.0)),
@@ -87,14 +88,19 @@ impl Model for Toy {
                 access: Access::Boolean { get: |m: &Toy| m.hold, set: Some(|m: &mut Toy, v| m.hold = v) },
                 depends_on: None,
             },
-            Variable::<Toy>::string_parameter("label", "A non-empty label", |m| m.label.clone(), |m, v| {
-                if v.is_empty() {
-                    Err("label must not be empty".into())
-                } else {
-                    m.label = v.to_string();
-                    Ok(())
-                }
-            }),
+            Variable::<Toy>::string_parameter(
+                "label",
+                "A non-empty label",
+                |m| m.label.clone(),
+                |m, v| {
+                    if v.is_empty() {
+                        Err("label must not be empty".into())
+                    } else {
+                        m.label = v.to_string();
+                        Ok(())
+                    }
+                },
+            ),
             Variable::<Toy>::output("x", "State of the lag", None, |m| m.x).depends_on(&[]),
             Variable::<Toy>::output("y", "gain * x", None, |m| m.y).depends_on(&[]),
             Variable::<Toy>::output("z", "x + u (direct feedthrough)", None, |m| m.z).depends_on(&["u"]),
@@ -154,7 +160,14 @@ extern "C" {
         logging_on: c_int,
     ) -> fmi2Component;
     fn fmi2FreeInstance(c: fmi2Component);
-    fn fmi2SetupExperiment(c: fmi2Component, tol_defined: c_int, tol: f64, start: f64, stop_defined: c_int, stop: f64) -> fmi2Status;
+    fn fmi2SetupExperiment(
+        c: fmi2Component,
+        tol_defined: c_int,
+        tol: f64,
+        start: f64,
+        stop_defined: c_int,
+        stop: f64,
+    ) -> fmi2Status;
     fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status;
     fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status;
     fn fmi2Terminate(c: fmi2Component) -> fmi2Status;
@@ -172,7 +185,8 @@ extern "C" {
     fn fmi2FreeFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status;
     fn fmi2SerializedFMUstateSize(c: fmi2Component, s: fmi2FMUstate, size: *mut usize) -> fmi2Status;
     fn fmi2SerializeFMUstate(c: fmi2Component, s: fmi2FMUstate, bytes: *mut c_char, size: usize) -> fmi2Status;
-    fn fmi2DeSerializeFMUstate(c: fmi2Component, bytes: *const c_char, size: usize, s: *mut fmi2FMUstate) -> fmi2Status;
+    fn fmi2DeSerializeFMUstate(c: fmi2Component, bytes: *const c_char, size: usize, s: *mut fmi2FMUstate)
+        -> fmi2Status;
     fn fmi2GetDirectionalDerivative(
         c: fmi2Component,
         u: *const fmi2ValueReference,
@@ -182,8 +196,20 @@ extern "C" {
         dk: *const f64,
         du: *mut f64,
     ) -> fmi2Status;
-    fn fmi2SetRealInputDerivatives(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, order: *const c_int, v: *const f64) -> fmi2Status;
-    fn fmi2GetRealOutputDerivatives(c: fmi2Component, vr: *const fmi2ValueReference, n: usize, order: *const c_int, v: *mut f64) -> fmi2Status;
+    fn fmi2SetRealInputDerivatives(
+        c: fmi2Component,
+        vr: *const fmi2ValueReference,
+        n: usize,
+        order: *const c_int,
+        v: *const f64,
+    ) -> fmi2Status;
+    fn fmi2GetRealOutputDerivatives(
+        c: fmi2Component,
+        vr: *const fmi2ValueReference,
+        n: usize,
+        order: *const c_int,
+        v: *mut f64,
+    ) -> fmi2Status;
     fn fmi2DoStep(c: fmi2Component, t: f64, h: f64, no_set_prior: c_int) -> fmi2Status;
     fn fmi2CancelStep(c: fmi2Component) -> fmi2Status;
     fn fmi2GetStatus(c: fmi2Component, kind: c_int, v: *mut fmi2Status) -> fmi2Status;
@@ -471,12 +497,42 @@ fn instantiate_refuses_bad_arguments_with_a_logged_reason() {
         expect: &'static [&'static str],
     }
     let cases = [
-        Case { what: "wrong GUID", name: Some("a"), kind: 1, guid: Some("{00000000-0000-0000-0000-000000000000}".into()), expect: &["fmi2Instantiate", "GUID mismatch", "{00000000-0000-0000-0000-000000000000}"] },
-        Case { what: "NULL GUID", name: Some("a"), kind: 1, guid: None, expect: &["fmi2Instantiate", "fmuGUID is NULL"] },
-        Case { what: "Model Exchange", name: Some("a"), kind: 0, guid: Some(good.clone()), expect: &["fmi2Instantiate", "fmuType 0", "Co-Simulation"] },
+        Case {
+            what: "wrong GUID",
+            name: Some("a"),
+            kind: 1,
+            guid: Some("{00000000-0000-0000-0000-000000000000}".into()),
+            expect: &["fmi2Instantiate", "GUID mismatch", "{00000000-0000-0000-0000-000000000000}"],
+        },
+        Case {
+            what: "NULL GUID",
+            name: Some("a"),
+            kind: 1,
+            guid: None,
+            expect: &["fmi2Instantiate", "fmuGUID is NULL"],
+        },
+        Case {
+            what: "Model Exchange",
+            name: Some("a"),
+            kind: 0,
+            guid: Some(good.clone()),
+            expect: &["fmi2Instantiate", "fmuType 0", "Co-Simulation"],
+        },
         Case { what: "unknown fmuType", name: Some("a"), kind: 7, guid: Some(good.clone()), expect: &["fmuType 7"] },
-        Case { what: "NULL instance name", name: None, kind: 1, guid: Some(good.clone()), expect: &["fmi2Instantiate", "instanceName is NULL"] },
-        Case { what: "empty instance name", name: Some(""), kind: 1, guid: Some(good.clone()), expect: &["fmi2Instantiate", "instanceName is empty"] },
+        Case {
+            what: "NULL instance name",
+            name: None,
+            kind: 1,
+            guid: Some(good.clone()),
+            expect: &["fmi2Instantiate", "instanceName is NULL"],
+        },
+        Case {
+            what: "empty instance name",
+            name: Some(""),
+            kind: 1,
+            guid: Some(good.clone()),
+            expect: &["fmi2Instantiate", "instanceName is empty"],
+        },
     ];
     for case in &cases {
         let log = Log::default();
@@ -553,7 +609,10 @@ fn logging_on_traces_calls_and_categories_can_be_switched() {
     let fmu = Fmu::with_logging("traced", true);
     fmu.init();
     let entries = fmu.log.take();
-    assert!(entries.iter().all(|e| e.category == "logCalls" && e.status == OK && e.instance == "traced"), "{entries:#?}");
+    assert!(
+        entries.iter().all(|e| e.category == "logCalls" && e.status == OK && e.instance == "traced"),
+        "{entries:#?}"
+    );
     for f in ["fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode"] {
         assert!(entries.iter().any(|e| e.message.contains(f)), "{f} not traced: {entries:#?}");
     }
@@ -571,7 +630,10 @@ fn logging_on_traces_calls_and_categories_can_be_switched() {
         assert_eq!(fmi2SetDebugLogging(fmu.c, 1, 0, ptr::null()), OK);
         assert_eq!(fmi2EnterInitializationMode(fmu.c), Error);
         let entries = fmu.log.take();
-        assert!(entries.iter().any(|e| e.status == Error && e.message.contains("illegal call sequence")), "{entries:#?}");
+        assert!(
+            entries.iter().any(|e| e.status == Error && e.message.contains("illegal call sequence")),
+            "{entries:#?}"
+        );
     }
 }
 
@@ -646,7 +708,9 @@ fn illegal_call_sequences_are_errors_naming_the_function() {
             unsafe { fmi2GetRealStatus(f.c, LAST_SUCCESSFUL_TIME, &mut v) }
         }),
         (Stage::InitializationMode, "fmi2DoStep", |f| f.step(0.0, 0.1)),
-        (Stage::InitializationMode, "fmi2SetupExperiment", |f| unsafe { fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0) }),
+        (Stage::InitializationMode, "fmi2SetupExperiment", |f| unsafe {
+            fmi2SetupExperiment(f.c, 0, 0.0, 0.0, 0, 0.0)
+        }),
         (Stage::InitializationMode, "fmi2EnterInitializationMode", |f| unsafe { fmi2EnterInitializationMode(f.c) }),
         (Stage::InitializationMode, "fmi2Terminate", |f| unsafe { fmi2Terminate(f.c) }),
         (Stage::StepComplete, "fmi2SetupExperiment", |f| unsafe { fmi2SetupExperiment(f.c, 0, 0.0, 1.0, 0, 0.0) }),
@@ -728,45 +792,140 @@ fn get_and_set_argument_errors() {
     type Call = fn(&Fmu) -> fmi2Status;
     // (what, call, expected status, expected message parts or none)
     let cases: &[(&str, Call, fmi2Status, &[&str])] = &[
-        ("unknown vr (get)", |f| f.get_real(&[VR_X, 99]).0, Error, &["fmi2GetReal", "unknown value reference 99", "9 variables"]),
+        (
+            "unknown vr (get)",
+            |f| f.get_real(&[VR_X, 99]).0,
+            Error,
+            &["fmi2GetReal", "unknown value reference 99", "9 variables"],
+        ),
         ("first vr past the end", |f| f.get_real(&[N_VARS]).0, Error, &["unknown value reference 9"]),
-        ("unknown vr (set)", |f| f.set_real(&[VR_U, 1000], &[1.0, 1.0]), Error, &["fmi2SetReal", "unknown value reference 1000"]),
-        ("wrong type: Real of an Integer", |f| f.get_real(&[VR_MODE]).0, Error, &["fmi2GetReal", "value reference 3 is 'mode'", "Integer", "not a Real"]),
-        ("wrong type: Integer of a Real", |f| {
-            let mut v = 0;
-            unsafe { fmi2GetInteger(f.c, &VR_U, 1, &mut v) }
-        }, Error, &["fmi2GetInteger", "'u'", "not a Integer"]),
-        ("wrong type: set Boolean on a String", |f| {
-            let v = 1;
-            unsafe { fmi2SetBoolean(f.c, &VR_LABEL, 1, &v) }
-        }, Error, &["fmi2SetBoolean", "'label'", "String", "not a Boolean"]),
-        ("wrong type: set String on a Real", |f| f.set_strings(&[VR_T], &["1"]), Error, &["fmi2SetString", "'T'", "not a String"]),
-        ("NULL vr with nvr > 0 (get)", |f| {
-            let mut v = [0.0; 2];
-            unsafe { fmi2GetReal(f.c, ptr::null(), 2, v.as_mut_ptr()) }
-        }, Error, &["fmi2GetReal", "'vr' is NULL", "nvr = 2"]),
-        ("NULL vr with nvr > 0 (set)", |f| {
-            let v = [0.0];
-            unsafe { fmi2SetReal(f.c, ptr::null(), 1, v.as_ptr()) }
-        }, Error, &["fmi2SetReal", "'vr' is NULL"]),
-        ("NULL value array (get)", |f| unsafe { fmi2GetReal(f.c, &VR_X, 1, ptr::null_mut()) }, Error, &["fmi2GetReal", "'value' is NULL"]),
-        ("NULL value array (set)", |f| unsafe { fmi2SetInteger(f.c, &VR_MODE, 1, ptr::null()) }, Error, &["fmi2SetInteger", "'value' is NULL"]),
-        ("NULL string value", |f| {
-            let p = [ptr::null::<c_char>()];
-            unsafe { fmi2SetString(f.c, &VR_LABEL, 1, p.as_ptr()) }
-        }, Error, &["fmi2SetString", "NULL"]),
+        (
+            "unknown vr (set)",
+            |f| f.set_real(&[VR_U, 1000], &[1.0, 1.0]),
+            Error,
+            &["fmi2SetReal", "unknown value reference 1000"],
+        ),
+        (
+            "wrong type: Real of an Integer",
+            |f| f.get_real(&[VR_MODE]).0,
+            Error,
+            &["fmi2GetReal", "value reference 3 is 'mode'", "Integer", "not a Real"],
+        ),
+        (
+            "wrong type: Integer of a Real",
+            |f| {
+                let mut v = 0;
+                unsafe { fmi2GetInteger(f.c, &VR_U, 1, &mut v) }
+            },
+            Error,
+            &["fmi2GetInteger", "'u'", "not a Integer"],
+        ),
+        (
+            "wrong type: set Boolean on a String",
+            |f| {
+                let v = 1;
+                unsafe { fmi2SetBoolean(f.c, &VR_LABEL, 1, &v) }
+            },
+            Error,
+            &["fmi2SetBoolean", "'label'", "String", "not a Boolean"],
+        ),
+        (
+            "wrong type: set String on a Real",
+            |f| f.set_strings(&[VR_T], &["1"]),
+            Error,
+            &["fmi2SetString", "'T'", "not a String"],
+        ),
+        (
+            "NULL vr with nvr > 0 (get)",
+            |f| {
+                let mut v = [0.0; 2];
+                unsafe { fmi2GetReal(f.c, ptr::null(), 2, v.as_mut_ptr()) }
+            },
+            Error,
+            &["fmi2GetReal", "'vr' is NULL", "nvr = 2"],
+        ),
+        (
+            "NULL vr with nvr > 0 (set)",
+            |f| {
+                let v = [0.0];
+                unsafe { fmi2SetReal(f.c, ptr::null(), 1, v.as_ptr()) }
+            },
+            Error,
+            &["fmi2SetReal", "'vr' is NULL"],
+        ),
+        (
+            "NULL value array (get)",
+            |f| unsafe { fmi2GetReal(f.c, &VR_X, 1, ptr::null_mut()) },
+            Error,
+            &["fmi2GetReal", "'value' is NULL"],
+        ),
+        (
+            "NULL value array (set)",
+            |f| unsafe { fmi2SetInteger(f.c, &VR_MODE, 1, ptr::null()) },
+            Error,
+            &["fmi2SetInteger", "'value' is NULL"],
+        ),
+        (
+            "NULL string value",
+            |f| {
+                let p = [ptr::null::<c_char>()];
+                unsafe { fmi2SetString(f.c, &VR_LABEL, 1, p.as_ptr()) }
+            },
+            Error,
+            &["fmi2SetString", "NULL"],
+        ),
         ("nvr == 0 with NULL (get)", |f| unsafe { fmi2GetReal(f.c, ptr::null(), 0, ptr::null_mut()) }, OK, &[]),
         ("nvr == 0 with NULL (set)", |f| unsafe { fmi2SetReal(f.c, ptr::null(), 0, ptr::null()) }, OK, &[]),
-        ("nvr == 0 with NULL (get string)", |f| unsafe { fmi2GetString(f.c, ptr::null(), 0, ptr::null_mut()) }, OK, &[]),
-        ("set an output", |f| f.set_real(&[VR_X], &[1.0]), Error, &["fmi2SetReal", "cannot set 'x'", "it is an output"]),
-        ("set a fixed parameter after init", |f| f.set_real(&[VR_T], &[2.0]), Error, &["fmi2SetReal", "cannot set 'T'", "fixed parameter", "only before fmi2ExitInitializationMode"]),
-        ("set a fixed Integer parameter after init", |f| f.set_integer(&[VR_MODE], &[1]), Error, &["fmi2SetInteger", "'mode'", "fixed parameter"]),
-        ("set a fixed String parameter after init", |f| f.set_strings(&[VR_LABEL], &["new"]), Error, &["fmi2SetString", "'label'", "fixed parameter"]),
+        (
+            "nvr == 0 with NULL (get string)",
+            |f| unsafe { fmi2GetString(f.c, ptr::null(), 0, ptr::null_mut()) },
+            OK,
+            &[],
+        ),
+        (
+            "set an output",
+            |f| f.set_real(&[VR_X], &[1.0]),
+            Error,
+            &["fmi2SetReal", "cannot set 'x'", "it is an output"],
+        ),
+        (
+            "set a fixed parameter after init",
+            |f| f.set_real(&[VR_T], &[2.0]),
+            Error,
+            &["fmi2SetReal", "cannot set 'T'", "fixed parameter", "only before fmi2ExitInitializationMode"],
+        ),
+        (
+            "set a fixed Integer parameter after init",
+            |f| f.set_integer(&[VR_MODE], &[1]),
+            Error,
+            &["fmi2SetInteger", "'mode'", "fixed parameter"],
+        ),
+        (
+            "set a fixed String parameter after init",
+            |f| f.set_strings(&[VR_LABEL], &["new"]),
+            Error,
+            &["fmi2SetString", "'label'", "fixed parameter"],
+        ),
         ("NaN input", |f| f.set_real(&[VR_U], &[f64::NAN]), Error, &["fmi2SetReal", "'u' = NaN rejected", "finite"]),
         ("+inf input", |f| f.set_real(&[VR_U], &[f64::INFINITY]), Error, &["fmi2SetReal", "'u' = inf rejected"]),
-        ("-inf tunable parameter", |f| f.set_real(&[VR_GAIN], &[f64::NEG_INFINITY]), Error, &["fmi2SetReal", "'gain' = -inf rejected"]),
-        ("only the last value bad", |f| f.set_real(&[VR_U, VR_GAIN, VR_U], &[7.0, 9.0, f64::NAN]), Error, &["'u' = NaN"]),
-        ("good values before an output", |f| f.set_real(&[VR_U, VR_GAIN, VR_Y], &[7.0, 9.0, 1.0]), Error, &["cannot set 'y'"]),
+        (
+            "-inf tunable parameter",
+            |f| f.set_real(&[VR_GAIN], &[f64::NEG_INFINITY]),
+            Error,
+            &["fmi2SetReal", "'gain' = -inf rejected"],
+        ),
+        (
+            "only the last value bad",
+            |f| f.set_real(&[VR_U, VR_GAIN, VR_U], &[7.0, 9.0, f64::NAN]),
+            Error,
+            &["'u' = NaN"],
+        ),
+        (
+            "good values before an output",
+            |f| f.set_real(&[VR_U, VR_GAIN, VR_Y], &[7.0, 9.0, 1.0]),
+            Error,
+            &["cannot set 'y'"],
+        ),
     ];
     for (what, call, status, parts) in cases {
         let fmu = Fmu::new("args");
@@ -973,7 +1132,10 @@ fn model_error_gives_discard_and_status_queries() {
     let good = fmu.outputs();
     assert_eq!(fmu.set_real(&[VR_U], &[U_LIMIT * 10.0]), OK);
     assert_eq!(fmu.step(1.0, 0.5), Discard);
-    assert_contains(&fmu.one_message(Discard), &["fmi2DoStep", "step from t = 1 by 0.5 s discarded", "input u = 10000000 exceeds"]);
+    assert_contains(
+        &fmu.one_message(Discard),
+        &["fmi2DoStep", "step from t = 1 by 0.5 s discarded", "input u = 10000000 exceeds"],
+    );
     unsafe {
         let mut t = -1.0;
         assert_eq!(fmi2GetRealStatus(fmu.c, LAST_SUCCESSFUL_TIME, &mut t), OK);
@@ -1194,20 +1356,64 @@ fn fmu_state_null_pointers_are_refused() {
 
         type Call<'a> = Box<dyn Fn() -> fmi2Status + 'a>;
         let cases: &[(&str, Call, &[&str])] = &[
-            ("get into NULL", Box::new(|| fmi2GetFMUstate(fmu.c, ptr::null_mut())), &["fmi2GetFMUstate", "pointer is NULL"]),
-            ("set NULL", Box::new(|| fmi2SetFMUstate(fmu.c, ptr::null_mut())), &["fmi2SetFMUstate", "FMUstate is NULL"]),
-            ("free through NULL", Box::new(|| fmi2FreeFMUstate(fmu.c, ptr::null_mut())), &["fmi2FreeFMUstate", "pointer is NULL"]),
-            ("size of NULL", Box::new(|| fmi2SerializedFMUstateSize(fmu.c, ptr::null_mut(), &mut 0)), &["fmi2SerializedFMUstateSize", "FMUstate is NULL"]),
-            ("size into NULL", Box::new(|| fmi2SerializedFMUstateSize(fmu.c, sp, ptr::null_mut())), &["fmi2SerializedFMUstateSize", "size pointer is NULL"]),
-            ("serialize NULL", Box::new(|| fmi2SerializeFMUstate(fmu.c, ptr::null_mut(), bp, size)), &["fmi2SerializeFMUstate", "FMUstate is NULL"]),
-            ("serialize into NULL", Box::new(|| fmi2SerializeFMUstate(fmu.c, sp, ptr::null_mut(), size)), &["fmi2SerializeFMUstate", "serializedState is NULL"]),
-            ("serialize into a short buffer", Box::new(|| fmi2SerializeFMUstate(fmu.c, sp, bp, size - 1)), &["fmi2SerializeFMUstate", "too small"]),
-            ("deserialize NULL bytes", Box::new(|| fmi2DeSerializeFMUstate(fmu.c, ptr::null(), size, &mut ptr::null_mut())), &["fmi2DeSerializeFMUstate", "serializedState is NULL"]),
-            ("deserialize into NULL", Box::new(|| fmi2DeSerializeFMUstate(fmu.c, bp, size, ptr::null_mut())), &["fmi2DeSerializeFMUstate", "FMUstate pointer is NULL"]),
-            ("set a foreign pointer", Box::new(|| {
-                let mut junk = [0u64; 16];
-                fmi2SetFMUstate(fmu.c, junk.as_mut_ptr() as fmi2FMUstate)
-            }), &["fmi2SetFMUstate", "not a live state"]),
+            (
+                "get into NULL",
+                Box::new(|| fmi2GetFMUstate(fmu.c, ptr::null_mut())),
+                &["fmi2GetFMUstate", "pointer is NULL"],
+            ),
+            (
+                "set NULL",
+                Box::new(|| fmi2SetFMUstate(fmu.c, ptr::null_mut())),
+                &["fmi2SetFMUstate", "FMUstate is NULL"],
+            ),
+            (
+                "free through NULL",
+                Box::new(|| fmi2FreeFMUstate(fmu.c, ptr::null_mut())),
+                &["fmi2FreeFMUstate", "pointer is NULL"],
+            ),
+            (
+                "size of NULL",
+                Box::new(|| fmi2SerializedFMUstateSize(fmu.c, ptr::null_mut(), &mut 0)),
+                &["fmi2SerializedFMUstateSize", "FMUstate is NULL"],
+            ),
+            (
+                "size into NULL",
+                Box::new(|| fmi2SerializedFMUstateSize(fmu.c, sp, ptr::null_mut())),
+                &["fmi2SerializedFMUstateSize", "size pointer is NULL"],
+            ),
+            (
+                "serialize NULL",
+                Box::new(|| fmi2SerializeFMUstate(fmu.c, ptr::null_mut(), bp, size)),
+                &["fmi2SerializeFMUstate", "FMUstate is NULL"],
+            ),
+            (
+                "serialize into NULL",
+                Box::new(|| fmi2SerializeFMUstate(fmu.c, sp, ptr::null_mut(), size)),
+                &["fmi2SerializeFMUstate", "serializedState is NULL"],
+            ),
+            (
+                "serialize into a short buffer",
+                Box::new(|| fmi2SerializeFMUstate(fmu.c, sp, bp, size - 1)),
+                &["fmi2SerializeFMUstate", "too small"],
+            ),
+            (
+                "deserialize NULL bytes",
+                Box::new(|| fmi2DeSerializeFMUstate(fmu.c, ptr::null(), size, &mut ptr::null_mut())),
+                &["fmi2DeSerializeFMUstate", "serializedState is NULL"],
+            ),
+            (
+                "deserialize into NULL",
+                Box::new(|| fmi2DeSerializeFMUstate(fmu.c, bp, size, ptr::null_mut())),
+                &["fmi2DeSerializeFMUstate", "FMUstate pointer is NULL"],
+            ),
+            (
+                "set a foreign pointer",
+                Box::new(|| {
+                    let mut junk = [0u64; 16];
+                    fmi2SetFMUstate(fmu.c, junk.as_mut_ptr() as fmi2FMUstate)
+                }),
+                &["fmi2SetFMUstate", "not a live state"],
+            ),
         ];
         for (what, call, parts) in cases {
             assert_eq!(call(), Error, "{what}");
@@ -1302,7 +1508,10 @@ fn serialized_state_continues_identically_in_a_fresh_instance() {
     let c = Fmu::new("generic");
     let mut s: fmi2FMUstate = ptr::null_mut();
     unsafe {
-        assert_eq!(fmi2::ffi::deserialize_fmu_state::<Toy>(c.c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s), OK);
+        assert_eq!(
+            fmi2::ffi::deserialize_fmu_state::<Toy>(c.c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s),
+            OK
+        );
         assert_eq!(fmi2::ffi::set_fmu_state::<Toy>(c.c, s), OK);
         assert_eq!(fmi2::ffi::do_step::<Toy>(c.c, t_s, 0.1, 1), OK);
         assert_eq!(fmi2::ffi::free_fmu_state::<Toy>(c.c, &mut s), OK);

@@ -6,9 +6,9 @@
 //! are the law evaluated on the inputs at that point (direct feedthrough);
 //! `fmi2DoStep` advances its integral and derivative filter.
 
+use control::actuation::ActuatorLimits;
 use control::controller::{ControlOutput, Controller, Options, Reference, TwistLimits};
 use control::law::{Feedback, GainMargins, Gains};
-use control::actuation::ActuatorLimits;
 use control::reference::{Circle, WaypointPath};
 use fmi2::model_description::DefaultExperiment;
 use fmi2::{Model, ModelInfo, Variable};
@@ -103,7 +103,11 @@ impl Settings {
             v_alpha: self.v_alpha,
             predict_track_speed: self.predict_track_speed,
             friction_at_command: self.friction_at_command,
-            gain_limit: self.limit_gains.then_some(GainMargins { heading: self.heading_margin, lateral: self.lateral_margin, yaw: self.yaw_margin }),
+            gain_limit: self.limit_gains.then_some(GainMargins {
+                heading: self.heading_margin,
+                lateral: self.lateral_margin,
+                yaw: self.yaw_margin,
+            }),
         }
     }
 
@@ -159,7 +163,12 @@ macro_rules! parameter {
 /// A Boolean parameter bound to a field of the settings.
 macro_rules! switch {
     ($name:literal, $desc:literal, $field:ident) => {
-        Variable::boolean_parameter($name, $desc, |s: &TrackedVehicleController| s.settings.$field, |s: &mut TrackedVehicleController, v| s.settings.$field = v)
+        Variable::boolean_parameter(
+            $name,
+            $desc,
+            |s: &TrackedVehicleController| s.settings.$field,
+            |s: &mut TrackedVehicleController, v| s.settings.$field = v,
+        )
     };
 }
 
@@ -348,9 +357,47 @@ mod tests {
         assert_eq!(rules::check(&md), Vec::<String>::new());
         let names: Vec<&str> = md.variables.iter().map(|v| v.name.as_str()).collect();
         for name in [
-            "x", "y", "theta", "v", "v_lat", "omega", "omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd", "x_ref", "y_ref",
-            "theta_ref", "e1", "e2", "e3", "v_c", "omega_c", "k_x", "k_y", "k_theta", "k_p", "k_i", "k_d", "v_ref",
-            "omega_ref", "x_ref0", "y_ref0", "theta_ref0", "m", "I", "r", "l", "h", "b", "K", "c", "phi", "mu_l", "mu_t", "g",
+            "x",
+            "y",
+            "theta",
+            "v",
+            "v_lat",
+            "omega",
+            "omega_l_cmd",
+            "omega_r_cmd",
+            "F_l_cmd",
+            "F_r_cmd",
+            "x_ref",
+            "y_ref",
+            "theta_ref",
+            "e1",
+            "e2",
+            "e3",
+            "v_c",
+            "omega_c",
+            "k_x",
+            "k_y",
+            "k_theta",
+            "k_p",
+            "k_i",
+            "k_d",
+            "v_ref",
+            "omega_ref",
+            "x_ref0",
+            "y_ref0",
+            "theta_ref0",
+            "m",
+            "I",
+            "r",
+            "l",
+            "h",
+            "b",
+            "K",
+            "c",
+            "phi",
+            "mu_l",
+            "mu_t",
+            "g",
         ] {
             assert!(names.contains(&name), "{name} missing");
         }

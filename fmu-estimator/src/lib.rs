@@ -51,7 +51,11 @@ pub struct TrackedVehicleEstimator {
 
 impl TrackedVehicleEstimator {
     fn settings(&self) -> FilterSettings {
-        let mut s = FilterSettings::from_sensor_noise(self.noise.acc_noise_std, self.noise.gps_noise_std, self.noise.enc_noise_std);
+        let mut s = FilterSettings::from_sensor_noise(
+            self.noise.acc_noise_std,
+            self.noise.gps_noise_std,
+            self.noise.enc_noise_std,
+        );
         s.use_encoders = self.use_encoders;
         s.hold_end_readings = self.hold_end_readings;
         s.accel_psd = self.accel_psd;
@@ -81,15 +85,27 @@ impl TrackedVehicleEstimator {
 /// A Real parameter bound to a place in the model: `name, unit, min, max, description, s => s.place`.
 macro_rules! parameter {
     ($name:literal, $unit:expr, $lo:expr, $hi:expr, $desc:literal, $s:ident => $place:expr) => {
-        Variable::parameter($name, $desc, $unit, |$s: &TrackedVehicleEstimator| $place, |$s: &mut TrackedVehicleEstimator, v| $place = v)
-            .range($lo, $hi)
+        Variable::parameter(
+            $name,
+            $desc,
+            $unit,
+            |$s: &TrackedVehicleEstimator| $place,
+            |$s: &mut TrackedVehicleEstimator, v| $place = v,
+        )
+        .range($lo, $hi)
     };
 }
 
 /// A Real input bound to a place in the readings.
 macro_rules! reading {
     ($name:literal, $unit:expr, $desc:literal, $s:ident => $place:expr) => {
-        Variable::input($name, $desc, $unit, |$s: &TrackedVehicleEstimator| $place, |$s: &mut TrackedVehicleEstimator, v| $place = v)
+        Variable::input(
+            $name,
+            $desc,
+            $unit,
+            |$s: &TrackedVehicleEstimator| $place,
+            |$s: &mut TrackedVehicleEstimator, v| $place = v,
+        )
     };
 }
 
@@ -100,7 +116,8 @@ macro_rules! output {
     };
 }
 
-const INPUTS: &[&str] = &["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r", "gps_valid"];
+const INPUTS: &[&str] =
+    &["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r", "gps_valid"];
 const NONNEG: Option<f64> = Some(0.0);
 const NONE: Option<f64> = None;
 
@@ -256,7 +273,23 @@ mod tests {
         let md = fmi2::description::model_description::<TrackedVehicleEstimator>();
         assert_eq!(rules::check(&md), Vec::<String>::new());
         let names: Vec<&str> = md.variables.iter().map(|v| v.name.as_str()).collect();
-        for name in INPUTS.iter().chain(&["x", "y", "theta", "v", "v_lat", "omega", "theta_ddot", "acc1_px", "acc3_py", "gps_px", "gps_py", "acc_noise_std", "gps_noise_std", "gps_period", "enc_noise_std"]) {
+        for name in INPUTS.iter().chain(&[
+            "x",
+            "y",
+            "theta",
+            "v",
+            "v_lat",
+            "omega",
+            "theta_ddot",
+            "acc1_px",
+            "acc3_py",
+            "gps_px",
+            "gps_py",
+            "acc_noise_std",
+            "gps_noise_std",
+            "gps_period",
+            "enc_noise_std",
+        ]) {
             assert!(names.contains(name), "{name} missing");
         }
     }

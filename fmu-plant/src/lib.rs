@@ -341,8 +341,10 @@ mod tests {
     #[test]
     fn sensor_variables_are_declared_with_their_dependencies() {
         let md = fmi2::description::model_description::<TrackedVehiclePlant>();
-        let find = |name: &str| md.variables.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
-        let cmds: Vec<u32> = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"].iter().map(|n| find(n).value_reference).collect();
+        let find =
+            |name: &str| md.variables.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
+        let cmds: Vec<u32> =
+            ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"].iter().map(|n| find(n).value_reference).collect();
         for name in ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "enc_l", "enc_r"] {
             let v = find(name);
             assert_eq!(v.causality, Causality::Output, "{name}");
@@ -354,11 +356,27 @@ mod tests {
             assert_eq!(find(name).causality, Causality::Output);
             assert_eq!(find(name).output_dependencies, Some(vec![]), "{name}");
         }
-        for name in ["acc_noise_std", "gps_noise_std", "gps_period", "enc_noise_std", "seed", "acc1_px", "acc1_py", "acc2_px", "acc2_py", "acc3_px", "acc3_py", "gps_px", "gps_py"] {
+        for name in [
+            "acc_noise_std",
+            "gps_noise_std",
+            "gps_period",
+            "enc_noise_std",
+            "seed",
+            "acc1_px",
+            "acc1_py",
+            "acc2_px",
+            "acc2_py",
+            "acc3_px",
+            "acc3_py",
+            "gps_px",
+            "gps_py",
+        ] {
             assert_eq!(find(name).causality, Causality::Parameter, "{name}");
         }
         let xml = fmi2::model_description::to_xml(&md);
-        for needle in [r#"start="0.4330127018922193""#, r#"start="-0.4330127018922193""#, r#"start="-0.25""#, r#"unit="m/s2""#] {
+        for needle in
+            [r#"start="0.4330127018922193""#, r#"start="-0.4330127018922193""#, r#"start="-0.25""#, r#"unit="m/s2""#]
+        {
             assert!(xml.contains(needle), "{needle}");
         }
     }

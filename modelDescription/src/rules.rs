@@ -64,10 +64,9 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
     if !initial_ok {
         err(format!("initial {:?} is not allowed for causality {:?}", v.initial, v.causality));
     }
-    let needs_start = v.causality == C::Input
-        || matches!(v.effective_initial(), Some(Initial::Exact) | Some(Initial::Approx));
-    let forbids_start = v.causality == C::Independent
-        || v.effective_initial() == Some(Initial::Calculated);
+    let needs_start =
+        v.causality == C::Input || matches!(v.effective_initial(), Some(Initial::Exact) | Some(Initial::Approx));
+    let forbids_start = v.causality == C::Independent || v.effective_initial() == Some(Initial::Calculated);
     match (&v.start, needs_start, forbids_start) {
         (None, true, _) => err("needs a start value".into()),
         (Some(_), _, true) => err("must not have a start value (initial calculated)".into()),
@@ -80,10 +79,15 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
                     err(format!("unit '{u}' has no definition"));
                 }
             }
-            check_range(*min, *max, start.as_ref().map(|s| match s {
-                StartValue::Real(x) => Some(*x),
-                _ => None,
-            }), &mut err);
+            check_range(
+                *min,
+                *max,
+                start.as_ref().map(|s| match s {
+                    StartValue::Real(x) => Some(*x),
+                    _ => None,
+                }),
+                &mut err,
+            );
             if let Some(s) = start {
                 if !matches!(s, StartValue::Real(x) if x.is_finite()) {
                     err("start must be a finite Real".into());
@@ -91,10 +95,15 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
             }
         }
         (TypeAttributes::Integer { min, max }, start) => {
-            check_range(min.map(f64::from), max.map(f64::from), start.as_ref().map(|s| match s {
-                StartValue::Integer(x) => Some(f64::from(*x)),
-                _ => None,
-            }), &mut err);
+            check_range(
+                min.map(f64::from),
+                max.map(f64::from),
+                start.as_ref().map(|s| match s {
+                    StartValue::Integer(x) => Some(f64::from(*x)),
+                    _ => None,
+                }),
+                &mut err,
+            );
         }
         (TypeAttributes::Boolean, Some(s)) if !matches!(s, StartValue::Boolean(_)) => {
             err("start must be a Boolean".into())
@@ -117,12 +126,7 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
     }
 }
 
-fn check_range(
-    min: Option<f64>,
-    max: Option<f64>,
-    start: Option<Option<f64>>,
-    err: &mut impl FnMut(String),
-) {
+fn check_range(min: Option<f64>, max: Option<f64>, start: Option<Option<f64>>, err: &mut impl FnMut(String)) {
     if let (Some(lo), Some(hi)) = (min, max) {
         if lo > hi {
             err(format!("min {lo} exceeds max {hi}"));

@@ -85,9 +85,7 @@ impl ScalarVariable {
             (C::Input, _) | (C::Independent, _) => None,
             (_, V::Constant) => Some(Initial::Exact),
             (C::Parameter, _) => Some(Initial::Exact),
-            (C::CalculatedParameter, _) | (C::Output, _) | (C::Local, _) => {
-                Some(Initial::Calculated)
-            }
+            (C::CalculatedParameter, _) | (C::Output, _) | (C::Local, _) => Some(Initial::Calculated),
         }
     }
 }
@@ -141,10 +139,7 @@ impl ModelDescription {
     /// parameters (FMI 2.0, section 2.2.8), ascending.
     pub fn initial_unknown_indices(&self) -> Vec<usize> {
         self.indices_where(|v| match v.causality {
-            Causality::Output => matches!(
-                v.effective_initial(),
-                Some(Initial::Approx) | Some(Initial::Calculated)
-            ),
+            Causality::Output => matches!(v.effective_initial(), Some(Initial::Approx) | Some(Initial::Calculated)),
             Causality::CalculatedParameter => true,
             _ => false,
         })
@@ -155,18 +150,12 @@ impl ModelDescription {
         self.variables
             .iter()
             .position(|v| {
-                v.value_reference == vr
-                    && std::mem::discriminant(&v.attributes) == std::mem::discriminant(same_type_as)
+                v.value_reference == vr && std::mem::discriminant(&v.attributes) == std::mem::discriminant(same_type_as)
             })
             .map(|i| i + 1)
     }
 
     fn indices_where(&self, keep: impl Fn(&ScalarVariable) -> bool) -> Vec<usize> {
-        self.variables
-            .iter()
-            .enumerate()
-            .filter(|(_, v)| keep(v))
-            .map(|(i, _)| i + 1)
-            .collect()
+        self.variables.iter().enumerate().filter(|(_, v)| keep(v)).map(|(i, _)| i + 1).collect()
     }
 }

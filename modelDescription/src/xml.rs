@@ -333,11 +333,8 @@ impl Document {
                     .map(|deps| dependency_list(md, deps)),
             })
             .collect();
-        let initial_unknowns = md
-            .initial_unknown_indices()
-            .into_iter()
-            .map(|index| UnknownXml { index, dependencies: None })
-            .collect();
+        let initial_unknowns =
+            md.initial_unknown_indices().into_iter().map(|index| UnknownXml { index, dependencies: None }).collect();
         Document {
             fmi_version: "2.0",
             model_name: md.model_name.clone(),
@@ -351,9 +348,7 @@ impl Document {
             co_simulation: CoSimulation {
                 model_identifier: cs.model_identifier.clone(),
                 needs_execution_tool: "false",
-                can_handle_variable_communication_step_size: flag(
-                    cs.can_handle_variable_communication_step_size,
-                ),
+                can_handle_variable_communication_step_size: flag(cs.can_handle_variable_communication_step_size),
                 can_interpolate_inputs: "false",
                 max_output_derivative_order: 0,
                 can_run_asynchronuously: "false",
@@ -376,9 +371,7 @@ impl Document {
                 stop_time: real(md.default_experiment.stop_time),
                 step_size: real(md.default_experiment.step_size),
             },
-            model_variables: ModelVariables {
-                variables: md.variables.iter().map(variable_xml).collect(),
-            },
+            model_variables: ModelVariables { variables: md.variables.iter().map(variable_xml).collect() },
             model_structure: ModelStructure {
                 outputs: Unknowns { unknowns: outputs },
                 initial_unknowns: Unknowns { unknowns: initial_unknowns },
@@ -392,10 +385,7 @@ fn dependency_list(md: &ModelDescription, deps: &[u32]) -> String {
     let mut indices: Vec<usize> = deps
         .iter()
         .filter_map(|vr| {
-            md.variables
-                .iter()
-                .position(|v| v.value_reference == *vr && v.causality == Causality::Input)
-                .map(|i| i + 1)
+            md.variables.iter().position(|v| v.value_reference == *vr && v.causality == Causality::Input).map(|i| i + 1)
         })
         .collect();
     indices.sort_unstable();
@@ -449,7 +439,13 @@ fn variable_xml(v: &ScalarVariable) -> ScalarVariableXml {
 mod tests {
     use super::*;
 
-    fn real_var(name: &str, vr: u32, causality: Causality, variability: Variability, start: Option<f64>) -> ScalarVariable {
+    fn real_var(
+        name: &str,
+        vr: u32,
+        causality: Causality,
+        variability: Variability,
+        start: Option<f64>,
+    ) -> ScalarVariable {
         ScalarVariable {
             name: name.into(),
             value_reference: vr,
@@ -539,7 +535,12 @@ mod tests {
             ("duplicate value reference", Box::new(|md| md.variables[1].value_reference = 0)),
             ("outside", Box::new(|md| md.variables[0].start = Some(StartValue::Real(-1.0)))),
             ("not allowed", Box::new(|md| md.variables[0].variability = Variability::Continuous)),
-            ("has no definition", Box::new(|md| md.variables[0].attributes = TypeAttributes::Real { unit: Some("furlong"), min: None, max: None })),
+            (
+                "has no definition",
+                Box::new(|md| {
+                    md.variables[0].attributes = TypeAttributes::Real { unit: Some("furlong"), min: None, max: None }
+                }),
+            ),
             ("not an input", Box::new(|md| md.variables[3].output_dependencies = Some(vec![0]))),
             ("no description", Box::new(|md| md.variables[0].description.clear())),
         ];

@@ -7,7 +7,15 @@ use std::ffi::{c_char, c_int, CString};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-type Instantiate = unsafe extern "C" fn(*const c_char, c_int, *const c_char, *const c_char, *const fmi2CallbackFunctions, c_int, c_int) -> fmi2Component;
+type Instantiate = unsafe extern "C" fn(
+    *const c_char,
+    c_int,
+    *const c_char,
+    *const c_char,
+    *const fmi2CallbackFunctions,
+    c_int,
+    c_int,
+) -> fmi2Component;
 type Simple = unsafe extern "C" fn(fmi2Component) -> fmi2Status;
 type Setup = unsafe extern "C" fn(fmi2Component, c_int, f64, f64, c_int, f64) -> fmi2Status;
 type SetReal = unsafe extern "C" fn(fmi2Component, *const u32, usize, *const f64) -> fmi2Status;
@@ -35,7 +43,10 @@ impl PackagedFmu {
         let file = std::fs::File::open(fmu).map_err(|e| format!("{}: {e}", fmu.display()))?;
         let mut zip = zip::ZipArchive::new(file).map_err(|e| e.to_string())?;
         let mut xml = String::new();
-        zip.by_name("modelDescription.xml").map_err(|e| e.to_string())?.read_to_string(&mut xml).map_err(|e| e.to_string())?;
+        zip.by_name("modelDescription.xml")
+            .map_err(|e| e.to_string())?
+            .read_to_string(&mut xml)
+            .map_err(|e| e.to_string())?;
         let mut reader = quick_xml::Reader::from_str(&xml);
         let (mut guid, mut identifier, mut variables) = (String::new(), String::new(), Vec::new());
         loop {
@@ -57,7 +68,10 @@ impl PackagedFmu {
         std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
         let so = dir.join(format!("{identifier}.so"));
         let mut bytes = Vec::new();
-        zip.by_name(&format!("binaries/linux64/{identifier}.so")).map_err(|e| e.to_string())?.read_to_end(&mut bytes).map_err(|e| e.to_string())?;
+        zip.by_name(&format!("binaries/linux64/{identifier}.so"))
+            .map_err(|e| e.to_string())?
+            .read_to_end(&mut bytes)
+            .map_err(|e| e.to_string())?;
         std::fs::write(&so, bytes).map_err(|e| e.to_string())?;
         // SAFETY: an FMU library has no load-time side effects beyond Rust's own.
         let lib = unsafe { libloading::Library::new(&so) }.map_err(|e| e.to_string())?;
@@ -65,7 +79,11 @@ impl PackagedFmu {
     }
 
     pub fn vr(&self, name: &str) -> u32 {
-        self.variables.iter().find(|(n, _)| n == name).map(|(_, vr)| *vr).unwrap_or_else(|| panic!("no variable {name}"))
+        self.variables
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, vr)| *vr)
+            .unwrap_or_else(|| panic!("no variable {name}"))
     }
 
     fn symbol<T: Copy>(&self, name: &str) -> T {
@@ -87,7 +105,15 @@ impl PackagedFmu {
         // SAFETY: all strings are NUL-terminated; callbacks outlive the instance.
         let c = unsafe { instantiate(c"bench".as_ptr(), 1, guid.as_ptr(), std::ptr::null(), &*callbacks, 0, 0) };
         assert!(!c.is_null(), "instantiation failed");
-        let inst = Instance { fmu: self, c, _callbacks: callbacks, time: 0.0, do_step: self.symbol("fmi2DoStep"), set_real: self.symbol("fmi2SetReal"), get_real: self.symbol("fmi2GetReal") };
+        let inst = Instance {
+            fmu: self,
+            c,
+            _callbacks: callbacks,
+            time: 0.0,
+            do_step: self.symbol("fmi2DoStep"),
+            set_real: self.symbol("fmi2SetReal"),
+            get_real: self.symbol("fmi2GetReal"),
+        };
         let setup: Setup = self.symbol("fmi2SetupExperiment");
         let enter: Simple = self.symbol("fmi2EnterInitializationMode");
         let exit: Simple = self.symbol("fmi2ExitInitializationMode");

@@ -183,22 +183,14 @@ pub fn twist_rate(p: &PlantParams, twist: &Twist, f: &Forces) -> Twist {
     // Sums grouped so that the left/right mirror image is reproduced bit for bit.
     let fx = (f.f_l + f.f_r) - (f.r_l + f.r_r);
     let mz = (f.f_l - f.f_r) * half_b - (f.r_l - f.r_r) * half_b + f.m_z;
-    Twist {
-        vx: fx / v.m + twist.omega * twist.vy,
-        vy: f.f_y / v.m - twist.omega * twist.vx,
-        omega: mz / v.inertia,
-    }
+    Twist { vx: fx / v.m + twist.omega * twist.vy, vy: f.f_y / v.m - twist.omega * twist.vx, omega: mz / v.inertia }
 }
 
 /// Pose rates (eq. 5 with the rotation matrix of eq. 4): `x' = vx cos th - vy sin th`,
 /// `y' = vx sin th + vy cos th`, `theta' = omega`.
 pub fn pose_rate(pose: &Pose, twist: &Twist) -> Pose {
     let (s, c) = pose.theta.sin_cos();
-    Pose {
-        x: twist.vx * c - twist.vy * s,
-        y: twist.vx * s + twist.vy * c,
-        theta: twist.omega,
-    }
+    Pose { x: twist.vx * c - twist.vy * s, y: twist.vx * s + twist.vy * c, theta: twist.omega }
 }
 
 /// Slip angle alpha = atan(vy/vx), rad (eq. 1a); 0 at vx = vy = 0, ±pi/2 at vx = 0. For vx < 0 it
@@ -271,11 +263,8 @@ mod tests {
     #[test]
     fn pose_rate_rotation() {
         let tw = Twist { vx: 2.0, vy: 1.0, omega: 0.3 };
-        let cases = [
-            (0.0, (2.0, 1.0)),
-            (std::f64::consts::FRAC_PI_2, (-1.0, 2.0)),
-            (std::f64::consts::PI, (-2.0, -1.0)),
-        ];
+        let cases =
+            [(0.0, (2.0, 1.0)), (std::f64::consts::FRAC_PI_2, (-1.0, 2.0)), (std::f64::consts::PI, (-2.0, -1.0))];
         for (th, (xd, yd)) in cases {
             let r = pose_rate(&Pose { x: 5.0, y: 6.0, theta: th }, &tw);
             assert!((r.x - xd).abs() < 1e-12 && (r.y - yd).abs() < 1e-12 && r.theta == 0.3);
@@ -328,10 +317,16 @@ mod tests {
                     xm[c] -= h;
                     let rp = fm.twist_rate(&Twist { vx: xp[0], vy: xp[1], omega: xp[2] }, &d);
                     let rm = fm.twist_rate(&Twist { vx: xm[0], vy: xm[1], omega: xm[2] }, &d);
-                    let col = [(rp.vx - rm.vx) / (2.0 * h), (rp.vy - rm.vy) / (2.0 * h), (rp.omega - rm.omega) / (2.0 * h)];
+                    let col =
+                        [(rp.vx - rm.vx) / (2.0 * h), (rp.vy - rm.vy) / (2.0 * h), (rp.omega - rm.omega) / (2.0 * h)];
                     for r in 0..3 {
                         let scale = j[r].iter().fold(1.0f64, |a, b| a.max(b.abs()));
-                        assert!((j[r][c] - col[r]).abs() <= 1e-4 * scale, "{tw:?} {d:?} J[{r}][{c}] = {} vs {}", j[r][c], col[r]);
+                        assert!(
+                            (j[r][c] - col[r]).abs() <= 1e-4 * scale,
+                            "{tw:?} {d:?} J[{r}][{c}] = {} vs {}",
+                            j[r][c],
+                            col[r]
+                        );
                     }
                 }
             }

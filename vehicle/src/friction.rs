@@ -30,14 +30,7 @@ pub fn longitudinal_resistance(track_speed: f64, mu_l: f64, weight: f64, v_fric:
 /// handled too). No division by omega: the kinks are located by linear interpolation between the
 /// footprint ends, which is only done when the slip velocity strictly crosses a kink level.
 /// `v_lat` in m/s (lateral velocity of C), `omega` in rad/s, `l` in m, `weight` in N.
-pub fn lateral_friction(
-    v_lat: f64,
-    omega: f64,
-    l: f64,
-    mu_t: f64,
-    weight: f64,
-    v_fric: f64,
-) -> (f64, f64) {
+pub fn lateral_friction(v_lat: f64, omega: f64, l: f64, mu_t: f64, weight: f64, v_fric: f64) -> (f64, f64) {
     let (f, m, _) = lateral_friction_with_slopes(v_lat, omega, l, mu_t, weight, v_fric);
     (f, m)
 }
@@ -57,7 +50,7 @@ pub fn lateral_friction_with_slopes(
     let width = v_fric.max(0.0);
     let ga = v_lat - omega * half; // slip velocity at the rear end x = -l/2
     let gb = v_lat + omega * half; // and at the front end x = +l/2
-    // Break points as fractions t of the footprint, x = -l/2 + t l.
+                                   // Break points as fractions t of the footprint, x = -l/2 + t l.
     let mut cuts = [0.0f64; 4];
     let mut n = 1;
     for level in [-width, width] {
@@ -129,12 +122,7 @@ mod tests {
 
     #[test]
     fn longitudinal_resistance_table() {
-        let cases = [
-            (8.0, 0.6 * W / 2.0),
-            (-8.0, -0.6 * W / 2.0),
-            (0.0, 0.0),
-            (0.005, 0.5 * 0.6 * W / 2.0),
-        ];
+        let cases = [(8.0, 0.6 * W / 2.0), (-8.0, -0.6 * W / 2.0), (0.0, 0.0), (0.005, 0.5 * 0.6 * W / 2.0)];
         for (v, want) in cases {
             let got = longitudinal_resistance(v, 0.6, W, 0.01);
             assert!((got - want).abs() < 1e-9, "v={v}");

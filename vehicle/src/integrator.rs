@@ -56,7 +56,13 @@ impl Default for Tolerances {
 impl Tolerances {
     /// Checks all tolerances are finite and positive.
     pub fn validate(&self) -> Result<(), String> {
-        for (name, x) in [("rtol", self.rtol), ("atol", self.atol), ("h_min", self.h_min), ("h_initial", self.h_initial), ("h_max", self.h_max)] {
+        for (name, x) in [
+            ("rtol", self.rtol),
+            ("atol", self.atol),
+            ("h_min", self.h_min),
+            ("h_initial", self.h_initial),
+            ("h_max", self.h_max),
+        ] {
             if !(x.is_finite() && x > 0.0) {
                 return Err(format!("tolerance {name} = {x} must be finite and > 0"));
             }
@@ -530,8 +536,17 @@ mod tests {
             let (j, _) = sys.fast_jacobian(&v, &f0);
             let winv = (Matrix3::identity() - j * (h * GAMMA)).try_inverse().unwrap();
             // tight Newton: the problem is linear, so Newton is exact up to the FD Jacobian
-            let att = attempt_step(sys, &y, &f0, &winv, h, &Tolerances { rtol: 1e-14, atol: 1e-14, ..tol }, &mut eta, &mut stats)
-                .unwrap();
+            let att = attempt_step(
+                sys,
+                &y,
+                &f0,
+                &winv,
+                h,
+                &Tolerances { rtol: 1e-14, atol: 1e-14, ..tol },
+                &mut eta,
+                &mut stats,
+            )
+            .unwrap();
             y = att.y1;
         }
         y
@@ -540,7 +555,8 @@ mod tests {
     #[test]
     fn fixed_step_convergence_is_order_four() {
         let sys = Prothero { lambda: -1.0 };
-        let errs: Vec<f64> = [10, 20, 40, 80].iter().map(|&n| max_err(&fixed_steps(&sys, n, 2.0), &exact(2.0))).collect();
+        let errs: Vec<f64> =
+            [10, 20, 40, 80].iter().map(|&n| max_err(&fixed_steps(&sys, n, 2.0), &exact(2.0))).collect();
         for w in errs.windows(2) {
             let order = (w[0] / w[1]).log2();
             assert!(order > 3.7 && order < 4.5, "observed order {order} from {errs:?}");

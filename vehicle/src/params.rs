@@ -128,10 +128,7 @@ impl PlantParams {
             }
         }
         if !(t.phi.is_finite() && t.phi >= 0.0 && t.phi < std::f64::consts::FRAC_PI_2) {
-            return Err(format!(
-                "terrain.phi (shearing angle, rad) = {} must be in [0, pi/2)",
-                t.phi
-            ));
+            return Err(format!("terrain.phi (shearing angle, rad) = {} must be in [0, pi/2)", t.phi));
         }
         Ok(())
     }

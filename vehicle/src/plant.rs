@@ -4,7 +4,9 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{forces, icr_offset, pose_rate, slip_angle, track_speeds, twist_rate, Drive, ForceModel, Pose, Twist};
+use crate::dynamics::{
+    forces, icr_offset, pose_rate, slip_angle, track_speeds, twist_rate, Drive, ForceModel, Pose, Twist,
+};
 use crate::integrator::{integrate, IntegratorError, Memory, SplitState, SplitSystem, StepStats, Tolerances};
 use crate::params::PlantParams;
 use crate::sensors::{
@@ -172,11 +174,8 @@ impl Plant {
         }
         self.sensors.validate().map_err(PlantError::InvalidParameters)?;
         let s = &self.state;
-        let mut y = SplitState {
-            v: [s.twist.vx, s.twist.vy, s.twist.omega],
-            angle: s.pose.theta,
-            pos: [s.pose.x, s.pose.y],
-        };
+        let mut y =
+            SplitState { v: [s.twist.vx, s.twist.vy, s.twist.omega], angle: s.pose.theta, pos: [s.pose.x, s.pose.y] };
         let mut mem = Memory { h_next: s.h_next, eta: s.newton_eta };
         let sys = PlantSystem { model: ForceModel::new(&self.params), drive: *drive, lateral_slip: self.lateral_slip };
         let (t, t0, period) = (s.time, s.start_time, self.sensors.gps_period);
@@ -322,7 +321,11 @@ mod lateral_constraint_tests {
         let p = PlantParams::default();
         let wong = p.terrain.mu_t * p.weight() * p.vehicle.l / 4.0;
         assert!(out.omega > 0.1);
-        assert!(((out.f_l - out.f_r) * p.vehicle.b / 2.0 - wong).abs() < 1e-3 * wong, "{} vs {wong}", (out.f_l - out.f_r) * p.vehicle.b / 2.0);
+        assert!(
+            ((out.f_l - out.f_r) * p.vehicle.b / 2.0 - wong).abs() < 1e-3 * wong,
+            "{} vs {wong}",
+            (out.f_l - out.f_r) * p.vehicle.b / 2.0
+        );
         assert!((out.f_y - p.vehicle.m * out.omega * out.v).abs() < 1e-9 * out.f_y.abs());
         assert_eq!(out.u_icr, 0.0);
     }
@@ -431,7 +434,15 @@ mod tests {
         let radius = o.v.hypot(o.v_lat) / o.omega.abs();
         assert!((radius - 10.0).abs() < 0.5, "R = {radius}");
         let u_want = o.v * o.omega.abs() * l / (2.0 * mu_t * g);
-        eprintln!("t3: v {} omega {} R {radius}: u {} vs {u_want} rel {:e}; F_y {} vs m omega vx {}", o.v, o.omega, o.u_icr, (o.u_icr - u_want) / u_want, o.f_y, m * o.omega * o.v);
+        eprintln!(
+            "t3: v {} omega {} R {radius}: u {} vs {u_want} rel {:e}; F_y {} vs m omega vx {}",
+            o.v,
+            o.omega,
+            o.u_icr,
+            (o.u_icr - u_want) / u_want,
+            o.f_y,
+            m * o.omega * o.v
+        );
         assert!(((o.u_icr - u_want) / u_want).abs() < 1e-3, "u {} vs {u_want}", o.u_icr);
         assert!(o.u_icr > 0.0 && o.u_icr < l / 2.0, "ICR ahead of C, inside the footprint");
         assert!((o.alpha - (o.v_lat / o.v).atan()).abs() < 1e-12);
@@ -621,7 +632,10 @@ mod tests {
         run(&mut p, sprockets(3.0, 3.0), 0.1, 1e-3);
         let before = p.clone();
         assert!(matches!(p.advance(&sprockets(f64::NAN, 1.0), 1e-3), Err(PlantError::InvalidInput(_))));
-        assert!(matches!(p.advance(&Drive::TractiveForces { f_l: f64::INFINITY, f_r: 0.0 }, 1e-3), Err(PlantError::InvalidInput(_))));
+        assert!(matches!(
+            p.advance(&Drive::TractiveForces { f_l: f64::INFINITY, f_r: 0.0 }, 1e-3),
+            Err(PlantError::InvalidInput(_))
+        ));
         assert!(matches!(p.advance(&sprockets(1.0, 1.0), f64::NAN), Err(PlantError::InvalidInput(_))));
         assert!(matches!(p.advance(&sprockets(1.0, 1.0), -1e-3), Err(PlantError::InvalidInput(_))));
         assert_eq!(p, before);
@@ -719,11 +733,17 @@ mod tests {
             let want = crate::sensors::accelerometer_readings(&before.twist, &rate, &p.sensors.acc_positions);
             for i in 0..3 {
                 for ax in 0..2 {
-                    assert!((o.acc[i][ax] - want[i][ax]).abs() < 1e-3 * want[i][ax].abs().max(1.0), "lateral {lateral}: {:?} vs {want:?}", o.acc);
+                    assert!(
+                        (o.acc[i][ax] - want[i][ax]).abs() < 1e-3 * want[i][ax].abs().max(1.0),
+                        "lateral {lateral}: {:?} vs {want:?}",
+                        o.acc
+                    );
                 }
             }
             if !lateral {
-                assert!((o.acc.iter().map(|a| a[1]).sum::<f64>() / 3.0 - before.twist.omega * before.twist.vx).abs() < 1e-9);
+                assert!(
+                    (o.acc.iter().map(|a| a[1]).sum::<f64>() / 3.0 - before.twist.omega * before.twist.vx).abs() < 1e-9
+                );
             }
         }
     }
@@ -762,7 +782,13 @@ mod tests {
     fn gps_run(h: f64, period: f64, t_end: f64, noise: f64) -> Vec<(u64, [f64; 2], f64, [f64; 2])> {
         // (index, held value, time, exact current antenna position) after every step
         let d = turn_drive(8.0, 0.8);
-        let mut p = sensor_plant(SensorParams { gps_period: period, gps_offset: [0.8, 0.3], gps_noise_std: noise, seed: 3, ..SensorParams::default() });
+        let mut p = sensor_plant(SensorParams {
+            gps_period: period,
+            gps_offset: [0.8, 0.3],
+            gps_noise_std: noise,
+            seed: 3,
+            ..SensorParams::default()
+        });
         p.state.twist = Twist { vx: 6.0, vy: 0.0, omega: 0.5 };
         let n = (t_end / h).round() as usize;
         let mut v = Vec::with_capacity(n);
@@ -834,7 +860,13 @@ mod tests {
     #[test]
     fn s7_noise_reproducible_step_independent_and_exact_at_zero() {
         let d = turn_drive(8.0, 0.8);
-        let noisy = SensorParams { acc_noise_std: 0.2, gps_noise_std: 0.5, enc_noise_std: 0.1, seed: 11, ..SensorParams::default() };
+        let noisy = SensorParams {
+            acc_noise_std: 0.2,
+            gps_noise_std: 0.5,
+            enc_noise_std: 0.1,
+            seed: 11,
+            ..SensorParams::default()
+        };
         let at_one = |sensors: SensorParams, h: f64| {
             let mut p = sensor_plant(sensors);
             run(&mut p, d, 1.0, h);
@@ -846,7 +878,20 @@ mod tests {
         let (o4, _) = at_one(SensorParams { seed: 12, ..noisy }, 1e-3);
         let (clean, _) = at_one(SensorParams::default(), 1e-3);
         assert_eq!(time_tick(p1.state.time), 1_000_000);
-        let flat = |o: &PlantOutputs| [o.acc[0][0], o.acc[0][1], o.acc[1][0], o.acc[1][1], o.acc[2][0], o.acc[2][1], o.gps[0], o.gps[1], o.enc[0], o.enc[1]];
+        let flat = |o: &PlantOutputs| {
+            [
+                o.acc[0][0],
+                o.acc[0][1],
+                o.acc[1][0],
+                o.acc[1][1],
+                o.acc[2][0],
+                o.acc[2][1],
+                o.gps[0],
+                o.gps[1],
+                o.enc[0],
+                o.enc[1],
+            ]
+        };
         assert_eq!(flat(&o1), flat(&o3), "same seed, same values");
         for (x, y) in flat(&o1).iter().zip(flat(&o2).iter()) {
             assert!((x - y).abs() < 1e-6, "step-independent: {x} vs {y}");
@@ -870,7 +915,8 @@ mod tests {
     #[test]
     fn s8_output_noise_statistics_over_many_ticks() {
         let std = 0.3;
-        let mut p = sensor_plant(SensorParams { acc_noise_std: std, enc_noise_std: std, seed: 99, ..SensorParams::default() });
+        let mut p =
+            sensor_plant(SensorParams { acc_noise_std: std, enc_noise_std: std, seed: 99, ..SensorParams::default() });
         let d = sprockets(0.0, 0.0); // at rest: exact readings are 0 (acc) and 0 (enc)
         let n = 20_000;
         let mut sums = [0.0f64; 8];
@@ -895,7 +941,13 @@ mod tests {
     #[test]
     fn s9_clone_and_serde_carry_time_and_gps_hold_bit_identically() {
         let d = turn_drive(8.0, 0.8);
-        let mut p = sensor_plant(SensorParams { gps_period: 0.033, gps_noise_std: 0.1, acc_noise_std: 0.1, seed: 5, ..SensorParams::default() });
+        let mut p = sensor_plant(SensorParams {
+            gps_period: 0.033,
+            gps_noise_std: 0.1,
+            acc_noise_std: 0.1,
+            seed: 5,
+            ..SensorParams::default()
+        });
         run(&mut p, d, 0.5, 1e-3);
         let mut restored: Plant = postcard::from_bytes(&postcard::to_stdvec(&p).unwrap()).unwrap();
         assert_eq!(restored, p);

@@ -262,7 +262,11 @@ mod tests {
             let a = accelerometer_readings(&spin, &still, &[*r; 3]);
             assert!(close(a[0][0], -w * w * r[0], 1e-15) && close(a[0][1], -w * w * r[1], 1e-15), "{a:?}");
             // straight line, accelerating: a_C everywhere
-            let a = accelerometer_readings(&Twist { vx: 3.0, vy: 0.0, omega: 0.0 }, &Twist { vx: 1.5, vy: -0.2, omega: 0.0 }, &[*r; 3]);
+            let a = accelerometer_readings(
+                &Twist { vx: 3.0, vy: 0.0, omega: 0.0 },
+                &Twist { vx: 1.5, vy: -0.2, omega: 0.0 },
+                &[*r; 3],
+            );
             assert_eq!(a[2], [1.5, -0.2]);
             // yaw acceleration from rest: tangential omega' E r
             let a = accelerometer_readings(&still, &Twist { vx: 0.0, vy: 0.0, omega: 2.0 }, &[*r; 3]);
@@ -275,7 +279,8 @@ mod tests {
 
     /// Analytic planar trajectory: C(t), theta(t).
     fn traj(t: f64) -> ([f64; 2], f64) {
-        let c = [3.0 * t + 0.4 * t * t + 0.5 * (1.3 * t).sin(), -1.0 + 2.0 * t - 0.3 * t * t * t + 0.2 * (0.7 * t).cos()];
+        let c =
+            [3.0 * t + 0.4 * t * t + 0.5 * (1.3 * t).sin(), -1.0 + 2.0 * t - 0.3 * t * t * t + 0.2 * (0.7 * t).cos()];
         let th = 0.3 + 0.8 * t - 0.25 * t * t + 0.1 * (2.0 * t).sin();
         (c, th)
     }
@@ -301,7 +306,11 @@ mod tests {
             let d = 1e-3;
             let tw = twist_at(t, 1e-5);
             let (tp, tm) = (twist_at(t + d, 1e-5), twist_at(t - d, 1e-5));
-            let rate = Twist { vx: (tp.vx - tm.vx) / (2.0 * d), vy: (tp.vy - tm.vy) / (2.0 * d), omega: (tp.omega - tm.omega) / (2.0 * d) };
+            let rate = Twist {
+                vx: (tp.vx - tm.vx) / (2.0 * d),
+                vy: (tp.vy - tm.vy) / (2.0 * d),
+                omega: (tp.omega - tm.omega) / (2.0 * d),
+            };
             let got = accelerometer_readings(&tw, &rate, &r);
             let (_, th) = traj(t);
             for (i, ri) in r.iter().enumerate() {
@@ -315,7 +324,12 @@ mod tests {
                 let acc = [(pp[0] - 2.0 * p0[0] + pm[0]) / (h * h), (pp[1] - 2.0 * p0[1] + pm[1]) / (h * h)];
                 let want = rot_t(th, acc);
                 for ax in 0..2 {
-                    assert!((got[i][ax] - want[ax]).abs() < 1e-4, "t {t} point {i} axis {ax}: {} vs {}", got[i][ax], want[ax]);
+                    assert!(
+                        (got[i][ax] - want[ax]).abs() < 1e-4,
+                        "t {t} point {i} axis {ax}: {} vs {}",
+                        got[i][ax],
+                        want[ax]
+                    );
                 }
             }
         }
@@ -376,7 +390,9 @@ mod tests {
             assert!((cross / nf).abs() < 0.012, "lag-1 correlation {}", cross / nf);
         }
         // channels are uncorrelated with each other
-        let c: f64 = (0..n).map(|k| standard_normal(5, channel::GPS_X, k) * standard_normal(5, channel::GPS_Y, k)).sum::<f64>() / n as f64;
+        let c: f64 =
+            (0..n).map(|k| standard_normal(5, channel::GPS_X, k) * standard_normal(5, channel::GPS_Y, k)).sum::<f64>()
+                / n as f64;
         assert!(c.abs() < 0.012, "cross-channel correlation {c}");
         // scaled
         let std = 0.3;

@@ -17,7 +17,15 @@ struct Run {
 
 impl Default for Run {
     fn default() -> Self {
-        Run { gps_every: 1, noise: Noise::default(), seed: 7, dropout: None, geometry: SensorGeometry::default(), init: InitialState::default(), tweak: |_| {} }
+        Run {
+            gps_every: 1,
+            noise: Noise::default(),
+            seed: 7,
+            dropout: None,
+            geometry: SensorGeometry::default(),
+            init: InitialState::default(),
+            tweak: |_| {},
+        }
     }
 }
 
@@ -79,7 +87,11 @@ fn noise_free_within_1mm_and_1mrad() {
     // (gps every n steps, lever arm)
     let cases = [(1usize, [0.0, 0.0]), (100, [0.0, 0.0]), (100, [-1.5, 0.4]), (1, [0.7, -0.3])];
     for (every, arm) in cases {
-        let cfg = Run { gps_every: every, geometry: SensorGeometry { gps_lever_arm: arm, ..Default::default() }, ..Default::default() };
+        let cfg = Run {
+            gps_every: every,
+            geometry: SensorGeometry { gps_lever_arm: arm, ..Default::default() },
+            ..Default::default()
+        };
         for (name, tr) in [("paper", run(&Paper, &cfg)), ("slalom", run(&Slalom, &cfg))] {
             let (p, th, w) = (max_abs(&tr, |s| s.1), max_abs(&tr, |s| s.2), max_abs(&tr, |s| s.3));
             println!("{name} gps every {every} arm {arm:?}: max pos {p:.2e} m, heading {th:.2e} rad, omega {w:.2e} rad/s, v {:.2e}", max_abs(&tr, |s| s.4));
@@ -93,15 +105,25 @@ fn noise_free_within_1mm_and_1mrad() {
 fn encoder_ablation_report() {
     // not a requirement: how much the encoders (slip treated as coloured noise) cost or help
     let noise = Noise { acc: 0.02, gps: 0.02, enc: 0.01 };
-    let cases: [(&str, fn(&mut FilterSettings)); 2] = [("with encoders", |_| {}), ("without encoders", |s| s.use_encoders = false)];
+    let cases: [(&str, fn(&mut FilterSettings)); 2] =
+        [("with encoders", |_| {}), ("without encoders", |s| s.use_encoders = false)];
     for (name, tweak) in cases {
         for (label, cfg) in [
             ("exact, gps 0.1 s", Run { gps_every: 100, tweak, ..Default::default() }),
             ("noisy, gps 0.1 s", Run { gps_every: 100, noise, seed: 1, tweak, ..Default::default() }),
-            ("noisy, 2 s dropout", Run { gps_every: 100, noise, seed: 1, dropout: Some((4.0, 6.0)), tweak, ..Default::default() }),
+            (
+                "noisy, 2 s dropout",
+                Run { gps_every: 100, noise, seed: 1, dropout: Some((4.0, 6.0)), tweak, ..Default::default() },
+            ),
         ] {
             let tr = run(&Paper, &cfg);
-            println!("{name}, {label}: max pos {:.2e} m, rms pos [2,10] {:.2e} m, max heading {:.2e} rad, max v {:.2e} m/s", max_abs(&tr, |s| s.1), rms(&tr, 2.0, 10.0, |s| s.1), max_abs(&tr, |s| s.2), max_abs(&tr, |s| s.4));
+            println!(
+                "{name}, {label}: max pos {:.2e} m, rms pos [2,10] {:.2e} m, max heading {:.2e} rad, max v {:.2e} m/s",
+                max_abs(&tr, |s| s.1),
+                rms(&tr, 2.0, 10.0, |s| s.1),
+                max_abs(&tr, |s| s.2),
+                max_abs(&tr, |s| s.4)
+            );
         }
     }
 }
@@ -113,7 +135,11 @@ fn noisy_rms_within_budget() {
         let cfg = Run { gps_every: 100, noise, seed, ..Default::default() };
         let tr = run(&Paper, &cfg);
         let (p, th, w) = (rms(&tr, 2.0, 10.0, |s| s.1), rms(&tr, 2.0, 10.0, |s| s.2), rms(&tr, 2.0, 10.0, |s| s.3));
-        println!("noisy seed {seed}: rms pos {p:.2e} m, heading {:.3} deg, omega {w:.2e} rad/s, v {:.2e} m/s", th.to_degrees(), rms(&tr, 2.0, 10.0, |s| s.4));
+        println!(
+            "noisy seed {seed}: rms pos {p:.2e} m, heading {:.3} deg, omega {w:.2e} rad/s, v {:.2e} m/s",
+            th.to_degrees(),
+            rms(&tr, 2.0, 10.0, |s| s.4)
+        );
         assert!(p < 0.02 && th.to_degrees() < 0.5 && w < 0.02, "seed {seed}: {p} {th} {w}");
     }
 }
@@ -145,7 +171,11 @@ fn gps_dropout_degrades_gracefully_and_recovers() {
     let at = |t: f64| tr.iter().find(|s| s.0 >= t - 1e-9).unwrap();
     let during = tr.iter().filter(|s| s.0 >= 4.0 && s.0 < 6.0).map(|s| s.1).fold(0.0, f64::max);
     let after = rms(&tr, 7.0, 10.0, |s| s.1);
-    let (sd4, sd6, sd8) = (at(4.0).5.std_x.hypot(at(4.0).5.std_y), at(5.999).5.std_x.hypot(at(5.999).5.std_y), at(8.0).5.std_x.hypot(at(8.0).5.std_y));
+    let (sd4, sd6, sd8) = (
+        at(4.0).5.std_x.hypot(at(4.0).5.std_y),
+        at(5.999).5.std_x.hypot(at(5.999).5.std_y),
+        at(8.0).5.std_x.hypot(at(8.0).5.std_y),
+    );
     println!("dropout: max pos err during {during:.3e} m, rms after {after:.3e} m, pos std {sd4:.2e} -> {sd6:.2e} -> {sd8:.2e}");
     assert!(during < 0.1, "{during}");
     assert!(after < 0.02, "{after}");
@@ -188,7 +218,8 @@ fn first_fix_initialises_and_estimate_is_pure() {
 
 #[test]
 fn errors_on_bad_input() {
-    let mut est = Estimator::new(SensorGeometry::default(), FilterSettings::default(), InitialState::default()).unwrap();
+    let mut est =
+        Estimator::new(SensorGeometry::default(), FilterSettings::default(), InitialState::default()).unwrap();
     let bad = [
         Readings { acc: [[0.0, f64::NAN], [0.0; 2], [0.0; 2]], ..rest_readings() },
         Readings { gps: [f64::INFINITY, 0.0], ..rest_readings() },
@@ -215,7 +246,12 @@ fn errors_on_bad_input() {
 #[test]
 fn long_steps_and_long_outage_stay_finite() {
     // 0.1 s communication steps, no GPS after the first fix for 60 s, at rest with noisy sensors
-    let mut est = Estimator::new(SensorGeometry::default(), FilterSettings::from_sensor_noise(0.02, 0.02, 0.01), InitialState::default()).unwrap();
+    let mut est = Estimator::new(
+        SensorGeometry::default(),
+        FilterSettings::from_sensor_noise(0.02, 0.02, 0.01),
+        InitialState::default(),
+    )
+    .unwrap();
     let mut rng = Rng::new(5);
     let mut r = rest_readings();
     for k in 0..600 {
@@ -229,7 +265,8 @@ fn long_steps_and_long_outage_stay_finite() {
 
 #[test]
 fn serde_round_trip_preserves_the_filter() {
-    let mut est = Estimator::new(SensorGeometry::default(), FilterSettings::default(), InitialState::default()).unwrap();
+    let mut est =
+        Estimator::new(SensorGeometry::default(), FilterSettings::default(), InitialState::default()).unwrap();
     let truth = trajectory(&Paper, H, 500);
     let mut rng = Rng::new(1);
     for tr in &truth[..400] {
@@ -245,7 +282,13 @@ fn serde_round_trip_preserves_the_filter() {
 
 #[test]
 fn slip_angle_table() {
-    let cases = [(0.0, 0.0, 0.0), (1.0, 1.0, std::f64::consts::FRAC_PI_4), (8.0, -1.6, (-0.2f64).atan()), (0.0, 1.0, std::f64::consts::FRAC_PI_2), (-1.0, 1.0, -std::f64::consts::FRAC_PI_4)];
+    let cases = [
+        (0.0, 0.0, 0.0),
+        (1.0, 1.0, std::f64::consts::FRAC_PI_4),
+        (8.0, -1.6, (-0.2f64).atan()),
+        (0.0, 1.0, std::f64::consts::FRAC_PI_2),
+        (-1.0, 1.0, -std::f64::consts::FRAC_PI_4),
+    ];
     for (v, vl, a) in cases {
         assert!((slip_angle(v, vl) - a).abs() < 1e-15, "{v} {vl}");
     }

@@ -86,7 +86,9 @@ fn closed_loop(plant: &PackagedFmu, controller: &PackagedFmu) {
         t_plant.push(dp / n as f64);
         t_ctl.push(dc / n as f64);
     }
-    println!("closed loop, paper's scenario (engineered controller, real plant), 10 s at h = 1 ms, median of {RUNS} runs");
+    println!(
+        "closed loop, paper's scenario (engineered controller, real plant), 10 s at h = 1 ms, median of {RUNS} runs"
+    );
     println!("  {:<36} {:>8.0} ns/step", "plant fmi2DoStep", median(t_plant) * 1e9);
     println!("  {:<36} {:>8.0} ns/step", "controller fmi2GetReal + fmi2DoStep", median(t_ctl) * 1e9);
     println!("  {:<36} {:>8.0} ns/step", "whole loop (with get/set)", median(t_total) * 1e9);
