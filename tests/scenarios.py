@@ -2,8 +2,9 @@
 main job (which writes CSV files and plots) and the regression tests (which
 assert their metrics).
 
-Each scenario connects plant -> controller -> plant through fmpy's low-level
-API (perfect state feedback) and returns every recorded output.
+Each scenario connects plant -> controller -> plant (perfect state feedback)
+or plant -> estimator -> controller -> plant through `cosim.System` and
+returns every recorded output.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ from cosim import Fmu, System
 
 STATE = ["x", "y", "theta", "v", "v_lat", "omega"]
 SENSORS = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"]
-ESTIMATOR_RECORD = STATE + ["theta_ddot", "std_x", "std_y", "std_theta"]
+ESTIMATOR_RECORD = STATE + ["theta_ddot", "std_x", "std_y", "std_theta", "std_v", "std_omega", "cov_x_y",
+                            "cov_x_theta", "cov_y_theta", "slip_l", "slip_r", "nis_gps", "nis_enc"]
 
 #: The noise figures of the estimator issue's test (also set in the estimator).
 NOISY = {"acc_noise_std": 0.02, "gps_noise_std": 0.02, "gps_period": 0.1, "enc_noise_std": 0.01, "seed": 1}
@@ -28,13 +30,17 @@ CONTROLLER_RECORD = COMMANDS + ["x_ref", "y_ref", "theta_ref", "v_ref_t", "omega
                                 "e_v1", "e_v2", "lyapunov_V", "F_l_demand", "F_r_demand",
                                 "traction_limited", "sprocket_limited", "twist_limited"]
 
+#: The rig does not know its heading at start: the estimator's initial heading
+#: 20 deg off the plant's (0), with a standard deviation of 0.6 rad.
+HEADING_UNKNOWN = {"theta0": math.radians(20.0), "theta0_std": 0.6}
+
 #: The paper's start (section 4): vehicle at [-1, -2, 0] at rest.
 PAPER_START = {"x0": -1.0, "y0": -2.0, "theta0": 0.0}
 
 #: Every engineering addition switched off: eq. (42) verbatim.
 PAPER_LAW = {"limit_traction": False, "limit_sprocket_speed": False, "anti_windup": False,
              "filter_derivative": False, "limit_twist": False, "limit_gains": False,
-             "predict_track_speed": False, "friction_at_command": False}
+             "predict_track_speed": False, "filter_track_speed": False, "friction_at_command": False}
 
 
 @dataclass
@@ -76,34 +82,65 @@ SCENARIOS = {
                  plant=dict(PAPER_START), controller={}, t_metrics=5.0, estimator={}),
         Scenario("D_estimated_paper_noisy", "D: paper's scenario, estimator in the loop, noisy sensors (acc 0.02, GPS 0.02 at 10 Hz, enc 0.01)",
                  plant=dict(PAPER_START), controller={}, t_metrics=5.0, estimator={}, sensors=dict(NOISY)),
+        Scenario("D_estimated_tramming_exact", "D: tramming 1 m/s on a 10 m circle, estimator in the loop, exact sensors",
+                 plant=dict(PAPER_START), controller={"v_ref": 1.0, "omega_ref": -0.1}, t_end=20.0, t_metrics=5.0,
+                 estimator={}),
         Scenario("D_estimated_tramming_noisy", "D: tramming 1 m/s on a 10 m circle, estimator in the loop, noisy sensors",
                  plant=dict(PAPER_START), controller={"v_ref": 1.0, "omega_ref": -0.1}, t_end=20.0, t_metrics=5.0,
                  estimator={}, sensors=dict(NOISY)),
+        Scenario("D_estimated_waypoints_exact", "D: tramming 1 m/s along the waypoint path, estimator in the loop, exact sensors",
+                 plant=dict(PAPER_START), controller={"v_ref": 1.0, "trajectory": 1}, t_end=90.0, t_metrics=5.0,
+                 circle=None, estimator={}),
+        Scenario("D_estimated_waypoints_noisy", "D: tramming 1 m/s along the waypoint path, estimator in the loop, noisy sensors",
+                 plant=dict(PAPER_START), controller={"v_ref": 1.0, "trajectory": 1}, t_end=90.0, t_metrics=5.0,
+                 circle=None, estimator={}, sensors=dict(NOISY)),
+        Scenario("D_estimated_paper_heading_unknown", "D: paper's scenario, noisy sensors, the estimator's initial heading 20 deg off (theta0_std 0.6 rad)",
+                 plant=dict(PAPER_START), controller={}, t_metrics=6.0, estimator=dict(HEADING_UNKNOWN),
+                 sensors=dict(NOISY)),
+        Scenario("D_estimated_tramming_heading_unknown", "D: tramming circle, noisy sensors, the estimator's initial heading 20 deg off (theta0_std 0.6 rad)",
+                 plant=dict(PAPER_START), controller={"v_ref": 1.0, "omega_ref": -0.1}, t_end=20.0, t_metrics=10.0,
+                 estimator=dict(HEADING_UNKNOWN), sensors=dict(NOISY)),
     ]
 }
 
 
-def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overrides=None, controller_overrides=None,
-             estimator_overrides=None, before_step=None):
-    """Runs one scenario; returns {'time', 'plant.x', ..., 'controller.e1', ...}."""
-    plant = Fmu(fmus / "TrackedVehiclePlant.fmu", instance_name="plant")
-    controller = Fmu(fmus / "TrackedVehicleController.fmu", instance_name="controller")
-    plant.initialize(**{**scenario.plant, **scenario.sensors, **(plant_overrides or {})})
-    controller.initialize(**{**scenario.controller, **(controller_overrides or {})})
-    fmus_by_name = {"plant": plant, "controller": controller}
-    record = {"plant": PLANT_RECORD, "controller": CONTROLLER_RECORD}
-    if scenario.estimator is None:
-        feedback = [("plant", s, "controller", s) for s in STATE]
-    else:
-        estimator = Fmu(fmus / "TrackedVehicleEstimator.fmu", instance_name="estimator")
-        noise = {k: v for k, v in scenario.sensors.items() if k != "seed"}
-        estimator.initialize(**{"theta0": scenario.plant.get("theta0", 0.0), **noise, **scenario.estimator,
-                                **(estimator_overrides or {})})
-        fmus_by_name["estimator"] = estimator
-        record["estimator"] = ESTIMATOR_RECORD
-        feedback = [("plant", s, "estimator", s) for s in SENSORS] + [("estimator", s, "controller", s) for s in STATE]
-    system = System(fmus_by_name, feedback + [("controller", c, "plant", c) for c in COMMANDS])
+def build(fmus: pathlib.Path, scenario: Scenario, plant_overrides=None, controller_overrides=None,
+          estimator_overrides=None, master="ordered"):
+    """The scenario's instances with their parameters set (not initialised)
+    and connected: (system, record), `record` the outputs `simulate` records
+    per instance. Free with `system.free()`."""
+    fmus_by_name = {}
     try:
+        plant = fmus_by_name["plant"] = Fmu(fmus / "TrackedVehiclePlant.fmu", instance_name="plant")
+        controller = fmus_by_name["controller"] = Fmu(fmus / "TrackedVehicleController.fmu", instance_name="controller")
+        plant.setup(**{**scenario.plant, **scenario.sensors, **(plant_overrides or {})})
+        controller.setup(**{**scenario.controller, **(controller_overrides or {})})
+        record = {"plant": PLANT_RECORD, "controller": CONTROLLER_RECORD}
+        if scenario.estimator is None:
+            feedback = [("plant", s, "controller", s) for s in STATE]
+        else:
+            estimator = fmus_by_name["estimator"] = Fmu(fmus / "TrackedVehicleEstimator.fmu", instance_name="estimator")
+            noise = {k: v for k, v in scenario.sensors.items() if k != "seed"}
+            estimator.setup(**{"theta0": scenario.plant.get("theta0", 0.0), **noise, **scenario.estimator,
+                               **(estimator_overrides or {})})
+            record["estimator"] = ESTIMATOR_RECORD
+            feedback = [("plant", s, "estimator", s) for s in SENSORS] + [("estimator", s, "controller", s) for s in STATE]
+        return System(fmus_by_name, feedback + [("controller", c, "plant", c) for c in COMMANDS], master=master), record
+    except BaseException:
+        for fmu in fmus_by_name.values():
+            fmu.free()
+        raise
+
+
+def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overrides=None, controller_overrides=None,
+             estimator_overrides=None, before_step=None, master="ordered"):
+    """Runs one scenario; returns {'time', 'plant.x', ..., 'controller.e1', ...,
+    'failure'}. The instances get their parameters, then the system
+    initialises them together (enter, propagate, exit) and steps them with
+    `master` ("ordered" or "jacobi", see `cosim.System`)."""
+    system, record = build(fmus, scenario, plant_overrides, controller_overrides, estimator_overrides, master)
+    try:
+        system.initialize()
         data = system.run(scenario.t_end, scenario.h, record, progress=progress, before_step=before_step)
         data["failure"] = system.failure
         return data
@@ -186,20 +223,7 @@ def metrics(scenario: Scenario, data) -> dict:
     else:
         settle = math.inf
     e3 = np.abs(part["controller.e3"])
-    estimation = {}
-    if scenario.estimator is not None:
-        ex = np.hypot(data["estimator.x"] - data["plant.x"], data["estimator.y"] - data["plant.y"])
-        eth = np.abs(wrap(data["estimator.theta"] - data["plant.theta"]))
-        ew = np.abs(data["estimator.omega"] - data["plant.omega"])
-        window = (t >= 2.0 - 1e-9) & (t <= 10.0 + 1e-9)
-        rms = lambda a: float(np.sqrt(np.mean(a[window] ** 2)))  # noqa: E731
-        estimation = {
-            "est_position_max_m": float(ex.max()),
-            "est_heading_max_rad": float(eth.max()),
-            "est_position_rms_2_10_m": rms(ex),
-            "est_heading_rms_2_10_deg": float(np.degrees(rms(eth))),
-            "est_yaw_rate_rms_2_10_rad_s": rms(ew),
-        }
+    estimation = estimation_metrics(data) if scenario.estimator is not None else {}
     return {
         **estimation,
         "speed_within_1pct_from_s": settle,
@@ -213,6 +237,45 @@ def metrics(scenario: Scenario, data) -> dict:
         "spin_out": bool(np.abs(part["plant.omega"]).max() > 3.0 or np.abs(course).max() > np.pi / 2),
         "t_metrics_s": scenario.t_metrics,
     }
+
+
+def estimation_metrics(data, t_from=2.0) -> dict:
+    """Estimation errors against the plant's truth over [t_from, T]: RMS of
+    the position, heading and yaw-rate errors, their maxima over the whole
+    run, and the mean NEES of the pose [x, y, theta] (3 for a consistent
+    filter) from the estimator's own covariance outputs."""
+    t = data["time"]
+    dx, dy = data["estimator.x"] - data["plant.x"], data["estimator.y"] - data["plant.y"]
+    dth = wrap(data["estimator.theta"] - data["plant.theta"])
+    ex, ew = np.hypot(dx, dy), np.abs(data["estimator.omega"] - data["plant.omega"])
+    window = t >= t_from - 1e-9
+    rms = lambda a: float(np.sqrt(np.mean(a[window] ** 2)))  # noqa: E731
+    sxx, syy, stt = data["estimator.std_x"] ** 2, data["estimator.std_y"] ** 2, data["estimator.std_theta"] ** 2
+    sxy, sxt, syt = data["estimator.cov_x_y"], data["estimator.cov_x_theta"], data["estimator.cov_y_theta"]
+    cov = np.stack([np.stack([sxx, sxy, sxt], -1), np.stack([sxy, syy, syt], -1), np.stack([sxt, syt, stt], -1)], -2)
+    err = np.stack([dx, dy, dth], -1)[window]
+    nees = np.einsum("ki,ki->k", err, np.linalg.solve(cov[window], err[..., None])[..., 0])
+    return {
+        "est_position_max_m": float(ex.max()),
+        "est_heading_max_rad": float(np.abs(dth).max()),
+        "est_position_rms_m": rms(ex),
+        "est_heading_rms_deg": float(np.degrees(rms(dth))),
+        "est_yaw_rate_rms_rad_s": rms(ew),
+        "est_nees_pose": float(np.mean(nees)),
+    }
+
+
+def chi2_band(dof: int, runs: int, coverage=0.95) -> tuple[float, float]:
+    """The two-sided `coverage` band of the mean of `runs` independent
+    chi-square samples of `dof` degrees of freedom (the average NEES over
+    runs), from the Wilson-Hilferty approximation of the chi-square
+    quantiles (relative error below 1e-3 for 3 * runs >= 20)."""
+    from statistics import NormalDist
+
+    k = dof * runs
+    z = NormalDist().inv_cdf(0.5 + coverage / 2.0)
+    q = lambda zz: k * (1.0 - 2.0 / (9.0 * k) + zz * math.sqrt(2.0 / (9.0 * k))) ** 3  # noqa: E731
+    return q(-z) / runs, q(z) / runs
 
 
 def study_main(doc: str, study, table):

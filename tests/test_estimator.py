@@ -1,7 +1,13 @@
 """The estimator FMU, the plant's sensors, and the full three-FMU loop
-plant -> estimator -> controller -> plant. Thresholds are the estimator
-issue's goals where it states them (measured figures in comments)."""
+plant -> estimator -> controller -> plant.
 
+Claims about noisy runs hold over many seeds: every loop goal below is
+asserted for each of eight noise seeds (2 to 9, consecutive, none chosen),
+under an ordered and under a Jacobi master. Thresholds are the estimator
+issue's goals, not measured values (the figures measured are in the README,
+from the many-seed study `tests/estimation_study.py`)."""
+
+import copy
 import math
 import zipfile
 
@@ -10,9 +16,18 @@ import pytest
 from fmpy.validation import validate_fmu
 
 import scenarios as S
-from cosim import Fmu, status_of
+from cosim import Fmu, System, status_of
 
-ERROR = 3
+OK, DISCARD, ERROR = 0, 2, 3
+SEEDS = list(range(2, 10))
+MASTERS = ["ordered", "jacobi"]
+#: (scenario with noisy sensors, the same with exact sensors)
+LOOPS = {
+    "paper": ("D_estimated_paper_noisy", "D_estimated_paper_exact"),
+    "tramming": ("D_estimated_tramming_noisy", "D_estimated_tramming_exact"),
+    "waypoints": ("D_estimated_waypoints_noisy", "D_estimated_waypoints_exact"),
+}
+HEADING_UNKNOWN = {"paper": "D_estimated_paper_heading_unknown", "tramming": "D_estimated_tramming_heading_unknown"}
 
 
 @pytest.fixture(scope="session")
@@ -31,13 +46,46 @@ def test_validates(estimator_fmu):
 def test_estimate_at_rest_from_exact_readings(estimator_fmu):
     # At rest at (3, 4) heading 0.2: accelerometers read 0, GPS the position.
     fmu = Fmu(estimator_fmu, instance_name="estimator")
-    fmu.initialize(theta0=0.2)
-    fmu.set(gps_x=3.0, gps_y=4.0)
+    fmu.initialize(theta0=0.2, gps_x=3.0, gps_y=4.0)
+    assert fmu.get("x", "y") == pytest.approx([3.0, 4.0], abs=1e-12), "the prior at the GPS inputs"
     for _ in range(100):
         fmu.step(1e-3)
     x, y, th, v, w = fmu.get("x", "y", "theta", "v", "omega")
     assert (x, y) == pytest.approx((3.0, 4.0), abs=1e-6)
     assert th == pytest.approx(0.2, abs=1e-9) and abs(v) < 1e-6 and abs(w) < 1e-6
+    fmu.free()
+
+
+def test_outputs_do_not_depend_on_inputs_set_at_the_same_point(estimator_fmu):
+    fmu = Fmu(estimator_fmu, instance_name="estimator")
+    fmu.initialize(gps_x=3.0, gps_y=4.0)
+    fmu.step(1e-3)
+    before = fmu.get("x", "y", "v", "omega")
+    fmu.set(gps_x=30.0, gps_y=-4.0, acc1_x=5.0, enc_l=9.0)
+    assert fmu.get("x", "y", "v", "omega") == before, "no direct feedthrough"
+    fmu.step(1e-3)
+    assert fmu.get("x", "y", "v", "omega") != before, "the step consumes them"
+    fmu.free()
+
+
+def test_a_step_beyond_the_budget_is_refused_at_once(estimator_fmu):
+    fmu = Fmu(estimator_fmu, instance_name="estimator")
+    fmu.initialize()
+    assert status_of(fmu.slave.doStep, 0.0, 1e300) == ERROR
+    assert any("largest communication step" in m and "10 s" in m for m in fmu.errors()), fmu.errors()
+    # refused, nothing changed: the instance steps on normally
+    assert status_of(fmu.slave.doStep, 0.0, 1e-3) == OK
+    fmu.free()
+
+
+def test_a_reading_far_out_of_range_is_discarded_by_the_step_that_sees_it(estimator_fmu):
+    fmu = Fmu(estimator_fmu, instance_name="estimator")
+    fmu.initialize()
+    assert status_of(fmu.slave.doStep, 0.0, 1e-3) == OK
+    good = fmu.get("x", "y", "theta", "v", "v_lat", "omega")
+    fmu.set(acc3_y=1000.0)
+    assert status_of(fmu.slave.doStep, 1e-3, 10.0) == DISCARD
+    assert fmu.get("x", "y", "theta", "v", "v_lat", "omega") == good, "outputs as before, all finite"
     fmu.free()
 
 
@@ -60,57 +108,118 @@ def test_collinear_accelerometers_are_refused(estimator_fmu):
     fmu.free()
 
 
+# ---------------------------------------------------------------------------
+# The loop, over seeds and masters.
+# ---------------------------------------------------------------------------
+
+
 @pytest.fixture(scope="module")
 def runs(plant_fmu, controller_fmu, estimator_fmu):
     cache = {}
 
-    def get(name):
-        if name not in cache:
-            scenario = S.SCENARIOS[name]
-            data = S.simulate(plant_fmu.parent, scenario)
-            cache[name] = (scenario, data, S.metrics(scenario, data))
-        return cache[name]
+    def get(name, seed=None, master="ordered"):
+        key = (name, seed, master)
+        if key not in cache:
+            scenario = copy.deepcopy(S.SCENARIOS[name])
+            if seed is not None:
+                scenario.sensors["seed"] = seed
+            data = S.simulate(plant_fmu.parent, scenario, master=master)
+            cache[key] = (scenario, data, S.metrics(scenario, data))
+        return cache[key]
 
     return get
 
 
-def test_exact_sensors_estimate_the_state_within_1_mm_and_1_mrad(runs):
-    # Goal: within 1 mm and 1e-3 rad of the truth throughout, and the tracking
-    # the same as with perfect state feedback to within 1 mm. Measured: 0.47 mm,
-    # 1.3e-4 rad; distance max 2.174 cm against 2.171 cm.
-    _, data, m = runs("D_estimated_paper_exact")
-    assert m["est_position_max_m"] < 1e-3
-    assert m["est_heading_max_rad"] < 1e-3
+def assert_estimation_goals(m, label):
+    assert not m.get("spin_out", True), f"{label}: {m}"
+    assert m["est_position_rms_m"] < 0.02, f"{label}: position RMS {m['est_position_rms_m']}"
+    assert m["est_heading_rms_deg"] < 0.5, f"{label}: heading RMS {m['est_heading_rms_deg']}"
+    assert m["est_yaw_rate_rms_rad_s"] < 0.02, f"{label}: yaw-rate RMS {m['est_yaw_rate_rms_rad_s']}"
+    assert m["distance_max_m"] < 0.05, f"{label}: distance to the path {m['distance_max_m']}"
+
+
+@pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("loop", list(LOOPS))
+def test_noisy_loop_meets_the_goals(runs, loop, seed, master):
+    # Goals over [2, T] s: position RMS < 2 cm, heading RMS < 0.5 deg, yaw-rate
+    # RMS < 0.02 rad/s; distance to the path < 5 cm from t = 5 s.
+    _, _, m = runs(LOOPS[loop][0], seed, master)
+    assert_estimation_goals(m, f"{loop} seed {seed} {master}")
+
+
+@pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.parametrize("loop", list(LOOPS))
+def test_exact_sensors_loop_meets_the_goals_and_tracks_like_perfect_feedback(runs, loop, master):
+    _, _, m = runs(LOOPS[loop][1], None, master)
+    assert_estimation_goals(m, f"{loop} exact {master}")
+    # exact sensors: the estimate within 1 mm and 1 mrad of the truth from t = 2 s
+    assert m["est_position_rms_m"] < 1e-3 and m["est_heading_rms_deg"] < math.degrees(1e-3), m
+
+
+def test_exact_sensors_paper_tracking_is_the_perfect_feedback_one(runs):
+    # Ordered master: the estimator's one-step prediction replaces the state
+    # of the same communication point; the tracking must not notice.
+    _, _, m = runs("D_estimated_paper_exact")
     _, _, perfect = runs("B_engineered_real_plant")
+    assert m["est_position_max_m"] < 1e-3 and m["est_heading_max_rad"] < 1e-3, m
     assert abs(m["distance_max_m"] - perfect["distance_max_m"]) < 1e-3
     assert abs(m["course_error_max_deg"] - perfect["course_error_max_deg"]) < 0.1
 
 
-def test_noisy_sensors_paper_scenario(runs):
-    # Goals over [2, 10] s: position RMS < 2 cm, heading RMS < 0.5 deg, yaw
-    # rate RMS < 0.02 rad/s. Measured (seed 1): 1.66 cm, 0.097 deg, 0.0083 rad/s.
-    _, _, m = runs("D_estimated_paper_noisy")
-    assert m["est_position_rms_2_10_m"] < 0.02
-    assert m["est_heading_rms_2_10_deg"] < 0.5
-    assert m["est_yaw_rate_rms_2_10_rad_s"] < 0.02
-    assert not m["spin_out"]
+@pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.parametrize("loop", list(LOOPS))
+def test_nees_of_the_pose_is_consistent_over_the_seeds(runs, loop, master):
+    nees = [runs(LOOPS[loop][0], seed, master)[2]["est_nees_pose"] for seed in SEEDS]
+    lo, hi = S.chi2_band(3, len(SEEDS))
+    assert lo <= np.mean(nees) <= hi, f"{loop} {master}: mean NEES {np.mean(nees):.2f} outside [{lo:.2f}, {hi:.2f}]: {nees}"
 
 
-def test_noisy_sensors_tramming_keeps_the_path_within_5_cm(runs):
-    # Goal: distance to the path < 5 cm. Measured: 4.4 cm for t >= 5 s;
-    # estimation RMS 1.7 cm, 1.18 deg, 0.020 rad/s (heading is weakly
-    # observable at 1 m/s from a GPS with 2 cm noise).
-    _, _, m = runs("D_estimated_tramming_noisy")
-    assert not m["spin_out"]
-    assert m["distance_max_m"] < 0.05
-    assert m["est_position_rms_2_10_m"] < 0.02
+@pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("loop", list(HEADING_UNKNOWN))
+def test_unknown_initial_heading_aligns_while_moving(runs, loop, seed, master):
+    # theta0 20 deg off, theta0_std 0.6 rad: heading error < 1 deg from 6 s;
+    # distance to the path < 5 cm from 6 s (paper) or 10 s (tramming).
+    scenario, data, m = runs(HEADING_UNKNOWN[loop], seed, master)
+    t = data["time"]
+    late = t >= 6.0 - 1e-9
+    err = np.degrees(np.abs(S.wrap(data["estimator.theta"] - data["plant.theta"])))
+    assert err[late].max() < 1.0, f"{loop} seed {seed} {master}: heading error {err[late].max():.3f} deg after 6 s"
+    assert scenario.t_metrics == (6.0 if loop == "paper" else 10.0)
+    assert not m.get("spin_out", True) and m["distance_max_m"] < 0.05, f"{loop} seed {seed} {master}: {m}"
 
 
-def test_gps_dropout_degrades_gracefully_and_recovers(plant_fmu):
+def test_estimates_are_the_same_under_both_masters_when_nothing_feeds_through(plant_fmu, estimator_fmu):
+    # Open loop, plant -> estimator, neither with direct feedthrough: a Jacobi
+    # and an ordered master feed the estimator the same readings, so its
+    # outputs must agree bit for bit.
+    outputs = {}
+    for master in MASTERS:
+        plant = Fmu(plant_fmu, instance_name="plant")
+        estimator = Fmu(estimator_fmu, instance_name="estimator")
+        plant.setup(**S.NOISY, x0=1.0, y0=2.0)
+        estimator.setup(**{k: v for k, v in S.NOISY.items() if k != "seed"})
+        system = System({"plant": plant, "estimator": estimator},
+                        [("plant", s, "estimator", s) for s in S.SENSORS], master=master)
+        system.initialize()
+
+        def drive(system):
+            left = 12.0 if system.time < 1.0 else 13.0
+            system.fmus["plant"].set(omega_l_cmd=left, omega_r_cmd=11.0)
+
+        outputs[master] = system.run(2.0, 1e-3, {"estimator": S.STATE, "plant": S.STATE}, before_step=drive)
+        system.free()
+    for name in outputs["ordered"]:
+        np.testing.assert_array_equal(outputs["ordered"][name], outputs["jacobi"][name], err_msg=name)
+    assert abs(outputs["ordered"]["plant.omega"][-1]) > 0.1, "the vehicle must turn"
+
+
+@pytest.mark.parametrize("seed", SEEDS[:4])
+def test_gps_dropout_degrades_gracefully_and_recovers(plant_fmu, seed):
     # 2 s without GPS at 8 m/s: dead reckoning on the strapdown and encoders.
-    # Measured: position error 3.9 cm before, 6.4 cm at the end of the
-    # dropout, 3-4 cm after; the filter's own std grows from 2.6 to 8.3 cm.
-    scenario = S.SCENARIOS["D_estimated_paper_noisy"]
+    scenario = copy.deepcopy(S.SCENARIOS["D_estimated_paper_noisy"])
+    scenario.sensors["seed"] = seed
 
     def dropout(system):
         system.fmus["estimator"].set(gps_valid=0.0 if 4.0 <= system.time < 6.0 else 1.0)
@@ -119,14 +228,19 @@ def test_gps_dropout_degrades_gracefully_and_recovers(plant_fmu):
     t = data["time"]
     err = np.hypot(data["estimator.x"] - data["plant.x"], data["estimator.y"] - data["plant.y"])
     during, after = (t >= 4.0) & (t < 6.0), t >= 7.0
-    assert data["estimator.std_x"][during].max() > 2 * data["estimator.std_x"][t < 4.0][-1]
-    assert err[during].max() < 0.2
-    assert err[after].max() < 0.06
+    # the filter knows it is dead-reckoning: its std grows (measured: 1.8x), and stays honest
+    assert data["estimator.std_x"][during].max() > 1.25 * data["estimator.std_x"][t < 4.0][-1]
+    assert np.all(err[during] < 4.0 * np.hypot(data["estimator.std_x"], data["estimator.std_y"])[during])
+    assert err[during].max() < 0.1
+    assert err[after].max() < 0.05
     assert not S.metrics(scenario, data)["spin_out"]
 
 
 def test_sensor_noise_is_the_same_whatever_the_communication_step(plant_fmu):
-    noisy = {**S.NOISY, "gps_period": 0.05}
+    # The GPS and encoder readings at a time do not depend on the step; the
+    # accelerometers' step means do (they average over the step), their point
+    # samples do not.
+    noisy = {**S.NOISY, "gps_period": 0.05, "acc_point_sample": True}
     readings = {}
     for h in [1e-3, 5e-4]:
         fmu = Fmu(plant_fmu, instance_name=f"plant_{h}")

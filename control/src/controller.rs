@@ -88,6 +88,16 @@ pub struct Options {
     /// Invert the slip law at the track speeds predicted for the end of the
     /// sample instead of the measured ones.
     pub predict_track_speed: bool,
+    /// `Some(tau_v)`: the track speeds at which the slip law is inverted are
+    /// the fed-back twist through a complementary filter (time constant
+    /// `tau_v`, s) driven by the acceleration the law asked for, instead of
+    /// the fed-back twist itself. The slip is so stiff (dF/ds of the order of
+    /// 1e7 N) that a sprocket speed computed from the measured track speed
+    /// makes the track follow the measurement within one sample: any
+    /// latency or error of the fed-back state (an estimator, a Jacobi
+    /// master's delay) then returns one sample later as a velocity error, and
+    /// the loop rings at half the sample rate.
+    pub track_speed_filter: Option<f64>,
     /// Evaluate the Coulomb terms f~1, f~2 of the model at the commanded
     /// twist `(v_c, omega_c)` instead of the measured one, so that a model
     /// that overestimates friction cannot kick the vehicle through zero
@@ -106,6 +116,7 @@ impl Options {
             v_alpha: 0.3,
             gain_limit: None,
             predict_track_speed: false,
+            track_speed_filter: None,
             friction_at_command: false,
         }
     }
@@ -126,6 +137,7 @@ impl Options {
             v_alpha: 0.3,
             gain_limit: Some(GainMargins::default()),
             predict_track_speed: true,
+            track_speed_filter: Some(0.02),
             friction_at_command: true,
         }
     }
@@ -140,6 +152,8 @@ pub struct ControllerState {
     pub filtered: [f64; 3],
     /// The previous sample's `(v, v_lat, omega)`, `e_v` and step, for backward differences.
     pub previous: Option<([f64; 3], Vec2, f64)>,
+    /// The track-speed filter's prediction of `(v, omega)` for the coming sample.
+    pub track_twist: Option<[f64; 2]>,
 }
 
 /// Everything the controller computes at one sample.
@@ -163,6 +177,10 @@ pub struct ControlOutput {
     /// Lyapunov function (44), J.
     pub lyapunov: f64,
     pub twist_limited: bool,
+    /// `(v, omega)` at which the slip law was inverted, and the acceleration
+    /// the law asked for over the coming sample, m/s2 and rad/s2.
+    pub track_twist: [f64; 2],
+    pub track_accel: [f64; 2],
 }
 
 impl ControlOutput {
@@ -281,10 +299,19 @@ impl Controller {
         // the law asks for (the sprocket speed is held over the sample while
         // the track speed moves, which near standstill is most of the story).
         let half_b = p.vehicle.b / 2.0;
+        let track_accel = [command_dot[0] + g.k_p * e_v[0], (command_dot[1] + g.k_p * e_v[1]) / big_l];
         let (mut v_track, mut w_track) = (fb.v, fb.omega);
+        if let (Some(tau), Some(pred), Some((_, _, h))) =
+            (self.options.track_speed_filter, self.state.track_twist, self.state.previous)
+        {
+            let a = -(-h / tau).exp_m1();
+            v_track = pred[0] + a * (fb.v - pred[0]);
+            w_track = pred[1] + a * (fb.omega - pred[1]);
+        }
+        let track_twist = [v_track, w_track];
         if let (true, Some((_, _, h))) = (self.options.predict_track_speed, self.state.previous) {
-            v_track += h * (command_dot[0] + g.k_p * e_v[0]);
-            w_track += h * (command_dot[1] + g.k_p * e_v[1]) / big_l;
+            v_track += h * track_accel[0];
+            w_track += h * track_accel[1];
         }
         let left = sprocket_command(p, f_l, v_track + half_b * w_track, &self.options.actuator);
         let right = sprocket_command(p, f_r, v_track - half_b * w_track, &self.options.actuator);
@@ -301,6 +328,8 @@ impl Controller {
             right,
             lyapunov: lyapunov(&model, &e_v, &self.state.integral, g),
             twist_limited,
+            track_twist,
+            track_accel,
         }
     }
 
@@ -324,5 +353,9 @@ impl Controller {
             _ => self.state.filtered = now,
         }
         self.state.previous = Some((now, out.e_v, h));
+        self.state.track_twist = self
+            .options
+            .track_speed_filter
+            .map(|_| [out.track_twist[0] + h * out.track_accel[0], out.track_twist[1] + h * out.track_accel[1]]);
     }
 }

@@ -1,430 +1,102 @@
 //! Extended Kalman filter for the pose and twist of C (paper section 3.1).
 //!
-//! State `s = [x, y, theta, v, v_lat, omega]`. The strapdown accelerations are *inputs* of the
-//! process model (a mechanisation, as in an INS), so neither `a_C` nor `theta_ddot` is a state:
+//! State `[x, y, theta, v, v_lat, omega, s_l, s_r]`: pose and body-frame twist of C and the slip
+//! ratio of each track. The strapdown accelerations are *inputs* of the process model (see
+//! [`model`]); the slips are first-order Gauss-Markov processes (`slip_std`, `slip_corr_time`), so
+//! the encoders enter with their white noise only.
 //!
-//! ```text
-//! x' = v cos(theta) - v_lat sin(theta)    v'     = a_Cx + omega v_lat
-//! y' = v sin(theta) + v_lat cos(theta)    v_lat' = a_Cy - omega v
-//! theta' = omega                          omega' = theta_ddot
-//! ```
+//! **Timing.** [`Estimator::update`] takes the readings of one communication point `t`: it
+//! propagates the posterior from the previous point to `t` with those readings (a step mean covers
+//! exactly that interval, see [`AccModel`]), corrects it, and commits it. [`Estimator::predict`]
+//! extrapolates the posterior to a later time with the last readings held, without changing it:
+//! that is what a co-simulation unit without direct feedthrough outputs at the end of its step.
+//! No reading is ever used before it is given, and the result of a call depends only on the
+//! readings passed so far, never on when they are read back.
 //!
-//! Prediction over a step uses the readings at *both* ends of the step: the model is integrated
-//! by classical RK4 with the inputs interpolated linearly between the two samples (local error
-//! O(h^3) from the interpolation, O(h^5) from RK4). The readings at the end of a step are only known
-//! at the next call, so the prediction of `step(readings_k, h_k)` is completed lazily by the next
-//! `estimate`/`step` call with `readings_{k+1}` (see [`Estimator::step`]).
-//!
-//! Corrections (sequential scalar EKF updates, Joseph form):
-//! * `theta_dot^2` from the strapdown, model `omega^2`: the magnitude of the yaw rate, the sign
-//!   coming from the state (which integrates `theta_ddot`), so zero crossings are followed;
-//! * GPS `(x, y) + R(theta) r_g`, only when the caller flags a new sample;
-//! * encoders `r w_l = v + (b/2) omega`, `r w_r = v - (b/2) omega`, with a measurement
-//!   uncertainty that covers the unknown slip (`slip_std * |r w|` plus a floor). Slip is not a
-//!   state: it is not observable from the encoders alone, it varies fast in hard manoeuvres, and
-//!   the accelerometer + GPS solution is far more accurate than any slip model, so the
-//!   encoders only bound the velocity drift in a long GPS outage.
+//! Corrections, in this order (sequential scalar updates, Joseph form, see [`measure`]):
+//! * the strapdown's `theta_dot^2` (the magnitude of the yaw rate), only where `|omega|` is well
+//!   clear of zero, so it never decides the sign (the integrated `theta_ddot` and the encoders do);
+//! * the encoders, `r w_k = V_k + s_k max(|r w_k|, |V_k|, v_eps)` (the plant's slip ratio solved
+//!   for the sprocket speed); an innovation beyond 4 sigma is a slip jump, absorbed by the slip;
+//! * a zero-velocity update when both sprockets stand still;
+//! * the lateral-velocity aid, when enabled;
+//! * a GPS fix, with the antenna's lever arm and the fix's age.
 
-use crate::strapdown::{Strapdown, StrapdownSolution, DEFAULT_ACC_POSITIONS};
-use nalgebra::{SMatrix, SVector};
+mod measure;
+mod model;
+mod settings;
+
+pub use model::{max_interval, MAX_SUBSTEP, MAX_SUBSTEPS};
+pub use settings::{
+    AccModel, Consistency, Estimate, FilterSettings, GpsFix, InitialState, LateralAid, Readings, SensorGeometry,
+    ACC_STD_FLOOR, ENC_STD_FLOOR, GPS_STD_FLOOR, NIS_WINDOW, YAW_RATE_MAGNITUDE_MIN,
+};
+
+use crate::strapdown::{Strapdown, StrapdownSolution};
+use model::{Belief, Inputs, Mat8, ProcessNoise, Vec8, IS, ITH, IV, IVL, IW, IX, IY, N};
+use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 
-type Vec6 = SVector<f64, 6>;
-type Mat6 = SMatrix<f64, 6, 6>;
-
-/// Floor applied to a zero (or tiny) accelerometer noise std, m/s^2.
-pub const ACC_STD_FLOOR: f64 = 1e-3;
-/// Floor applied to a zero (or tiny) GPS noise std, m.
-pub const GPS_STD_FLOOR: f64 = 1e-3;
-/// Floor applied to a zero (or tiny) encoder noise std, rad/s.
-pub const ENC_STD_FLOOR: f64 = 1e-3;
-/// Longest internal integration sub-step, s (a long communication step is subdivided).
-const MAX_SUBSTEP: f64 = 0.005;
-
-const IX: usize = 0;
-const IY: usize = 1;
-const ITH: usize = 2;
-const IV: usize = 3;
-const IVL: usize = 4;
-const IW: usize = 5;
-
-/// Sensor geometry: the plant's parameters of the same meaning.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SensorGeometry {
-    /// Body-frame accelerometer mounting points relative to C, m.
-    pub acc_positions: [[f64; 2]; 3],
-    /// Body-frame GPS antenna lever arm relative to C, m.
-    pub gps_lever_arm: [f64; 2],
-    /// Sprocket radius r, m.
-    pub sprocket_radius: f64,
-    /// Tread b (track centre distance), m.
-    pub tread: f64,
-}
-
-impl Default for SensorGeometry {
-    fn default() -> Self {
-        Self { acc_positions: DEFAULT_ACC_POSITIONS, gps_lever_arm: [0.0, 0.0], sprocket_radius: 0.5, tread: 1.1 }
-    }
-}
-
-/// Noise settings of the filter. Stds below their floor are raised to it (see `*_FLOOR`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FilterSettings {
-    /// Accelerometer white noise std per axis, m/s^2 (floor [`ACC_STD_FLOOR`]).
-    pub acc_std: f64,
-    /// GPS white noise std per axis, m (floor [`GPS_STD_FLOOR`]).
-    pub gps_std: f64,
-    /// Encoder white noise std, rad/s (floor [`ENC_STD_FLOOR`]).
-    pub enc_std: f64,
-    /// PSD of unmodelled body acceleration (process noise on v, v_lat), m^2/s^3.
-    pub accel_psd: f64,
-    /// PSD of unmodelled yaw acceleration (process noise on omega), rad^2/s^3.
-    pub yaw_accel_psd: f64,
-    /// Std of the track slip as a fraction of the encoder track speed `r w` (covers sigma_l, sigma_r).
-    pub slip_std: f64,
-    /// Additional absolute std of the encoder track speeds, m/s (slip at low speed, hard acceleration).
-    pub track_speed_floor: f64,
-    /// Correlation time of the slip error, s: slip is a slowly varying bias, not white noise, so its
-    /// variance per sample is scaled by `slip_corr_time / h` (h the sample interval); otherwise a
-    /// thousand encoder samples per second would "average out" a bias they cannot average out.
-    pub slip_corr_time: f64,
-    /// Use the encoders at all.
-    pub use_encoders: bool,
-    /// Use the strapdown's `theta_dot^2` as a yaw-rate magnitude measurement.
-    pub use_yaw_rate_magnitude: bool,
-    /// Hold the readings at the END of each step over the step (for sensors
-    /// read at a communication point under the drive that acted up to it,
-    /// the left limit: the end reading belongs to the step's drive, the start
-    /// reading to the previous one). `false`: interpolate linearly between
-    /// the readings at both ends (instantaneous samples of a smooth motion).
-    pub hold_end_readings: bool,
-    /// Vehicle-model aid for the lateral velocity, which GPS and encoders
-    /// hardly see (a heading error and a lateral-velocity error of
-    /// `v dtheta` give the same track over the ground). `None`: not used.
-    pub lateral_aid: Option<LateralAid>,
-}
-
-/// The footprint friction of the plant (eq. 25) read backwards: while the
-/// instantaneous centre lies on the footprint (`|u| < l/2`), the measured
-/// lateral specific force is `a_Cy = 2 sgn(omega) mu_t g u / l`, so
-/// `v_lat = -u omega = -a_Cy l |omega| / (2 mu_t g)`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct LateralAid {
-    /// Lateral friction coefficient mu_t (Table 1).
-    pub mu_t: f64,
-    /// Gravity, m/s^2.
-    pub g: f64,
-    /// Track contact length l, m.
-    pub l: f64,
-    /// Std of the model's lateral velocity (model mismatch), m/s.
-    pub std: f64,
-    /// Used only while `|u| <= fraction * l/2` and `|omega| >= omega_min`.
-    pub fraction: f64,
-    pub omega_min: f64,
-}
-
-impl Default for LateralAid {
-    fn default() -> Self {
-        LateralAid { mu_t: 0.8, g: 9.81, l: 5.0, std: 0.02, fraction: 0.9, omega_min: 0.05 }
-    }
-}
-
-impl FilterSettings {
-    /// Settings matched to the plant's sensor noise parameters (`acc_noise_std`, `gps_noise_std`, `enc_noise_std`).
-    pub fn from_sensor_noise(acc_std: f64, gps_std: f64, enc_std: f64) -> Self {
-        Self {
-            acc_std,
-            gps_std,
-            enc_std,
-            accel_psd: 1e-6,
-            yaw_accel_psd: 1e-6,
-            slip_std: 0.02,
-            track_speed_floor: 0.02,
-            slip_corr_time: 1.0,
-            use_encoders: true,
-            use_yaw_rate_magnitude: true,
-            hold_end_readings: false,
-            lateral_aid: None,
-        }
-    }
-
-    /// Checks every number is finite and non-negative.
-    pub fn validate(&self) -> Result<(), String> {
-        for (name, v) in [
-            ("acc_std", self.acc_std),
-            ("gps_std", self.gps_std),
-            ("enc_std", self.enc_std),
-            ("accel_psd", self.accel_psd),
-            ("yaw_accel_psd", self.yaw_accel_psd),
-            ("slip_std", self.slip_std),
-            ("track_speed_floor", self.track_speed_floor),
-            ("slip_corr_time", self.slip_corr_time),
-        ] {
-            if !v.is_finite() || v < 0.0 {
-                return Err(format!("filter setting {name} must be finite and >= 0, got {v}"));
-            }
-        }
-        Ok(())
-    }
-
-    fn acc_var(&self) -> f64 {
-        self.acc_std.max(ACC_STD_FLOOR).powi(2)
-    }
-    fn gps_var(&self) -> f64 {
-        self.gps_std.max(GPS_STD_FLOOR).powi(2)
-    }
-    fn enc_var(&self) -> f64 {
-        self.enc_std.max(ENC_STD_FLOOR).powi(2)
-    }
-}
-
-impl Default for FilterSettings {
-    fn default() -> Self {
-        Self::from_sensor_noise(0.0, 0.0, 0.0)
-    }
-}
-
-/// Initial conditions of the filter.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct InitialState {
-    /// Initial position of C, m; `None`: taken from the first GPS fix (lever arm removed).
-    pub position: Option<[f64; 2]>,
-    /// Std of `position` when given, m (0: the GPS std).
-    pub position_std: f64,
-    /// Initial heading, rad.
-    pub theta: f64,
-    /// Std of the initial heading, rad.
-    pub theta_std: f64,
-    /// Initial twist (v, v_lat, omega), m/s, m/s, rad/s (default at rest).
-    pub twist: [f64; 3],
-    /// Std of the initial twist components, m/s or rad/s.
-    pub twist_std: f64,
-}
-
-impl Default for InitialState {
-    fn default() -> Self {
-        Self { position: None, position_std: 0.0, theta: 0.0, theta_std: 0.01, twist: [0.0; 3], twist_std: 0.01 }
-    }
-}
-
-impl InitialState {
-    /// Checks every number is finite and the stds non-negative.
-    pub fn validate(&self) -> Result<(), String> {
-        let mut vals = vec![("theta", self.theta), ("theta_std", self.theta_std), ("position_std", self.position_std)];
-        vals.push(("twist_std", self.twist_std));
-        for (k, t) in ["v", "v_lat", "omega"].iter().zip(self.twist) {
-            vals.push((k, t));
-        }
-        if let Some(p) = self.position {
-            vals.push(("x", p[0]));
-            vals.push(("y", p[1]));
-        }
-        for (name, v) in vals {
-            if !v.is_finite() {
-                return Err(format!("initial {name} must be finite, got {v}"));
-            }
-        }
-        for (name, v) in
-            [("theta_std", self.theta_std), ("position_std", self.position_std), ("twist_std", self.twist_std)]
-        {
-            if v < 0.0 {
-                return Err(format!("initial {name} must be >= 0, got {v}"));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// Sensor readings at one communication point.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Readings {
-    /// Accelerometer readings (specific force, body frame), m/s^2.
-    pub acc: [[f64; 2]; 3],
-    /// GPS antenna position, m (sample-and-hold).
-    pub gps: [f64; 2],
-    /// True when `gps` is a new sample (only then is it used).
-    pub gps_new: bool,
-    /// Sprocket angular velocities `[w_l, w_r]`, rad/s.
-    pub enc: [f64; 2],
-}
-
-impl Readings {
-    /// Err naming the first non-finite reading.
-    pub fn validate(&self) -> Result<(), String> {
-        for (i, a) in self.acc.iter().enumerate() {
-            for (k, v) in a.iter().enumerate() {
-                if !v.is_finite() {
-                    return Err(format!("accelerometer reading acc{}_{} is not finite: {v}", i + 1, ["x", "y"][k]));
-                }
-            }
-        }
-        for (name, v) in
-            [("gps_x", self.gps[0]), ("gps_y", self.gps[1]), ("enc_l", self.enc[0]), ("enc_r", self.enc[1])]
-        {
-            if !v.is_finite() {
-                return Err(format!("reading {name} is not finite: {v}"));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// Estimated pose and twist of C at one instant.
-#[derive(Default, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Estimate {
-    /// Position of C, m.
-    pub x: f64,
-    /// Position of C, m.
-    pub y: f64,
-    /// Heading, rad (continuous, not wrapped).
-    pub theta: f64,
-    /// Body-frame forward velocity of C, m/s.
-    pub v: f64,
-    /// Body-frame lateral velocity of C, m/s.
-    pub v_lat: f64,
-    /// Yaw rate, rad/s.
-    pub omega: f64,
-    /// Yaw acceleration (strapdown least squares at this instant), rad/s^2.
-    pub theta_ddot: f64,
-    /// Slip angle atan(v_lat/v), rad; 0 at rest (same definition as the plant's).
-    pub alpha: f64,
-    /// Std of x, m.
-    pub std_x: f64,
-    /// Std of y, m.
-    pub std_y: f64,
-    /// Std of theta, rad.
-    pub std_theta: f64,
-    /// Std of v, m/s.
-    pub std_v: f64,
-    /// Std of omega, rad/s.
-    pub std_omega: f64,
-    /// Strapdown least-squares residual norm at this instant, m/s^2.
-    pub acc_residual: f64,
-}
+/// Std of the position before any GPS fix when no initial position is given, m.
+pub const UNKNOWN_POSITION_STD: f64 = 1e3;
+/// Normalised innovation squared above which an encoder reading is taken as a slip jump (4 sigma).
+pub const SLIP_JUMP_GATE: f64 = 16.0;
+/// Track speed below which both sprockets count as still (zero-velocity update), m/s, besides three
+/// encoder noise stds.
+pub const STANDSTILL_SPEED: f64 = 1e-3;
+/// Readings may be stamped this much before the posterior's time (rounding of accumulated
+/// communication times), s.
+const TIME_TOLERANCE: f64 = 1e-9;
 
 /// Slip angle alpha = atan(v_lat/v) (eq. 1a), 0 at rest: the plant's own definition.
 pub fn slip_angle(v: f64, v_lat: f64) -> f64 {
     vehicle::dynamics::slip_angle(&vehicle::Twist { vx: v, vy: v_lat, omega: 0.0 })
 }
 
-/// Process model `s' = f(s, u)`, `u = [a_Cx, a_Cy, theta_ddot]` (body-frame Newton kinematics).
-fn process(s: &Vec6, u: &[f64; 3]) -> Vec6 {
-    let (c, sn) = (s[ITH].cos(), s[ITH].sin());
-    let (v, vl, w) = (s[IV], s[IVL], s[IW]);
-    Vec6::new(v * c - vl * sn, v * sn + vl * c, w, u[0] + w * vl, u[1] - w * v, u[2])
-}
-
-/// Jacobian `df/ds` of [`process`].
-fn process_jacobian(s: &Vec6) -> Mat6 {
-    let (c, sn) = (s[ITH].cos(), s[ITH].sin());
-    let (v, vl, w) = (s[IV], s[IVL], s[IW]);
-    let mut f = Mat6::zeros();
-    f[(IX, ITH)] = -v * sn - vl * c;
-    f[(IX, IV)] = c;
-    f[(IX, IVL)] = -sn;
-    f[(IY, ITH)] = v * c - vl * sn;
-    f[(IY, IV)] = sn;
-    f[(IY, IVL)] = c;
-    f[(ITH, IW)] = 1.0;
-    f[(IV, IVL)] = w;
-    f[(IV, IW)] = vl;
-    f[(IVL, IV)] = -w;
-    f[(IVL, IW)] = -v;
-    f
-}
-
-/// Linear interpolation of the inputs at fraction `t` of the step.
-fn lerp(u0: &[f64; 3], u1: &[f64; 3], t: f64) -> [f64; 3] {
-    [0, 1, 2].map(|i| u0[i] + (u1[i] - u0[i]) * t)
-}
-
-/// One RK4 step of [`process`] over `h` with inputs linear from `u0` to `u1`.
-fn rk4(s: &Vec6, u0: &[f64; 3], u1: &[f64; 3], h: f64) -> Vec6 {
-    let um = lerp(u0, u1, 0.5);
-    let k1 = process(s, u0);
-    let k2 = process(&(s + k1 * (h / 2.0)), &um);
-    let k3 = process(&(s + k2 * (h / 2.0)), &um);
-    let k4 = process(&(s + k3 * h), u1);
-    s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
-}
-
 /// Strapdown solution as process inputs `[a_Cx, a_Cy, theta_ddot]`.
-fn inputs(sol: &StrapdownSolution) -> [f64; 3] {
+fn inputs(sol: &StrapdownSolution) -> Inputs {
     [sol.a_c[0], sol.a_c[1], sol.theta_ddot]
 }
 
-/// Step pending completion: the inputs at its start and its length.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-struct Pending {
-    inputs: [f64; 3],
-    h: f64,
-}
-
-/// Mean and covariance of the filter.
-#[derive(Clone, Debug, PartialEq)]
-struct Belief {
-    s: Vec6,
-    p: Mat6,
-}
-
-/// The estimator: EKF on `[x, y, theta, v, v_lat, omega]`, serializable for FMU state saving.
+/// The estimator: the EKF and what it has seen, serializable for FMU state saving.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Estimator {
     geometry: SensorGeometry,
     settings: FilterSettings,
     init: InitialState,
     strapdown: Strapdown,
-    /// Committed posterior mean at `time` (meaningful once `initialised`).
-    state: [f64; 6],
-    /// Committed posterior covariance, row-major.
-    cov: [[f64; 6]; 6],
-    initialised: bool,
-    pending: Option<Pending>,
-    time: f64,
-    steps: u64,
+    /// Posterior mean at `time` (meaningful once `time` is set).
+    state: [f64; N],
+    /// Posterior covariance, row-major.
+    cov: [[f64; N]; N],
+    /// Time of the posterior, s; `None` before the first readings.
+    time: Option<f64>,
+    /// Strapdown solution of the last readings.
+    last: StrapdownSolution,
+    consistency: Consistency,
+    updates: u64,
 }
 
 impl Estimator {
-    /// Builds the estimator; the position is taken from `init` or, if `None`, from the first readings.
+    /// Builds the estimator; the position is taken from `init` or, if `None`, from the first fix.
     pub fn new(geometry: SensorGeometry, settings: FilterSettings, init: InitialState) -> Result<Self, String> {
         let strapdown = Strapdown::new(geometry.acc_positions)?;
-        for (name, v) in [
-            ("gps lever arm x", geometry.gps_lever_arm[0]),
-            ("gps lever arm y", geometry.gps_lever_arm[1]),
-            ("sprocket radius", geometry.sprocket_radius),
-            ("tread", geometry.tread),
-        ] {
-            if !v.is_finite() {
-                return Err(format!("{name} must be finite, got {v}"));
-            }
-        }
-        if geometry.sprocket_radius <= 0.0 || geometry.tread <= 0.0 {
-            return Err(format!(
-                "sprocket radius and tread must be > 0, got r = {}, b = {}",
-                geometry.sprocket_radius, geometry.tread
-            ));
-        }
+        geometry.validate()?;
         settings.validate()?;
         init.validate()?;
-        let mut est = Self {
+        let last = StrapdownSolution { a_c: [0.0; 2], theta_ddot: 0.0, theta_dot_sq: 0.0, residual_norm: 0.0 };
+        Ok(Self {
             geometry,
             settings,
             init,
             strapdown,
-            state: [0.0; 6],
-            cov: [[0.0; 6]; 6],
-            initialised: false,
-            pending: None,
-            time: 0.0,
-            steps: 0,
-        };
-        if let Some(p) = est.init.position {
-            let sd = if est.init.position_std > 0.0 { est.init.position_std } else { est.settings.gps_var().sqrt() };
-            let b = est.prior(p, sd * sd, Mat6::zeros());
-            est.commit(&b);
-            est.initialised = true;
-        }
-        Ok(est)
+            state: [0.0; N],
+            cov: [[0.0; N]; N],
+            time: None,
+            last,
+            consistency: Consistency::default(),
+            updates: 0,
+        })
     }
 
     /// The sensor geometry.
@@ -439,194 +111,212 @@ impl Estimator {
     pub fn strapdown(&self) -> &Strapdown {
         &self.strapdown
     }
-    /// Time since the first step, s (sum of the committed step lengths).
-    pub fn time(&self) -> f64 {
+    /// Time of the posterior, s (`None` before the first readings).
+    pub fn time(&self) -> Option<f64> {
         self.time
     }
-    /// Number of committed steps.
-    pub fn steps(&self) -> u64 {
-        self.steps
+    /// Number of readings processed.
+    pub fn updates(&self) -> u64 {
+        self.updates
     }
-    /// True once the position has been initialised (from `init` or the first readings).
+    /// True once readings have been processed.
     pub fn is_initialised(&self) -> bool {
-        self.initialised
+        self.time.is_some()
     }
 
-    /// Prior belief at a position with variance `pos_var` (plus `extra` covariance).
-    fn prior(&self, pos: [f64; 2], pos_var: f64, extra: Mat6) -> Belief {
+    /// The belief before any readings: at `init.position`, else at the antenna fix `fix` with the
+    /// lever arm removed (its heading uncertainty mapped through the lever arm), else unknown.
+    fn prior(&self, fix: Option<[f64; 2]>) -> Belief {
         let i = &self.init;
-        let s = Vec6::new(pos[0], pos[1], i.theta, i.twist[0], i.twist[1], i.twist[2]);
+        let gps_var = self.settings.gps_var();
+        let (pos, pos_var, arm_var) = match (i.position, fix) {
+            (Some(p), _) => {
+                let sd = if i.position_std > 0.0 { i.position_std } else { gps_var.sqrt() };
+                (p, sd * sd, false)
+            }
+            (None, Some(f)) => {
+                let (l, _) = measure::lever(i.theta, self.geometry.gps_lever_arm);
+                ([f[0] - l[0], f[1] - l[1]], gps_var, true)
+            }
+            (None, None) => ([0.0; 2], UNKNOWN_POSITION_STD.powi(2), false),
+        };
+        let mut s = Vec8::zeros();
+        s[IX] = pos[0];
+        s[IY] = pos[1];
+        s[ITH] = i.theta;
+        s[IV] = i.twist[0];
+        s[IVL] = i.twist[1];
+        s[IW] = i.twist[2];
         let tw = i.twist_std.max(1e-6).powi(2);
-        let p = Mat6::from_diagonal(&Vec6::new(pos_var, pos_var, i.theta_std.max(1e-9).powi(2), tw, tw, tw)) + extra;
+        let th = i.theta_std.max(1e-9).powi(2);
+        let sv = self.settings.slip_var();
+        let mut p = Mat8::from_diagonal(&Vec8::from([pos_var, pos_var, th, tw, tw, tw, sv, sv]));
+        if arm_var {
+            // C = antenna - R(theta) r_g: the heading's uncertainty moves C along dR r_g
+            let (_, dl) = measure::lever(i.theta, self.geometry.gps_lever_arm);
+            for a in 0..2 {
+                for c in 0..2 {
+                    p[(a, c)] += dl[a] * dl[c] * th;
+                }
+                p[(a, ITH)] = -dl[a] * th;
+                p[(ITH, a)] = -dl[a] * th;
+            }
+        }
         Belief { s, p }
     }
 
     fn belief(&self) -> Belief {
-        Belief { s: Vec6::from(self.state), p: Mat6::from_fn(|i, j| self.cov[i][j]) }
+        Belief { s: Vec8::from(self.state), p: Mat8::from_fn(|i, j| self.cov[i][j]) }
     }
 
-    fn commit(&mut self, b: &Belief) {
+    fn process_noise(&self, interval: f64) -> ProcessNoise {
+        let s = &self.settings;
+        let uc = self.strapdown.unit_covariance();
+        // the readings' white noise as a PSD: its variance times the interval it stands for
+        let mut q = SMatrix::<f64, 3, 3>::from_fn(|i, j| uc[i][j] * s.acc_var() * interval);
+        q[(0, 0)] += s.accel_psd;
+        q[(1, 1)] += s.accel_psd;
+        q[(2, 2)] += s.yaw_accel_psd;
+        ProcessNoise { inputs: q, slip_var: s.slip_var(), slip_tau: s.slip_corr_time }
+    }
+
+    /// The estimate before any readings, at the antenna position `gps` (or `init.position`), for
+    /// time `t`.
+    pub fn initial_estimate(&self, t: f64, gps: [f64; 2]) -> Estimate {
+        self.to_estimate(t, &self.prior(Some(gps)))
+    }
+
+    /// Processes the readings taken at time `t`, s: propagates the posterior from the previous
+    /// readings' time to `t` (the first readings initialise it), corrects it and commits it. On
+    /// `Err` nothing changes: non-finite readings, readings older than the posterior, an interval
+    /// longer than [`max_interval`], or a non-finite result (readings far out of range).
+    pub fn update(&mut self, t: f64, r: &Readings) -> Result<(), String> {
+        r.validate()?;
+        if !t.is_finite() {
+            return Err(format!("time of the readings {t} is not finite"));
+        }
+        let sol = self.strapdown.solve(&r.acc);
+        let u1 = inputs(&sol);
+        let (mut b, dt) = match self.time {
+            None => (self.prior(r.gps.map(|f| f.position)), 0.0),
+            Some(t0) => {
+                let dt = t - t0;
+                if dt < -TIME_TOLERANCE * t0.abs().max(1.0) {
+                    return Err(format!("readings at t = {t} s are older than the estimate at {t0} s"));
+                }
+                let dt = dt.max(0.0);
+                let u0 = match self.settings.acc_model {
+                    AccModel::StepMean | AccModel::PointHold => u1,
+                    AccModel::PointLinear => inputs(&self.last),
+                };
+                (model::propagate(&self.belief(), &u0, &u1, dt, &self.process_noise(dt))?, dt)
+            }
+        };
+        let consistency = self.correct(&mut b, &sol, r, dt);
+        if !b.is_finite() {
+            return Err(format!("the estimate at t = {t} s became non-finite (readings far out of range?)"));
+        }
         self.state = b.s.into();
-        for i in 0..6 {
-            for j in 0..6 {
+        for i in 0..N {
+            for j in 0..N {
                 self.cov[i][j] = b.p[(i, j)];
             }
         }
+        self.time = Some(t);
+        self.last = sol;
+        self.consistency = consistency;
+        self.updates += 1;
+        Ok(())
     }
 
-    /// Antenna lever arm in the inertial frame `R(theta) r_g` and its theta-derivative.
-    fn lever(&self, theta: f64) -> ([f64; 2], [f64; 2]) {
-        let (c, s) = (theta.cos(), theta.sin());
-        let [gx, gy] = self.geometry.gps_lever_arm;
-        ([c * gx - s * gy, s * gx + c * gy], [-s * gx - c * gy, c * gx - s * gy])
-    }
-
-    /// Belief at the current instant after predicting the pending step and correcting with `readings`.
-    fn corrected(&self, readings: &Readings) -> Result<(Belief, StrapdownSolution), String> {
-        readings.validate()?;
-        let sol = self.strapdown.solve(&readings.acc);
-        let u1 = inputs(&sol);
-        let mut fresh = false;
-        let mut b = if self.initialised {
-            self.belief()
-        } else {
-            // first GPS fix: C = antenna - R(theta0) r_g, heading uncertainty mapped through the lever arm
-            let (l, dl) = self.lever(self.init.theta);
-            let mut extra = Mat6::zeros();
-            let tv = self.init.theta_std.powi(2);
-            for i in 0..2 {
-                for j in 0..2 {
-                    extra[(i, j)] = dl[i] * dl[j] * tv;
-                }
-                extra[(i, ITH)] = -dl[i] * tv;
-                extra[(ITH, i)] = -dl[i] * tv;
-            }
-            fresh = true;
-            self.prior([readings.gps[0] - l[0], readings.gps[1] - l[1]], self.settings.gps_var(), extra)
-        };
-        let mut dt = None;
-        if let Some(pend) = &self.pending {
-            b = self.predict(&b, &pend.inputs, &u1, pend.h);
-            dt = Some(pend.h);
-        }
-        self.correct(&mut b, &sol, readings, !fresh, dt);
-        Ok((b, sol))
-    }
-
-    /// Predicts over `h` with inputs linear from `u0` to `u1` (RK4 mean, second-order covariance).
-    fn predict(&self, b: &Belief, u0: &[f64; 3], u1: &[f64; 3], h: f64) -> Belief {
-        if h <= 0.0 {
-            return b.clone();
-        }
-        let n = (h / MAX_SUBSTEP).ceil().max(1.0) as usize;
-        let dt = h / n as f64;
-        // input noise: sampled white noise of the strapdown solution as a PSD (var * sample interval)
-        let acc_var = self.settings.acc_var();
+    /// Applies the corrections of one set of readings covering the interval `dt` to `b`; returns
+    /// the updated consistency monitor.
+    fn correct(&self, b: &mut Belief, sol: &StrapdownSolution, r: &Readings, dt: f64) -> Consistency {
+        let s = &self.settings;
         let uc = self.strapdown.unit_covariance();
-        let mut qu = SMatrix::<f64, 3, 3>::from_fn(|i, j| uc[i][j] * acc_var * h);
-        qu[(0, 0)] += self.settings.accel_psd;
-        qu[(1, 1)] += self.settings.accel_psd;
-        qu[(2, 2)] += self.settings.yaw_accel_psd;
-        let mut qc = Mat6::zeros();
-        qc.fixed_view_mut::<3, 3>(3, 3).copy_from(&qu);
-        let (mut s, mut p) = (b.s, b.p);
-        for k in 0..n {
-            let (ua, ub) = if self.settings.hold_end_readings {
-                (*u1, *u1)
-            } else {
-                (lerp(u0, u1, k as f64 / n as f64), lerp(u0, u1, (k + 1) as f64 / n as f64))
-            };
-            let s1 = rk4(&s, &ua, &ub, dt);
-            let f = (process_jacobian(&s) + process_jacobian(&s1)) * 0.5;
-            let phi = Mat6::identity() + f * dt + f * f * (dt * dt / 2.0);
-            let fq = f * qc;
-            let qd = qc * dt + (fq + fq.transpose()) * (dt * dt / 2.0) + f * qc * f.transpose() * (dt.powi(3) / 3.0);
-            p = phi * p * phi.transpose() + qd;
-            p = (p + p.transpose()) * 0.5;
-            s = s1;
+        let mut c = self.consistency;
+        if s.use_yaw_rate_magnitude {
+            let d_omega = if s.acc_model == AccModel::StepMean { sol.theta_ddot * dt } else { 0.0 };
+            let var = s.acc_var() * uc[3][3];
+            measure::yaw_rate_magnitude(b, sol.theta_dot_sq, d_omega, var, YAW_RATE_MAGNITUDE_MIN);
         }
-        Belief { s, p }
-    }
-
-    /// Sequential scalar updates: |theta_dot|^2, GPS (if new and `use_gps`), encoders (sample interval `dt`).
-    fn correct(&self, b: &mut Belief, sol: &StrapdownSolution, r: &Readings, use_gps: bool, dt: Option<f64>) {
-        if self.settings.use_yaw_rate_magnitude {
-            let w = b.s[IW];
-            // z >= -omega^2 keeps the (Newton-like) update from flipping the sign of omega on noise
-            let z = sol.theta_dot_sq.max(-w * w);
-            let mut hrow = [0.0; 6];
-            hrow[IW] = 2.0 * w;
-            let var = self.settings.acc_var() * self.strapdown.unit_covariance()[3][3];
-            scalar_update(b, &hrow, z - w * w, var);
-        }
-        if use_gps && r.gps_new {
-            for axis in 0..2 {
-                let (l, dl) = self.lever(b.s[ITH]);
-                let pred = b.s[axis] + l[axis];
-                let mut hrow = [0.0; 6];
-                hrow[axis] = 1.0;
-                hrow[ITH] = dl[axis];
-                scalar_update(b, &hrow, r.gps[axis] - pred, self.settings.gps_var());
-            }
-        }
-        if let Some(aid) = self.settings.lateral_aid {
-            let w = b.s[IW];
-            let u = sol.a_c[1] * aid.l / (2.0 * aid.mu_t * aid.g) * w.signum();
-            if w.abs() >= aid.omega_min && u.abs() <= aid.fraction * aid.l / 2.0 {
-                let gain = aid.l * w.abs() / (2.0 * aid.mu_t * aid.g);
-                let z = -sol.a_c[1] * gain;
-                let mut hrow = [0.0; 6];
-                hrow[IVL] = 1.0;
-                let var =
-                    aid.std * aid.std + gain * gain * self.settings.acc_var() * self.strapdown.unit_covariance()[1][1];
-                scalar_update(b, &hrow, z - b.s[IVL], var);
-            }
-        }
-        if self.settings.use_encoders {
+        if s.use_encoders {
+            let floor = vehicle::Regularisation::default().v_eps;
             let rr = self.geometry.sprocket_radius;
-            let half_b = self.geometry.tread / 2.0;
-            // colour of the slip error: inflate by correlation time / sample interval (>= 1)
-            let colour = dt.map_or(1.0, |h| (self.settings.slip_corr_time / h).max(1.0));
-            for (k, sign) in [(0usize, 1.0), (1usize, -1.0)] {
-                let z = rr * r.enc[k];
-                let pred = b.s[IV] + sign * half_b * b.s[IW];
-                let mut hrow = [0.0; 6];
-                hrow[IV] = 1.0;
-                hrow[IW] = sign * half_b;
-                let var = rr * rr * self.settings.enc_var()
-                    + colour * ((self.settings.slip_std * z).powi(2) + self.settings.track_speed_floor.powi(2));
-                scalar_update(b, &hrow, z - pred, var);
+            let var = rr * rr * s.enc_var();
+            let mut nis = 0.0;
+            for k in 0..2 {
+                nis += measure::encoder(b, k, rr * r.enc[k], self.geometry.tread / 2.0, var, floor, SLIP_JUMP_GATE).nis;
             }
+            c.enc_nis = nis / 2.0;
+            let w = if self.updates == 0 { 1.0 } else { (dt / NIS_WINDOW).clamp(0.0, 1.0) };
+            c.enc_nis_mean += w * (c.enc_nis.min(1e6) - c.enc_nis_mean);
+        }
+        if s.zero_velocity_update {
+            // Both sprockets still: on level ground a tracked vehicle whose tracks do not turn stands
+            // (Coulomb friction stops any sliding at once), so its twist is zero.
+            let rr = self.geometry.sprocket_radius;
+            let threshold = STANDSTILL_SPEED + 3.0 * rr * s.enc_var().sqrt();
+            if r.enc.iter().all(|w| (rr * w).abs() < threshold) {
+                for i in [IV, IVL, IW] {
+                    let mut hrow = [0.0; N];
+                    hrow[i] = 1.0;
+                    // the sprockets may still turn at up to the threshold: so may the tracks
+                    let sd = if i == IW { 2.0 * threshold / self.geometry.tread } else { threshold };
+                    measure::scalar_update(b, &hrow, -b.s[i], sd * sd);
+                }
+            }
+        }
+        if let Some(aid) = &s.lateral_aid {
+            measure::lateral_aid(b, sol.a_c[1], aid, s.acc_var() * uc[1][1]);
+        }
+        // The first fix of a run without an initial position placed the prior: not used twice.
+        let placed = self.time.is_none() && self.init.position.is_none();
+        if let Some(fix) = r.gps.as_ref().filter(|_| !placed) {
+            let nis = measure::gps(b, fix.position, fix.age, self.geometry.gps_lever_arm, s.gps_var());
+            if nis.is_finite() {
+                c.gps_nis = nis;
+                c.gps_fixes += 1;
+                let w = 1.0 / (c.gps_fixes as f64).min(NIS_WINDOW);
+                c.gps_nis_mean += w * (nis.min(1e6) - c.gps_nis_mean);
+            }
+        }
+        c
+    }
+
+    /// The posterior at the time of the last readings (the prior at the origin before any).
+    pub fn posterior(&self) -> Estimate {
+        match self.time {
+            Some(t) => self.to_estimate(t, &self.belief()),
+            None => self.to_estimate(0.0, &self.prior(None)),
         }
     }
 
-    /// Fallible form of [`Estimator::estimate`]: Err on non-finite readings.
-    pub fn try_estimate(&self, readings: &Readings) -> Result<Estimate, String> {
-        let (b, sol) = self.corrected(readings)?;
-        Ok(self.to_estimate(&b, &sol))
-    }
-
-    /// Corrected estimate at the current time given the readings at this time (pure, repeatable).
-    ///
-    /// Non-finite readings: the committed estimate of the last step (its correction, no prediction).
-    pub fn estimate(&self, readings: &Readings) -> Estimate {
-        match self.try_estimate(readings) {
-            Ok(e) => e,
-            Err(_) => {
-                let sol = StrapdownSolution { a_c: [0.0; 2], theta_ddot: 0.0, theta_dot_sq: 0.0, residual_norm: 0.0 };
-                let b = if self.initialised {
-                    self.belief()
-                } else {
-                    self.prior([0.0; 2], self.settings.gps_var(), Mat6::zeros())
-                };
-                self.to_estimate(&b, &sol)
-            }
+    /// The posterior extrapolated to time `t` >= its own with the last readings held (pure: the
+    /// posterior does not change). Err when the interval is negative or longer than
+    /// [`max_interval`].
+    pub fn predict(&self, t: f64) -> Result<Estimate, String> {
+        let Some(t0) = self.time else {
+            return Ok(self.to_estimate(t, &self.prior(None)));
+        };
+        let dt = t - t0;
+        if dt < -TIME_TOLERANCE * t0.abs().max(1.0) {
+            return Err(format!("cannot predict back from {t0} s to {t} s"));
         }
+        let dt = dt.max(0.0);
+        let u = inputs(&self.last);
+        let b = model::propagate(&self.belief(), &u, &u, dt, &self.process_noise(dt))?;
+        if !b.is_finite() {
+            return Err(format!("the prediction to t = {t} s is not finite"));
+        }
+        Ok(self.to_estimate(t, &b))
     }
 
-    fn to_estimate(&self, b: &Belief, sol: &StrapdownSolution) -> Estimate {
+    fn to_estimate(&self, t: f64, b: &Belief) -> Estimate {
         let sd = |i: usize| b.p[(i, i)].max(0.0).sqrt();
+        let sol = &self.last;
         Estimate {
+            t,
             x: b.s[IX],
             y: b.s[IY],
             theta: b.s[ITH],
@@ -635,47 +325,19 @@ impl Estimator {
             omega: b.s[IW],
             theta_ddot: sol.theta_ddot,
             alpha: slip_angle(b.s[IV], b.s[IVL]),
+            slip: [b.s[IS[0]], b.s[IS[1]]],
             std_x: sd(IX),
             std_y: sd(IY),
             std_theta: sd(ITH),
             std_v: sd(IV),
             std_omega: sd(IW),
+            cov_x_y: b.p[(IX, IY)],
+            cov_x_theta: b.p[(IX, ITH)],
+            cov_y_theta: b.p[(IY, ITH)],
             acc_residual: sol.residual_norm,
+            consistency: self.consistency,
         }
     }
-
-    /// Commits the correction with `readings` (taken at the current time), then starts the prediction
-    /// over `h`; that prediction is completed with the next readings (trapezoidal inputs).
-    pub fn step(&mut self, readings: &Readings, h: f64) -> Result<(), String> {
-        if !h.is_finite() || h < 0.0 {
-            return Err(format!("step size must be finite and >= 0, got {h}"));
-        }
-        let (b, sol) = self.corrected(readings)?;
-        if !b.s.iter().chain(b.p.iter()).all(|v| v.is_finite()) {
-            return Err("estimator state became non-finite (readings far out of range?)".to_string());
-        }
-        self.commit(&b);
-        self.initialised = true;
-        self.pending = if h > 0.0 { Some(Pending { inputs: inputs(&sol), h }) } else { None };
-        self.time += h;
-        self.steps += 1;
-        Ok(())
-    }
-}
-
-/// Scalar EKF update `z - h(s) = innov`, row `hrow`, variance `var` (Joseph form).
-fn scalar_update(b: &mut Belief, hrow: &[f64; 6], innov: f64, var: f64) {
-    let hv = SMatrix::<f64, 1, 6>::from_row_slice(hrow);
-    let ph = b.p * hv.transpose();
-    let sv = (hv * ph)[(0, 0)] + var;
-    if sv.is_nan() || sv <= 0.0 || !sv.is_finite() || !innov.is_finite() {
-        return;
-    }
-    let k = ph / sv;
-    b.s += k * innov;
-    let ikh = Mat6::identity() - k * hv;
-    b.p = ikh * b.p * ikh.transpose() + k * k.transpose() * var;
-    b.p = (b.p + b.p.transpose()) * 0.5;
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 //! Test-only synthetic truth: a smooth planar manoeuvre like the paper's scenario (section 4) and
 //! the plant's sensor models, exact or with seeded white noise.
 
-use crate::filter::{Readings, SensorGeometry};
+use crate::filter::{GpsFix, Readings, SensorGeometry};
 
 /// Truth at one instant.
 #[derive(Clone, Copy, Debug)]
@@ -149,32 +149,79 @@ pub struct Noise {
     pub enc: f64,
 }
 
-/// Plant-like sensor readings of a truth sample; slip grows with turning and acceleration.
+/// Exact accelerometer readings at one instant: `a_i = a_C + theta_ddot E r_i - omega^2 r_i`.
+pub fn point_acc(g: &SensorGeometry, tr: &Truth) -> [[f64; 2]; 3] {
+    let w2 = tr.omega * tr.omega;
+    g.acc_positions
+        .map(|r| [tr.a_c[0] - tr.theta_ddot * r[1] - w2 * r[0], tr.a_c[1] + tr.theta_ddot * r[0] - w2 * r[1]])
+}
+
+/// Exact mean accelerometer readings over `[t - h, t]` (5-point Gauss-Legendre quadrature of the
+/// point readings of the analytic profile; the point readings at `t` when `h` is 0).
+pub fn mean_acc<P: Profile>(p: &P, g: &SensorGeometry, t: f64, h: f64) -> [[f64; 2]; 3] {
+    let at = |t: f64| {
+        let (v, dv, vl, dvl, w, dw) = twist(p, t);
+        let tr = Truth {
+            t,
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+            v,
+            v_lat: vl,
+            omega: w,
+            theta_ddot: dw,
+            a_c: [dv - w * vl, dvl + w * v],
+        };
+        point_acc(g, &tr)
+    };
+    if h == 0.0 {
+        return at(t);
+    }
+    let (a, b) = (0.5384693101056831, 0.906179845938664);
+    let nodes = [
+        (-b, 0.2369268850561891),
+        (-a, 0.4786286704993665),
+        (0.0, 0.5688888888888889),
+        (a, 0.4786286704993665),
+        (b, 0.2369268850561891),
+    ];
+    let mut m = [[0.0; 2]; 3];
+    for (xi, wi) in nodes {
+        let f = at(t - h / 2.0 * (1.0 - xi));
+        for i in 0..3 {
+            for k in 0..2 {
+                m[i][k] += wi / 2.0 * f[i][k];
+            }
+        }
+    }
+    m
+}
+
+/// Slip ratio of the synthetic tracks: grows with turning and acceleration.
+pub fn slip(tr: &Truth) -> f64 {
+    0.001 + 0.005 * tr.omega.abs() + 0.005 * tr.a_c[0].abs()
+}
+
+/// Plant-like sensor readings of a truth sample, with the exact accelerometer readings `acc` (point
+/// or mean), a GPS fix when `gps_new` (taken now), and encoders reading the tracks through the slip
+/// of [`slip`] (the right track slips 80 % as much).
 pub fn readings(
     g: &SensorGeometry,
     tr: &Truth,
+    acc: [[f64; 2]; 3],
     noise: &Noise,
     rng: &mut Rng,
-    gps: Option<[f64; 2]>,
-) -> (Readings, [f64; 2]) {
-    let w2 = tr.omega * tr.omega;
-    let acc = g.acc_positions.map(|r| {
-        [
-            tr.a_c[0] - tr.theta_ddot * r[1] - w2 * r[0] + noise.acc * rng.gauss(),
-            tr.a_c[1] + tr.theta_ddot * r[0] - w2 * r[1] + noise.acc * rng.gauss(),
-        ]
-    });
+    gps_new: bool,
+) -> Readings {
+    let acc = acc.map(|a| [a[0] + noise.acc * rng.gauss(), a[1] + noise.acc * rng.gauss()]);
     let (c, s) = (tr.theta.cos(), tr.theta.sin());
     let [gx, gy] = g.gps_lever_arm;
-    let fix = match gps {
-        Some(f) => f,
-        None => [tr.x + c * gx - s * gy + noise.gps * rng.gauss(), tr.y + s * gx + c * gy + noise.gps * rng.gauss()],
-    };
-    let sigma = 0.001 + 0.005 * tr.omega.abs() + 0.005 * tr.a_c[0].abs();
+    let fix = [tr.x + c * gx - s * gy + noise.gps * rng.gauss(), tr.y + s * gx + c * gy + noise.gps * rng.gauss()];
+    let sigma = slip(tr);
     let vl = tr.v + g.tread / 2.0 * tr.omega;
     let vr = tr.v - g.tread / 2.0 * tr.omega;
     let r = g.sprocket_radius;
     let enc =
         [vl / (r * (1.0 - sigma)) + noise.enc * rng.gauss(), vr / (r * (1.0 - sigma * 0.8)) + noise.enc * rng.gauss()];
-    (Readings { acc, gps: fix, gps_new: gps.is_none(), enc }, fix)
+    Readings { acc, gps: gps_new.then_some(GpsFix { position: fix, age: 0.0 }), enc }
 }

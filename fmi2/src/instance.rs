@@ -8,7 +8,7 @@
 
 use crate::ffi::fmi2Status;
 use crate::logging::{to_c_string, Logger};
-use crate::model::Model;
+use crate::model::{Model, StepError};
 use crate::snapshot::{self, Snapshot};
 use crate::state::{Call, State};
 use crate::variables::{Access, BaseType, Variable};
@@ -335,9 +335,12 @@ impl<M: Model> Instance<M> {
                 self.outputs_stale = true;
                 fmi2Status::OK
             }
-            Err(e) => {
+            Err(StepError::Discard(e)) => {
                 self.state = State::StepFailed;
                 self.fail(fmi2Status::Discard, &format!("fmi2DoStep: step from t = {t} by {h} s discarded: {e}"))
+            }
+            Err(StepError::Refused(e)) => {
+                self.fail(fmi2Status::Error, &format!("fmi2DoStep: step from t = {t} by {h} s refused: {e}"))
             }
         }
     }

@@ -4,6 +4,31 @@ use crate::variables::Variable;
 use model_description::DefaultExperiment;
 use serde::{de::DeserializeOwned, Serialize};
 
+/// Why a model did not take a step.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepError {
+    /// The step was attempted and cannot be completed (integration failure,
+    /// non-finite result): `fmi2Discard`. The instance then only reports its
+    /// status, or is reset, restored or terminated.
+    Discard(String),
+    /// The step was refused before anything was computed, because of its
+    /// arguments (a step size beyond what the model accepts): `fmi2Error`,
+    /// and the instance stays where it was, as for any refused call.
+    Refused(String),
+}
+
+impl From<String> for StepError {
+    fn from(message: String) -> Self {
+        StepError::Discard(message)
+    }
+}
+
+impl From<&str> for StepError {
+    fn from(message: &str) -> Self {
+        StepError::Discard(message.to_string())
+    }
+}
+
 /// Static facts about a model, written into the model description.
 #[derive(Clone, Debug)]
 pub struct ModelInfo {
@@ -40,9 +65,11 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// allowed range; the instance then stays in initialization mode.
     fn exit_initialization(&mut self, start_time: f64) -> Result<(), String>;
 
-    /// Advance from `time` to `time + step` with the inputs held. On `Err` the
-    /// layer reports `fmi2Discard`; the model should leave its state as it was.
-    fn do_step(&mut self, time: f64, step: f64) -> Result<(), String>;
+    /// Advance from `time` to `time + step` with the inputs held. On `Err`
+    /// the layer reports `fmi2Discard` ([`StepError::Discard`], what a
+    /// `String` error converts into) or `fmi2Error` ([`StepError::Refused`]);
+    /// either way the model must leave its state as it was.
+    fn do_step(&mut self, time: f64, step: f64) -> Result<(), StepError>;
 
     /// Bring output values up to date with the current state and inputs.
     /// The layer calls it before outputs are read after anything changed.

@@ -58,6 +58,8 @@ const N_VARS: u32 = 9;
 const PANIC_INPUT: f64 = 4242.0;
 /// `do_step` refuses inputs above this (to test fmi2Discard).
 const U_LIMIT: f64 = 1e6;
+/// The toy refuses longer steps with fmi2Error (a model-declared bound on the work of one call).
+const MAX_STEP: f64 = 1e3;
 
 impl Model for Toy {
     fn info() -> ModelInfo {
@@ -118,12 +120,15 @@ impl Model for Toy {
         Ok(())
     }
 
-    fn do_step(&mut self, time: f64, step: f64) -> Result<(), String> {
+    fn do_step(&mut self, time: f64, step: f64) -> Result<(), fmi2::StepError> {
         if self.u == PANIC_INPUT {
             panic!("toy panics on purpose at t = {time}");
         }
         if self.u > U_LIMIT {
-            return Err(format!("input u = {} exceeds 100% of its limit {U_LIMIT}", self.u));
+            return Err(format!("input u = {} exceeds 100% of its limit {U_LIMIT}", self.u).into());
+        }
+        if step > MAX_STEP {
+            return Err(fmi2::StepError::Refused(format!("the largest step accepted is {MAX_STEP} s")));
         }
         if !self.hold {
             self.x += match self.mode {
@@ -1112,6 +1117,10 @@ fn do_step_argument_errors() {
         assert_contains(&fmu.one_message(Error), parts);
         assert_eq!(fmu.real(VR_X), x, "a refused step changes nothing");
     }
+    // A step the model refuses: fmi2Error with its reason, and nothing changes.
+    assert_eq!(fmu.step(1.0, 1e300), Error);
+    assert_contains(&fmu.one_message(Error), &["fmi2DoStep", "refused", "largest step accepted is 1000 s"]);
+    assert_eq!(fmu.real(VR_X), x, "a refused step changes nothing");
     // A tiny rounding difference in the communication point is tolerated.
     assert_eq!(fmu.step(1.0 + 1e-12, 1.0), OK);
     assert_eq!(fmu.real(VR_X), exact_step(x, 1.0, 1.0, 1.0));

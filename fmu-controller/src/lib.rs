@@ -45,6 +45,8 @@ pub struct Settings {
     pub v_alpha: f64,
     pub limit_gains: bool,
     pub predict_track_speed: bool,
+    pub filter_track_speed: bool,
+    pub tau_v: f64,
     pub friction_at_command: bool,
     pub heading_margin: f64,
     pub lateral_margin: f64,
@@ -76,6 +78,8 @@ impl Default for Settings {
             v_alpha: e.v_alpha,
             limit_gains: true,
             predict_track_speed: e.predict_track_speed,
+            filter_track_speed: true,
+            tau_v: e.track_speed_filter.expect("engineered"),
             friction_at_command: e.friction_at_command,
             heading_margin: GainMargins::default().heading,
             lateral_margin: GainMargins::default().lateral,
@@ -102,6 +106,7 @@ impl Settings {
             }),
             v_alpha: self.v_alpha,
             predict_track_speed: self.predict_track_speed,
+            track_speed_filter: self.filter_track_speed.then_some(self.tau_v),
             friction_at_command: self.friction_at_command,
             gain_limit: self.limit_gains.then_some(GainMargins {
                 heading: self.heading_margin,
@@ -300,6 +305,8 @@ impl Model for TrackedVehicleController {
             parameter!("v_c_max", ms, Some(0.0), NONE, "Limit of |v_c|", settings.v_c_max),
             parameter!("omega_c_max", rads, Some(0.0), NONE, "Limit of |omega_c|", settings.omega_c_max),
             switch!("predict_track_speed", "Invert the slip law (eq. 2) at the track speeds predicted for the end of the sample, not the measured ones", predict_track_speed),
+            switch!("filter_track_speed", "Invert the slip law at the fed-back twist through a complementary filter driven by the acceleration the law asks for (time constant tau_v), not at the fed-back twist itself: the slip is so stiff that the track follows the sprocket within a sample, so latency or noise in the fed-back speed would return as a speed error one sample later", filter_track_speed),
+            parameter!("tau_v", Some("s"), Some(1e-6), NONE, "Time constant of the track-speed filter", settings.tau_v),
             switch!("friction_at_command", "Evaluate the Coulomb terms f~1, f~2 of eq. (42) at the commanded twist (v_c, omega_c) instead of the measured one", friction_at_command),
             switch!("limit_gains", "Limit k_theta and k_y so that the course loops stay below the right-half-plane zero a = 2 mu_t g / (l |omega_ref|) of the sliding vehicle (off: the gains as set)", limit_gains),
             parameter!("heading_margin", None, Some(1.0), NONE, "limit_gains: v_ref k_theta <= a / heading_margin", settings.heading_margin),
@@ -323,7 +330,7 @@ impl Model for TrackedVehicleController {
         Ok(())
     }
 
-    fn do_step(&mut self, time: f64, step: f64) -> Result<(), String> {
+    fn do_step(&mut self, time: f64, step: f64) -> Result<(), fmi2::StepError> {
         let fb = self.feedback;
         let cached = (self.out_for == Some((self.time, fb))).then_some(self.out);
         let controller = self.controller.as_mut().ok_or("the controller is not initialised")?;

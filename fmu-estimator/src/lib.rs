@@ -2,14 +2,24 @@
 //! 3.1 as an FMI 2.0 Co-Simulation unit.
 //!
 //! Glue only: the strapdown and the filter are in the `estimation` crate, the
-//! C ABI in `fmi2`. The outputs at a communication point are the estimate
-//! corrected with the readings at that point (direct feedthrough);
-//! `fmi2DoStep` commits that correction and predicts over the step.
+//! C ABI in `fmi2`.
+//!
+//! **Timing (no direct feedthrough).** `fmi2DoStep(t, h)` consumes the
+//! readings set before it, taken at `t`: it propagates the filter from the
+//! previous communication point to `t` with them, corrects it, and sets the
+//! outputs to the estimate extrapolated to `t + h`. Outputs never depend on
+//! inputs set at the same communication point, so a Jacobi master and an
+//! ordered master feed the controller the same estimate. In initialization
+//! mode the outputs are the prior at the GPS inputs then set (position from
+//! the antenna, heading `theta0`); they stay so until the first step.
 
-use estimation::{Estimate, Estimator, FilterSettings, InitialState, LateralAid, Readings, SensorGeometry};
+use estimation::{
+    AccModel, Estimate, Estimator, FilterSettings, GpsFix, InitialState, LateralAid, Readings, SensorGeometry,
+};
 use fmi2::model_description::DefaultExperiment;
-use fmi2::{Model, ModelInfo, Variable};
+use fmi2::{Model, ModelInfo, StepError, Variable};
 use serde::{Deserialize, Serialize};
+use vehicle::sensors::gps_sample_index;
 
 /// The sensor figures shared with the plant (same names and defaults).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
@@ -20,14 +30,43 @@ pub struct SensorNoise {
     pub enc_noise_std: f64,
 }
 
+/// The accelerometer inputs and what they stand for (parameters `acc_point_sample`, `hold_end_readings`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct AccInputs {
+    /// The plant's `acc_point_sample`: false = means over the last step.
+    pub point_sample: bool,
+    /// With point samples: hold each over the step that ends at it (true) or interpolate (false).
+    pub hold_end: bool,
+}
+
+impl AccInputs {
+    fn model(&self) -> AccModel {
+        match (self.point_sample, self.hold_end) {
+            (false, _) => AccModel::StepMean,
+            (true, true) => AccModel::PointHold,
+            (true, false) => AccModel::PointLinear,
+        }
+    }
+}
+
+/// Raw inputs at the current communication point.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct Inputs {
+    pub acc: [[f64; 2]; 3],
+    pub gps: [f64; 2],
+    pub enc: [f64; 2],
+    /// Input `gps_valid`: 0 while the receiver has no fix (a dropout).
+    pub gps_valid: f64,
+}
+
 /// One estimator instance.
 #[derive(Clone, Serialize, Deserialize)]
 pub struct TrackedVehicleEstimator {
     pub geometry: SensorGeometry,
     pub noise: SensorNoise,
+    pub acc: AccInputs,
     pub init: InitialState,
     pub use_encoders: bool,
-    pub hold_end_readings: bool,
     /// Process noise densities (see `FilterSettings`).
     pub accel_psd: f64,
     pub yaw_accel_psd: f64,
@@ -37,15 +76,13 @@ pub struct TrackedVehicleEstimator {
     /// Slip model of the encoders (see `FilterSettings`).
     pub slip_std: f64,
     pub slip_corr_time: f64,
-    pub readings: Readings,
+    pub inputs: Inputs,
     /// `None` until `fmi2ExitInitializationMode`.
     pub estimator: Option<Estimator>,
     pub start_time: f64,
-    pub time: f64,
     /// Index of the last GPS sample the filter has used.
-    pub last_gps_sample: Option<i64>,
-    /// Input `gps_valid`: 0 while the receiver has no fix (a dropout).
-    pub gps_valid: f64,
+    pub last_gps_sample: Option<u64>,
+    /// The outputs: the prior in initialization mode, then the estimate at the end of the last step.
     pub out: Estimate,
 }
 
@@ -56,8 +93,8 @@ impl TrackedVehicleEstimator {
             self.noise.gps_noise_std,
             self.noise.enc_noise_std,
         );
+        s.acc_model = self.acc.model();
         s.use_encoders = self.use_encoders;
-        s.hold_end_readings = self.hold_end_readings;
         s.accel_psd = self.accel_psd;
         s.yaw_accel_psd = self.yaw_accel_psd;
         s.lateral_aid = self.use_lateral_aid.then_some(self.lateral_aid);
@@ -66,19 +103,28 @@ impl TrackedVehicleEstimator {
         s
     }
 
-    /// Index of the GPS sample held at the current time (the plant samples at
-    /// `start + k gps_period`; every point when the period is 0).
-    fn gps_sample(&self) -> i64 {
-        if self.noise.gps_period > 0.0 {
-            ((self.time - self.start_time) / self.noise.gps_period + 1e-9).floor() as i64
+    fn build(&self) -> Result<Estimator, String> {
+        Estimator::new(self.geometry.clone(), self.settings(), self.init.clone())
+    }
+
+    /// The GPS sample held at time `t` (the plant's clock: sample k taken at `start + k gps_period`,
+    /// a fresh one at every communication point when the period is 0): its index and age, s.
+    fn gps_sample(&self, t: f64) -> (u64, f64) {
+        let period = self.noise.gps_period;
+        if period > 0.0 {
+            let k = gps_sample_index(t, self.start_time, period);
+            (k, (t - (self.start_time + k as f64 * period)).max(0.0))
         } else {
-            (((self.time - self.start_time) * 1e6).round()) as i64
+            (vehicle::sensors::time_tick(t - self.start_time), 0.0)
         }
     }
 
-    fn readings_now(&self) -> Readings {
-        let fresh = self.last_gps_sample != Some(self.gps_sample());
-        Readings { gps_new: fresh && self.gps_valid > 0.5, ..self.readings.clone() }
+    /// The readings at time `t`: a GPS fix only when its sample is new and the receiver has one.
+    fn readings(&self, t: f64) -> (Readings, Option<u64>) {
+        let (k, age) = self.gps_sample(t);
+        let fresh = self.inputs.gps_valid > 0.5 && self.last_gps_sample != Some(k);
+        let gps = fresh.then_some(GpsFix { position: self.inputs.gps, age });
+        (Readings { acc: self.inputs.acc, gps, enc: self.inputs.enc }, fresh.then_some(k))
     }
 }
 
@@ -96,7 +142,7 @@ macro_rules! parameter {
     };
 }
 
-/// A Real input bound to a place in the readings.
+/// A Real input bound to a place in the raw inputs.
 macro_rules! reading {
     ($name:literal, $unit:expr, $desc:literal, $s:ident => $place:expr) => {
         Variable::input(
@@ -109,14 +155,15 @@ macro_rules! reading {
     };
 }
 
-/// A Real output of the estimate.
+/// A Real output of the estimate, without direct feedthrough.
 macro_rules! output {
-    ($name:literal, $unit:expr, $desc:literal, $field:ident) => {
-        Variable::output($name, $desc, $unit, |s: &TrackedVehicleEstimator| s.out.$field).depends_on(INPUTS)
+    ($name:literal, $unit:expr, $desc:literal, $s:ident => $value:expr) => {
+        Variable::output($name, $desc, $unit, |$s: &TrackedVehicleEstimator| $value).depends_on(&[])
     };
 }
 
-const INPUTS: &[&str] =
+/// The inputs: the plant's sensor outputs and the GPS validity flag.
+pub const INPUTS: &[&str] =
     &["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r", "gps_valid"];
 const NONNEG: Option<f64> = Some(0.0);
 const NONE: Option<f64> = None;
@@ -134,28 +181,26 @@ impl Model for TrackedVehicleEstimator {
     }
 
     fn new() -> Self {
+        let defaults = FilterSettings::default();
         let mut s = TrackedVehicleEstimator {
             geometry: SensorGeometry::default(),
             noise: SensorNoise { acc_noise_std: 0.0, gps_noise_std: 0.0, gps_period: 0.0, enc_noise_std: 0.0 },
+            acc: AccInputs { point_sample: false, hold_end: true },
             init: InitialState::default(),
-            use_encoders: true,
-            hold_end_readings: true,
-            // Tuned in the closed loop on the plant (the paper's scenario and
-            // tramming): the plant's slip transients are faster than a 1 ms
-            // sample resolves, and a small process noise then trusts the
-            // integrated accelerations too long.
-            accel_psd: 0.1,
-            yaw_accel_psd: 0.1,
+            // Off by default: a slip ratio modelled as zero-mean noise biases the
+            // yaw rate in a steady turn, where the inner track brakes (measured
+            // in the loop: heading RMS 1.1 deg with, 0.45 without, at 1 m/s).
+            use_encoders: false,
+            accel_psd: defaults.accel_psd,
+            yaw_accel_psd: defaults.yaw_accel_psd,
             use_lateral_aid: true,
             lateral_aid: LateralAid::default(),
-            slip_std: FilterSettings::default().slip_std,
-            slip_corr_time: FilterSettings::default().slip_corr_time,
-            readings: Readings { acc: [[0.0; 2]; 3], gps: [0.0; 2], gps_new: true, enc: [0.0; 2] },
+            slip_std: defaults.slip_std,
+            slip_corr_time: defaults.slip_corr_time,
+            inputs: Inputs { gps_valid: 1.0, ..Inputs::default() },
             estimator: None,
             start_time: 0.0,
-            time: 0.0,
             last_gps_sample: None,
-            gps_valid: 1.0,
             out: Estimate::default(),
         };
         s.update_outputs();
@@ -170,31 +215,40 @@ impl Model for TrackedVehicleEstimator {
         let rads = Some("rad/s");
         vec![
             // Inputs: the plant's sensor outputs.
-            reading!("acc1_x", ms2, "Accelerometer 1 reading, body x (specific force)", s => s.readings.acc[0][0]),
-            reading!("acc1_y", ms2, "Accelerometer 1 reading, body y", s => s.readings.acc[0][1]),
-            reading!("acc2_x", ms2, "Accelerometer 2 reading, body x", s => s.readings.acc[1][0]),
-            reading!("acc2_y", ms2, "Accelerometer 2 reading, body y", s => s.readings.acc[1][1]),
-            reading!("acc3_x", ms2, "Accelerometer 3 reading, body x", s => s.readings.acc[2][0]),
-            reading!("acc3_y", ms2, "Accelerometer 3 reading, body y", s => s.readings.acc[2][1]),
-            reading!("gps_x", m, "GPS antenna position, inertial x (held between samples)", s => s.readings.gps[0]),
-            reading!("gps_y", m, "GPS antenna position, inertial y (held between samples)", s => s.readings.gps[1]),
-            reading!("enc_l", rads, "Left track encoder: sprocket angular velocity", s => s.readings.enc[0]),
-            reading!("enc_r", rads, "Right track encoder: sprocket angular velocity", s => s.readings.enc[1]),
-            Variable::input("gps_valid", "1 while the GPS has a fix, 0 during a dropout (the GPS inputs are then ignored and the filter dead-reckons)", None, |s: &Self| s.gps_valid, |s, v| s.gps_valid = v)
+            reading!("acc1_x", ms2, "Accelerometer 1 reading, body x (specific force; see acc_point_sample)", s => s.inputs.acc[0][0]),
+            reading!("acc1_y", ms2, "Accelerometer 1 reading, body y", s => s.inputs.acc[0][1]),
+            reading!("acc2_x", ms2, "Accelerometer 2 reading, body x", s => s.inputs.acc[1][0]),
+            reading!("acc2_y", ms2, "Accelerometer 2 reading, body y", s => s.inputs.acc[1][1]),
+            reading!("acc3_x", ms2, "Accelerometer 3 reading, body x", s => s.inputs.acc[2][0]),
+            reading!("acc3_y", ms2, "Accelerometer 3 reading, body y", s => s.inputs.acc[2][1]),
+            reading!("gps_x", m, "GPS antenna position, inertial x (held between samples)", s => s.inputs.gps[0]),
+            reading!("gps_y", m, "GPS antenna position, inertial y (held between samples)", s => s.inputs.gps[1]),
+            reading!("enc_l", rads, "Left track encoder: sprocket angular velocity", s => s.inputs.enc[0]),
+            reading!("enc_r", rads, "Right track encoder: sprocket angular velocity", s => s.inputs.enc[1]),
+            Variable::input("gps_valid", "1 while the GPS has a fix, 0 during a dropout (the GPS inputs are then ignored and the filter dead-reckons)", None, |s: &Self| s.inputs.gps_valid, |s, v| s.inputs.gps_valid = v)
                 .range(Some(0.0), Some(1.0)),
-            // Outputs: the estimate (same meaning as the plant's outputs).
-            output!("x", m, "Estimated inertial x of the centre of mass C", x),
-            output!("y", m, "Estimated inertial y of C", y),
-            output!("theta", rad, "Estimated heading (continuous, not wrapped)", theta),
-            output!("v", ms, "Estimated body-frame forward velocity of C", v),
-            output!("v_lat", ms, "Estimated body-frame lateral velocity of C", v_lat),
-            output!("omega", rads, "Estimated yaw rate", omega),
-            output!("theta_ddot", Some("rad/s2"), "Estimated yaw acceleration (strapdown least squares)", theta_ddot),
-            output!("alpha", rad, "Estimated slip angle atan(v_lat / v)", alpha),
-            output!("std_x", m, "Standard deviation of the x estimate", std_x),
-            output!("std_y", m, "Standard deviation of the y estimate", std_y),
-            output!("std_theta", rad, "Standard deviation of the heading estimate", std_theta),
-            output!("acc_residual", ms2, "Residual norm of the strapdown least-squares fit (consistency of the three accelerometers)", acc_residual),
+            // Outputs: the estimate at the end of the last step (same meaning as the plant's outputs).
+            output!("x", m, "Estimated inertial x of the centre of mass C", s => s.out.x),
+            output!("y", m, "Estimated inertial y of C", s => s.out.y),
+            output!("theta", rad, "Estimated heading (continuous, not wrapped)", s => s.out.theta),
+            output!("v", ms, "Estimated body-frame forward velocity of C", s => s.out.v),
+            output!("v_lat", ms, "Estimated body-frame lateral velocity of C", s => s.out.v_lat),
+            output!("omega", rads, "Estimated yaw rate", s => s.out.omega),
+            output!("theta_ddot", Some("rad/s2"), "Yaw acceleration of the last readings (strapdown least squares)", s => s.out.theta_ddot),
+            output!("alpha", rad, "Estimated slip angle atan(v_lat / v)", s => s.out.alpha),
+            output!("slip_l", None, "Estimated slip ratio of the left track (the plant's sigma_l)", s => s.out.slip[0]),
+            output!("slip_r", None, "Estimated slip ratio of the right track (the plant's sigma_r)", s => s.out.slip[1]),
+            output!("std_x", m, "Standard deviation of the x estimate", s => s.out.std_x),
+            output!("std_y", m, "Standard deviation of the y estimate", s => s.out.std_y),
+            output!("std_theta", rad, "Standard deviation of the heading estimate", s => s.out.std_theta),
+            output!("std_v", ms, "Standard deviation of the v estimate", s => s.out.std_v),
+            output!("std_omega", rads, "Standard deviation of the yaw-rate estimate", s => s.out.std_omega),
+            output!("cov_x_y", Some("m2"), "Covariance of the x and y estimates (with std_x, std_y, std_theta and the two below: the pose covariance)", s => s.out.cov_x_y),
+            output!("cov_x_theta", Some("m.rad"), "Covariance of the x and heading estimates", s => s.out.cov_x_theta),
+            output!("cov_y_theta", Some("m.rad"), "Covariance of the y and heading estimates", s => s.out.cov_y_theta),
+            output!("nis_gps", None, "Running mean of the normalised innovation squared of the GPS fixes over about 20 fixes (2 when the filter's model matches the sensors)", s => s.out.consistency.gps_nis_mean),
+            output!("nis_enc", None, "Running mean of the normalised innovation squared of the encoders over about 20 s (1 when the filter's model matches the sensors; slip jumps raise it)", s => s.out.consistency.enc_nis_mean),
+            output!("acc_residual", ms2, "Residual norm of the strapdown least-squares fit of the last readings (consistency of the three accelerometers)", s => s.out.acc_residual),
             // Parameters: sensor geometry (the plant's names and defaults).
             parameter!("acc1_px", m, NONE, NONE, "Accelerometer 1 mounting point, body x", s => s.geometry.acc_positions[0][0]),
             parameter!("acc1_py", m, NONE, NONE, "Accelerometer 1 mounting point, body y", s => s.geometry.acc_positions[0][1]),
@@ -204,24 +258,26 @@ impl Model for TrackedVehicleEstimator {
             parameter!("acc3_py", m, NONE, NONE, "Accelerometer 3 mounting point, body y", s => s.geometry.acc_positions[2][1]),
             parameter!("gps_px", m, NONE, NONE, "GPS antenna lever arm, body x", s => s.geometry.gps_lever_arm[0]),
             parameter!("gps_py", m, NONE, NONE, "GPS antenna lever arm, body y", s => s.geometry.gps_lever_arm[1]),
-            parameter!("r", m, Some(0.0), NONE, "Sprocket pitch radius (Table 1), for the encoders", s => s.geometry.sprocket_radius),
-            parameter!("b", m, Some(0.0), NONE, "Tread (Table 1), for the encoders", s => s.geometry.tread),
-            // Parameters: noise figures (the plant's names and defaults).
-            parameter!("acc_noise_std", ms2, NONNEG, NONE, "Accelerometer white noise, each axis (floored at 1e-3 in the filter)", s => s.noise.acc_noise_std),
+            parameter!("r", m, Some(1e-3), NONE, "Sprocket pitch radius (Table 1), for the encoders", s => s.geometry.sprocket_radius),
+            parameter!("b", m, Some(1e-3), NONE, "Tread (Table 1), for the encoders", s => s.geometry.tread),
+            // Parameters: what the readings are (the plant's names and defaults).
+            Variable::boolean_parameter("acc_point_sample", "false (default): each accelerometer reading is the mean specific force over the communication step that ends at it (a delta-v IMU; the plant's default); true: an instantaneous sample at the communication point", |s: &Self| s.acc.point_sample, |s, v| s.acc.point_sample = v),
+            Variable::boolean_parameter("hold_end_readings", "With acc_point_sample: true holds each reading over the step that ends at it (the plant's samples are taken under the drive that acted up to the communication point); false interpolates linearly between consecutive readings", |s: &Self| s.acc.hold_end, |s, v| s.acc.hold_end = v),
+            parameter!("acc_noise_std", ms2, NONNEG, NONE, "Accelerometer white noise per reading, each axis (floored at 1e-3 in the filter)", s => s.noise.acc_noise_std),
             parameter!("gps_noise_std", m, NONNEG, NONE, "GPS white noise, each axis (floored at 1e-3 in the filter)", s => s.noise.gps_noise_std),
-            parameter!("gps_period", Some("s"), NONNEG, NONE, "GPS sample period (0: every communication point)", s => s.noise.gps_period),
+            parameter!("gps_period", Some("s"), NONNEG, NONE, "GPS sample period, sample 0 at the start time (0: every communication point)", s => s.noise.gps_period),
             parameter!("enc_noise_std", rads, NONNEG, NONE, "Encoder white noise (floored at 1e-3 in the filter)", s => s.noise.enc_noise_std),
-            Variable::boolean_parameter("hold_end_readings", "true: each reading stands for the step that ends at it (sensors read under the drive that acted up to the communication point, as the plant's are); false: interpolate linearly between consecutive readings", |s: &Self| s.hold_end_readings, |s, v| s.hold_end_readings = v),
+            // Parameters: the filter's models.
             parameter!("accel_psd", None, NONNEG, NONE, "Process noise: PSD of unmodelled body acceleration, m^2/s^3", s => s.accel_psd),
             parameter!("yaw_accel_psd", None, NONNEG, NONE, "Process noise: PSD of unmodelled yaw acceleration, rad^2/s^3", s => s.yaw_accel_psd),
-            Variable::boolean_parameter("use_lateral_aid", "Aid the lateral velocity with the footprint friction read backwards: v_lat = -a_Cy l |omega| / (2 mu_t g) while the instantaneous centre lies on the footprint (eq. 25)", |s: &Self| s.use_lateral_aid, |s, v| s.use_lateral_aid = v),
-            parameter!("mu_t", None, Some(0.0), NONE, "Lateral friction coefficient for the lateral aid (Table 1)", s => s.lateral_aid.mu_t),
-            parameter!("g", Some("m/s2"), Some(0.0), NONE, "Gravitational acceleration for the lateral aid", s => s.lateral_aid.g),
-            parameter!("l", m, Some(0.0), NONE, "Track contact length for the lateral aid (Table 1)", s => s.lateral_aid.l),
+            Variable::boolean_parameter("use_encoders", "Fuse the track encoders (each track's slip ratio is a Gauss-Markov state of the filter). Off by default: a zero-mean slip model biases the yaw rate in a steady turn, where the inner track brakes", |s: &Self| s.use_encoders, |s, v| s.use_encoders = v),
+            parameter!("slip_std", None, NONNEG, NONE, "Encoders: stationary standard deviation of each track's slip ratio (a first-order Gauss-Markov state)", s => s.slip_std),
+            parameter!("slip_corr_time", Some("s"), NONNEG, NONE, "Encoders: correlation time of the slip ratio (0: white)", s => s.slip_corr_time),
+            Variable::boolean_parameter("use_lateral_aid", "Aid the lateral velocity with the footprint friction read backwards: v_lat = -a_Cy l |omega| / (2 mu_t g) while the instantaneous centre lies on the footprint (eq. 25); on by default: it makes the heading observable at tramming speed (a heading error and a lateral-velocity error of v dtheta give the same track over the ground); it assumes the terrain's mu_t, g and l, so a terrain mismatch biases it within lateral_aid_std", |s: &Self| s.use_lateral_aid, |s, v| s.use_lateral_aid = v),
+            parameter!("mu_t", None, Some(1e-3), NONE, "Lateral friction coefficient for the lateral aid (Table 1)", s => s.lateral_aid.mu_t),
+            parameter!("g", Some("m/s2"), Some(1e-3), NONE, "Gravitational acceleration for the lateral aid", s => s.lateral_aid.g),
+            parameter!("l", m, Some(1e-3), NONE, "Track contact length for the lateral aid (Table 1)", s => s.lateral_aid.l),
             parameter!("lateral_aid_std", ms, Some(1e-9), NONE, "Uncertainty of the lateral aid (model mismatch)", s => s.lateral_aid.std),
-            parameter!("slip_std", None, NONNEG, NONE, "Encoders: std of the track slip as a fraction of r w", s => s.slip_std),
-            parameter!("slip_corr_time", Some("s"), NONNEG, NONE, "Encoders: correlation time of the slip error (its variance per sample is scaled by slip_corr_time / h)", s => s.slip_corr_time),
-            Variable::boolean_parameter("use_encoders", "Fuse the track encoders (with an uncertainty that covers the slip)", |s: &Self| s.use_encoders, |s, v| s.use_encoders = v),
             // Parameters: initialisation (the position comes from the first GPS fix).
             parameter!("theta0", rad, NONE, NONE, "Initial heading", s => s.init.theta),
             parameter!("theta0_std", rad, Some(1e-9), NONE, "Standard deviation of the initial heading", s => s.init.theta_std),
@@ -231,33 +287,38 @@ impl Model for TrackedVehicleEstimator {
     }
 
     fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
-        self.estimator = Some(Estimator::new(self.geometry.clone(), self.settings(), self.init.clone())?);
+        let estimator = self.build()?;
+        self.out = estimator.initial_estimate(start_time, self.inputs.gps);
+        self.estimator = Some(estimator);
         self.start_time = start_time;
-        self.time = start_time;
         self.last_gps_sample = None;
         Ok(())
     }
 
-    fn do_step(&mut self, time: f64, step: f64) -> Result<(), String> {
-        let readings = self.readings_now();
-        let sample = self.gps_sample();
-        let estimator = self.estimator.as_mut().ok_or("the estimator is not initialised")?;
-        estimator.step(&readings, step)?;
-        if readings.gps_new {
-            self.last_gps_sample = Some(sample);
+    fn do_step(&mut self, time: f64, step: f64) -> Result<(), StepError> {
+        if step > estimation::max_interval() {
+            return Err(StepError::Refused(format!(
+                "the largest communication step this estimator accepts is {} s",
+                estimation::max_interval()
+            )));
         }
-        self.time = time + step;
+        let (readings, sample) = self.readings(time);
+        let mut estimator = self.estimator.clone().ok_or("the estimator is not initialised")?;
+        estimator.update(time, &readings)?;
+        let out = estimator.predict(time + step)?;
+        self.estimator = Some(estimator);
+        self.out = out;
+        if sample.is_some() {
+            self.last_gps_sample = sample;
+        }
         Ok(())
     }
 
     fn update_outputs(&mut self) {
-        let readings = self.readings_now();
-        self.out = match &self.estimator {
-            Some(e) => e.estimate(&readings),
-            None => Estimator::new(self.geometry.clone(), self.settings(), self.init.clone())
-                .map(|e| e.estimate(&readings))
-                .unwrap_or_default(),
-        };
+        // Outputs change only in initialization mode (the prior at the GPS inputs) and at steps.
+        if self.estimator.is_none() {
+            self.out = self.build().map(|e| e.initial_estimate(self.start_time, self.inputs.gps)).unwrap_or_default();
+        }
     }
 }
 
@@ -266,31 +327,81 @@ fmi2::export_fmi2!(TrackedVehicleEstimator);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use fmi2::model_description::rules;
+    use fmi2::model_description::{rules, Causality};
 
     #[test]
     fn description_is_valid_and_has_the_interface_names() {
         let md = fmi2::description::model_description::<TrackedVehicleEstimator>();
         assert_eq!(rules::check(&md), Vec::<String>::new());
         let names: Vec<&str> = md.variables.iter().map(|v| v.name.as_str()).collect();
-        for name in INPUTS.iter().chain(&[
-            "x",
-            "y",
-            "theta",
-            "v",
-            "v_lat",
-            "omega",
-            "theta_ddot",
-            "acc1_px",
-            "acc3_py",
-            "gps_px",
-            "gps_py",
-            "acc_noise_std",
-            "gps_noise_std",
-            "gps_period",
-            "enc_noise_std",
-        ]) {
+        let fixed = ["x", "y", "theta", "v", "v_lat", "omega", "theta_ddot", "acc1_px", "acc3_py", "gps_px", "gps_py"];
+        let shared = ["acc_noise_std", "gps_noise_std", "gps_period", "enc_noise_std", "acc_point_sample"];
+        for name in INPUTS.iter().chain(&fixed).chain(&shared).chain(&["theta0", "theta0_std"]) {
             assert!(names.contains(name), "{name} missing");
         }
+    }
+
+    #[test]
+    fn no_output_depends_on_an_input() {
+        let md = fmi2::description::model_description::<TrackedVehicleEstimator>();
+        for v in md.variables.iter().filter(|v| v.causality == Causality::Output) {
+            assert_eq!(v.output_dependencies, Some(vec![]), "{}", v.name);
+        }
+    }
+
+    fn initialised() -> TrackedVehicleEstimator {
+        let mut s = <TrackedVehicleEstimator as Model>::new();
+        s.inputs.gps = [3.0, -2.0];
+        s.exit_initialization(0.0).unwrap();
+        s
+    }
+
+    #[test]
+    fn outputs_change_at_steps_only() {
+        let mut s = initialised();
+        assert_eq!((s.out.x, s.out.y), (3.0, -2.0), "the prior at the GPS inputs of initialization mode");
+        // inputs set at the communication point do not reach the outputs before the step
+        s.inputs.gps = [4.0, -2.0];
+        s.update_outputs();
+        assert_eq!((s.out.x, s.out.y), (3.0, -2.0));
+        s.do_step(0.0, 1e-3).unwrap();
+        assert_eq!((s.out.x, s.out.y, s.out.t), (4.0, -2.0, 1e-3), "first fix, predicted to the step's end");
+    }
+
+    #[test]
+    fn a_step_longer_than_the_budget_is_refused_and_a_blow_up_discarded() {
+        let mut s = initialised();
+        s.do_step(0.0, 1e-3).unwrap();
+        let before = (s.out, s.estimator.clone());
+        match s.do_step(1e-3, 1e300) {
+            Err(StepError::Refused(m)) => {
+                assert!(m.contains("largest communication step") && m.contains("10 s"), "{m}")
+            }
+            other => panic!("{other:?}"),
+        }
+        s.inputs.acc[2][1] = 1000.0;
+        assert!(matches!(s.do_step(1e-3, 10.0), Err(StepError::Discard(_))));
+        assert_eq!((s.out, s.estimator.clone()), before, "nothing changed");
+        assert!(s.out.x.is_finite());
+    }
+
+    #[test]
+    fn gps_samples_follow_the_plants_clock() {
+        let mut s = <TrackedVehicleEstimator as Model>::new();
+        s.noise.gps_period = 0.1;
+        s.exit_initialization(2.0).unwrap();
+        // (time, new sample expected, age)
+        for (t, new, age) in
+            [(2.0, true, 0.0), (2.05, false, 0.0), (2.1 - 1e-9, true, 0.0), (2.13, false, 0.0), (2.35, true, 0.05)]
+        {
+            let (r, k) = s.readings(t);
+            assert_eq!(r.gps.is_some(), new, "t = {t}");
+            if let Some(fix) = r.gps {
+                assert!((fix.age - age).abs() < 1e-6, "t = {t}: {}", fix.age);
+                s.last_gps_sample = k;
+            }
+        }
+        s.inputs.gps_valid = 0.0;
+        assert!(s.readings(2.45).0.gps.is_none(), "no fix in a dropout");
     }
 }

@@ -2,8 +2,9 @@
 //! Co-Simulation unit.
 //!
 //! This crate is glue only: the physics is in the `vehicle` crate, the C ABI
-//! in `fmi2`. What is here: the variables (names fixed by INTERFACE.md), how
-//! each maps onto the physics' parameter and state structs, and the step.
+//! in `fmi2`. What is here: the variables (their names are the interface the
+//! controller and the estimator connect to), how each maps onto the physics'
+//! parameter and state structs, and the step.
 
 use fmi2::model_description::DefaultExperiment;
 use fmi2::{Model, ModelInfo, Variable};
@@ -41,11 +42,9 @@ pub struct TrackedVehiclePlant {
     pub actuation: i32,
     /// See `vehicle::Plant::lateral_slip`.
     pub lateral_slip: bool,
-    /// The drive of the last step, which the sensor outputs read under
-    /// (`None` before the first step: the current commands).
-    pub sensor_drive: Option<Drive>,
     pub initial: InitialState,
-    /// Sensor geometry and noise (parameters `acc*_p*`, `gps_p*`, `*_noise_std`, `gps_period`, `seed`).
+    /// Sensor geometry, sampling and noise (parameters `acc*_p*`, `gps_p*`, `*_noise_std`, `gps_period`,
+    /// `seed`, `acc_point_sample`).
     pub sensors: SensorParams,
     /// Start time of the run, s (set by `fmi2ExitInitializationMode`).
     pub start_time: f64,
@@ -108,10 +107,12 @@ macro_rules! sensor_output {
 
 const NONE: Option<f64> = None;
 /// Outputs that depend on no input directly: the pose and twist, and the
-/// sensors, which read the state at the communication point under the drive
-/// that acted up to it (the left limit), so that a reading never depends on a
-/// command set at the same point and plant -> estimator -> controller ->
-/// plant is not an algebraic loop.
+/// sensors. The sensors read the last communication step (the accelerometers
+/// its mean specific force, or the specific force at the communication point
+/// under the step's drive; the encoders the step's sprocket speeds) and,
+/// before the first step, the initial twist held steady. So a reading never
+/// depends on a command set at the same point, also at initialisation, and
+/// plant -> estimator -> controller -> plant is not an algebraic loop.
 const NO_DEPS: &[&str] = &[];
 
 impl fmu_common::HasPlantParams for TrackedVehiclePlant {
@@ -141,7 +142,6 @@ impl Model for TrackedVehiclePlant {
             tolerances: Tolerances::default(),
             actuation: ACTUATION_SPROCKET_SPEEDS,
             lateral_slip: true,
-            sensor_drive: None,
             initial: InitialState::default(),
             sensors: SensorParams::default(),
             start_time: 0.0,
@@ -188,16 +188,16 @@ impl Model for TrackedVehiclePlant {
             output!("V_l", ms, "Forward speed of the left track, v + (b/2) omega", v_l, []),
             output!("V_r", ms, "Forward speed of the right track, v - (b/2) omega", v_r, []),
             // Outputs: sensors (exact unless the noise parameters are set).
-            sensor_output!("acc1_x", ms2, "Reading of accelerometer 1, body-frame x axis (specific force on level ground)", acc[0][0], NO_DEPS),
-            sensor_output!("acc1_y", ms2, "Reading of accelerometer 1, body-frame y axis (specific force on level ground)", acc[0][1], NO_DEPS),
-            sensor_output!("acc2_x", ms2, "Reading of accelerometer 2, body-frame x axis (specific force on level ground)", acc[1][0], NO_DEPS),
-            sensor_output!("acc2_y", ms2, "Reading of accelerometer 2, body-frame y axis (specific force on level ground)", acc[1][1], NO_DEPS),
-            sensor_output!("acc3_x", ms2, "Reading of accelerometer 3, body-frame x axis (specific force on level ground)", acc[2][0], NO_DEPS),
-            sensor_output!("acc3_y", ms2, "Reading of accelerometer 3, body-frame y axis (specific force on level ground)", acc[2][1], NO_DEPS),
+            sensor_output!("acc1_x", ms2, "Reading of accelerometer 1, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[0][0], NO_DEPS),
+            sensor_output!("acc1_y", ms2, "Reading of accelerometer 1, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[0][1], NO_DEPS),
+            sensor_output!("acc2_x", ms2, "Reading of accelerometer 2, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[1][0], NO_DEPS),
+            sensor_output!("acc2_y", ms2, "Reading of accelerometer 2, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[1][1], NO_DEPS),
+            sensor_output!("acc3_x", ms2, "Reading of accelerometer 3, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[2][0], NO_DEPS),
+            sensor_output!("acc3_y", ms2, "Reading of accelerometer 3, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[2][1], NO_DEPS),
             sensor_output!("gps_x", m, "GPS antenna inertial x: x + (R(theta) [gps_px, gps_py])_x, held over gps_period, with noise", gps[0], NO_DEPS),
             sensor_output!("gps_y", m, "GPS antenna inertial y: y + (R(theta) [gps_px, gps_py])_y, held over gps_period, with noise", gps[1], NO_DEPS),
-            sensor_output!("enc_l", rads, "Left track encoder: sprocket angular velocity (actuation = 1: the speed that produces the developed slip)", enc[0], NO_DEPS),
-            sensor_output!("enc_r", rads, "Right track encoder: sprocket angular velocity (actuation = 1: the speed that produces the developed slip)", enc[1], NO_DEPS),
+            sensor_output!("enc_l", rads, "Left track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", enc[0], NO_DEPS),
+            sensor_output!("enc_r", rads, "Right track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", enc[1], NO_DEPS),
             // Parameters: actuation.
             Variable::integer_parameter("actuation", "0: sprocket speeds drive the tracks through slip (Fig. 4); 1: commanded tractive forces act directly (the paper's ideal loop)", |s: &Self| s.actuation, |s, v| s.actuation = v)
                 .range(Some(0.0), Some(1.0)),
@@ -213,6 +213,7 @@ impl Model for TrackedVehiclePlant {
             parameter!("gps_noise_std", m, Some(0.0), NONE, "GPS noise standard deviation, white, each axis (one draw per GPS sample)", sensors.gps_noise_std),
             parameter!("gps_period", Some("s"), Some(0.0), NONE, "GPS sample period (sample-and-hold, sample 0 at the start time); 0 = a fresh sample at every communication point", sensors.gps_period),
             parameter!("enc_noise_std", rads, Some(0.0), NONE, "Encoder noise standard deviation, white, each track", sensors.enc_noise_std),
+            Variable::boolean_parameter("acc_point_sample", "false (default, what a real IMU delivers): each accelerometer reads the mean specific force over the last communication step, i.e. the velocity change over the step divided by its length, so the plant's fast slip transients are not aliased; true: the specific force at the communication point (a point sample under the drive of the last step)", |s: &Self| s.sensors.acc_point_sample, |s, v| s.sensors.acc_point_sample = v),
             Variable::integer_parameter("seed", "Seed of the sensor noise (same seed, same noise, whatever the communication step)", |s: &Self| s.sensors.seed.min(i32::MAX as u64) as i32, |s, v| s.sensors.seed = v.max(0) as u64)
                 .range(Some(0.0), NONE),
             parameter!("acc1_px", m, NONE, NONE, "Body-frame x of accelerometer 1 relative to C", sensors.acc_positions[0][0]),
@@ -243,31 +244,21 @@ impl Model for TrackedVehiclePlant {
         Ok(())
     }
 
-    fn do_step(&mut self, _time: f64, step: f64) -> Result<(), String> {
+    fn do_step(&mut self, _time: f64, step: f64) -> Result<(), fmi2::StepError> {
         let drive = self.drive();
         let plant = self.plant.as_mut().ok_or("the plant is not initialised")?;
         plant.advance(&drive, step).map_err(|e| e.to_string())?;
-        self.sensor_drive = Some(drive);
         Ok(())
     }
 
     fn update_outputs(&mut self) {
         let drive = self.drive();
-        let fresh;
-        let plant = match &self.plant {
-            Some(plant) => plant,
-            None => {
-                fresh = self.initial_plant();
-                &fresh
-            }
+        // The plant's sensor readings depend on its state only (see NO_DEPS); the drive enters the
+        // forces and slips.
+        self.out = match &self.plant {
+            Some(plant) => plant.outputs(&drive),
+            None => self.initial_plant().outputs(&drive),
         };
-        self.out = plant.outputs(&drive);
-        // The sensors see the drive that acted up to now (see NO_DEPS).
-        if let Some(earlier) = self.sensor_drive.filter(|d| *d != drive) {
-            let left = plant.outputs(&earlier);
-            self.out.acc = left.acc;
-            self.out.enc = left.enc;
-        }
     }
 }
 
@@ -276,7 +267,7 @@ fmi2::export_fmi2!(TrackedVehiclePlant);
 #[cfg(test)]
 mod tests {
     use super::*;
-    use fmi2::model_description::{rules, Causality};
+    use fmi2::model_description::{rules, Causality, StartValue, TypeAttributes};
 
     #[test]
     fn description_is_valid_and_has_the_interface_names() {
@@ -356,6 +347,15 @@ mod tests {
             assert_eq!(find(name).causality, Causality::Output);
             assert_eq!(find(name).output_dependencies, Some(vec![]), "{name}");
         }
+        // Mean over the step by default; the description says what each value means.
+        let point = find("acc_point_sample");
+        assert_eq!(point.causality, Causality::Parameter);
+        assert!(matches!(point.attributes, TypeAttributes::Boolean));
+        assert_eq!(point.start, Some(StartValue::Boolean(false)));
+        for needle in ["false", "true", "mean", "real IMU", "divided by its length", "point sample"] {
+            assert!(point.description.contains(needle), "{needle}: {}", point.description);
+        }
+        assert!(!<TrackedVehiclePlant as Model>::new().sensors.acc_point_sample);
         for name in [
             "acc_noise_std",
             "gps_noise_std",
@@ -400,6 +400,64 @@ mod tests {
             assert!(e.contains(what) && (e.contains("acc") || e.contains("gps")), "{e}");
         }
         assert!(initialised(|_| {}).is_ok());
+    }
+
+    /// The sensor outputs (accelerometers, encoders) as bits.
+    fn sensor_bits(s: &TrackedVehiclePlant) -> ([[u64; 2]; 3], [u64; 2]) {
+        (s.out.acc.map(|a| a.map(f64::to_bits)), s.out.enc.map(f64::to_bits))
+    }
+
+    /// Command sets that must not move the sensor outputs at a given instant: (actuation, commands).
+    const COMMANDS: [(i32, Commands); 4] = [
+        (ACTUATION_SPROCKET_SPEEDS, Commands { omega_l: 17.0, omega_r: 13.0, f_l: 0.0, f_r: 0.0 }),
+        (ACTUATION_SPROCKET_SPEEDS, Commands { omega_l: -30.0, omega_r: 4.0, f_l: 5e4, f_r: 0.0 }),
+        (ACTUATION_TRACTIVE_FORCES, Commands { omega_l: 0.0, omega_r: 0.0, f_l: 1e5, f_r: -1e5 }),
+        (ACTUATION_TRACTIVE_FORCES, Commands { omega_l: 9.0, omega_r: 9.0, f_l: 0.0, f_r: 0.0 }),
+    ];
+
+    #[test]
+    fn sensor_readings_before_the_first_step_do_not_depend_on_the_commands() {
+        for point in [false, true] {
+            for (v0, omega0) in [(0.0, 0.0), (5.0, 0.7), (-2.0, -1.2)] {
+                let mut s = <TrackedVehiclePlant as Model>::new();
+                s.initial.v0 = v0;
+                s.initial.omega0 = omega0;
+                s.sensors.acc_point_sample = point;
+                // in initialization mode (no plant yet), then initialised but before the first step
+                for initialised in [false, true] {
+                    if initialised {
+                        s.exit_initialization(0.0).unwrap();
+                    }
+                    let mut first = None;
+                    for (actuation, cmd) in COMMANDS {
+                        (s.actuation, s.cmd) = (actuation, cmd);
+                        s.update_outputs();
+                        let bits = sensor_bits(&s);
+                        assert_eq!(*first.get_or_insert(bits), bits, "v0 {v0} omega0 {omega0} {cmd:?}");
+                    }
+                    // the initial twist held steady: a_i = (0, omega v0) - omega^2 r_i, enc = V_track / r
+                    let p = &s.params.vehicle;
+                    for (a, r) in s.out.acc.iter().zip(s.sensors.acc_positions.iter()) {
+                        let want = [-omega0 * omega0 * r[0], omega0 * v0 - omega0 * omega0 * r[1]];
+                        assert!((a[0] - want[0]).abs() < 1e-14 && (a[1] - want[1]).abs() < 1e-14, "{a:?} vs {want:?}");
+                    }
+                    let enc = [(v0 + 0.5 * p.b * omega0) / p.r, (v0 - 0.5 * p.b * omega0) / p.r];
+                    assert!((s.out.enc[0] - enc[0]).abs() < 1e-14 && (s.out.enc[1] - enc[1]).abs() < 1e-14);
+                }
+                // after a step, the readings are those of the step, whatever is commanded next
+                s.cmd = COMMANDS[0].1;
+                s.actuation = ACTUATION_SPROCKET_SPEEDS;
+                s.do_step(0.0, 1e-3).unwrap();
+                s.update_outputs();
+                let after = sensor_bits(&s);
+                assert_eq!(s.out.enc, [17.0, 13.0]);
+                for (actuation, cmd) in COMMANDS {
+                    (s.actuation, s.cmd) = (actuation, cmd);
+                    s.update_outputs();
+                    assert_eq!(sensor_bits(&s), after, "{cmd:?}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -40,6 +40,8 @@ const UNITS: &[Unit] = &[
     unit("J", 1, 2, -2, 0),
     unit("Pa", 1, -1, -2, 0),
     unit("kg.m2", 1, 2, 0, 0),
+    unit("m2", 0, 2, 0, 0),
+    unit("m.rad", 0, 1, 0, 1),
 ];
 
 /// The definition of a unit name used by the models, or `None` if unknown.

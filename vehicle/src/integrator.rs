@@ -5,10 +5,15 @@
 //! * a 3-component "fast" part `v' = f(v)` (the twist), autonomous, stiff: solved per stage by
 //!   simplified Newton with `W = I - h gamma J`;
 //! * an "angle" `a' = g(v)` and a 2-component "position" `p' = q(v, a)` (the pose), whose stage
-//!   equations are explicit once the fast stage is known (angle first, then position).
+//!   equations are explicit once the fast stage is known (angle first, then position);
+//! * three quadratures `Q' = w(v)` (integrals of functions of the fast part, e.g. what a sensor
+//!   averages over a step), also explicit: `Q_1 = Q_0 + h sum_i b_i w(Y_i)` from the stage values
+//!   `Y_i` of the fast part, the order-4 weights and no error estimate.
 //!
 //! The error estimate `y - yhat` has its fast part filtered by `W^{-1}` (Hairer's trick for stiff
-//! components); its weighted RMS norm over all six components drives a standard step-size controller.
+//! components); its weighted RMS norm over the six components of the fast part, the angle and the
+//! position drives a standard step-size controller. The quadratures take no part in it, nor in any
+//! other decision: adding them changes neither the steps nor the other components, bit for bit.
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -143,6 +148,10 @@ pub trait SplitSystem {
     fn angle_rate(&self, v: &Vector3<f64>) -> f64;
     /// Rates of the two position components; depend on the fast part and the angle.
     fn position_rate(&self, v: &Vector3<f64>, angle: f64) -> [f64; 2];
+    /// Integrands of the three quadratures; depend on the fast part only. Default: none (zeros).
+    fn quadrature_rate(&self, _v: &Vector3<f64>) -> [f64; 3] {
+        [0.0; 3]
+    }
 }
 
 /// Forward-difference Jacobian of `f` at `v` (`f0 = f(v)`), with increments `sqrt(eps) max(|v_j|, 1e-2)`
@@ -163,15 +172,18 @@ pub fn fd_jacobian<F: Fn(&Vector3<f64>) -> Vector3<f64>>(f: F, v: &Vector3<f64>,
     j
 }
 
-/// State of a split system: fast part, angle, position.
+/// State of a split system: fast part, angle, position, and the quadratures.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SplitState {
     pub v: [f64; 3],
     pub angle: f64,
     pub pos: [f64; 2],
+    /// Running integrals of [`SplitSystem::quadrature_rate`]; outside the error control.
+    pub quad: [f64; 3],
 }
 
 impl SplitState {
+    /// True when the fast part, the angle and the position are finite (the quadratures are not checked).
     fn is_finite(&self) -> bool {
         self.v.iter().chain(self.pos.iter()).all(|x| x.is_finite()) && self.angle.is_finite()
     }
@@ -231,6 +243,7 @@ pub fn attempt_step<S: SplitSystem>(
     let mut k = [Vector3::zeros(); 5]; // fast stage derivatives
     let mut ka = [0.0f64; 5]; // angle stage derivatives
     let mut kp = [[0.0f64; 2]; 5]; // position stage derivatives
+    let mut kq = [[0.0f64; 3]; 5]; // quadrature integrands at the stages
     let mut z = v0;
     let mut ang = y0.angle;
     let mut pos = y0.pos;
@@ -286,9 +299,15 @@ pub fn attempt_step<S: SplitSystem>(
         ang = base_a + hg * ka[i];
         kp[i] = sys.position_rate(&z, ang);
         pos = [base_p[0] + hg * kp[i][0], base_p[1] + hg * kp[i][1]];
+        kq[i] = sys.quadrature_rate(&z);
+    }
+    // Quadratures with the order-4 weights.
+    let mut quad = y0.quad;
+    for c in 0..3 {
+        quad[c] += h * (0..5).map(|i| B[i] * kq[i][c]).sum::<f64>();
     }
     // Stiffly accurate: the solution is the last stage.
-    let y1 = SplitState { v: [z[0], z[1], z[2]], angle: ang, pos };
+    let y1 = SplitState { v: [z[0], z[1], z[2]], angle: ang, pos, quad };
     if !y1.is_finite() {
         return None;
     }
@@ -495,7 +514,8 @@ mod tests {
     }
 
     /// Test problem: fast part (y, c, s) with y' = lambda (y - c) - s, c' = -s, s' = c, so that
-    /// y = cos t when y(0) = 1; angle' = s (angle = 1 - cos t); pos' = (angle, y) (pos = (t - sin t, sin t)).
+    /// y = cos t when y(0) = 1; angle' = s (angle = 1 - cos t); pos' = (angle, y) (pos = (t - sin t, sin t));
+    /// quadratures of (y, s^2, c s) (= (sin t, t/2 - sin 2t / 4, sin^2 t / 2)).
     struct Prothero {
         lambda: f64,
     }
@@ -510,10 +530,37 @@ mod tests {
         fn position_rate(&self, v: &Vector3<f64>, angle: f64) -> [f64; 2] {
             [angle, v[0]]
         }
+        fn quadrature_rate(&self, v: &Vector3<f64>) -> [f64; 3] {
+            [v[0], v[2] * v[2], v[1] * v[2]]
+        }
+    }
+
+    /// The same problem without quadratures (the trait's default).
+    struct ProtheroNoQuad(Prothero);
+
+    impl SplitSystem for ProtheroNoQuad {
+        fn fast_rate(&self, v: &Vector3<f64>) -> Vector3<f64> {
+            self.0.fast_rate(v)
+        }
+        fn angle_rate(&self, v: &Vector3<f64>) -> f64 {
+            self.0.angle_rate(v)
+        }
+        fn position_rate(&self, v: &Vector3<f64>, angle: f64) -> [f64; 2] {
+            self.0.position_rate(v, angle)
+        }
     }
 
     fn exact(t: f64) -> SplitState {
-        SplitState { v: [t.cos(), t.cos(), t.sin()], angle: 1.0 - t.cos(), pos: [t - t.sin(), t.sin()] }
+        SplitState {
+            v: [t.cos(), t.cos(), t.sin()],
+            angle: 1.0 - t.cos(),
+            pos: [t - t.sin(), t.sin()],
+            quad: [t.sin(), 0.5 * t - 0.25 * (2.0 * t).sin(), 0.5 * t.sin().powi(2)],
+        }
+    }
+
+    fn max_quad_err(a: &SplitState, b: &SplitState) -> f64 {
+        (0..3).map(|c| (a.quad[c] - b.quad[c]).abs()).fold(0.0, f64::max)
     }
 
     fn max_err(a: &SplitState, b: &SplitState) -> f64 {
@@ -560,6 +607,40 @@ mod tests {
         for w in errs.windows(2) {
             let order = (w[0] / w[1]).log2();
             assert!(order > 3.7 && order < 4.5, "observed order {order} from {errs:?}");
+        }
+        // the quadratures converge with the same order
+        let errs: Vec<f64> =
+            [10, 20, 40, 80].iter().map(|&n| max_quad_err(&fixed_steps(&sys, n, 2.0), &exact(2.0))).collect();
+        for w in errs.windows(2) {
+            let order = (w[0] / w[1]).log2();
+            assert!(order > 3.7 && order < 4.5, "quadratures: observed order {order} from {errs:?}");
+        }
+    }
+
+    #[test]
+    fn quadratures_leave_steps_and_state_bit_identical_and_track_the_tolerance() {
+        // (lambda, initial y): smooth, stiff, stiff with a transient of area 1/|lambda| in the integral of y
+        for (lambda, y0) in [(-1.0, 1.0), (-1e6, 1.0), (-1e6, 2.0)] {
+            let tol = Tolerances { rtol: 1e-9, atol: 1e-9, ..Default::default() };
+            let with = Prothero { lambda };
+            let without = ProtheroNoQuad(Prothero { lambda });
+            let mut a = exact(0.0);
+            a.v[0] = y0;
+            let mut b = SplitState { quad: [0.0; 3], ..a };
+            let mut ma = Memory { h_next: 1e-3, eta: 1.0 };
+            let mut mb = ma;
+            for _ in 0..20 {
+                let sa = integrate(&with, &mut a, &mut ma, 0.1, &tol).unwrap();
+                let sb = integrate(&without, &mut b, &mut mb, 0.1, &tol).unwrap();
+                assert_eq!(sa, sb, "lambda {lambda}: the quadratures must not change the steps");
+                assert_eq!(ma, mb);
+                assert_eq!((a.v, a.angle, a.pos), (b.v, b.angle, b.pos), "lambda {lambda}");
+                assert_eq!(b.quad, [0.0; 3]);
+            }
+            let mut want = exact(2.0);
+            want.quad[0] += (y0 - 1.0) / -lambda; // the transient's area, when there is one
+            let e = max_quad_err(&a, &want);
+            assert!(e < 1e-8, "lambda {lambda} y0 {y0}: quadrature error {e:e}");
         }
     }
 
@@ -638,7 +719,7 @@ mod tests {
                 [0.0, 0.0]
             }
         }
-        let mut y = SplitState { v: [1.0, 0.0, 0.0], angle: 0.0, pos: [0.0; 2] };
+        let mut y = SplitState { v: [1.0, 0.0, 0.0], ..Default::default() };
         let mut mem = Memory { h_next: 1e-3, eta: 1.0 };
         let r = integrate(&Blow, &mut y, &mut mem, 2.0, &Tolerances::default());
         assert!(r.is_err(), "{r:?}");

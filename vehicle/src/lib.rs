@@ -17,5 +17,5 @@ pub mod terramechanics;
 pub use dynamics::{Drive, Forces, Pose, Twist};
 pub use integrator::{StepStats, Tolerances};
 pub use params::{PlantParams, Regularisation, TerrainParams, VehicleParams};
-pub use plant::{Plant, PlantError, PlantOutputs, PlantState};
-pub use sensors::{GpsHold, SensorParams};
+pub use plant::{LastStep, Plant, PlantError, PlantOutputs, PlantState};
+pub use sensors::{GpsHold, SensorParams, StepMeans};

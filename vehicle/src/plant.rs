@@ -10,8 +10,9 @@ use crate::dynamics::{
 use crate::integrator::{integrate, IntegratorError, Memory, SplitState, SplitSystem, StepStats, Tolerances};
 use crate::params::PlantParams;
 use crate::sensors::{
-    accelerometer_readings, channel, gps_position, gps_sample_index, time_tick, with_noise, GpsHold, SensorParams,
-    GPS_INSTANT_TOL,
+    accelerometer_integrands, accelerometer_readings, channel, gps_position, gps_sample_index,
+    mean_accelerometer_readings, steady_accelerometer_readings, step_means, time_tick, with_noise, GpsHold,
+    SensorParams, StepMeans, GPS_INSTANT_TOL,
 };
 use crate::terramechanics::sprocket_speed_for_slip;
 
@@ -31,6 +32,19 @@ pub struct PlantState {
     pub start_time: f64,
     /// The GPS sample currently held (sample-and-hold, `gps_period > 0`).
     pub gps_hold: GpsHold,
+    /// The last communication step as the accelerometers and encoders read it: its drive and its
+    /// means. `None` before the first step (of length > 0): the sensors then read the current twist
+    /// held steady, independently of any drive.
+    pub last_step: Option<LastStep>,
+}
+
+/// The last communication step, as the sensors read it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LastStep {
+    /// The drive held over the step (the encoders and the point-sampled accelerometers read under it).
+    pub drive: Drive,
+    /// Means over the step of `a_C`, `omega'` and `omega^2` (the mean accelerometer readings).
+    pub means: StepMeans,
 }
 
 /// A tracked-vehicle plant: parameters, tolerances and state.
@@ -106,11 +120,14 @@ pub struct PlantOutputs {
     /// Track longitudinal speeds, m/s.
     pub v_l: f64,
     pub v_r: f64,
-    /// Accelerometer readings: body-frame specific force at the three mounting points, m/s^2 (with noise).
+    /// Accelerometer readings: body-frame specific force at the three mounting points, m/s^2 (with
+    /// noise): its mean over the last communication step, or its value now when
+    /// `acc_point_sample`; before the first step, that of the current twist held steady.
     pub acc: [[f64; 2]; 3],
     /// GPS antenna position (held sample when `gps_period > 0`, with noise), m.
     pub gps: [f64; 2],
-    /// Encoder readings: left and right sprocket angular velocities, rad/s (with noise).
+    /// Encoder readings: left and right sprocket angular velocities, rad/s (with noise), under the
+    /// drive of the last step; before the first step, those of the current twist without slip.
     pub enc: [f64; 2],
 }
 
@@ -142,6 +159,11 @@ impl SplitSystem for PlantSystem<'_> {
         let r = pose_rate(&Pose { x: 0.0, y: 0.0, theta: angle }, &Twist { vx: v[0], vy: v[1], omega: v[2] });
         [r.x, r.y]
     }
+    /// The accelerometer integrands at the stage values, which carry the lateral constraint when it is on.
+    #[inline]
+    fn quadrature_rate(&self, v: &Vector3<f64>) -> [f64; 3] {
+        accelerometer_integrands(&Twist { vx: v[0], vy: v[1], omega: v[2] })
+    }
 }
 
 impl Plant {
@@ -149,7 +171,8 @@ impl Plant {
     pub fn new(params: PlantParams, tol: Tolerances, pose: Pose, twist: Twist) -> Self {
         let h_next = tol.h_initial;
         let gps_hold = GpsHold { index: 0, pose };
-        let state = PlantState { pose, twist, h_next, newton_eta: 1.0, time: 0.0, start_time: 0.0, gps_hold };
+        let state =
+            PlantState { pose, twist, h_next, newton_eta: 1.0, time: 0.0, start_time: 0.0, gps_hold, last_step: None };
         Self { params, tol, lateral_slip: true, sensors: SensorParams::default(), state }
     }
 
@@ -161,8 +184,9 @@ impl Plant {
         self.state.gps_hold = GpsHold { index: 0, pose: self.state.pose };
     }
 
-    /// Integrates the plant over `[t, t + h]` (h in s) with `drive` held constant. On error the state
-    /// is left exactly as it was before the call.
+    /// Integrates the plant over `[t, t + h]` (h in s) with `drive` held constant, and records the
+    /// step for the sensors ([`PlantState::last_step`]; a step of length 0 records nothing). On error
+    /// the state is left exactly as it was before the call.
     pub fn advance(&mut self, drive: &Drive, h: f64) -> Result<StepStats, PlantError> {
         self.params.validate().map_err(PlantError::InvalidParameters)?;
         self.tol.validate().map_err(PlantError::InvalidParameters)?;
@@ -174,8 +198,13 @@ impl Plant {
         }
         self.sensors.validate().map_err(PlantError::InvalidParameters)?;
         let s = &self.state;
-        let mut y =
-            SplitState { v: [s.twist.vx, s.twist.vy, s.twist.omega], angle: s.pose.theta, pos: [s.pose.x, s.pose.y] };
+        // The quadratures start from 0 and run over the whole step, across internal steps and the GPS split.
+        let mut y = SplitState {
+            v: [s.twist.vx, s.twist.vy, s.twist.omega],
+            angle: s.pose.theta,
+            pos: [s.pose.x, s.pose.y],
+            quad: [0.0; 3],
+        };
         let mut mem = Memory { h_next: s.h_next, eta: s.newton_eta };
         let sys = PlantSystem { model: ForceModel::new(&self.params), drive: *drive, lateral_slip: self.lateral_slip };
         let (t, t0, period) = (s.time, s.start_time, self.sensors.gps_period);
@@ -205,26 +234,34 @@ impl Plant {
         } else {
             stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
         }
+        let twist = Twist { vx: y.v[0], vy: y.v[1], omega: y.v[2] };
+        let last_step = if h > 0.0 {
+            Some(LastStep { drive: *drive, means: step_means(&s.twist, &twist, &y.quad, h) })
+        } else {
+            s.last_step
+        };
         self.state = PlantState {
             pose: pose_of(&y),
-            twist: Twist { vx: y.v[0], vy: y.v[1], omega: y.v[2] },
+            twist,
             h_next: mem.h_next,
             newton_eta: mem.eta,
             time: t_end,
             start_time: t0,
             gps_hold: hold,
+            last_step,
         };
         Ok(stats)
     }
 
-    /// Outputs at the current state for the given drive.
+    /// Outputs at the current state: forces and slips for the given drive; the sensor readings from the
+    /// state alone (the last step's drive and means, see [`Plant::sensor_readings`]), never from `drive`.
     pub fn outputs(&self, drive: &Drive) -> PlantOutputs {
         let p = &self.params;
         let s = &self.state;
         let f = forces(p, &s.twist, drive);
         let (v_l, v_r) = track_speeds(&s.twist, p.vehicle.b);
         let alpha = slip_angle(&s.twist);
-        let (acc, gps, enc) = self.sensor_readings(drive, &f);
+        let (acc, gps, enc) = self.sensor_readings_with(Some((drive, &f)));
         PlantOutputs {
             x: s.pose.x,
             y: s.pose.y,
@@ -252,19 +289,49 @@ impl Plant {
         }
     }
 
-    /// Sensor readings (accelerometers, GPS, encoders) at the current state and time, noise included;
-    /// `f` are the forces at the current state for `drive`.
-    fn sensor_readings(&self, drive: &Drive, f: &crate::dynamics::Forces) -> ([[f64; 2]; 3], [f64; 2], [f64; 2]) {
+    /// Sensor readings (accelerometers, GPS, encoders) at the current state and time, noise included.
+    ///
+    /// They depend on the state only, never on a drive about to act: after a step, the accelerometers
+    /// read the step's mean specific force (or, with `acc_point_sample`, the specific force now under
+    /// the step's drive) and the encoders the sprocket speeds of the step's drive; before the first
+    /// step both read the current twist held steady (zero rates, zero slip).
+    pub fn sensor_readings(&self) -> ([[f64; 2]; 3], [f64; 2], [f64; 2]) {
+        self.sensor_readings_with(None)
+    }
+
+    /// [`Plant::sensor_readings`], reusing the forces `known.1` at the current state when `known.0` is
+    /// the last step's drive.
+    fn sensor_readings_with(
+        &self,
+        known: Option<(&Drive, &crate::dynamics::Forces)>,
+    ) -> ([[f64; 2]; 3], [f64; 2], [f64; 2]) {
         let p = &self.params;
         let s = &self.state;
         let sn = &self.sensors;
         let tick = time_tick(s.time);
-        // The plant's own accelerations (eq. 20), with the lateral constraint when it is on.
-        let mut rate = twist_rate(p, &s.twist, f);
-        if !self.lateral_slip {
-            rate.vy = 0.0;
-        }
-        let mut acc = accelerometer_readings(&s.twist, &rate, &sn.acc_positions);
+        let (mut acc, w) = match &s.last_step {
+            None => (
+                steady_accelerometer_readings(&s.twist, &sn.acc_positions),
+                steady_encoder_speeds(&s.twist, p.vehicle.b, p.vehicle.r),
+            ),
+            Some(last) => {
+                let f = match known {
+                    Some((d, f)) if same_drive(d, &last.drive) => *f,
+                    _ => forces(p, &s.twist, &last.drive),
+                };
+                let acc = if sn.acc_point_sample {
+                    // The plant's own accelerations (eq. 20), with the lateral constraint when it is on.
+                    let mut rate = twist_rate(p, &s.twist, &f);
+                    if !self.lateral_slip {
+                        rate.vy = 0.0;
+                    }
+                    accelerometer_readings(&s.twist, &rate, &sn.acc_positions)
+                } else {
+                    mean_accelerometer_readings(&last.means, &sn.acc_positions)
+                };
+                (acc, encoder_speeds(p, &s.twist, &last.drive, &f))
+            }
+        };
         for (a, ch) in acc.iter_mut().zip(channel::ACC.iter()) {
             for axis in 0..2 {
                 a[axis] = with_noise(a[axis], sn.acc_noise_std, sn.seed, ch[axis], tick);
@@ -277,13 +344,29 @@ impl Plant {
             with_noise(g[0], sn.gps_noise_std, sn.seed, channel::GPS_X, gps_tick),
             with_noise(g[1], sn.gps_noise_std, sn.seed, channel::GPS_Y, gps_tick),
         ];
-        let w = encoder_speeds(p, &s.twist, drive, f);
         let enc = [
             with_noise(w[0], sn.enc_noise_std, sn.seed, channel::ENC_L, tick),
             with_noise(w[1], sn.enc_noise_std, sn.seed, channel::ENC_R, tick),
         ];
         (acc, gps, enc)
     }
+}
+
+/// True when `a` and `b` are the same drive bit for bit (so that forces computed for one hold for the other).
+fn same_drive(a: &Drive, b: &Drive) -> bool {
+    match (*a, *b) {
+        (Drive::SprocketSpeeds { omega_l: a1, omega_r: a2 }, Drive::SprocketSpeeds { omega_l: b1, omega_r: b2 })
+        | (Drive::TractiveForces { f_l: a1, f_r: a2 }, Drive::TractiveForces { f_l: b1, f_r: b2 }) => {
+            a1.to_bits() == b1.to_bits() && a2.to_bits() == b2.to_bits()
+        }
+        _ => false,
+    }
+}
+
+/// Noise-free encoder readings of the twist held steady without slip: `[V_l, V_r] / r`, rad/s.
+pub fn steady_encoder_speeds(twist: &Twist, b: f64, r: f64) -> [f64; 2] {
+    let (v_l, v_r) = track_speeds(twist, b);
+    [v_l / r, v_r / r]
 }
 
 /// Noise-free encoder readings (left, right sprocket speeds, rad/s): the commanded speeds for a
@@ -581,11 +664,27 @@ mod tests {
             assert_eq!(s1, s3);
         }
         let bits = |s: &PlantState| {
-            [s.pose.x, s.pose.y, s.pose.theta, s.twist.vx, s.twist.vy, s.twist.omega, s.h_next, s.newton_eta]
-                .map(f64::to_bits)
+            let m = s.last_step.expect("a step was taken").means;
+            [
+                s.pose.x,
+                s.pose.y,
+                s.pose.theta,
+                s.twist.vx,
+                s.twist.vy,
+                s.twist.omega,
+                s.h_next,
+                s.newton_eta,
+                m.h,
+                m.a_c[0],
+                m.a_c[1],
+                m.omega_dot,
+                m.omega_sq,
+            ]
+            .map(f64::to_bits)
         };
         assert_eq!(bits(&p.state), bits(&restored.state));
         assert_eq!(bits(&p.state), bits(&cloned.state));
+        assert_eq!(p.state.last_step.map(|l| l.drive), Some(d));
     }
 
     #[test]
@@ -713,10 +812,11 @@ mod tests {
     }
 
     #[test]
-    fn s2_accelerometers_use_the_plant_accelerations_also_without_lateral_slip() {
+    fn s2_point_sampled_accelerometers_use_the_plant_accelerations_also_without_lateral_slip() {
         let d = sprockets(14.0, 11.0);
         for lateral in [true, false] {
-            let mut p = plant_at(Twist { vx: 2.0, vy: 0.0, omega: 0.1 });
+            let mut p = sensor_plant(SensorParams { acc_point_sample: true, ..SensorParams::default() });
+            p.state.twist = Twist { vx: 2.0, vy: 0.0, omega: 0.1 };
             p.lateral_slip = lateral;
             run(&mut p, d, 0.3, 1e-3);
             // body-frame acceleration of C from the velocity change over a short step
@@ -859,14 +959,10 @@ mod tests {
 
     #[test]
     fn s7_noise_reproducible_step_independent_and_exact_at_zero() {
+        // Point samples, whose exact values do not depend on the step (the means do: see s13).
         let d = turn_drive(8.0, 0.8);
-        let noisy = SensorParams {
-            acc_noise_std: 0.2,
-            gps_noise_std: 0.5,
-            enc_noise_std: 0.1,
-            seed: 11,
-            ..SensorParams::default()
-        };
+        let point = SensorParams { acc_point_sample: true, ..SensorParams::default() };
+        let noisy = SensorParams { acc_noise_std: 0.2, gps_noise_std: 0.5, enc_noise_std: 0.1, seed: 11, ..point };
         let at_one = |sensors: SensorParams, h: f64| {
             let mut p = sensor_plant(sensors);
             run(&mut p, d, 1.0, h);
@@ -876,7 +972,7 @@ mod tests {
         let (o2, _) = at_one(noisy, 1e-4);
         let (o3, _) = at_one(noisy, 1e-3);
         let (o4, _) = at_one(SensorParams { seed: 12, ..noisy }, 1e-3);
-        let (clean, _) = at_one(SensorParams::default(), 1e-3);
+        let (clean, _) = at_one(point, 1e-3);
         assert_eq!(time_tick(p1.state.time), 1_000_000);
         let flat = |o: &PlantOutputs| {
             [
@@ -939,24 +1035,405 @@ mod tests {
     }
 
     #[test]
-    fn s9_clone_and_serde_carry_time_and_gps_hold_bit_identically() {
+    fn s9_clone_and_serde_carry_time_gps_hold_and_last_step_bit_identically() {
         let d = turn_drive(8.0, 0.8);
-        let mut p = sensor_plant(SensorParams {
-            gps_period: 0.033,
-            gps_noise_std: 0.1,
-            acc_noise_std: 0.1,
-            seed: 5,
-            ..SensorParams::default()
-        });
-        run(&mut p, d, 0.5, 1e-3);
-        let mut restored: Plant = postcard::from_bytes(&postcard::to_stdvec(&p).unwrap()).unwrap();
-        assert_eq!(restored, p);
-        for _ in 0..300 {
-            p.advance(&d, 7e-4).unwrap();
-            restored.advance(&d, 7e-4).unwrap();
+        let other = sprockets(3.0, -2.0);
+        // (point samples?, time run before the round trip: 0 = before the first step)
+        for (point, t_before) in [(false, 0.5), (true, 0.5), (false, 0.0), (true, 0.0)] {
+            let mut p = sensor_plant(SensorParams {
+                gps_period: 0.033,
+                gps_noise_std: 0.1,
+                acc_noise_std: 0.1,
+                seed: 5,
+                acc_point_sample: point,
+                ..SensorParams::default()
+            });
+            run(&mut p, d, t_before, 1e-3);
+            let bytes = postcard::to_stdvec(&p).unwrap();
+            let mut restored: Plant = postcard::from_bytes(&bytes).unwrap();
+            let mut cloned = p.clone();
+            assert_eq!(restored, p);
+            assert_eq!(postcard::to_stdvec(&restored).unwrap(), bytes, "the serialised form (bits) is the same");
+            assert_eq!(restored.state.last_step.is_some(), t_before > 0.0);
+            let out = |q: &Plant| postcard::to_stdvec(&q.outputs(&other)).unwrap();
+            assert_eq!(out(&p), out(&restored));
+            for _ in 0..300 {
+                p.advance(&d, 7e-4).unwrap();
+                restored.advance(&d, 7e-4).unwrap();
+                cloned.advance(&d, 7e-4).unwrap();
+            }
+            assert_eq!(restored, p);
+            let bytes = postcard::to_stdvec(&p).unwrap();
+            assert_eq!(postcard::to_stdvec(&restored).unwrap(), bytes);
+            assert_eq!(postcard::to_stdvec(&cloned).unwrap(), bytes);
+            assert_eq!(out(&p), out(&restored));
+            assert_eq!(out(&p), out(&cloned));
         }
-        assert_eq!(restored, p);
-        assert_eq!(postcard::to_stdvec(&p.outputs(&d)).unwrap(), postcard::to_stdvec(&restored.outputs(&d)).unwrap());
+    }
+
+    // ---- accelerometer means over the step (the default) ----
+
+    /// Point sample of the accelerometers at `p`'s state under the drive `d` acting now (the physics
+    /// of `accelerometer_readings`, checked in `sensors` against the second derivative of a point).
+    fn point_sample(p: &Plant, d: &Drive) -> [[f64; 2]; 3] {
+        let f = forces(&p.params, &p.state.twist, d);
+        let mut rate = twist_rate(&p.params, &p.state.twist, &f);
+        if !p.lateral_slip {
+            rate.vy = 0.0;
+        }
+        crate::sensors::accelerometer_readings(&p.state.twist, &rate, &p.sensors.acc_positions)
+    }
+
+    /// Composite Simpson over `n` (even) equal sub-intervals of `h`: `(h / 3n) (g_0 + 4 g_1 + 2 g_2 + ... + g_n)`.
+    fn simpson(samples: &[f64], h: f64) -> f64 {
+        let n = samples.len() - 1;
+        assert!(samples.len() >= 3 && samples.len() % 2 == 1, "an even number of sub-intervals");
+        let inner: f64 =
+            samples[1..n].iter().enumerate().map(|(j, g)| if j % 2 == 0 { 4.0 * g } else { 2.0 * g }).sum();
+        h / (3.0 * n as f64) * (samples[0] + inner + samples[n])
+    }
+
+    /// Time series of `f(plant)` at `n + 1` equally spaced points over a fine run of `h` from `p`'s
+    /// state, and the plant at the end.
+    fn fine_run<T>(p: &Plant, d: &Drive, h: f64, n: usize, f: impl Fn(&Plant) -> T) -> (Vec<T>, Plant) {
+        let mut q = p.clone();
+        let mut v = Vec::with_capacity(n + 1);
+        v.push(f(&q));
+        for _ in 0..n {
+            q.advance(d, h / n as f64).unwrap();
+            v.push(f(&q));
+        }
+        (v, q)
+    }
+
+    /// Mean accelerometer readings of one step of `h` from `p`'s state, and the plant at its end.
+    fn mean_over(p: &Plant, d: &Drive, h: f64) -> ([[f64; 2]; 3], Plant) {
+        let mut q = p.clone();
+        q.sensors.acc_point_sample = false;
+        q.advance(d, h).unwrap();
+        (q.sensor_readings().0, q)
+    }
+
+    /// Composite-Simpson error allowed on the reference average, m/s^2. Simpson is only second order
+    /// across the kinks of the regularised Coulomb laws (in the first step from rest the track speed
+    /// passes v_fric); with >= 20 000 sub-intervals the average of the rate reproduces the fine run's
+    /// own velocity change to < 1e-8 m/s^2, and this floor leaves a factor 10.
+    const SIMPSON_FLOOR: f64 = 1e-7;
+
+    /// How far the mean over a step of `h` may be from the reference average because the plant's own
+    /// trajectory is only as exact as its integrator: the integrals of the step err by what the end
+    /// states of the plant's step (`a`) and of the fine run (`b`) differ. The velocity changes enter
+    /// directly, the yaw rate's weighted by the lever arm |r|; the heading's error is that of the
+    /// integral of omega, which the quadratures weigh by |v| (omega vx, omega vy) and 2 |omega| |r|
+    /// (omega^2); the position's error that of the integral of the velocity, weighed by |omega|.
+    /// A factor 2 of margin, plus `floor` (the reference's own error).
+    fn trajectory_bound(start: &Plant, a: &Plant, b: &Plant, h: f64, floor: f64) -> f64 {
+        let (sa, sb) = (&a.state, &b.state);
+        let tw = [start.state.twist, sa.twist];
+        let v = tw.iter().map(|t| t.vx.hypot(t.vy)).fold(0.0, f64::max);
+        let w = tw.iter().map(|t| t.omega.abs()).fold(0.0, f64::max);
+        let r = a.sensors.acc_positions.iter().map(|r| r[0].hypot(r[1])).fold(0.0, f64::max);
+        let e_v = (sa.twist.vx - sb.twist.vx).abs() + (sa.twist.vy - sb.twist.vy).abs();
+        let e_w = (sa.twist.omega - sb.twist.omega).abs();
+        let e_th = (sa.pose.theta - sb.pose.theta).abs();
+        let e_p = (sa.pose.x - sb.pose.x).hypot(sa.pose.y - sb.pose.y);
+        2.0 * (e_v + r * e_w + (v + 2.0 * w * r) * e_th + w * e_p) / h + floor
+    }
+
+    /// Rounding allowed when two ways of averaging the same trajectory are compared, m/s^2.
+    const ROUNDING_FLOOR: f64 = 1e-9;
+
+    /// `[a_Cx, a_Cy, omega', omega^2]` from the readings of a triangle centred on C (sum of r_i = 0),
+    /// by projecting `a_i = a_C + omega' E r_i - omega^2 r_i` on 1, E r_i and r_i.
+    fn decompose(acc: &[[f64; 2]; 3], pos: &[[f64; 2]; 3]) -> [f64; 4] {
+        let r2: f64 = pos.iter().map(|r| r[0] * r[0] + r[1] * r[1]).sum();
+        let a_c = [acc.iter().map(|a| a[0]).sum::<f64>() / 3.0, acc.iter().map(|a| a[1]).sum::<f64>() / 3.0];
+        let wd = acc.iter().zip(pos).map(|(a, r)| a[1] * r[0] - a[0] * r[1]).sum::<f64>() / r2;
+        let w2 = -acc.iter().zip(pos).map(|(a, r)| a[0] * r[0] + a[1] * r[1]).sum::<f64>() / r2;
+        [a_c[0], a_c[1], wd, w2]
+    }
+
+    fn mean_cases() -> [(&'static str, Drive); 3] {
+        [("straight", sprockets(16.0, 16.0)), ("turn-in", sprockets(17.0, 13.0)), ("spin", sprockets(4.0, -4.0))]
+    }
+
+    #[test]
+    fn s11_mean_reading_is_the_time_average_of_point_samples_on_a_fine_run() {
+        const N: usize = 20_000; // sub-intervals: 5e-8 s (h = 1e-3) or 5e-7 s (h = 1e-2)
+        let tight = Tolerances { rtol: 1e-11, atol: 1e-12, ..Tolerances::default() };
+        for (name, d) in mean_cases() {
+            for (h, tol) in [(1e-3, Tolerances::default()), (1e-2, Tolerances::default()), (1e-3, tight)] {
+                // the step from rest and two steps later in the transient
+                for t_start in [0.0, 0.05, 0.3] {
+                    let mut p = plant_at(Twist::default());
+                    p.tol = tol;
+                    run(&mut p, d, t_start, h);
+                    let (mean, coarse) = mean_over(&p, &d, h);
+                    let (series, fine) = fine_run(&p, &d, h, N, |q| point_sample(q, &d));
+                    let mut worst: f64 = 0.0;
+                    for i in 0..3 {
+                        for ax in 0..2 {
+                            let g: Vec<f64> = series.iter().map(|a| a[i][ax]).collect();
+                            let want = simpson(&g, h) / h;
+                            worst = worst.max((mean[i][ax] - want).abs());
+                        }
+                    }
+                    let bound = trajectory_bound(&p, &coarse, &fine, h, SIMPSON_FLOOR);
+                    eprintln!(
+                        "s11 {name} h {h} rtol {} t {t_start}: |mean - Simpson| {worst:e} m/s^2 ({:.2} of the bound)",
+                        tol.rtol,
+                        worst / bound
+                    );
+                    assert!(worst <= bound, "{name} h {h} t {t_start}: {worst:e} > {bound:e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn s12_means_are_additive_over_consecutive_steps() {
+        for (name, d) in mean_cases() {
+            for h in [1e-3, 1e-2] {
+                for t_start in [0.0, 0.05, 0.3] {
+                    let mut p = plant_at(Twist::default());
+                    run(&mut p, d, t_start, h);
+                    let (one, coarse) = mean_over(&p, &d, h);
+                    let mut q = p.clone();
+                    let mut sum = [[0.0; 2]; 3];
+                    for _ in 0..10 {
+                        q.advance(&d, h / 10.0).unwrap();
+                        let m = q.sensor_readings().0;
+                        for i in 0..3 {
+                            for ax in 0..2 {
+                                sum[i][ax] += m[i][ax] / 10.0;
+                            }
+                        }
+                    }
+                    let worst = (0..6).map(|k| (one[k / 2][k % 2] - sum[k / 2][k % 2]).abs()).fold(0.0, f64::max);
+                    let bound = trajectory_bound(&p, &coarse, &q, h, ROUNDING_FLOOR);
+                    eprintln!(
+                        "s12 {name} h {h} t {t_start}: |mean(h) - mean of 10 x h/10| {worst:e} (bound {bound:e})"
+                    );
+                    assert!(worst <= bound, "{name} h {h} t {t_start}: {worst:e} > {bound:e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn s13_steady_turn_mean_equals_point_sample_equals_closed_form_and_noise_is_the_same() {
+        let d = turn_drive(8.0, 0.8);
+        let mut p = plant_at(Twist::default());
+        run(&mut p, d, 15.0, 1e-3);
+        for h in [1e-3, 1e-2] {
+            let mut m = p.clone();
+            m.advance(&d, h).unwrap();
+            let mut pt = m.clone();
+            pt.sensors.acc_point_sample = true;
+            let (mean, point) = (m.outputs(&d).acc, pt.outputs(&d).acc);
+            // steady: a_C = (-omega vy, omega vx), a_i = a_C - omega^2 r_i
+            let Twist { vx, vy, omega: w } = m.state.twist;
+            for (i, r) in m.sensors.acc_positions.iter().enumerate() {
+                let want = [-w * vy - w * w * r[0], w * vx - w * w * r[1]];
+                for ax in 0..2 {
+                    // settled: the twist rates are < 1e-6 (t3), which bounds both deviations
+                    assert!((mean[i][ax] - want[ax]).abs() < 1e-5, "h {h}: mean {mean:?} vs {want:?}");
+                    assert!((point[i][ax] - want[ax]).abs() < 1e-5, "h {h}: point {point:?} vs {want:?}");
+                    assert!((mean[i][ax] - point[i][ax]).abs() < 1e-6, "h {h}: {mean:?} vs {point:?}");
+                }
+            }
+            // noise: the same draw (channel, tick of t_k) in both modes, one per reading
+            let noisy = SensorParams { acc_noise_std: 0.1, seed: 21, ..m.sensors };
+            let (mut mn, mut pn) = (m.clone(), pt.clone());
+            mn.sensors = noisy;
+            pn.sensors = SensorParams { acc_point_sample: true, ..noisy };
+            let (mean_n, point_n) = (mn.outputs(&d).acc, pn.outputs(&d).acc);
+            for i in 0..3 {
+                for ax in 0..2 {
+                    let draw = 0.1 * crate::sensors::standard_normal(21, channel::ACC[i][ax], time_tick(m.state.time));
+                    assert!((mean_n[i][ax] - mean[i][ax] - draw).abs() < 1e-14);
+                    assert!((point_n[i][ax] - point[i][ax] - draw).abs() < 1e-14);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn s14_pure_moment_tangential_part_of_the_mean_is_the_yaw_rate_change_over_h() {
+        // F_l = -F_r from rest: no net force, the vehicle spins up about C (a_C = 0) with a yaw
+        // acceleration that is constant once the Coulomb ramps are passed.
+        let d = Drive::TractiveForces { f_l: 60_000.0, f_r: -60_000.0 };
+        for h in [1e-3f64, 1e-2] {
+            let mut p = plant_at(Twist::default());
+            let pos = p.sensors.acc_positions;
+            let n = (0.5 / h).round() as usize;
+            let mut worst_radial: f64 = 0.0;
+            let mut w_prev = 0.0;
+            for k in 0..n {
+                let w0 = p.state.twist.omega;
+                p.advance(&d, h).unwrap();
+                let w1 = p.state.twist.omega;
+                let acc = p.sensor_readings().0;
+                let [ax, ay, wd, w2] = decompose(&acc, &pos);
+                assert!(ax.abs() < 1e-9 && ay.abs() < 1e-9, "h {h} step {k}: a_C = ({ax}, {ay})");
+                let want = (w1 - w0) / h;
+                assert!((wd - want).abs() < 1e-9 * want.abs().max(1.0), "h {h} step {k}: {wd} vs {want}");
+                // the reading itself: a_C + (delta omega / h) E r_i - mean(omega^2) r_i
+                for (a, r) in acc.iter().zip(pos.iter()) {
+                    let t = [a[0] + w2 * r[0], a[1] + w2 * r[1]];
+                    assert!((t[0] + want * r[1]).abs() < 1e-9 && (t[1] - want * r[0]).abs() < 1e-9, "{a:?}");
+                }
+                // radial part: the mean of omega^2 for a linear omega(t) is (w0^2 + w0 w1 + w1^2)/3; a
+                // curvature omega'' = beta adds -omega_bar beta h^2 / 6, with beta h^2 estimated by the
+                // second difference of omega over the last two steps (past 0.1 s, when the yaw
+                // acceleration has settled; a factor 2 of margin)
+                if k as f64 * h >= 0.1 {
+                    let lin = (w0 * w0 + w0 * w1 + w1 * w1) / 3.0;
+                    let curvature = 0.5 * (w0 + w1).abs() * (w1 - 2.0 * w0 + w_prev).abs() / 6.0;
+                    worst_radial = worst_radial.max((w2 - lin).abs());
+                    assert!(
+                        (w2 - lin).abs() <= 2.0 * curvature + 1e-12,
+                        "h {h} step {k}: {w2} vs {lin} ({curvature:e})"
+                    );
+                }
+                w_prev = w0;
+            }
+            let spun = p.state.twist.omega;
+            eprintln!("s14 h {h}: omega {spun} after 0.5 s, mean omega^2 vs linear-omega closed form {worst_radial:e}");
+            assert!(spun > 0.5, "{spun}");
+        }
+    }
+
+    #[test]
+    fn s15_before_the_first_step_readings_are_the_steady_twist_whatever_the_commands() {
+        let pr = PlantParams::default();
+        let (b, rad) = (pr.vehicle.b, pr.vehicle.r);
+        let drives = [
+            sprockets(17.0, 13.0),
+            sprockets(0.0, 0.0),
+            sprockets(-40.0, 25.0),
+            Drive::TractiveForces { f_l: 1e5, f_r: -1e5 },
+            Drive::TractiveForces { f_l: 0.0, f_r: 0.0 },
+        ];
+        let twists = [
+            Twist::default(),
+            Twist { vx: 5.0, vy: 0.0, omega: 0.7 },
+            Twist { vx: -2.0, vy: 0.0, omega: -1.2 },
+            Twist { vx: 3.0, vy: 0.4, omega: 0.5 },
+        ];
+        for tw in twists {
+            for point in [false, true] {
+                for noise in [0.0, 0.3] {
+                    let sensors = SensorParams {
+                        acc_point_sample: point,
+                        acc_noise_std: noise,
+                        enc_noise_std: noise,
+                        seed: 2,
+                        ..SensorParams::default()
+                    };
+                    let mut p = sensor_plant(sensors);
+                    p.state.twist = tw;
+                    p.set_start_time(2.5);
+                    // a step of length 0 is no step
+                    p.advance(&drives[0], 0.0).unwrap();
+                    assert_eq!(p.state.last_step, None);
+                    let first = p.outputs(&drives[0]);
+                    for d in drives {
+                        let o = p.outputs(&d);
+                        let bits = |o: &PlantOutputs| (o.acc.map(|a| a.map(f64::to_bits)), o.enc.map(f64::to_bits));
+                        assert_eq!(bits(&o), bits(&first), "{tw:?} {d:?}: the commands must not matter");
+                    }
+                    let (acc, _, enc) = p.sensor_readings();
+                    assert_eq!((acc, enc), (first.acc, first.enc));
+                    let Twist { vx, vy, omega: w } = tw;
+                    let tick = time_tick(2.5);
+                    for (i, r) in p.sensors.acc_positions.iter().enumerate() {
+                        let want = [-w * vy - w * w * r[0], w * vx - w * w * r[1]];
+                        for ax in 0..2 {
+                            let draw = noise * crate::sensors::standard_normal(2, channel::ACC[i][ax], tick);
+                            assert!((acc[i][ax] - draw - want[ax]).abs() < 1e-14, "{tw:?}: {acc:?} vs {want:?}");
+                        }
+                    }
+                    let want = [(vx + 0.5 * b * w) / rad, (vx - 0.5 * b * w) / rad];
+                    let draws =
+                        [channel::ENC_L, channel::ENC_R].map(|c| noise * crate::sensors::standard_normal(2, c, tick));
+                    for s in 0..2 {
+                        assert!((enc[s] - draws[s] - want[s]).abs() < 1e-14, "{tw:?}: {enc:?} vs {want:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn s16_without_lateral_slip_the_mean_lateral_part_at_c_is_the_mean_of_omega_vx() {
+        const N: usize = 20_000;
+        let d = sprockets(14.0, 11.0);
+        for h in [1e-3, 1e-2] {
+            for t_start in [0.0, 0.05, 0.3] {
+                let mut p = plant_at(Twist { vx: 2.0, vy: 0.0, omega: 0.1 });
+                p.lateral_slip = false;
+                run(&mut p, d, t_start, h);
+                let (mean, coarse) = mean_over(&p, &d, h);
+                assert_eq!(coarse.state.twist.vy, 0.0);
+                let (w_vx, fine) = fine_run(&p, &d, h, N, |q| q.state.twist.omega * q.state.twist.vx);
+                let want = simpson(&w_vx, h) / h;
+                let [_, ay, _, _] = decompose(&mean, &p.sensors.acc_positions);
+                let bound = trajectory_bound(&p, &coarse, &fine, h, SIMPSON_FLOOR);
+                eprintln!(
+                    "s16 h {h} t {t_start}: mean a_Cy {ay} vs mean omega vx {want}, |diff| {:e}",
+                    (ay - want).abs()
+                );
+                assert!((ay - want).abs() <= bound, "h {h} t {t_start}: {ay} vs {want} (bound {bound:e})");
+            }
+        }
+    }
+
+    #[test]
+    fn s17_turn_in_point_samples_alias_the_means_telescope() {
+        // Sprockets 17/13 from rest, 1 ms steps: the yaw sticks until the turning moment beats the
+        // footprint friction and breaks loose near 0.11 s. Over windows [t_a, t_b], the yaw
+        // acceleration read from the accelerometers (projection over the triangle, as a least-squares
+        // strapdown does), summed over the steps, against the change of the yaw rate.
+        let d = sprockets(17.0, 13.0);
+        let h = 1e-3;
+        let mut p = plant_at(Twist::default());
+        let pos = p.sensors.acc_positions;
+        let (mut omega, mut wd_mean, mut wd_point) = (vec![0.0], vec![], vec![]);
+        let (mut max_diff, mut max_at) = (0.0f64, 0.0);
+        for _ in 0..500 {
+            p.advance(&d, h).unwrap();
+            let mean = p.sensor_readings().0;
+            let mut q = p.clone();
+            q.sensors.acc_point_sample = true;
+            let point = q.sensor_readings().0;
+            omega.push(p.state.twist.omega);
+            wd_mean.push(decompose(&mean, &pos)[2]);
+            wd_point.push(decompose(&point, &pos)[2]);
+            for k in 0..6 {
+                let diff = (mean[k / 2][k % 2] - point[k / 2][k % 2]).abs();
+                if diff > max_diff {
+                    (max_diff, max_at) = (diff, p.state.time);
+                }
+            }
+        }
+        eprintln!("s17: max |point - mean| {max_diff:.3} m/s^2 at t = {max_at:.3} s");
+        for (a, b) in [(0, 100), (100, 110), (100, 120), (110, 130), (100, 300), (0, 500)] {
+            let truth = omega[b] - omega[a];
+            let sum_mean: f64 = wd_mean[a..b].iter().sum::<f64>() * h;
+            let sum_point: f64 = wd_point[a..b].iter().sum::<f64>() * h;
+            eprintln!(
+                "s17 [{:.2}, {:.2}] s: delta omega {truth:.6} rad/s; sum of yaw accelerations times h: \
+                 means {:.6} ({:.4}), point samples {:.6} ({:.4})",
+                a as f64 * h,
+                b as f64 * h,
+                sum_mean,
+                sum_mean / truth,
+                sum_point,
+                sum_point / truth
+            );
+            assert!((sum_mean - truth).abs() < 1e-9 * truth.abs().max(1.0), "{sum_mean} vs {truth}");
+        }
     }
 
     #[test]

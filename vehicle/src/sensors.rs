@@ -1,6 +1,16 @@
-//! The plant's sensors (paper section 3.1, MODEL_NOTES 10): three biaxial accelerometers, a GPS
-//! antenna with a lever arm and sample-and-hold, two sprocket encoders; white Gaussian noise that is
-//! reproducible from a seed and independent of the communication step.
+//! The plant's sensors (paper section 3.1): three biaxial accelerometers, a GPS antenna with a lever
+//! arm and sample-and-hold, two sprocket encoders; white Gaussian noise that is reproducible from a
+//! seed and independent of the communication step.
+//!
+//! Accelerometers read the body-frame specific force on level ground at their mounting point r_i,
+//! `f_i = a_C + omega' E r_i - omega^2 r_i` with `a_C = (vx' - omega vy, vy' + omega vx)` and
+//! `E = [[0, -1], [1, 0]]` ([`specific_force`]). A real IMU delivers the mean of `f_i` over its sample
+//! interval (delta-v divided by the interval), which is what the plant outputs by default: the means
+//! of `a_C`, `omega'` and `omega^2` over the last communication step ([`StepMeans`], [`step_means`],
+//! [`mean_accelerometer_readings`]), so that fast transients inside a step are not aliased.
+//! `acc_point_sample` switches to the value of `f_i` at the communication point instead
+//! ([`accelerometer_readings`]). Before the first step the readings are those of the current twist
+//! held steady ([`steady_accelerometer_readings`]).
 //!
 //! Noise scheme: every channel (see [`channel`]) draws its sample at integer `tick` from a
 //! counter-based generator `hash(seed, channel, tick)` plus Box-Muller, so a reading depends only on
@@ -28,7 +38,7 @@ pub const COLLINEAR_TOL: f64 = 1e-6;
 /// Distance, m, below which two accelerometer mounting points count as coincident.
 pub const COINCIDENT_TOL: f64 = 1e-6;
 
-/// Sensor geometry and imperfections (INTERFACE.md, plant parameters).
+/// Sensor geometry, sampling and imperfections (the plant's sensor parameters).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensorParams {
     /// Body-frame mounting points r_i of the three biaxial accelerometers relative to C, m.
@@ -45,6 +55,11 @@ pub struct SensorParams {
     pub enc_noise_std: f64,
     /// Seed of the noise generator (same seed, same noise).
     pub seed: u64,
+    /// `false` (default, what a real IMU delivers): each accelerometer reads the mean specific force
+    /// over the last communication step (delta-v over the step divided by its length). `true`: the
+    /// specific force at the communication point (a point sample, under the drive of the last step),
+    /// which aliases the plant's fast slip transients.
+    pub acc_point_sample: bool,
 }
 
 impl Default for SensorParams {
@@ -57,6 +72,7 @@ impl Default for SensorParams {
             gps_period: 0.0,
             enc_noise_std: 0.0,
             seed: 0,
+            acc_point_sample: false,
         }
     }
 }
@@ -118,14 +134,62 @@ impl SensorParams {
     }
 }
 
-/// Body-frame specific force at each mounting point on level ground (MODEL_NOTES 10):
-/// `a_i = a_C + omega' E r_i - omega^2 r_i`, `a_C = (vx' - omega vy, vy' + omega vx)`; `rate` is the
-/// time derivative of the twist components (as returned by `twist_rate`).
+/// Body-frame specific force `a_C + omega_dot E r_i - omega_sq r_i` at each mounting point r_i, m/s^2.
+pub fn specific_force(a_c: [f64; 2], omega_dot: f64, omega_sq: f64, positions: &[[f64; 2]; 3]) -> [[f64; 2]; 3] {
+    positions.map(|r| [a_c[0] - omega_dot * r[1] - omega_sq * r[0], a_c[1] + omega_dot * r[0] - omega_sq * r[1]])
+}
+
+/// Point sample of the accelerometers at `twist` with twist derivative `rate` (as from `twist_rate`).
+///
+/// The body-frame specific force on level ground at each mounting point:
+/// `a_i = a_C + omega' E r_i - omega^2 r_i`, `a_C = (vx' - omega vy, vy' + omega vx)`.
 pub fn accelerometer_readings(twist: &Twist, rate: &Twist, positions: &[[f64; 2]; 3]) -> [[f64; 2]; 3] {
     let a_c = [rate.vx - twist.omega * twist.vy, rate.vy + twist.omega * twist.vx];
-    let w2 = twist.omega * twist.omega;
-    let wd = rate.omega;
-    positions.map(|r| [a_c[0] - wd * r[1] - w2 * r[0], a_c[1] + wd * r[0] - w2 * r[1]])
+    specific_force(a_c, rate.omega, twist.omega * twist.omega, positions)
+}
+
+/// Accelerometer readings of `twist` held steady: `a_C = (-omega vy, omega vx)`, `a_i = a_C - omega^2 r_i`.
+pub fn steady_accelerometer_readings(twist: &Twist, positions: &[[f64; 2]; 3]) -> [[f64; 2]; 3] {
+    accelerometer_readings(twist, &Twist::default(), positions)
+}
+
+/// Means over one sample interval of the rigid-body terms the accelerometers read (SI units).
+///
+/// Over `[t_0, t_0 + h]`: `a_c` is the mean of `a_C = (vx' - omega vy, vy' + omega vx)`, m/s^2,
+/// `omega_dot` the mean of `omega'`, rad/s^2, `omega_sq` the mean of `omega^2`, rad^2/s^2; the mean
+/// reading at r_i is then `a_c + omega_dot E r_i - omega_sq r_i` ([`mean_accelerometer_readings`]).
+/// These are the four unknowns of the stacked accelerometer equations, averaged over the interval.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepMeans {
+    /// Length of the interval, s.
+    pub h: f64,
+    /// Mean of a_C (body frame), m/s^2.
+    pub a_c: [f64; 2],
+    /// Mean yaw acceleration, rad/s^2.
+    pub omega_dot: f64,
+    /// Mean squared yaw rate, rad^2/s^2.
+    pub omega_sq: f64,
+}
+
+/// Means over a step of length `h` > 0 from the end twists and the step integrals of [`accelerometer_integrands`].
+pub fn step_means(start: &Twist, end: &Twist, integrals: &[f64; 3], h: f64) -> StepMeans {
+    let [w_vy, w_vx, w2] = *integrals;
+    StepMeans {
+        h,
+        a_c: [(end.vx - start.vx - w_vy) / h, (end.vy - start.vy + w_vx) / h],
+        omega_dot: (end.omega - start.omega) / h,
+        omega_sq: w2 / h,
+    }
+}
+
+/// Mean accelerometer readings over an interval: the specific force of the means `m`, m/s^2.
+pub fn mean_accelerometer_readings(m: &StepMeans, positions: &[[f64; 2]; 3]) -> [[f64; 2]; 3] {
+    specific_force(m.a_c, m.omega_dot, m.omega_sq, positions)
+}
+
+/// Integrands of the accelerometer quadratures at `twist`: (omega vy, omega vx, omega^2), see [`step_means`].
+pub fn accelerometer_integrands(twist: &Twist) -> [f64; 3] {
+    [twist.omega * twist.vy, twist.omega * twist.vx, twist.omega * twist.omega]
 }
 
 /// Inertial antenna position `(x, y) + R(theta) offset`, m.
@@ -330,6 +394,88 @@ mod tests {
                         got[i][ax],
                         want[ax]
                     );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn steady_readings_closed_form() {
+        // (twist, r, expected a_i = (-omega vy - omega^2 rx, omega vx - omega^2 ry))
+        let cases = [
+            (Twist::default(), [0.3, -0.2], [0.0, 0.0]),
+            (Twist { vx: 8.0, vy: 0.0, omega: -0.8 }, [0.0, 0.0], [0.0, -6.4]),
+            (Twist { vx: 0.0, vy: 0.0, omega: 2.0 }, [0.5, -1.0], [-2.0, 4.0]),
+            (Twist { vx: 3.0, vy: 0.4, omega: 0.5 }, [1.0, 2.0], [-0.2 - 0.25, 1.5 - 0.5]),
+        ];
+        for (tw, r, want) in cases {
+            let a = steady_accelerometer_readings(&tw, &[r; 3]);
+            assert!(close(a[0][0], want[0], 1e-15) && close(a[0][1], want[1], 1e-15), "{tw:?}: {a:?} vs {want:?}");
+        }
+    }
+
+    /// Composite Simpson over `n` (even) sub-intervals of [0, h] of `g`.
+    fn simpson(g: impl Fn(f64) -> f64, h: f64, n: usize) -> f64 {
+        let s: f64 = (1..n).map(|j| g(j as f64 * h / n as f64) * if j % 2 == 1 { 4.0 } else { 2.0 }).sum();
+        h / (3.0 * n as f64) * (g(0.0) + s + g(h))
+    }
+
+    #[test]
+    fn step_means_are_the_time_average_of_point_samples() {
+        // Analytic twists: vx = a0 + a1 t + a2 t^2, vy = c0 + c1 sin(3 t), omega = w0 + al t + be t^3.
+        // Reference: the point samples of `accelerometer_readings` with the exact rates, averaged by
+        // Simpson (10 000 sub-intervals: error < 1e-13 for these smooth functions). The integrals fed
+        // to `step_means`, as the integrator supplies them, come from the antiderivatives (Simpson
+        // for the one non-polynomial product).
+        let r = [[0.7, -0.4], [-1.2, 0.9], [0.0, 2.0]];
+        let cases: [([f64; 8], f64); 4] = [
+            ([0.0, 1.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], 1e-3), // straight acceleration from rest
+            ([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0, 0.0], 1e-2), // constant yaw acceleration from rest
+            ([8.0, -0.3, 0.2, -0.6, 0.4, -0.8, 0.5, 3.0], 0.1), // everything at once
+            ([2.0, 0.5, -1.0, 0.3, -0.2, 0.9, -1.1, -2.0], 1.0),
+        ];
+        for ([a0, a1, a2, c0, c1, w0, al, be], h) in cases {
+            let tw = |t: f64| Twist {
+                vx: a0 + a1 * t + a2 * t * t,
+                vy: c0 + c1 * (3.0 * t).sin(),
+                omega: w0 + al * t + be * t * t * t,
+            };
+            let rate =
+                |t: f64| Twist { vx: a1 + 2.0 * a2 * t, vy: 3.0 * c1 * (3.0 * t).cos(), omega: al + 3.0 * be * t * t };
+            let integral = |g: &dyn Fn(f64) -> f64| simpson(g, h, 10_000);
+            // antiderivatives of omega vy, omega vx, omega^2 over [0, h]
+            let w_int = |t: f64| w0 * t + al * t * t / 2.0 + be * t.powi(4) / 4.0;
+            let i_wvy = c0 * w_int(h) + c1 * simpson(|t| (w0 + al * t + be * t * t * t) * (3.0 * t).sin(), h, 10_000);
+            let i_wvx = {
+                // polynomial product, term by term: sum of (coefficient) t^(n+1)/(n+1)
+                let wv = [
+                    (w0 * a0, 0),
+                    (w0 * a1 + al * a0, 1),
+                    (w0 * a2 + al * a1, 2),
+                    (al * a2 + be * a0, 3),
+                    (be * a1, 4),
+                    (be * a2, 5),
+                ];
+                wv.iter().map(|(c, n)| c * h.powi(n + 1) / (n + 1) as f64).sum::<f64>()
+            };
+            let i_w2 = {
+                let w2 = [
+                    (w0 * w0, 0),
+                    (2.0 * w0 * al, 1),
+                    (al * al, 2),
+                    (2.0 * w0 * be, 3),
+                    (2.0 * al * be, 4),
+                    (be * be, 6),
+                ];
+                w2.iter().map(|(c, n)| c * h.powi(n + 1) / (n + 1) as f64).sum::<f64>()
+            };
+            let m = step_means(&tw(0.0), &tw(h), &[i_wvy, i_wvx, i_w2], h);
+            assert_eq!(m.h, h);
+            let got = mean_accelerometer_readings(&m, &r);
+            for (i, (ri, gi)) in r.iter().zip(got.iter()).enumerate() {
+                for (ax, g) in gi.iter().enumerate() {
+                    let want = integral(&|t| accelerometer_readings(&tw(t), &rate(t), &[*ri; 3])[0][ax]) / h;
+                    assert!(close(*g, want, 1e-11), "h {h} point {i} axis {ax}: {g} vs {want}");
                 }
             }
         }

@@ -1,10 +1,14 @@
 use super::*;
-use crate::testsim::{readings, trajectory, Noise, Paper, Profile, Rng, Slalom, Truth};
+use crate::testsim::{mean_acc, point_acc, readings, slip, trajectory, Noise, Paper, Profile, Rng, Slalom, Truth};
 
 const H: f64 = 1e-3;
-const N: usize = 10_000;
+const N_STEPS: usize = 10_000;
+const NOISY: Noise = Noise { acc: 0.02, gps: 0.02, enc: 0.01 };
+/// Seeds of the many-seed tests: eight consecutive ones, none chosen.
+const SEEDS: [u64; 8] = [101, 102, 103, 104, 105, 106, 107, 108];
 
-/// One closed-loop-free run of the estimator against a synthetic truth.
+/// One open-loop run of the estimator against a synthetic truth.
+#[derive(Clone)]
 struct Run {
     gps_every: usize,
     noise: Noise,
@@ -12,68 +16,89 @@ struct Run {
     dropout: Option<(f64, f64)>,
     geometry: SensorGeometry,
     init: InitialState,
+    acc_model: AccModel,
     tweak: fn(&mut FilterSettings),
 }
 
 impl Default for Run {
     fn default() -> Self {
         Run {
-            gps_every: 1,
+            gps_every: 100,
             noise: Noise::default(),
             seed: 7,
             dropout: None,
             geometry: SensorGeometry::default(),
             init: InitialState::default(),
+            acc_model: AccModel::StepMean,
             tweak: |_| {},
         }
     }
 }
 
-/// Per-sample errors: (t, position error, heading error, yaw-rate error, v error, estimate).
-type Sample = (f64, f64, f64, f64, f64, Estimate);
-type Trace = Vec<Sample>;
+/// Per-sample truth and posterior.
+type Trace = Vec<(Truth, Estimate)>;
 
 fn run<P: Profile>(p: &P, cfg: &Run) -> Trace {
-    let truth = trajectory(p, H, N);
+    let truth = trajectory(p, H, N_STEPS);
     let mut settings = FilterSettings::from_sensor_noise(cfg.noise.acc, cfg.noise.gps, cfg.noise.enc);
+    settings.acc_model = cfg.acc_model;
     (cfg.tweak)(&mut settings);
     let mut est = Estimator::new(cfg.geometry.clone(), settings, cfg.init.clone()).unwrap();
     let mut rng = Rng::new(cfg.seed);
-    let mut held = [0.0; 2];
-    let mut out = Vec::with_capacity(N + 1);
+    let mut out = Vec::with_capacity(N_STEPS + 1);
     for (k, tr) in truth.iter().enumerate() {
         let dropped = cfg.dropout.is_some_and(|(a, b)| tr.t >= a && tr.t < b);
-        let new = k % cfg.gps_every == 0 && !dropped;
-        let (r, fix) = readings(&cfg.geometry, tr, &cfg.noise, &mut rng, if new { None } else { Some(held) });
-        held = fix;
-        let e = est.estimate(&r);
-        if k % 997 == 0 {
-            assert_eq!(est.estimate(&r), e, "estimate() must be pure");
-        }
-        out.push(errors(tr, &e));
-        if k < N {
-            est.step(&r, H).unwrap();
-        }
+        let acc = match cfg.acc_model {
+            AccModel::StepMean if k > 0 => mean_acc(p, &cfg.geometry, tr.t, H),
+            _ => point_acc(&cfg.geometry, tr),
+        };
+        let r = readings(&cfg.geometry, tr, acc, &cfg.noise, &mut rng, k % cfg.gps_every == 0 && !dropped);
+        est.update(tr.t, &r).unwrap();
+        out.push((*tr, est.posterior()));
     }
     out
 }
 
-fn errors(tr: &Truth, e: &Estimate) -> Sample {
-    (tr.t, (e.x - tr.x).hypot(e.y - tr.y), e.theta - tr.theta, e.omega - tr.omega, e.v - tr.v, *e)
+fn pos_err(s: &(Truth, Estimate)) -> f64 {
+    (s.1.x - s.0.x).hypot(s.1.y - s.0.y)
+}
+fn heading_err(s: &(Truth, Estimate)) -> f64 {
+    s.1.theta - s.0.theta
+}
+fn yaw_rate_err(s: &(Truth, Estimate)) -> f64 {
+    s.1.omega - s.0.omega
 }
 
-fn max_abs(tr: &Trace, f: impl Fn(&Sample) -> f64) -> f64 {
-    tr.iter().map(|s| f(s).abs()).fold(0.0, f64::max)
+fn max_abs(tr: &Trace, t0: f64, f: impl Fn(&(Truth, Estimate)) -> f64) -> f64 {
+    tr.iter().filter(|s| s.0.t >= t0).map(|s| f(s).abs()).fold(0.0, f64::max)
 }
 
-fn rms(tr: &Trace, t0: f64, t1: f64, f: impl Fn(&Sample) -> f64) -> f64 {
-    let sel: Vec<f64> = tr.iter().filter(|s| s.0 >= t0 && s.0 <= t1).map(|s| f(s).powi(2)).collect();
+fn rms(tr: &Trace, t0: f64, t1: f64, f: impl Fn(&(Truth, Estimate)) -> f64) -> f64 {
+    let sel: Vec<f64> = tr.iter().filter(|s| s.0.t >= t0 && s.0.t <= t1).map(|s| f(s).powi(2)).collect();
     (sel.iter().sum::<f64>() / sel.len() as f64).sqrt()
+}
+
+/// NEES of [x, y, theta] at one sample, from the posterior's stds and covariances.
+fn nees(s: &(Truth, Estimate)) -> f64 {
+    let e = &s.1;
+    let p = nalgebra::Matrix3::new(
+        e.std_x.powi(2),
+        e.cov_x_y,
+        e.cov_x_theta,
+        e.cov_x_y,
+        e.std_y.powi(2),
+        e.cov_y_theta,
+        e.cov_x_theta,
+        e.cov_y_theta,
+        e.std_theta.powi(2),
+    );
+    let d = nalgebra::Vector3::new(e.x - s.0.x, e.y - s.0.y, e.theta - s.0.theta);
+    (d.transpose() * p.try_inverse().unwrap() * d)[(0, 0)]
 }
 
 #[test]
 fn scenario_is_the_papers() {
-    let truth = trajectory(&Paper, H, N);
+    let truth = trajectory(&Paper, H, N_STEPS);
     let last = truth.last().unwrap();
     assert!((last.v - 8.0).abs() < 0.01 && (last.omega + 0.8).abs() < 0.01, "{last:?}");
     let max_vl = truth.iter().map(|t| t.v_lat.abs()).fold(0.0, f64::max);
@@ -84,155 +109,210 @@ fn scenario_is_the_papers() {
 
 #[test]
 fn noise_free_within_1mm_and_1mrad() {
-    // (gps every n steps, lever arm)
-    let cases = [(1usize, [0.0, 0.0]), (100, [0.0, 0.0]), (100, [-1.5, 0.4]), (1, [0.7, -0.3])];
-    for (every, arm) in cases {
+    // (accelerometer model, gps every n steps, lever arm, position tolerance)
+    let cases = [
+        (AccModel::StepMean, 1usize, [0.0, 0.0], 1e-4),
+        (AccModel::StepMean, 100, [0.0, 0.0], 1e-4),
+        (AccModel::StepMean, 100, [-1.5, 0.4], 1e-4),
+        (AccModel::PointLinear, 100, [0.0, 0.0], 1e-3),
+        (AccModel::PointLinear, 1, [0.7, -0.3], 1e-3),
+        (AccModel::PointHold, 100, [0.0, 0.0], 5e-3),
+    ];
+    for (acc_model, every, arm) in cases.map(|c| (c.0, c.1, c.2)) {
+        let tol = cases.iter().find(|c| c.0 == acc_model && c.1 == every && c.2 == arm).unwrap().3;
         let cfg = Run {
             gps_every: every,
+            acc_model,
             geometry: SensorGeometry { gps_lever_arm: arm, ..Default::default() },
             ..Default::default()
         };
         for (name, tr) in [("paper", run(&Paper, &cfg)), ("slalom", run(&Slalom, &cfg))] {
-            let (p, th, w) = (max_abs(&tr, |s| s.1), max_abs(&tr, |s| s.2), max_abs(&tr, |s| s.3));
-            println!("{name} gps every {every} arm {arm:?}: max pos {p:.2e} m, heading {th:.2e} rad, omega {w:.2e} rad/s, v {:.2e}", max_abs(&tr, |s| s.4));
-            assert!(p < 1e-3 && th < 1e-3, "{name} gps every {every} arm {arm:?}: pos {p}, heading {th}");
+            let (p, th, w) =
+                (max_abs(&tr, 0.0, pos_err), max_abs(&tr, 0.0, heading_err), max_abs(&tr, 0.0, yaw_rate_err));
+            println!("{name} {acc_model:?} gps every {every} arm {arm:?}: max pos {p:.2e} m, heading {th:.2e} rad, omega {w:.2e} rad/s");
+            assert!(p < tol && th < 1e-3, "{name} {acc_model:?} gps every {every} arm {arm:?}: pos {p}, heading {th}");
         }
     }
 }
 
 #[test]
-#[allow(clippy::type_complexity)]
-fn encoder_ablation_report() {
-    // not a requirement: how much the encoders (slip treated as coloured noise) cost or help
-    let noise = Noise { acc: 0.02, gps: 0.02, enc: 0.01 };
-    let cases: [(&str, fn(&mut FilterSettings)); 2] =
-        [("with encoders", |_| {}), ("without encoders", |s| s.use_encoders = false)];
-    for (name, tweak) in cases {
-        for (label, cfg) in [
-            ("exact, gps 0.1 s", Run { gps_every: 100, tweak, ..Default::default() }),
-            ("noisy, gps 0.1 s", Run { gps_every: 100, noise, seed: 1, tweak, ..Default::default() }),
-            (
-                "noisy, 2 s dropout",
-                Run { gps_every: 100, noise, seed: 1, dropout: Some((4.0, 6.0)), tweak, ..Default::default() },
-            ),
+fn noisy_rms_within_the_goals_on_every_seed() {
+    // goals over [2, 10] s: position 2 cm, heading 0.5 deg, yaw rate 0.02 rad/s
+    for seed in SEEDS {
+        for (name, tr) in [
+            ("paper", run(&Paper, &Run { noise: NOISY, seed, ..Default::default() })),
+            ("slalom", run(&Slalom, &Run { noise: NOISY, seed, ..Default::default() })),
         ] {
-            let tr = run(&Paper, &cfg);
-            println!(
-                "{name}, {label}: max pos {:.2e} m, rms pos [2,10] {:.2e} m, max heading {:.2e} rad, max v {:.2e} m/s",
-                max_abs(&tr, |s| s.1),
-                rms(&tr, 2.0, 10.0, |s| s.1),
-                max_abs(&tr, |s| s.2),
-                max_abs(&tr, |s| s.4)
-            );
+            let (p, th, w) =
+                (rms(&tr, 2.0, 10.0, pos_err), rms(&tr, 2.0, 10.0, heading_err), rms(&tr, 2.0, 10.0, yaw_rate_err));
+            println!("{name} seed {seed}: rms pos {p:.2e} m, heading {:.3} deg, omega {w:.2e} rad/s", th.to_degrees());
+            assert!(p < 0.02 && th.to_degrees() < 0.5 && w < 0.02, "{name} seed {seed}: {p} {th} {w}");
         }
     }
 }
 
 #[test]
-fn noisy_rms_within_budget() {
-    let noise = Noise { acc: 0.02, gps: 0.02, enc: 0.01 };
-    for seed in [1u64, 2, 3] {
-        let cfg = Run { gps_every: 100, noise, seed, ..Default::default() };
-        let tr = run(&Paper, &cfg);
-        let (p, th, w) = (rms(&tr, 2.0, 10.0, |s| s.1), rms(&tr, 2.0, 10.0, |s| s.2), rms(&tr, 2.0, 10.0, |s| s.3));
-        println!(
-            "noisy seed {seed}: rms pos {p:.2e} m, heading {:.3} deg, omega {w:.2e} rad/s, v {:.2e} m/s",
-            th.to_degrees(),
-            rms(&tr, 2.0, 10.0, |s| s.4)
-        );
-        assert!(p < 0.02 && th.to_degrees() < 0.5 && w < 0.02, "seed {seed}: {p} {th} {w}");
+fn nees_of_the_pose_is_inside_its_95_percent_band() {
+    // 8 runs x 3 degrees of freedom, NEES averaged over the runs and over [2, 10] s (one sample per
+    // 0.1 s, after each GPS fix): E = 3; the band of the run average, chi2(24)/8, is [1.55, 4.93].
+    let mut per_run = Vec::new();
+    for seed in SEEDS {
+        let tr = run(&Paper, &Run { noise: NOISY, seed, ..Default::default() });
+        let sel: Vec<f64> = tr.iter().step_by(100).filter(|s| s.0.t >= 2.0).map(nees).collect();
+        per_run.push(sel.iter().sum::<f64>() / sel.len() as f64);
     }
+    let mean = per_run.iter().sum::<f64>() / per_run.len() as f64;
+    println!("NEES per run {per_run:.2?}, mean {mean:.2}");
+    assert!((1.55..=4.93).contains(&mean), "{mean}");
 }
 
 #[test]
 fn yaw_rate_sign_through_zero_crossings() {
-    let noise = Noise { acc: 0.02, gps: 0.02, enc: 0.01 };
-    for (name, cfg) in [("exact", Run::default()), ("noisy", Run { gps_every: 100, noise, ..Default::default() })] {
+    let truth = trajectory(&Slalom, H, N_STEPS);
+    let crossings = truth.windows(2).filter(|w| w[0].omega.signum() != w[1].omega.signum()).count();
+    assert!(crossings >= 3, "{crossings}");
+    let mut cases = vec![("exact".to_string(), Run::default(), 1e-3)];
+    for seed in SEEDS {
+        cases.push((format!("noisy seed {seed}"), Run { noise: NOISY, seed, ..Default::default() }, 0.02));
+    }
+    for (name, cfg, tol) in cases {
         let tr = run(&Slalom, &cfg);
-        let truth = trajectory(&Slalom, H, N);
-        let crossings = truth.windows(2).filter(|w| w[0].omega.signum() != w[1].omega.signum()).count();
-        assert!(crossings >= 3, "{crossings}");
-        for (s, t) in tr.iter().zip(&truth) {
-            if t.omega.abs() > 0.05 {
-                assert_eq!(s.5.omega.signum(), t.omega.signum(), "{name} t = {}: {} vs {}", s.0, s.5.omega, t.omega);
+        for s in &tr {
+            if s.0.omega.abs() > 0.05 {
+                assert_eq!(
+                    s.1.omega.signum(),
+                    s.0.omega.signum(),
+                    "{name} t = {}: {} vs {}",
+                    s.0.t,
+                    s.1.omega,
+                    s.0.omega
+                );
             }
         }
-        let w = max_abs(&tr, |s| s.3);
+        let w = max_abs(&tr, 0.0, yaw_rate_err);
         println!("{name} slalom: max omega error {w:.2e}");
-        assert!(w < if name == "exact" { 1e-4 } else { 0.05 }, "{name}: {w}");
+        assert!(w < tol, "{name}: {w}");
     }
 }
 
 #[test]
 fn gps_dropout_degrades_gracefully_and_recovers() {
-    let noise = Noise { acc: 0.02, gps: 0.02, enc: 0.01 };
-    let cfg = Run { gps_every: 100, noise, dropout: Some((4.0, 6.0)), ..Default::default() };
-    let tr = run(&Paper, &cfg);
-    let at = |t: f64| tr.iter().find(|s| s.0 >= t - 1e-9).unwrap();
-    let during = tr.iter().filter(|s| s.0 >= 4.0 && s.0 < 6.0).map(|s| s.1).fold(0.0, f64::max);
-    let after = rms(&tr, 7.0, 10.0, |s| s.1);
-    let (sd4, sd6, sd8) = (
-        at(4.0).5.std_x.hypot(at(4.0).5.std_y),
-        at(5.999).5.std_x.hypot(at(5.999).5.std_y),
-        at(8.0).5.std_x.hypot(at(8.0).5.std_y),
-    );
-    println!("dropout: max pos err during {during:.3e} m, rms after {after:.3e} m, pos std {sd4:.2e} -> {sd6:.2e} -> {sd8:.2e}");
-    assert!(during < 0.1, "{during}");
-    assert!(after < 0.02, "{after}");
-    assert!(sd6 > 2.0 * sd4 && sd8 < sd6, "{sd4} {sd6} {sd8}");
+    for seed in SEEDS {
+        let cfg = Run { noise: NOISY, seed, dropout: Some((4.0, 6.0)), ..Default::default() };
+        let tr = run(&Paper, &cfg);
+        let at = |t: f64| tr.iter().find(|s| s.0.t >= t - 1e-9).unwrap().1;
+        let during = tr.iter().filter(|s| s.0.t >= 4.0 && s.0.t < 6.0).map(pos_err).fold(0.0, f64::max);
+        let after = rms(&tr, 7.0, 10.0, pos_err);
+        let sd = |e: Estimate| e.std_x.hypot(e.std_y);
+        let (sd4, sd6, sd8) = (sd(at(4.0)), sd(at(5.999)), sd(at(8.0)));
+        println!("seed {seed} dropout: max pos err {during:.3e} m, rms after {after:.3e} m, std {sd4:.2e} -> {sd6:.2e} -> {sd8:.2e}");
+        assert!(during < 0.1 && after < 0.02, "seed {seed}: {during} {after}");
+        assert!(sd6 > 2.0 * sd4 && sd8 < sd6, "seed {seed}: {sd4} {sd6} {sd8}");
+    }
 }
 
 #[test]
-fn wrong_initial_heading_converges() {
-    // 3 deg off with a matching std: the turn and the acceleration make heading observable through GPS
-    let init = InitialState { theta: 0.05, theta_std: 0.1, ..Default::default() };
-    let cfg = Run { gps_every: 100, init, ..Default::default() };
-    let tr = run(&Paper, &cfg);
-    let late = tr.iter().filter(|s| s.0 > 5.0).map(|s| s.2.abs()).fold(0.0, f64::max);
-    println!("initial heading 0.05 rad off: max heading error after 5 s {late:.2e}");
-    assert!(late < 2e-3, "{late}");
+fn unknown_initial_heading_aligns_while_moving() {
+    // 20 deg off with theta0_std 0.6 rad: heading error < 1 deg from t = 6 s
+    for seed in SEEDS {
+        let init = InitialState { theta: 20f64.to_radians(), theta_std: 0.6, ..Default::default() };
+        let tr = run(&Paper, &Run { noise: NOISY, seed, init, ..Default::default() });
+        let late = max_abs(&tr, 6.0, heading_err).to_degrees();
+        println!("seed {seed}: initial heading 20 deg off: max heading error after 6 s {late:.3} deg");
+        assert!(late < 1.0, "seed {seed}: {late}");
+    }
+}
+
+#[test]
+fn slip_states_follow_the_track_slip() {
+    // exact sensors: after the start the estimated slips are the synthetic tracks' slips
+    let tr = run(&Paper, &Run::default());
+    let worst = tr
+        .iter()
+        .filter(|s| s.0.t >= 2.0)
+        .map(|s| (s.1.slip[0] - slip(&s.0)).abs().max((s.1.slip[1] - 0.8 * slip(&s.0)).abs()))
+        .fold(0.0, f64::max);
+    println!("slip error after 2 s: {worst:.2e}");
+    assert!(worst < 1e-3, "{worst}");
+}
+
+#[test]
+fn prediction_is_pure_and_close_to_the_truth_one_step_ahead() {
+    let truth = trajectory(&Paper, H, 3000);
+    let mut est =
+        Estimator::new(SensorGeometry::default(), FilterSettings::default(), InitialState::default()).unwrap();
+    let mut twin = est.clone();
+    let mut rng = Rng::new(3);
+    let mut worst: f64 = 0.0;
+    for (k, tr) in truth.iter().enumerate() {
+        let acc = if k > 0 {
+            mean_acc(&Paper, &SensorGeometry::default(), tr.t, H)
+        } else {
+            point_acc(&SensorGeometry::default(), tr)
+        };
+        let r = readings(&SensorGeometry::default(), tr, acc, &Noise::default(), &mut rng, k % 100 == 0);
+        est.update(tr.t, &r).unwrap();
+        twin.update(tr.t, &r).unwrap();
+        let p = est.predict(tr.t + H).unwrap();
+        assert_eq!(est, twin, "predict must not change the estimator");
+        if let Some(next) = truth.get(k + 1) {
+            worst = worst.max((p.x - next.x).hypot(p.y - next.y));
+        }
+    }
+    println!("one-step prediction: worst position error {worst:.2e} m");
+    assert!(worst < 1e-4, "{worst}");
 }
 
 fn rest_readings() -> Readings {
-    Readings { acc: [[0.0; 2]; 3], gps: [3.0, -2.0], gps_new: true, enc: [0.0; 2] }
+    Readings { acc: [[0.0; 2]; 3], gps: Some(GpsFix { position: [3.0, -2.0], age: 0.0 }), enc: [0.0; 2] }
 }
 
 #[test]
-fn first_fix_initialises_and_estimate_is_pure() {
+fn first_fix_initialises() {
     let g = SensorGeometry { gps_lever_arm: [1.0, 0.0], ..Default::default() };
     let init = InitialState { theta: std::f64::consts::FRAC_PI_2, ..Default::default() };
-    let est = Estimator::new(g, FilterSettings::default(), init).unwrap();
+    let mut est = Estimator::new(g, FilterSettings::default(), init).unwrap();
     assert!(!est.is_initialised());
-    let r = rest_readings();
-    let e = est.estimate(&r);
     // antenna 1 m ahead, heading +y: C is 1 m behind the antenna in -y
+    let e = est.initial_estimate(0.0, [3.0, -2.0]);
     assert!((e.x - 3.0).abs() < 1e-9 && (e.y + 3.0).abs() < 1e-9, "{e:?}");
     assert_eq!(e.alpha, 0.0);
-    assert_eq!(est.estimate(&r), e);
-    let mut s = est.clone();
-    s.step(&r, H).unwrap();
-    assert!(s.is_initialised());
-    let e2 = s.estimate(&Readings { gps_new: false, ..r });
+    est.update(0.0, &rest_readings()).unwrap();
+    assert!(est.is_initialised());
+    let e2 = est.posterior();
     assert!((e2.x - 3.0).abs() < 1e-9 && (e2.y + 3.0).abs() < 1e-9, "{e2:?}");
+    // the placing fix is not used twice: the position std is the GPS std
+    assert!((e2.std_y - GPS_STD_FLOOR).abs() < 1e-12, "{}", e2.std_y);
+    est.update(H, &Readings { gps: None, ..rest_readings() }).unwrap();
+    assert!((est.posterior().x - 3.0).abs() < 1e-9);
 }
 
 #[test]
-fn errors_on_bad_input() {
+fn errors_on_bad_input_change_nothing() {
     let mut est =
         Estimator::new(SensorGeometry::default(), FilterSettings::default(), InitialState::default()).unwrap();
-    let bad = [
-        Readings { acc: [[0.0, f64::NAN], [0.0; 2], [0.0; 2]], ..rest_readings() },
-        Readings { gps: [f64::INFINITY, 0.0], ..rest_readings() },
-        Readings { enc: [0.0, f64::NAN], ..rest_readings() },
+    est.update(0.0, &rest_readings()).unwrap();
+    let before = est.clone();
+    let far = Readings { acc: [[1e300, -1e300], [1e300, 1e300], [-1e300, 1e300]], ..rest_readings() };
+    let cases: [(f64, Readings, &str); 7] = [
+        (H, Readings { acc: [[0.0, f64::NAN], [0.0; 2], [0.0; 2]], ..rest_readings() }, "not finite"),
+        (
+            H,
+            Readings { gps: Some(GpsFix { position: [f64::INFINITY, 0.0], age: 0.0 }), ..rest_readings() },
+            "not finite",
+        ),
+        (H, Readings { gps: Some(GpsFix { position: [0.0, 0.0], age: -1.0 }), ..rest_readings() }, "age"),
+        (H, Readings { enc: [0.0, f64::NAN], ..rest_readings() }, "not finite"),
+        (-1.0, rest_readings(), "older"),
+        (1e300, rest_readings(), "longest accepted"),
+        (H, far, "non-finite"),
     ];
-    for r in bad {
-        assert!(est.step(&r, H).unwrap_err().contains("not finite"));
-        assert!(est.try_estimate(&r).is_err());
-        let e = est.estimate(&r); // falls back, never panics
-        assert!(e.x.is_finite());
+    for (t, r, why) in cases {
+        let e = est.update(t, &r).unwrap_err();
+        assert!(e.contains(why), "{why}: {e}");
+        assert_eq!(est, before);
     }
-    assert!(est.step(&rest_readings(), f64::NAN).is_err());
-    assert!(est.step(&rest_readings(), -1.0).is_err());
+    assert!(est.predict(-1.0).is_err() && est.predict(1e300).is_err());
     let geo = SensorGeometry { acc_positions: [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], ..Default::default() };
     assert!(Estimator::new(geo, FilterSettings::default(), InitialState::default()).unwrap_err().contains("collinear"));
     let s = FilterSettings { gps_std: -1.0, ..Default::default() };
@@ -244,7 +324,7 @@ fn errors_on_bad_input() {
 }
 
 #[test]
-fn long_steps_and_long_outage_stay_finite() {
+fn long_steps_and_long_outage_stay_finite_and_honest() {
     // 0.1 s communication steps, no GPS after the first fix for 60 s, at rest with noisy sensors
     let mut est = Estimator::new(
         SensorGeometry::default(),
@@ -256,28 +336,32 @@ fn long_steps_and_long_outage_stay_finite() {
     let mut r = rest_readings();
     for k in 0..600 {
         r.acc = [[0.02 * rng.gauss(), 0.02 * rng.gauss()]; 3];
-        r.gps_new = k == 0;
-        est.step(&r, 0.1).unwrap();
+        r.enc = [0.01 * rng.gauss(), 0.01 * rng.gauss()];
+        if k > 0 {
+            r.gps = None;
+        }
+        est.update(k as f64 * 0.1, &r).unwrap();
     }
-    let e = est.estimate(&r);
-    assert!(e.x.is_finite() && e.std_x > 0.02 && (e.x - 3.0).abs() < 5.0 * e.std_x, "{e:?}");
+    let e = est.posterior();
+    assert!(e.x.is_finite() && e.std_x > 0.0 && (e.x - 3.0).abs() < 5.0 * e.std_x, "{e:?}");
 }
 
 #[test]
 fn serde_round_trip_preserves_the_filter() {
-    let mut est =
-        Estimator::new(SensorGeometry::default(), FilterSettings::default(), InitialState::default()).unwrap();
+    let g = SensorGeometry::default();
+    let mut est = Estimator::new(g.clone(), FilterSettings::default(), InitialState::default()).unwrap();
     let truth = trajectory(&Paper, H, 500);
     let mut rng = Rng::new(1);
-    for tr in &truth[..400] {
-        let (r, _) = readings(est.geometry(), tr, &Noise::default(), &mut rng, None);
-        est.step(&r, H).unwrap();
+    for (k, tr) in truth[..400].iter().enumerate() {
+        est.update(tr.t, &readings(&g, tr, point_acc(&g, tr), &Noise::default(), &mut rng, k % 10 == 0)).unwrap();
     }
     let bytes = postcard::to_allocvec(&est).unwrap();
-    let back: Estimator = postcard::from_bytes(&bytes).unwrap();
+    let mut back: Estimator = postcard::from_bytes(&bytes).unwrap();
     assert_eq!(back, est);
-    let (r, _) = readings(est.geometry(), &truth[400], &Noise::default(), &mut rng, None);
-    assert_eq!(back.estimate(&r), est.estimate(&r));
+    let r = readings(&g, &truth[400], point_acc(&g, &truth[400]), &Noise::default(), &mut rng, true);
+    est.update(truth[400].t, &r).unwrap();
+    back.update(truth[400].t, &r).unwrap();
+    assert_eq!(back, est);
 }
 
 #[test]

@@ -1,0 +1,246 @@
+//! Measurement updates of the filter: sequential scalar EKF updates in Joseph form.
+
+use super::model::{Belief, Mat8, IS, ITH, IV, IVL, IW, IX, IY, N};
+use nalgebra::{Matrix2, SMatrix, Vector2};
+
+/// Scalar EKF update for `z - h(s) = innov` with row `hrow` and measurement variance `var`
+/// (Joseph form). Returns the normalised innovation squared `innov^2 / S`, or `None` (and no
+/// change) when the innovation variance is not positive and finite.
+pub fn scalar_update(b: &mut Belief, hrow: &[f64; N], innov: f64, var: f64) -> Option<f64> {
+    let hv = SMatrix::<f64, 1, N>::from_row_slice(hrow);
+    let ph = b.p * hv.transpose();
+    let sv = (hv * ph)[(0, 0)] + var;
+    if !(sv.is_finite() && sv > 0.0 && innov.is_finite()) {
+        return None;
+    }
+    let k = ph / sv;
+    b.s += k * innov;
+    let ikh = Mat8::identity() - k * hv;
+    b.p = ikh * b.p * ikh.transpose() + k * k.transpose() * var;
+    b.p = (b.p + b.p.transpose()) * 0.5;
+    Some(innov * innov / sv)
+}
+
+/// Innovation variance `h P h^T + var` of a scalar measurement.
+fn innovation_variance(b: &Belief, hrow: &[f64; N], var: f64) -> f64 {
+    let hv = SMatrix::<f64, 1, N>::from_row_slice(hrow);
+    (hv * b.p * hv.transpose())[(0, 0)] + var
+}
+
+/// The strapdown's squared yaw rate `z` against the model: `omega^2` for a point sample, the mean
+/// of `omega^2` over the step `dt` for a step mean (omega linear in time, rising by `d_omega` over
+/// the step: `omega^2 - omega d_omega + d_omega^2 / 3` with omega at the end). Applied only where it
+/// carries information: `|omega|` above `omega_min` and three of the filter's own standard
+/// deviations, so it never decides the sign near a zero crossing. Returns whether it was applied.
+pub fn yaw_rate_magnitude(b: &mut Belief, z: f64, d_omega: f64, var: f64, omega_min: f64) -> bool {
+    let w = b.s[IW];
+    let sd = b.p[(IW, IW)].max(0.0).sqrt();
+    if w.abs() < omega_min.max(3.0 * sd) {
+        return false;
+    }
+    let model = w * w - w * d_omega + d_omega * d_omega / 3.0;
+    let mut hrow = [0.0; N];
+    hrow[IW] = 2.0 * w - d_omega;
+    scalar_update(b, &hrow, z - model, var).is_some()
+}
+
+/// Normalisation of the slip ratio, the plant's: `(r w - V) / max(|r w|, |V|, floor)`; returns
+/// the normaliser and its derivative with respect to `V`.
+fn slip_normaliser(rw: f64, track_speed: f64, floor: f64) -> (f64, f64) {
+    let (a, v) = (rw.abs(), track_speed.abs());
+    if v >= a && v >= floor {
+        (v, track_speed.signum())
+    } else {
+        (a.max(floor), 0.0)
+    }
+}
+
+/// Outcome of one encoder update.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EncoderUpdate {
+    /// Normalised innovation squared before any slip re-acquisition.
+    pub nis: f64,
+    /// True when the innovation exceeded the gate and the slip state was re-acquired.
+    pub slip_jump: bool,
+}
+
+/// Encoder `k` (0 left, 1 right) reading the sprocket's track speed `rw = r w_k`, m/s, against the
+/// model `rw = V_k + s_k max(|rw|, |V_k|, floor)` (the plant's slip ratio `s_k` solved for the
+/// sprocket speed), `V_l = v + (b/2) omega`, `V_r = v - (b/2) omega`; `var` the reading's white
+/// noise. When the normalised innovation exceeds `gate` the slip has jumped (the drive changed
+/// abruptly, or the track broke loose): the slip's variance is raised by the square of the slip
+/// change that explains the innovation before the update, so the slip absorbs the jump and the
+/// twist does not.
+pub fn encoder(b: &mut Belief, k: usize, rw: f64, half_tread: f64, var: f64, floor: f64, gate: f64) -> EncoderUpdate {
+    let sign = if k == 0 { 1.0 } else { -1.0 };
+    let is = IS[k];
+    let track = b.s[IV] + sign * half_tread * b.s[IW];
+    let (n, dn) = slip_normaliser(rw, track, floor);
+    let slip = b.s[is];
+    let mut hrow = [0.0; N];
+    hrow[IV] = 1.0 + slip * dn;
+    hrow[IW] = sign * half_tread * (1.0 + slip * dn);
+    hrow[is] = n;
+    let innov = rw - track - slip * n;
+    let nis = innov * innov / innovation_variance(b, &hrow, var);
+    let slip_jump = nis > gate;
+    if slip_jump {
+        b.p[(is, is)] += (innov / n).powi(2);
+    }
+    scalar_update(b, &hrow, innov, var);
+    EncoderUpdate { nis, slip_jump }
+}
+
+/// Antenna lever arm in the inertial frame `R(theta) r_g` and its derivative with respect to theta.
+pub fn lever(theta: f64, arm: [f64; 2]) -> ([f64; 2], [f64; 2]) {
+    let (s, c) = theta.sin_cos();
+    let [gx, gy] = arm;
+    ([c * gx - s * gy, s * gx + c * gy], [-s * gx - c * gy, c * gx - s * gy])
+}
+
+/// A GPS fix taken `age` s ago at the antenna, against the model
+/// `p - age * p' + R(theta - age omega) r_g` (the pose extrapolated back to the fix's instant, to
+/// first order). Returns the fix's normalised innovation squared (2 degrees of freedom), computed
+/// jointly before the two sequential scalar updates.
+pub fn gps(b: &mut Belief, fix: [f64; 2], age: f64, arm: [f64; 2], var: f64) -> f64 {
+    let rows = |b: &Belief| -> ([f64; 2], [[f64; N]; 2]) {
+        let th = b.s[ITH] - age * b.s[IW];
+        let (l, dl) = lever(th, arm);
+        let (sn, c) = b.s[ITH].sin_cos();
+        let (v, vl) = (b.s[IV], b.s[IVL]);
+        let vel = [v * c - vl * sn, v * sn + vl * c];
+        let dvel_dth = [-v * sn - vl * c, v * c - vl * sn];
+        let dvel_dv = [c, sn];
+        let dvel_dvl = [-sn, c];
+        let mut pred = [0.0; 2];
+        let mut h = [[0.0; N]; 2];
+        for axis in 0..2 {
+            pred[axis] = b.s[[IX, IY][axis]] - age * vel[axis] + l[axis];
+            h[axis][[IX, IY][axis]] = 1.0;
+            h[axis][ITH] = dl[axis] - age * dvel_dth[axis];
+            h[axis][IV] = -age * dvel_dv[axis];
+            h[axis][IVL] = -age * dvel_dvl[axis];
+            h[axis][IW] = -age * dl[axis];
+        }
+        (pred, h)
+    };
+    let (pred, h) = rows(b);
+    let hm = SMatrix::<f64, 2, N>::from_fn(|i, j| h[i][j]);
+    let s = hm * b.p * hm.transpose() + Matrix2::identity() * var;
+    let nu = Vector2::new(fix[0] - pred[0], fix[1] - pred[1]);
+    let nis = s.try_inverse().map_or(f64::NAN, |si| (nu.transpose() * si * nu)[(0, 0)]);
+    for axis in 0..2 {
+        let (pred, h) = rows(b);
+        scalar_update(b, &h[axis], fix[axis] - pred[axis], var);
+    }
+    nis
+}
+
+/// The lateral-velocity aid: `v_lat = -a_Cy l |omega| / (2 mu_t g)` while the instantaneous centre
+/// lies well inside the footprint; `acc_y_var` the variance of the strapdown's `a_Cy`.
+pub fn lateral_aid(b: &mut Belief, a_cy: f64, aid: &super::LateralAid, acc_y_var: f64) -> bool {
+    let w = b.s[IW];
+    let u = a_cy * aid.l / (2.0 * aid.mu_t * aid.g) * w.signum();
+    if w.abs() < aid.omega_min || u.abs() > aid.fraction * aid.l / 2.0 {
+        return false;
+    }
+    let gain = aid.l * w.abs() / (2.0 * aid.mu_t * aid.g);
+    let mut hrow = [0.0; N];
+    hrow[IVL] = 1.0;
+    let var = aid.std * aid.std + gain * gain * acc_y_var;
+    scalar_update(b, &hrow, -a_cy * gain - b.s[IVL], var).is_some()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::model::Vec8;
+    use super::*;
+
+    fn belief(s: [f64; N], var: f64) -> Belief {
+        Belief { s: Vec8::from(s), p: Mat8::identity() * var }
+    }
+
+    #[test]
+    fn scalar_update_is_the_textbook_one() {
+        // prior x ~ N(1, 4), measurement z = 3 with var 1: posterior mean 1 + 4/5 * 2, var 4/5
+        let mut b = belief([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], 4.0);
+        let mut h = [0.0; N];
+        h[IX] = 1.0;
+        let nis = scalar_update(&mut b, &h, 2.0, 1.0).unwrap();
+        assert!((b.s[IX] - 2.6).abs() < 1e-12 && (b.p[(IX, IX)] - 0.8).abs() < 1e-12);
+        assert!((nis - 0.8).abs() < 1e-12);
+        assert!(scalar_update(&mut b, &h, f64::NAN, 1.0).is_none());
+    }
+
+    #[test]
+    fn yaw_rate_magnitude_is_skipped_near_zero_and_never_flips_the_sign() {
+        // (omega prior, its std, z, applied)
+        let cases =
+            [(0.01, 0.001, 0.04, false), (0.3, 0.2, 0.09, false), (0.3, 0.01, 0.09, true), (-0.5, 0.01, 0.36, true)];
+        for (w, sd, z, applied) in cases {
+            let mut s = [0.0; N];
+            s[IW] = w;
+            let mut b = belief(s, sd * sd);
+            assert_eq!(yaw_rate_magnitude(&mut b, z, 0.0, 1e-6, 0.05), applied, "{w} {sd}");
+            assert_eq!(b.s[IW].signum(), w.signum());
+            if applied {
+                assert!((b.s[IW].abs() - z.sqrt()).abs() < 0.01, "{}", b.s[IW]);
+            }
+        }
+    }
+
+    #[test]
+    fn step_mean_yaw_rate_model_is_the_mean_of_a_linear_ramp() {
+        // omega from 0.2 to 0.6 over the step: mean of omega^2 = (0.2^2 + 0.2 * 0.6 + 0.6^2) / 3
+        let mut s = [0.0; N];
+        s[IW] = 0.6;
+        let mut b = belief(s, 1e-10);
+        let z = (0.04 + 0.12 + 0.36) / 3.0;
+        yaw_rate_magnitude(&mut b, z, 0.4, 1e-6, 0.05);
+        assert!((b.s[IW] - 0.6).abs() < 1e-9, "an exact reading leaves an exact state: {}", b.s[IW]);
+    }
+
+    #[test]
+    fn encoder_reads_the_plants_slip_definition() {
+        // (v, omega, slip, side): the plant's slip ratio solved for the sprocket speed
+        let cases = [(2.0, 0.0, 0.05, 0), (2.0, 0.5, -0.1, 1), (0.0, 0.0, 0.0, 0), (3.0, -0.4, 0.2, 0)];
+        for (v, w, slip, k) in cases {
+            let track = v + if k == 0 { 0.55 } else { -0.55 } * w;
+            // rw with (rw - V) / max(|rw|, |V|, 0.01) = slip
+            let rw = if slip >= 0.0 { track / (1.0 - slip) } else { track * (1.0 + slip) };
+            let mut s = [0.0; N];
+            s[IV] = v;
+            s[IW] = w;
+            s[IS[k]] = slip;
+            let mut b = belief(s, 1e-8);
+            let u = encoder(&mut b, k, rw, 0.55, 1e-6, 0.01, 16.0);
+            assert!(u.nis < 1e-12 && !u.slip_jump, "{v} {w} {slip}: {u:?}");
+        }
+    }
+
+    #[test]
+    fn a_slip_jump_moves_the_slip_not_the_twist() {
+        let mut s = [0.0; N];
+        s[IV] = 1.0;
+        let mut b = belief(s, 0.0);
+        b.p[(IV, IV)] = 1e-6;
+        b.p[(IS[0], IS[0])] = 4e-4;
+        // the sprocket suddenly runs 25 % faster than the track
+        let u = encoder(&mut b, 0, 1.0 / 0.8, 0.55, 1e-6, 0.01, 16.0);
+        assert!(u.slip_jump && u.nis > 16.0);
+        assert!((b.s[IV] - 1.0).abs() < 1e-3 && (b.s[IS[0]] - 0.2).abs() < 0.01, "{:?}", b.s);
+    }
+
+    #[test]
+    fn gps_with_lever_arm_and_age() {
+        // vehicle at the origin heading +y at 2 m/s, antenna 1 m ahead; a fix 0.05 s old was taken
+        // 0.1 m behind
+        let mut s = [0.0; N];
+        s[ITH] = std::f64::consts::FRAC_PI_2;
+        s[IV] = 2.0;
+        let mut b = belief(s, 1e-8);
+        let nis = gps(&mut b, [0.0, 0.9], 0.05, [1.0, 0.0], 1e-6);
+        assert!(nis < 1e-9, "{nis}");
+        assert!(b.s[IX].abs() < 1e-9 && b.s[IY].abs() < 1e-9);
+    }
+}

@@ -1,0 +1,215 @@
+//! The process model of the filter and its propagation over a time interval.
+//!
+//! State `s = [x, y, theta, v, v_lat, omega, s_l, s_r]`; the strapdown's body-frame acceleration
+//! `a_C` and yaw acceleration are *inputs* (a mechanisation, as in an INS), the slips are
+//! first-order Gauss-Markov processes:
+//!
+//! ```text
+//! x' = v cos(theta) - v_lat sin(theta)    v'     = a_Cx + omega v_lat
+//! y' = v sin(theta) + v_lat cos(theta)    v_lat' = a_Cy - omega v
+//! theta' = omega                          omega' = theta_ddot
+//! s_l' = -s_l / tau + w_l                 s_r'   = -s_r / tau + w_r
+//! ```
+
+use nalgebra::{SMatrix, SVector};
+
+/// Dimension of the state.
+pub const N: usize = 8;
+pub type Vec8 = SVector<f64, N>;
+pub type Mat8 = SMatrix<f64, N, N>;
+
+pub const IX: usize = 0;
+pub const IY: usize = 1;
+pub const ITH: usize = 2;
+pub const IV: usize = 3;
+pub const IVL: usize = 4;
+pub const IW: usize = 5;
+/// Slip of the left and right track.
+pub const IS: [usize; 2] = [6, 7];
+
+/// Longest internal propagation sub-step, s (a longer interval is subdivided).
+pub const MAX_SUBSTEP: f64 = 0.005;
+/// Most sub-steps one propagation may take: bounds the work of one call.
+pub const MAX_SUBSTEPS: usize = 2000;
+
+/// Longest interval one propagation accepts, s (`MAX_SUBSTEP * MAX_SUBSTEPS`).
+pub fn max_interval() -> f64 {
+    MAX_SUBSTEP * MAX_SUBSTEPS as f64
+}
+
+/// Strapdown inputs of the process model: `[a_Cx, a_Cy, theta_ddot]`.
+pub type Inputs = [f64; 3];
+
+/// Mean and covariance of the filter.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Belief {
+    pub s: Vec8,
+    pub p: Mat8,
+}
+
+impl Belief {
+    /// True when every number of the mean and covariance is finite.
+    pub fn is_finite(&self) -> bool {
+        self.s.iter().chain(self.p.iter()).all(|v| v.is_finite())
+    }
+}
+
+/// Rate of the kinematic part (the slips are handled exactly, see [`propagate`]).
+fn rate(s: &Vec8, u: &Inputs) -> Vec8 {
+    let (sn, c) = s[ITH].sin_cos();
+    let (v, vl, w) = (s[IV], s[IVL], s[IW]);
+    let mut d = Vec8::zeros();
+    d[IX] = v * c - vl * sn;
+    d[IY] = v * sn + vl * c;
+    d[ITH] = w;
+    d[IV] = u[0] + w * vl;
+    d[IVL] = u[1] - w * v;
+    d[IW] = u[2];
+    d
+}
+
+/// Jacobian of [`rate`] with respect to the kinematic states.
+fn rate_jacobian(s: &Vec8) -> Mat8 {
+    let (sn, c) = s[ITH].sin_cos();
+    let (v, vl, w) = (s[IV], s[IVL], s[IW]);
+    let mut f = Mat8::zeros();
+    f[(IX, ITH)] = -v * sn - vl * c;
+    f[(IX, IV)] = c;
+    f[(IX, IVL)] = -sn;
+    f[(IY, ITH)] = v * c - vl * sn;
+    f[(IY, IV)] = sn;
+    f[(IY, IVL)] = c;
+    f[(ITH, IW)] = 1.0;
+    f[(IV, IVL)] = w;
+    f[(IV, IW)] = vl;
+    f[(IVL, IV)] = -w;
+    f[(IVL, IW)] = -v;
+    f
+}
+
+/// Linear interpolation of the inputs at fraction `t` of an interval.
+pub fn lerp(u0: &Inputs, u1: &Inputs, t: f64) -> Inputs {
+    [0, 1, 2].map(|i| u0[i] + (u1[i] - u0[i]) * t)
+}
+
+/// One classical RK4 step of [`rate`] over `h` with inputs linear from `u0` to `u1`.
+fn rk4(s: &Vec8, u0: &Inputs, u1: &Inputs, h: f64) -> Vec8 {
+    let um = lerp(u0, u1, 0.5);
+    let k1 = rate(s, u0);
+    let k2 = rate(&(s + k1 * (h / 2.0)), &um);
+    let k3 = rate(&(s + k2 * (h / 2.0)), &um);
+    let k4 = rate(&(s + k3 * h), u1);
+    s + (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (h / 6.0)
+}
+
+/// Noise of the propagation.
+#[derive(Clone, Copy, Debug)]
+pub struct ProcessNoise {
+    /// Continuous-time PSD of the inputs `[a_Cx, a_Cy, theta_ddot]` (reading noise and unmodelled
+    /// accelerations), per unit time.
+    pub inputs: SMatrix<f64, 3, 3>,
+    /// Stationary variance of each slip.
+    pub slip_var: f64,
+    /// Correlation time of the slips, s (0: white).
+    pub slip_tau: f64,
+}
+
+/// Propagates `b` over `h` >= 0 s with inputs linear from `u0` to `u1` (RK4 mean, second-order
+/// transition matrix and process noise for the kinematic block, exact Gauss-Markov slips), in at
+/// most [`MAX_SUBSTEPS`] sub-steps. Err when `h` needs more.
+pub fn propagate(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &ProcessNoise) -> Result<Belief, String> {
+    if !(h.is_finite() && h >= 0.0) {
+        return Err(format!("propagation interval {h} s must be finite and >= 0"));
+    }
+    if h == 0.0 {
+        return Ok(b.clone());
+    }
+    if h > max_interval() {
+        return Err(format!("propagation interval {h} s exceeds the longest accepted, {} s", max_interval()));
+    }
+    let n = ((h / MAX_SUBSTEP).ceil() as usize).clamp(1, MAX_SUBSTEPS);
+    let dt = h / n as f64;
+    let mut qc = Mat8::zeros();
+    qc.fixed_view_mut::<3, 3>(IV, IV).copy_from(&q.inputs);
+    let decay = if q.slip_tau > 0.0 { (-dt / q.slip_tau).exp() } else { 0.0 };
+    let slip_q = q.slip_var * (1.0 - decay * decay);
+    let (mut s, mut p) = (b.s, b.p);
+    for k in 0..n {
+        let ua = lerp(u0, u1, k as f64 / n as f64);
+        let ub = lerp(u0, u1, (k + 1) as f64 / n as f64);
+        let mut s1 = rk4(&s, &ua, &ub, dt);
+        let f = (rate_jacobian(&s) + rate_jacobian(&s1)) * 0.5;
+        let mut phi = Mat8::identity() + f * dt + f * f * (dt * dt / 2.0);
+        let fq = f * qc;
+        let mut qd = qc * dt + (fq + fq.transpose()) * (dt * dt / 2.0) + f * qc * f.transpose() * (dt.powi(3) / 3.0);
+        for i in IS {
+            s1[i] = s[i] * decay;
+            phi[(i, i)] = decay;
+            qd[(i, i)] = slip_q;
+        }
+        p = phi * p * phi.transpose() + qd;
+        p = (p + p.transpose()) * 0.5;
+        s = s1;
+    }
+    Ok(Belief { s, p })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quiet() -> ProcessNoise {
+        ProcessNoise { inputs: SMatrix::zeros(), slip_var: 0.0, slip_tau: 1.0 }
+    }
+
+    #[test]
+    fn constant_inputs_integrate_to_the_closed_forms() {
+        // (inputs, initial twist, h): straight acceleration, steady turn, yaw acceleration from rest
+        let cases: [(Inputs, [f64; 3], f64); 3] = [
+            ([1.5, 0.0, 0.0], [2.0, 0.0, 0.0], 2.0),
+            ([0.0, 4.0, 0.0], [8.0, 0.0, 0.5], 3.0),
+            ([0.0, 0.0, 0.4], [0.0; 3], 1.5),
+        ];
+        for (u, tw, h) in cases {
+            let mut s = Vec8::zeros();
+            s[IV] = tw[0];
+            s[IVL] = tw[1];
+            s[IW] = tw[2];
+            let b = Belief { s, p: Mat8::zeros() };
+            let out = propagate(&b, &u, &u, h, &quiet()).unwrap();
+            let (v, w) = (out.s[IV], out.s[IW]);
+            if u[2] != 0.0 {
+                assert!((w - u[2] * h).abs() < 1e-12 && (out.s[ITH] - u[2] * h * h / 2.0).abs() < 1e-12);
+            } else if tw[2] != 0.0 {
+                // steady circle: a_C = omega v towards the centre keeps the body twist constant
+                assert!((v - 8.0).abs() < 1e-9 && out.s[IVL].abs() < 1e-9, "{out:?}");
+                let radius = 8.0 / 0.5;
+                let (x, y) = (out.s[IX], out.s[IY]);
+                assert!((x.hypot(y - radius) - radius).abs() < 1e-8, "on the circle: {x} {y}");
+            } else {
+                assert!((v - (2.0 + 1.5 * h)).abs() < 1e-12 && (out.s[IX] - (2.0 * h + 0.75 * h * h)).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn slips_decay_and_their_variance_tends_to_the_stationary_one() {
+        let mut s = Vec8::zeros();
+        s[IS[0]] = 0.3;
+        let b = Belief { s, p: Mat8::zeros() };
+        let q = ProcessNoise { slip_var: 0.02f64.powi(2), ..quiet() };
+        let out = propagate(&b, &[0.0; 3], &[0.0; 3], 3.0, &q).unwrap();
+        assert!((out.s[IS[0]] - 0.3 * (-3.0f64).exp()).abs() < 1e-12);
+        let want = q.slip_var * (1.0 - (-6.0f64).exp());
+        assert!((out.p[(IS[1], IS[1])] - want).abs() < 1e-12 * want.max(1.0), "{} vs {want}", out.p[(IS[1], IS[1])]);
+    }
+
+    #[test]
+    fn bounded_work() {
+        let b = Belief { s: Vec8::zeros(), p: Mat8::identity() };
+        for h in [1e300, f64::INFINITY, f64::NAN, -1.0, max_interval() * 1.0001] {
+            assert!(propagate(&b, &[0.0; 3], &[0.0; 3], h, &quiet()).is_err(), "{h}");
+        }
+        assert!(propagate(&b, &[0.0; 3], &[0.0; 3], max_interval(), &quiet()).is_ok());
+    }
+}

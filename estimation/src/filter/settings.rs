@@ -1,0 +1,384 @@
+//! What the filter is told: sensor geometry, noise figures, the model of the accelerometer readings,
+//! the initial belief; what it is given at each communication point (readings); what it returns.
+
+use crate::strapdown::DEFAULT_ACC_POSITIONS;
+use serde::{Deserialize, Serialize};
+
+/// Floor applied to a zero (or tiny) accelerometer noise std, m/s^2.
+pub const ACC_STD_FLOOR: f64 = 1e-3;
+/// Floor applied to a zero (or tiny) GPS noise std, m.
+pub const GPS_STD_FLOOR: f64 = 1e-3;
+/// Floor applied to a zero (or tiny) encoder noise std, rad/s.
+pub const ENC_STD_FLOOR: f64 = 1e-3;
+
+/// Sensor geometry: the plant's parameters of the same meaning.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorGeometry {
+    /// Body-frame accelerometer mounting points relative to C, m.
+    pub acc_positions: [[f64; 2]; 3],
+    /// Body-frame GPS antenna lever arm relative to C, m.
+    pub gps_lever_arm: [f64; 2],
+    /// Sprocket radius r, m.
+    pub sprocket_radius: f64,
+    /// Tread b (track centre distance), m.
+    pub tread: f64,
+}
+
+impl Default for SensorGeometry {
+    fn default() -> Self {
+        Self { acc_positions: DEFAULT_ACC_POSITIONS, gps_lever_arm: [0.0, 0.0], sprocket_radius: 0.5, tread: 1.1 }
+    }
+}
+
+impl SensorGeometry {
+    /// Err naming the first non-finite or out-of-range value (the mounting points are checked by
+    /// the strapdown).
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("gps lever arm x (gps_px)", self.gps_lever_arm[0]),
+            ("gps lever arm y (gps_py)", self.gps_lever_arm[1]),
+            ("sprocket radius (r)", self.sprocket_radius),
+            ("tread (b)", self.tread),
+        ] {
+            if !v.is_finite() {
+                return Err(format!("{name} must be finite, got {v}"));
+            }
+        }
+        if self.sprocket_radius <= 0.0 || self.tread <= 0.0 {
+            return Err(format!(
+                "sprocket radius r and tread b must be > 0, got r = {}, b = {}",
+                self.sprocket_radius, self.tread
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What the accelerometer readings at a communication point stand for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum AccModel {
+    /// The mean specific force over the communication step that ends at the reading (a delta-v
+    /// IMU: velocity increment over the sample interval divided by it). Exact for the linear terms
+    /// of the mechanisation whatever happens inside the step.
+    #[default]
+    StepMean,
+    /// An instantaneous sample at the communication point, taken under the drive that acted up to
+    /// it (the left limit), and held over the step that ends at it.
+    PointHold,
+    /// An instantaneous sample of a smooth motion: interpolated linearly between consecutive
+    /// readings.
+    PointLinear,
+}
+
+/// Noise settings and models of the filter. Stds below their floor are raised to it (see `*_FLOOR`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FilterSettings {
+    /// Accelerometer white noise std per axis and reading, m/s^2 (floor [`ACC_STD_FLOOR`]).
+    pub acc_std: f64,
+    /// GPS white noise std per axis, m (floor [`GPS_STD_FLOOR`]).
+    pub gps_std: f64,
+    /// Encoder white noise std, rad/s (floor [`ENC_STD_FLOOR`]).
+    pub enc_std: f64,
+    /// What the accelerometer readings stand for.
+    pub acc_model: AccModel,
+    /// PSD of unmodelled body acceleration (process noise on v, v_lat), m^2/s^3.
+    pub accel_psd: f64,
+    /// PSD of unmodelled yaw acceleration (process noise on omega), rad^2/s^3.
+    pub yaw_accel_psd: f64,
+    /// Stationary std of each track's slip ratio (a first-order Gauss-Markov state).
+    pub slip_std: f64,
+    /// Correlation time of the slip, s (0: white).
+    pub slip_corr_time: f64,
+    /// Use the encoders at all.
+    pub use_encoders: bool,
+    /// Use the strapdown's `theta_dot^2` as a yaw-rate magnitude measurement (only where it carries
+    /// information: `|omega|` well clear of zero, see [`YAW_RATE_MAGNITUDE_MIN`]).
+    pub use_yaw_rate_magnitude: bool,
+    /// Vehicle-model aid for the lateral velocity (`None`: not used).
+    pub lateral_aid: Option<LateralAid>,
+    /// Zero-velocity update: when both encoders read a still sprocket, the twist is zero (whether or
+    /// not the encoders are otherwise fused).
+    pub zero_velocity_update: bool,
+}
+
+/// Smallest `|omega|`, rad/s, at which the `theta_dot^2` update is applied (besides three of the
+/// filter's own standard deviations): below it the update's gradient `2 omega` carries almost no
+/// information and cannot tell the sign.
+pub const YAW_RATE_MAGNITUDE_MIN: f64 = 0.05;
+
+/// The footprint friction of the plant (eq. 25) read backwards: while the instantaneous centre lies
+/// on the footprint (`|u| < l/2`), the measured lateral specific force is
+/// `a_Cy = 2 sgn(omega) mu_t g u / l`, so `v_lat = -u omega = -a_Cy l |omega| / (2 mu_t g)`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LateralAid {
+    /// Lateral friction coefficient mu_t (Table 1).
+    pub mu_t: f64,
+    /// Gravity, m/s^2.
+    pub g: f64,
+    /// Track contact length l, m.
+    pub l: f64,
+    /// Std of the model's lateral velocity (model mismatch), m/s.
+    pub std: f64,
+    /// Used only while `|u| <= fraction * l/2` ...
+    pub fraction: f64,
+    /// ... and `|omega| >= omega_min`, rad/s.
+    pub omega_min: f64,
+}
+
+impl Default for LateralAid {
+    fn default() -> Self {
+        LateralAid { mu_t: 0.8, g: 9.81, l: 5.0, std: 0.02, fraction: 0.9, omega_min: 0.0 }
+    }
+}
+
+impl LateralAid {
+    /// Err naming the first non-finite or non-positive value.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("mu_t", self.mu_t),
+            ("g", self.g),
+            ("l", self.l),
+            ("lateral_aid_std", self.std),
+            ("fraction", self.fraction),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("lateral aid: {name} must be finite and > 0, got {v}"));
+            }
+        }
+        if !(self.omega_min.is_finite() && self.omega_min >= 0.0) {
+            return Err(format!("lateral aid: omega_min must be finite and >= 0, got {}", self.omega_min));
+        }
+        Ok(())
+    }
+}
+
+impl FilterSettings {
+    /// Settings matched to the plant's sensor noise parameters (`acc_noise_std`, `gps_noise_std`,
+    /// `enc_noise_std`), with the defaults of the estimator FMU for the rest.
+    pub fn from_sensor_noise(acc_std: f64, gps_std: f64, enc_std: f64) -> Self {
+        Self {
+            acc_std,
+            gps_std,
+            enc_std,
+            acc_model: AccModel::StepMean,
+            accel_psd: 1e-6,
+            yaw_accel_psd: 1e-7,
+            slip_std: 0.05,
+            slip_corr_time: 0.1,
+            use_encoders: true,
+            use_yaw_rate_magnitude: true,
+            lateral_aid: None,
+            zero_velocity_update: true,
+        }
+    }
+
+    /// Checks every number is finite and non-negative.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [
+            ("acc_std", self.acc_std),
+            ("gps_std", self.gps_std),
+            ("enc_std", self.enc_std),
+            ("accel_psd", self.accel_psd),
+            ("yaw_accel_psd", self.yaw_accel_psd),
+            ("slip_std", self.slip_std),
+            ("slip_corr_time", self.slip_corr_time),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(format!("filter setting {name} must be finite and >= 0, got {v}"));
+            }
+        }
+        if let Some(aid) = &self.lateral_aid {
+            aid.validate()?;
+        }
+        Ok(())
+    }
+
+    pub(crate) fn acc_var(&self) -> f64 {
+        self.acc_std.max(ACC_STD_FLOOR).powi(2)
+    }
+    pub(crate) fn gps_var(&self) -> f64 {
+        self.gps_std.max(GPS_STD_FLOOR).powi(2)
+    }
+    pub(crate) fn enc_var(&self) -> f64 {
+        self.enc_std.max(ENC_STD_FLOOR).powi(2)
+    }
+    /// Variance of the slip states (their stationary variance, floored so the filter stays
+    /// well-posed with `slip_std = 0`).
+    pub(crate) fn slip_var(&self) -> f64 {
+        self.slip_std.max(1e-4).powi(2)
+    }
+}
+
+impl Default for FilterSettings {
+    fn default() -> Self {
+        Self::from_sensor_noise(0.0, 0.0, 0.0)
+    }
+}
+
+/// Initial belief of the filter.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InitialState {
+    /// Initial position of C, m; `None`: taken from the first GPS fix (lever arm removed).
+    pub position: Option<[f64; 2]>,
+    /// Std of `position` when given, m (0: the GPS std).
+    pub position_std: f64,
+    /// Initial heading, rad.
+    pub theta: f64,
+    /// Std of the initial heading, rad.
+    pub theta_std: f64,
+    /// Initial twist (v, v_lat, omega), m/s, m/s, rad/s (default at rest).
+    pub twist: [f64; 3],
+    /// Std of the initial twist components, m/s or rad/s.
+    pub twist_std: f64,
+}
+
+impl Default for InitialState {
+    fn default() -> Self {
+        Self { position: None, position_std: 0.0, theta: 0.0, theta_std: 0.01, twist: [0.0; 3], twist_std: 0.01 }
+    }
+}
+
+impl InitialState {
+    /// Checks every number is finite and the stds non-negative.
+    pub fn validate(&self) -> Result<(), String> {
+        let mut vals = vec![
+            ("theta", self.theta),
+            ("theta_std", self.theta_std),
+            ("position_std", self.position_std),
+            ("twist_std", self.twist_std),
+        ];
+        for (k, t) in ["v", "v_lat", "omega"].iter().zip(self.twist) {
+            vals.push((k, t));
+        }
+        if let Some(p) = self.position {
+            vals.push(("x", p[0]));
+            vals.push(("y", p[1]));
+        }
+        for (name, v) in vals {
+            if !v.is_finite() {
+                return Err(format!("initial {name} must be finite, got {v}"));
+            }
+        }
+        for (name, v) in
+            [("theta_std", self.theta_std), ("position_std", self.position_std), ("twist_std", self.twist_std)]
+        {
+            if v < 0.0 {
+                return Err(format!("initial {name} must be >= 0, got {v}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A GPS fix delivered with a set of readings.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GpsFix {
+    /// Antenna position, m.
+    pub position: [f64; 2],
+    /// Time since the fix was taken, s (>= 0): a sample-and-hold receiver delivers a fix taken at
+    /// its own sample instant, which need not be the communication point.
+    pub age: f64,
+}
+
+/// Sensor readings at one communication point.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Readings {
+    /// Accelerometer readings (specific force, body frame), m/s^2; see [`AccModel`].
+    pub acc: [[f64; 2]; 3],
+    /// A new GPS fix, or `None` when the receiver has none (between samples, or in a dropout).
+    pub gps: Option<GpsFix>,
+    /// Sprocket angular velocities `[w_l, w_r]`, rad/s.
+    pub enc: [f64; 2],
+}
+
+impl Readings {
+    /// Err naming the first non-finite reading.
+    pub fn validate(&self) -> Result<(), String> {
+        for (i, a) in self.acc.iter().enumerate() {
+            for (k, v) in a.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(format!("accelerometer reading acc{}_{} is not finite: {v}", i + 1, ["x", "y"][k]));
+                }
+            }
+        }
+        let mut vals = vec![("enc_l", self.enc[0]), ("enc_r", self.enc[1])];
+        if let Some(fix) = &self.gps {
+            vals.extend([("gps_x", fix.position[0]), ("gps_y", fix.position[1]), ("GPS fix age", fix.age)]);
+        }
+        for (name, v) in vals {
+            if !v.is_finite() {
+                return Err(format!("reading {name} is not finite: {v}"));
+            }
+        }
+        if let Some(fix) = &self.gps {
+            if fix.age < 0.0 {
+                return Err(format!("GPS fix age must be >= 0, got {}", fix.age));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Normalised innovations of the last measurements, and their running means (consistency
+/// monitoring: for a filter whose model matches the sensors the means are the degrees of freedom,
+/// 2 for a GPS fix and 1 for an encoder).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Consistency {
+    /// NIS of the last GPS fix (2 degrees of freedom).
+    pub gps_nis: f64,
+    /// Exponentially weighted mean of the GPS NIS over about [`NIS_WINDOW`] fixes.
+    pub gps_nis_mean: f64,
+    /// Mean NIS of the two encoders at the last update (1 degree of freedom each).
+    pub enc_nis: f64,
+    /// Exponentially weighted mean of the encoder NIS over about [`NIS_WINDOW`] s.
+    pub enc_nis_mean: f64,
+    /// Number of GPS fixes used.
+    pub gps_fixes: u64,
+}
+
+/// Length of the NIS running means: GPS fixes, or seconds for the encoders.
+pub const NIS_WINDOW: f64 = 20.0;
+
+/// Estimated pose and twist of C at one instant, with the filter's own uncertainty.
+#[derive(Default, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    /// Time the estimate refers to, s.
+    pub t: f64,
+    /// Position of C, m.
+    pub x: f64,
+    /// Position of C, m.
+    pub y: f64,
+    /// Heading, rad (continuous, not wrapped).
+    pub theta: f64,
+    /// Body-frame forward velocity of C, m/s.
+    pub v: f64,
+    /// Body-frame lateral velocity of C, m/s.
+    pub v_lat: f64,
+    /// Yaw rate, rad/s.
+    pub omega: f64,
+    /// Yaw acceleration from the last readings (strapdown least squares), rad/s^2.
+    pub theta_ddot: f64,
+    /// Slip angle atan(v_lat/v), rad; 0 at rest (same definition as the plant's).
+    pub alpha: f64,
+    /// Estimated slip ratios of the left and right track.
+    pub slip: [f64; 2],
+    /// Std of x, m.
+    pub std_x: f64,
+    /// Std of y, m.
+    pub std_y: f64,
+    /// Std of theta, rad.
+    pub std_theta: f64,
+    /// Std of v, m/s.
+    pub std_v: f64,
+    /// Std of omega, rad/s.
+    pub std_omega: f64,
+    /// Covariances of (x, y), (x, theta), (y, theta): with the stds, the full covariance of the
+    /// pose, m^2, m rad, m rad.
+    pub cov_x_y: f64,
+    pub cov_x_theta: f64,
+    pub cov_y_theta: f64,
+    /// Strapdown least-squares residual norm of the last readings, m/s^2.
+    pub acc_residual: f64,
+    /// Consistency monitoring.
+    pub consistency: Consistency,
+}

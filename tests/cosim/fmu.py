@@ -1,0 +1,212 @@
+"""One FMU instance driven through fmpy's `FMU2Slave`, with a logger of its own,
+and the single-FMU helpers (`run`, `status_of`)."""
+
+from __future__ import annotations
+
+import ctypes
+import pathlib
+from dataclasses import dataclass, field
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
+try:  # formats the variadic message natively, as C importers do
+    from fmpy.logging import addLoggerProxy
+except Exception:  # pragma: no cover - fmpy without its native helper
+    addLoggerProxy = None
+
+_libc = ctypes.CDLL(None)
+_libc.calloc.restype = ctypes.c_void_p
+_libc.calloc.argtypes = [ctypes.c_size_t, ctypes.c_size_t]
+_libc.free.argtypes = [ctypes.c_void_p]
+
+_extracted: dict[str, str] = {}
+_by_id: dict[int, "Fmu"] = {}
+_next_id = 0
+
+
+def _route_message(env, instance, status, category, message):
+    fmu = _by_id.get(env or 0)
+    if fmu is not None:
+        fmu._log(env, instance, status, category, message)
+
+
+_route = fmi2CallbackLoggerTYPE(_route_message)
+_descriptions: dict[str, object] = {}
+
+STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+
+def unpacked(fmu_path) -> tuple[object, str]:
+    """The model description and the extraction folder of an .fmu (cached)."""
+    key = str(pathlib.Path(fmu_path).resolve())
+    if key not in _extracted:
+        _descriptions[key] = read_model_description(key)
+        _extracted[key] = extract(key)
+    return _descriptions[key], _extracted[key]
+
+
+@dataclass
+class LogMessage:
+    instance: str
+    status: int
+    category: str
+    message: str
+
+    def __str__(self):
+        return f"[{STATUS[self.status] if self.status < 6 else self.status}] {self.category}: {self.message}"
+
+
+class Fmu:
+    """One instance of an FMU, stepped by the caller."""
+
+    def __init__(self, fmu_path, instance_name="instance", logging_on=False, guid=None, messages=None):
+        """`messages`: a list to collect this instance's log into (default: a
+        new one), so that a refused instantiation can still be inspected."""
+        self.description, self.unzipdir = unpacked(fmu_path)
+        md = self.description
+        self.variables = {v.name: v for v in md.modelVariables}
+        self.messages: list[LogMessage] = [] if messages is None else messages
+        self._callbacks = fmi2CallbackFunctions()
+        # fmpy's native printf proxy keeps one Python logger for the whole
+        # process, so every instance logs through the same function, which
+        # routes each message by the componentEnvironment we hand the FMU.
+        global _next_id
+        _next_id += 1
+        self._id = _next_id
+        _by_id[self._id] = self
+        self._callbacks.componentEnvironment = ctypes.c_void_p(self._id)
+        self._callbacks.logger = _route
+        self._alloc = fmi2CallbackAllocateMemoryTYPE(lambda n, size: _libc.calloc(n, size))
+        self._free = fmi2CallbackFreeMemoryTYPE(lambda p: _libc.free(p))
+        self._callbacks.allocateMemory = self._alloc
+        self._callbacks.freeMemory = self._free
+        if addLoggerProxy is not None:
+            addLoggerProxy(ctypes.byref(self._callbacks))
+        self.slave = FMU2Slave(
+            guid=md.guid if guid is None else guid,
+            unzipDirectory=self.unzipdir,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=instance_name,
+        )
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        self.time = 0.0
+        self.state = "instantiated"
+
+    def _log(self, env, instance, status, category, message):
+        self.messages.append(
+            LogMessage(
+                (instance or b"").decode(errors="replace"),
+                status,
+                (category or b"").decode(errors="replace"),
+                (message or b"").decode(errors="replace"),
+            )
+        )
+
+    # -- values by name ----------------------------------------------------
+
+    def vr(self, name: str) -> int:
+        return self.variables[name].valueReference
+
+    def set(self, **values):
+        """Set variables by name; the type comes from the description."""
+        for name, value in values.items():
+            v = self.variables[name]
+            if v.type == "Real":
+                self.slave.setReal([v.valueReference], [float(value)])
+            elif v.type == "Integer":
+                self.slave.setInteger([v.valueReference], [int(value)])
+            elif v.type == "Boolean":
+                self.slave.setBoolean([v.valueReference], [bool(value)])
+            else:
+                self.slave.setString([v.valueReference], [str(value)])
+
+    def get(self, *names):
+        """Real values by name: one float for one name, else a list."""
+        values = self.slave.getReal([self.vr(n) for n in names])
+        return values[0] if len(names) == 1 else values
+
+    # -- life cycle --------------------------------------------------------
+
+    # `state` follows the calls made through these methods (not calls made
+    # on `slave` directly): "instantiated", "setup" (experiment set up,
+    # parameters set), "initialization" (in initialization mode), "stepping".
+
+    def setup(self, start_time=0.0, stop_time=None, tolerance=None, **parameters):
+        """Everything before initialization mode: fmi2SetupExperiment, then
+        the parameters (and any start values) by name."""
+        self.slave.setupExperiment(tolerance=tolerance, startTime=start_time, stopTime=stop_time)
+        self.set(**parameters)
+        self.time = start_time
+        self.state = "setup"
+
+    def enter_initialization(self):
+        self.slave.enterInitializationMode()
+        self.state = "initialization"
+
+    def exit_initialization(self):
+        self.slave.exitInitializationMode()
+        self.state = "stepping"
+
+    def initialize(self, start_time=0.0, **parameters):
+        """This instance alone: setup, parameters, enter and exit
+        initialization mode (a connected system lets `System.initialize`
+        do the last two, with the connections propagated in between)."""
+        self.setup(start_time, **parameters)
+        self.enter_initialization()
+        self.exit_initialization()
+
+    def step(self, h: float):
+        self.slave.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+        self.time += h
+
+    def free(self):
+        if self.slave is not None:
+            try:
+                self.slave.terminate()
+            except FMICallException:
+                pass  # e.g. after an fmi2Error: freeing is still allowed
+            self.slave.freeInstance()
+            self.slave = None
+        _by_id.pop(self._id, None)
+
+    def errors(self) -> list[str]:
+        return [m.message for m in self.messages if m.status >= 2]
+
+
+def status_of(call, *args) -> int:
+    """The FMI status a call through fmpy returned (fmpy raises above Warning)."""
+    try:
+        call(*args)
+        return 0
+    except FMICallException as e:
+        return e.status
+
+
+def run(fmu: Fmu, t_end: float, h: float, outputs, inputs=None, record_every=1):
+    """Step `fmu` to `t_end` by `h`; `inputs(t)` (a dict) is applied before
+    each step. Returns a dict of numpy arrays: 'time' and each output."""
+    n = int(round((t_end - fmu.time) / h))
+    vrs = [fmu.vr(o) for o in outputs]
+    rows = [[fmu.time] + list(fmu.slave.getReal(vrs))]
+    t0 = fmu.time
+    for k in range(n):
+        if inputs is not None:
+            fmu.set(**inputs(fmu.time))
+        fmu.slave.doStep(currentCommunicationPoint=fmu.time, communicationStepSize=h)
+        fmu.time = t0 + (k + 1) * h
+        if (k + 1) % record_every == 0 or k == n - 1:
+            rows.append([fmu.time] + list(fmu.slave.getReal(vrs)))
+    data = np.array(rows)
+    result = {"time": data[:, 0]}
+    for i, o in enumerate(outputs):
+        result[o] = data[:, i + 1]
+    return result

@@ -1,0 +1,297 @@
+"""FMU instances connected output -> input, initialised and stepped together
+by a master algorithm of the caller's choice, with batched direct C calls."""
+
+from __future__ import annotations
+
+import ctypes
+from typing import NamedTuple
+
+import numpy as np
+
+from .capi import DISCARD, DTYPES, WARNING, Unit, failed, pointer, run_calls
+
+MASTERS = ("ordered", "jacobi")
+
+
+class Connection(NamedTuple):
+    source: str
+    output: str
+    target: str
+    input: str
+    #: base type, the same at both ends: "Real", "Integer" or "Boolean"
+    type: str
+
+
+def _grouped(items, key):
+    """{key: [items with that key]} in order of first appearance."""
+    groups: dict = {}
+    for item in items:
+        groups.setdefault(key(item), []).append(item)
+    return groups
+
+
+class System:
+    """FMU instances connected output -> input by name, stepped together.
+
+    `instances` maps names to `Fmu`s; `connections` are `(source, output,
+    target, input)` tuples of instance names and variable names, Real,
+    Integer or Boolean (the same type at both ends). At every communication
+    point the master moves the connected values, then `before_step` runs (if
+    given), the recorded outputs are read, and every FMU steps (`fmi2DoStep`,
+    in the order of `instances`). The master is one of:
+
+    - ``"ordered"`` (default), the Gauss-Seidel-like propagation of fmpy's
+      own drivers and of OMSimulator: the connections are applied in the
+      order given; consecutive connections into the same target make one
+      batch, for which each of their sources' outputs are read (one
+      `fmi2Get<type>` per source and type) just before the target's inputs
+      are set (one `fmi2Set<type>` per type). An output with direct
+      feedthrough therefore reflects the inputs set earlier at the same
+      point: list plant -> controller before controller -> plant and the
+      plant gets the command computed from its present state. (A connection
+      out of the batch's own target starts a new batch, so that it too reads
+      the inputs just set.)
+    - ``"jacobi"``, the master of OSP libcosim and PyFMI's master algorithm:
+      every connected output of every FMU is read first (one get per source
+      and type), then every input is set (one set per target and type). The
+      order of `connections` does not matter; a unit with direct feedthrough
+      answers its inputs of the previous point, a delay of one communication
+      step around every loop.
+
+    `initialize()` initialises the instances as such importers do: every
+    instance enters initialization mode, the connections are propagated once
+    with the same master (so each unit sees the others' initial outputs), and
+    every instance exits initialization mode. Set the parameters before
+    (`Fmu.setup(**parameters)`). Instances initialised one by one
+    (`Fmu.initialize`) may be connected too; they then see each other's
+    outputs first at the first communication point.
+
+    The C functions are called directly (see `capi`): per communication point
+    one get per source FMU and type, one set per target FMU and type, one
+    `fmi2DoStep` per FMU and one `fmi2GetReal` per recorded FMU, written
+    straight into a preallocated numpy array. A status above fmi2Warning
+    raises `FMICallException` (with the instance's name in `.instance`),
+    except fmi2Discard from `fmi2DoStep`, which ends `run` gracefully (see
+    there).
+    """
+
+    def __init__(self, instances: dict, connections, master: str = "ordered"):
+        if master not in MASTERS:
+            raise ValueError(f"master {master!r}: expected one of {MASTERS}")
+        self.fmus = instances
+        self.master = master
+        self._units = {name: Unit(name, fmu) for name, fmu in instances.items()}
+        self.connections: list[Connection] = []
+        for src, out, dst, inp in connections:
+            s, d = self._units[src], self._units[dst]
+            t_out, t_in = s.base_type(out), d.base_type(inp)
+            if t_out != t_in:
+                raise ValueError(f"{src}.{out} ({t_out}) -> {dst}.{inp} ({t_in}): the types differ")
+            self.connections.append(Connection(src, out, dst, inp, t_out))
+        self._prepare()
+        times = {fmu.time for fmu in instances.values()}
+        if len(times) > 1:
+            raise ValueError(f"the instances are at different times: {sorted(times)}")
+        self.time = times.pop() if times else 0.0
+        self.failure = None
+
+    # -- the masters, as lists of prepared C calls -------------------------
+
+    def _vrs(self, name, variables):
+        fmu = self.fmus[name]
+        return [fmu.vr(v) for v in variables]
+
+    def _ordered_calls(self):
+        batches: list[tuple[str, list[Connection]]] = []
+        for c in self.connections:
+            if batches and batches[-1][0] == c.target and c.source != c.target:
+                batches[-1][1].append(c)
+            else:
+                batches.append((c.target, [c]))
+        calls = []
+        for target, batch in batches:
+            gets, sets = [], []
+            for base, conns in _grouped(batch, lambda c: c.type).items():
+                # One buffer per batch and type, laid out by source so that
+                # each source's get fills a contiguous slice and the target's
+                # set reads the whole buffer.
+                by_source = _grouped(conns, lambda c: c.source)
+                buffer = np.zeros(len(conns), dtype=DTYPES[base])
+                self._units[target].keep.append(buffer)
+                offset, inputs = 0, []
+                for source, cs in by_source.items():
+                    gets.append(self._units[source].call("get", base, self._vrs(source, [c.output for c in cs]),
+                                                         pointer(buffer, offset)))
+                    inputs += [c.input for c in cs]
+                    offset += len(cs)
+                sets.append(self._units[target].call("set", base, self._vrs(target, inputs), pointer(buffer)))
+            calls += gets + sets
+        return calls
+
+    def _jacobi_calls(self):
+        gets, copies, sets = [], [], []
+        for base, conns in _grouped(self.connections, lambda c: c.type).items():
+            # Each connected output read once (one get per source), then
+            # copied into the targets' layout if the two differ.
+            read = _grouped(dict.fromkeys((c.source, c.output) for c in conns), lambda so: so[0])
+            outputs = np.zeros(sum(len(so) for so in read.values()), dtype=DTYPES[base])
+            slot_of_output, slot = {}, 0
+            for source, so in read.items():
+                gets.append(self._units[source].call("get", base, self._vrs(source, [o for _, o in so]),
+                                                     pointer(outputs, slot)))
+                for key in so:
+                    slot_of_output[key] = slot
+                    slot += 1
+            by_target = _grouped(conns, lambda c: c.target)
+            perm = np.array([slot_of_output[(c.source, c.output)] for cs in by_target.values() for c in cs],
+                            dtype=np.intp)
+            if np.array_equal(perm, np.arange(len(perm))):
+                inputs = outputs  # sources and targets line up: no copy
+            else:
+                inputs = np.zeros(len(perm), dtype=DTYPES[base])
+
+                def copy(outputs=outputs, perm=perm, inputs=inputs):
+                    np.take(outputs, perm, out=inputs)
+                    return 0
+
+                copies.append((copy, (), "copy", ""))
+            self._units[conns[0].source].keep += [outputs, inputs]
+            slot = 0
+            for target, cs in by_target.items():
+                sets.append(self._units[target].call("set", base, self._vrs(target, [c.input for c in cs]),
+                                                     pointer(inputs, slot)))
+                slot += len(cs)
+        return gets + copies + sets
+
+    def _prepare(self):
+        self._propagation = self._ordered_calls() if self.master == "ordered" else self._jacobi_calls()
+
+    def instrument(self, replace):
+        """For benchmarks: every bound C function `f` (fmi2Get*, fmi2Set*,
+        fmi2DoStep) of every instance becomes `replace(f, c_name,
+        instance_name)`, a callable taking the same ctypes arguments and
+        returning a status, in `propagate`, `initialize` and `run` from now
+        on (to time the calls, or to stand no-op calls in for them)."""
+        for unit in self._units.values():
+            unit.get = {t: replace(f, f"fmi2Get{t}", unit.name) for t, f in unit.get.items()}
+            unit.set = {t: replace(f, f"fmi2Set{t}", unit.name) for t, f in unit.set.items()}
+            unit.do_step = replace(unit.do_step, "fmi2DoStep", unit.name)
+        self._prepare()
+
+    # -- life cycle ----------------------------------------------------------
+
+    def propagate(self):
+        """Moves every connected value once, with the system's master."""
+        run_calls(self._propagation)
+
+    def initialize(self, start_time=None, stop_time=None, tolerance=None):
+        """Enter initialization mode for every instance, propagate the
+        connections once, exit initialization mode for every instance.
+        Instances not yet set up get `fmi2SetupExperiment(start_time,
+        stop_time, tolerance)` first (`start_time` default: the system's time,
+        0); instances set up already keep their settings, but must all start
+        at the same time."""
+        for fmu in self.fmus.values():
+            if fmu.state == "instantiated":
+                fmu.setup(self.time if start_time is None else start_time, stop_time, tolerance)
+            elif fmu.state != "setup":
+                raise RuntimeError(f"instance {fmu.slave.instanceName!r} is in state {fmu.state!r}: "
+                                   "System.initialize needs instances that are not initialised yet")
+        times = {fmu.time for fmu in self.fmus.values()}
+        if len(times) > 1 or (start_time is not None and times != {start_time}):
+            raise ValueError(f"the instances start at different times: {sorted(times)}")
+        self.time = times.pop() if times else self.time
+        for fmu in self.fmus.values():
+            fmu.enter_initialization()
+        self.propagate()
+        for fmu in self.fmus.values():
+            fmu.exit_initialization()
+
+    def _recorder(self, record: dict, n_rows: int):
+        """The record array (time, then each instance's outputs) and the
+        prepared calls that fill one row: (function, arguments, C name,
+        instance, destination, offset, copy). A Real-only instance's get
+        writes into the row itself (`destination` is moved to the row's
+        address + `offset`); other types go through a buffer (`copy`:
+        (buffer, columns)) and are converted to float."""
+        columns, col, calls = ["time"], 1, []
+        for name, variables in record.items():
+            unit = self._units[name]
+            types = [unit.base_type(v) for v in variables]
+            vrs = self._vrs(name, variables)
+            columns += [f"{name}.{v}" for v in variables]
+            if variables and all(t == "Real" for t in types):
+                destination = ctypes.c_void_p()
+                calls.append((*unit.call("get", "Real", vrs, destination), destination, 8 * col, None))
+            else:
+                for base in dict.fromkeys(types):
+                    idx = [i for i, t in enumerate(types) if t == base]
+                    buffer = np.zeros(len(idx), dtype=DTYPES[base])
+                    unit.keep.append(buffer)
+                    call = unit.call("get", base, [vrs[i] for i in idx], pointer(buffer))
+                    calls.append((*call, None, 0, (buffer, [col + i for i in idx])))
+            col += len(variables)
+        return columns, np.empty((n_rows, col)), calls
+
+    def run(self, t_end: float, h: float, record: dict[str, list[str]], record_every=1, progress=None, before_step=None):
+        """Steps to `t_end`; returns {'time': ..., 'inst.var': ...} arrays of
+        the recorded outputs at every `record_every`-th point. A step that an
+        FMU discards ends the run early: `self.failure` is then
+        `(time, messages)`, else None. `before_step(system)`, if given, runs
+        at every communication point after the connections (to script an
+        event, such as a sensor dropout)."""
+        self.failure = None
+        t0 = self.time
+        n = int(round((t_end - t0) / h))
+        n_rows = n // record_every + 1 + (1 if n % record_every else 0)
+        columns, data, recording = self._recorder(record, n_rows)
+        row_address, row_bytes = data.ctypes.data, data.strides[0]
+        propagation = self._propagation
+        steps = [(u.do_step, u.component, u.name) for u in self._units.values()]
+        fmus = list(self.fmus.values())
+        now, step, no_set_prior = ctypes.c_double(), ctypes.c_double(h), ctypes.c_int(1)
+        r = 0
+        for k in range(n + 1):
+            for function, args, name, instance in propagation:
+                status = function(*args)
+                if status > WARNING:
+                    raise failed(name, status, instance)
+            if before_step is not None:
+                before_step(self)
+            if k % record_every == 0 or k == n:
+                data[r, 0] = self.time
+                for function, args, name, instance, destination, offset, copy in recording:
+                    if destination is not None:
+                        destination.value = row_address + offset
+                    status = function(*args)
+                    if status > WARNING:
+                        raise failed(name, status, instance)
+                    if copy is not None:
+                        data[r, copy[1]] = copy[0]
+                r += 1
+                row_address += row_bytes
+            if k == n:
+                break
+            now.value = self.time
+            discarded = None
+            for do_step, component, instance in steps:
+                status = do_step(component, now, step, no_set_prior)
+                if status > WARNING:
+                    if status != DISCARD:  # only fmi2Discard ends a run gracefully
+                        raise failed("fmi2DoStep", status, instance)
+                    discarded = failed("fmi2DoStep", status, instance)
+                    break
+            if discarded is not None:
+                messages = [f"{name}: {m}" for name, f in self.fmus.items() for m in f.errors()]
+                self.failure = (self.time, "; ".join(messages) or str(discarded))
+                break
+            self.time = t0 + (k + 1) * h
+            for fmu in fmus:
+                fmu.time = self.time
+            if progress is not None and (k + 1) % 1000 == 0:
+                progress(self.time, t_end)
+        return {c: data[:r, i] for i, c in enumerate(columns)}
+
+    def free(self):
+        for fmu in self.fmus.values():
+            fmu.free()
