@@ -27,7 +27,7 @@ METRICS = [("est_position_rms_m", "position RMS [cm]", 100.0, 2), ("est_heading_
 FIRST_SEED = 1000
 
 
-def study(fmus: pathlib.Path, seeds: int, masters=("ordered", "jacobi"), progress=print):
+def study(fmus: pathlib.Path, seeds: int = 50, masters=("ordered", "jacobi"), progress=print):
     rows = []
     for label, name in LOOPS:
         for master in masters:
@@ -41,7 +41,8 @@ def study(fmus: pathlib.Path, seeds: int, masters=("ordered", "jacobi"), progres
     return rows
 
 
-def table(rows, seeds: int) -> str:
+def table(rows) -> str:
+    seeds = len(rows[0][2])
     head = "| loop | master | " + " | ".join(f"{t} median / p95 / worst" for _, t, _, _ in METRICS) + " | mean NEES (band) | failed |"
     lines = [f"Noise: acc 0.02 m/s^2, GPS 0.02 m at 10 Hz, encoders 0.01 rad/s; seeds {FIRST_SEED} to {FIRST_SEED + seeds - 1}.", "",
              head, "|" + "---|" * (len(METRICS) + 4)]
@@ -63,7 +64,7 @@ if __name__ == "__main__":
     p.add_argument("--out", type=pathlib.Path)
     p.add_argument("--seeds", type=int, default=50)
     args = p.parse_args()
-    text = table(study(args.fmus, args.seeds), args.seeds)
+    text = table(study(args.fmus, args.seeds))
     print(text)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)

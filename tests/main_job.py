@@ -21,6 +21,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import estimation_study  # noqa: E402
 import estimation_table  # noqa: E402
 import robustness  # noqa: E402
 import scenarios as S  # noqa: E402
@@ -202,6 +203,7 @@ JOBS = {
     **{name: closed_loop(name) for name in S.SCENARIOS},
     "robustness": study_job(robustness, "robustness.md"),
     "estimation": study_job(estimation_table, "estimation.md"),
+    "estimation_study": study_job(estimation_study, "estimation_study.md"),
 }
 
 
