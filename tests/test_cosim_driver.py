@@ -111,8 +111,10 @@ def test_jacobi_lags_ordered_by_one_step_of_feedback(fast):
     # from the previous point's state. Thanks to the initial propagation both
     # start with the same command, so the first step is the same and the
     # trajectories part from the second on. Measured over 0.5 s: x differs by
-    # up to 2.0 cm, v by 0.18 m/s, the sprocket command by 0.33 rad/s (over
-    # the 10 s scenario: distance to the circle max 2.26 cm against 2.18 cm).
+    # up to 0.32 mm, v by 0.037 m/s, the sprocket command by 1.25 rad/s (the
+    # controller inverts the slip law at a filtered track speed, so one step
+    # of delay barely moves the vehicle; with the raw fed-back speed it was
+    # 2.0 cm, 0.18 m/s).
     ordered, jacobi = fast["ordered"], fast["jacobi"]
     np.testing.assert_array_equal(ordered["time"], jacobi["time"])
     for column in ["plant.x", "plant.v", "controller.omega_l_cmd"]:
@@ -122,9 +124,10 @@ def test_jacobi_lags_ordered_by_one_step_of_feedback(fast):
     dv = np.abs(ordered["plant.v"] - jacobi["plant.v"]).max()
     dw = np.abs(ordered["controller.omega_l_cmd"] - jacobi["controller.omega_l_cmd"]).max()
     print(f"ordered vs jacobi over {T_END} s: |dx| <= {dx:.3g} m, |dv| <= {dv:.3g} m/s, |d omega_l_cmd| <= {dw:.3g} rad/s")
-    assert 1e-3 < dx < 0.1
-    assert 1e-2 < dv < 1.0
-    assert 1e-2 < dw < 2.0
+    # they differ (the delay is real), and by less than a tracking error
+    assert 1e-6 < dx < 0.01
+    assert 1e-4 < dv < 1.0
+    assert 1e-3 < dw < 5.0
 
 
 def test_initialisation_propagates_the_initial_outputs(fmus):
