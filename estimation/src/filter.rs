@@ -183,7 +183,7 @@ impl Estimator {
     /// The estimate before any readings, at the antenna position `gps` (or `init.position`), for
     /// time `t`.
     pub fn initial_estimate(&self, t: f64, gps: [f64; 2]) -> Estimate {
-        self.to_estimate(t, &self.prior(Some(gps)))
+        self.prior_estimate(t, Some(gps))
     }
 
     /// Processes the readings taken at time `t`, s: propagates the posterior from the previous
@@ -191,6 +191,22 @@ impl Estimator {
     /// `Err` nothing changes: non-finite readings, readings older than the posterior, an interval
     /// longer than [`max_interval`], or a non-finite result (readings far out of range).
     pub fn update(&mut self, t: f64, r: &Readings) -> Result<(), String> {
+        let next = self.posterior_after(t, r)?;
+        self.commit(next);
+        Ok(())
+    }
+
+    /// [`Estimator::update`] with the readings taken at `t`, then [`Estimator::predict`] to
+    /// `t_out`: the step of a unit without direct feedthrough. On `Err` of either nothing changes.
+    pub fn step(&mut self, t: f64, r: &Readings, t_out: f64) -> Result<Estimate, String> {
+        let next = self.posterior_after(t, r)?;
+        let out = self.extrapolate(&next, t_out)?;
+        self.commit(next);
+        Ok(out)
+    }
+
+    /// What [`Estimator::update`] commits, without committing it.
+    fn posterior_after(&self, t: f64, r: &Readings) -> Result<Posterior, String> {
         r.validate()?;
         if !t.is_finite() {
             return Err(format!("time of the readings {t} is not finite"));
@@ -200,11 +216,7 @@ impl Estimator {
         let (mut b, dt) = match self.time {
             None => (self.prior(r.gps.map(|f| f.position)), 0.0),
             Some(t0) => {
-                let dt = t - t0;
-                if dt < -TIME_TOLERANCE * t0.abs().max(1.0) {
-                    return Err(format!("readings at t = {t} s are older than the estimate at {t0} s"));
-                }
-                let dt = dt.max(0.0);
+                let dt = interval(t0, t, "readings taken at")?;
                 let u0 = match self.settings.acc_model {
                     AccModel::StepMean | AccModel::PointHold => u1,
                     AccModel::PointLinear => inputs(&self.last),
@@ -216,17 +228,20 @@ impl Estimator {
         if !b.is_finite() {
             return Err(format!("the estimate at t = {t} s became non-finite (readings far out of range?)"));
         }
-        self.state = b.s.into();
+        Ok(Posterior { t, belief: b, last: sol, consistency })
+    }
+
+    fn commit(&mut self, next: Posterior) {
+        self.state = next.belief.s.into();
         for i in 0..N {
             for j in 0..N {
-                self.cov[i][j] = b.p[(i, j)];
+                self.cov[i][j] = next.belief.p[(i, j)];
             }
         }
-        self.time = Some(t);
-        self.last = sol;
-        self.consistency = consistency;
+        self.time = Some(next.t);
+        self.last = next.last;
+        self.consistency = next.consistency;
         self.updates += 1;
-        Ok(())
     }
 
     /// Applies the corrections of one set of readings covering the interval `dt` to `b`; returns
@@ -284,11 +299,16 @@ impl Estimator {
         c
     }
 
+    /// The committed posterior, with what came with it.
+    fn committed(&self) -> Option<Posterior> {
+        self.time.map(|t| Posterior { t, belief: self.belief(), last: self.last, consistency: self.consistency })
+    }
+
     /// The posterior at the time of the last readings (the prior at the origin before any).
     pub fn posterior(&self) -> Estimate {
-        match self.time {
-            Some(t) => self.to_estimate(t, &self.belief()),
-            None => self.to_estimate(0.0, &self.prior(None)),
+        match self.committed() {
+            Some(p) => self.to_estimate(p.t, &p.belief, &p.last, &p.consistency),
+            None => self.prior_estimate(0.0, None),
         }
     }
 
@@ -296,25 +316,30 @@ impl Estimator {
     /// posterior does not change). Err when the interval is negative or longer than
     /// [`max_interval`].
     pub fn predict(&self, t: f64) -> Result<Estimate, String> {
-        let Some(t0) = self.time else {
-            return Ok(self.to_estimate(t, &self.prior(None)));
-        };
-        let dt = t - t0;
-        if dt < -TIME_TOLERANCE * t0.abs().max(1.0) {
-            return Err(format!("cannot predict back from {t0} s to {t} s"));
+        match self.committed() {
+            Some(p) => self.extrapolate(&p, t),
+            None => Ok(self.prior_estimate(t, None)),
         }
-        let dt = dt.max(0.0);
-        let u = inputs(&self.last);
-        let b = model::propagate(&self.belief(), &u, &u, dt, &self.process_noise(dt))?;
+    }
+
+    /// `p` extrapolated to `t` with its readings held.
+    fn extrapolate(&self, p: &Posterior, t: f64) -> Result<Estimate, String> {
+        let dt = interval(p.t, t, "cannot predict back to")?;
+        let u = inputs(&p.last);
+        let b = model::propagate(&p.belief, &u, &u, dt, &self.process_noise(dt))?;
         if !b.is_finite() {
             return Err(format!("the prediction to t = {t} s is not finite"));
         }
-        Ok(self.to_estimate(t, &b))
+        Ok(self.to_estimate(t, &b, &p.last, &p.consistency))
     }
 
-    fn to_estimate(&self, t: f64, b: &Belief) -> Estimate {
+    /// The prior (see [`Estimator::prior`]) as an estimate for time `t`.
+    fn prior_estimate(&self, t: f64, fix: Option<[f64; 2]>) -> Estimate {
+        self.to_estimate(t, &self.prior(fix), &self.last, &self.consistency)
+    }
+
+    fn to_estimate(&self, t: f64, b: &Belief, sol: &StrapdownSolution, consistency: &Consistency) -> Estimate {
         let sd = |i: usize| b.p[(i, i)].max(0.0).sqrt();
-        let sol = &self.last;
         Estimate {
             t,
             x: b.s[IX],
@@ -335,9 +360,27 @@ impl Estimator {
             cov_x_theta: b.p[(IX, ITH)],
             cov_y_theta: b.p[(IY, ITH)],
             acc_residual: sol.residual_norm,
-            consistency: self.consistency,
+            consistency: *consistency,
         }
     }
+}
+
+/// A posterior with the readings it was corrected with (not yet, or already, committed).
+struct Posterior {
+    t: f64,
+    belief: Belief,
+    last: StrapdownSolution,
+    consistency: Consistency,
+}
+
+/// The interval from `t0` to `t` >= `t0` (within the rounding of accumulated times), s; Err
+/// naming `what` when `t` lies before `t0`.
+fn interval(t0: f64, t: f64, what: &str) -> Result<f64, String> {
+    let dt = t - t0;
+    if dt < -TIME_TOLERANCE * t0.abs().max(1.0) {
+        return Err(format!("{what} t = {t} s, older than the estimate at {t0} s"));
+    }
+    Ok(dt.max(0.0))
 }
 
 #[cfg(test)]

@@ -160,8 +160,7 @@ impl Strapdown {
 
     /// Readings of an exact rigid-body motion: `a_i = a_C + theta_ddot E r_i - theta_dot^2 r_i`.
     pub fn readings(&self, a_c: [f64; 2], theta_ddot: f64, theta_dot: f64) -> [[f64; 2]; 3] {
-        let w2 = theta_dot * theta_dot;
-        self.positions.map(|r| [a_c[0] - theta_ddot * r[1] - w2 * r[0], a_c[1] + theta_ddot * r[0] - w2 * r[1]])
+        vehicle::sensors::specific_force(a_c, theta_ddot, theta_dot * theta_dot, &self.positions)
     }
 }
 

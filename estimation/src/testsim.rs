@@ -151,9 +151,7 @@ pub struct Noise {
 
 /// Exact accelerometer readings at one instant: `a_i = a_C + theta_ddot E r_i - omega^2 r_i`.
 pub fn point_acc(g: &SensorGeometry, tr: &Truth) -> [[f64; 2]; 3] {
-    let w2 = tr.omega * tr.omega;
-    g.acc_positions
-        .map(|r| [tr.a_c[0] - tr.theta_ddot * r[1] - w2 * r[0], tr.a_c[1] + tr.theta_ddot * r[0] - w2 * r[1]])
+    vehicle::sensors::specific_force(tr.a_c, tr.theta_ddot, tr.omega * tr.omega, &g.acc_positions)
 }
 
 /// Exact mean accelerometer readings over `[t - h, t]` (5-point Gauss-Legendre quadrature of the

@@ -303,11 +303,8 @@ impl Model for TrackedVehicleEstimator {
             )));
         }
         let (readings, sample) = self.readings(time);
-        let mut estimator = self.estimator.clone().ok_or("the estimator is not initialised")?;
-        estimator.update(time, &readings)?;
-        let out = estimator.predict(time + step)?;
-        self.estimator = Some(estimator);
-        self.out = out;
+        let estimator = self.estimator.as_mut().ok_or("the estimator is not initialised")?;
+        self.out = estimator.step(time, &readings, time + step)?;
         if sample.is_some() {
             self.last_gps_sample = sample;
         }

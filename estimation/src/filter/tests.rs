@@ -252,8 +252,9 @@ fn prediction_is_pure_and_close_to_the_truth_one_step_ahead() {
         };
         let r = readings(&SensorGeometry::default(), tr, acc, &Noise::default(), &mut rng, k % 100 == 0);
         est.update(tr.t, &r).unwrap();
-        twin.update(tr.t, &r).unwrap();
         let p = est.predict(tr.t + H).unwrap();
+        // step = update, then predict; predict does not change the estimator
+        assert_eq!(twin.step(tr.t, &r, tr.t + H).unwrap(), p);
         assert_eq!(est, twin, "predict must not change the estimator");
         if let Some(next) = truth.get(k + 1) {
             worst = worst.max((p.x - next.x).hypot(p.y - next.y));
@@ -313,6 +314,9 @@ fn errors_on_bad_input_change_nothing() {
         assert_eq!(est, before);
     }
     assert!(est.predict(-1.0).is_err() && est.predict(1e300).is_err());
+    // a step whose prediction fails commits nothing either
+    assert!(est.step(H, &Readings { gps: None, ..rest_readings() }, 1e300).is_err());
+    assert_eq!(est, before);
     let geo = SensorGeometry { acc_positions: [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], ..Default::default() };
     assert!(Estimator::new(geo, FilterSettings::default(), InitialState::default()).unwrap_err().contains("collinear"));
     let s = FilterSettings { gps_std: -1.0, ..Default::default() };
