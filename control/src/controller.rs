@@ -346,8 +346,8 @@ impl Controller {
         match (self.options.derivative_filter, self.state.previous) {
             (Some(tau), Some(_)) => {
                 let a = -(-h / tau).exp_m1();
-                for k in 0..3 {
-                    self.state.filtered[k] += a * (now[k] - self.state.filtered[k]);
+                for (filtered, now) in self.state.filtered.iter_mut().zip(now) {
+                    *filtered += a * (now - *filtered);
                 }
             }
             _ => self.state.filtered = now,

@@ -22,8 +22,8 @@
 //! * the lateral-velocity aid, when enabled;
 //! * a GPS fix, with the antenna's lever arm and the fix's age.
 
-mod measure;
-mod model;
+pub mod measure;
+pub mod model;
 mod settings;
 
 pub use model::{max_interval, MAX_SUBSTEP, MAX_SUBSTEPS};

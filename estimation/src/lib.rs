@@ -1,6 +1,6 @@
 //! Pose and twist estimation of a tracked vehicle on level ground (paper section 3.1).
 //!
-//! Sensors: three biaxial accelerometers forming a gyroscope-free IMU (ref. [39], planar case),
+//! Sensors: three biaxial accelerometers forming a gyroscope-free IMU (ref. \[39\], planar case),
 //! a GPS antenna at a body lever arm and two sprocket encoders. Conventions are the plant's
 //! (see the plant's documentation): SI units, body x forward / y left, yaw counter-clockwise,
 //! `E = [[0, -1], [1, 0]]`, `R(theta) = [[c, -s], [s, c]]`, twist `(v, v_lat, omega)` of the

@@ -1,4 +1,4 @@
-//! Planar gyroscope-free accelerometer strapdown (paper section 3.1, ref. [39]).
+//! Planar gyroscope-free accelerometer strapdown (paper section 3.1, ref. \[39\]).
 //!
 //! Accelerometer `i` at body position `r_i` reads `a_i = a_C + theta_ddot E r_i - theta_dot^2 r_i`.
 //! Stacking the three biaxial readings gives six linear equations `A z = a` in
@@ -34,7 +34,7 @@ pub struct StrapdownSolution {
     pub residual_norm: f64,
 }
 
-/// Accelerometer array geometry with its precomputed pseudo-inverse (ref. [39], planar).
+/// Accelerometer array geometry with its precomputed pseudo-inverse (ref. \[39\], planar).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Strapdown {
     positions: [[f64; 2]; 3],
@@ -45,7 +45,7 @@ pub struct Strapdown {
     condition: f64,
 }
 
-/// Design matrix `A` (6 x 4) of the stacked accelerometer equations (ref. [39], planar).
+/// Design matrix `A` (6 x 4) of the stacked accelerometer equations (ref. \[39\], planar).
 pub fn design_matrix(positions: &[[f64; 2]; 3]) -> SMatrix<f64, 6, 4> {
     let mut a = SMatrix::<f64, 6, 4>::zeros();
     for (i, r) in positions.iter().enumerate() {
@@ -142,7 +142,7 @@ impl Strapdown {
         self.unit_cov
     }
 
-    /// Least-squares `[a_Cx, a_Cy, theta_ddot, theta_dot^2] = A^+ a` with the residual norm (ref. [39]).
+    /// Least-squares `[a_Cx, a_Cy, theta_ddot, theta_dot^2] = A^+ a` with the residual norm (ref. \[39\]).
     pub fn solve(&self, acc: &[[f64; 2]; 3]) -> StrapdownSolution {
         let a = SVector::<f64, 6>::from_iterator(acc.iter().flatten().copied());
         let mut z = [0.0; 4];

@@ -26,9 +26,12 @@ pub enum Access<M> {
     String {
         get: fn(&M) -> String,
         /// May reject a value (a message saying why) before anything changes.
-        set: Option<fn(&mut M, &str) -> Result<(), String>>,
+        set: Option<StringSetter<M>>,
     },
 }
+
+/// Setter of a String variable: may reject a value, with a message saying why.
+pub type StringSetter<M> = fn(&mut M, &str) -> Result<(), String>;
 
 /// The four FMI base types.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

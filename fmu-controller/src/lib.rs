@@ -317,7 +317,7 @@ impl Model for TrackedVehicleController {
             parameter!("v_alpha", ms, Some(1e-6), NONE, "Speed below which the slip angle fades out of the heading error: alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))", settings.v_alpha),
             parameter!("a_lat_max", Some("m/s2"), Some(0.0), NONE, "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.a_lat_max),
             parameter!("catch_up_speed", ms, Some(0.0), NONE, "limit_twist: |v_c| <= |v_ref| + catch_up_speed while making up an along-track lag", settings.catch_up_speed),
-            parameter!("approach_angle_max", rad, Some(1e-3), Some(1.5707963267948966), "limit_twist: largest angle at which the law steers back to the path (the lateral error enters eq. 38 through e2_max tanh(e2/e2_max))", settings.approach_angle_max),
+            parameter!("approach_angle_max", rad, Some(1e-3), Some(std::f64::consts::FRAC_PI_2), "limit_twist: largest angle at which the law steers back to the path (the lateral error enters eq. 38 through e2_max tanh(e2/e2_max))", settings.approach_angle_max),
         ];
         vars.extend(fmu_common::plant_parameters());
         vars

@@ -134,11 +134,9 @@ fn check_range(min: Option<f64>, max: Option<f64>, start: Option<Option<f64>>, e
     }
     match start {
         Some(None) => err("start value has the wrong type".into()),
-        Some(Some(s)) => {
-            if min.is_some_and(|lo| s < lo) || max.is_some_and(|hi| s > hi) {
-                err(format!("start {s} outside [{min:?}, {max:?}]"));
-            }
+        Some(Some(s)) if min.is_some_and(|lo| s < lo) || max.is_some_and(|hi| s > hi) => {
+            err(format!("start {s} outside [{min:?}, {max:?}]"))
         }
-        None => {}
+        Some(Some(_)) | None => {}
     }
 }

@@ -528,7 +528,8 @@ mod tests {
 
     #[test]
     fn rules_catch_broken_declarations() {
-        let cases: Vec<(&str, Box<dyn Fn(&mut ModelDescription)>)> = vec![
+        type Breakage = Box<dyn Fn(&mut ModelDescription)>;
+        let cases: Vec<(&str, Breakage)> = vec![
             ("needs a start value", Box::new(|md| md.variables[1].start = None)),
             ("must not have a start value", Box::new(|md| md.variables[2].start = Some(StartValue::Real(1.0)))),
             ("duplicate variable name", Box::new(|md| md.variables[1].name = "p".into())),
