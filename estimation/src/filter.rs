@@ -18,7 +18,7 @@
 //!   clear of zero, so it never decides the sign (the integrated `theta_ddot` and the encoders do);
 //! * the encoders, `r w_k = V_k + s_k max(|r w_k|, |V_k|, v_eps)` (the plant's slip ratio solved
 //!   for the sprocket speed); an innovation beyond 4 sigma is a slip jump, absorbed by the slip;
-//! * a zero-velocity update when both sprockets stand still;
+//! * at low speed, when the encoders are not fused with slip states, the encoders as track speeds;
 //! * the lateral-velocity aid, when enabled;
 //! * a GPS fix, with the antenna's lever arm and the fix's age.
 
@@ -41,9 +41,11 @@ use serde::{Deserialize, Serialize};
 pub const UNKNOWN_POSITION_STD: f64 = 1e3;
 /// Normalised innovation squared above which an encoder reading is taken as a slip jump (4 sigma).
 pub const SLIP_JUMP_GATE: f64 = 16.0;
-/// Track speed below which both sprockets count as still (zero-velocity update), m/s, besides three
-/// encoder noise stds.
-pub const STANDSTILL_SPEED: f64 = 1e-3;
+/// Sprocket track speed `r w` below which the encoders are read as track speeds (without slip)
+/// when they are not fused with slip states, m/s (see [`FilterSettings::low_speed_encoders`]).
+pub const LOW_SPEED: f64 = 0.05;
+/// Std added to a slow track's encoder reading for the slip and the model, m/s.
+pub const LOW_SPEED_SLIP_FLOOR: f64 = 1e-3;
 /// Readings may be stamped this much before the posterior's time (rounding of accumulated
 /// communication times), s.
 const TIME_TOLERANCE: f64 = 1e-9;
@@ -267,18 +269,12 @@ impl Estimator {
             let w = if self.updates == 0 { 1.0 } else { (dt / NIS_WINDOW).clamp(0.0, 1.0) };
             c.enc_nis_mean += w * (c.enc_nis.min(1e6) - c.enc_nis_mean);
         }
-        if s.zero_velocity_update {
-            // Both sprockets still: on level ground a tracked vehicle whose tracks do not turn stands
-            // (Coulomb friction stops any sliding at once), so its twist is zero.
+        if s.low_speed_encoders && !s.use_encoders {
             let rr = self.geometry.sprocket_radius;
-            let threshold = STANDSTILL_SPEED + 3.0 * rr * s.enc_var().sqrt();
-            if r.enc.iter().all(|w| (rr * w).abs() < threshold) {
-                for i in [IV, IVL, IW] {
-                    let mut hrow = [0.0; N];
-                    hrow[i] = 1.0;
-                    // the sprockets may still turn at up to the threshold: so may the tracks
-                    let sd = if i == IW { 2.0 * threshold / self.geometry.tread } else { threshold };
-                    measure::scalar_update(b, &hrow, -b.s[i], sd * sd);
+            if r.enc.iter().all(|w| (rr * w).abs() < LOW_SPEED) {
+                let var = rr * rr * s.enc_var() + LOW_SPEED_SLIP_FLOOR.powi(2);
+                for k in 0..2 {
+                    measure::slow_track(b, k, rr * r.enc[k], self.geometry.tread / 2.0, var, SLIP_JUMP_GATE);
                 }
             }
         }

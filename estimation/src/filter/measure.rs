@@ -91,6 +91,18 @@ pub fn encoder(b: &mut Belief, k: usize, rw: f64, half_tread: f64, var: f64, flo
     EncoderUpdate { nis, slip_jump }
 }
 
+/// Encoder `k` (0 left, 1 right) of a slowly turning sprocket read as its track's speed:
+/// `rw = V_k` with `V_l = v + (b/2) omega`, `V_r = v - (b/2) omega`, variance `var`. Skipped (returns
+/// false) when the normalised innovation exceeds `gate`.
+pub fn slow_track(b: &mut Belief, k: usize, rw: f64, half_tread: f64, var: f64, gate: f64) -> bool {
+    let sign = if k == 0 { 1.0 } else { -1.0 };
+    let mut hrow = [0.0; N];
+    hrow[IV] = 1.0;
+    hrow[IW] = sign * half_tread;
+    let innov = rw - b.s[IV] - sign * half_tread * b.s[IW];
+    innov * innov / innovation_variance(b, &hrow, var) <= gate && scalar_update(b, &hrow, innov, var).is_some()
+}
+
 /// Antenna lever arm in the inertial frame `R(theta) r_g` and its derivative with respect to theta.
 pub fn lever(theta: f64, arm: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     let (s, c) = theta.sin_cos();
@@ -229,6 +241,29 @@ mod tests {
         let u = encoder(&mut b, 0, 1.0 / 0.8, 0.55, 1e-6, 0.01, 16.0);
         assert!(u.slip_jump && u.nis > 16.0);
         assert!((b.s[IV] - 1.0).abs() < 1e-3 && (b.s[IS[0]] - 0.2).abs() < 0.01, "{:?}", b.s);
+    }
+
+    #[test]
+    fn a_slow_track_reads_its_speed_unless_it_slides() {
+        // (v, omega, side, r w, applied): exact readings change nothing; a track sliding past a
+        // still sprocket (4 cm/s against 1 mm/s noise) is not used
+        let cases = [(0.02, 0.01, 0, 0.02 + 0.55 * 0.01, true), (0.0, 0.0, 1, 0.0, true), (0.04, 0.0, 0, 0.0, false)];
+        for (v, w, k, rw, applied) in cases {
+            let mut s = [0.0; N];
+            s[IV] = v;
+            s[IW] = w;
+            let mut b = belief(s, 1e-8);
+            assert_eq!(slow_track(&mut b, k, rw, 0.55, 1e-6, 16.0), applied, "{v} {w} {k} {rw}");
+            assert!((b.s[IV] - v).abs() < 1e-12 && (b.s[IW] - w).abs() < 1e-12, "{:?}", b.s);
+        }
+        // a still sprocket pins a drifting yaw-rate estimate to zero
+        let mut s = [0.0; N];
+        s[IW] = 0.01;
+        let mut b = belief(s, 1e-4);
+        for k in [0, 1] {
+            slow_track(&mut b, k, 0.0, 0.55, 1e-8, 16.0);
+        }
+        assert!(b.s[IW].abs() < 1e-3, "{}", b.s[IW]);
     }
 
     #[test]

@@ -96,9 +96,13 @@ pub struct FilterSettings {
     pub use_yaw_rate_magnitude: bool,
     /// Vehicle-model aid for the lateral velocity (`None`: not used).
     pub lateral_aid: Option<LateralAid>,
-    /// Zero-velocity update: when both encoders read a still sprocket, the twist is zero (whether or
-    /// not the encoders are otherwise fused).
-    pub zero_velocity_update: bool,
+    /// When the encoders are not fused with slip states (`use_encoders` false) and both sprockets
+    /// turn slowly (track speed below [`crate::filter::LOW_SPEED`]), read them as the track speeds:
+    /// at low speed the tractive forces are small and so is the slip (of the order of 1e-4 on hard
+    /// ground), so the reading's white noise is its error; at a standstill this pins the twist to
+    /// zero (a zero-velocity update). A reading more than 4 sigma off the filter (a track sliding
+    /// past a slow sprocket) is not used.
+    pub low_speed_encoders: bool,
 }
 
 /// Smallest `|omega|`, rad/s, at which the `theta_dot^2` update is applied (besides three of the
@@ -127,7 +131,7 @@ pub struct LateralAid {
 
 impl Default for LateralAid {
     fn default() -> Self {
-        LateralAid { mu_t: 0.8, g: 9.81, l: 5.0, std: 0.02, fraction: 0.9, omega_min: 0.0 }
+        LateralAid { mu_t: 0.8, g: 9.81, l: 5.0, std: 0.05, fraction: 0.9, omega_min: 0.0 }
     }
 }
 
@@ -168,7 +172,7 @@ impl FilterSettings {
             use_encoders: true,
             use_yaw_rate_magnitude: true,
             lateral_aid: None,
-            zero_velocity_update: true,
+            low_speed_encoders: true,
         }
     }
 

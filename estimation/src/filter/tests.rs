@@ -351,6 +351,34 @@ fn long_steps_and_long_outage_stay_finite_and_honest() {
 }
 
 #[test]
+fn standing_still_the_heading_does_not_drift() {
+    // Without slip states the still sprockets are read as track speeds: at rest with noisy
+    // accelerometers the yaw-rate random walk is pinned to zero, and so the heading stays put.
+    let mut settings = FilterSettings::from_sensor_noise(0.02, 0.02, 0.01);
+    settings.use_encoders = false;
+    for (low_speed, bound) in [(true, 0.1f64), (false, f64::INFINITY)] {
+        settings.low_speed_encoders = low_speed;
+        let mut est = Estimator::new(SensorGeometry::default(), settings.clone(), InitialState::default()).unwrap();
+        let mut rng = Rng::new(9);
+        let mut r = rest_readings();
+        for k in 0..20_000 {
+            r.acc = [0, 1, 2].map(|_| [0.02 * rng.gauss(), 0.02 * rng.gauss()]);
+            r.enc = [0.01 * rng.gauss(), 0.01 * rng.gauss()];
+            r.gps = (k % 100 == 0)
+                .then_some(GpsFix { position: [3.0 + 0.02 * rng.gauss(), -2.0 + 0.02 * rng.gauss()], age: 0.0 });
+            est.update(k as f64 * H, &r).unwrap();
+        }
+        let e = est.posterior();
+        println!(
+            "20 s at rest, low-speed encoders {low_speed}: heading {:.3} deg (std {:.3} deg)",
+            e.theta.to_degrees(),
+            e.std_theta.to_degrees()
+        );
+        assert!(e.theta.to_degrees().abs() < bound && e.theta.abs() < 4.0 * e.std_theta, "{e:?}");
+    }
+}
+
+#[test]
 fn serde_round_trip_preserves_the_filter() {
     let g = SensorGeometry::default();
     let mut est = Estimator::new(g.clone(), FilterSettings::default(), InitialState::default()).unwrap();
