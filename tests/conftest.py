@@ -1,5 +1,7 @@
-"""Shared fixtures: the packaged FMUs (built by scripts/build.sh into dist/)."""
+"""Shared fixtures: the packaged FMUs (built by scripts/build.sh into dist/, or
+the folder named by the environment variable FMU_DIST)."""
 
+import os
 import pathlib
 import sys
 
@@ -8,7 +10,7 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
-DIST = ROOT / "dist"
+DIST = pathlib.Path(os.environ.get("FMU_DIST", ROOT / "dist"))
 
 
 def fmu_path(name: str) -> pathlib.Path:

@@ -40,8 +40,9 @@ def test_paper_start_gives_the_papers_first_command(controller_fmu):
     # MODEL_NOTES 8: from [-1, -2, 0] at rest against the reference at the
     # origin, eq. (38) asks for v_c = 8 + 12 * 1 = 20 m/s and
     # omega_c = -0.8 + 8 (6.3 * 2) = 100 rad/s (paper's law, no limits).
-    fmu = controller(controller_fmu, limit_twist=False, limit_gains=False)
-    fmu.set(x=-1.0, y=-2.0)
+    # The state is set before the end of initialization: the outputs then
+    # hold the command for the first step.
+    fmu = controller(controller_fmu, limit_twist=False, limit_gains=False, x=-1.0, y=-2.0)
     e1, e2, e3, v_c, w_c = fmu.get("e1", "e2", "e3", "v_c", "omega_c")
     assert (e1, e2, e3) == pytest.approx((1.0, 2.0, 0.0), abs=1e-12)
     assert v_c == pytest.approx(20.0, rel=1e-12)
@@ -49,6 +50,22 @@ def test_paper_start_gives_the_papers_first_command(controller_fmu):
     # Turning left (omega_c > 0) needs the left track to pull harder.
     f_l, f_r = fmu.get("F_l_demand", "F_r_demand")
     assert f_l > f_r
+    fmu.free()
+
+
+def test_outputs_answer_the_state_one_step_later(controller_fmu):
+    # One step of computation latency: a state set after initialization
+    # changes no output until the step that consumes it; that step's outputs
+    # are the law at the state carried to its end (here at rest, so the pose
+    # error it shows is the one of the state set: e1 = 1, e2 = 2 m).
+    fmu = controller(controller_fmu, limit_twist=False, limit_gains=False)
+    before = fmu.get("e1", "e2", "omega_l_cmd", "F_l_demand")
+    fmu.set(x=-1.0, y=-2.0)
+    assert fmu.get("e1", "e2", "omega_l_cmd", "F_l_demand") == before
+    fmu.step(1e-3)
+    e1, e2 = fmu.get("e1", "e2")
+    # the reference moved 8 mm along its circle in the step
+    assert (e1, e2) == pytest.approx((1.0 + 8e-3, 2.0), abs=1e-4)
     fmu.free()
 
 

@@ -104,30 +104,18 @@ def test_batched_driver_is_bit_identical_to_a_plain_fmpy_loop(fmus, fast, master
         np.testing.assert_array_equal(data[column], values, err_msg=column)
 
 
-def test_jacobi_lags_ordered_by_one_step_of_feedback(fast):
-    # The controller has direct feedthrough (its commands answer the state
-    # just set). Ordered: the plant gets the command computed from its present
-    # state; Jacobi: the command read before the state was set, i.e. computed
-    # from the previous point's state. Thanks to the initial propagation both
-    # start with the same command, so the first step is the same and the
-    # trajectories part from the second on. Measured over 0.5 s: x differs by
-    # up to 0.32 mm, v by 0.037 m/s, the sprocket command by 1.25 rad/s (the
-    # controller inverts the slip law at a filtered track speed, so one step
-    # of delay barely moves the vehicle; with the raw fed-back speed it was
-    # 2.0 cm, 0.18 m/s).
+def test_jacobi_and_ordered_masters_give_the_identical_run(fast):
+    # No unit in the loop has direct feedthrough (the controller answers the
+    # state one step later, as a digital controller with one sample of
+    # computation latency), so it does not matter whether the master sets the
+    # plant's state into the controller before or after reading the
+    # controller's command: the two runs are bit-identical. (With the former
+    # feedthrough controller they parted from the second step on.)
     ordered, jacobi = fast["ordered"], fast["jacobi"]
-    np.testing.assert_array_equal(ordered["time"], jacobi["time"])
-    for column in ["plant.x", "plant.v", "controller.omega_l_cmd"]:
-        same = np.nonzero(ordered[column] != jacobi[column])[0]
-        assert same[0] == 2, (column, same[:3])
-    dx = np.abs(ordered["plant.x"] - jacobi["plant.x"]).max()
-    dv = np.abs(ordered["plant.v"] - jacobi["plant.v"]).max()
-    dw = np.abs(ordered["controller.omega_l_cmd"] - jacobi["controller.omega_l_cmd"]).max()
-    print(f"ordered vs jacobi over {T_END} s: |dx| <= {dx:.3g} m, |dv| <= {dv:.3g} m/s, |d omega_l_cmd| <= {dw:.3g} rad/s")
-    # they differ (the delay is real), and by less than a tracking error
-    assert 1e-6 < dx < 0.01
-    assert 1e-4 < dv < 1.0
-    assert 1e-3 < dw < 5.0
+    assert ordered.keys() == jacobi.keys()
+    for column in ordered:
+        np.testing.assert_array_equal(ordered[column], jacobi[column], err_msg=column)
+    assert np.ptp(ordered["plant.x"]) > 0.1, "the vehicle moves"
 
 
 def test_initialisation_propagates_the_initial_outputs(fmus):
@@ -153,9 +141,11 @@ def test_initialisation_propagates_the_initial_outputs(fmus):
 
 
 def test_instances_initialised_one_by_one_still_run(fmus, fast):
-    # The former flow (Fmu.initialize per instance, then System.run). For
-    # plant + controller the initial propagation changes nothing (the
-    # controller's outputs at t = 0 are read after its inputs are set anyway).
+    # The former flow (Fmu.initialize per instance, then System.run). The
+    # controller then never saw the plant's initial pose before its first
+    # command, which is the law at its inputs' start values (the origin, at
+    # rest, where the reference starts too): the command for the first step
+    # differs, and the vehicle at rest at [-1, -2] barely answers it.
     scenario = S.SCENARIOS["B_engineered_real_plant"]
     plant = Fmu(fmus / "TrackedVehiclePlant.fmu", instance_name="plant")
     controller = Fmu(fmus / "TrackedVehicleController.fmu", instance_name="controller")
@@ -164,20 +154,23 @@ def test_instances_initialised_one_by_one_still_run(fmus, fast):
     system = System({"plant": plant, "controller": controller}, CONNECTIONS)
     data = system.run(T_END, scenario.h, RECORD)
     system.free()
-    for column, values in fast["ordered"].items():
-        np.testing.assert_array_equal(data[column], values, err_msg=column)
+    assert data.keys() == fast["ordered"].keys()
+    np.testing.assert_array_equal(data["time"], fast["ordered"]["time"])
+    dx = np.abs(data["plant.x"] - fast["ordered"]["plant.x"]).max()
+    assert 0.0 < dx < 1e-4, dx
 
 
 def test_a_discarded_step_ends_the_run_with_failure(fmus):
-    # The paper's law on the sliding plant: the plant's integrator gives up
-    # (fmi2Discard) at t = 0.921 s. (With the Jacobi master the loop spins out
-    # too, but the plant carries on: yaw rate 2000 rad/s, no discard in 10 s.)
+    # The paper's law on the sliding plant spins out (the right-half-plane
+    # zero of the course) until the plant's integrator gives up (fmi2Discard)
+    # at t = 0.129 s; the run ends there with the plant's message.
     scenario = dataclasses.replace(S.SCENARIOS["A_ideal_loop"], t_end=1.0)
     data = S.simulate(fmus, scenario)
     assert data["failure"] is not None
     t_fail, why = data["failure"]
-    assert t_fail == pytest.approx(0.921)
-    assert why.startswith("plant: fmi2DoStep: step from t = 0.921 ") and "discarded" in why, why
+    assert t_fail == pytest.approx(0.129)
+    assert data["time"][-1] == pytest.approx(t_fail)
+    assert why.startswith("plant: fmi2DoStep: step from t = 0.129 ") and "discarded" in why, why
     # Rows up to the point whose step failed, every column as long as time.
     assert data["time"][-1] == t_fail
     assert {len(v) for k, v in data.items() if k != "failure"} == {len(data["time"])} == {922}

@@ -88,6 +88,14 @@ pub struct Options {
     /// Invert the slip law at the track speeds predicted for the end of the
     /// sample instead of the measured ones.
     pub predict_track_speed: bool,
+    /// Feed the reference speed forward along the course: `v_c = v_r cos(alpha) cos(e3/L) + k_x e1`
+    /// instead of eq. (38)'s `v_r cos(e3/L) + k_x e1`. A vehicle that slides sideways at
+    /// `v_lat` moves at `|v_C| = v / cos(alpha)`, so the paper's `v_c` drives it `v_r / cos(alpha)`
+    /// fast along its course; the law then holds it back with a steady along-track lag `e1`, whose
+    /// reference point, ahead on the curve, turns the heading error `e3` by `e1 / R`, which the
+    /// lateral term balances with a steady lateral offset `e2 = -k_theta sin(e3/L) / k_y`
+    /// (1.5 cm in the paper's turn with the limited gains).
+    pub course_speed: bool,
     /// `Some(tau_v)`: the track speeds at which the slip law is inverted are
     /// the fed-back twist through a complementary filter (time constant
     /// `tau_v`, s) driven by the acceleration the law asked for, instead of
@@ -116,6 +124,7 @@ impl Options {
             v_alpha: 0.3,
             gain_limit: None,
             predict_track_speed: false,
+            course_speed: false,
             track_speed_filter: None,
             friction_at_command: false,
         }
@@ -137,6 +146,7 @@ impl Options {
             v_alpha: 0.3,
             gain_limit: Some(GainMargins::default()),
             predict_track_speed: true,
+            course_speed: false,
             track_speed_filter: Some(0.02),
             friction_at_command: true,
         }
@@ -187,6 +197,15 @@ impl ControlOutput {
     pub fn actuator_limited(&self) -> bool {
         self.left.traction_limited || self.right.traction_limited || self.left.speed_limited || self.right.speed_limited
     }
+}
+
+/// One evaluation of the law: its time, the feedback it was evaluated for and what it computed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Sample {
+    /// Time the output applies from, s.
+    pub t: f64,
+    pub feedback: Feedback,
+    pub out: ControlOutput,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -257,6 +276,11 @@ impl Controller {
         }
         let (mut v_c, mut omega_c) = kinematic_command(&r, &e_k, g, big_l);
         let (mut v_c_dot, mut omega_c_dot) = kinematic_command_rate(&r, &e_k, &e_k_dot, g, big_l);
+        if self.options.course_speed {
+            let (dv, dv_dot) = course_speed_correction(&r, &e_k, &e_k_dot, alpha, alpha_dot, big_l);
+            v_c += dv;
+            v_c_dot += dv_dot;
+        }
         let mut twist_limited = false;
         // Turning has priority over speed: the yaw command corrects the
         // lateral and heading errors, and an along-track error can be made
@@ -333,6 +357,39 @@ impl Controller {
         }
     }
 
+    /// The feedback `fb` measured at the start of a sample, carried `h` seconds ahead while the
+    /// output `applied` acts: the forward speed and yaw rate at the acceleration the law asked for
+    /// (at the measured rate while an actuator limit holds it back), the lateral velocity at its
+    /// measured rate, the pose along the mean twist (midpoint rule).
+    pub fn predict_feedback(&self, fb: &Feedback, applied: &ControlOutput, h: f64) -> Feedback {
+        let rate = self.twist_rate(fb);
+        let [a_v, a_w] = if applied.actuator_limited() { [rate.v_dot, rate.omega_dot] } else { applied.track_accel };
+        let (v, v_lat, omega) = (fb.v + h * a_v, fb.v_lat + h * rate.v_lat_dot, fb.omega + h * a_w);
+        let (vm, vlm, wm) = ((fb.v + v) / 2.0, (fb.v_lat + v_lat) / 2.0, (fb.omega + omega) / 2.0);
+        let (sn, c) = (fb.theta + h * wm / 2.0).sin_cos();
+        Feedback {
+            x: fb.x + h * (vm * c - vlm * sn),
+            y: fb.y + h * (vm * sn + vlm * c),
+            theta: fb.theta + h * wm,
+            v,
+            v_lat,
+            omega,
+        }
+    }
+
+    /// One sample of the controller with one sample of computation latency, as a digital
+    /// controller runs: `applied` is the output acting over the coming `h` seconds (computed at
+    /// the previous sample), `fb` the feedback measured now. The memory is advanced over the
+    /// sample `applied` covers, the feedback carried to the end of it
+    /// ([`Controller::predict_feedback`]) and the law evaluated there: the result applies from
+    /// `applied.t + h` on and depends only on feedback measured before it.
+    pub fn step_with_latency(&mut self, applied: &Sample, fb: &Feedback, h: f64) -> Sample {
+        self.advance(h, &applied.feedback, &applied.out);
+        let feedback = self.predict_feedback(fb, &applied.out, h);
+        let t = applied.t + h;
+        Sample { t, feedback, out: self.evaluate(t, &feedback) }
+    }
+
     /// Advances the memory over one sample of `h` seconds after `evaluate`
     /// gave `out` for `fb`.
     pub fn advance(&mut self, h: f64, fb: &Feedback, out: &ControlOutput) {
@@ -357,5 +414,73 @@ impl Controller {
             .options
             .track_speed_filter
             .map(|_| [out.track_twist[0] + h * out.track_accel[0], out.track_twist[1] + h * out.track_accel[1]]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn controller() -> Controller {
+        let circle = Circle { x0: 0.0, y0: 0.0, theta0: 0.0, v: 8.0, omega: -0.8 };
+        Controller::new(PlantParams::default(), Gains::default(), Options::engineered(), Reference::Circle(circle))
+    }
+
+    /// The pose and twist after `h` s of constant forward and yaw acceleration `acc`, lateral
+    /// velocity held, integrated finely (RK4, 1000 steps).
+    fn exact(fb: &Feedback, acc: [f64; 2], h: f64) -> Feedback {
+        let n = 1000;
+        let dt = h / n as f64;
+        let rate = |s: &[f64; 4], t: f64| {
+            let (v, w) = (fb.v + acc[0] * t, fb.omega + acc[1] * t);
+            let (sn, c) = s[2].sin_cos();
+            [v * c - fb.v_lat * sn, v * sn + fb.v_lat * c, w, 0.0]
+        };
+        let mut s = [fb.x, fb.y, fb.theta, 0.0];
+        for k in 0..n {
+            let t = k as f64 * dt;
+            let k1 = rate(&s, t);
+            let k2 = rate(&std::array::from_fn(|i| s[i] + dt / 2.0 * k1[i]), t + dt / 2.0);
+            let k3 = rate(&std::array::from_fn(|i| s[i] + dt / 2.0 * k2[i]), t + dt / 2.0);
+            let k4 = rate(&std::array::from_fn(|i| s[i] + dt * k3[i]), t + dt);
+            s = std::array::from_fn(|i| s[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        }
+        Feedback { x: s[0], y: s[1], theta: s[2], v: fb.v + acc[0] * h, v_lat: fb.v_lat, omega: fb.omega + acc[1] * h }
+    }
+
+    #[test]
+    fn predicted_feedback_is_the_kinematics_to_third_order() {
+        let c = controller();
+        let fb = Feedback { x: 1.0, y: -2.0, theta: 0.3, v: 7.8, v_lat: 1.6, omega: -0.8 };
+        // (commanded accelerations, m/s2 and rad/s2): cruising, braking in a tightening turn
+        for acc in [[0.0, 0.0], [-2.0, -1.5]] {
+            let applied = ControlOutput { track_accel: acc, ..ControlOutput::default() };
+            let error = |h: f64| {
+                let (p, e) = (c.predict_feedback(&fb, &applied, h), exact(&fb, acc, h));
+                assert!((p.v - e.v).abs() < 1e-12 && (p.omega - e.omega).abs() < 1e-12 && p.v_lat == e.v_lat);
+                (p.x - e.x).hypot(p.y - e.y) + 10.0 * (p.theta - e.theta).abs()
+            };
+            // a 10 ms step at 8 m/s turning at 0.8 rad/s: chord against arc, v h (omega h)^2 / 24
+            let (e1, e2) = (error(1e-2), error(5e-3));
+            assert!(e1 < 1e-5, "{acc:?}: pose error {e1} over 10 ms");
+            // third order: halving the step divides the error by 8
+            assert!(e2 < e1 / 6.0 || e1 < 1e-13, "{acc:?}: {e1} -> {e2}");
+        }
+    }
+
+    #[test]
+    fn a_step_with_latency_evaluates_the_law_at_the_predicted_feedback_of_the_next_sample() {
+        let mut c = controller();
+        let fb0 = Feedback { x: -1.0, y: -2.0, ..Feedback::default() };
+        let applied = Sample { t: 0.0, feedback: fb0, out: c.evaluate(0.0, &fb0) };
+        let fb = Feedback { v: 0.01, ..fb0 };
+        let mut reference = c.clone();
+        let next = c.step_with_latency(&applied, &fb, 1e-3);
+        reference.advance(1e-3, &fb0, &applied.out);
+        let predicted = reference.predict_feedback(&fb, &applied.out, 1e-3);
+        assert_eq!(next.t, 1e-3);
+        assert_eq!(next.feedback, predicted);
+        assert_eq!(next.out, reference.evaluate(1e-3, &predicted));
+        assert_eq!(c.state, reference.state, "the memory advanced over the applied sample");
     }
 }

@@ -192,6 +192,24 @@ pub fn kinematic_command_rate(r: &RefSample, e: &[f64; 3], e_dot: &[f64; 3], g: 
     )
 }
 
+/// What the course-speed feedforward adds to eq. (38)'s `v_c` and to its rate: `v_r cos(e3/L)`
+/// becomes `v_r cos(e3/L) cos(alpha)`, the body-frame forward speed that moves C at `v_r` along
+/// a course sliding at the slip angle `alpha` (see `Options::course_speed` in the controller).
+pub fn course_speed_correction(
+    r: &RefSample,
+    e: &[f64; 3],
+    e_dot: &[f64; 3],
+    alpha: f64,
+    alpha_dot: f64,
+    gyration: f64,
+) -> (f64, f64) {
+    let (s, c) = (e[2] / gyration).sin_cos();
+    let (sa, ca) = alpha.sin_cos();
+    let feed = r.v * c;
+    let feed_dot = r.v_dot * c - r.v * s * e_dot[2] / gyration;
+    (feed * (ca - 1.0), feed_dot * (ca - 1.0) - feed * sa * alpha_dot)
+}
+
 /// The reduced model of eq. (31) at one state: `M~ v' + C~ v + f~1 + f~2 = B~ tau`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReducedModel {
@@ -431,6 +449,34 @@ mod tests {
             assert!(((vp - vm) / (2.0 * h) - dv).abs() < 1e-6, "v_c' at {t}");
             assert!(((wp - wm) / (2.0 * h) - dw).abs() < 1e-6, "omega_c' at {t}");
         }
+    }
+
+    #[test]
+    fn course_speed_correction_rate_is_its_derivative_and_it_vanishes_without_slip() {
+        // e3 / L, v_r, alpha and their rates moving linearly in time
+        let at = |t: f64| {
+            let r = RefSample { v: 8.0 + 0.5 * t, v_dot: 0.5, ..RefSample::default() };
+            let e = [0.0, 0.0, 2.0 * (0.1 - 0.3 * t)];
+            let e_dot = [0.0, 0.0, 2.0 * -0.3];
+            (r, e, e_dot, 0.2 + 0.4 * t, 0.4)
+        };
+        let h = 1e-6;
+        for t in [0.0, 0.3, 1.0] {
+            let (r, e, ed, a, ad) = at(t);
+            let (_, rate) = course_speed_correction(&r, &e, &ed, a, ad, 2.0);
+            let f = |t: f64| {
+                let (r, e, ed, a, ad) = at(t);
+                course_speed_correction(&r, &e, &ed, a, ad, 2.0).0
+            };
+            let numeric = (f(t + h) - f(t - h)) / (2.0 * h);
+            assert!((rate - numeric).abs() < 1e-6, "{t}: {rate} vs {numeric}");
+        }
+        let (r, e, ed, _, _) = at(0.5);
+        assert_eq!(course_speed_correction(&r, &e, &ed, 0.0, 0.0, 2.0), (0.0, 0.0));
+        // 8 m/s sliding at 0.2 rad: the forward speed that keeps |v_C| = 8 m/s
+        let (r, e, ed, _, _) = at(0.0);
+        let (dv, _) = course_speed_correction(&r, &[0.0; 3], &ed, 0.2, 0.0, 2.0);
+        assert!(((r.v + dv) / 0.2f64.cos() - r.v).abs() < 1e-12, "{dv} {e:?}");
     }
 
     #[test]

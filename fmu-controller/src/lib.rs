@@ -2,12 +2,16 @@
 //! 2.0 Co-Simulation unit.
 //!
 //! Glue only: the law is in the `control` crate, the C ABI in `fmi2`. The
-//! controller is a sampled-data system: its outputs at a communication point
-//! are the law evaluated on the inputs at that point (direct feedthrough);
-//! `fmi2DoStep` advances its integral and derivative filter.
+//! controller is a digital controller with one communication step of
+//! computation latency: `fmi2DoStep(t, h)` takes the state set before it,
+//! carries it to `t + h` and evaluates the law there; the outputs at `t + h`
+//! are that evaluation. No output depends on an input in step mode, so a
+//! Jacobi master and an ordered one produce the identical run. In
+//! initialization mode the outputs are the law at the state set then (the
+//! command for the first step).
 
 use control::actuation::ActuatorLimits;
-use control::controller::{ControlOutput, Controller, Options, Reference, TwistLimits};
+use control::controller::{ControlOutput, Controller, Options, Reference, Sample, TwistLimits};
 use control::law::{Feedback, GainMargins, Gains};
 use control::reference::{Circle, WaypointPath};
 use fmi2::model_description::DefaultExperiment;
@@ -45,6 +49,7 @@ pub struct Settings {
     pub v_alpha: f64,
     pub limit_gains: bool,
     pub predict_track_speed: bool,
+    pub course_speed: bool,
     pub filter_track_speed: bool,
     pub tau_v: f64,
     pub friction_at_command: bool,
@@ -78,6 +83,7 @@ impl Default for Settings {
             v_alpha: e.v_alpha,
             limit_gains: true,
             predict_track_speed: e.predict_track_speed,
+            course_speed: e.course_speed,
             filter_track_speed: true,
             tau_v: e.track_speed_filter.expect("engineered"),
             friction_at_command: e.friction_at_command,
@@ -106,6 +112,7 @@ impl Settings {
             }),
             v_alpha: self.v_alpha,
             predict_track_speed: self.predict_track_speed,
+            course_speed: self.course_speed,
             track_speed_filter: self.filter_track_speed.then_some(self.tau_v),
             friction_at_command: self.friction_at_command,
             gain_limit: self.limit_gains.then_some(GainMargins {
@@ -136,10 +143,11 @@ pub struct TrackedVehicleController {
     /// `None` until `fmi2ExitInitializationMode`.
     pub controller: Option<Controller>,
     pub time: f64,
+    /// What the outputs show: the law at the feedback set (initialization
+    /// mode), then `applied.out`.
     pub out: ControlOutput,
-    /// The time and feedback `out` was evaluated for (so a step right after
-    /// the outputs were read does not evaluate the law again).
-    pub out_for: Option<(f64, Feedback)>,
+    /// The evaluation acting over the coming step (after initialization).
+    pub applied: Option<Sample>,
 }
 
 impl TrackedVehicleController {
@@ -184,11 +192,10 @@ macro_rules! output {
             let $o = &s.out;
             $e
         })
-        .depends_on(INPUTS)
+        .depends_on(&[])
     };
 }
 
-const INPUTS: &[&str] = &["x", "y", "theta", "v", "v_lat", "omega"];
 const POSITIVE: Option<f64> = Some(0.0);
 const NONE: Option<f64> = None;
 
@@ -221,7 +228,7 @@ impl Model for TrackedVehicleController {
             controller: None,
             time: 0.0,
             out: ControlOutput::default(),
-            out_for: None,
+            applied: None,
         };
         s.update_outputs();
         s
@@ -257,7 +264,7 @@ impl Model for TrackedVehicleController {
             Variable::output("e3", "Heading error theta_ref - beta, beta = theta + alpha (eq. 36 divided by L)", rad, |s: &Self| {
                 s.out.e[2] / s.model.gyration_length()
             })
-            .depends_on(INPUTS),
+            .depends_on(&[]),
             output!("v_c", ms, "Auxiliary forward velocity command (eq. 38)", |o| o.v_c),
             output!("omega_c", rads, "Auxiliary yaw-rate command (eq. 38)", |o| o.omega_c),
             // Outputs: what a user tuning it wants to see.
@@ -305,6 +312,7 @@ impl Model for TrackedVehicleController {
             parameter!("v_c_max", ms, Some(0.0), NONE, "Limit of |v_c|", settings.v_c_max),
             parameter!("omega_c_max", rads, Some(0.0), NONE, "Limit of |omega_c|", settings.omega_c_max),
             switch!("predict_track_speed", "Invert the slip law (eq. 2) at the track speeds predicted for the end of the sample, not the measured ones", predict_track_speed),
+            switch!("course_speed", "Feed the reference speed forward along the course, v_c = v_r cos(alpha) cos(e3/L) + k_x e1 (off: eq. 38's v_r cos(e3/L) + k_x e1, which drives a vehicle sliding at the slip angle alpha 1/cos(alpha) too fast along its course and leaves a steady along-track lag and lateral offset on a curve)", course_speed),
             switch!("filter_track_speed", "Invert the slip law at the fed-back twist through a complementary filter driven by the acceleration the law asks for (time constant tau_v), not at the fed-back twist itself: the slip is so stiff that the track follows the sprocket within a sample, so latency or noise in the fed-back speed would return as a speed error one sample later", filter_track_speed),
             parameter!("tau_v", Some("s"), Some(1e-6), NONE, "Time constant of the track-speed filter", settings.tau_v),
             switch!("friction_at_command", "Evaluate the Coulomb terms f~1, f~2 of eq. (42) at the commanded twist (v_c, omega_c) instead of the measured one", friction_at_command),
@@ -325,29 +333,32 @@ impl Model for TrackedVehicleController {
 
     fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
         self.model.validate()?;
-        self.controller = Some(self.build()?);
+        let controller = self.build()?;
+        let applied =
+            Sample { t: start_time, feedback: self.feedback, out: controller.evaluate(start_time, &self.feedback) };
+        self.out = applied.out;
+        self.applied = Some(applied);
+        self.controller = Some(controller);
         self.time = start_time;
         Ok(())
     }
 
     fn do_step(&mut self, time: f64, step: f64) -> Result<(), fmi2::StepError> {
-        let fb = self.feedback;
-        let cached = (self.out_for == Some((self.time, fb))).then_some(self.out);
-        let controller = self.controller.as_mut().ok_or("the controller is not initialised")?;
-        let out = cached.unwrap_or_else(|| controller.evaluate(self.time, &fb));
-        controller.advance(step, &fb, &out);
+        let (Some(controller), Some(applied)) = (self.controller.as_mut(), self.applied.as_ref()) else {
+            return Err("the controller is not initialised".into());
+        };
+        let next = controller.step_with_latency(applied, &self.feedback, step);
+        self.out = next.out;
+        self.applied = Some(next);
         self.time = time + step;
-        self.out_for = None;
         Ok(())
     }
 
     fn update_outputs(&mut self) {
-        let evaluated = match &self.controller {
-            Some(c) => Some(c.evaluate(self.time, &self.feedback)),
-            None => self.build().ok().map(|c| c.evaluate(self.time, &self.feedback)),
-        };
-        self.out_for = self.controller.is_some().then_some((self.time, self.feedback));
-        self.out = evaluated.unwrap_or_default();
+        // After initialization the outputs change only in fmi2DoStep.
+        if self.controller.is_none() {
+            self.out = self.build().map(|c| c.evaluate(self.time, &self.feedback)).unwrap_or_default();
+        }
     }
 }
 

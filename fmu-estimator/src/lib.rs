@@ -277,7 +277,8 @@ impl Model for TrackedVehicleEstimator {
             parameter!("mu_t", None, Some(1e-3), NONE, "Lateral friction coefficient for the lateral aid (Table 1)", s => s.lateral_aid.mu_t),
             parameter!("g", Some("m/s2"), Some(1e-3), NONE, "Gravitational acceleration for the lateral aid", s => s.lateral_aid.g),
             parameter!("l", m, Some(1e-3), NONE, "Track contact length for the lateral aid (Table 1)", s => s.lateral_aid.l),
-            parameter!("lateral_aid_std", ms, Some(1e-9), NONE, "Uncertainty of the lateral aid (model mismatch)", s => s.lateral_aid.std),
+            parameter!("lateral_aid_std", ms, Some(1e-9), NONE, "Uncertainty of the lateral aid independent of its size (unmodelled lateral forces)", s => s.lateral_aid.std),
+            parameter!("lateral_aid_rel_std", None, Some(0.0), NONE, "Uncertainty of the lateral aid relative to the lateral velocity it predicts (mismatch of mu_t or l)", s => s.lateral_aid.rel_std),
             // Parameters: initialisation (the position comes from the first GPS fix).
             parameter!("theta0", rad, NONE, NONE, "Initial heading", s => s.init.theta),
             parameter!("theta0_std", rad, Some(1e-9), NONE, "Standard deviation of the initial heading", s => s.init.theta_std),

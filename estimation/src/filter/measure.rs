@@ -159,8 +159,9 @@ pub fn lateral_aid(b: &mut Belief, a_cy: f64, aid: &super::LateralAid, acc_y_var
     let gain = aid.l * w.abs() / (2.0 * aid.mu_t * aid.g);
     let mut hrow = [0.0; N];
     hrow[IVL] = 1.0;
-    let var = aid.std * aid.std + gain * gain * acc_y_var;
-    scalar_update(b, &hrow, -a_cy * gain - b.s[IVL], var).is_some()
+    let model = -a_cy * gain;
+    let var = aid.std * aid.std + (aid.rel_std * model).powi(2) + gain * gain * acc_y_var;
+    scalar_update(b, &hrow, model - b.s[IVL], var).is_some()
 }
 
 #[cfg(test)]

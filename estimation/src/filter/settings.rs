@@ -121,8 +121,11 @@ pub struct LateralAid {
     pub g: f64,
     /// Track contact length l, m.
     pub l: f64,
-    /// Std of the model's lateral velocity (model mismatch), m/s.
+    /// Std of the model's lateral velocity independent of its size (unmodelled lateral forces), m/s.
     pub std: f64,
+    /// Std of the model's lateral velocity relative to its size (the uncertainty of mu_t and l
+    /// scales the whole prediction).
+    pub rel_std: f64,
     /// Used only while `|u| <= fraction * l/2` ...
     pub fraction: f64,
     /// ... and `|omega| >= omega_min`, rad/s.
@@ -131,7 +134,7 @@ pub struct LateralAid {
 
 impl Default for LateralAid {
     fn default() -> Self {
-        LateralAid { mu_t: 0.8, g: 9.81, l: 5.0, std: 0.05, fraction: 0.9, omega_min: 0.0 }
+        LateralAid { mu_t: 0.8, g: 9.81, l: 5.0, std: 0.01, rel_std: 0.03, fraction: 0.9, omega_min: 0.0 }
     }
 }
 
@@ -149,8 +152,10 @@ impl LateralAid {
                 return Err(format!("lateral aid: {name} must be finite and > 0, got {v}"));
             }
         }
-        if !(self.omega_min.is_finite() && self.omega_min >= 0.0) {
-            return Err(format!("lateral aid: omega_min must be finite and >= 0, got {}", self.omega_min));
+        for (name, v) in [("omega_min", self.omega_min), ("lateral_aid_rel_std", self.rel_std)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("lateral aid: {name} must be finite and >= 0, got {v}"));
+            }
         }
         Ok(())
     }
@@ -165,7 +170,7 @@ impl FilterSettings {
             gps_std,
             enc_std,
             acc_model: AccModel::StepMean,
-            accel_psd: 1e-6,
+            accel_psd: 1e-7,
             yaw_accel_psd: 1e-7,
             slip_std: 0.05,
             slip_corr_time: 0.1,
