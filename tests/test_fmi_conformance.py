@@ -9,6 +9,7 @@ from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 import paper
+import scenarios as S
 
 INTERFACE_PLANT = {
     "input": ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"],
@@ -79,6 +80,51 @@ def test_model_structure_lists_every_output_and_the_initial_unknowns(plant_fmu):
     assert listed == outputs
     initial = [int(u.get("index")) for u in structure.find("InitialUnknowns")]
     assert initial == sorted(initial) == outputs  # every output is initial="calculated"
+
+
+@pytest.mark.parametrize("model, initially", [
+    # (FMU, the inputs its outputs depend on in initialization mode)
+    ("TrackedVehiclePlant", set()),
+    ("TrackedVehicleEstimator", {"gps_x", "gps_y"}),
+    ("TrackedVehicleController", {"x", "y", "theta", "v", "v_lat", "omega"}),
+])
+def test_no_output_answers_an_input_in_step_mode_and_initialization_has_no_loop(plant_fmu, model, initially):
+    # Every Outputs and InitialUnknowns entry says what it depends on (the
+    # standard reads a missing attribute as "everything"). In step mode no
+    # output of any unit depends on an input: every master sees the same
+    # run. In initialization mode the estimator places its prior at the GPS
+    # fix and the controller shows the law at the state set then; the plant's
+    # outputs depend on parameters only, so plant -> estimator -> controller
+    # -> plant has no loop there either.
+    root = description(plant_fmu.parent / f"{model}.fmu")
+    variables = root.find("ModelVariables").findall("ScalarVariable")
+    structure = root.find("ModelStructure")
+    name = lambda i: variables[i - 1].get("name")  # noqa: E731
+    causality = lambda i: variables[i - 1].get("causality")  # noqa: E731
+    # what the loops connect: the plant's state and sensors, every output of the others
+    # (the plant's slips and tractive forces answer the commands they develop from)
+    looped = set(S.STATE + S.SENSORS) if model == "TrackedVehiclePlant" else None
+    for unknown in structure.find("Outputs"):
+        i = int(unknown.get("index"))
+        assert unknown.get("dependencies") is not None, name(i)
+        if looped is None or name(i) in looped:
+            assert unknown.get("dependencies") == "", name(i)
+    initial = structure.find("InitialUnknowns")
+    assert len(initial) == len(structure.find("Outputs"))
+    commands = {"omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd", "x", "y", "theta", "v", "v_lat", "omega"}
+    for unknown in initial:
+        i = int(unknown.get("index"))
+        deps = unknown.get("dependencies")
+        assert deps is not None, name(i)
+        indices = [int(k) for k in deps.split()]
+        inputs = {name(k) for k in indices if causality(k) == "input"}
+        if looped is not None and name(i) not in looped:
+            continue  # the plant's slips and forces answer the commands they develop from
+        assert inputs <= initially, name(i)
+        if name(i) in commands:
+            assert inputs == initially, name(i)
+        # the other knowns are the parameters (initial exact)
+        assert all(causality(k) in ("input", "parameter") for k in indices)
 
 
 def test_table_1_defaults(plant_fmu):

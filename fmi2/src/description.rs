@@ -47,6 +47,7 @@ pub fn model_description<M: Model>() -> ModelDescription {
                 attributes,
                 start: has_start.then_some(start),
                 output_dependencies: v.depends_on.as_ref().map(|names| names.iter().map(|n| vr_of(n)).collect()),
+                initial_dependencies: v.initial_dependencies().map(|names| names.iter().map(|n| vr_of(n)).collect()),
             }
         })
         .collect();

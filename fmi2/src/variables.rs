@@ -63,6 +63,9 @@ pub struct Variable<M> {
     pub access: Access<M>,
     /// For outputs: names of the inputs it depends on directly (`None`: all).
     pub depends_on: Option<Vec<&'static str>>,
+    /// For outputs: names of the inputs it depends on in initialization mode, when they differ
+    /// from `depends_on` (`None`: the same as `depends_on`).
+    pub initially_depends_on: Option<Vec<&'static str>>,
 }
 
 impl<M> Variable<M> {
@@ -73,7 +76,16 @@ impl<M> Variable<M> {
         variability: Variability,
         access: Access<M>,
     ) -> Self {
-        Variable { name, description, causality, variability, initial: None, access, depends_on: None }
+        Variable {
+            name,
+            description,
+            causality,
+            variability,
+            initial: None,
+            access,
+            depends_on: None,
+            initially_depends_on: None,
+        }
     }
 
     /// A fixed Real parameter (settable until `fmi2ExitInitializationMode`).
@@ -188,6 +200,19 @@ impl<M> Variable<M> {
     pub fn depends_on(mut self, inputs: &[&'static str]) -> Self {
         self.depends_on = Some(inputs.to_vec());
         self
+    }
+
+    /// Declares the inputs this output depends on in initialization mode, where they differ from
+    /// those of [`Variable::depends_on`] (a unit whose outputs answer its inputs one step later
+    /// still shows, in initialization mode, what it computes from the inputs set then).
+    pub fn initially_depends_on(mut self, inputs: &[&'static str]) -> Self {
+        self.initially_depends_on = Some(inputs.to_vec());
+        self
+    }
+
+    /// The inputs this output depends on in initialization mode (`None`: all).
+    pub fn initial_dependencies(&self) -> Option<&[&'static str]> {
+        self.initially_depends_on.as_deref().or(self.depends_on.as_deref())
     }
 
     pub fn base_type(&self) -> BaseType {

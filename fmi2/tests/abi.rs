@@ -89,6 +89,7 @@ impl Model for Toy {
                 initial: None,
                 access: Access::Boolean { get: |m: &Toy| m.hold, set: Some(|m: &mut Toy, v| m.hold = v) },
                 depends_on: None,
+                initially_depends_on: None,
             },
             Variable::<Toy>::string_parameter(
                 "label",

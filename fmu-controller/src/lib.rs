@@ -193,9 +193,12 @@ macro_rules! output {
             $e
         })
         .depends_on(&[])
+        .initially_depends_on(INPUTS)
     };
 }
 
+/// What the outputs depend on in initialization mode (the law at the state set then).
+const INPUTS: &[&str] = &["x", "y", "theta", "v", "v_lat", "omega"];
 const POSITIVE: Option<f64> = Some(0.0);
 const NONE: Option<f64> = None;
 
@@ -264,7 +267,8 @@ impl Model for TrackedVehicleController {
             Variable::output("e3", "Heading error theta_ref - beta, beta = theta + alpha (eq. 36 divided by L)", rad, |s: &Self| {
                 s.out.e[2] / s.model.gyration_length()
             })
-            .depends_on(&[]),
+            .depends_on(&[])
+            .initially_depends_on(INPUTS),
             output!("v_c", ms, "Auxiliary forward velocity command (eq. 38)", |o| o.v_c),
             output!("omega_c", rads, "Auxiliary yaw-rate command (eq. 38)", |o| o.omega_c),
             // Outputs: what a user tuning it wants to see.

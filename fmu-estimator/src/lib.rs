@@ -155,10 +155,13 @@ macro_rules! reading {
     };
 }
 
-/// A Real output of the estimate, without direct feedthrough.
+/// A Real output of the estimate, without direct feedthrough; in initialization mode it is the
+/// prior placed at the GPS inputs.
 macro_rules! output {
     ($name:literal, $unit:expr, $desc:literal, $s:ident => $value:expr) => {
-        Variable::output($name, $desc, $unit, |$s: &TrackedVehicleEstimator| $value).depends_on(&[])
+        Variable::output($name, $desc, $unit, |$s: &TrackedVehicleEstimator| $value)
+            .depends_on(&[])
+            .initially_depends_on(&["gps_x", "gps_y"])
     };
 }
 

@@ -113,7 +113,7 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
         }
         _ => {}
     }
-    if let Some(deps) = &v.output_dependencies {
+    for deps in [&v.output_dependencies, &v.initial_dependencies].into_iter().flatten() {
         if v.causality != C::Output {
             err("only outputs declare dependencies".into());
         }

@@ -70,6 +70,10 @@ pub struct ScalarVariable {
     /// For outputs: the inputs (by value reference) this output depends on
     /// directly, within the same communication point. `None`: unknown (all).
     pub output_dependencies: Option<Vec<u32>>,
+    /// For outputs that are initial unknowns: the inputs (by value reference) this output depends
+    /// on in initialization mode; the description adds every variable with `initial = "exact"`
+    /// (the parameters), the other knowns of initialization mode. `None`: unknown (all).
+    pub initial_dependencies: Option<Vec<u32>>,
 }
 
 impl ScalarVariable {

@@ -333,8 +333,17 @@ impl Document {
                     .map(|deps| dependency_list(md, deps)),
             })
             .collect();
-        let initial_unknowns =
-            md.initial_unknown_indices().into_iter().map(|index| UnknownXml { index, dependencies: None }).collect();
+        let initial_unknowns = md
+            .initial_unknown_indices()
+            .into_iter()
+            .map(|index| UnknownXml {
+                index,
+                dependencies: md.variables[index - 1]
+                    .initial_dependencies
+                    .as_ref()
+                    .map(|deps| initial_dependency_list(md, deps)),
+            })
+            .collect();
         Document {
             fmi_version: "2.0",
             model_name: md.model_name.clone(),
@@ -389,6 +398,23 @@ fn dependency_list(md: &ModelDescription, deps: &[u32]) -> String {
         })
         .collect();
     indices.sort_unstable();
+    indices.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
+}
+
+/// The knowns of initialization mode an initial unknown depends on: the inputs `deps` (value
+/// references) and every variable with `initial = "exact"` (FMI 2.0, section 2.2.8), as ascending
+/// 1-based indices.
+fn initial_dependency_list(md: &ModelDescription, deps: &[u32]) -> String {
+    let indices: Vec<usize> = md
+        .variables
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            (v.causality == Causality::Input && deps.contains(&v.value_reference))
+                || (v.causality != Causality::Input && v.effective_initial() == Some(Initial::Exact))
+        })
+        .map(|(i, _)| i + 1)
+        .collect();
     indices.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
 }
 
@@ -456,14 +482,17 @@ mod tests {
             attributes: TypeAttributes::Real { unit: Some("m"), min: Some(0.0), max: None },
             start: start.map(StartValue::Real),
             output_dependencies: None,
+            initial_dependencies: None,
         }
     }
 
     fn sample() -> ModelDescription {
         let mut out = real_var("y", 2, Causality::Output, Variability::Continuous, None);
         out.output_dependencies = Some(vec![]);
+        out.initial_dependencies = Some(vec![]);
         let mut out2 = real_var("z", 3, Causality::Output, Variability::Continuous, None);
         out2.output_dependencies = Some(vec![1]);
+        out2.initial_dependencies = Some(vec![1]);
         ModelDescription {
             model_name: "Sample".into(),
             description: "a sample & <test>".into(),
@@ -502,7 +531,8 @@ mod tests {
             "<Real unit=\"m\" start=\"0.1\" min=\"0\"/>",
             "<Unknown index=\"3\" dependencies=\"\"/>",
             "<Unknown index=\"4\" dependencies=\"2\"/>",
-            "<InitialUnknowns>",
+            // in initialization mode the parameter (initial exact) is a known too
+            "<InitialUnknowns>\n      <Unknown index=\"3\" dependencies=\"1\"/>\n      <Unknown index=\"4\" dependencies=\"1 2\"/>",
         ] {
             assert!(xml.contains(needle), "missing {needle} in\n{xml}");
         }
