@@ -1,0 +1,54 @@
+"""One communication step of absurd feedback (every state input zero, or the
+position 10 m off) does not derail the loop: the controller answers it with a
+single bounded command (traction, sprocket-speed and twist limits, the
+bounded approach angle, the slip law inverted at a filtered track speed), so
+the vehicle is back within 5 cm of the undisturbed run 0.5 s after the glitch
+(measured: 0.2-0.3 cm on the paper's turn, with and without the estimator;
+0.02-0.2 cm tramming)."""
+
+import copy
+
+import numpy as np
+import pytest
+
+import scenarios as S
+
+GLITCH_AT = 3.0
+LOOPS = ["B_engineered_real_plant", "C_tramming_circle", "D_estimated_paper_noisy"]
+
+
+def glitch(kind):
+    def hook(system):
+        if abs(system.time - GLITCH_AT) < 1e-9:
+            controller = system.fmus["controller"]
+            if kind == "zero":
+                controller.set(**{name: 0.0 for name in S.STATE})
+            else:
+                controller.set(x=controller.get("x") + 10.0)
+    return hook
+
+
+@pytest.fixture(scope="module")
+def undisturbed(plant_fmu):
+    runs = {}
+
+    def run(name):
+        if name not in runs:
+            runs[name] = S.simulate(plant_fmu.parent, copy.deepcopy(S.SCENARIOS[name]))
+        return runs[name]
+    return run
+
+
+@pytest.mark.parametrize("loop", LOOPS)
+@pytest.mark.parametrize("kind", ["zero", "jump"])
+def test_one_absurd_feedback_step_is_forgotten_within_half_a_second(plant_fmu, undisturbed, loop, kind):
+    base = undisturbed(loop)
+    data = S.simulate(plant_fmu.parent, copy.deepcopy(S.SCENARIOS[loop]), before_step=glitch(kind))
+    assert data["failure"] is None
+    np.testing.assert_array_equal(data["time"], base["time"])
+    t = data["time"]
+    deviation = np.hypot(data["plant.x"] - base["plant.x"], data["plant.y"] - base["plant.y"])
+    assert np.all(deviation[t < GLITCH_AT] == 0.0), "nothing changes before the glitch"
+    assert deviation.max() > 0.0, "the glitch reached the plant"
+    after = t >= GLITCH_AT + 0.5 - 1e-9
+    assert deviation[after].max() < 0.05, f"{deviation[after].max():.4f} m off the undisturbed run"
