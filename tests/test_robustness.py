@@ -9,13 +9,15 @@ import scenarios as S
 VARIANTS = dict(R.variants())
 
 
+@pytest.mark.parametrize("master", ["ordered", "jacobi"])
 @pytest.mark.parametrize("label", list(VARIANTS))
-def test_tramming_circle_holds_the_path_on_a_mismatched_plant(plant_fmu, label):
-    # Measured: 1.0 - 4.6 cm for t >= 5 s (worst: mu_t -20 %).
+def test_tramming_circle_holds_the_path_on_a_mismatched_plant(plant_fmu, label, master):
+    # Goal: < 5 cm for t >= 5 s under every master. Measured: 1.0 - 1.2 cm
+    # (worst: mu_t -20 %; 6.2 cm with the former approach angle of 1 rad).
     scenario = S.SCENARIOS["C_tramming_circle"]
-    m = S.metrics(scenario, S.simulate(plant_fmu.parent, scenario, plant_overrides=VARIANTS[label]))
+    m = S.metrics(scenario, S.simulate(plant_fmu.parent, scenario, plant_overrides=VARIANTS[label], master=master))
     assert not m["spin_out"]
-    assert m["distance_max_m"] < 0.08
+    assert m["distance_max_m"] < 0.05
 
 
 @pytest.mark.parametrize("label", [v for v in VARIANTS if v != "mu_t -20 %"])

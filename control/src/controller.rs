@@ -141,7 +141,10 @@ impl Options {
                 omega_max: 1.5,
                 lateral_accel_max: 7.0,
                 catch_up_speed: 1.0,
-                approach_angle_max: 1.0,
+                // 0.9 rad: a steeper approach overshoots the path (tramming from 2.2 m off: 1.0 cm
+                // past t = 5 s at 0.9 rad, 1.5 cm at 1.0, 2.0 cm at 1.05; 6.2 cm at 1.0 on
+                // terrain with 20 % less lateral friction than the controller's model, 1.2 at 0.9)
+                approach_angle_max: 0.9,
             }),
             v_alpha: 0.3,
             gain_limit: Some(GainMargins::default()),
