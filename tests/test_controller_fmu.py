@@ -37,7 +37,7 @@ def test_interface_names(controller_fmu):
 
 
 def test_paper_start_gives_the_papers_first_command(controller_fmu):
-    # MODEL_NOTES 8: from [-1, -2, 0] at rest against the reference at the
+    # docs/model.md §8: from [-1, -2, 0] at rest against the reference at the
     # origin, eq. (38) asks for v_c = 8 + 12 * 1 = 20 m/s and
     # omega_c = -0.8 + 8 (6.3 * 2) = 100 rad/s (paper's law, no limits).
     # The state is set before the end of initialization: the outputs then
@@ -139,7 +139,7 @@ def test_documentation_describes_every_variable(controller_fmu):
         root = ET.fromstring(z.read("modelDescription.xml"))
     for v in root.find("ModelVariables"):
         assert f"<code>{v.get('name')}</code>" in html, v.get("name")
-    for phrase in ["eq. 42", "right-half-plane zero", "MODEL_NOTES 4"]:
+    for phrase in ["eq. 42", "right-half-plane zero", "resists rotation"]:
         assert phrase in html, phrase
 
 

@@ -5,7 +5,7 @@
 //!
 //! Everything beyond the paper's law is an [`Options`] switch, so that
 //! [`Options::paper`] runs eq. (42) verbatim and [`Options::engineered`]
-//! adds what a real plant with slip and traction limits needs (MODEL_NOTES 8).
+//! adds what a real plant with slip and traction limits needs (docs/model.md §8).
 
 use crate::actuation::{sprocket_command, ActuatorLimits, TrackCommand};
 use crate::law::*;

@@ -3,7 +3,7 @@
 //! the reduced dynamic model (eq. 31) and the modified PID computed-torque
 //! law (eq. 42) with its Lyapunov function (eq. 44).
 //!
-//! Twists are homogeneous (MODEL_NOTES 2): `[v, L omega]`, both in m/s, with
+//! Twists are homogeneous (docs/model.md §2): `[v, L omega]`, both in m/s, with
 //! `L = sqrt(I/m)` the radius of gyration and `v` the body-frame forward
 //! velocity of C (the `v` for which eq. 19 holds).
 
@@ -222,7 +222,7 @@ pub struct ReducedModel {
     /// Longitudinal resistances `[R_l + R_r, (R_l - R_r) b/2L]` (eq. 24, each opposing its track).
     pub f1: Vec2,
     /// Lateral friction about the instantaneous centre `[0, (u F_y - M_z)/L]`: for
-    /// `|u| < l/2`, `sgn(omega) mu_t W (u^2 + l^2/4)/(L l)` (MODEL_NOTES 4).
+    /// `|u| < l/2`, `sgn(omega) mu_t W (u^2 + l^2/4)/(L l)` (docs/model.md §4).
     pub f2: Vec2,
     /// The instantaneous-centre offset it was built with, m.
     pub u: f64,
@@ -310,7 +310,7 @@ mod tests {
 
     #[test]
     fn reduced_model_friction_matches_the_corrected_closed_form() {
-        // MODEL_NOTES 4: f~2 = sgn(omega) mu_t W (u^2 + l^2/4) / (L l) for |u| < l/2,
+        // docs/model.md §4: f~2 = sgn(omega) mu_t W (u^2 + l^2/4) / (L l) for |u| < l/2,
         // resisting (positive for omega > 0) at u = 0 - not (3u^2 - l^2/4) as printed.
         let mut p = params();
         p.reg.v_fric = 1e-9;

@@ -1,5 +1,5 @@
 //! Trajectory tracking of a tracked vehicle (Zou, Angeles & Hassani 2018,
-//! section 3.2, with the corrections of MODEL_NOTES 2, 4 and 8).
+//! section 3.2, with the corrections of docs/model.md §2, §4 and §8).
 
 pub mod actuation;
 pub mod controller;

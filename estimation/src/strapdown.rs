@@ -88,7 +88,7 @@ pub fn check_geometry(positions: &[[f64; 2]; 3]) -> Result<(), String> {
     if cross.abs() / (longest * longest) < COLLINEAR_TOL {
         return Err(format!(
             "accelerometer positions {positions:?} are collinear (normalised area {:.3e} < {COLLINEAR_TOL:e}); \
-             the array must span the plane (MODEL_NOTES section 10)",
+             the array must span the plane",
             cross.abs() / (longest * longest)
         ));
     }

@@ -1,7 +1,7 @@
 //! Declarations shared by the vehicle FMUs.
 //!
 //! The plant and the controller expose the same vehicle and terrain
-//! parameters under the same names and defaults (INTERFACE.md), so that a
+//! parameters under the same names and defaults, so that a
 //! mismatch between the plant and the controller's model is set on purpose,
 //! never by accident. They are declared once, here.
 
@@ -32,7 +32,7 @@ macro_rules! param {
 }
 
 /// The vehicle (Table 1), terrain (Table 1) and regularisation parameters,
-/// with the names of INTERFACE.md. Each is checked against its range at set
+/// with the names users wire against. Each is checked against its range at set
 /// time; `PlantParams::validate` checks them as a whole.
 pub fn plant_parameters<M: HasPlantParams + 'static>() -> Vec<Variable<M>> {
     let m = Some("m");
