@@ -23,7 +23,8 @@ import scenarios as S  # noqa: E402
 LOOPS = [("paper turn, 8 m/s", "D_estimated_paper_noisy"), ("tramming circle, 1 m/s", "D_estimated_tramming_noisy"),
          ("waypoint bench path, 1 m/s", "D_estimated_waypoints_noisy")]
 METRICS = [("est_position_rms_m", "position RMS [cm]", 100.0, 2), ("est_heading_rms_deg", "heading RMS [deg]", 1.0, 3),
-           ("est_yaw_rate_rms_rad_s", "yaw-rate RMS [rad/s]", 1.0, 4), ("distance_max_m", "distance to the path [cm]", 100.0, 2)]
+           ("est_yaw_rate_rms_rad_s", "yaw-rate RMS [rad/s]", 1.0, 4), ("distance_max_m", "distance to the path [cm]", 100.0, 2),
+           ("est_health_max", "health max", 1.0, 3)]
 FIRST_SEED = 1000
 
 

@@ -20,7 +20,7 @@ from cosim import Fmu, System
 STATE = ["x", "y", "theta", "v", "v_lat", "omega"]
 SENSORS = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"]
 ESTIMATOR_RECORD = STATE + ["theta_ddot", "std_x", "std_y", "std_theta", "std_v", "std_omega", "cov_x_y",
-                            "cov_x_theta", "cov_y_theta", "slip_l", "slip_r", "nis_gps", "nis_enc"]
+                            "cov_x_theta", "cov_y_theta", "slip_l", "slip_r", "nis_gps", "nis_enc", "acc_nis", "health"]
 
 #: The noise figures of the estimator issue's test (also set in the estimator).
 NOISY = {"acc_noise_std": 0.02, "gps_noise_std": 0.02, "gps_period": 0.1, "enc_noise_std": 0.01, "seed": 1}
@@ -242,8 +242,9 @@ def metrics(scenario: Scenario, data) -> dict:
 def estimation_metrics(data, t_from=2.0) -> dict:
     """Estimation errors against the plant's truth over [t_from, T]: RMS of
     the position, heading and yaw-rate errors, their maxima over the whole
-    run, and the mean NEES of the pose [x, y, theta] (3 for a consistent
-    filter) from the estimator's own covariance outputs."""
+    run, the mean NEES of the pose [x, y, theta] (3 for a consistent
+    filter) from the estimator's own covariance outputs, and the largest
+    value of its health output over the run (< 1 when consistent)."""
     t = data["time"]
     dx, dy = data["estimator.x"] - data["plant.x"], data["estimator.y"] - data["plant.y"]
     dth = wrap(data["estimator.theta"] - data["plant.theta"])
@@ -262,6 +263,7 @@ def estimation_metrics(data, t_from=2.0) -> dict:
         "est_heading_rms_deg": float(np.degrees(rms(dth))),
         "est_yaw_rate_rms_rad_s": rms(ew),
         "est_nees_pose": float(np.mean(nees)),
+        "est_health_max": float(np.max(data["estimator.health"])),
     }
 
 

@@ -136,6 +136,8 @@ def assert_estimation_goals(m, label):
     assert m["est_heading_rms_deg"] < 0.5, f"{label}: heading RMS {m['est_heading_rms_deg']}"
     assert m["est_yaw_rate_rms_rad_s"] < 0.02, f"{label}: yaw-rate RMS {m['est_yaw_rate_rms_rad_s']}"
     assert m["distance_max_m"] < 0.05, f"{label}: distance to the path {m['distance_max_m']}"
+    # the readings agree with the model: the health output stays below its bound
+    assert m["est_health_max"] < 1.0, f"{label}: health {m['est_health_max']}"
 
 
 @pytest.mark.parametrize("master", MASTERS)
@@ -188,6 +190,26 @@ def test_unknown_initial_heading_aligns_while_moving(runs, loop, seed, master):
     assert err[late].max() < 1.0, f"{loop} seed {seed} {master}: heading error {err[late].max():.3f} deg after 6 s"
     assert scenario.t_metrics == (6.0 if loop == "paper" else 10.0)
     assert not m.get("spin_out", True) and m["distance_max_m"] < 0.05, f"{loop} seed {seed} {master}: {m}"
+
+
+@pytest.mark.parametrize("fault", [
+    # (a parameter that must equal the estimator's, set in the plant only)
+    {"gps_px": 1.0},   # GPS antenna mounted 1 m ahead of C
+    {"acc1_px": 0.1},  # accelerometer 1 mounted 10 cm off
+    {"mu_t": 0.64},    # terrain with 20 % less lateral friction than the lateral aid assumes
+], ids=["gps lever arm", "accelerometer mounting", "mu_t"])
+@pytest.mark.parametrize("loop", ["paper", "tramming"])
+def test_health_rises_above_its_bound_within_5_s_of_a_mismatch(plant_fmu, loop, fault):
+    # Measured (seeds 1000-1004): above 1 after 2.0 s (GPS lever arm and
+    # mu_t: the GPS monitor starts after 20 fixes; tramming mu_t 2.0-3.3 s,
+    # the smallest effect) or 0.01-0.13 s (accelerometer mounting), peaks
+    # 1.4-3e4; matched runs stay below 0.91.
+    scenario = copy.deepcopy(S.SCENARIOS[LOOPS[loop][0]])
+    scenario.sensors["seed"] = SEEDS[0]
+    data = S.simulate(plant_fmu.parent, scenario, plant_overrides=fault)
+    t, health = data["time"], data["estimator.health"]
+    above = np.nonzero(health > 1.0)[0]
+    assert len(above) and t[above[0]] < 5.0, f"{loop} {fault}: health max {health.max():.3f}"
 
 
 def test_estimates_are_the_same_under_both_masters_when_nothing_feeds_through(plant_fmu, estimator_fmu):

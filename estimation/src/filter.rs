@@ -28,8 +28,9 @@ mod settings;
 
 pub use model::{max_interval, MAX_SUBSTEP, MAX_SUBSTEPS};
 pub use settings::{
-    AccModel, Consistency, Estimate, FilterSettings, GpsFix, InitialState, LateralAid, Readings, SensorGeometry,
-    ACC_STD_FLOOR, ENC_STD_FLOOR, GPS_STD_FLOOR, NIS_WINDOW, YAW_RATE_MAGNITUDE_MIN,
+    ema_chi_square_bound, standard_normal_quantile, AccModel, Consistency, Estimate, FilterSettings, GpsFix,
+    InitialState, LateralAid, Readings, SensorGeometry, ACC_NIS_WINDOW, ACC_STD_FLOOR, ENC_STD_FLOOR, GPS_STD_FLOOR,
+    HEALTH_FALSE_ALARM, NIS_WINDOW, YAW_RATE_MAGNITUDE_MIN,
 };
 
 use crate::strapdown::{Strapdown, StrapdownSolution};
@@ -252,6 +253,13 @@ impl Estimator {
         let s = &self.settings;
         let uc = self.strapdown.unit_covariance();
         let mut c = self.consistency;
+        c.acc_nis = sol.residual_norm.powi(2) / s.acc_var();
+        if self.updates == 0 {
+            c.acc_nis_mean = 2.0; // the mean of a matched array: the running mean starts there
+        } else {
+            c.acc_nis_weight = (dt / ACC_NIS_WINDOW).clamp(0.0, 1.0);
+            c.acc_nis_mean += c.acc_nis_weight * (c.acc_nis.min(1e6) - c.acc_nis_mean);
+        }
         if s.use_yaw_rate_magnitude {
             let d_omega = if s.acc_model == AccModel::StepMean { sol.theta_ddot * dt } else { 0.0 };
             let var = s.acc_var() * uc[3][3];

@@ -251,6 +251,8 @@ impl Model for TrackedVehicleEstimator {
             output!("cov_y_theta", Some("m.rad"), "Covariance of the y and heading estimates", s => s.out.cov_y_theta),
             output!("nis_gps", None, "Running mean of the normalised innovation squared of the GPS fixes over about 20 fixes (2 when the filter's model matches the sensors)", s => s.out.consistency.gps_nis_mean),
             output!("nis_enc", None, "Running mean of the normalised innovation squared of the encoders over about 20 s (1 when the filter's model matches the sensors; slip jumps raise it)", s => s.out.consistency.enc_nis_mean),
+            output!("health", None, "Consistency of the readings with the filter's model: the largest of the running mean of the GPS innovations (nis_gps) and of the strapdown residual (acc_nis), each over the bound it exceeds with probability 1e-6 in a matched run. Below 1: the std_* outputs describe the error. Above 1: a parameter that must equal the plant's does not (sensor mounting, noise figures, mu_t, l, g), or a sensor is faulty; the estimate is then not to be trusted", s => s.out.consistency.health()),
+            output!("acc_nis", None, "Running mean over about 0.1 s of the normalised strapdown residual |a - A z|^2 / acc_noise_std^2 (2 when the three accelerometers agree with their mounting and noise figure)", s => s.out.consistency.acc_nis_mean),
             output!("acc_residual", ms2, "Residual norm of the strapdown least-squares fit of the last readings (consistency of the three accelerometers)", s => s.out.acc_residual),
             // Parameters: sensor geometry (the plant's names and defaults).
             parameter!("acc1_px", m, NONE, NONE, "Accelerometer 1 mounting point, body x", s => s.geometry.acc_positions[0][0]),

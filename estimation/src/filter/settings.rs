@@ -343,10 +343,87 @@ pub struct Consistency {
     pub enc_nis_mean: f64,
     /// Number of GPS fixes used.
     pub gps_fixes: u64,
+    /// Normalised strapdown residual of the last readings, `|a - A z|^2 / acc_std^2`
+    /// (2 degrees of freedom: six readings, four unknowns).
+    pub acc_nis: f64,
+    /// Exponentially weighted mean of the strapdown residual over about [`ACC_NIS_WINDOW`] s.
+    pub acc_nis_mean: f64,
+    /// Weight of the last reading in `acc_nis_mean` (the interval over [`ACC_NIS_WINDOW`]).
+    pub acc_nis_weight: f64,
 }
 
 /// Length of the NIS running means: GPS fixes, or seconds for the encoders.
 pub const NIS_WINDOW: f64 = 20.0;
+/// Length of the running mean of the strapdown residual, s.
+pub const ACC_NIS_WINDOW: f64 = 0.1;
+/// False-alarm probability per evaluation of each monitor of [`Consistency::health`].
+pub const HEALTH_FALSE_ALARM: f64 = 1e-9;
+
+/// The bound that an exponentially weighted mean (weight `w` per sample) of chi-square samples of
+/// `dof` degrees of freedom exceeds with probability `alpha` (the mean matched to a scaled
+/// chi-square of `dof (2 - w) / w` degrees of freedom, Wilson-Hilferty quantile).
+pub fn ema_chi_square_bound(dof: f64, w: f64, alpha: f64) -> f64 {
+    let nu = dof * (2.0 - w) / w;
+    let z = standard_normal_quantile(1.0 - alpha);
+    let q = nu * (1.0 - 2.0 / (9.0 * nu) + z * (2.0 / (9.0 * nu)).sqrt()).powi(3);
+    q / nu * dof
+}
+
+/// Quantile of the standard normal distribution (Acklam's rational approximation, relative error
+/// below 1.2e-9).
+pub fn standard_normal_quantile(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383577518672690e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] =
+        [-5.447609879822406e1, 1.615858368580409e2, -1.556989798598866e2, 6.680131188771972e1, -1.328068155288572e1];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [7.784695709041462e-3, 3.224671290700398e-1, 2.445134137142996, 3.754408661907416];
+    let tail = |q: f64| {
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    };
+    if p < 0.02425 {
+        tail((-2.0 * p.ln()).sqrt())
+    } else if p > 1.0 - 0.02425 {
+        -tail((-2.0 * (1.0 - p).ln()).sqrt())
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    }
+}
+
+impl Consistency {
+    /// The health of the estimate: the largest of the running means of the GPS innovations and
+    /// of the strapdown residual, each divided by the bound it exceeds with probability
+    /// [`HEALTH_FALSE_ALARM`] when the filter's model matches the sensors. Below 1: consistent.
+    /// Above 1: the readings disagree with the model (a mounting, noise figure, terrain or
+    /// sensor fault), and the filter's own standard deviations no longer describe its error.
+    pub fn health(&self) -> f64 {
+        let gps = ema_chi_square_bound(2.0, 1.0 / NIS_WINDOW, HEALTH_FALSE_ALARM);
+        let gps_health = if self.gps_fixes >= NIS_WINDOW as u64 { self.gps_nis_mean / gps } else { 0.0 };
+        let acc_health = if self.acc_nis_weight > 0.0 {
+            self.acc_nis_mean / ema_chi_square_bound(2.0, self.acc_nis_weight, HEALTH_FALSE_ALARM)
+        } else {
+            0.0
+        };
+        gps_health.max(acc_health)
+    }
+}
 
 /// Estimated pose and twist of C at one instant, with the filter's own uncertainty.
 #[derive(Default, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -390,4 +467,53 @@ pub struct Estimate {
     pub acc_residual: f64,
     /// Consistency monitoring.
     pub consistency: Consistency,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testsim::Rng;
+
+    #[test]
+    fn normal_quantiles_match_the_tables() {
+        // (p, quantile) from the standard tables
+        for (p, q) in [(0.5, 0.0), (0.975, 1.959963985), (0.001, -3.090232306), (1.0 - 1e-6, 4.753424309)] {
+            assert!((standard_normal_quantile(p) - q).abs() < 1e-6, "{p}: {}", standard_normal_quantile(p));
+        }
+    }
+
+    #[test]
+    fn ema_bound_is_exceeded_at_its_rate_by_a_running_mean_of_chi_square_samples() {
+        // w = 1: the chi-square quantile itself, -2 ln(alpha) for 2 degrees of freedom
+        let exact = -2.0 * 1e-3f64.ln();
+        assert!((ema_chi_square_bound(2.0, 1.0, 1e-3) / exact - 1.0).abs() < 0.03);
+        // a running mean over 20 samples of chi-square(2) samples, two million of them
+        let (w, alpha) = (0.05, 1e-3);
+        let bound = ema_chi_square_bound(2.0, w, alpha);
+        let mut rng = Rng::new(7);
+        let (mut mean, mut above, n) = (2.0, 0usize, 2_000_000);
+        for _ in 0..n {
+            let sample = rng.gauss().powi(2) + rng.gauss().powi(2);
+            mean += w * (sample - mean);
+            above += (mean > bound) as usize;
+        }
+        let rate = above as f64 / n as f64;
+        assert!(rate > alpha / 3.0 && rate < alpha * 3.0, "bound {bound}: exceeded at rate {rate}");
+    }
+
+    #[test]
+    fn health_is_the_worse_monitor_over_its_bound_and_ignores_the_first_fixes() {
+        let gps = ema_chi_square_bound(2.0, 1.0 / NIS_WINDOW, HEALTH_FALSE_ALARM);
+        let acc = ema_chi_square_bound(2.0, 0.01, HEALTH_FALSE_ALARM);
+        let c = Consistency {
+            gps_nis_mean: gps,
+            gps_fixes: 100,
+            acc_nis_mean: acc / 2.0,
+            acc_nis_weight: 0.01,
+            ..Default::default()
+        };
+        assert!((c.health() - 1.0).abs() < 1e-12);
+        let c = Consistency { gps_fixes: 3, gps_nis_mean: 1e3, ..c };
+        assert!((c.health() - 0.5).abs() < 1e-12, "{}", c.health());
+    }
 }
