@@ -212,6 +212,18 @@ def test_health_rises_above_its_bound_within_5_s_of_a_mismatch(plant_fmu, loop, 
     assert len(above) and t[above[0]] < 5.0, f"{loop} {fault}: health max {health.max():.3f}"
 
 
+@pytest.mark.parametrize("loop", list(LOOPS))
+def test_the_three_unit_loop_is_bit_identical_under_both_masters(runs, loop):
+    # No unit feeds through in step mode, and the initialization crosses the
+    # chain plant -> estimator -> controller under both masters, so every
+    # recorded value of every unit is the same.
+    _, ordered, _ = runs(LOOPS[loop][0], SEEDS[0], "ordered")
+    _, jacobi, _ = runs(LOOPS[loop][0], SEEDS[0], "jacobi")
+    for column, values in ordered.items():
+        if isinstance(values, np.ndarray):
+            np.testing.assert_array_equal(values, jacobi[column], err_msg=column)
+
+
 def test_estimates_are_the_same_under_both_masters_when_nothing_feeds_through(plant_fmu, estimator_fmu):
     # Open loop, plant -> estimator, neither with direct feedthrough: a Jacobi
     # and an ordered master feed the estimator the same readings, so its

@@ -186,7 +186,15 @@ class System:
 
     def initialize(self, start_time=None, stop_time=None, tolerance=None):
         """Enter initialization mode for every instance, propagate the
-        connections once, exit initialization mode for every instance.
+        connections, exit initialization mode for every instance. The
+        ordered master propagates once, in the order of the connections (so a
+        chain plant -> estimator -> controller is crossed in one pass, as
+        OMSimulator does by sorting the initial dependencies); the Jacobi
+        master propagates once per instance, as an importer iterating its
+        initialization does, so that an initial value that depends on another
+        unit's initial output (the controller's first command on the
+        estimator's prior, which depends on the plant's GPS reading) reaches
+        its fixed point whatever the chain's length.
         Instances not yet set up get `fmi2SetupExperiment(start_time,
         stop_time, tolerance)` first (`start_time` default: the system's time,
         0); instances set up already keep their settings, but must all start
@@ -203,7 +211,8 @@ class System:
         self.time = times.pop() if times else self.time
         for fmu in self.fmus.values():
             fmu.enter_initialization()
-        self.propagate()
+        for _ in range(1 if self.master == "ordered" else max(1, len(self.fmus))):
+            self.propagate()
         for fmu in self.fmus.values():
             fmu.exit_initialization()
 
