@@ -322,8 +322,10 @@ def test_integer_and_boolean_connections_one_call_per_fmu_and_type(master):
     instances, connections = stand_ins(log)
     system = System(instances, connections, master=master)
     system.initialize()
+    # the ordered master propagates once, the Jacobi master once per instance
+    passes = 1 if master == "ordered" else len(instances)
     init = [("a", "enter", []), ("b", "enter", []), ("s", "enter", []), ("t", "enter", []),
-            *PROPAGATION[master], ("a", "exit", []), ("b", "exit", []), ("s", "exit", []), ("t", "exit", [])]
+            *PROPAGATION[master] * passes, ("a", "exit", []), ("b", "exit", []), ("s", "exit", []), ("t", "exit", [])]
     assert log == init
     del log[:]
     record = {"a": ["n"], "s": ["n_out", "odd_out", "twice"], "t": ["sum"]}
