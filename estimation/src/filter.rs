@@ -293,7 +293,8 @@ impl Estimator {
         let placed = self.time.is_none() && self.init.position.is_none();
         if let Some(fix) = r.gps.as_ref().filter(|_| !placed) {
             let nis = measure::gps(b, fix.position, fix.age, self.geometry.gps_lever_arm, s.gps_var());
-            if nis.is_finite() {
+            // A re-acquisition (see measure::gps) is not an innovation of the model: not averaged.
+            if nis.is_finite() && nis <= measure::GPS_REACQUIRE_NIS {
                 c.gps_nis = nis;
                 c.gps_fixes += 1;
                 let w = 1.0 / (c.gps_fixes as f64).min(NIS_WINDOW);

@@ -110,10 +110,18 @@ pub fn lever(theta: f64, arm: [f64; 2]) -> ([f64; 2], [f64; 2]) {
     ([c * gx - s * gy, s * gx + c * gy], [-s * gx - c * gy, c * gx - s * gy])
 }
 
+/// Normalised innovation squared of a GPS fix (100 sigma) beyond which the fix is not an
+/// observation of the believed position but of a position the filter never knew: the first
+/// readings were not the vehicle's (an importer that steps before it propagates, so the first fix
+/// reads 0, 0), or the vehicle was moved. The position is then re-acquired from the fix.
+pub const GPS_REACQUIRE_NIS: f64 = 1e4;
+
 /// A GPS fix taken `age` s ago at the antenna, against the model
 /// `p - age * p' + R(theta - age omega) r_g` (the pose extrapolated back to the fix's instant, to
 /// first order). Returns the fix's normalised innovation squared (2 degrees of freedom), computed
-/// jointly before the two sequential scalar updates.
+/// jointly before the two sequential scalar updates. Beyond [`GPS_REACQUIRE_NIS`] the position
+/// is re-acquired instead: placed at the fix (lever arm removed), with the fix's variance and no
+/// correlation with the rest of the state, which is kept.
 pub fn gps(b: &mut Belief, fix: [f64; 2], age: f64, arm: [f64; 2], var: f64) -> f64 {
     let rows = |b: &Belief| -> ([f64; 2], [[f64; N]; 2]) {
         let th = b.s[ITH] - age * b.s[IW];
@@ -141,6 +149,17 @@ pub fn gps(b: &mut Belief, fix: [f64; 2], age: f64, arm: [f64; 2], var: f64) -> 
     let s = hm * b.p * hm.transpose() + Matrix2::identity() * var;
     let nu = Vector2::new(fix[0] - pred[0], fix[1] - pred[1]);
     let nis = s.try_inverse().map_or(f64::NAN, |si| (nu.transpose() * si * nu)[(0, 0)]);
+    if nis > GPS_REACQUIRE_NIS {
+        for (axis, i) in [IX, IY].into_iter().enumerate() {
+            b.s[i] += nu[axis];
+            for j in 0..N {
+                b.p[(i, j)] = 0.0;
+                b.p[(j, i)] = 0.0;
+            }
+            b.p[(i, i)] = var;
+        }
+        return nis;
+    }
     for axis in 0..2 {
         let (pred, h) = rows(b);
         scalar_update(b, &h[axis], fix[axis] - pred[axis], var);
@@ -265,6 +284,25 @@ mod tests {
             slow_track(&mut b, k, 0.0, 0.55, 1e-8, 16.0);
         }
         assert!(b.s[IW].abs() < 1e-3, "{}", b.s[IW]);
+    }
+
+    #[test]
+    fn a_fix_a_hundred_sigma_off_re_acquires_the_position_and_keeps_the_rest() {
+        let mut s = [0.0; N];
+        s[IV] = 1.0;
+        s[ITH] = 0.3;
+        let mut b = belief(s, 1e-4);
+        b.p[(IX, ITH)] = 1e-5;
+        b.p[(ITH, IX)] = 1e-5;
+        let nis = gps(&mut b, [-1.0, -2.0], 0.0, [0.0, 0.0], 4e-4);
+        assert!(nis > GPS_REACQUIRE_NIS);
+        assert_eq!((b.s[IX], b.s[IY]), (-1.0, -2.0));
+        assert_eq!((b.p[(IX, IX)], b.p[(IX, ITH)], b.p[(ITH, IX)]), (4e-4, 0.0, 0.0));
+        assert_eq!((b.s[ITH], b.s[IV], b.p[(ITH, ITH)]), (0.3, 1.0, 1e-4), "the rest is kept");
+        // a fix 3 sigma off is an observation
+        let mut b = belief(s, 1e-4);
+        let nis = gps(&mut b, [0.03, 0.0], 0.0, [0.0, 0.0], 4e-4);
+        assert!(nis < 10.0 && b.s[IX] > 0.0 && b.s[IX] < 0.03 && b.p[(IX, IX)] < 1e-4);
     }
 
     #[test]
