@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Creates (once) the Python virtual environment .venv with fmpy, numpy,
-# matplotlib and pytest, and prints its python's path.
+# matplotlib and pytest, and dask.distributed, pyarrow, pandas, tqdm and bokeh
+# for the campaigns, and prints its python's path.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import fmpy, numpy, matplotlib, pytest" 2>/dev/null; then
+if [ ! -x .venv/bin/python ] || ! .venv/bin/python -c "import fmpy, numpy, matplotlib, pytest, dask, distributed, bokeh, pyarrow, pandas, tqdm, libcosimpy" 2>/dev/null; then
     python3 -m venv .venv >&2
     .venv/bin/python -m pip install --quiet --upgrade pip >&2
     .venv/bin/python -m pip install --quiet -r tests/requirements.txt >&2

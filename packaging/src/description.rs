@@ -16,6 +16,14 @@ pub struct Description {
     pub variables: Vec<Variable>,
 }
 
+impl Description {
+    /// The variable called `name`, if the model has one.
+    pub fn variable(&self, name: &str) -> Option<&Variable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+}
+
+#[derive(Clone)]
 pub struct Variable {
     pub name: String,
     pub causality: String,

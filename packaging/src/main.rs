@@ -10,10 +10,16 @@
 //! from the crate's `doc/model.html` and the variable table of that
 //! description, and zips `<modelIdentifier>.fmu` with
 //! `binaries/linux64/<modelIdentifier>.so`.
+//!
+//! Then it writes `<system>.ssp` (SSP 1.0, see `ssp`) for every system of
+//! `systems` whose FMUs were all packaged in this run, with those very FMUs
+//! inside; a system whose FMUs were not all named is skipped with a note.
 
 mod archive;
 mod description;
 mod docs;
+mod ssp;
+mod systems;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -63,7 +69,8 @@ fn library_path(lib_dir: &Path, crate_dir: &Path) -> Result<PathBuf, String> {
     Err(format!("{}: no [lib] name", crate_dir.display()))
 }
 
-fn package(args: &Args, crate_dir: &Path) -> Result<PathBuf, String> {
+/// Writes the `.fmu` of the crate in `crate_dir`; returns its path and description.
+fn package(args: &Args, crate_dir: &Path) -> Result<(PathBuf, description::Description), String> {
     let lib = library_path(&args.lib_dir, crate_dir)?;
     let xml = description::from_library(&lib)?;
     let md = description::parse(&xml)?;
@@ -74,7 +81,33 @@ fn package(args: &Args, crate_dir: &Path) -> Result<PathBuf, String> {
     let fmu = args.out.join(format!("{}.fmu", md.model_identifier));
     let binary = std::fs::read(&lib).map_err(|e| format!("{}: {e}", lib.display()))?;
     archive::write(&fmu, &md.model_identifier, &xml, &binary, &html)?;
-    Ok(fmu)
+    Ok((fmu, md))
+}
+
+/// Writes the SSP archive of every system whose FMUs are all in `packaged`;
+/// false if one failed.
+fn package_systems(out: &Path, packaged: &[(PathBuf, description::Description)]) -> bool {
+    let mut ok = true;
+    for system in systems::all() {
+        let missing: Vec<_> = system
+            .instances
+            .iter()
+            .map(|i| i.model)
+            .filter(|m| !packaged.iter().any(|(_, md)| md.model_identifier == *m))
+            .collect();
+        if !missing.is_empty() {
+            println!("skipped {}.ssp: {} not packaged in this run", system.name, missing.join(", "));
+            continue;
+        }
+        match ssp::write(out, &system, packaged) {
+            Ok(path) => println!("wrote {}", path.display()),
+            Err(e) => {
+                eprintln!("package-fmus: {}.ssp: {e}", system.name);
+                ok = false;
+            }
+        }
+    }
+    ok
 }
 
 fn main() -> ExitCode {
@@ -86,14 +119,21 @@ fn main() -> ExitCode {
         }
     };
     let mut failed = false;
+    let mut packaged = Vec::new();
     for crate_dir in &args.crates {
         match package(&args, crate_dir) {
-            Ok(fmu) => println!("wrote {}", fmu.display()),
+            Ok((fmu, md)) => {
+                println!("wrote {}", fmu.display());
+                packaged.push((fmu, md));
+            }
             Err(e) => {
                 eprintln!("package-fmus: {}: {e}", crate_dir.display());
                 failed = true;
             }
         }
+    }
+    if !package_systems(&args.out, &packaged) {
+        failed = true;
     }
     if failed {
         ExitCode::FAILURE
