@@ -10,6 +10,7 @@ import textwrap
 
 import pytest
 
+from conftest import ROOT
 from cosim import Fmu, status_of
 
 ERROR, DISCARD = 3, 2
@@ -182,6 +183,6 @@ def test_the_importer_survives_a_barrage_of_null_calls(plant_fmu):
         print("survived", len(calls))
     """)
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60,
-                          cwd=str(plant_fmu.parent.parent / "tests"))
+                          cwd=str(ROOT / "tests"))
     assert done.returncode == 0, done.stderr
     assert "survived 29" in done.stdout
