@@ -1,5 +1,6 @@
 """The main job: runs the scenarios through fmpy and writes one CSV per
-scenario, its plots, and a summary of the metrics into the output folder.
+scenario, its plots, and a summary of the metrics into the output folder,
+plus a small Monte Carlo campaign (campaign.md, campaign/).
 
     python tests/main_job.py --fmus dist --out results [SCENARIO ...]
 """
@@ -198,12 +199,32 @@ def study_job(module, filename: str):
     return job
 
 
+def campaign_job(fmus: pathlib.Path, out: pathlib.Path):
+    """A small Monte Carlo campaign on a local dask cluster
+    (tests/campaigns/main_job.toml: 40 runs of the tramming loop with the
+    estimator, plant friction and mass drawn): runs, plots and summary in
+    campaign/, the summary also as campaign.md."""
+    from campaign.runner import run_campaign
+
+    spec = pathlib.Path(__file__).resolve().parent / "campaigns" / "main_job.toml"
+    result = run_campaign(spec, out / "campaign", fmus, start_over=True, dashboard=None)
+    text = (out / "campaign" / "summary.md").read_text()
+    (out / "campaign.md").write_text(text.replace("](plots/", "](campaign/plots/"))
+    frame = result.frame
+    return {"runs": len(frame), "passed": int(frame["passed"].sum()), "failed": int((frame["failure"] != "").sum()),
+            "path_max_m_median": float(frame["path_max_m"].median()),
+            "path_max_m_worst": float(frame["path_max_m"].max()),
+            "runs_per_s": result.execution["executed"] / result.execution["wall_s"],
+            "summary": str(out / "campaign.md")}
+
+
 JOBS = {
     "plant_open_loop": plant_open_loop,
     **{name: closed_loop(name) for name in S.SCENARIOS},
     "robustness": study_job(robustness, "robustness.md"),
     "estimation": study_job(estimation_table, "estimation.md"),
     "estimation_study": study_job(estimation_study, "estimation_study.md"),
+    "campaign": campaign_job,
 }
 
 

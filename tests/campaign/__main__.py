@@ -1,0 +1,69 @@
+"""Command line of a campaign (scripts/campaign.sh calls it):
+
+    python -m campaign SPEC [--workers N] [--scheduler ADDRESS] [--out DIR] [--fmus DIR] [--force]
+    python -m campaign SPEC --rerun RUN      # one run again, alone, in this process
+
+Exit status: 0 done, 2 refused (bad spec, or a folder of another campaign),
+130 interrupted (rerun the same command to resume).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+
+from . import runner
+from .spec import SpecError, load
+from .storage import MismatchError
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="campaign", description="Monte Carlo campaign of the closed loop on dask.",
+                                epilog=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("spec", type=pathlib.Path, help="the campaign's TOML file")
+    p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--scheduler", help="address of an existing dask scheduler (tcp://host:8786) or a scheduler "
+                                       "file; the runs then execute on its workers")
+    p.add_argument("--out", type=pathlib.Path, help="output folder (default: results/campaigns/<spec name>)")
+    p.add_argument("--fmus", type=pathlib.Path, default=runner.DIST, help="folder of the FMU archives (default: dist)")
+    p.add_argument("--force", action="store_true",
+                   help="discard the runs already in the output folder and start over")
+    p.add_argument("--dashboard", default=":8787",
+                   help="address of the local cluster's dashboard (default :8787; 'none': no dashboard)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--rerun", type=int, metavar="RUN", help="run RUN again alone in this process, print its figures")
+    args = p.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        p.error("--workers: at least 1")
+    if args.workers is not None and args.scheduler:
+        p.error("--workers is for the local cluster: the scheduler's cluster has the workers it has")
+    try:
+        if args.rerun is not None:
+            spec = load(args.spec, args.fmus)
+            record = runner.rerun(spec, args.rerun, args.fmus)
+            print(json.dumps({k: record[k] for k in ("run", "seed", "params", "failure", "metrics")}, indent=1))
+            return 0
+        result = runner.run_campaign(args.spec, args.out, args.fmus, workers=args.workers, scheduler=args.scheduler,
+                                     start_over=args.force, progress=not args.no_progress,
+                                     dashboard=None if args.dashboard == "none" else args.dashboard)
+    except (SpecError, MismatchError) as e:
+        print(f"campaign: refused: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    frame = result.frame
+    passed = int(frame["passed"].sum())
+    print(f"campaign {result.spec.scenario}: {passed} / {len(frame)} passed; ran {result.executed} now; "
+          f"{result.out}/summary.md, runs.parquet, plots/")
+    e = result.execution
+    if e.get("executed"):
+        print(f"  {e['executed']} runs in {e['wall_s']:.1f} s on {e['workers']} worker slots: "
+              f"{e['executed'] / e['wall_s']:.2f} runs/s, {e['in_task_s'] / e['executed']:.3f} s per run in its task, "
+              f"{1e3 * e['overhead_s']:.1f} ms per run of dask and idle time")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,478 @@
+"""A campaign's specification: TOML in, a validated `Spec` out, and the
+parameters of every run drawn from it.
+
+    scenario = "D_estimated_tramming_noisy"   # a scenario of tests/scenarios.py
+    runs = 200                                 # runs 0 .. runs - 1
+    seed = 1000                                # run i uses noise seed seed + i
+    t_end = 20.0                               # optional: shorter (or longer) runs
+    master = "ordered"                         # optional: or "jacobi"
+
+    [plant]                                    # the truth, drawn per run
+    mu_t = { uniform = [0.72, 0.88] }
+    m = { normal = [3700.0, 185.0] }
+
+    [controller]                               # optional, fixed or drawn
+    v_ref = 1.0
+
+    [estimator]                                # optional, where the scenario has one
+
+    [criteria]                                 # optional: metric = max allowed
+    path_max_m = 0.05
+
+A value is fixed (a number, a boolean, a string, as the parameter's type
+asks) or a distribution: `uniform = [low, high]`, `normal = [mean, std]`,
+`loguniform = [low, high]` (0 < low) for Real parameters, `choice = [v, ...]`
+for any type. The sections set parameters of one FMU only: a drawn plant
+parameter makes the truth differ from the controller's and the estimator's
+models, which keep their own values.
+
+Everything is checked before any run starts, and a `SpecError` names the key
+at fault: an unknown scenario, section or top-level key, a name that is not a
+parameter of that FMU (an input, an output, a misspelling), a value of the
+wrong type or outside the range the model description declares (a
+distribution's bounds, and every value a normal distribution draws for the
+campaign's runs), a malformed distribution, an unknown metric or a bad limit
+in [criteria].
+
+Draws are reproducible whatever executes them: the value of parameter `key`
+in run `i` comes from its own generator, `numpy.random.default_rng([seed, i,
+id(key)])` with `id` a hash of the key's name, so it depends on neither the
+number of workers, nor the order of the runs, nor the other keys of the spec.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import math
+import pathlib
+import tomllib
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from fmpy import read_model_description
+
+from . import metrics as M
+
+#: The FMU of each section.
+UNITS = {"plant": "TrackedVehiclePlant.fmu", "controller": "TrackedVehicleController.fmu",
+         "estimator": "TrackedVehicleEstimator.fmu"}
+TOP_KEYS = ["scenario", "runs", "seed", "t_end", "master", "plant", "controller", "estimator", "criteria"]
+MASTERS = ("ordered", "jacobi")
+#: Parameters the campaign sets itself.
+OWNED = {"plant.seed": "the campaign sets the noise seed (run i: seed + i); set the top-level `seed` instead"}
+DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice")
+INT32_MAX = 2**31 - 1
+
+
+class SpecError(ValueError):
+    """A campaign specification that cannot be run; the message starts with
+    the key at fault."""
+
+
+# -- the FMUs' parameters ---------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A variable of a model description, as far as a campaign needs it."""
+
+    name: str
+    type: str
+    causality: str
+    variability: str
+    min: float | int | None
+    max: float | int | None
+
+
+def _bound(value, type_):
+    if value is None or value == "":
+        return None
+    return int(value) if type_ == "Integer" else float(value)
+
+
+@lru_cache(maxsize=16)
+def _read(path: str, mtime: float) -> dict[str, Variable]:
+    md = read_model_description(path)
+    return {v.name: Variable(v.name, v.type, v.causality, v.variability, _bound(v.min, v.type), _bound(v.max, v.type))
+            for v in md.modelVariables}
+
+
+def variables(fmus: pathlib.Path, unit: str) -> dict[str, Variable]:
+    """The variables of a section's FMU in the folder `fmus`, by name."""
+    path = pathlib.Path(fmus) / UNITS[unit]
+    if not path.exists():
+        raise SpecError(f"{unit}: {path.name} is not in {fmus} (build the FMUs first: scripts/build.sh)")
+    return _read(str(path.resolve()), path.stat().st_mtime)
+
+
+# -- distributions ---------------------------------------------------------
+
+
+def _key_id(key: str) -> int:
+    """A stable 64-bit number for a parameter's key (its generator's stream)."""
+    return int.from_bytes(hashlib.sha256(key.encode()).digest()[:8], "little")
+
+
+@dataclass(frozen=True)
+class Fixed:
+    value: object
+
+    def draw(self, rng):
+        return self.value
+
+    def to_json(self):
+        return {"fixed": self.value}
+
+    def __str__(self):
+        return _fmt(self.value)
+
+
+@dataclass(frozen=True)
+class Uniform:
+    low: float
+    high: float
+
+    def draw(self, rng):
+        return float(rng.uniform(self.low, self.high))
+
+    def to_json(self):
+        return {"uniform": [self.low, self.high]}
+
+    def __str__(self):
+        return f"uniform [{_fmt(self.low)}, {_fmt(self.high)}]"
+
+
+@dataclass(frozen=True)
+class LogUniform:
+    low: float
+    high: float
+
+    def draw(self, rng):
+        return float(math.exp(rng.uniform(math.log(self.low), math.log(self.high))))
+
+    def to_json(self):
+        return {"loguniform": [self.low, self.high]}
+
+    def __str__(self):
+        return f"loguniform [{_fmt(self.low)}, {_fmt(self.high)}]"
+
+
+@dataclass(frozen=True)
+class Normal:
+    mean: float
+    std: float
+
+    def draw(self, rng):
+        return float(rng.normal(self.mean, self.std))
+
+    def to_json(self):
+        return {"normal": [self.mean, self.std]}
+
+    def __str__(self):
+        return f"normal (mean {_fmt(self.mean)}, std {_fmt(self.std)})"
+
+
+@dataclass(frozen=True)
+class Choice:
+    values: tuple
+
+    def draw(self, rng):
+        return self.values[int(rng.integers(len(self.values)))]
+
+    def to_json(self):
+        return {"choice": list(self.values)}
+
+    def __str__(self):
+        return "choice of " + ", ".join(_fmt(v) for v in self.values)
+
+
+def _fmt(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter the spec sets: `unit.name` and its distribution."""
+
+    unit: str
+    name: str
+    type: str
+    dist: Fixed | Uniform | LogUniform | Normal | Choice
+
+    @property
+    def key(self) -> str:
+        return f"{self.unit}.{self.name}"
+
+    @property
+    def drawn(self) -> bool:
+        return not isinstance(self.dist, Fixed)
+
+
+# -- the spec ----------------------------------------------------------------
+
+
+@dataclass
+class Spec:
+    """A validated campaign."""
+
+    scenario: str
+    runs: int
+    seed: int
+    t_end: float | None
+    master: str
+    parameters: list[Parameter]
+    #: {metric: max allowed}
+    criteria: dict[str, float]
+    #: True where [criteria] was not given (the scenario's goals)
+    default_criteria: bool
+    has_estimator: bool
+    #: the TOML text (empty for a spec given as a dict)
+    text: str = ""
+    #: where it was read from, for messages
+    source: str = "spec"
+
+    @property
+    def metric_names(self) -> list[str]:
+        return [m.name for m in M.metrics_for(self.has_estimator)]
+
+    def noise_seed(self, run: int) -> int:
+        return self.seed + run
+
+    def draw(self, run: int) -> dict:
+        """Run `run`'s value of every parameter the spec sets, by key, in
+        the spec's order."""
+        return {p.key: p.dist.draw(np.random.default_rng([self.seed, run, _key_id(p.key)])) if p.drawn else p.dist.value
+                for p in self.parameters}
+
+    def draw_all(self, runs=None) -> list[dict]:
+        """Every run's values (runs 0 .. runs-1), each checked against the
+        declared range of its parameter: a value outside it refuses the
+        campaign before any run starts."""
+        runs = self.runs if runs is None else runs
+        table = {p.key: p for p in self.parameters}
+        bounds = {p.key: self._bounds.get(p.key, (None, None)) for p in self.parameters if p.drawn}
+        out = []
+        for i in range(runs):
+            values = self.draw(i)
+            for key, (lo, hi) in bounds.items():
+                v = values[key]
+                if (lo is not None and v < lo) or (hi is not None and v > hi):
+                    raise SpecError(f"{key}: run {i} draws {v:.6g}, outside the declared range {_range(lo, hi)} "
+                                    f"of the parameter ({table[key].dist}); narrow the distribution")
+            out.append(values)
+        return out
+
+    def overrides(self, values: dict) -> dict[str, dict]:
+        """{unit: {name: value}} from a run's values by key."""
+        out: dict[str, dict] = {unit: {} for unit in UNITS}
+        for p in self.parameters:
+            out[p.unit][p.name] = values[p.key]
+        return out
+
+    def scenario_object(self):
+        """The `scenarios.Scenario` the runs use (with `t_end` applied)."""
+        import scenarios as S
+
+        scenario = S.SCENARIOS[self.scenario]
+        return dataclasses.replace(scenario, t_end=self.t_end) if self.t_end is not None else scenario
+
+    def identity(self) -> dict:
+        """What makes two specs the same campaign (the runs' values): all but
+        `runs` (a campaign can be extended) and [criteria] (which only
+        decides `passed`, recomputed from the stored metrics)."""
+        return {"scenario": self.scenario, "scenario_definition": dataclasses.asdict(self.scenario_object()),
+                "seed": self.seed, "master": self.master,
+                "parameters": [{"key": p.key, **p.dist.to_json()} for p in self.parameters]}
+
+    # bounds of each drawn parameter's variable, filled by `parse`
+    _bounds: dict = dataclasses.field(default_factory=dict, repr=False)
+
+
+def _range(lo, hi) -> str:
+    return f"[{'-inf' if lo is None else _fmt(lo)}, {'inf' if hi is None else _fmt(hi)}]"
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_value(key: str, var: Variable, value, what: str = "") -> object:
+    """A fixed value (or one of a choice) of the variable's type and range,
+    converted to that type."""
+    where = f" ({what})" if what else ""
+    if var.type == "Real":
+        if not _is_number(value):
+            raise SpecError(f"{key}: {value!r}{where} is not a number (the parameter is Real)")
+        value = float(value)
+        if not math.isfinite(value):
+            raise SpecError(f"{key}: {value}{where} is not finite")
+    elif var.type == "Integer":
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise SpecError(f"{key}: {value!r}{where} is not an integer (the parameter is Integer)")
+    elif var.type == "Boolean":
+        if not isinstance(value, bool):
+            raise SpecError(f"{key}: {value!r}{where} is not true or false (the parameter is Boolean)")
+        return value
+    else:
+        if not isinstance(value, str):
+            raise SpecError(f"{key}: {value!r}{where} is not a string (the parameter is {var.type})")
+        return value
+    if (var.min is not None and value < var.min) or (var.max is not None and value > var.max):
+        raise SpecError(f"{key}: {_fmt(value)}{where} is outside the declared range {_range(var.min, var.max)} "
+                        f"of the parameter")
+    return value
+
+
+def _pair(key: str, kind: str, args, first: str, second: str) -> tuple[float, float]:
+    if not isinstance(args, list) or len(args) != 2 or not all(_is_number(a) for a in args):
+        raise SpecError(f"{key}: malformed distribution: {kind} takes [{first}, {second}], two numbers, got {args!r}")
+    a, b = (float(x) for x in args)
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise SpecError(f"{key}: malformed distribution: {kind} [{a}, {b}] is not finite")
+    return a, b
+
+
+def _distribution(key: str, var: Variable, value):
+    """The distribution (or fixed value) of one spec entry, checked."""
+    if isinstance(value, dict):
+        kinds = list(value)
+        if len(kinds) != 1 or kinds[0] not in DISTRIBUTIONS:
+            raise SpecError(f"{key}: malformed distribution {value!r}: expected one of uniform = [low, high], "
+                            "normal = [mean, std], loguniform = [low, high], choice = [value, ...], or a fixed value")
+        kind, args = kinds[0], value[kinds[0]]
+        if kind == "choice":
+            if not isinstance(args, list) or not args:
+                raise SpecError(f"{key}: malformed distribution: choice takes a non-empty list of values, got {args!r}")
+            return Choice(tuple(_check_value(key, var, v, "in choice") for v in args))
+        if var.type != "Real":
+            raise SpecError(f"{key}: {kind} draws real numbers but the parameter is {var.type}: "
+                            "use a fixed value or choice = [...]")
+        if kind == "normal":
+            mean, std = _pair(key, kind, args, "mean", "std")
+            if std < 0:
+                raise SpecError(f"{key}: malformed distribution: normal std {std} is negative")
+            return Normal(mean, std)
+        low, high = _pair(key, kind, args, "low", "high")
+        if low > high:
+            raise SpecError(f"{key}: malformed distribution: {kind} low {low} is above high {high}")
+        if kind == "loguniform" and low <= 0:
+            raise SpecError(f"{key}: malformed distribution: loguniform needs 0 < low, got {low}")
+        _check_value(key, var, low, f"{kind} low")
+        _check_value(key, var, high, f"{kind} high")
+        return Uniform(low, high) if kind == "uniform" else LogUniform(low, high)
+    if isinstance(value, list):
+        raise SpecError(f"{key}: a list is not a value: write choice = {value!r} to draw one of them")
+    return Fixed(_check_value(key, var, value))
+
+
+def _parameters(unit: str, table, fmus: pathlib.Path) -> list[Parameter]:
+    if not isinstance(table, dict):
+        raise SpecError(f"{unit}: expected a table [{unit}] of parameter = value, got {table!r}")
+    known = variables(fmus, unit)
+    out = []
+    for name, value in table.items():
+        key = f"{unit}.{name}"
+        if key in OWNED:
+            raise SpecError(f"{key}: {OWNED[key]}")
+        var = known.get(name)
+        if var is None:
+            close = difflib.get_close_matches(name, [v.name for v in known.values() if v.causality == "parameter"], 3)
+            hint = f" (did you mean {', '.join(close)}?)" if close else ""
+            raise SpecError(f"{key}: {UNITS[unit]} has no parameter {name!r}{hint}")
+        if var.causality != "parameter" or var.variability not in ("fixed", "tunable"):
+            raise SpecError(f"{key}: is {'an' if var.causality[0] in 'aeiou' else 'a'} {var.causality} of "
+                            f"{UNITS[unit]}, not a parameter: only parameters can be set")
+        out.append(Parameter(unit, name, var.type, _distribution(key, var, value)))
+    return out
+
+
+def parse(spec: str | dict, fmus: pathlib.Path, source: str = "spec") -> Spec:
+    """A validated `Spec` from TOML text or an already parsed dict, against
+    the model descriptions of the FMUs in `fmus`. Raises `SpecError`."""
+    import scenarios as S
+
+    text = spec if isinstance(spec, str) else ""
+    if isinstance(spec, str):
+        try:
+            spec = tomllib.loads(spec)
+        except tomllib.TOMLDecodeError as e:
+            raise SpecError(f"{source}: not valid TOML: {e}") from None
+    for key in spec:
+        if key not in TOP_KEYS:
+            raise SpecError(f"{key}: unknown key (a spec has: {', '.join(TOP_KEYS)})")
+    name = spec.get("scenario")
+    if not isinstance(name, str):
+        raise SpecError(f"scenario: required, the name of a scenario (one of: {', '.join(S.SCENARIOS)})")
+    if name not in S.SCENARIOS:
+        close = difflib.get_close_matches(name, list(S.SCENARIOS), 1)
+        raise SpecError(f"scenario: unknown scenario {name!r}"
+                        + (f" (did you mean {close[0]}?)" if close else f" (known: {', '.join(S.SCENARIOS)})"))
+    scenario = S.SCENARIOS[name]
+    has_estimator = scenario.estimator is not None
+    runs = spec.get("runs")
+    if not isinstance(runs, int) or isinstance(runs, bool) or runs < 1:
+        raise SpecError(f"runs: required, a whole number of runs >= 1, got {runs!r}")
+    seed = spec.get("seed", 0)
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise SpecError(f"seed: a whole number >= 0, got {seed!r}")
+    seed_max = variables(fmus, "plant")["seed"].max if "seed" in variables(fmus, "plant") else None
+    if seed + runs - 1 > (INT32_MAX if seed_max is None else min(seed_max, INT32_MAX)):
+        raise SpecError(f"seed: the last run's noise seed {seed + runs - 1} is beyond the plant's seed range")
+    t_end = spec.get("t_end")
+    if t_end is not None:
+        if not _is_number(t_end) or not math.isfinite(t_end):
+            raise SpecError(f"t_end: a number of seconds, got {t_end!r}")
+        t_end = float(t_end)
+        if t_end <= scenario.t_metrics:
+            raise SpecError(f"t_end: {t_end} s leaves nothing to measure: the scenario's metrics start at "
+                            f"t_metrics = {scenario.t_metrics} s")
+    master = spec.get("master", "ordered")
+    if master not in MASTERS:
+        raise SpecError(f"master: {master!r}, expected one of {', '.join(MASTERS)}")
+    parameters = []
+    for unit in UNITS:
+        if unit not in spec:
+            continue
+        if unit == "estimator" and not has_estimator:
+            raise SpecError(f"estimator: the scenario {name} has no estimator in the loop")
+        parameters += _parameters(unit, spec[unit], fmus)
+    names = {m.name for m in M.metrics_for(has_estimator)}
+    if "criteria" in spec:
+        table = spec["criteria"]
+        if not isinstance(table, dict):
+            raise SpecError(f"criteria: expected a table [criteria] of metric = max allowed, got {table!r}")
+        criteria = {}
+        for metric, limit in table.items():
+            key = f"criteria.{metric}"
+            if metric not in names:
+                everything = {m.name for m in M.METRICS}
+                why = " (the scenario has no estimator)" if metric in everything else ""
+                raise SpecError(f"{key}: unknown metric{why}; known: {', '.join(sorted(names))}")
+            if not _is_number(limit) or not math.isfinite(limit) or limit < 0:
+                raise SpecError(f"{key}: the largest value allowed, a finite number >= 0, got {limit!r}")
+            criteria[metric] = float(limit)
+        default = False
+    else:
+        criteria, default = M.default_criteria(has_estimator), True
+    result = Spec(name, runs, seed, t_end, master, parameters, criteria, default, has_estimator, text, source)
+    for p in parameters:
+        var = variables(fmus, p.unit)[p.name]
+        result._bounds[p.key] = (var.min, var.max)
+    return result
+
+
+def load(path: pathlib.Path, fmus: pathlib.Path) -> Spec:
+    """`parse` of a TOML file."""
+    path = pathlib.Path(path)
+    try:
+        text = path.read_text()
+    except OSError as e:
+        raise SpecError(f"{path}: cannot be read: {e.strerror}") from None
+    return parse(text, fmus, source=str(path))

@@ -1,0 +1,356 @@
+"""Regression tests of the Monte Carlo campaigns (tests/campaign): a few short
+runs of the tramming loop with the estimator on local dask clusters of 1 and
+2 workers, and on a scheduler and workers started as on other machines.
+
+They assert the rows and columns of runs.parquet, identical values whatever
+the number of workers, a resume after a real interruption (Ctrl-C) that runs
+only the missing runs, failing runs kept as rows, and the refusal of each kind
+of bad spec, with the key at fault named, before anything runs."""
+
+import json
+import math
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from campaign import runner, storage
+from campaign.spec import SpecError, parse
+
+TESTS = pathlib.Path(__file__).resolve().parent
+
+#: 6 s runs (metrics from 5 s) keep a run at ~0.25 s.
+SPEC = """
+scenario = "D_estimated_tramming_noisy"
+runs = 6
+seed = 1000
+t_end = 6.0
+
+[plant]
+mu_t = { uniform = [0.72, 0.88] }
+m = { normal = [3700.0, 185.0] }
+lateral_slip = true
+
+[controller]
+k_p = { choice = [30.0, 36.0] }
+
+[estimator]
+accel_psd = 2e-6
+"""
+
+PARAMETERS = ["plant.mu_t", "plant.m", "plant.lateral_slip", "controller.k_p", "estimator.accel_psd"]
+METRICS = ["path_max_m", "path_rms_m", "course_error_max_deg", "course_error_rms_deg", "e3_max_deg",
+           "speed_within_1pct_from_s", "along_track_lag_final_m", "max_abs_yaw_rate_rad_s",
+           "est_position_rms_m", "est_heading_rms_deg", "est_yaw_rate_rms_rad_s", "est_position_max_m",
+           "est_heading_max_rad", "est_nees_pose"]
+COLUMNS = ["run", "seed", *PARAMETERS, *METRICS, "failed_at_s", "spin_out", "passed", "failure"]
+
+
+@pytest.fixture(scope="module")
+def fmus(plant_fmu, controller_fmu):
+    folder = plant_fmu.parent
+    assert (folder / "TrackedVehicleEstimator.fmu").exists()
+    return folder
+
+
+@pytest.fixture(scope="module")
+def two_workers():
+    """A client of a local cluster of 2 worker processes, shared by the tests."""
+    with runner.connect(2, dashboard=None) as (client, _):
+        yield client
+
+
+@pytest.fixture(scope="module")
+def spec_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("spec") / "small.toml"
+    path.write_text(SPEC)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(fmus, two_workers, spec_file, tmp_path_factory):
+    """The campaign on 2 workers."""
+    out = tmp_path_factory.mktemp("reference")
+    return runner.run_campaign(spec_file, out, fmus, client=two_workers, progress=False, log=lambda *a: None)
+
+
+def same_table(a: pathlib.Path, b: pathlib.Path) -> bool:
+    """Two runs.parquet files hold the same values (NaN equal to NaN), the
+    same schema and the same campaign metadata."""
+    ta, tb = pq.read_table(a), pq.read_table(b)
+    return ta.schema.equals(tb.schema, check_metadata=True) and ta.to_pandas().equals(tb.to_pandas())
+
+
+def parts_lines(out: pathlib.Path) -> int:
+    return sum(len(f.read_text().splitlines()) for f in (out / "parts").glob("*.jsonl"))
+
+
+def test_one_row_per_run_with_the_columns_of_the_issue(reference):
+    frame = pd.read_parquet(reference.out / "runs.parquet")
+    assert list(frame.columns) == COLUMNS
+    assert len(frame) == 6 and reference.executed == 6
+    assert frame["run"].tolist() == list(range(6))
+    assert frame["seed"].tolist() == list(range(1000, 1006))
+    assert frame["plant.mu_t"].between(0.72, 0.88).all() and frame["plant.mu_t"].nunique() == 6
+    assert frame["plant.m"].between(3700 - 5 * 185, 3700 + 5 * 185).all() and frame["plant.m"].nunique() == 6
+    assert set(frame["controller.k_p"]) <= {30.0, 36.0}
+    assert frame["plant.lateral_slip"].all() and (frame["estimator.accel_psd"] == 2e-6).all()
+    # Measured: every run tracks within ~1.5 cm and estimates within 1 cm: all pass.
+    assert (frame["failure"] == "").all() and frame["passed"].all() and not frame["spin_out"].any()
+    assert frame[METRICS].notna().all().all() and frame["failed_at_s"].isna().all()
+    assert (frame["path_max_m"] < 0.05).all() and (frame["est_position_rms_m"] < 0.02).all()
+    # the runs really are different: noise and plant differ per run
+    assert frame["path_max_m"].nunique() == 6
+    workers = {r["worker"] for r in storage.CampaignDir(reference.out).records().values()}
+    assert len(workers) == 2, "both workers ran runs"
+
+
+def test_summary_and_plots(reference):
+    text = (reference.out / "summary.md").read_text()
+    assert "**Pass rate: 6 / 6 (100.0 %)**" in text
+    for metric in ["path_max_m", "est_position_rms_m", "est_heading_rms_deg", "est_yaw_rate_rms_rad_s"]:
+        assert f"| `{metric}` |" in text
+    # the worst runs table names the runs with their seeds and drawn parameters
+    rows = [line for line in text.splitlines() if line.startswith("| ") and line.split("|")[2].strip().isdigit()]
+    assert len(rows) == 6
+    assert {int(r.split("|")[2]) for r in rows} == set(range(1000, 1006))
+    assert "`plant.mu_t`" in text and "`controller.k_p`" in text
+    plots = sorted(p.name for p in (reference.out / "plots").glob("*.png"))
+    assert plots == ["distributions.png", "vs_controller.k_p.png", "vs_plant.m.png", "vs_plant.mu_t.png"]
+    assert all((reference.out / "plots" / p).stat().st_size > 10_000 for p in plots)
+
+
+def test_one_worker_gives_the_same_values(reference, fmus, spec_file, tmp_path):
+    one = runner.run_campaign(spec_file, tmp_path, fmus, workers=1, progress=False, dashboard=None,
+                              log=lambda *a: None)
+    assert one.execution["workers"] == 1 and one.executed == 6
+    assert same_table(reference.out / "runs.parquet", tmp_path / "runs.parquet")
+
+
+def test_a_run_reruns_alone_to_the_same_figures(reference, fmus, spec_file):
+    from campaign.spec import load
+
+    row = reference.frame.iloc[4]
+    record = runner.rerun(load(spec_file, fmus), 4, fmus)
+    assert record["seed"] == row["seed"] == 1004
+    assert record["params"]["plant.m"] == row["plant.m"]
+    for metric in METRICS:
+        assert record["metrics"][metric] == row[metric], metric
+
+
+def test_draws_depend_on_the_seed_and_run_only(fmus):
+    full = parse(SPEC, fmus)
+    alone = parse(SPEC.split("[controller]")[0].replace('m = { normal = [3700.0, 185.0] }\n', ""), fmus)
+    assert [full.draw(i)["plant.mu_t"] for i in range(6)] == [alone.draw(i)["plant.mu_t"] for i in range(6)]
+    other = parse(SPEC.replace("seed = 1000", "seed = 2000"), fmus)
+    assert other.draw(0)["plant.mu_t"] != full.draw(0)["plant.mu_t"]
+
+
+def test_resume_after_an_interruption_runs_only_the_missing_runs(reference, fmus, spec_file, two_workers, tmp_path):
+    # The campaign in a process of its own, stopped by Ctrl-C (SIGINT) once
+    # two runs are done; 12 runs so that it cannot finish first.
+    spec12 = tmp_path / "twelve.toml"
+    spec12.write_text(SPEC.replace("runs = 6", "runs = 12"))
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(TESTS)}
+    proc = subprocess.Popen([sys.executable, "-m", "campaign", str(spec12), "--workers", "1", "--out", str(out),
+                             "--fmus", str(fmus), "--no-progress", "--dashboard", "none"],
+                            env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+    try:
+        deadline = time.monotonic() + 90
+        while parts_lines(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        os.kill(proc.pid, signal.SIGINT)
+        output, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, output
+    assert "campaign interrupted" in output
+    assert not (out / "runs.parquet").exists()
+    done = set(storage.CampaignDir(out).records())
+    assert 2 <= len(done) < 12
+    # a record cut short by the interruption is not a run done
+    part = next((out / "parts").glob("*.jsonl"))
+    with part.open("a") as f:
+        f.write('{"run": 11, "seed": 10')
+    assert set(storage.CampaignDir(out).records()) == done
+    again = runner.run_campaign(spec12, out, fmus, client=two_workers, progress=False, log=lambda *a: None)
+    assert again.executed == 12 - len(done)
+    frame = again.frame
+    assert frame["run"].tolist() == list(range(12))
+    # the first 6 are the reference campaign's runs, value for value
+    first = frame.iloc[:6].reset_index(drop=True)
+    assert first.equals(reference.frame)
+    # nothing left to do; and the 6-run spec reuses the folder's runs 0-5
+    assert runner.run_campaign(spec12, out, fmus, client=two_workers, progress=False, log=lambda *a: None).executed == 0
+    six = runner.run_campaign(spec_file, out, fmus, client=two_workers, progress=False, log=lambda *a: None)
+    assert six.executed == 0 and six.frame.equals(reference.frame)
+
+
+def test_another_campaign_in_the_folder_is_refused_and_criteria_need_no_rerun(reference, fmus, tmp_path):
+    other = SPEC.replace("seed = 1000", "seed = 7")
+    before = (reference.out / "runs.parquet").read_bytes()
+    with pytest.raises(storage.MismatchError, match=r"differs in: seed.*--force"):
+        runner.run_campaign(other, reference.out, fmus, progress=False, log=lambda *a: None)
+    moved = SPEC.replace("uniform = [0.72, 0.88]", "uniform = [0.7, 0.9]")
+    with pytest.raises(storage.MismatchError, match=r"differs in: plant\.mu_t"):
+        runner.run_campaign(moved, reference.out, fmus, progress=False, log=lambda *a: None)
+    assert (reference.out / "runs.parquet").read_bytes() == before
+    # [criteria] decides `passed` only: a stricter one is applied to the runs
+    # in the folder, without running them again
+    strict = SPEC + "\n[criteria]\npath_max_m = 0.0\n"
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    for name in ["campaign.json", "parts"]:
+        src = reference.out / name
+        if src.is_dir():
+            (copy / name).mkdir()
+            for f in src.iterdir():
+                (copy / name / f.name).write_bytes(f.read_bytes())
+        else:
+            (copy / name).write_bytes(src.read_bytes())
+    result = runner.run_campaign(strict, copy, fmus, progress=False, log=lambda *a: None)
+    assert result.executed == 0 and not result.frame["passed"].any()
+    assert "**Pass rate: 0 / 6 (0.0 %)**" in (copy / "summary.md").read_text()
+
+
+def test_failing_runs_are_rows_with_the_fmus_message(fmus, two_workers, tmp_path):
+    # A mass of 0 is refused at initialization (fmi2Error), 1e-9 kg makes the
+    # plant's integrator discard the first step: rows, not crashes.
+    text = SPEC.replace("m = { normal = [3700.0, 185.0] }", "m = { choice = [3700.0, 1e-9, 0.0] }").replace(
+        "runs = 6", "runs = 9")
+    spec = parse(text, fmus)
+    masses = [spec.draw(i)["plant.m"] for i in range(9)]
+    assert {3700.0, 1e-9, 0.0} <= set(masses)
+    result = runner.run_campaign(spec, tmp_path, fmus, client=two_workers, progress=False, log=lambda *a: None)
+    frame = result.frame
+    assert len(frame) == 9 and frame["run"].tolist() == list(range(9))
+    for _, row in frame.iterrows():
+        if row["plant.m"] == 3700.0:
+            assert row["failure"] == "" and row["passed"]
+            continue
+        assert not row["passed"] and row["failed_at_s"] == 0.0
+        assert math.isnan(row["path_max_m"]) and math.isnan(row["est_position_rms_m"])
+        if row["plant.m"] == 0.0:
+            assert row["failure"].startswith("plant: fmi2ExitInitializationMode") and "vehicle.m" in row["failure"]
+        else:
+            assert row["failure"].startswith("plant: fmi2DoStep") and "discarded" in row["failure"]
+    assert "failed (the run ended early): " + str(sum(m != 3700.0 for m in masses)) in (
+        tmp_path / "summary.md").read_text()
+
+
+BAD = [
+    ("scenario", 'scenario = "Z_no_such_scenario"\nruns = 2\n'),
+    ("scenario", "runs = 2\n"),
+    ("runs", 'scenario = "C_tramming_circle"\nruns = 0\n'),
+    ("seed", 'scenario = "C_tramming_circle"\nruns = 2\nseed = -1\n'),
+    ("t_end", 'scenario = "C_tramming_circle"\nruns = 2\nt_end = 4.0\n'),
+    ("master", 'scenario = "C_tramming_circle"\nruns = 2\nmaster = "gauss-seidel"\n'),
+    ("sensors", 'scenario = "C_tramming_circle"\nruns = 2\n[sensors]\nx = 1\n'),
+    ("controller.foo", 'scenario = "C_tramming_circle"\nruns = 2\n[controller]\nfoo = 1.0\n'),
+    ("plant.mu", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu = 0.8\n'),
+    ("plant.x", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nx = 1.0\n'),
+    ("plant.omega_l_cmd", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nomega_l_cmd = 1.0\n'),
+    ("estimator.gps_valid", 'scenario = "D_estimated_tramming_noisy"\nruns = 2\n[estimator]\ngps_valid = 1.0\n'),
+    ("estimator", 'scenario = "C_tramming_circle"\nruns = 2\n[estimator]\nr = 0.5\n'),
+    ("plant.seed", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nseed = 3\n'),
+    ("plant.phi", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nphi = 2.0\n'),
+    ("controller.slip_max",
+     'scenario = "C_tramming_circle"\nruns = 2\n[controller]\nslip_max = { uniform = [0.5, 1.5] }\n'),
+    ("plant.actuation", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nactuation = 2\n'),
+    ("plant.mu_t", 'scenario = "C_tramming_circle"\nruns = 20\n[plant]\nmu_t = { normal = [0.0, 1.0] }\n'),
+    ("plant.mu_t", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu_t = { uniform = [0.9] }\n'),
+    ("plant.mu_t", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu_t = { uniform = [0.9, 0.7] }\n'),
+    ("plant.mu_t", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu_t = { normal = [0.8, -0.1] }\n'),
+    ("plant.mu_t", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu_t = { gauss = [0.8, 0.1] }\n'),
+    ("plant.mu_t",
+     'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu_t = { uniform = [0.7, 0.9], normal = [0.8, 0.1] }\n'),
+    ("plant.mu_t", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu_t = { loguniform = [0.0, 0.9] }\n'),
+    ("plant.mu_t", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu_t = { choice = [] }\n'),
+    ("plant.mu_t", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu_t = [0.7, 0.9]\n'),
+    ("plant.mu_t", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu_t = "0.8"\n'),
+    ("plant.mu_t", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nmu_t = nan\n'),
+    ("plant.actuation", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nactuation = 0.5\n'),
+    ("plant.actuation", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nactuation = { uniform = [0.0, 1.0] }\n'),
+    ("plant.lateral_slip", 'scenario = "C_tramming_circle"\nruns = 2\n[plant]\nlateral_slip = 1\n'),
+    ("criteria.path_max", 'scenario = "C_tramming_circle"\nruns = 2\n[criteria]\npath_max = 0.05\n'),
+    ("criteria.est_position_rms_m",
+     'scenario = "C_tramming_circle"\nruns = 2\n[criteria]\nest_position_rms_m = 0.02\n'),
+    ("criteria.path_max_m", 'scenario = "C_tramming_circle"\nruns = 2\n[criteria]\npath_max_m = -1.0\n'),
+]
+
+
+@pytest.mark.parametrize("key, text", BAD, ids=[f"{k}-{i}" for i, (k, _) in enumerate(BAD)])
+def test_a_bad_spec_is_refused_before_any_run_naming_the_key(fmus, tmp_path, key, text):
+    out = tmp_path / "out"
+    with pytest.raises(SpecError) as refused:
+        runner.run_campaign(text, out, fmus, progress=False, log=lambda *a: None)
+    message = str(refused.value)
+    assert message.startswith(f"{key}:"), message
+    assert not out.exists(), "refused before anything was written or run"
+
+
+def test_a_loop_the_fmus_cannot_make_is_refused_before_any_run(fmus, tmp_path, monkeypatch):
+    # FMUs older than the driver code (an output it records that they do
+    # not have) would fail every run the same way: refused up front instead.
+    import scenarios as S
+
+    monkeypatch.setattr(S, "ESTIMATOR_RECORD", S.ESTIMATOR_RECORD + ["no_such_output"])
+    with pytest.raises(SpecError, match=r"^scenario: .*the estimator FMU has no no_such_output"):
+        runner.run_campaign(SPEC, tmp_path / "out", fmus, progress=False, log=lambda *a: None)
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_command_line_refuses_a_bad_spec_with_status_2(fmus, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('scenario = "C_tramming_circle"\nruns = 2\n[controller]\nfoo = 1.0\n')
+    proc = subprocess.run([sys.executable, "-m", "campaign", str(bad), "--out", str(tmp_path / "out"), "--fmus",
+                           str(fmus)], env={**os.environ, "PYTHONPATH": str(TESTS)}, capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2
+    assert "refused: controller.foo:" in proc.stderr
+
+
+@pytest.fixture(scope="module")
+def external_cluster(tmp_path_factory):
+    """`dask scheduler` and `dask worker ADDRESS` started as on other
+    machines: from another folder, without the project's code on their path
+    (the campaign ships it, and the FMUs)."""
+    folder = tmp_path_factory.mktemp("cluster")
+    dask = pathlib.Path(sys.executable).parent / "dask"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    scheduler_file = folder / "scheduler.json"
+    procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                               "--scheduler-file", str(scheduler_file)], cwd=folder, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)]
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        time.sleep(0.2)
+        address = json.loads(scheduler_file.read_text())["address"]
+        procs.append(subprocess.Popen([str(dask), "worker", address, "--nworkers", "2", "--nthreads", "1",
+                                       "--no-dashboard"], cwd=folder, env=env, stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.DEVNULL, start_new_session=True))
+        yield address
+    finally:
+        for p in reversed(procs):  # each in a session of its own: the worker's nanny and processes too
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait(timeout=20)
+
+
+def test_an_existing_cluster_by_its_scheduler_address_gives_the_same_values(reference, fmus, spec_file,
+                                                                            external_cluster, tmp_path):
+    logged = []
+    result = runner.run_campaign(spec_file, tmp_path, fmus, scheduler=external_cluster, progress=False,
+                                 log=logged.append)
+    assert result.executed == 6 and any("dask: scheduler tcp://127.0.0.1:" in line for line in logged)
+    assert same_table(tmp_path / "runs.parquet", reference.out / "runs.parquet")
