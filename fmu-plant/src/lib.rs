@@ -9,7 +9,7 @@
 use fmi2::model_description::DefaultExperiment;
 use fmi2::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
-use vehicle::{Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, Tolerances, Twist};
+use vehicle::{Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, StepStats, Tolerances, Twist};
 
 /// How the plant is actuated (parameter `actuation`).
 pub const ACTUATION_SPROCKET_SPEEDS: i32 = 0;
@@ -53,6 +53,9 @@ pub struct TrackedVehiclePlant {
     /// follows the initial-state parameters.
     pub plant: Option<Plant>,
     pub out: PlantOutputs,
+    /// Work of the internal integrator summed over all communication steps since
+    /// `fmi2ExitInitializationMode` (the `diag_*` local variables).
+    pub work: StepStats,
 }
 
 impl TrackedVehiclePlant {
@@ -95,6 +98,28 @@ macro_rules! parameter {
 macro_rules! output {
     ($name:literal, $unit:expr, $desc:literal, $field:ident, [$($dep:literal),*]) => {
         Variable::output($name, $desc, $unit, |s: &TrackedVehiclePlant| s.out.$field).depends_on(&[$($dep),*])
+    };
+}
+
+/// A read-only Integer local variable reporting one counter of the integrator's work ([`StepStats`]),
+/// summed over the run (saturating at `i32::MAX`).
+macro_rules! diagnostic {
+    ($name:literal, $desc:literal, $field:ident) => {
+        Variable {
+            name: $name,
+            description: $desc,
+            causality: fmi2::model_description::Causality::Local,
+            variability: fmi2::model_description::Variability::Discrete,
+            initial: None,
+            access: fmi2::variables::Access::Integer {
+                min: None,
+                max: None,
+                get: |s: &TrackedVehiclePlant| i32::try_from(s.work.$field).unwrap_or(i32::MAX),
+                set: None,
+            },
+            depends_on: None,
+            initially_depends_on: None,
+        }
     };
 }
 
@@ -148,6 +173,7 @@ impl Model for TrackedVehiclePlant {
             cmd: Commands::default(),
             plant: None,
             out: PlantOutputs::default(),
+            work: StepStats::default(),
         };
         s.update_outputs();
         s
@@ -227,6 +253,14 @@ impl Model for TrackedVehiclePlant {
             // Parameters: regularisation and numerics.
             parameter!("rtol", None, Some(1e-14), Some(1e-2), "Relative tolerance of the internal SDIRK4 integrator", tolerances.rtol),
             parameter!("atol", None, Some(1e-16), Some(1.0), "Absolute tolerance of the internal SDIRK4 integrator (units of each state)", tolerances.atol),
+            // Locals: work of the internal integrator since initialisation (diagnostics, read-only).
+            diagnostic!("diag_steps", "Diagnostic: accepted internal SDIRK4 steps since initialisation", steps),
+            diagnostic!("diag_rejections", "Diagnostic: internal steps rejected by the error test since initialisation", rejections),
+            diagnostic!("diag_newton_failures", "Diagnostic: internal steps abandoned because Newton did not converge, since initialisation", newton_failures),
+            diagnostic!("diag_newton_iterations", "Diagnostic: Newton iterations (all stages of all attempted internal steps) since initialisation", newton_iterations),
+            diagnostic!("diag_jacobian_evals", "Diagnostic: Jacobian evaluations of the twist dynamics since initialisation", jacobian_evals),
+            diagnostic!("diag_factorisations", "Diagnostic: factorisations of the Newton iteration matrix I - h gamma J since initialisation", factorisations),
+            diagnostic!("diag_rhs_evals", "Diagnostic: evaluations of the twist dynamics since initialisation", rhs_evals),
         ];
         variables.extend(fmu_common::plant_parameters());
         variables
@@ -241,13 +275,15 @@ impl Model for TrackedVehiclePlant {
         }
         self.start_time = start_time;
         self.plant = Some(self.initial_plant());
+        self.work = StepStats::default();
         Ok(())
     }
 
     fn do_step(&mut self, _time: f64, step: f64) -> Result<(), fmi2::StepError> {
         let drive = self.drive();
         let plant = self.plant.as_mut().ok_or("the plant is not initialised")?;
-        plant.advance(&drive, step).map_err(|e| e.to_string())?;
+        let stats = plant.advance(&drive, step).map_err(|e| e.to_string())?;
+        self.work.add(&stats);
         Ok(())
     }
 
@@ -458,6 +494,40 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn diagnostics_count_the_integrator_work_since_initialisation() {
+        let md = fmi2::description::model_description::<TrackedVehiclePlant>();
+        let names = [
+            "diag_steps",
+            "diag_rejections",
+            "diag_newton_failures",
+            "diag_newton_iterations",
+            "diag_jacobian_evals",
+            "diag_factorisations",
+            "diag_rhs_evals",
+        ];
+        for name in names {
+            let v = md.variables.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
+            assert_eq!(v.causality, Causality::Local, "{name}");
+            assert!(matches!(v.attributes, TypeAttributes::Integer { .. }), "{name}: a count, without a unit");
+            assert!(v.description.starts_with("Diagnostic"), "{name}");
+        }
+        let mut s = initialised(|s| {
+            s.cmd.omega_l = 17.0;
+            s.cmd.omega_r = 14.0;
+        })
+        .unwrap();
+        assert_eq!(s.work, StepStats::default());
+        for k in 0..100 {
+            s.do_step(k as f64 * 1e-3, 1e-3).unwrap();
+        }
+        let w = s.work;
+        assert!(w.steps >= 100 && w.newton_iterations >= 5 * w.steps, "{w:?}");
+        assert!(w.rhs_evals >= w.newton_iterations && w.factorisations >= w.steps, "{w:?}");
+        s.exit_initialization(0.0).unwrap();
+        assert_eq!(s.work, StepStats::default(), "a new run counts from zero");
     }
 
     #[test]

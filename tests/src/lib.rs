@@ -21,6 +21,7 @@ type Setup = unsafe extern "C" fn(fmi2Component, c_int, f64, f64, c_int, f64) ->
 type SetReal = unsafe extern "C" fn(fmi2Component, *const u32, usize, *const f64) -> fmi2Status;
 type GetReal = unsafe extern "C" fn(fmi2Component, *const u32, usize, *mut f64) -> fmi2Status;
 type SetInteger = unsafe extern "C" fn(fmi2Component, *const u32, usize, *const c_int) -> fmi2Status;
+type GetInteger = unsafe extern "C" fn(fmi2Component, *const u32, usize, *mut c_int) -> fmi2Status;
 type DoStep = unsafe extern "C" fn(fmi2Component, f64, f64, c_int) -> fmi2Status;
 type Free = unsafe extern "C" fn(fmi2Component);
 
@@ -113,6 +114,7 @@ impl PackagedFmu {
             do_step: self.symbol("fmi2DoStep"),
             set_real: self.symbol("fmi2SetReal"),
             get_real: self.symbol("fmi2GetReal"),
+            get_integer: self.symbol("fmi2GetInteger"),
         };
         let setup: Setup = self.symbol("fmi2SetupExperiment");
         let enter: Simple = self.symbol("fmi2EnterInitializationMode");
@@ -142,6 +144,7 @@ pub struct Instance<'a> {
     do_step: DoStep,
     set_real: SetReal,
     get_real: GetReal,
+    get_integer: GetInteger,
 }
 
 impl Instance<'_> {
@@ -154,6 +157,14 @@ impl Instance<'_> {
         let vr = self.fmu.vr(name);
         let mut value = 0.0;
         assert_eq!(unsafe { (self.get_real)(self.c, &vr, 1, &mut value) }, fmi2Status::OK, "get {name}");
+        value
+    }
+
+    /// Reads an Integer variable by name.
+    pub fn get_integer(&self, name: &str) -> i32 {
+        let vr = self.fmu.vr(name);
+        let mut value = 0;
+        assert_eq!(unsafe { (self.get_integer)(self.c, &vr, 1, &mut value) }, fmi2Status::OK, "get {name}");
         value
     }
 

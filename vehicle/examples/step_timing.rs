@@ -33,11 +33,12 @@ fn measure(name: &str, plant: &mut Plant, drive: Drive, n: usize) {
     let dt = t0.elapsed();
     let per = n as f64;
     println!(
-        "{name:<28} {:>8.0} ns/step   steps {:.3}  rejections {:.4}  newton failures {:.4}  rhs {:.2}  jacobians {:.3}  (per 1 ms step)",
+        "{name:<28} {:>8.0} ns/step   steps {:.3}  rejections {:.4}  newton failures {:.4}  newton its {:.2}  rhs {:.2}  jacobians {:.3}  (per 1 ms step)",
         dt.as_nanos() as f64 / per,
         total.steps as f64 / per,
         total.rejections as f64 / per,
         total.newton_failures as f64 / per,
+        total.newton_iterations as f64 / per,
         total.rhs_evals as f64 / per,
         total.jacobian_evals as f64 / per,
     );

@@ -1,7 +1,7 @@
 //! Planar rigid-body dynamics of the skid-steered vehicle: track speeds, forces of section 2.3 and the
-//! body-frame Newton-Euler equations (eq. 20 as corrected in MODEL_NOTES 3).
+//! body-frame Newton-Euler equations (eq. 20 as corrected in docs/model.md §3).
 //!
-//! Sign convention (paper, MODEL_NOTES 1): x_B forward, y_B to the left of x_B in the usual x-y plane,
+//! Sign convention (paper, docs/model.md §1): x_B forward, y_B to the left of x_B in the usual x-y plane,
 //! yaw counter-clockwise. The track called "left" sits at body `y = -b/2`, so it runs faster when the
 //! yaw rate is positive: `V_l = vx + (b/2) omega`, `V_r = vx - (b/2) omega`, and a left track
 //! running faster turns the vehicle towards increasing theta.
@@ -108,7 +108,7 @@ impl<'a> ForceModel<'a> {
 
     /// As [`ForceModel::forces`] but without inverting the traction law for a force drive (sigma = 0
     /// then); the dynamics do not need it.
-    #[inline]
+    #[inline(always)]
     pub fn forces_no_sigma(&self, twist: &Twist, drive: &Drive) -> Forces {
         let p = self.params;
         let v = &p.vehicle;
@@ -131,7 +131,7 @@ impl<'a> ForceModel<'a> {
     }
 
     /// Twist rate (eq. 20 corrected, see [`twist_rate`]) for the given twist and drive.
-    #[inline]
+    #[inline(always)]
     pub fn twist_rate(&self, twist: &Twist, drive: &Drive) -> Twist {
         twist_rate(self.params, twist, &self.forces_no_sigma(twist, drive))
     }
@@ -139,38 +139,53 @@ impl<'a> ForceModel<'a> {
     /// Analytic Jacobian d(twist rate)/d(vx, vy, omega), rows (vx', vy', omega'); one-sided at the
     /// kinks of the regularised laws.
     pub fn twist_jacobian(&self, twist: &Twist, drive: &Drive) -> [[f64; 3]; 3] {
+        self.twist_rate_and_jacobian(twist, drive).1
+    }
+
+    /// [`ForceModel::twist_rate`] and [`ForceModel::twist_jacobian`] at the same twist, sharing the
+    /// track speeds, the slips and the footprint integration (the rate is the same, bit for bit).
+    pub fn twist_rate_and_jacobian(&self, twist: &Twist, drive: &Drive) -> (Twist, [[f64; 3]; 3]) {
         let p = self.params;
         let v = &p.vehicle;
         let t = &p.terrain;
+        let w = self.weight;
+        let fm = self.f_max;
         let (vl, vr) = track_speeds(twist, v.b);
-        let (dfl, dfr) = match *drive {
+        // tractive forces and their slopes along the track speeds
+        let (f_l, f_r, dfl, dfr) = match *drive {
             Drive::SprocketSpeeds { omega_l, omega_r } => {
                 let e = p.reg.v_eps;
                 let sl = slip_ratio(omega_l, vl, v.r, e);
                 let sr = slip_ratio(omega_r, vr, v.r, e);
                 (
-                    traction_force_slope(sl, self.f_max, v.l, t.k) * slip_ratio_track_speed_slope(omega_l, vl, v.r, e),
-                    traction_force_slope(sr, self.f_max, v.l, t.k) * slip_ratio_track_speed_slope(omega_r, vr, v.r, e),
+                    traction_force(sl, fm, v.l, t.k),
+                    traction_force(sr, fm, v.l, t.k),
+                    traction_force_slope(sl, fm, v.l, t.k) * slip_ratio_track_speed_slope(omega_l, vl, v.r, e),
+                    traction_force_slope(sr, fm, v.l, t.k) * slip_ratio_track_speed_slope(omega_r, vr, v.r, e),
                 )
             }
-            Drive::TractiveForces { .. } => (0.0, 0.0),
+            Drive::TractiveForces { f_l, f_r } => (f_l, f_r, 0.0, 0.0),
         };
         let wf = p.reg.v_fric;
-        let dr = |vt: f64| if wf > 0.0 && vt.abs() < wf { t.mu_l * 0.5 * self.weight / wf } else { 0.0 };
+        let r_l = longitudinal_resistance(vl, t.mu_l, w, wf);
+        let r_r = longitudinal_resistance(vr, t.mu_l, w, wf);
+        let (f_y, m_z, lj) = lateral_friction_with_slopes(twist.vy, twist.omega, v.l, t.mu_t, w, wf);
+        let forces = Forces { f_l, f_r, r_l, r_r, f_y, m_z, sigma_l: 0.0, sigma_r: 0.0 };
+        let dr = |vt: f64| if wf > 0.0 && vt.abs() < wf { t.mu_l * 0.5 * w / wf } else { 0.0 };
         let a_l = dfl - dr(vl);
         let a_r = dfr - dr(vr);
-        let (_, _, lj) = lateral_friction_with_slopes(twist.vy, twist.omega, v.l, t.mu_t, self.weight, wf);
         let hb = 0.5 * v.b;
-        let (m, i) = (v.m, v.inertia);
-        [
-            [(a_l + a_r) / m, twist.omega, hb * (a_l - a_r) / m + twist.vy],
-            [-twist.omega, lj[0][0] / m, lj[0][1] / m - twist.vx],
-            [hb * (a_l - a_r) / i, lj[1][0] / i, (hb * hb * (a_l + a_r) + lj[1][1]) / i],
-        ]
+        let (inv_m, inv_i) = (1.0 / v.m, 1.0 / v.inertia);
+        let jacobian = [
+            [(a_l + a_r) * inv_m, twist.omega, hb * (a_l - a_r) * inv_m + twist.vy],
+            [-twist.omega, lj[0][0] * inv_m, lj[0][1] * inv_m - twist.vx],
+            [hb * (a_l - a_r) * inv_i, lj[1][0] * inv_i, (hb * hb * (a_l + a_r) + lj[1][1]) * inv_i],
+        ];
+        (twist_rate(p, twist, &forces), jacobian)
     }
 }
 
-/// Body-frame Newton-Euler (eq. 20, corrected per MODEL_NOTES 3):
+/// Body-frame Newton-Euler (eq. 20, corrected per docs/model.md §3):
 /// `m (vx' - omega vy) = F_l + F_r - R_l - R_r`, `m (vy' + omega vx) = F_y`,
 /// `I omega' = (F_l - F_r) b/2 - (R_l - R_r) b/2 + M_z`.
 ///
@@ -180,10 +195,12 @@ impl<'a> ForceModel<'a> {
 pub fn twist_rate(p: &PlantParams, twist: &Twist, f: &Forces) -> Twist {
     let v = &p.vehicle;
     let half_b = 0.5 * v.b;
+    // the reciprocals do not depend on the state: off the critical path of the evaluation
+    let (inv_m, inv_i) = (1.0 / v.m, 1.0 / v.inertia);
     // Sums grouped so that the left/right mirror image is reproduced bit for bit.
     let fx = (f.f_l + f.f_r) - (f.r_l + f.r_r);
     let mz = (f.f_l - f.f_r) * half_b - (f.r_l - f.r_r) * half_b + f.m_z;
-    Twist { vx: fx / v.m + twist.omega * twist.vy, vy: f.f_y / v.m - twist.omega * twist.vx, omega: mz / v.inertia }
+    Twist { vx: fx * inv_m + twist.omega * twist.vy, vy: f.f_y * inv_m - twist.omega * twist.vx, omega: mz * inv_i }
 }
 
 /// Pose rates (eq. 5 with the rotation matrix of eq. 4): `x' = vx cos th - vy sin th`,
@@ -191,6 +208,25 @@ pub fn twist_rate(p: &PlantParams, twist: &Twist, f: &Forces) -> Twist {
 pub fn pose_rate(pose: &Pose, twist: &Twist) -> Pose {
     let (s, c) = pose.theta.sin_cos();
     Pose { x: twist.vx * c - twist.vy * s, y: twist.vx * s + twist.vy * c, theta: twist.omega }
+}
+
+/// Largest heading difference, rad, over which [`sin_cos_near`] applies.
+pub const NEAR_HEADING: f64 = 0.03;
+
+/// `(sin theta, cos theta)` from `(s0, c0) = (sin theta0, cos theta0)` of a heading `theta0` within
+/// [`NEAR_HEADING`] of `theta`, by the addition theorem with the Taylor series of the difference
+/// (to within rounding: the first omitted terms are below 1e-17); `None` when farther (or NaN).
+/// Cheaper than `sin_cos` when many nearby headings are rotated, as the stages of a step are.
+#[inline]
+pub fn sin_cos_near(theta: f64, theta0: f64, s0: f64, c0: f64) -> Option<(f64, f64)> {
+    let d = theta - theta0;
+    if !(d.abs() <= NEAR_HEADING) {
+        return None;
+    }
+    let d2 = d * d;
+    let sd = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0))));
+    let cd = 1.0 + d2 * (-0.5 + d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0)));
+    Some((s0 * cd + c0 * sd, c0 * cd - s0 * sd))
 }
 
 /// Slip angle alpha = atan(vy/vx), rad (eq. 1a); 0 at vx = vy = 0, ±pi/2 at vx = 0. For vx < 0 it
@@ -272,6 +308,21 @@ mod tests {
     }
 
     #[test]
+    fn sin_cos_near_matches_sin_cos() {
+        for theta0 in [-8.2, -1.0, 0.0, 0.3, 2.9, 1e3] {
+            let (s0, c0) = f64::sin_cos(theta0);
+            for j in -29..=29 {
+                let theta = theta0 + j as f64 * 1e-3;
+                let (s, c) = sin_cos_near(theta, theta0, s0, c0).expect("within reach");
+                let (sw, cw) = theta.sin_cos();
+                assert!((s - sw).abs() <= 4e-16 && (c - cw).abs() <= 4e-16, "{theta0} {j}: {s} {c} vs {sw} {cw}");
+            }
+            assert!(sin_cos_near(theta0 + 0.031, theta0, s0, c0).is_none());
+            assert!(sin_cos_near(f64::NAN, theta0, s0, c0).is_none());
+        }
+    }
+
+    #[test]
     fn forces_sprocket_and_ideal() {
         let p = PlantParams::default();
         let tw = Twist { vx: 7.5, vy: 0.0, omega: 0.0 };
@@ -328,6 +379,27 @@ mod tests {
                             col[r]
                         );
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fused_rate_and_jacobian_are_those_of_the_separate_functions() {
+        let p = PlantParams::default();
+        let fm = ForceModel::new(&p);
+        for vx in [-3.0, 0.0, 0.004, 7.9] {
+            for (vy, omega) in [(0.0, 0.0), (1.6, -0.8), (-0.003, 0.002), (0.4, 2.5)] {
+                let tw = Twist { vx, vy, omega };
+                for d in [
+                    Drive::SprocketSpeeds { omega_l: 16.9, omega_r: 15.1 },
+                    Drive::SprocketSpeeds { omega_l: 4.0, omega_r: -4.0 },
+                    Drive::TractiveForces { f_l: 3e4, f_r: -1e3 },
+                ] {
+                    let (rate, j) = fm.twist_rate_and_jacobian(&tw, &d);
+                    let bits = |t: Twist| [t.vx, t.vy, t.omega].map(f64::to_bits);
+                    assert_eq!(bits(rate), bits(fm.twist_rate(&tw, &d)), "{tw:?} {d:?}");
+                    assert_eq!(j, fm.twist_jacobian(&tw, &d));
                 }
             }
         }

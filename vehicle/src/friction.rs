@@ -1,10 +1,12 @@
 //! Regularised Coulomb friction: longitudinal motion resistance (eq. 24) and lateral friction force
-//! and moment (eqs. 25, 27 as corrected in MODEL_NOTES 4), integrated over the track footprint.
+//! and moment (eqs. 25, 27 as corrected in docs/model.md §4), integrated over the track footprint.
 
-/// Regularised Coulomb sign `clamp(s / width, -1, 1)` (MODEL_NOTES 7); the plain sign (0 at 0) if `width <= 0`.
+/// Regularised Coulomb sign `clamp(s / width, -1, 1)` (docs/model.md §7); the plain sign (0 at 0) if `width <= 0`.
+#[inline]
 pub fn ramp_sign(s: f64, width: f64) -> f64 {
     if width > 0.0 {
-        (s / width).clamp(-1.0, 1.0)
+        // the reciprocal of the (constant) width is off the critical path of s
+        (s * (1.0 / width)).clamp(-1.0, 1.0)
     } else if s > 0.0 {
         1.0
     } else if s < 0.0 {
@@ -16,6 +18,7 @@ pub fn ramp_sign(s: f64, width: f64) -> f64 {
 
 /// Longitudinal motion resistance of one track, N (eq. 24): `mu_l (W/2) ramp_sign(V)`, signed along
 /// the track's own longitudinal velocity `track_speed` (m/s); it is subtracted from the tractive force.
+#[inline]
 pub fn longitudinal_resistance(track_speed: f64, mu_l: f64, weight: f64, v_fric: f64) -> f64 {
     mu_l * 0.5 * weight * ramp_sign(track_speed, v_fric)
 }
@@ -24,19 +27,22 @@ pub fn longitudinal_resistance(track_speed: f64, mu_l: f64, weight: f64, v_fric:
 /// corrected): line load `-(mu_t W/(2l)) ramp_sign(v_lat + omega x)` on each of the two tracks, body
 /// x in [-l/2, l/2].
 ///
-/// The integrand is piecewise linear in x with kinks where `v_lat + omega x = ±v_fric`; the footprint
-/// is split there and each piece is integrated exactly (midpoint rule for the force, Simpson for the
-/// moment, with the piece's line evaluated from its midpoint so that a sharp sign, `v_fric = 0`, is
-/// handled too). No division by omega: the kinks are located by linear interpolation between the
-/// footprint ends, which is only done when the slip velocity strictly crosses a kink level.
+/// The integrand is piecewise linear in x with kinks where the slip velocity `v_lat + omega x`
+/// reaches `±v_fric`; the footprint is split there into (at most) a saturated rear piece, the ramp
+/// and a saturated front piece, and each piece is integrated exactly (a saturated piece carries the
+/// sign of the slip at its footprint end, so a sharp sign, `v_fric = 0`, is handled too). No
+/// division by omega: the kinks are located by linear interpolation between the footprint ends
+/// (clamped to the footprint), which is only done when the slip velocity differs between the ends.
 /// `v_lat` in m/s (lateral velocity of C), `omega` in rad/s, `l` in m, `weight` in N.
+#[inline]
 pub fn lateral_friction(v_lat: f64, omega: f64, l: f64, mu_t: f64, weight: f64, v_fric: f64) -> (f64, f64) {
     let (f, m, _) = lateral_friction_with_slopes(v_lat, omega, l, mu_t, weight, v_fric);
     (f, m)
 }
 
 /// [`lateral_friction`] together with its partial derivatives
-/// `[[dF_y/dv_lat, dF_y/domega], [dM_z/dv_lat, dM_z/domega]]` (from the ramp pieces of the footprint).
+/// `[[dF_y/dv_lat, dF_y/domega], [dM_z/dv_lat, dM_z/domega]]` (from the ramp piece of the footprint).
+#[inline(always)]
 pub fn lateral_friction_with_slopes(
     v_lat: f64,
     omega: f64,
@@ -50,46 +56,42 @@ pub fn lateral_friction_with_slopes(
     let width = v_fric.max(0.0);
     let ga = v_lat - omega * half; // slip velocity at the rear end x = -l/2
     let gb = v_lat + omega * half; // and at the front end x = +l/2
-                                   // Break points as fractions t of the footprint, x = -l/2 + t l.
-    let mut cuts = [0.0f64; 4];
-    let mut n = 1;
-    for level in [-width, width] {
-        if (ga < level && gb > level) || (ga > level && gb < level) {
-            let t = ((level - ga) / (gb - ga)).clamp(0.0, 1.0);
-            cuts[n] = t;
-            n += 1;
+                                   // The ramp as fractions [t1, t2] of the footprint, x = -l/2 + t l: saturated behind t1 (with the
+                                   // sign of ga) and ahead of t2 (with the sign of gb).
+    let (t1, t2) = if ga == gb {
+        // the same slip everywhere: all on the ramp, or all saturated (as a rear piece)
+        if width > 0.0 && ga.abs() < width {
+            (0.0, 1.0)
+        } else {
+            (1.0, 1.0)
         }
-    }
-    if n == 3 && cuts[1] > cuts[2] {
-        cuts.swap(1, 2);
-    }
-    cuts[n] = 1.0;
-    let mut force = 0.0;
-    let mut moment = 0.0;
-    // integrals over the ramp pieces of 1, x, x^2, divided by the ramp width
+    } else {
+        // where the slip reaches -width and +width (the ends differ, so the quotient is defined;
+        // max/min rather than clamp: two instructions on the plant's hot path)
+        #[allow(clippy::manual_clamp)]
+        let at = |level: f64| ((level - ga) / (gb - ga)).max(0.0).min(1.0);
+        let (ta, tb) = (at(-width), at(width));
+        (ta.min(tb), ta.max(tb))
+    };
+    // saturated pieces: force sign * length, moment sign * length * midpoint
+    let (rear, front) = (t1 * l, (1.0 - t2) * l);
+    let sign = |g: f64| f64::from(u8::from(g > 0.0)) - f64::from(u8::from(g < 0.0)); // 0 at 0
+    let (s_rear, s_front) = (sign(ga), sign(gb));
+    let mut force = s_rear * rear + s_front * front;
+    let mut moment = s_rear * rear * (-half + 0.5 * rear) + s_front * front * (half - 0.5 * front);
+    // the ramp: ramp_sign = g(x) / width, linear in x; integrals of 1, x, x^2 over it, / width
     let (mut i0, mut i1, mut i2) = (0.0, 0.0, 0.0);
-    for k in 0..n {
-        let xa = -half + cuts[k] * l;
-        let xb = if k + 1 == n { half } else { -half + cuts[k + 1] * l };
-        let dx = xb - xa;
-        if !(dx > 0.0) {
-            continue;
-        }
-        let xm = 0.5 * (xa + xb);
+    let dx = (t2 - t1) * l;
+    if width > 0.0 && dx > 0.0 {
+        let xm = -half + 0.5 * (t1 + t2) * l;
         let gm = v_lat + omega * xm;
-        let sm = ramp_sign(gm, width);
-        // slope of ramp_sign(g(x)) on this piece: omega/width inside the ramp, 0 where saturated
-        let in_ramp = width > 0.0 && gm.abs() < width;
-        let slope = if in_ramp { omega / width } else { 0.0 };
-        let sa = sm - slope * 0.5 * dx;
-        let sb = sm + slope * 0.5 * dx;
-        force += dx * sm;
-        moment += dx / 6.0 * (xa * sa + 4.0 * xm * sm + xb * sb);
-        if in_ramp {
-            i0 += dx / width;
-            i1 += dx * xm / width;
-            i2 += dx * (xa * xa + xa * xb + xb * xb) / (3.0 * width);
-        }
+        let r = dx * (1.0 / width);
+        let spread = dx * dx * (1.0 / 12.0); // integral of (x - xm)^2 over the ramp, / dx
+        force += r * gm;
+        moment += r * (xm * gm + omega * spread);
+        i0 = r;
+        i1 = r * xm;
+        i2 = r * (xm * xm + spread);
     }
     (-q * force, -q * moment, [[-q * i0, -q * i1], [-q * i1, -q * i2]])
 }

@@ -14,6 +14,23 @@
 //! components); its weighted RMS norm over the six components of the fast part, the angle and the
 //! position drives a standard step-size controller. The quadratures take no part in it, nor in any
 //! other decision: adding them changes neither the steps nor the other components, bit for bit.
+//!
+//! Work per internal step: the fast rate at the start of the step with, when needed, its Jacobian
+//! (one evaluation of both together; the Jacobian of the step before is reused while its Newton
+//! iterations contracted fast, [`JACOBIAN_REUSE_THETA`], and within a call the rate at the start is
+//! then the last stage rate of the step before, which is stiffly accurate), the inverse of `W` (once
+//! per step size), then the Newton iterations of the five stages. Each stage starts from a
+//! predictor that is already one (free) Newton step: the known points of the step, and for the
+//! first two stages those of the step before in the same call, are extrapolated to the node of the
+//! new stage ([`PREDICTOR`]), values and rates alike, and corrected by `W^{-1}` times the residual
+//! of the extrapolated point. In smooth stretches that is accurate to the Newton tolerance, and
+//! one iteration per stage suffices.
+//!
+//! The inputs of the system are held over each call and usually jump between calls (a
+//! co-simulation drive): the jump excites the fast part, whose transient then decays within the
+//! call. The step that follows a jump is therefore smaller than those at the end of the call, and
+//! [`Memory`] keeps both proposals: `h_next` (continue) and `h_restart` (the proposal after the
+//! first step of the last call, to try first after the next jump).
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -61,6 +78,19 @@ impl Default for Tolerances {
 impl Tolerances {
     /// Checks all tolerances are finite and positive.
     pub fn validate(&self) -> Result<(), String> {
+        // checked at every step: the values alone first (NaN fails every comparison), the names
+        // only to report
+        let positive = |x: f64| x > 0.0 && x <= f64::MAX;
+        let ok = positive(self.rtol)
+            && positive(self.atol)
+            && positive(self.h_min)
+            && positive(self.h_initial)
+            && positive(self.h_max)
+            && self.h_max >= self.h_min
+            && self.max_steps_per_call > 0;
+        if ok {
+            return Ok(());
+        }
         for (name, x) in [
             ("rtol", self.rtol),
             ("atol", self.atol),
@@ -95,6 +125,10 @@ pub struct StepStats {
     pub rhs_evals: u64,
     /// Jacobian evaluations.
     pub jacobian_evals: u64,
+    /// Newton iterations, over all stages of all attempted steps.
+    pub newton_iterations: u64,
+    /// LU factorisations (here: inversions) of the iteration matrix `I - h gamma J`.
+    pub factorisations: u64,
 }
 
 impl StepStats {
@@ -105,6 +139,8 @@ impl StepStats {
         self.newton_failures += o.newton_failures;
         self.rhs_evals += o.rhs_evals;
         self.jacobian_evals += o.jacobian_evals;
+        self.newton_iterations += o.newton_iterations;
+        self.factorisations += o.factorisations;
     }
 }
 
@@ -143,6 +179,14 @@ pub trait SplitSystem {
     /// evaluations it used. Default: forward differences.
     fn fast_jacobian(&self, v: &Vector3<f64>, f0: &Vector3<f64>) -> (Matrix3<f64>, u64) {
         (fd_jacobian(|x| self.fast_rate(x), v, f0), 3)
+    }
+    /// `fast_rate(v)` and its Jacobian at `v` together, with the number of RHS evaluations used
+    /// (including the rate itself). Default: [`SplitSystem::fast_rate`], then
+    /// [`SplitSystem::fast_jacobian`]; a system that shares work between the two overrides it.
+    fn fast_rate_and_jacobian(&self, v: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>, u64) {
+        let f = self.fast_rate(v);
+        let (j, n) = self.fast_jacobian(v, &f);
+        (f, j, n + 1)
     }
     /// Rate of the angle; depends on the fast part only.
     fn angle_rate(&self, v: &Vector3<f64>) -> f64;
@@ -192,10 +236,25 @@ impl SplitState {
 /// Integrator memory carried from call to call (part of the plant state).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Memory {
-    /// Proposed next internal step, s.
+    /// Proposed next internal step, s: the first try of the next call.
     pub h_next: f64,
+    /// Proposal that followed the first accepted step of the last call, s. A caller whose inputs
+    /// jumped since the last call tries it first (it sets `h_next` to it): the first step after a
+    /// jump meets the fast transient the jump excites, and is typically smaller than the steps
+    /// that end a call.
+    pub h_restart: f64,
     /// Last Newton contraction estimate theta/(1-theta).
     pub eta: f64,
+    /// The Jacobian of the last step, when its Newton iterations contracted fast enough for the
+    /// next step to reuse it (see [`JACOBIAN_REUSE_THETA`]); `None` to evaluate a fresh one.
+    pub jacobian: Option<[[f64; 3]; 3]>,
+}
+
+impl Memory {
+    /// Memory of a fresh integration whose first step is `h` (s).
+    pub fn new(h: f64) -> Self {
+        Self { h_next: h, h_restart: h, eta: 1.0, jacobian: None }
+    }
 }
 
 /// Result of one attempted step.
@@ -205,7 +264,53 @@ pub struct Attempt {
     pub y1: SplitState,
     /// Weighted RMS norm of the (filtered) error estimate; accept when <= 1.
     pub err: f64,
+    /// Its stages, for the predictors of the next step.
+    pub stages: Stages,
+    /// Largest Newton contraction measured over its stages (0 when every stage converged at the
+    /// first iteration).
+    pub theta: f64,
 }
+
+/// The fast parts of the known points of a step: its size, and the values and rates of its start
+/// (index 0: `y0`, `f0`) and of its stages (index `j + 1`: `Y_j`, `k_j`). Those of the last accepted
+/// step of a call seed the Newton predictors of the first two stages of the next step (the inputs
+/// are the same within a call).
+#[derive(Clone, Copy, Debug)]
+pub struct Stages {
+    /// Step size, s.
+    pub h: f64,
+    pub values: [Vector3<f64>; 6],
+    pub rates: [Vector3<f64>; 6],
+}
+
+/// Lagrange weights at `c` of the three nodes `nodes` (distinct).
+fn lagrange3(c: f64, nodes: [f64; 3]) -> [f64; 3] {
+    let [a, b, d] = nodes;
+    [
+        (c - b) * (c - d) / ((a - b) * (a - d)),
+        (c - a) * (c - d) / ((b - a) * (b - d)),
+        (c - a) * (c - b) / ((d - a) * (d - b)),
+    ]
+}
+
+/// Newton starting values: stage `i` extrapolates the known points of the step with Lagrange
+/// weights in the nodes, `sum_j w_j P_j` for both the fast values and their rates. Point 0 is the
+/// start of the step (node 0, value `y0`, rate `f0`), point `j + 1` stage `j` (node `C[j]`, value
+/// `Y_j`, rate `k_j`). Each stage uses the (up to three) points nearest to its node: stage 0 the
+/// start alone, stage 1 the line through the start and stage 0, stages 2-4 the parabola through
+/// their three nearest points. Entries are (point, weight); the weights of a stage sum to 1.
+///
+/// After an accepted step of the same call, stages 0 and 1 reach back to the stages of the step
+/// before, at their nodes `(C[j] - 1) h_prev / h` on this step's scale: stage 0 takes the parabola
+/// through the start and stages 1 and 2 of the step before, stage 1 the parabola through stage 0,
+/// the start and stage 1 of the step before (see [`attempt_step`]).
+pub const PREDICTOR: [&[(usize, f64)]; 5] = [
+    &[(0, 1.0)],
+    &[(1, 3.0), (0, -2.0)],
+    &[(2, 11.0 / 25.0), (1, 22.0 / 25.0), (0, -8.0 / 25.0)],
+    &[(3, 25.0 / 24.0), (1, 1.0 / 12.0), (2, -1.0 / 8.0)],
+    &[(2, 4.5), (3, -12.5), (4, 9.0)],
+];
 
 #[inline]
 fn sc(atol: f64, rtol: f64, a: f64, b: f64) -> f64 {
@@ -219,8 +324,18 @@ fn newton_tol(rtol: f64) -> f64 {
 
 const MAX_NEWTON: usize = 8;
 
-/// One SDIRK4 step of size `h` from `y0` (`f0 = fast_rate(y0.v)`, `winv = (I - h gamma J)^{-1}`).
-/// Returns `None` when Newton fails to converge or produces non-finite values.
+/// The contraction estimate a step starts its Newton iterations with, from the last one: `eta^0.75`
+/// (at least `eps^0.75`), a little larger than the last estimate, as a safety (Hairer uses the power
+/// 0.8; 0.75 is `sqrt(eta sqrt(eta))`, two square roots instead of a `pow`, and slightly stricter).
+fn eta_at_step_start(eta: f64) -> f64 {
+    let e = eta.max(f64::EPSILON);
+    (e * e.sqrt()).sqrt()
+}
+
+/// One SDIRK4 step of size `h` from `y0` (`f0 = fast_rate(y0.v)`, to the Newton tolerance; `winv =
+/// (I - h gamma J)^{-1}`), with the stages of the previous step, when it ended at `y0` under the
+/// same inputs, as `previous` (see [`PREDICTOR`]). Returns `None` when Newton fails to converge or
+/// produces non-finite values.
 #[allow(clippy::too_many_arguments)]
 pub fn attempt_step<S: SplitSystem>(
     sys: &S,
@@ -231,82 +346,46 @@ pub fn attempt_step<S: SplitSystem>(
     tol: &Tolerances,
     eta: &mut f64,
     stats: &mut StepStats,
+    previous: Option<&Stages>,
 ) -> Option<Attempt> {
     let v0 = Vector3::new(y0.v[0], y0.v[1], y0.v[2]);
     let hg = h * GAMMA;
-    let ntol = newton_tol(tol.rtol);
-    let scv = Vector3::new(
-        tol.atol + tol.rtol * v0[0].abs(),
-        tol.atol + tol.rtol * v0[1].abs(),
-        tol.atol + tol.rtol * v0[2].abs(),
-    );
-    let mut k = [Vector3::zeros(); 5]; // fast stage derivatives
-    let mut ka = [0.0f64; 5]; // angle stage derivatives
-    let mut kp = [[0.0f64; 2]; 5]; // position stage derivatives
-    let mut kq = [[0.0f64; 3]; 5]; // quadrature integrands at the stages
-    let mut z = v0;
-    let mut ang = y0.angle;
-    let mut pos = y0.pos;
-    *eta = eta.max(f64::EPSILON).powf(0.8);
-    for i in 0..5 {
-        let mut base = v0;
-        let mut base_a = y0.angle;
-        let mut base_p = y0.pos;
-        for j in 0..i {
-            let a = h * A[i][j];
-            base += k[j] * a;
-            base_a += a * ka[j];
-            base_p[0] += a * kp[j][0];
-            base_p[1] += a * kp[j][1];
-        }
-        let guess = if i == 0 { *f0 } else { k[i - 1] };
-        z = base + guess * hg;
-        let mut prev = 0.0;
-        let mut converged = false;
-        for it in 0..MAX_NEWTON {
-            let fz = sys.fast_rate(&z);
-            stats.rhs_evals += 1;
-            let res = base + fz * hg - z;
-            let dz = winv * res;
-            z += dz;
-            let n = ((dz[0] / scv[0]).powi(2) + (dz[1] / scv[1]).powi(2) + (dz[2] / scv[2]).powi(2)).sqrt()
-                * (1.0 / 3f64.sqrt());
-            if !n.is_finite() {
-                return None;
-            }
-            if it > 0 {
-                let theta = n / prev;
-                if theta >= 0.99 {
-                    return None;
-                }
-                *eta = theta / (1.0 - theta);
-                // predicted error after the remaining iterations still too large: give up early
-                if theta.powi((MAX_NEWTON - 1 - it) as i32) / (1.0 - theta) * n > ntol {
-                    return None;
-                }
-            }
-            if *eta * n <= ntol || n == 0.0 {
-                converged = true;
-                break;
-            }
-            prev = n;
-        }
-        if !converged {
-            return None;
-        }
-        k[i] = (z - base) / hg;
-        ka[i] = sys.angle_rate(&z);
-        ang = base_a + hg * ka[i];
-        kp[i] = sys.position_rate(&z, ang);
-        pos = [base_p[0] + hg * kp[i][0], base_p[1] + hg * kp[i][1]];
-        kq[i] = sys.quadrature_rate(&z);
+    let mut step = StepInProgress {
+        sys,
+        y0,
+        winv,
+        h,
+        hg,
+        inv_hg: 1.0 / hg,
+        ntol: newton_tol(tol.rtol),
+        // weights of the scaled RMS norm of the Newton corrections: n^2 = sum (dz_c w_c)^2
+        wn: Vector3::from_fn(|c, _| 1.0 / ((tol.atol + tol.rtol * v0[c].abs()) * 3f64.sqrt())),
+        previous,
+        st: Stages { h, values: [v0; 6], rates: [*f0; 6] },
+        ka: [0.0; 5],
+        kp: [[0.0; 2]; 5],
+        kq: [[0.0; 3]; 5],
+        ang: y0.angle,
+        pos: y0.pos,
+        eta: eta_at_step_start(*eta),
+        theta: 0.0,
+        stats,
+    };
+    // the stages one by one (a constant index each, so that the tableau folds into the code)
+    let solved = step.stage(0) && step.stage(1) && step.stage(2) && step.stage(3) && step.stage(4);
+    *eta = step.eta;
+    let theta = step.theta;
+    if !solved {
+        return None;
     }
+    let StepInProgress { st, ka, kp, kq, ang, pos, .. } = step;
     // Quadratures with the order-4 weights.
     let mut quad = y0.quad;
     for c in 0..3 {
         quad[c] += h * (0..5).map(|i| B[i] * kq[i][c]).sum::<f64>();
     }
     // Stiffly accurate: the solution is the last stage.
+    let z = st.values[5];
     let y1 = SplitState { v: [z[0], z[1], z[2]], angle: ang, pos, quad };
     if !y1.is_finite() {
         return None;
@@ -316,7 +395,7 @@ pub fn attempt_step<S: SplitSystem>(
     let mut ep = [0.0; 2];
     for i in 0..5 {
         let d = h * (B[i] - BHAT[i]);
-        ev += k[i] * d;
+        ev += st.rates[i + 1] * d;
         ea += d * ka[i];
         ep[0] += d * kp[i][0];
         ep[1] += d * kp[i][1];
@@ -334,16 +413,149 @@ pub fn attempt_step<S: SplitSystem>(
     if !err.is_finite() {
         return None;
     }
-    Some(Attempt { y1, err })
+    Some(Attempt { y1, err, stages: st, theta })
+}
+
+/// The state of a step while its stages are solved (see [`attempt_step`]).
+struct StepInProgress<'a, S> {
+    sys: &'a S,
+    y0: &'a SplitState,
+    winv: &'a Matrix3<f64>,
+    h: f64,
+    hg: f64,
+    inv_hg: f64,
+    ntol: f64,
+    wn: Vector3<f64>,
+    previous: Option<&'a Stages>,
+    /// The known points: the start, then the stages solved so far.
+    st: Stages,
+    /// Angle, position and quadrature rates of the stages solved so far.
+    ka: [f64; 5],
+    kp: [[f64; 2]; 5],
+    kq: [[f64; 3]; 5],
+    /// Angle and position of the last stage solved.
+    ang: f64,
+    pos: [f64; 2],
+    /// Newton contraction estimate.
+    eta: f64,
+    /// Largest contraction measured so far.
+    theta: f64,
+    stats: &'a mut StepStats,
+}
+
+impl<S: SplitSystem> StepInProgress<'_, S> {
+    /// Solves stage `i` (the stages before it solved); false when Newton fails.
+    #[inline(always)]
+    fn stage(&mut self, i: usize) -> bool {
+        let (h, hg) = (self.h, self.hg);
+        let y0 = self.y0;
+        let mut base = self.st.values[0];
+        let mut base_a = y0.angle;
+        let mut base_p = y0.pos;
+        for (j, a_ij) in A[i][..i].iter().enumerate() {
+            let a = h * a_ij;
+            base += self.st.rates[j + 1] * a;
+            base_a += a * self.ka[j];
+            base_p[0] += a * self.kp[j][0];
+            base_p[1] += a * self.kp[j][1];
+        }
+        let mut z = self.predictor(i, &base);
+        // Newton in squared norms (the common path needs no square root): converged when
+        // eta n <= ntol, with eta the contraction estimate theta / (1 - theta)
+        let ntol = self.ntol;
+        let mut prev2 = 0.0;
+        let mut converged = false;
+        for it in 0..MAX_NEWTON {
+            let fz = self.sys.fast_rate(&z);
+            self.stats.rhs_evals += 1;
+            self.stats.newton_iterations += 1;
+            let dz = self.winv * (base + fz * hg - z);
+            z += dz;
+            let n2 = dz.component_mul(&self.wn).norm_squared();
+            if !n2.is_finite() {
+                return false;
+            }
+            if it > 0 {
+                let theta = (n2 / prev2).sqrt();
+                if theta >= 0.99 {
+                    return false;
+                }
+                self.eta = theta / (1.0 - theta);
+                self.theta = self.theta.max(theta);
+                // predicted error after the remaining iterations still too large: give up early
+                if theta.powi((MAX_NEWTON - 1 - it) as i32) / (1.0 - theta) * n2.sqrt() > ntol {
+                    return false;
+                }
+            }
+            if self.eta * self.eta * n2 <= ntol * ntol || n2 == 0.0 {
+                converged = true;
+                break;
+            }
+            prev2 = n2;
+        }
+        if !converged {
+            return false;
+        }
+        self.st.values[i + 1] = z;
+        self.st.rates[i + 1] = (z - base) * self.inv_hg;
+        self.ka[i] = self.sys.angle_rate(&z);
+        self.ang = base_a + hg * self.ka[i];
+        self.kp[i] = self.sys.position_rate(&z, self.ang);
+        self.pos = [base_p[0] + hg * self.kp[i][0], base_p[1] + hg * self.kp[i][1]];
+        self.kq[i] = self.sys.quadrature_rate(&z);
+        true
+    }
+
+    /// Newton starting value of stage `i` (stage equation `z = base + h gamma f(z)`): the known
+    /// points extrapolated to its node (value x, rate r), then one Newton step from there.
+    #[inline(always)]
+    fn predictor(&self, i: usize, base: &Vector3<f64>) -> Vector3<f64> {
+        let st = &self.st;
+        let (mut x, mut r) = (Vector3::zeros(), Vector3::zeros());
+        match self.previous {
+            Some(prev) if i < 2 => {
+                // the parabola through the nearest points, two of them stages of the previous step
+                // (its stage j at node (C[j] - 1) h_prev / h of this one)
+                let back = |j: usize| (C[j] - 1.0) * prev.h / self.h;
+                let (nodes, p) = if i == 0 {
+                    ([0.0, back(1), back(2)], [(st, 0), (prev, 2), (prev, 3)])
+                } else {
+                    ([C[0], 0.0, back(1)], [(st, 1), (st, 0), (prev, 2)])
+                };
+                for (w, (s, p)) in lagrange3(C[i], nodes).into_iter().zip(p) {
+                    x += s.values[p] * w;
+                    r += s.rates[p] * w;
+                }
+            }
+            _ => {
+                for &(p, w) in PREDICTOR[i] {
+                    x += st.values[p] * w;
+                    r += st.rates[p] * w;
+                }
+            }
+        }
+        x + self.winv * (base + r * self.hg - x)
+    }
 }
 
 const SAFETY: f64 = 0.9;
 const FAC_MIN: f64 = 0.2;
 const FAC_MAX: f64 = 5.0;
+/// A step reuses the Jacobian of the step before when the Newton iterations of that one contracted
+/// at least this fast (Hairer's criterion, whose default is 1e-3; the plant's slip transients change
+/// the Jacobian within a millisecond, and 3e-4 balances the evaluations saved against the extra
+/// iterations). A Newton failure with a reused Jacobian is retried with a fresh one.
+pub const JACOBIAN_REUSE_THETA: f64 = 3e-4;
+/// A step up to this factor longer than the proposal lands on the end of the span rather than
+/// leaving a second, short step (the proposal carries the safety factor 0.9 and the error test
+/// still decides; a retry after a rejection is never stretched).
+const LANDING_STRETCH: f64 = 1.1;
 
 /// Advances `y` over a span of `span` seconds (the communication step) with error-controlled internal
 /// steps, landing exactly on the end. `mem.h_next` is used as the first try and updated with the
-/// proposal for the next call. On error `y` and `mem` are left untouched.
+/// proposal for the next call, `mem.h_restart` with the proposal after the first step, and
+/// `mem.jacobian` with the Jacobian the next call may reuse. On error `y` and `mem` are left
+/// untouched.
 pub fn integrate<S: SplitSystem>(
     sys: &S,
     y: &mut SplitState,
@@ -364,18 +576,22 @@ pub fn integrate<S: SplitSystem>(
     if span == 0.0 {
         return Ok(stats);
     }
+    let valid = |h: f64| h.is_finite() && h > 0.0;
     let mut y0 = *y;
     let mut eta = if mem.eta.is_finite() && mem.eta >= 0.0 { mem.eta } else { 1.0 };
-    let mut h = if mem.h_next.is_finite() && mem.h_next > 0.0 { mem.h_next } else { tol.h_initial };
+    let mut h = if valid(mem.h_next) { mem.h_next } else { tol.h_initial };
     h = h.min(tol.h_max);
+    let mut h_restart = if valid(mem.h_restart) { mem.h_restart.min(tol.h_max) } else { h };
+    let mut first = true;
     let mut t = 0.0;
-    let mut v0 = Vector3::from(y0.v);
-    let mut f0 = sys.fast_rate(&v0);
-    stats.rhs_evals += 1;
-    if !(f0[0].is_finite() && f0[1].is_finite() && f0[2].is_finite()) {
-        return Err(IntegratorError::NonFinite(format!("right-hand side {f0:?} at state {y0:?}")));
-    }
-    let mut jac: Option<Matrix3<f64>> = None;
+    // rate and Jacobian at y0, set at the start of every step (kept over rejections); the Jacobian
+    // is that of the last step when its Newton iterations contracted fast (then `current` is false)
+    let (mut f0, mut j) = (Vector3::zeros(), Matrix3::zeros());
+    let mut reusable = mem.jacobian.map(|a| Matrix3::from_fn(|r, c| a[r][c]));
+    let mut current = false;
+    let mut fresh = false;
+    // the stages of the last accepted step of this call
+    let mut previous: Option<Stages> = None;
     let mut last_rejected = false;
     let mut attempts = 0u64;
     loop {
@@ -387,7 +603,8 @@ pub fn integrate<S: SplitSystem>(
         if attempts > tol.max_steps_per_call {
             return Err(IntegratorError::TooManySteps { t, steps: tol.max_steps_per_call });
         }
-        let landing = h >= remaining;
+        // (not after a rejection: the retry is shorter than the rejected step, so it makes progress)
+        let landing = h * if last_rejected { 1.0 } else { LANDING_STRETCH } >= remaining;
         let h_step = if landing {
             remaining
         } else if h > 0.5 * remaining {
@@ -398,46 +615,75 @@ pub fn integrate<S: SplitSystem>(
         if !landing && h_step < tol.h_min {
             return Err(IntegratorError::StepTooSmall { h: h_step, t });
         }
-        let j = match jac {
-            Some(j) => j,
-            None => {
-                let (j, n) = sys.fast_jacobian(&v0, &f0);
+        if !fresh {
+            let v = Vector3::from(y0.v);
+            if let Some(old) = reusable {
+                // within the call the last stage rate is the rate at y0 (stiffly accurate), to the
+                // Newton tolerance, which is all the predictors need; after a call boundary the
+                // inputs may have changed
+                j = old;
+                f0 = match &previous {
+                    Some(prev) => prev.rates[5],
+                    None => {
+                        stats.rhs_evals += 1;
+                        sys.fast_rate(&v)
+                    }
+                };
+                current = false;
+            } else {
+                let n;
+                (f0, j, n) = sys.fast_rate_and_jacobian(&v);
                 stats.rhs_evals += n;
                 stats.jacobian_evals += 1;
-                jac = Some(j);
-                j
+                current = true;
             }
-        };
+            if !(f0[0].is_finite() && f0[1].is_finite() && f0[2].is_finite()) {
+                if t == 0.0 {
+                    return Err(IntegratorError::NonFinite(format!("right-hand side {f0:?} at state {y0:?}")));
+                }
+                return Err(IntegratorError::NonFinite(format!("right-hand side {f0:?} at {t:e} s into the step")));
+            }
+            fresh = true;
+        }
         let w = Matrix3::identity() - j * (h_step * GAMMA);
+        stats.factorisations += 1;
         let att = match w.try_inverse() {
-            Some(winv) => attempt_step(sys, &y0, &f0, &winv, h_step, tol, &mut eta, &mut stats),
+            Some(winv) => attempt_step(sys, &y0, &f0, &winv, h_step, tol, &mut eta, &mut stats, previous.as_ref()),
             None => None,
         };
         let Some(att) = att else {
             stats.newton_failures += 1;
-            h = 0.5 * h_step;
             last_rejected = true;
+            if !current {
+                // first retry with a Jacobian of this point
+                reusable = None;
+                fresh = false;
+                continue;
+            }
+            h = 0.5 * h_step;
             if h < tol.h_min && h < 0.5 * remaining {
                 return Err(IntegratorError::StepTooSmall { h, t });
             }
             continue;
         };
-        let fac = if att.err > 0.0 { SAFETY * att.err.powf(-0.25) } else { FAC_MAX };
+        // err^(-1/4) as two square roots (the order-3 estimate scales as h^4)
+        let fac = if att.err > 0.0 { SAFETY / att.err.sqrt().sqrt() } else { FAC_MAX };
         if att.err <= 1.0 {
             stats.steps += 1;
             t = if landing { span } else { t + h_step };
             y0 = att.y1;
-            v0 = Vector3::from(y0.v);
-            if t < span {
-                f0 = sys.fast_rate(&v0);
-                stats.rhs_evals += 1;
-            }
-            jac = None;
+            previous = Some(att.stages);
+            fresh = false;
+            reusable = (att.theta <= JACOBIAN_REUSE_THETA).then_some(j);
             let mut fac = fac.clamp(FAC_MIN, FAC_MAX);
             if last_rejected {
                 fac = fac.min(1.0);
             }
             let h_new = h_step * fac;
+            if first {
+                h_restart = h_new.min(tol.h_max);
+                first = false;
+            }
             // a step shortened to land on the end does not shrink the proposal
             h = if h_step < h && fac >= 1.0 { h_new.max(h) } else { h_new };
             h = h.min(tol.h_max);
@@ -450,7 +696,11 @@ pub fn integrate<S: SplitSystem>(
     }
     *y = y0;
     mem.h_next = h;
+    mem.h_restart = h_restart;
     mem.eta = eta;
+    mem.jacobian = reusable.map(|m| {
+        [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]]
+    });
     Ok(stats)
 }
 
@@ -592,11 +842,72 @@ mod tests {
                 &Tolerances { rtol: 1e-14, atol: 1e-14, ..tol },
                 &mut eta,
                 &mut stats,
+                None,
             )
             .unwrap();
             y = att.y1;
         }
         y
+    }
+
+    #[test]
+    fn predictor_weights_are_lagrange_weights_at_the_stage_nodes() {
+        let nodes = |i: usize| -> Vec<f64> {
+            let c = [0.0, C[0], C[1], C[2], C[3], C[4]];
+            PREDICTOR[i].iter().map(|&(p, _)| c[p]).collect()
+        };
+        for (i, row) in PREDICTOR.iter().enumerate() {
+            assert!(row.iter().all(|&(p, _)| p <= i), "stage {i} uses only known points");
+            let sum: f64 = row.iter().map(|&(_, w)| w).sum();
+            assert!((sum - 1.0).abs() < 1e-14, "stage {i}: weights sum to {sum}");
+            // exact for polynomials up to the degree the points allow
+            let n = nodes(i);
+            for degree in 0..row.len() {
+                let got: f64 = row.iter().zip(&n).map(|(&(_, w), c)| w * c.powi(degree as i32)).sum();
+                let want = C[i].powi(degree as i32);
+                assert!((got - want).abs() < 1e-13, "stage {i} degree {degree}: {got} vs {want}");
+            }
+        }
+        let w = lagrange3(0.25, [0.0, -0.3, -0.7]);
+        for degree in 0..3 {
+            let got: f64 = w.iter().zip([0.0, -0.3, -0.7]).map(|(w, c)| w * f64::powi(c, degree)).sum();
+            assert!((got - 0.25f64.powi(degree)).abs() < 1e-14);
+        }
+    }
+
+    #[test]
+    fn a_steady_state_takes_one_newton_iteration_per_stage_and_reuses_the_jacobian() {
+        // y = c = s = 0 is an equilibrium of the test problem
+        let sys = Prothero { lambda: -1e3 };
+        let tol = Tolerances::default();
+        let mut y = SplitState::default();
+        let mut mem = Memory::new(1e-3);
+        let mut total = StepStats::default();
+        for _ in 0..50 {
+            total.add(&integrate(&sys, &mut y, &mut mem, 1e-2, &tol).unwrap());
+        }
+        assert_eq!(y, SplitState::default());
+        assert_eq!(total.newton_iterations, 5 * (total.steps + total.rejections));
+        assert_eq!(total.jacobian_evals, 1, "{total:?}");
+        assert!(mem.jacobian.is_some());
+    }
+
+    #[test]
+    fn a_wrong_reused_jacobian_is_replaced_after_a_newton_failure() {
+        let sys = Prothero { lambda: -1e6 };
+        let tol = Tolerances::default();
+        let start = exact(0.3);
+        let mut good = start;
+        let mut mem_good = Memory::new(1e-3);
+        integrate(&sys, &mut good, &mut mem_good, 0.1, &tol).unwrap();
+        // the same call with a Jacobian of the wrong stiffness to start from
+        let mut bad = start;
+        let mut mem_bad =
+            Memory { jacobian: Some([[1e6, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]), ..Memory::new(1e-3) };
+        let stats = integrate(&sys, &mut bad, &mut mem_bad, 0.1, &tol).unwrap();
+        assert!(stats.newton_failures >= 1, "{stats:?}");
+        assert!(max_err(&good, &bad) < 1e-8, "{good:?} vs {bad:?}");
+        assert!(max_err(&bad, &exact(0.4)) < 1e-7);
     }
 
     #[test]
@@ -627,7 +938,7 @@ mod tests {
             let mut a = exact(0.0);
             a.v[0] = y0;
             let mut b = SplitState { quad: [0.0; 3], ..a };
-            let mut ma = Memory { h_next: 1e-3, eta: 1.0 };
+            let mut ma = Memory::new(1e-3);
             let mut mb = ma;
             for _ in 0..20 {
                 let sa = integrate(&with, &mut a, &mut ma, 0.1, &tol).unwrap();
@@ -652,7 +963,7 @@ mod tests {
                 let sys = Prothero { lambda };
                 let tol = Tolerances { rtol: rt, atol: rt, ..Default::default() };
                 let mut y = exact(0.0);
-                let mut mem = Memory { h_next: 1e-3, eta: 1.0 };
+                let mut mem = Memory::new(1e-3);
                 let mut total = StepStats::default();
                 // many communication steps of 0.1 s
                 for _ in 0..20 {
@@ -678,7 +989,7 @@ mod tests {
         let tol = Tolerances::default();
         let mut y = exact(0.0);
         y.v[0] = 2.0;
-        let mut mem = Memory { h_next: 1e-2, eta: 1.0 };
+        let mut mem = Memory::new(1e-2);
         integrate(&sys, &mut y, &mut mem, 1.0, &tol).unwrap();
         // after the transient, y follows the slow solution (cos t) to within the tolerance; the pos[1]
         // integral picks up the transient's area 1/|lambda|.
@@ -691,7 +1002,7 @@ mod tests {
         let sys = Prothero { lambda: -1.0 };
         let tol = Tolerances::default();
         let mut y = exact(0.0);
-        let mut mem = Memory { h_next: 1e-3, eta: 1.0 };
+        let mut mem = Memory::new(1e-3);
         assert!(integrate(&sys, &mut y, &mut mem, f64::NAN, &tol).is_err());
         assert!(integrate(&sys, &mut y, &mut mem, -1.0, &tol).is_err());
         let mut bad = y;
@@ -720,7 +1031,7 @@ mod tests {
             }
         }
         let mut y = SplitState { v: [1.0, 0.0, 0.0], ..Default::default() };
-        let mut mem = Memory { h_next: 1e-3, eta: 1.0 };
+        let mut mem = Memory::new(1e-3);
         let r = integrate(&Blow, &mut y, &mut mem, 2.0, &Tolerances::default());
         assert!(r.is_err(), "{r:?}");
         assert_eq!(y.v[0], 1.0);

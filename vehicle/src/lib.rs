@@ -1,5 +1,5 @@
 //! Physics of a tracked vehicle skid-steering on hard ground with slip (Zou, Angeles, Hassani 2018,
-//! sections 2.1-2.3, with the corrections of MODEL_NOTES): parameters, terramechanics, friction,
+//! sections 2.1-2.3, with the corrections of docs/model.md): parameters, terramechanics, friction,
 //! Newton-Euler dynamics, a stiff error-controlled integrator, and the plant that ties them together.
 //! Knows nothing of FMI or C. SI units throughout.
 

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Moment of inertia (kg m^2) of a uniform box of mass `m` (kg) over an `l` x `b` footprint (m): `m (l^2 + b^2) / 12` (MODEL_NOTES 2).
+/// Moment of inertia (kg m^2) of a uniform box of mass `m` (kg) over an `l` x `b` footprint (m): `m (l^2 + b^2) / 12` (docs/model.md §2).
 pub fn box_inertia(m: f64, l: f64, b: f64) -> f64 {
     m * (l * l + b * b) / 12.0
 }
@@ -54,7 +54,7 @@ impl Default for TerrainParams {
     }
 }
 
-/// Regularisation widths that make the model continuous at standstill (MODEL_NOTES 5, 7).
+/// Regularisation widths that make the model continuous at standstill (docs/model.md §5, §7).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Regularisation {
     /// Floor of the slip-ratio denominator, m/s.
@@ -100,6 +100,28 @@ impl PlantParams {
         let v = &self.vehicle;
         let t = &self.terrain;
         let g = &self.reg;
+        // The plant checks at every step: the values alone first (NaN fails every comparison), the
+        // names only to report.
+        let positive = |x: f64| x > 0.0 && x <= f64::MAX;
+        let nonneg = |x: f64| (0.0..=f64::MAX).contains(&x);
+        if positive(v.m)
+            && positive(v.inertia)
+            && positive(v.r)
+            && positive(v.l)
+            && positive(v.h)
+            && positive(v.b)
+            && positive(t.k)
+            && positive(t.g)
+            && positive(g.v_eps)
+            && positive(g.v_fric)
+            && nonneg(t.c)
+            && nonneg(t.mu_l)
+            && nonneg(t.mu_t)
+            && t.phi >= 0.0
+            && t.phi < std::f64::consts::FRAC_PI_2
+        {
+            return Ok(());
+        }
         let positive = [
             ("vehicle.m (mass, kg)", v.m),
             ("vehicle.inertia (I, kg m^2)", v.inertia),

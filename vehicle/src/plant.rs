@@ -1,11 +1,13 @@
 //! The plant: state (pose, twist, integrator memory), parameters and tolerances, advanced over a
 //! communication step with the drive held constant.
 
+use std::cell::Cell;
+
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{
-    forces, icr_offset, pose_rate, slip_angle, track_speeds, twist_rate, Drive, ForceModel, Pose, Twist,
+    forces, icr_offset, sin_cos_near, slip_angle, track_speeds, twist_rate, Drive, ForceModel, Pose, Twist,
 };
 use crate::integrator::{integrate, IntegratorError, Memory, SplitState, SplitSystem, StepStats, Tolerances};
 use crate::params::PlantParams;
@@ -22,10 +24,16 @@ use crate::terramechanics::sprocket_speed_for_slip;
 pub struct PlantState {
     pub pose: Pose,
     pub twist: Twist,
-    /// Proposed next internal step of the integrator, s.
+    /// Proposed next internal step of the integrator, s (the first try when the drive is held).
     pub h_next: f64,
+    /// First internal step to try when the drive has changed since the last step, s (see
+    /// [`Memory::h_restart`]).
+    pub h_restart: f64,
     /// Integrator memory: last Newton contraction estimate.
     pub newton_eta: f64,
+    /// Integrator memory: the Jacobian of the last internal step, when the next may reuse it (see
+    /// [`Memory::jacobian`]).
+    pub jacobian: Option<[[f64; 3]; 3]>,
     /// Simulation time of this state, s (drives the sensor noise ticks and the GPS sample instants).
     pub time: f64,
     /// Start time of the run, s: GPS sample k is taken at `start_time + k gps_period`.
@@ -137,10 +145,37 @@ pub struct PlantSystem<'a> {
     /// See [`Plant::lateral_slip`].
     pub lateral_slip: bool,
     pub drive: Drive,
+    /// A heading with its sine and cosine, from which those of the nearby stage headings follow
+    /// ([`sin_cos_near`]); NaN until the first position rate.
+    heading: Cell<(f64, f64, f64)>,
+}
+
+impl<'a> PlantSystem<'a> {
+    /// The plant's equations for the parameters of `model` under `drive`.
+    pub fn new(model: ForceModel<'a>, drive: Drive, lateral_slip: bool) -> Self {
+        Self { model, lateral_slip, drive, heading: Cell::new((f64::NAN, f64::NAN, f64::NAN)) }
+    }
+
+    /// `(sin, cos)` of the heading `theta`: rotated from the cached heading when near it, else
+    /// evaluated (and cached).
+    fn sin_cos(&self, theta: f64) -> (f64, f64) {
+        let (t0, s0, c0) = self.heading.get();
+        sin_cos_near(theta, t0, s0, c0).unwrap_or_else(|| {
+            let (s, c) = theta.sin_cos();
+            self.heading.set((theta, s, c));
+            (s, c)
+        })
+    }
+
+    /// The Jacobian of the twist rate as a matrix, with the lateral row zeroed under the lateral
+    /// constraint.
+    fn constrained_jacobian(&self, j: &[[f64; 3]; 3]) -> Matrix3<f64> {
+        Matrix3::from_fn(|r, c| if r == 1 && !self.lateral_slip { 0.0 } else { j[r][c] })
+    }
 }
 
 impl SplitSystem for PlantSystem<'_> {
-    #[inline]
+    #[inline(always)]
     fn fast_rate(&self, v: &Vector3<f64>) -> Vector3<f64> {
         let tw = Twist { vx: v[0], vy: v[1], omega: v[2] };
         let r = self.model.twist_rate(&tw, &self.drive);
@@ -148,16 +183,22 @@ impl SplitSystem for PlantSystem<'_> {
     }
     fn fast_jacobian(&self, v: &Vector3<f64>, _f0: &Vector3<f64>) -> (Matrix3<f64>, u64) {
         let j = self.model.twist_jacobian(&Twist { vx: v[0], vy: v[1], omega: v[2] }, &self.drive);
-        (Matrix3::from_fn(|r, c| if r == 1 && !self.lateral_slip { 0.0 } else { j[r][c] }), 0)
+        (self.constrained_jacobian(&j), 0)
+    }
+    fn fast_rate_and_jacobian(&self, v: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>, u64) {
+        let (r, j) = self.model.twist_rate_and_jacobian(&Twist { vx: v[0], vy: v[1], omega: v[2] }, &self.drive);
+        (Vector3::new(r.vx, if self.lateral_slip { r.vy } else { 0.0 }, r.omega), self.constrained_jacobian(&j), 1)
     }
     #[inline]
     fn angle_rate(&self, v: &Vector3<f64>) -> f64 {
         v[2]
     }
+    /// The rotation of eq. (4) (see [`crate::dynamics::pose_rate`]), with the sine and cosine of the
+    /// stage heading rotated from those of a nearby heading ([`sin_cos_near`]).
     #[inline]
     fn position_rate(&self, v: &Vector3<f64>, angle: f64) -> [f64; 2] {
-        let r = pose_rate(&Pose { x: 0.0, y: 0.0, theta: angle }, &Twist { vx: v[0], vy: v[1], omega: v[2] });
-        [r.x, r.y]
+        let (s, c) = self.sin_cos(angle);
+        [v[0] * c - v[1] * s, v[0] * s + v[1] * c]
     }
     /// The accelerometer integrands at the stage values, which carry the lateral constraint when it is on.
     #[inline]
@@ -169,10 +210,20 @@ impl SplitSystem for PlantSystem<'_> {
 impl Plant {
     /// A plant at the given initial pose and twist.
     pub fn new(params: PlantParams, tol: Tolerances, pose: Pose, twist: Twist) -> Self {
-        let h_next = tol.h_initial;
+        let mem = Memory::new(tol.h_initial);
         let gps_hold = GpsHold { index: 0, pose };
-        let state =
-            PlantState { pose, twist, h_next, newton_eta: 1.0, time: 0.0, start_time: 0.0, gps_hold, last_step: None };
+        let state = PlantState {
+            pose,
+            twist,
+            h_next: mem.h_next,
+            h_restart: mem.h_restart,
+            newton_eta: mem.eta,
+            jacobian: mem.jacobian,
+            time: 0.0,
+            start_time: 0.0,
+            gps_hold,
+            last_step: None,
+        };
         Self { params, tol, lateral_slip: true, sensors: SensorParams::default(), state }
     }
 
@@ -205,8 +256,12 @@ impl Plant {
             pos: [s.pose.x, s.pose.y],
             quad: [0.0; 3],
         };
-        let mut mem = Memory { h_next: s.h_next, eta: s.newton_eta };
-        let sys = PlantSystem { model: ForceModel::new(&self.params), drive: *drive, lateral_slip: self.lateral_slip };
+        // A drive that jumped (or a first step) restarts the step-size sequence from the proposal
+        // that followed the last jump; a held drive continues where the last step ended.
+        let held = matches!(&s.last_step, Some(last) if same_drive(&last.drive, drive));
+        let h_first = if held { s.h_next } else { s.h_restart };
+        let mut mem = Memory { h_next: h_first, h_restart: s.h_restart, eta: s.newton_eta, jacobian: s.jacobian };
+        let sys = PlantSystem::new(ForceModel::new(&self.params), *drive, self.lateral_slip);
         let (t, t0, period) = (s.time, s.start_time, self.sensors.gps_period);
         let t_end = t + h;
         let mut hold = s.gps_hold;
@@ -229,7 +284,10 @@ impl Plant {
             } else {
                 stats.add(&integrate(&sys, &mut y, &mut mem, first, &self.tol).map_err(PlantError::Integration)?);
                 hold = GpsHold { index: k_end, pose: pose_of(&y) };
+                // the second part continues the first (no jump there): keep the first part's restart
+                let h_restart = mem.h_restart;
                 stats.add(&integrate(&sys, &mut y, &mut mem, h - first, &self.tol).map_err(PlantError::Integration)?);
+                mem.h_restart = h_restart;
             }
         } else {
             stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
@@ -244,7 +302,9 @@ impl Plant {
             pose: pose_of(&y),
             twist,
             h_next: mem.h_next,
+            h_restart: mem.h_restart,
             newton_eta: mem.eta,
+            jacobian: mem.jacobian,
             time: t_end,
             start_time: t0,
             gps_hold: hold,
@@ -648,6 +708,46 @@ mod tests {
     }
 
     #[test]
+    fn t10_a_held_drive_continues_the_step_sequence_a_changed_one_restarts_it() {
+        let d = turn_drive(8.0, 0.8);
+        let mut p = plant_at(Twist::default());
+        run(&mut p, d, 15.0, 1e-3);
+        // steady: one internal step per communication step, its proposal beyond 1 ms
+        assert_eq!(p.advance(&d, 1e-3).unwrap().steps, 1);
+        assert!(p.state.h_next > 1e-3 && p.state.h_restart > 1e-3, "{:?}", p.state);
+        p.state.h_restart = 1e-5;
+        let mut held = p.clone();
+        assert_eq!(held.advance(&d, 1e-3).unwrap().steps, 1, "held: continues with h_next");
+        let Drive::SprocketSpeeds { omega_l, omega_r } = d else { unreachable!() };
+        let nudged = sprockets(omega_l + 1e-9, omega_r);
+        let stats = p.advance(&nudged, 1e-3).unwrap();
+        assert!(stats.steps >= 3, "changed: restarts from h_restart = 1e-5 ({stats:?})");
+        assert!(p.state.h_restart > 1e-5);
+    }
+
+    #[test]
+    fn t12_a_reused_jacobian_never_changes_the_result_beyond_the_tolerance() {
+        // Jacobians carried over communication steps, also across changes of the model under them
+        let mut p = plant_at(Twist::default());
+        let d = sprockets(17.0, 13.0);
+        run(&mut p, d, 2.0, 1e-3);
+        assert!(p.state.jacobian.is_some());
+        for change in 0..3 {
+            let mut a = p.clone();
+            match change {
+                0 => {}
+                1 => a.lateral_slip = false,
+                _ => a.params.vehicle.m *= 2.0,
+            }
+            let mut b = a.clone();
+            b.state.jacobian = None;
+            let (sa, sb) = (run(&mut a, d, 0.2, 1e-3), run(&mut b, d, 0.2, 1e-3));
+            eprintln!("t12 change {change}: with the reused Jacobian {sa:?}, without {sb:?}");
+            rel_close(&a.state, &b.state, 1e-8).unwrap_or_else(|e| panic!("change {change}: {e}"));
+        }
+    }
+
+    #[test]
     fn t9_clone_and_serde_round_trip_continue_bit_identically() {
         let d = turn_drive(8.0, 0.8);
         let mut p = plant_at(Twist::default());
@@ -673,6 +773,7 @@ mod tests {
                 s.twist.vy,
                 s.twist.omega,
                 s.h_next,
+                s.h_restart,
                 s.newton_eta,
                 m.h,
                 m.a_c[0],

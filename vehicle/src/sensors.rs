@@ -80,6 +80,21 @@ impl Default for SensorParams {
 impl SensorParams {
     /// Checks every value is finite, the noise figures and the GPS period >= 0; the error names the parameter.
     pub fn validate(&self) -> Result<(), String> {
+        // checked at every step: the values alone first (NaN fails every comparison), the names
+        // only to report
+        let [[a, b], [c, d], [e, f]] = self.acc_positions;
+        let [g, h] = self.gps_offset;
+        // a NaN or an infinity makes the sum non-finite (so can an overflow: the checks below decide)
+        let finite = (a + b + c + d + e + f + g + h).abs() <= f64::MAX;
+        let nonneg = |x: f64| (0.0..=f64::MAX).contains(&x);
+        if finite
+            && nonneg(self.acc_noise_std)
+            && nonneg(self.gps_noise_std)
+            && nonneg(self.gps_period)
+            && nonneg(self.enc_noise_std)
+        {
+            return Ok(());
+        }
         for (i, p) in self.acc_positions.iter().enumerate() {
             for (axis, x) in ["px", "py"].iter().zip(p.iter()) {
                 if !x.is_finite() {
@@ -106,7 +121,7 @@ impl SensorParams {
     }
 
     /// Checks the accelerometer triangle is non-degenerate (no two points coincide, not collinear), as
-    /// the estimator's least-squares problem (MODEL_NOTES 10) needs; the error names the parameters.
+    /// the estimator's least-squares problem (docs/model.md §10) needs; the error names the parameters.
     pub fn validate_geometry(&self) -> Result<(), String> {
         self.validate()?;
         let p = &self.acc_positions;

@@ -1,5 +1,5 @@
 //! Track-terrain interaction: slip ratio (eq. 2), Janosi-Hanamoto traction law (eq. 23) and their
-//! exact inverses. Shared by the plant and the controller (MODEL_NOTES 5).
+//! exact inverses. Shared by the plant and the controller (docs/model.md §5).
 
 /// Gap `1 - |i|` used by [`sprocket_speed_for_slip`] when full slip `|i| = 1` cannot be reached at a
 /// finite sprocket speed (track speed `V` of the same sign as the slip); the returned sprocket speed
@@ -31,6 +31,7 @@ const F_SERIES: [f64; 15] = [
 /// Slip ratio `i = (r w - V) / max(|r w|, |V|, v_eps)` clamped to [-1, 1]: eq. (2) `1 - V/(r w)` when
 /// driving, `r w / V - 1` when braking; odd, continuous, C1 at zero slip, 0 at standstill.
 /// `sprocket_speed` in rad/s, `track_speed` and `v_eps` in m/s, `r` in m.
+#[inline]
 pub fn slip_ratio(sprocket_speed: f64, track_speed: f64, r: f64, v_eps: f64) -> f64 {
     let a = r * sprocket_speed;
     let d = a.abs().max(track_speed.abs()).max(v_eps);
@@ -42,6 +43,7 @@ pub fn slip_ratio(sprocket_speed: f64, track_speed: f64, r: f64, v_eps: f64) -> 
 
 /// Partial derivative of [`slip_ratio`] with respect to the track speed `V`, per (m/s); 0 where the
 /// ratio is clamped at ±1 (one-sided value at the kinks of the max).
+#[inline]
 pub fn slip_ratio_track_speed_slope(sprocket_speed: f64, track_speed: f64, r: f64, v_eps: f64) -> f64 {
     let a = r * sprocket_speed;
     let (aa, av) = (a.abs(), track_speed.abs());
@@ -96,32 +98,50 @@ pub fn sprocket_speed_for_slip(i: f64, track_speed: f64, r: f64, v_eps: f64) -> 
     }
 }
 
+/// `sum_n c[n] z^n` for the 15 coefficients of the traction series, by Estrin's scheme: the same
+/// polynomial as Horner's rule, in four levels of independent products instead of a chain of
+/// fifteen (the evaluation sits on the critical path of every right-hand side of the plant).
+#[inline]
+fn series_15(c: &[f64; 15], z: f64) -> f64 {
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let z8 = z4 * z4;
+    let p = |a: usize| c[a] + c[a + 1] * z;
+    let lo = (p(0) + p(2) * z2) + (p(4) + p(6) * z2) * z4;
+    let hi = (p(8) + p(10) * z2) + (p(12) + c[14] * z2) * z4;
+    lo + hi * z8
+}
+
+/// Coefficients `(n + 1) F_SERIES[n]` of the series of the slope `f'(z)`.
+const F_SLOPE_SERIES: [f64; 15] = {
+    let mut c = [0.0; 15];
+    let mut n = 0;
+    while n < 15 {
+        c[n] = F_SERIES[n] * (n + 1) as f64;
+        n += 1;
+    }
+    c
+};
+
 /// Janosi-Hanamoto shape `f(z) = 1 - (1 - e^-z)/z` (eq. 23 with `z = i l / K`), f(0) = 0, accurate to
 /// ~1e-15 relative (Taylor series below z = 0.5); extended oddly, `f(-z) = -f(z)`, for z < 0.
+#[inline]
 pub fn traction_shape(z: f64) -> f64 {
+    let a = z.abs();
+    let f = if a < SERIES_LIMIT { series_15(&F_SERIES, a) * a } else { 1.0 + (-a).exp_m1() / a };
     if z < 0.0 {
-        return -traction_shape(-z);
-    }
-    if z < SERIES_LIMIT {
-        let mut s = 0.0;
-        for c in F_SERIES.iter().rev() {
-            s = s * z + c;
-        }
-        s * z
+        -f
     } else {
-        1.0 + (-z).exp_m1() / z
+        f
     }
 }
 
 /// Derivative `f'(z) = (1 - e^-z (1 + z)) / z^2` of [`traction_shape`] (even in z), f'(0) = 1/2.
+#[inline]
 pub fn traction_shape_slope(z: f64) -> f64 {
     let z = z.abs();
     if z < SERIES_LIMIT {
-        let mut s = 0.0;
-        for (n, c) in F_SERIES.iter().enumerate().rev() {
-            s = s * z + c * (n as f64 + 1.0);
-        }
-        s
+        series_15(&F_SLOPE_SERIES, z)
     } else {
         (-(-z).exp_m1() - z * (-z).exp()) / (z * z)
     }
@@ -129,11 +149,13 @@ pub fn traction_shape_slope(z: f64) -> f64 {
 
 /// Tractive force of one track, N: eq. (23) made odd, `sgn(i) F_m f(|i| l / K)`, with the slip `i`
 /// clamped to [-1, 1]; `f_max` = F_m (eq. 22) in N, `l` and `k` in m.
+#[inline]
 pub fn traction_force(i: f64, f_max: f64, l: f64, k: f64) -> f64 {
     f_max * traction_shape(i.clamp(-1.0, 1.0) * (l / k))
 }
 
 /// Slope dF/di of [`traction_force`], N per unit slip (0 outside |i| <= 1); `F_m l / (2K)` at i = 0.
+#[inline]
 pub fn traction_force_slope(i: f64, f_max: f64, l: f64, k: f64) -> f64 {
     if i.abs() > 1.0 {
         return 0.0;

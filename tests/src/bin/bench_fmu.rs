@@ -4,14 +4,28 @@
 //! `bench-fmu dist` prints, as the median of 7 runs, the wall time per 1 ms
 //! communication step of `fmi2DoStep` of the plant alone (straight run, steady
 //! turn, start from rest), and of each FMU in the closed loop plant ->
-//! controller -> plant of the paper's scenario (engineered controller).
+//! controller -> plant of the paper's scenario (engineered controller). For
+//! the plant it also prints the work of its internal integrator per
+//! communication step, read from its `diag_*` local variables: accepted and
+//! rejected internal steps, Newton failures and iterations, Jacobian
+//! evaluations and factorisations of the Newton matrix.
 
-use fmu_tests::PackagedFmu;
+use fmu_tests::{Instance, PackagedFmu};
 use std::path::Path;
 use std::time::Instant;
 
 const H: f64 = 1e-3;
 const RUNS: usize = 7;
+
+/// The plant's work counters (Integer local variables), in this order.
+const DIAGNOSTICS: [&str; 6] = [
+    "diag_steps",
+    "diag_rejections",
+    "diag_newton_failures",
+    "diag_newton_iterations",
+    "diag_jacobian_evals",
+    "diag_factorisations",
+];
 
 struct Case {
     name: &'static str,
@@ -28,15 +42,32 @@ fn median(mut xs: Vec<f64>) -> f64 {
     xs[xs.len() / 2]
 }
 
-fn plant_alone(plant: &PackagedFmu) {
+/// The plant's work counters now.
+fn work(plant: &Instance) -> [f64; 6] {
+    DIAGNOSTICS.map(|name| f64::from(plant.get_integer(name)))
+}
+
+/// Work per communication step between two readings of [`work`], as a table cell.
+fn per_step(before: &[f64; 6], after: &[f64; 6], steps: usize) -> String {
+    let d: Vec<f64> = (0..6).map(|i| (after[i] - before[i]) / steps as f64).collect();
+    format!(
+        "steps {:.3}  rejected {:.4}  newton failures {:.4}  newton its {:.2}  jacobians {:.3}  LU {:.3}",
+        d[0], d[1], d[2], d[3], d[4], d[5]
+    )
+}
+
+/// Median ns per step of the plant alone in the steady cases.
+fn plant_alone(plant: &PackagedFmu) -> f64 {
     let cases = [
         Case { name: "straight run, steady 8 m/s", omega_l: 16.0, omega_r: 16.0, warm_up: 10.0, steps: 10_000 },
         Case { name: "steady turn, 8 m/s on 10 m", omega_l: 16.88, omega_r: 15.12, warm_up: 10.0, steps: 10_000 },
         Case { name: "start from rest, first 1 s (turn)", omega_l: 16.88, omega_r: 15.12, warm_up: 0.0, steps: 1_000 },
     ];
-    println!("plant fmi2DoStep at h = 1 ms, median of {RUNS} runs");
+    println!("plant fmi2DoStep at h = 1 ms, median of {RUNS} runs; integrator work per communication step");
+    let mut steady = Vec::new();
     for case in &cases {
-        let mut per_step = Vec::new();
+        let mut times = Vec::new();
+        let mut counters = String::new();
         for _ in 0..RUNS {
             let mut inst = plant.instance(&[], &[]);
             inst.set("omega_l_cmd", case.omega_l);
@@ -44,18 +75,26 @@ fn plant_alone(plant: &PackagedFmu) {
             for _ in 0..(case.warm_up / H).round() as usize {
                 inst.step(H);
             }
+            let before = work(&inst);
             let start = Instant::now();
             for _ in 0..case.steps {
                 inst.step(H);
             }
-            per_step.push(start.elapsed().as_secs_f64() / case.steps as f64);
+            times.push(start.elapsed().as_secs_f64() / case.steps as f64);
             std::hint::black_box(inst.get("x"));
+            counters = per_step(&before, &work(&inst), case.steps);
         }
-        println!("  {:<36} {:>8.0} ns/step", case.name, median(per_step) * 1e9);
+        let t = median(times) * 1e9;
+        if case.warm_up > 0.0 {
+            steady.push(t);
+        }
+        println!("  {:<36} {:>8.0} ns/step   {counters}", case.name, t);
     }
+    steady.into_iter().fold(0.0, f64::max)
 }
 
-fn closed_loop(plant: &PackagedFmu, controller: &PackagedFmu) {
+/// Median ns per step of the plant's `fmi2DoStep` in the closed loop.
+fn closed_loop(plant: &PackagedFmu, controller: &PackagedFmu) -> f64 {
     let state = ["x", "y", "theta", "v", "v_lat", "omega"];
     let commands = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"];
     let plant_out: Vec<u32> = state.iter().map(|n| plant.vr(n)).collect();
@@ -63,12 +102,14 @@ fn closed_loop(plant: &PackagedFmu, controller: &PackagedFmu) {
     let ctl_out: Vec<u32> = commands.iter().map(|n| controller.vr(n)).collect();
     let plant_in: Vec<u32> = commands.iter().map(|n| plant.vr(n)).collect();
     let (mut t_plant, mut t_ctl, mut t_total) = (Vec::new(), Vec::new(), Vec::new());
+    let mut counters = String::new();
     let n = 10_000;
     for _ in 0..RUNS {
         let mut p = plant.instance(&[("x0", -1.0), ("y0", -2.0)], &[]);
         let mut c = controller.instance(&[], &[]);
         let (mut xs, mut us) = ([0.0; 6], [0.0; 4]);
         let (mut dp, mut dc) = (0.0, 0.0);
+        let before = work(&p);
         let start = Instant::now();
         for _ in 0..n {
             p.get_many(&plant_out, &mut xs);
@@ -85,13 +126,16 @@ fn closed_loop(plant: &PackagedFmu, controller: &PackagedFmu) {
         t_total.push(start.elapsed().as_secs_f64() / n as f64);
         t_plant.push(dp / n as f64);
         t_ctl.push(dc / n as f64);
+        counters = per_step(&before, &work(&p), n);
     }
+    let t = median(t_plant) * 1e9;
     println!(
         "closed loop, paper's scenario (engineered controller, real plant), 10 s at h = 1 ms, median of {RUNS} runs"
     );
-    println!("  {:<36} {:>8.0} ns/step", "plant fmi2DoStep", median(t_plant) * 1e9);
+    println!("  {:<36} {:>8.0} ns/step   {counters}", "plant fmi2DoStep", t);
     println!("  {:<36} {:>8.0} ns/step", "controller fmi2GetReal + fmi2DoStep", median(t_ctl) * 1e9);
     println!("  {:<36} {:>8.0} ns/step", "whole loop (with get/set)", median(t_total) * 1e9);
+    t
 }
 
 fn main() {
@@ -101,6 +145,7 @@ fn main() {
         PackagedFmu::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
     };
     let plant = load("TrackedVehiclePlant");
-    plant_alone(&plant);
-    closed_loop(&plant, &load("TrackedVehicleController"));
+    let steady = plant_alone(&plant);
+    let closed = closed_loop(&plant, &load("TrackedVehicleController"));
+    println!("summary: plant fmi2DoStep median, steady run (slower case) {steady:.0} ns/step, closed loop {closed:.0} ns/step");
 }
