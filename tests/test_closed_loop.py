@@ -48,7 +48,7 @@ def test_A_paper_law_spins_out_on_the_sliding_plant(runs):
     # The course of a sliding vehicle answers a yaw-rate change through a
     # right-half-plane zero at 2 mu_t g / (l |omega|) = 3.9 rad/s; the paper's
     # kinematic gains close the loop at ~20 rad/s. Measured: forces beyond 1e14 N
-    # and the plant's integrator gives up at t = 0.92 s.
+    # and the plant's integrator gives up at t = 0.15 s.
     _, _, m = runs("A_ideal_loop")
     assert m["spin_out"]
     assert m.get("failed_at_s", math.inf) < 5.0 or m["max_abs_yaw_rate_rad_s"] > 3.0
@@ -56,7 +56,7 @@ def test_A_paper_law_spins_out_on_the_sliding_plant(runs):
 
 def test_B_paper_law_verbatim_spins_out_on_the_real_plant(runs):
     _, _, m = runs("B_paper_law_real_plant")
-    assert m["spin_out"]  # measured: yaw rate 9 rad/s, 91 m off the circle
+    assert m["spin_out"]  # measured: course error 177 deg, 1.6 m off the circle
 
 
 def test_B_engineered_controller_meets_the_goal_on_the_real_plant(runs):
