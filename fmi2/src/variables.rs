@@ -141,6 +141,17 @@ impl<M> Variable<M> {
         Self::new(name, description, Causality::Parameter, Variability::Fixed, Access::Boolean { get, set: Some(set) })
     }
 
+    /// A read-only discrete Integer local variable (a counter or a diagnostic a user may read).
+    pub fn integer_local(name: &'static str, description: &'static str, get: fn(&M) -> i32) -> Self {
+        Self::new(
+            name,
+            description,
+            Causality::Local,
+            Variability::Discrete,
+            Access::Integer { min: None, max: None, get, set: None },
+        )
+    }
+
     /// A continuous Real input.
     pub fn input(
         name: &'static str,

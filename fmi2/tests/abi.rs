@@ -15,8 +15,7 @@ use fmi2::ffi::{
     fmi2CallbackFunctions, fmi2CallbackLogger, fmi2Component, fmi2ComponentEnvironment, fmi2FMUstate, fmi2Status,
     fmi2String, fmi2ValueReference,
 };
-use fmi2::model_description::{Causality, DefaultExperiment, Variability};
-use fmi2::variables::Access;
+use fmi2::model_description::DefaultExperiment;
 use fmi2::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 use std::ffi::{c_void, CStr, CString};
@@ -81,16 +80,7 @@ impl Model for Toy {
             Variable::<Toy>::parameter("gain", "Output gain of y", None, |m| m.gain, |m, v| m.gain = v).tunable(),
             Variable::<Toy>::integer_parameter("mode", "0: exact, 1: forward Euler", |m| m.mode, |m, v| m.mode = v)
                 .range(Some(0.0), Some(1.0)),
-            Variable {
-                name: "hold",
-                description: "Freeze the state",
-                causality: Causality::Parameter,
-                variability: Variability::Fixed,
-                initial: None,
-                access: Access::Boolean { get: |m: &Toy| m.hold, set: Some(|m: &mut Toy, v| m.hold = v) },
-                depends_on: None,
-                initially_depends_on: None,
-            },
+            Variable::<Toy>::boolean_parameter("hold", "Freeze the state", |m| m.hold, |m, v| m.hold = v),
             Variable::<Toy>::string_parameter(
                 "label",
                 "A non-empty label",

@@ -11,7 +11,7 @@
 //! command for the first step).
 
 use control::actuation::ActuatorLimits;
-use control::controller::{ControlOutput, Controller, Options, Reference, Sample, TwistLimits};
+use control::controller::{Controller, Options, Reference, Sample, TwistLimits};
 use control::law::{Feedback, GainMargins, Gains};
 use control::reference::{Circle, WaypointPath};
 use fmi2::model_description::DefaultExperiment;
@@ -144,10 +144,8 @@ pub struct TrackedVehicleController {
     pub controller: Option<Controller>,
     pub time: f64,
     /// What the outputs show: the law at the feedback set (initialization
-    /// mode), then `applied.out`.
-    pub out: ControlOutput,
-    /// The evaluation acting over the coming step (after initialization).
-    pub applied: Option<Sample>,
+    /// mode), then the evaluation acting over the coming step.
+    pub applied: Sample,
 }
 
 impl TrackedVehicleController {
@@ -189,7 +187,7 @@ macro_rules! switch {
 macro_rules! output {
     ($name:literal, $unit:expr, $desc:literal, |$o:ident| $e:expr) => {
         Variable::output($name, $desc, $unit, |s: &TrackedVehicleController| {
-            let $o = &s.out;
+            let $o = &s.applied.out;
             $e
         })
         .depends_on(&[])
@@ -230,8 +228,7 @@ impl Model for TrackedVehicleController {
             feedback: Feedback::default(),
             controller: None,
             time: 0.0,
-            out: ControlOutput::default(),
-            applied: None,
+            applied: Sample::default(),
         };
         s.update_outputs();
         s
@@ -265,7 +262,7 @@ impl Model for TrackedVehicleController {
             output!("e1", m, "Forward pose error in the body frame (eq. 36)", |o| o.e[0]),
             output!("e2", m, "Lateral pose error in the body frame (eq. 36)", |o| o.e[1]),
             Variable::output("e3", "Heading error theta_ref - beta, beta = theta + alpha (eq. 36 divided by L)", rad, |s: &Self| {
-                s.out.e[2] / s.model.gyration_length()
+                s.applied.out.e[2] / s.model.gyration_length()
             })
             .depends_on(&[])
             .initially_depends_on(INPUTS),
@@ -338,22 +335,16 @@ impl Model for TrackedVehicleController {
     fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
         self.model.validate()?;
         let controller = self.build()?;
-        let applied =
+        self.applied =
             Sample { t: start_time, feedback: self.feedback, out: controller.evaluate(start_time, &self.feedback) };
-        self.out = applied.out;
-        self.applied = Some(applied);
         self.controller = Some(controller);
         self.time = start_time;
         Ok(())
     }
 
     fn do_step(&mut self, time: f64, step: f64) -> Result<(), fmi2::StepError> {
-        let (Some(controller), Some(applied)) = (self.controller.as_mut(), self.applied.as_ref()) else {
-            return Err("the controller is not initialised".into());
-        };
-        let next = controller.step_with_latency(applied, &self.feedback, step);
-        self.out = next.out;
-        self.applied = Some(next);
+        let controller = self.controller.as_mut().ok_or("the controller is not initialised")?;
+        self.applied = controller.step_with_latency(&self.applied, &self.feedback, step);
         self.time = time + step;
         Ok(())
     }
@@ -361,7 +352,8 @@ impl Model for TrackedVehicleController {
     fn update_outputs(&mut self) {
         // After initialization the outputs change only in fmi2DoStep.
         if self.controller.is_none() {
-            self.out = self.build().map(|c| c.evaluate(self.time, &self.feedback)).unwrap_or_default();
+            let out = self.build().map(|c| c.evaluate(self.time, &self.feedback)).unwrap_or_default();
+            self.applied = Sample { t: self.time, feedback: self.feedback, out };
         }
     }
 }

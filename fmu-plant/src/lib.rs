@@ -105,21 +105,9 @@ macro_rules! output {
 /// summed over the run (saturating at `i32::MAX`).
 macro_rules! diagnostic {
     ($name:literal, $desc:literal, $field:ident) => {
-        Variable {
-            name: $name,
-            description: $desc,
-            causality: fmi2::model_description::Causality::Local,
-            variability: fmi2::model_description::Variability::Discrete,
-            initial: None,
-            access: fmi2::variables::Access::Integer {
-                min: None,
-                max: None,
-                get: |s: &TrackedVehiclePlant| i32::try_from(s.work.$field).unwrap_or(i32::MAX),
-                set: None,
-            },
-            depends_on: None,
-            initially_depends_on: None,
-        }
+        Variable::integer_local($name, $desc, |s: &TrackedVehiclePlant| {
+            i32::try_from(s.work.$field).unwrap_or(i32::MAX)
+        })
     };
 }
 

@@ -322,28 +322,11 @@ impl Document {
                 },
             })
             .collect();
-        let outputs = md
-            .output_indices()
-            .into_iter()
-            .map(|index| UnknownXml {
-                index,
-                dependencies: md.variables[index - 1]
-                    .output_dependencies
-                    .as_ref()
-                    .map(|deps| dependency_list(md, deps)),
-            })
-            .collect();
-        let initial_unknowns = md
-            .initial_unknown_indices()
-            .into_iter()
-            .map(|index| UnknownXml {
-                index,
-                dependencies: md.variables[index - 1]
-                    .initial_dependencies
-                    .as_ref()
-                    .map(|deps| initial_dependency_list(md, deps)),
-            })
-            .collect();
+        let outputs =
+            unknowns(md, md.output_indices(), |v| v.output_dependencies.as_ref().map(|d| dependency_list(md, d)));
+        let initial_unknowns = unknowns(md, md.initial_unknown_indices(), |v| {
+            v.initial_dependencies.as_ref().map(|d| initial_dependency_list(md, d))
+        });
         Document {
             fmi_version: "2.0",
             model_name: md.model_name.clone(),
@@ -389,33 +372,38 @@ impl Document {
     }
 }
 
-/// Space-separated 1-based indices of the inputs with these value references.
+/// The `Unknown` elements of the variables at the 1-based `indices`, with the dependencies
+/// `dependencies` writes for each (`None`: the attribute is left out, "depends on everything").
+fn unknowns(
+    md: &ModelDescription,
+    indices: Vec<usize>,
+    dependencies: impl Fn(&ScalarVariable) -> Option<String>,
+) -> Vec<UnknownXml> {
+    indices
+        .into_iter()
+        .map(|index| UnknownXml { index, dependencies: dependencies(&md.variables[index - 1]) })
+        .collect()
+}
+
+/// The ascending 1-based indices of the variables that `keep` selects, as a `dependencies` list.
+fn index_list(md: &ModelDescription, keep: impl Fn(&ScalarVariable) -> bool) -> String {
+    let indices: Vec<String> =
+        md.variables.iter().enumerate().filter(|(_, v)| keep(v)).map(|(i, _)| (i + 1).to_string()).collect();
+    indices.join(" ")
+}
+
+/// The inputs among the value references `deps`, as a `dependencies` list.
 fn dependency_list(md: &ModelDescription, deps: &[u32]) -> String {
-    let mut indices: Vec<usize> = deps
-        .iter()
-        .filter_map(|vr| {
-            md.variables.iter().position(|v| v.value_reference == *vr && v.causality == Causality::Input).map(|i| i + 1)
-        })
-        .collect();
-    indices.sort_unstable();
-    indices.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
+    index_list(md, |v| v.causality == Causality::Input && deps.contains(&v.value_reference))
 }
 
 /// The knowns of initialization mode an initial unknown depends on: the inputs `deps` (value
-/// references) and every variable with `initial = "exact"` (FMI 2.0, section 2.2.8), as ascending
-/// 1-based indices.
+/// references) and every variable with `initial = "exact"` (FMI 2.0, section 2.2.8).
 fn initial_dependency_list(md: &ModelDescription, deps: &[u32]) -> String {
-    let indices: Vec<usize> = md
-        .variables
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| {
-            (v.causality == Causality::Input && deps.contains(&v.value_reference))
-                || (v.causality != Causality::Input && v.effective_initial() == Some(Initial::Exact))
-        })
-        .map(|(i, _)| i + 1)
-        .collect();
-    indices.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(" ")
+    index_list(md, |v| {
+        (v.causality == Causality::Input && deps.contains(&v.value_reference))
+            || (v.causality != Causality::Input && v.effective_initial() == Some(Initial::Exact))
+    })
 }
 
 fn variable_xml(v: &ScalarVariable) -> ScalarVariableXml {
