@@ -32,6 +32,9 @@ def test_archive_layout(plant_fmu):
             "modelDescription.xml",
             "binaries/linux64/TrackedVehiclePlant.so",
             "documentation/index.html",
+            "documentation/licenses/LICENSE-MIT",
+            "documentation/licenses/LICENSE-APACHE",
+            "documentation/licenses/THIRD-PARTY-NOTICES.md",
         ])
         for info in z.infolist():
             assert info.compress_type == zipfile.ZIP_DEFLATED, info.filename
@@ -79,7 +82,10 @@ def test_model_structure_lists_every_output_and_the_initial_unknowns(plant_fmu):
     listed = [int(u.get("index")) for u in structure.find("Outputs")]
     assert listed == outputs
     initial = [int(u.get("index")) for u in structure.find("InitialUnknowns")]
-    assert initial == sorted(initial) == outputs  # every output is initial="calculated"
+    calculated = [i + 1 for i, v in enumerate(variables) if v.get("causality") == "calculatedParameter"]
+    assert [variables[i - 1].get("name") for i in calculated] == ["I_effective"]
+    # every output is initial="calculated", and so is the calculated parameter
+    assert initial == sorted(initial) == sorted(outputs + calculated)
 
 
 @pytest.mark.parametrize("model, initially", [
@@ -110,7 +116,8 @@ def test_no_output_answers_an_input_in_step_mode_and_initialization_has_no_loop(
         if looped is None or name(i) in looped:
             assert unknown.get("dependencies") == "", name(i)
     initial = structure.find("InitialUnknowns")
-    assert len(initial) == len(structure.find("Outputs"))
+    calculated = sum(v.get("causality") == "calculatedParameter" for v in variables)
+    assert len(initial) == len(structure.find("Outputs")) + calculated
     commands = {"omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd", "x", "y", "theta", "v", "v_lat", "omega"}
     for unknown in initial:
         i = int(unknown.get("index"))
@@ -132,9 +139,11 @@ def test_table_1_defaults(plant_fmu):
     start = {v.get("name"): v[0].get("start") for v in root.find("ModelVariables")}
     expected = {"m": paper.M, "r": paper.R, "l": paper.L, "h": paper.H, "b": paper.B, "K": paper.K,
                 "c": paper.C, "phi": paper.PHI, "mu_l": paper.MU_L, "mu_t": paper.MU_T, "g": paper.G,
-                "I": paper.I}
+                "I": 0.0}  # I = 0: derived from m, l and b, m (l^2 + b^2)/12 = paper.I
     for name, value in expected.items():
         assert float(start[name]) == pytest.approx(value, rel=1e-15), name
+    assert paper.M * (paper.L ** 2 + paper.B ** 2) / 12 == pytest.approx(paper.I, rel=1e-15)
+    assert "I_effective" not in start or start["I_effective"] is None  # calculated: no start value
     assert start["actuation"] == "0"
 
 

@@ -1,6 +1,7 @@
 //! The zip archives (`.fmu`, `.ssp`): forward slashes, no `./` prefix, fixed
 //! timestamps (so the same build gives the same archive).
 
+use crate::platform::Platform;
 use std::io::Write;
 use std::path::Path;
 use zip::write::SimpleFileOptions;
@@ -42,17 +43,23 @@ pub fn write_zip(path: &Path, entries: &[Entry]) -> Result<(), String> {
     Ok(())
 }
 
-/// Writes the `.fmu`: model description, the linux64 binary, documentation.
-pub fn write(fmu: &Path, model_identifier: &str, xml: &str, binary: &[u8], html: &str) -> Result<(), String> {
-    let binary_name = format!("binaries/linux64/{model_identifier}.so");
-    write_zip(
-        fmu,
-        &[
-            Entry::text("modelDescription.xml", xml.as_bytes()),
-            Entry { mode: 0o755, ..Entry::text(&binary_name, binary) },
-            Entry::text("documentation/index.html", html.as_bytes()),
-        ],
-    )
+/// Writes the `.fmu`: model description, the binary for `platform`, then
+/// `documentation` ((path inside the archive, bytes), in their order).
+pub fn write(
+    fmu: &Path,
+    model_identifier: &str,
+    xml: &str,
+    platform: Platform,
+    binary: &[u8],
+    documentation: &[(String, Vec<u8>)],
+) -> Result<(), String> {
+    let binary_name = platform.fmu_binary(model_identifier);
+    let mut entries = vec![
+        Entry::text("modelDescription.xml", xml.as_bytes()),
+        Entry { mode: 0o755, ..Entry::text(&binary_name, binary) },
+    ];
+    entries.extend(documentation.iter().map(|(name, bytes)| Entry::text(name, bytes)));
+    write_zip(fmu, &entries)
 }
 
 #[cfg(test)]

@@ -28,6 +28,15 @@ use quick_xml::escape::escape;
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
+/// Why no system may set or connect an FMI Enumeration (the plant's `actuation`, the
+/// controller's `trajectory`): SSP 1.0 writes such a value as `<ssv:Enumeration value="item
+/// name"/>` on an `<ssc:Enumeration name="..."/>` connector that refers to an `ssc:Enumeration`
+/// of the SSD, and libcosim (libcosimpy 0.0.6) stops with a panic on both. The systems keep
+/// these parameters at their start values; a variant that needs another item is a job for the
+/// importer's own start values, not for the SSP.
+const ENUMERATION_UNSUPPORTED: &str = "an Enumeration: SSP 1.0 writes it as ssv:Enumeration on an ssc:Enumeration \
+     connector, which libcosim cannot read, so the declared systems leave enumerations at their start values";
+
 /// The model descriptions of a system's FMUs, by model identifier.
 pub type Models<'a> = HashMap<&'a str, &'a Description>;
 
@@ -68,6 +77,9 @@ fn check_connection(system: &System, models: &Models, c: &Connection) -> Result<
     if out.causality != "output" || inp.causality != "input" {
         return Err(format!("{what}: connects a {} to a {}", out.causality, inp.causality));
     }
+    if out.type_name == "Enumeration" || inp.type_name == "Enumeration" {
+        return Err(format!("{what}: {ENUMERATION_UNSUPPORTED}"));
+    }
     if out.type_name != inp.type_name {
         return Err(format!("{what}: {} into {}", out.type_name, inp.type_name));
     }
@@ -87,6 +99,9 @@ fn check_parameters(system: &System, models: &Models, set: &ParameterSet) -> Res
         let v = md.variable(p.name).ok_or(format!("{what}: {} has no such variable", md.model_identifier))?;
         if v.causality != "parameter" || v.variability == "constant" {
             return Err(format!("{what} is a {} {}, not a parameter", v.variability, v.causality));
+        }
+        if v.type_name == "Enumeration" {
+            return Err(format!("{what}: {ENUMERATION_UNSUPPORTED}"));
         }
         if v.type_name != p.value.type_name() {
             return Err(format!("{what}: the model's type is {}, the value is {}", v.type_name, p.value.type_name()));
@@ -355,6 +370,7 @@ mod tests {
         let mut plant = [of(&COMMANDS, "input"), of(&STATE, "output"), of(&SENSORS, "output")].concat();
         plant.extend([of(&["x0", "y0", "theta0"], "parameter"), of(&noise, "parameter")].concat());
         plant.push(variable("seed", "parameter", "Integer"));
+        plant.push(variable("actuation", "parameter", "Enumeration"));
         let mut estimator = [of(&SENSORS, "input"), of(&["gps_valid"], "input"), of(&STATE, "output")].concat();
         estimator.extend([of(&noise, "parameter"), of(&["theta0"], "parameter")].concat());
         let controller = [
@@ -560,5 +576,7 @@ mod tests {
             .contains("set twice"));
         assert!(rejected(|s| set(s, Parameter { instance: "wheel", name: "r", value: Value::Real(1.0) }))
             .contains("no instance"));
+        assert!(rejected(|s| set(s, Parameter { instance: "plant", name: "actuation", value: Value::Integer(1) }))
+            .contains("an Enumeration: SSP 1.0 writes it as ssv:Enumeration"));
     }
 }
