@@ -34,9 +34,10 @@ CASES = [
     ("wrong base type", True, lambda f: f.slave.getReal([f.vr("actuation")]), "'actuation', a Integer, not a Real"),
     ("set an output", True, lambda f: f.slave.setReal([f.vr("x")], [1.0]), "cannot set 'x'"),
     ("fixed parameter after init", True, lambda f: f.slave.setReal([f.vr("m")], [4000.0]), "can be set only before fmi2ExitInitializationMode"),
-    ("parameter below range", False, lambda f: f.slave.setReal([f.vr("m")], [-1.0]), "'m' = -1 is outside its allowed range [0, +inf]"),
-    ("parameter above range", False, lambda f: f.slave.setReal([f.vr("phi")], [2.0]), "'phi' = 2 is outside its allowed range [0, 1.5707963267948966]"),
-    ("integer out of range", False, lambda f: f.slave.setInteger([f.vr("actuation")], [2]), "'actuation' = 2 is outside its allowed range [0, 1]"),
+    ("parameter below range", False, lambda f: f.slave.setReal([f.vr("m")], [-1.0]), "'m' = -1 is outside its allowed range [1, 1000000]"),
+    ("parameter above range", False, lambda f: f.slave.setReal([f.vr("phi")], [2.0]), "'phi' = 2 is outside its allowed range [0, 1.5]"),
+    ("integer out of range", False, lambda f: f.slave.setInteger([f.vr("seed")], [-1]), "'seed' = -1 is outside its allowed range [0, 2147483647]"),
+    ("not an enumeration item", False, lambda f: f.slave.setInteger([f.vr("actuation")], [2]), "'actuation' = 2 is not an item of its enumeration Actuation: 0 (sprocket_speed), 1 (force)"),
     ("step before initialization", False, lambda f: f.slave.doStep(0.0, 1e-3), "fmi2DoStep: illegal call sequence"),
     ("exit without enter", False, lambda f: f.slave.exitInitializationMode(), "fmi2ExitInitializationMode: illegal call sequence"),
     ("get in instantiated", False, lambda f: f.slave.getReal([f.vr("x")]), "fmi2GetReal: illegal call sequence"),
@@ -81,15 +82,30 @@ def test_bad_call_is_refused_with_a_message_and_the_instance_carries_on(plant_fm
     fmu.free()
 
 
-@pytest.mark.parametrize("name, value, why", [("m", 0.0, "m"), ("I", 0.0, "I"), ("phi", math.pi / 2, "phi"), ("K", 0.0, "K")])
-def test_parameters_are_checked_as_a_whole_at_exit_initialization(plant_fmu, name, value, why):
+@pytest.mark.parametrize("name, value, why, good", [
+    ("I", 1e-6, "yaw inertia I", 0.0),  # within [0, 1e9], but a positive inertia must be at least 1e-3
+    ("rtol", 1e-6, None, 1e-8),  # accepted: a control case
+])
+def test_parameters_are_checked_as_a_whole_at_exit_initialization(plant_fmu, name, value, why, good):
     fmu = plant(plant_fmu, initialized=False)
     fmu.set(**{name: value})
     fmu.slave.enterInitializationMode()
+    if why is None:
+        fmu.slave.exitInitializationMode()
+        fmu.free()
+        return
     assert status_of(fmu.slave.exitInitializationMode) == ERROR
     assert any(why in m and "fmi2ExitInitializationMode" in m for m in fmu.errors()), fmu.errors()
-    fmu.set(**{name: {"m": 3700.0, "I": 8000.0, "phi": 0.5, "K": 0.02}[name]})
+    fmu.set(**{name: good})
     fmu.slave.exitInitializationMode()  # corrected, it goes on
+    fmu.free()
+
+
+@pytest.mark.parametrize("name, value", [("m", 0.0), ("K", 0.0), ("l", 5e-324), ("phi", math.pi / 2), ("g", 1e308)])
+def test_values_the_model_refuses_are_outside_the_declared_range(plant_fmu, name, value):
+    fmu = plant(plant_fmu, initialized=False)
+    assert status_of(lambda: fmu.set(**{name: value})) == ERROR
+    assert any(f"'{name}' = " in m and "outside its allowed range" in m for m in fmu.errors()), fmu.errors()
     fmu.free()
 
 
@@ -156,7 +172,9 @@ def test_reset_returns_to_start_values(plant_fmu):
     fmu.step(0.1)
     fmu.slave.reset()
     fmu.initialize()
-    assert fmu.get("x") == 0.0 and fmu.get("v") == 0.0 and fmu.get("omega_l_cmd") == 0.0
+    assert fmu.get("x") == 0.0 and fmu.get("v") == 0.0
+    assert fmu.get("omega_l_cmd") == 15.12 and fmu.get("F_l_cmd") == 0.0  # the inputs' start values
+    assert fmu.get("I_effective") == 3700.0 * (5.0**2 + 1.1**2) / 12.0  # back to the start mass
     fmu.free()
 
 

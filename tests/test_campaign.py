@@ -223,27 +223,24 @@ def test_another_campaign_in_the_folder_is_refused_and_criteria_need_no_rerun(re
 
 
 def test_failing_runs_are_rows_with_the_fmus_message(fmus, two_workers, tmp_path):
-    # A mass of 0 is refused at initialization (fmi2Error), 1e-9 kg makes the
-    # plant's integrator discard the first step: rows, not crashes.
-    text = SPEC.replace("m = { normal = [3700.0, 185.0] }", "m = { choice = [3700.0, 1e-9, 0.0] }").replace(
+    # A positive yaw inertia below 1e-3 kg m^2 is inside the declared range [0, 1e9] of I (0 derives
+    # it) but refused at initialization (fmi2Error): rows, not crashes.
+    text = SPEC.replace("m = { normal = [3700.0, 185.0] }", "m = 3700.0\nI = { choice = [0.0, 1e-9, 1e-6] }").replace(
         "runs = 6", "runs = 9")
     spec = parse(text, fmus)
-    masses = [spec.draw(i)["plant.m"] for i in range(9)]
-    assert {3700.0, 1e-9, 0.0} <= set(masses)
+    inertias = [spec.draw(i)["plant.I"] for i in range(9)]
+    assert {0.0, 1e-9, 1e-6} <= set(inertias)
     result = runner.run_campaign(spec, tmp_path, fmus, client=two_workers, progress=False, log=lambda *a: None)
     frame = result.frame
     assert len(frame) == 9 and frame["run"].tolist() == list(range(9))
     for _, row in frame.iterrows():
-        if row["plant.m"] == 3700.0:
+        if row["plant.I"] == 0.0:
             assert row["failure"] == "" and row["passed"]
             continue
         assert not row["passed"] and row["failed_at_s"] == 0.0
         assert math.isnan(row["path_max_m"]) and math.isnan(row["est_position_rms_m"])
-        if row["plant.m"] == 0.0:
-            assert row["failure"].startswith("plant: fmi2ExitInitializationMode") and "vehicle.m" in row["failure"]
-        else:
-            assert row["failure"].startswith("plant: fmi2DoStep") and "discarded" in row["failure"]
-    assert "failed (the run ended early): " + str(sum(m != 3700.0 for m in masses)) in (
+        assert row["failure"].startswith("plant: fmi2ExitInitializationMode") and "vehicle.inertia" in row["failure"]
+    assert "failed (the run ended early): " + str(sum(i != 0.0 for i in inertias)) in (
         tmp_path / "summary.md").read_text()
 
 

@@ -23,7 +23,9 @@ def test_validates_and_is_laid_out_like_the_plant(controller_fmu):
     assert validate_fmu(str(controller_fmu)) == []
     with zipfile.ZipFile(controller_fmu) as z:
         assert sorted(z.namelist()) == sorted([
-            "modelDescription.xml", "binaries/linux64/TrackedVehicleController.so", "documentation/index.html"])
+            "modelDescription.xml", "binaries/linux64/TrackedVehicleController.so", "documentation/index.html",
+            "documentation/licenses/LICENSE-MIT", "documentation/licenses/LICENSE-APACHE",
+            "documentation/licenses/THIRD-PARTY-NOTICES.md"])
 
 
 def test_interface_names(controller_fmu):
@@ -125,10 +127,10 @@ def test_waypoints_round_trip(controller_fmu):
 def test_controller_parameters_are_checked_at_initialization(controller_fmu):
     fmu = Fmu(controller_fmu, instance_name="controller")
     fmu.slave.setupExperiment(startTime=0.0)
-    fmu.set(m=0.0)
+    fmu.set(I=1e-6)  # in the declared [0, 1e9], but a positive inertia must be at least 1e-3 kg m^2
     fmu.slave.enterInitializationMode()
     assert status_of(fmu.slave.exitInitializationMode) == ERROR
-    assert any("m" in msg and "fmi2ExitInitializationMode" in msg for msg in fmu.errors())
+    assert any("yaw inertia I" in msg and "fmi2ExitInitializationMode" in msg for msg in fmu.errors())
     fmu.free()
 
 

@@ -18,7 +18,7 @@ use vehicle::PlantParams;
 pub enum Reference {
     /// Eq. (35) with constant twist: a circle, or a straight line when omega = 0.
     Circle(Circle),
-    /// A smooth path through waypoints at a cruise speed.
+    /// Straight edges between waypoints joined by smooth turns, at a cruise speed.
     Waypoints(WaypointPath),
 }
 
@@ -34,12 +34,7 @@ impl Reference {
     pub fn peak_twist(&self) -> (f64, f64) {
         match self {
             Reference::Circle(c) => (c.v.abs(), c.omega.abs()),
-            Reference::Waypoints(w) => {
-                let n = 4000;
-                let kappa =
-                    (0..=n).map(|k| w.geometry_at(w.length() * k as f64 / n as f64).kappa.abs()).fold(0.0, f64::max);
-                (w.peak_speed(), w.peak_speed() * kappa)
-            }
+            Reference::Waypoints(w) => (w.peak_speed(), w.peak_speed() * w.peak_curvature()),
         }
     }
 }
@@ -226,6 +221,18 @@ pub struct Controller {
     pub state: ControllerState,
 }
 
+/// What the kinematic stage of the law hands to the dynamic one.
+struct KinematicCommand {
+    reference: RefSample,
+    /// Pose error (36), `e3` in m.
+    e: [f64; 3],
+    v_c: f64,
+    omega_c: f64,
+    v_c_dot: f64,
+    omega_c_dot: f64,
+    twist_limited: bool,
+}
+
 fn twist_of(fb: &Feedback) -> [f64; 3] {
     [fb.v, fb.v_lat, fb.omega]
 }
@@ -255,16 +262,21 @@ impl Controller {
         TwistRate { v_dot: rate[0], v_lat_dot: rate[1], omega_dot: rate[2] }
     }
 
-    /// The law at time `t` for the fed-back state `fb`.
+    /// The law at time `t` for the fed-back state `fb`: the kinematic stage (eqs. 35-39), then the
+    /// dynamic one (eqs. 31, 42 and the inversion of the traction and slip laws).
     pub fn evaluate(&self, t: f64, fb: &Feedback) -> ControlOutput {
-        let p = &self.model;
-        let g = &self.effective_gains;
-        let big_l = p.gyration_length();
         let rate = self.twist_rate(fb);
-        let alpha = slip_angle(fb.v, fb.v_lat, self.options.v_alpha);
-        let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, self.options.v_alpha, &rate);
-        let (u, u_dot) = icr_offset_and_rate(fb.v_lat, fb.omega, &rate, p.vehicle.l / 2.0);
+        let k = self.kinematic_stage(t, fb, &rate);
+        self.dynamic_stage(fb, &rate, &k)
+    }
 
+    /// Reference, pose error (36) and the auxiliary twist command (38) with its rate (39), after
+    /// the twist limits.
+    fn kinematic_stage(&self, t: f64, fb: &Feedback, rate: &TwistRate) -> KinematicCommand {
+        let g = &self.effective_gains;
+        let big_l = self.model.gyration_length();
+        let alpha = slip_angle(fb.v, fb.v_lat, self.options.v_alpha);
+        let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, self.options.v_alpha, rate);
         let r = self.reference.sample(t);
         let e = pose_error(&r, fb, alpha, big_l);
         let e_dot = pose_error_rate(&r, fb, &e, alpha_dot, big_l);
@@ -304,9 +316,18 @@ impl Controller {
                 twist_limited = true;
             }
         }
+        KinematicCommand { reference: r, e, v_c, omega_c, v_c_dot, omega_c_dot, twist_limited }
+    }
 
-        let command = [v_c, big_l * omega_c];
-        let command_dot = [v_c_dot, big_l * omega_c_dot];
+    /// The computed-torque law (42) on the reduced model (31) for the command `k`, its track
+    /// forces, and the sprocket speeds that develop them (the inverted traction and slip laws).
+    fn dynamic_stage(&self, fb: &Feedback, rate: &TwistRate, k: &KinematicCommand) -> ControlOutput {
+        let p = &self.model;
+        let g = &self.effective_gains;
+        let big_l = p.gyration_length();
+        let (u, u_dot) = icr_offset_and_rate(fb.v_lat, fb.omega, rate, p.vehicle.l / 2.0);
+        let command = [k.v_c, big_l * k.omega_c];
+        let command_dot = [k.v_c_dot, big_l * k.omega_c_dot];
         let e_v = [command[0] - fb.v, command[1] - big_l * fb.omega];
         let e_v_dot = match (self.options.derivative_filter, self.state.previous) {
             (Some(_), _) => [command_dot[0] - rate.v_dot, command_dot[1] - big_l * rate.omega_dot],
@@ -315,18 +336,42 @@ impl Controller {
         };
         let mut model = reduced_model(p, fb.v, fb.omega, u, u_dot);
         if self.options.friction_at_command {
-            let at_command = reduced_model(p, v_c, omega_c, u, u_dot);
+            let at_command = reduced_model(p, k.v_c, k.omega_c, u, u_dot);
             model.f1 = at_command.f1;
             model.f2 = at_command.f2;
         }
         let w = computed_torque(&model, &command, &command_dot, &e_v, &self.state.integral, &e_v_dot, g);
         let (f_l, f_r) = track_forces(&model, &w);
-        // Track speeds at which the slip law is inverted: measured now, or
-        // predicted for the end of the coming sample from the acceleration
-        // the law asks for (the sprocket speed is held over the sample while
-        // the track speed moves, which near standstill is most of the story).
-        let half_b = p.vehicle.b / 2.0;
         let track_accel = [command_dot[0] + g.k_p * e_v[0], (command_dot[1] + g.k_p * e_v[1]) / big_l];
+        let (track_twist, v_track, w_track) = self.track_speeds(fb, &track_accel);
+        let half_b = p.vehicle.b / 2.0;
+        let left = sprocket_command(p, f_l, v_track + half_b * w_track, &self.options.actuator);
+        let right = sprocket_command(p, f_r, v_track - half_b * w_track, &self.options.actuator);
+        ControlOutput {
+            reference: k.reference,
+            e: k.e,
+            v_c: k.v_c,
+            omega_c: k.omega_c,
+            e_v,
+            u,
+            f_l_demand: f_l,
+            f_r_demand: f_r,
+            left,
+            right,
+            lyapunov: lyapunov(&model, &e_v, &self.state.integral, g),
+            twist_limited: k.twist_limited,
+            track_twist,
+            track_accel,
+        }
+    }
+
+    /// Track speeds at which the slip law is inverted: measured now, or
+    /// predicted for the end of the coming sample from the acceleration
+    /// the law asks for (the sprocket speed is held over the sample while
+    /// the track speed moves, which near standstill is most of the story).
+    /// Returns the filtered `(v, omega)` the prediction starts from, and the forward speed and yaw
+    /// rate the inversion uses.
+    fn track_speeds(&self, fb: &Feedback, track_accel: &[f64; 2]) -> ([f64; 2], f64, f64) {
         let (mut v_track, mut w_track) = (fb.v, fb.omega);
         if let (Some(tau), Some(pred), Some((_, _, h))) =
             (self.options.track_speed_filter, self.state.track_twist, self.state.previous)
@@ -340,24 +385,7 @@ impl Controller {
             v_track += h * track_accel[0];
             w_track += h * track_accel[1];
         }
-        let left = sprocket_command(p, f_l, v_track + half_b * w_track, &self.options.actuator);
-        let right = sprocket_command(p, f_r, v_track - half_b * w_track, &self.options.actuator);
-        ControlOutput {
-            reference: r,
-            e,
-            v_c,
-            omega_c,
-            e_v,
-            u,
-            f_l_demand: f_l,
-            f_r_demand: f_r,
-            left,
-            right,
-            lyapunov: lyapunov(&model, &e_v, &self.state.integral, g),
-            twist_limited,
-            track_twist,
-            track_accel,
-        }
+        (track_twist, v_track, w_track)
     }
 
     /// The feedback `fb` measured at the start of a sample, carried `h` seconds ahead while the

@@ -31,6 +31,9 @@ pub fn model_description<M: Model>() -> ModelDescription {
                 Access::Real { unit, min, max, get, .. } => {
                     (TypeAttributes::Real { unit: *unit, min: *min, max: *max }, StartValue::Real(get(&fresh)))
                 }
+                Access::Integer { enumeration: Some(t), get, .. } => {
+                    (TypeAttributes::Enumeration { declared_type: *t }, StartValue::Integer(get(&fresh)))
+                }
                 Access::Integer { min, max, get, .. } => {
                     (TypeAttributes::Integer { min: *min, max: *max }, StartValue::Integer(get(&fresh)))
                 }
@@ -56,6 +59,8 @@ pub fn model_description<M: Model>() -> ModelDescription {
         description: info.description.to_string(),
         author: info.author.to_string(),
         version: info.version.to_string(),
+        copyright: info.copyright.to_string(),
+        license: info.license.to_string(),
         generation_tool: format!("fmi2 layer {} (Rust)", env!("CARGO_PKG_VERSION")),
         co_simulation: CoSimulationCapabilities {
             model_identifier: info.model_identifier.to_string(),

@@ -247,6 +247,15 @@ impl<M: Model> Instance<M> {
                 }
                 check_range(v.name, *x, *min, *max, function)
             }
+            (Access::Integer { enumeration: Some(t), .. }, Value::Integer(x)) => match t.item(*x) {
+                Some(_) => Ok(()),
+                None => Err(format!(
+                    "{function}: '{}' = {x} is not an item of its enumeration {}: {}",
+                    v.name,
+                    t.name,
+                    t.listing()
+                )),
+            },
             (Access::Integer { min, max, .. }, Value::Integer(x)) => {
                 check_range(v.name, f64::from(*x), min.map(f64::from), max.map(f64::from), function)
             }

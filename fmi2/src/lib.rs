@@ -27,7 +27,7 @@ pub mod snapshot;
 pub mod state;
 pub mod variables;
 
-pub use model::{Model, ModelInfo, StepError};
+pub use model::{Model, ModelInfo, StepError, COPYRIGHT, LICENSE};
 pub use model_description;
 pub use variables::Variable;
 

@@ -29,6 +29,14 @@ impl From<&str> for StepError {
     }
 }
 
+/// The `copyright` of the models of this workspace (the attribute of `fmiModelDescription`),
+/// declared once: every FMU's [`ModelInfo`] takes it from here.
+pub const COPYRIGHT: &str = "Copyright (c) 2026 the tracked-vehicle-fmu contributors";
+
+/// The `license` of the models of this workspace: the workspace's licence (`license` in
+/// `Cargo.toml`), declared once next to the version.
+pub const LICENSE: &str = env!("CARGO_PKG_LICENSE");
+
 /// Static facts about a model, written into the model description.
 #[derive(Clone, Debug)]
 pub struct ModelInfo {
@@ -38,6 +46,10 @@ pub struct ModelInfo {
     pub description: &'static str,
     pub author: &'static str,
     pub version: &'static str,
+    /// `copyright` of the description (this workspace's FMUs: [`COPYRIGHT`]).
+    pub copyright: &'static str,
+    /// `license` of the description (this workspace's FMUs: [`LICENSE`]).
+    pub license: &'static str,
     pub default_experiment: DefaultExperiment,
 }
 

@@ -2,7 +2,7 @@
 //! write them. The same list drives value-reference dispatch in the binary and
 //! the `ModelVariables` of the generated description.
 
-use model_description::{Causality, Initial, Variability};
+use model_description::{Causality, Initial, SimpleType, Variability};
 
 /// How a variable is read and written, by base type.
 pub enum Access<M> {
@@ -18,6 +18,9 @@ pub enum Access<M> {
         max: Option<i32>,
         get: fn(&M) -> i32,
         set: Option<fn(&mut M, i32)>,
+        /// `Some`: an FMI `Enumeration` of this declared type (still read and written with
+        /// `fmi2GetInteger`/`fmi2SetInteger`); a value that is not one of its items is refused.
+        enumeration: Option<SimpleType>,
     },
     Boolean {
         get: fn(&M) -> bool,
@@ -117,8 +120,47 @@ impl<M> Variable<M> {
             description,
             Causality::Parameter,
             Variability::Fixed,
-            Access::Integer { min: None, max: None, get, set: Some(set) },
+            Access::Integer { min: None, max: None, get, set: Some(set), enumeration: None },
         )
+    }
+
+    /// A fixed Enumeration parameter of the declared type `declared_type`: set with
+    /// `fmi2SetInteger` to one of the items' values, anything else is refused.
+    pub fn enumeration_parameter(
+        name: &'static str,
+        description: &'static str,
+        declared_type: SimpleType,
+        get: fn(&M) -> i32,
+        set: fn(&mut M, i32),
+    ) -> Self {
+        Self::new(
+            name,
+            description,
+            Causality::Parameter,
+            Variability::Fixed,
+            Access::Integer { min: None, max: None, get, set: Some(set), enumeration: Some(declared_type) },
+        )
+    }
+
+    /// A Real calculated parameter (`initial = "calculated"`, no start value): a value the model
+    /// derives from its parameters, readable from initialization mode on.
+    pub fn calculated_parameter(
+        name: &'static str,
+        description: &'static str,
+        unit: Option<&'static str>,
+        get: fn(&M) -> f64,
+    ) -> Self {
+        let mut v = Self::new(
+            name,
+            description,
+            Causality::CalculatedParameter,
+            Variability::Fixed,
+            Access::Real { unit, min: None, max: None, get, set: None },
+        );
+        v.initial = Some(Initial::Calculated);
+        // An initial unknown computed from the parameters alone (the description adds them).
+        v.initially_depends_on = Some(Vec::new());
+        v
     }
 
     /// A fixed String parameter; `set` may reject a value.
@@ -148,7 +190,7 @@ impl<M> Variable<M> {
             description,
             Causality::Local,
             Variability::Discrete,
-            Access::Integer { min: None, max: None, get, set: None },
+            Access::Integer { min: None, max: None, get, set: None, enumeration: None },
         )
     }
 
@@ -187,10 +229,19 @@ impl<M> Variable<M> {
 
     /// Allowed range of a Real or Integer variable (inclusive, as in FMI).
     pub fn range(mut self, lo: Option<f64>, hi: Option<f64>) -> Self {
+        self.set_range(lo, hi);
+        self
+    }
+
+    /// [`Variable::range`] in place (to narrow a range declared elsewhere).
+    pub fn set_range(&mut self, lo: Option<f64>, hi: Option<f64>) {
         match &mut self.access {
             Access::Real { min, max, .. } => {
                 *min = lo;
                 *max = hi;
+            }
+            Access::Integer { enumeration: Some(_), .. } => {
+                panic!("variable '{}': an enumeration's range is its items", self.name)
             }
             Access::Integer { min, max, .. } => {
                 *min = lo.map(|x| x as i32);
@@ -198,7 +249,6 @@ impl<M> Variable<M> {
             }
             _ => panic!("variable '{}': only Real and Integer variables have a range", self.name),
         }
-        self
     }
 
     /// Declares a parameter tunable (settable between steps).

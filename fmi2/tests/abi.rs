@@ -68,6 +68,8 @@ impl Model for Toy {
             description: "First-order lag for the ABI tests of the fmi2 layer",
             author: "fmi2 tests",
             version: "1.0",
+            copyright: "",
+            license: "",
             default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 0.1 },
         }
     }

@@ -14,14 +14,33 @@ use control::actuation::ActuatorLimits;
 use control::controller::{Controller, Options, Reference, Sample, TwistLimits};
 use control::law::{Feedback, GainMargins, Gains};
 use control::reference::{Circle, WaypointPath};
-use fmi2::model_description::DefaultExperiment;
+use fmi2::model_description::{DefaultExperiment, EnumerationItem, SimpleType};
 use fmi2::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
+use vehicle::params::{bounds, Bounds};
 use vehicle::PlantParams;
 
-/// Which reference (parameter `trajectory`).
+/// Which reference (parameter `trajectory`, an Enumeration of type [`TRAJECTORY`]).
 pub const TRAJECTORY_CIRCLE: i32 = 0;
 pub const TRAJECTORY_WAYPOINTS: i32 = 1;
+
+/// The declared type of `trajectory`: its items keep the values 0 and 1 the Integer had.
+pub const TRAJECTORY: SimpleType = SimpleType {
+    name: "Trajectory",
+    description: "The reference the controller tracks",
+    items: &[
+        EnumerationItem {
+            name: "circle",
+            value: TRAJECTORY_CIRCLE,
+            description: "eq. (35) with constant v_ref, omega_ref (a straight line for omega_ref = 0)",
+        },
+        EnumerationItem {
+            name: "waypoints",
+            value: TRAJECTORY_WAYPOINTS,
+            description: "straight edges between the waypoints joined by smooth turns (turn_radius), at v_ref",
+        },
+    ],
+};
 
 /// A bench of blast holes: two rows 10 m apart, driven as a U.
 pub const DEFAULT_WAYPOINTS: &str = "0,0; 12,0; 24,0; 30,5; 24,10; 12,10; 0,10";
@@ -33,6 +52,7 @@ pub struct Settings {
     pub circle: Circle,
     pub waypoints: String,
     pub path_accel: f64,
+    pub turn_radius: f64,
     pub limit_traction: bool,
     pub slip_max: f64,
     pub limit_sprocket_speed: bool,
@@ -67,6 +87,7 @@ impl Default for Settings {
             circle: Circle { x0: 0.0, y0: 0.0, theta0: 0.0, v: 8.0, omega: -0.8 },
             waypoints: DEFAULT_WAYPOINTS.to_string(),
             path_accel: 0.5,
+            turn_radius: control::reference::DEFAULT_TURN_RADIUS,
             limit_traction: true,
             slip_max: e.actuator.slip_max.expect("engineered"),
             limit_sprocket_speed: true,
@@ -125,9 +146,11 @@ impl Settings {
 
     fn reference(&self) -> Result<Reference, String> {
         match self.trajectory {
-            TRAJECTORY_WAYPOINTS => WaypointPath::parse(&self.waypoints, self.circle.v, self.path_accel)
-                .map(Reference::Waypoints)
-                .map_err(|e| format!("waypoints: {e}")),
+            TRAJECTORY_WAYPOINTS => {
+                WaypointPath::parse(&self.waypoints, self.circle.v, self.path_accel, self.turn_radius)
+                    .map(Reference::Waypoints)
+                    .map_err(|e| format!("waypoints: {e}"))
+            }
             _ => Ok(Reference::Circle(self.circle.clone())),
         }
     }
@@ -136,7 +159,10 @@ impl Settings {
 /// One controller instance.
 #[derive(Clone, Serialize, Deserialize)]
 pub struct TrackedVehicleController {
+    /// The controller's model of the vehicle (`model.vehicle.inertia` resolved from `inertia_setting`).
     pub model: PlantParams,
+    /// Parameter `I` as set: 0 derives the inertia from m, l and b.
+    pub inertia_setting: f64,
     pub gains: Gains,
     pub settings: Settings,
     pub feedback: Feedback,
@@ -160,6 +186,29 @@ impl fmu_common::HasPlantParams for TrackedVehicleController {
     }
     fn plant_params_mut(&mut self) -> &mut PlantParams {
         &mut self.model
+    }
+    fn inertia_setting(&self) -> f64 {
+        self.inertia_setting
+    }
+    fn inertia_setting_mut(&mut self) -> &mut f64 {
+        &mut self.inertia_setting
+    }
+}
+
+/// Checks that the commands of an evaluation are finite: a command the plant cannot take (a huge
+/// fed-back state, gains at the end of their range) fails the call instead of reaching the plant.
+fn finite_commands(out: &control::controller::ControlOutput) -> Result<(), String> {
+    let commands = [
+        ("omega_l_cmd", out.left.sprocket_speed),
+        ("omega_r_cmd", out.right.sprocket_speed),
+        ("F_l_cmd", out.left.force),
+        ("F_r_cmd", out.right.force),
+    ];
+    match commands.iter().find(|(_, x)| !x.is_finite()) {
+        Some((name, x)) => {
+            Err(format!("the command {name} = {x} is not finite (check the fed-back state and the gains)"))
+        }
+        None => Ok(()),
     }
 }
 
@@ -197,8 +246,10 @@ macro_rules! output {
 
 /// What the outputs depend on in initialization mode (the law at the state set then).
 const INPUTS: &[&str] = &["x", "y", "theta", "v", "v_lat", "omega"];
-const POSITIVE: Option<f64> = Some(0.0);
-const NONE: Option<f64> = None;
+/// Range of the gains: from 0 (or a small positive value where the law divides by the gain) to
+/// far beyond any useful tuning, but finite, so that the commands stay finite.
+const GAIN_MIN: Option<f64> = Some(1e-6);
+const GAIN_MAX: Option<f64> = Some(1e4);
 
 fn flag(b: bool) -> f64 {
     if b {
@@ -216,6 +267,8 @@ impl Model for TrackedVehicleController {
             description: "Trajectory tracking of a tracked vehicle: Kanayama kinematic law backstepped into a modified PID computed-torque controller, with slip (Zou, Angeles & Hassani 2018)",
             author: "tracked-fmus developers",
             version: env!("CARGO_PKG_VERSION"),
+            copyright: fmi2::COPYRIGHT,
+            license: fmi2::LICENSE,
             default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
         }
     }
@@ -223,6 +276,7 @@ impl Model for TrackedVehicleController {
     fn new() -> Self {
         let mut s = TrackedVehicleController {
             model: PlantParams::default(),
+            inertia_setting: fmu_common::INERTIA_DERIVED,
             gains: Gains::default(),
             settings: Settings::default(),
             feedback: Feedback::default(),
@@ -230,6 +284,7 @@ impl Model for TrackedVehicleController {
             time: 0.0,
             applied: Sample::default(),
         };
+        fmu_common::HasPlantParams::sync_inertia(&mut s);
         s.update_outputs();
         s
     }
@@ -281,62 +336,65 @@ impl Model for TrackedVehicleController {
             output!("sprocket_limited", None, "1 while a sprocket command is clipped to omega_sprocket_max, else 0", |o| flag(o.left.speed_limited || o.right.speed_limited)),
             output!("twist_limited", None, "1 while the kinematic command (38) is clipped by the twist limits, else 0", |o| flag(o.twist_limited)),
             // Parameters: gains (section 4).
-            parameter!("k_x", Some("1/s"), POSITIVE, NONE, "Kinematic gain on the forward error (eq. 38)", gains.k_x),
-            parameter!("k_y", None, POSITIVE, NONE, "Kinematic gain on the lateral error, 1/m^2 (eq. 38)", gains.k_y),
-            parameter!("k_theta", None, POSITIVE, NONE, "Kinematic gain on the heading error, 1/m (eq. 38)", gains.k_theta),
-            parameter!("k_p", Some("1/s"), POSITIVE, NONE, "Proportional gain of the computed-torque law (eq. 42)", gains.k_p),
-            parameter!("k_i", None, POSITIVE, NONE, "Integral gain of the computed-torque law (eq. 42), N/m", gains.k_i),
-            parameter!("k_d", Some("kg"), POSITIVE, NONE, "Derivative gain of the computed-torque law (eq. 42)", gains.k_d),
+            parameter!("k_x", Some("1/s"), Some(0.0), GAIN_MAX, "Kinematic gain on the forward error (eq. 38)", gains.k_x),
+            parameter!("k_y", None, GAIN_MIN, GAIN_MAX, "Kinematic gain on the lateral error, 1/m^2 (eq. 38)", gains.k_y),
+            parameter!("k_theta", None, GAIN_MIN, GAIN_MAX, "Kinematic gain on the heading error, 1/m (eq. 38)", gains.k_theta),
+            parameter!("k_p", Some("1/s"), Some(0.0), GAIN_MAX, "Proportional gain of the computed-torque law (eq. 42)", gains.k_p),
+            parameter!("k_i", None, Some(0.0), GAIN_MAX, "Integral gain of the computed-torque law (eq. 42), N/m", gains.k_i),
+            parameter!("k_d", Some("kg"), Some(0.0), GAIN_MAX, "Derivative gain of the computed-torque law (eq. 42)", gains.k_d),
             // Parameters: reference.
-            Variable::integer_parameter("trajectory", "0: eq. (35) with constant v_ref, omega_ref (a circle; a straight line for omega_ref = 0); 1: smooth path through the waypoints at v_ref", |s: &Self| s.settings.trajectory, |s, v| s.settings.trajectory = v)
-                .range(Some(0.0), Some(1.0)),
-            parameter!("v_ref", ms, NONE, NONE, "Reference speed v_r (eq. 35); cruise speed on a waypoint path", settings.circle.v),
-            parameter!("omega_ref", rads, NONE, NONE, "Reference yaw rate omega_r (eq. 35)", settings.circle.omega),
-            parameter!("x_ref0", m, NONE, NONE, "Reference x at t = 0 (eq. 35)", settings.circle.x0),
-            parameter!("y_ref0", m, NONE, NONE, "Reference y at t = 0 (eq. 35)", settings.circle.y0),
-            parameter!("theta_ref0", rad, NONE, NONE, "Reference heading at t = 0 (eq. 35)", settings.circle.theta0),
+            Variable::enumeration_parameter("trajectory", "circle (0, default): eq. (35) with constant v_ref, omega_ref (a circle; a straight line for omega_ref = 0); waypoints (1): straight edges between the waypoints joined by smooth turns of radius turn_radius, at v_ref", TRAJECTORY, |s: &Self| s.settings.trajectory, |s, v| s.settings.trajectory = v),
+            parameter!("v_ref", ms, Some(-50.0), Some(50.0), "Reference speed v_r (eq. 35); cruise speed on a waypoint path", settings.circle.v),
+            parameter!("omega_ref", rads, Some(-10.0), Some(10.0), "Reference yaw rate omega_r (eq. 35)", settings.circle.omega),
+            parameter!("x_ref0", m, Some(-1e7), Some(1e7), "Reference x at t = 0 (eq. 35)", settings.circle.x0),
+            parameter!("y_ref0", m, Some(-1e7), Some(1e7), "Reference y at t = 0 (eq. 35)", settings.circle.y0),
+            parameter!("theta_ref0", rad, Some(-1e3), Some(1e3), "Reference heading at t = 0 (eq. 35)", settings.circle.theta0),
             Variable::string_parameter("waypoints", "Waypoints of the path (trajectory = 1): 'x1,y1; x2,y2; ...' in m", |s: &Self| s.settings.waypoints.clone(), |s, text| {
-                WaypointPath::parse(text, 1.0, 1.0)?;
+                WaypointPath::parse(text, 1.0, 1.0, 1e-3)?;
                 s.settings.waypoints = text.to_string();
                 Ok(())
             }),
-            parameter!("path_accel", Some("m/s2"), Some(1e-6), NONE, "Acceleration and deceleration of the speed profile along a waypoint path", settings.path_accel),
+            parameter!("path_accel", Some("m/s2"), Some(1e-3), Some(100.0), "Acceleration and deceleration of the speed profile along a waypoint path", settings.path_accel),
+            parameter!("turn_radius", Some("m"), Some(1e-3), Some(1e4), "Smallest radius of curvature of the waypoint path (trajectory = waypoints): straight edges between the waypoints, joined at each by a turn whose curvature rises smoothly to 1/turn_radius and falls back; a waypoint path whose edges are too short for its turns is refused", settings.turn_radius),
             // Parameters: engineering beyond the paper (each can be switched off).
             switch!("limit_traction", "Clip demanded forces to the traction at slip_max (off: the paper's law verbatim)", limit_traction),
             parameter!("slip_max", None, Some(1e-6), Some(1.0), "Largest slip ratio commanded when limit_traction is on", settings.slip_max),
             switch!("limit_sprocket_speed", "Clip sprocket commands to omega_sprocket_max", limit_sprocket_speed),
-            parameter!("omega_sprocket_max", rads, Some(1e-6), NONE, "Sprocket speed limit when limit_sprocket_speed is on", settings.omega_sprocket_max),
+            parameter!("omega_sprocket_max", rads, Some(1e-6), Some(1e4), "Sprocket speed limit when limit_sprocket_speed is on", settings.omega_sprocket_max),
             switch!("anti_windup", "Freeze the integral term while an actuator limit is active", anti_windup),
             switch!("filter_derivative", "Derivative term from the analytic v_c' and a filtered derivative of the measured twist (off: backward difference of e_v)", filter_derivative),
-            parameter!("tau_d", Some("s"), Some(1e-6), NONE, "Time constant of the derivative filter", settings.tau_d),
+            parameter!("tau_d", Some("s"), Some(1e-6), Some(1e3), "Time constant of the derivative filter", settings.tau_d),
             switch!("limit_twist", "Clip the kinematic command (38) to v_c_max, omega_c_max and a_lat_max", limit_twist),
-            parameter!("v_c_max", ms, Some(0.0), NONE, "Limit of |v_c|", settings.v_c_max),
-            parameter!("omega_c_max", rads, Some(0.0), NONE, "Limit of |omega_c|", settings.omega_c_max),
+            parameter!("v_c_max", ms, Some(0.0), Some(100.0), "Limit of |v_c|", settings.v_c_max),
+            parameter!("omega_c_max", rads, Some(0.0), Some(100.0), "Limit of |omega_c|", settings.omega_c_max),
             switch!("predict_track_speed", "Invert the slip law (eq. 2) at the track speeds predicted for the end of the sample, not the measured ones", predict_track_speed),
             switch!("course_speed", "Feed the reference speed forward along the course, v_c = v_r cos(alpha) cos(e3/L) + k_x e1 (off: eq. 38's v_r cos(e3/L) + k_x e1, which drives a vehicle sliding at the slip angle alpha 1/cos(alpha) too fast along its course and leaves a steady along-track lag and lateral offset on a curve)", course_speed),
             switch!("filter_track_speed", "Invert the slip law at the fed-back twist through a complementary filter driven by the acceleration the law asks for (time constant tau_v), not at the fed-back twist itself: the slip is so stiff that the track follows the sprocket within a sample, so latency or noise in the fed-back speed would return as a speed error one sample later", filter_track_speed),
-            parameter!("tau_v", Some("s"), Some(1e-6), NONE, "Time constant of the track-speed filter", settings.tau_v),
+            parameter!("tau_v", Some("s"), Some(1e-6), Some(1e3), "Time constant of the track-speed filter", settings.tau_v),
             switch!("friction_at_command", "Evaluate the Coulomb terms f~1, f~2 of eq. (42) at the commanded twist (v_c, omega_c) instead of the measured one", friction_at_command),
             switch!("limit_gains", "Limit k_theta and k_y so that the course loops stay below the right-half-plane zero a = 2 mu_t g / (l |omega_ref|) of the sliding vehicle (off: the gains as set)", limit_gains),
-            parameter!("heading_margin", None, Some(1.0), NONE, "limit_gains: v_ref k_theta <= a / heading_margin", settings.heading_margin),
-            parameter!("lateral_margin", None, Some(1.0), NONE, "limit_gains: v_ref sqrt(k_y) <= a / lateral_margin", settings.lateral_margin),
-            parameter!("yaw_margin", None, Some(1.0), NONE, "limit_gains: |omega_c| capped so that a(omega_c) >= yaw_margin v_ref k_theta", settings.yaw_margin),
+            parameter!("heading_margin", None, Some(1.0), Some(1e3), "limit_gains: v_ref k_theta <= a / heading_margin", settings.heading_margin),
+            parameter!("lateral_margin", None, Some(1.0), Some(1e3), "limit_gains: v_ref sqrt(k_y) <= a / lateral_margin", settings.lateral_margin),
+            parameter!("yaw_margin", None, Some(1.0), Some(1e3), "limit_gains: |omega_c| capped so that a(omega_c) >= yaw_margin v_ref k_theta", settings.yaw_margin),
             Variable::output("k_theta_eff", "Heading gain in use (k_theta after limit_gains)", None, |s: &Self| s.controller.as_ref().map_or(s.gains.k_theta, |c| c.effective_gains.k_theta)).depends_on(&[]),
             Variable::output("k_y_eff", "Lateral gain in use (k_y after limit_gains)", None, |s: &Self| s.controller.as_ref().map_or(s.gains.k_y, |c| c.effective_gains.k_y)).depends_on(&[]),
-            parameter!("v_alpha", ms, Some(1e-6), NONE, "Speed below which the slip angle fades out of the heading error: alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))", settings.v_alpha),
-            parameter!("a_lat_max", Some("m/s2"), Some(0.0), NONE, "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.a_lat_max),
-            parameter!("catch_up_speed", ms, Some(0.0), NONE, "limit_twist: |v_c| <= |v_ref| + catch_up_speed while making up an along-track lag", settings.catch_up_speed),
+            parameter!("v_alpha", ms, Some(1e-6), Some(100.0), "Speed below which the slip angle fades out of the heading error: alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))", settings.v_alpha),
+            parameter!("a_lat_max", Some("m/s2"), Some(0.0), Some(1e3), "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.a_lat_max),
+            parameter!("catch_up_speed", ms, Some(0.0), Some(100.0), "limit_twist: |v_c| <= |v_ref| + catch_up_speed while making up an along-track lag", settings.catch_up_speed),
             parameter!("approach_angle_max", rad, Some(1e-3), Some(std::f64::consts::FRAC_PI_2), "limit_twist: largest angle at which the law steers back to the path (the lateral error enters eq. 38 through e2_max tanh(e2/e2_max))", settings.approach_angle_max),
         ];
         vars.extend(fmu_common::plant_parameters());
+        // The law divides by mu_t (the zero of the sliding vehicle, a = 2 mu_t g / (l |omega|)).
+        fmu_common::narrow(&mut vars, "mu_t", Bounds { min: 1e-3, max: bounds::MU_T.max });
         vars
     }
 
     fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
         self.model.validate()?;
         let controller = self.build()?;
-        self.applied =
-            Sample { t: start_time, feedback: self.feedback, out: controller.evaluate(start_time, &self.feedback) };
+        let out = controller.evaluate(start_time, &self.feedback);
+        finite_commands(&out).map_err(|e| format!("at the fed-back state set in initialization mode, {e}"))?;
+        self.applied = Sample { t: start_time, feedback: self.feedback, out };
         self.controller = Some(controller);
         self.time = start_time;
         Ok(())
@@ -344,7 +402,10 @@ impl Model for TrackedVehicleController {
 
     fn do_step(&mut self, time: f64, step: f64) -> Result<(), fmi2::StepError> {
         let controller = self.controller.as_mut().ok_or("the controller is not initialised")?;
-        self.applied = controller.step_with_latency(&self.applied, &self.feedback, step);
+        let applied = controller.step_with_latency(&self.applied, &self.feedback, step);
+        // On a non-finite command the instance keeps its state (the step is discarded).
+        finite_commands(&applied.out)?;
+        self.applied = applied;
         self.time = time + step;
         Ok(())
     }
@@ -364,6 +425,41 @@ fmi2::export_fmi2!(TrackedVehicleController);
 mod tests {
     use super::*;
     use fmi2::model_description::rules;
+
+    #[test]
+    fn a_non_finite_command_fails_the_call() {
+        let mut s = <TrackedVehicleController as Model>::new();
+        s.exit_initialization(0.0).unwrap();
+        s.do_step(0.0, 1e-3).unwrap();
+        s.feedback.v = -1e308;
+        match s.do_step(1e-3, 1e-3) {
+            Err(fmi2::StepError::Discard(e)) => assert!(e.contains("not finite"), "{e}"),
+            other => panic!("expected a discarded step, got {other:?}"),
+        }
+        let mut s = <TrackedVehicleController as Model>::new();
+        s.feedback.v = -1e308;
+        let e = s.exit_initialization(0.0).unwrap_err();
+        assert!(e.contains("not finite") && e.contains("initialization mode"), "{e}");
+    }
+
+    #[test]
+    fn trajectory_is_an_enumeration_and_the_gains_are_bounded() {
+        let md = fmi2::description::model_description::<TrackedVehicleController>();
+        let find = |name: &str| md.variables.iter().find(|v| v.name == name).unwrap();
+        assert!(matches!(
+            find("trajectory").attributes,
+            fmi2::model_description::TypeAttributes::Enumeration { declared_type } if declared_type == TRAJECTORY
+        ));
+        for gain in ["k_x", "k_y", "k_theta", "k_p", "k_i", "k_d"] {
+            assert!(matches!(
+                find(gain).attributes,
+                fmi2::model_description::TypeAttributes::Real { max: Some(hi), .. } if hi <= 1e4
+            ));
+        }
+        let xml = fmi2::model_description::to_xml(&md);
+        assert!(xml.contains(r#"<Enumeration declaredType="Trajectory" start="0"/>"#));
+        assert!(xml.contains(r#"<Item name="waypoints" value="1""#));
+    }
 
     #[test]
     fn description_is_valid_and_has_the_interface_names() {

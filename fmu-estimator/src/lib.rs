@@ -179,6 +179,8 @@ impl Model for TrackedVehicleEstimator {
             description: "Pose and twist of a tracked vehicle from a gyroscope-free IMU (three biaxial accelerometers, least-squares strapdown), GPS and track encoders, fused by an extended Kalman filter",
             author: "tracked-fmus developers",
             version: env!("CARGO_PKG_VERSION"),
+            copyright: fmi2::COPYRIGHT,
+            license: fmi2::LICENSE,
             default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
         }
     }
@@ -261,15 +263,15 @@ impl Model for TrackedVehicleEstimator {
             parameter!("acc2_py", m, NONE, NONE, "Accelerometer 2 mounting point, body y", s => s.geometry.acc_positions[1][1]),
             parameter!("acc3_px", m, NONE, NONE, "Accelerometer 3 mounting point, body x", s => s.geometry.acc_positions[2][0]),
             parameter!("acc3_py", m, NONE, NONE, "Accelerometer 3 mounting point, body y", s => s.geometry.acc_positions[2][1]),
-            parameter!("gps_px", m, NONE, NONE, "GPS antenna lever arm, body x", s => s.geometry.gps_lever_arm[0]),
-            parameter!("gps_py", m, NONE, NONE, "GPS antenna lever arm, body y", s => s.geometry.gps_lever_arm[1]),
+            parameter!("gps_px", m, Some(-100.0), Some(100.0), "GPS antenna lever arm, body x", s => s.geometry.gps_lever_arm[0]),
+            parameter!("gps_py", m, Some(-100.0), Some(100.0), "GPS antenna lever arm, body y", s => s.geometry.gps_lever_arm[1]),
             parameter!("r", m, Some(1e-3), NONE, "Sprocket pitch radius (Table 1), for the encoders", s => s.geometry.sprocket_radius),
             parameter!("b", m, Some(1e-3), NONE, "Tread (Table 1), for the encoders", s => s.geometry.tread),
             // Parameters: what the readings are (the plant's names and defaults).
             Variable::boolean_parameter("acc_point_sample", "false (default): each accelerometer reading is the mean specific force over the communication step that ends at it (a delta-v IMU; the plant's default); true: an instantaneous sample at the communication point", |s: &Self| s.acc.point_sample, |s, v| s.acc.point_sample = v),
             Variable::boolean_parameter("hold_end_readings", "With acc_point_sample: true holds each reading over the step that ends at it (the plant's samples are taken under the drive that acted up to the communication point); false interpolates linearly between consecutive readings", |s: &Self| s.acc.hold_end, |s, v| s.acc.hold_end = v),
             parameter!("acc_noise_std", ms2, NONNEG, NONE, "Accelerometer white noise per reading, each axis (floored at 1e-3 in the filter)", s => s.noise.acc_noise_std),
-            parameter!("gps_noise_std", m, NONNEG, NONE, "GPS white noise, each axis (floored at 1e-3 in the filter)", s => s.noise.gps_noise_std),
+            parameter!("gps_noise_std", m, NONNEG, Some(1e4), "GPS white noise, each axis (floored at 1e-3 in the filter)", s => s.noise.gps_noise_std),
             parameter!("gps_period", Some("s"), NONNEG, NONE, "GPS sample period, sample 0 at the start time (0: every communication point)", s => s.noise.gps_period),
             parameter!("enc_noise_std", rads, NONNEG, NONE, "Encoder white noise (floored at 1e-3 in the filter)", s => s.noise.enc_noise_std),
             // Parameters: the filter's models.
@@ -286,7 +288,7 @@ impl Model for TrackedVehicleEstimator {
             parameter!("lateral_aid_rel_std", None, Some(0.0), NONE, "Uncertainty of the lateral aid relative to the lateral velocity it predicts (mismatch of mu_t or l)", s => s.lateral_aid.rel_std),
             // Parameters: initialisation (the position comes from the first GPS fix).
             parameter!("theta0", rad, NONE, NONE, "Initial heading", s => s.init.theta),
-            parameter!("theta0_std", rad, Some(1e-9), NONE, "Standard deviation of the initial heading", s => s.init.theta_std),
+            parameter!("theta0_std", rad, Some(1e-9), Some(1e3), "Standard deviation of the initial heading", s => s.init.theta_std),
             parameter!("v0", ms, NONE, NONE, "Initial forward velocity", s => s.init.twist[0]),
             parameter!("omega0", rads, NONE, NONE, "Initial yaw rate", s => s.init.twist[2]),
         ]

@@ -6,14 +6,39 @@
 //! controller and the estimator connect to), how each maps onto the physics'
 //! parameter and state structs, and the step.
 
-use fmi2::model_description::DefaultExperiment;
+use fmi2::model_description::{DefaultExperiment, EnumerationItem, SimpleType};
 use fmi2::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 use vehicle::{Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, StepStats, Tolerances, Twist};
 
-/// How the plant is actuated (parameter `actuation`).
+/// How the plant is actuated (parameter `actuation`, an Enumeration of type [`ACTUATION`]).
 pub const ACTUATION_SPROCKET_SPEEDS: i32 = 0;
 pub const ACTUATION_TRACTIVE_FORCES: i32 = 1;
+
+/// The declared type of `actuation`: its items keep the values 0 and 1 the Integer had.
+pub const ACTUATION: SimpleType = SimpleType {
+    name: "Actuation",
+    description: "How the plant is driven",
+    items: &[
+        EnumerationItem {
+            name: "sprocket_speed",
+            value: ACTUATION_SPROCKET_SPEEDS,
+            description:
+                "sprocket angular velocities omega_l_cmd, omega_r_cmd (the tracks slip under the traction law)",
+        },
+        EnumerationItem {
+            name: "force",
+            value: ACTUATION_TRACTIVE_FORCES,
+            description: "tractive forces F_l_cmd, F_r_cmd",
+        },
+    ],
+};
+
+/// Default sprocket commands, rad/s: the paper's steady turn (8 m/s, -0.8 rad/s, a clockwise
+/// circle of 10 m), so that the default experiment shows the vehicle turning. The right sprocket
+/// runs faster: r (omega_l + omega_r)/2 = 8 m/s, r (omega_l - omega_r)/b = -0.8 rad/s, before slip.
+pub const DEFAULT_OMEGA_L_CMD: f64 = 15.12;
+pub const DEFAULT_OMEGA_R_CMD: f64 = 16.88;
 
 /// The initial pose and twist (parameters `x0` ... `omega0`).
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
@@ -26,7 +51,7 @@ pub struct InitialState {
 }
 
 /// The four command inputs, held over each communication step.
-#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Commands {
     pub omega_l: f64,
     pub omega_r: f64,
@@ -34,10 +59,20 @@ pub struct Commands {
     pub f_r: f64,
 }
 
+impl Default for Commands {
+    /// The start values: the paper's steady turn in sprocket speeds, no forces.
+    fn default() -> Self {
+        Commands { omega_l: DEFAULT_OMEGA_L_CMD, omega_r: DEFAULT_OMEGA_R_CMD, f_l: 0.0, f_r: 0.0 }
+    }
+}
+
 /// One plant instance: parameters, inputs, the running plant and its outputs.
 #[derive(Clone, Serialize, Deserialize)]
 pub struct TrackedVehiclePlant {
+    /// The parameters in force (`params.vehicle.inertia` resolved from `inertia_setting`).
     pub params: PlantParams,
+    /// Parameter `I` as set: 0 derives the inertia from m, l and b.
+    pub inertia_setting: f64,
     pub tolerances: Tolerances,
     pub actuation: i32,
     /// See `vehicle::Plant::lateral_slip`.
@@ -118,7 +153,12 @@ macro_rules! sensor_output {
     };
 }
 
-const NONE: Option<f64> = None;
+/// Range of the initial position, m (UTM coordinates fit).
+const POS_MIN: Option<f64> = Some(-1e7);
+const POS_MAX: Option<f64> = Some(1e7);
+/// Range of the sensors' body-frame mounting coordinates, m.
+const MOUNT_MIN: Option<f64> = Some(-100.0);
+const MOUNT_MAX: Option<f64> = Some(100.0);
 /// Outputs that depend on no input directly: the pose and twist, and the
 /// sensors. The sensors read the last communication step (the accelerometers
 /// its mean specific force, or the specific force at the communication point
@@ -135,6 +175,12 @@ impl fmu_common::HasPlantParams for TrackedVehiclePlant {
     fn plant_params_mut(&mut self) -> &mut PlantParams {
         &mut self.params
     }
+    fn inertia_setting(&self) -> f64 {
+        self.inertia_setting
+    }
+    fn inertia_setting_mut(&mut self) -> &mut f64 {
+        &mut self.inertia_setting
+    }
 }
 
 impl Model for TrackedVehiclePlant {
@@ -145,6 +191,8 @@ impl Model for TrackedVehiclePlant {
             description: "Tracked vehicle skid-steering on hard ground with slip (Zou, Angeles & Hassani 2018): body-frame Newton-Euler, Janosi-Hanamoto traction, Coulomb resistance and lateral friction",
             author: "tracked-fmus developers",
             version: env!("CARGO_PKG_VERSION"),
+            copyright: fmi2::COPYRIGHT,
+            license: fmi2::LICENSE,
             default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
         }
     }
@@ -152,6 +200,7 @@ impl Model for TrackedVehiclePlant {
     fn new() -> Self {
         let mut s = TrackedVehiclePlant {
             params: PlantParams::default(),
+            inertia_setting: fmu_common::INERTIA_DERIVED,
             tolerances: Tolerances::default(),
             actuation: ACTUATION_SPROCKET_SPEEDS,
             lateral_slip: true,
@@ -163,6 +212,7 @@ impl Model for TrackedVehiclePlant {
             out: PlantOutputs::default(),
             work: StepStats::default(),
         };
+        fmu_common::HasPlantParams::sync_inertia(&mut s);
         s.update_outputs();
         s
     }
@@ -176,8 +226,8 @@ impl Model for TrackedVehiclePlant {
         let ms2 = Some("m/s2");
         let mut variables = vec![
             // Inputs.
-            Variable::input("omega_l_cmd", "Left sprocket angular velocity command (actuation = 0)", rads, |s: &Self| s.cmd.omega_l, |s, v| s.cmd.omega_l = v),
-            Variable::input("omega_r_cmd", "Right sprocket angular velocity command (actuation = 0)", rads, |s: &Self| s.cmd.omega_r, |s, v| s.cmd.omega_r = v),
+            Variable::input("omega_l_cmd", "Left sprocket angular velocity command (actuation = 0); the start value 15.12 rad/s with omega_r_cmd = 16.88 rad/s is the paper's steady turn (8 m/s, -0.8 rad/s)", rads, |s: &Self| s.cmd.omega_l, |s, v| s.cmd.omega_l = v),
+            Variable::input("omega_r_cmd", "Right sprocket angular velocity command (actuation = 0); start value: see omega_l_cmd", rads, |s: &Self| s.cmd.omega_r, |s, v| s.cmd.omega_r = v),
             Variable::input("F_l_cmd", "Left tractive force command (actuation = 1)", n, |s: &Self| s.cmd.f_l, |s, v| s.cmd.f_l = v),
             Variable::input("F_r_cmd", "Right tractive force command (actuation = 1)", n, |s: &Self| s.cmd.f_r, |s, v| s.cmd.f_r = v),
             // Outputs: pose and twist of C.
@@ -213,31 +263,30 @@ impl Model for TrackedVehiclePlant {
             sensor_output!("enc_l", rads, "Left track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", enc[0], NO_DEPS),
             sensor_output!("enc_r", rads, "Right track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", enc[1], NO_DEPS),
             // Parameters: actuation.
-            Variable::integer_parameter("actuation", "0: sprocket speeds drive the tracks through slip (Fig. 4); 1: commanded tractive forces act directly (the paper's ideal loop)", |s: &Self| s.actuation, |s, v| s.actuation = v)
-                .range(Some(0.0), Some(1.0)),
+            Variable::enumeration_parameter("actuation", "sprocket_speed (0, default): sprocket speeds drive the tracks through slip (Fig. 4); force (1): commanded tractive forces act directly (the paper's ideal loop)", ACTUATION, |s: &Self| s.actuation, |s, v| s.actuation = v),
             Variable::boolean_parameter("lateral_slip", "true: the vehicle slides sideways under the footprint friction (eq. 20b, default); false: the nonholonomic constraint (13) with u = 0 holds exactly, v_lat = 0 (the reduced model 33 the paper's controller was designed on)", |s: &Self| s.lateral_slip, |s, v| s.lateral_slip = v),
             // Parameters: initial state.
-            parameter!("x0", m, NONE, NONE, "Initial x of C", initial.x0),
-            parameter!("y0", m, NONE, NONE, "Initial y of C", initial.y0),
-            parameter!("theta0", rad, NONE, NONE, "Initial heading", initial.theta0),
-            parameter!("v0", ms, NONE, NONE, "Initial forward velocity", initial.v0),
-            parameter!("omega0", rads, NONE, NONE, "Initial yaw rate", initial.omega0),
+            parameter!("x0", m, POS_MIN, POS_MAX, "Initial x of C", initial.x0),
+            parameter!("y0", m, POS_MIN, POS_MAX, "Initial y of C", initial.y0),
+            parameter!("theta0", rad, Some(-1e3), Some(1e3), "Initial heading", initial.theta0),
+            parameter!("v0", ms, Some(-100.0), Some(100.0), "Initial forward velocity", initial.v0),
+            parameter!("omega0", rads, Some(-100.0), Some(100.0), "Initial yaw rate", initial.omega0),
             // Parameters: sensors.
-            parameter!("acc_noise_std", ms2, Some(0.0), NONE, "Accelerometer noise standard deviation, white, each axis", sensors.acc_noise_std),
-            parameter!("gps_noise_std", m, Some(0.0), NONE, "GPS noise standard deviation, white, each axis (one draw per GPS sample)", sensors.gps_noise_std),
-            parameter!("gps_period", Some("s"), Some(0.0), NONE, "GPS sample period (sample-and-hold, sample 0 at the start time); 0 = a fresh sample at every communication point", sensors.gps_period),
-            parameter!("enc_noise_std", rads, Some(0.0), NONE, "Encoder noise standard deviation, white, each track", sensors.enc_noise_std),
+            parameter!("acc_noise_std", ms2, Some(0.0), Some(1e3), "Accelerometer noise standard deviation, white, each axis", sensors.acc_noise_std),
+            parameter!("gps_noise_std", m, Some(0.0), Some(1e4), "GPS noise standard deviation, white, each axis (one draw per GPS sample)", sensors.gps_noise_std),
+            parameter!("gps_period", Some("s"), Some(0.0), Some(1e6), "GPS sample period (sample-and-hold, sample 0 at the start time); 0 = a fresh sample at every communication point", sensors.gps_period),
+            parameter!("enc_noise_std", rads, Some(0.0), Some(1e3), "Encoder noise standard deviation, white, each track", sensors.enc_noise_std),
             Variable::boolean_parameter("acc_point_sample", "false (default, what a real IMU delivers): each accelerometer reads the mean specific force over the last communication step, i.e. the velocity change over the step divided by its length, so the plant's fast slip transients are not aliased; true: the specific force at the communication point (a point sample under the drive of the last step)", |s: &Self| s.sensors.acc_point_sample, |s, v| s.sensors.acc_point_sample = v),
             Variable::integer_parameter("seed", "Seed of the sensor noise (same seed, same noise, whatever the communication step)", |s: &Self| s.sensors.seed.min(i32::MAX as u64) as i32, |s, v| s.sensors.seed = v.max(0) as u64)
-                .range(Some(0.0), NONE),
-            parameter!("acc1_px", m, NONE, NONE, "Body-frame x of accelerometer 1 relative to C", sensors.acc_positions[0][0]),
-            parameter!("acc1_py", m, NONE, NONE, "Body-frame y of accelerometer 1 relative to C", sensors.acc_positions[0][1]),
-            parameter!("acc2_px", m, NONE, NONE, "Body-frame x of accelerometer 2 relative to C", sensors.acc_positions[1][0]),
-            parameter!("acc2_py", m, NONE, NONE, "Body-frame y of accelerometer 2 relative to C", sensors.acc_positions[1][1]),
-            parameter!("acc3_px", m, NONE, NONE, "Body-frame x of accelerometer 3 relative to C", sensors.acc_positions[2][0]),
-            parameter!("acc3_py", m, NONE, NONE, "Body-frame y of accelerometer 3 relative to C", sensors.acc_positions[2][1]),
-            parameter!("gps_px", m, NONE, NONE, "Body-frame x of the GPS antenna relative to C (lever arm)", sensors.gps_offset[0]),
-            parameter!("gps_py", m, NONE, NONE, "Body-frame y of the GPS antenna relative to C (lever arm)", sensors.gps_offset[1]),
+                .range(Some(0.0), Some(f64::from(i32::MAX))),
+            parameter!("acc1_px", m, MOUNT_MIN, MOUNT_MAX, "Body-frame x of accelerometer 1 relative to C", sensors.acc_positions[0][0]),
+            parameter!("acc1_py", m, MOUNT_MIN, MOUNT_MAX, "Body-frame y of accelerometer 1 relative to C", sensors.acc_positions[0][1]),
+            parameter!("acc2_px", m, MOUNT_MIN, MOUNT_MAX, "Body-frame x of accelerometer 2 relative to C", sensors.acc_positions[1][0]),
+            parameter!("acc2_py", m, MOUNT_MIN, MOUNT_MAX, "Body-frame y of accelerometer 2 relative to C", sensors.acc_positions[1][1]),
+            parameter!("acc3_px", m, MOUNT_MIN, MOUNT_MAX, "Body-frame x of accelerometer 3 relative to C", sensors.acc_positions[2][0]),
+            parameter!("acc3_py", m, MOUNT_MIN, MOUNT_MAX, "Body-frame y of accelerometer 3 relative to C", sensors.acc_positions[2][1]),
+            parameter!("gps_px", m, MOUNT_MIN, MOUNT_MAX, "Body-frame x of the GPS antenna relative to C (lever arm)", sensors.gps_offset[0]),
+            parameter!("gps_py", m, MOUNT_MIN, MOUNT_MAX, "Body-frame y of the GPS antenna relative to C (lever arm)", sensors.gps_offset[1]),
             // Parameters: regularisation and numerics.
             parameter!("rtol", None, Some(1e-14), Some(1e-2), "Relative tolerance of the internal SDIRK4 integrator", tolerances.rtol),
             parameter!("atol", None, Some(1e-16), Some(1.0), "Absolute tolerance of the internal SDIRK4 integrator (units of each state)", tolerances.atol),
@@ -347,10 +396,89 @@ mod tests {
             r#"start="3700""#,
             r#"start="0.67""#,
             r#"start="70000""#,
-            r#"start="8081.416666666667""#,
+            r#"<Real unit="kg.m2" start="0" min="0" max="1000000000"/>"#,
+            r#"copyright="Copyright (c) 2026 the tracked-vehicle-fmu contributors""#,
+            r#"license="MIT OR Apache-2.0""#,
+            r#"<Enumeration declaredType="Actuation" start="0"/>"#,
+            r#"<Item name="sprocket_speed" value="0""#,
+            r#"<Item name="force" value="1""#,
         ] {
             assert!(md.contains(needle), "{needle}");
         }
+        // I = 0 derives the inertia: with Table 1 it is the 8081.4 kg m^2 of before, bit for bit
+        let s = <TrackedVehiclePlant as Model>::new();
+        assert_eq!(s.params.vehicle.inertia.to_bits(), 8_081.416_666_666_667_f64.to_bits());
+        assert_eq!(s.params, PlantParams::default());
+    }
+
+    /// Sets a Real variable by name through its declared setter, as `fmi2SetReal` does.
+    fn set(s: &mut TrackedVehiclePlant, name: &str, value: f64) {
+        let vars = TrackedVehiclePlant::variables();
+        let v = vars.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
+        match v.access {
+            fmi2::variables::Access::Real { set: Some(set), .. } => set(s, value),
+            _ => panic!("{name} is not a settable Real"),
+        }
+    }
+
+    fn get(s: &TrackedVehiclePlant, name: &str) -> f64 {
+        let vars = TrackedVehiclePlant::variables();
+        let v = vars.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
+        match v.access {
+            fmi2::variables::Access::Real { get, .. } => get(s),
+            _ => panic!("{name} is not a Real"),
+        }
+    }
+
+    #[test]
+    fn the_yaw_inertia_follows_m_l_b_unless_set() {
+        let mut s = <TrackedVehiclePlant as Model>::new();
+        assert_eq!(get(&s, "I"), 0.0);
+        set(&mut s, "m", 4440.0);
+        let derived = 4440.0 * (5.0f64 * 5.0 + 1.1 * 1.1) / 12.0;
+        assert_eq!(get(&s, "I_effective"), derived);
+        set(&mut s, "l", 4.0); // in any order
+        assert_eq!(get(&s, "I_effective"), 4440.0 * (16.0 + 1.21) / 12.0);
+        set(&mut s, "I", 9000.0);
+        assert_eq!(get(&s, "I_effective"), 9000.0);
+        set(&mut s, "m", 3000.0);
+        assert_eq!(get(&s, "I_effective"), 9000.0, "a set inertia is used as is");
+        set(&mut s, "I", 0.0);
+        assert_eq!(get(&s, "I_effective"), 3000.0 * (16.0 + 1.21) / 12.0);
+        // below the accepted positive inertia (but not 0): refused at initialisation, naming I
+        set(&mut s, "I", 1e-6);
+        assert!(s.exit_initialization(0.0).unwrap_err().contains("yaw inertia I"));
+    }
+
+    /// Yaw rate after `t` s of a pure turning moment from rest (tractive forces, no friction).
+    fn yaw_rate_under_a_moment(edit: impl Fn(&mut TrackedVehiclePlant)) -> f64 {
+        let mut s = <TrackedVehiclePlant as Model>::new();
+        s.actuation = ACTUATION_TRACTIVE_FORCES;
+        s.cmd = Commands { omega_l: 0.0, omega_r: 0.0, f_l: 1e4, f_r: -1e4 };
+        set(&mut s, "mu_t", 0.0);
+        set(&mut s, "mu_l", 0.0);
+        edit(&mut s);
+        s.exit_initialization(0.0).unwrap();
+        for k in 0..10 {
+            s.do_step(k as f64 * 1e-3, 1e-3).unwrap();
+        }
+        s.update_outputs();
+        s.out.omega
+    }
+
+    #[test]
+    fn a_heavier_vehicle_turns_slower_under_the_same_moment() {
+        // omega(t) = (F_l - F_r) (b/2) t / I: the yaw acceleration scales with 1/I = 12/(m (l^2 + b^2))
+        let light = yaw_rate_under_a_moment(|_| {});
+        let heavy = yaw_rate_under_a_moment(|s| set(s, "m", 4440.0));
+        let want = 2e4 * 0.55 * 0.01 / (3700.0 * (25.0 + 1.21) / 12.0);
+        assert!((light - want).abs() < 1e-9 * want, "{light} vs {want}");
+        assert!((heavy / light - 3700.0 / 4440.0).abs() < 1e-9, "{heavy} / {light}");
+        let fixed = yaw_rate_under_a_moment(|s| {
+            set(s, "I", 8_081.416_666_666_667);
+            set(s, "m", 4440.0);
+        });
+        assert!((fixed - light).abs() < 1e-9 * light, "I set: the mass does not change it");
     }
 
     #[test]

@@ -21,6 +21,9 @@ pub fn check(md: &ModelDescription) -> Vec<String> {
         }
         check_variable(md, v, &mut errors);
     }
+    for t in md.type_definitions() {
+        check_simple_type(md, &t, &mut errors);
+    }
     let e = &md.default_experiment;
     if !(e.start_time.is_finite() && e.stop_time > e.start_time && e.step_size > 0.0) {
         errors.push("DefaultExperiment needs startTime < stopTime and stepSize > 0".into());
@@ -105,6 +108,14 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
                 &mut err,
             );
         }
+        (TypeAttributes::Enumeration { declared_type }, start) => match start {
+            None => {}
+            Some(StartValue::Integer(x)) if declared_type.item(*x).is_some() => {}
+            Some(StartValue::Integer(x)) => {
+                err(format!("start {x} is not an item of {} ({})", declared_type.name, declared_type.listing()))
+            }
+            Some(_) => err("start must be an Integer item value".into()),
+        },
         (TypeAttributes::Boolean, Some(s)) if !matches!(s, StartValue::Boolean(_)) => {
             err("start must be a Boolean".into())
         }
@@ -113,16 +124,47 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
         }
         _ => {}
     }
+    if v.output_dependencies.is_some() && v.causality != C::Output {
+        err("only outputs declare dependencies".into());
+    }
+    if v.initial_dependencies.is_some() && !matches!(v.causality, C::Output | C::CalculatedParameter) {
+        err("only outputs and calculated parameters declare initial dependencies".into());
+    }
     for deps in [&v.output_dependencies, &v.initial_dependencies].into_iter().flatten() {
-        if v.causality != C::Output {
-            err("only outputs declare dependencies".into());
-        }
         for vr in deps {
             let is_input = md.variables.iter().any(|w| w.value_reference == *vr && w.causality == C::Input);
             if !is_input {
                 err(format!("depends on value reference {vr}, which is not an input"));
             }
         }
+    }
+}
+
+/// An enumeration type: a name, at least one item, item names and values unique, and one
+/// definition per name among all variables.
+fn check_simple_type(md: &ModelDescription, t: &SimpleType, errors: &mut Vec<String>) {
+    let mut err = |msg: String| errors.push(format!("type '{}': {msg}", t.name));
+    if t.name.trim().is_empty() {
+        err("has no name".into());
+    }
+    if t.items.is_empty() {
+        err("has no items".into());
+    }
+    let mut names = HashSet::new();
+    let mut values = HashSet::new();
+    for item in t.items {
+        if item.name.trim().is_empty() || !names.insert(item.name) {
+            err(format!("item name '{}' is empty or repeats", item.name));
+        }
+        if !values.insert(item.value) {
+            err(format!("item value {} repeats", item.value));
+        }
+    }
+    let differs = md.variables.iter().any(|v| {
+        matches!(&v.attributes, TypeAttributes::Enumeration { declared_type } if declared_type.name == t.name && declared_type != t)
+    });
+    if differs {
+        err("is declared twice with different items".into());
     }
 }
 

@@ -44,6 +44,40 @@ pub enum TypeAttributes {
     },
     Boolean,
     String,
+    /// An FMI 2.0 `Enumeration`: an Integer (set and read with `fmi2SetInteger`/`fmi2GetInteger`)
+    /// whose values are the items of its declared type, written into `TypeDefinitions`.
+    Enumeration {
+        declared_type: SimpleType,
+    },
+}
+
+/// One `Item` of an enumeration type.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EnumerationItem {
+    pub name: &'static str,
+    pub value: i32,
+    pub description: &'static str,
+}
+
+/// A `SimpleType` of `TypeDefinitions` with an `Enumeration` element (FMI 2.0, section 2.2.3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SimpleType {
+    pub name: &'static str,
+    pub description: &'static str,
+    pub items: &'static [EnumerationItem],
+}
+
+impl SimpleType {
+    /// The item with this value, if any.
+    pub fn item(&self, value: i32) -> Option<&EnumerationItem> {
+        self.items.iter().find(|i| i.value == value)
+    }
+
+    /// The items as `0 (circle), 1 (waypoints)`, for messages.
+    pub fn listing(&self) -> String {
+        let items: Vec<String> = self.items.iter().map(|i| format!("{} ({})", i.value, i.name)).collect();
+        items.join(", ")
+    }
 }
 
 /// A start value, of the variable's own type.
@@ -125,6 +159,10 @@ pub struct ModelDescription {
     pub description: String,
     pub author: String,
     pub version: String,
+    /// `copyright` attribute of `fmiModelDescription`.
+    pub copyright: String,
+    /// `license` attribute of `fmiModelDescription`.
+    pub license: String,
     pub generation_tool: String,
     pub co_simulation: CoSimulationCapabilities,
     pub log_categories: Vec<LogCategory>,
@@ -157,6 +195,19 @@ impl ModelDescription {
                 v.value_reference == vr && std::mem::discriminant(&v.attributes) == std::mem::discriminant(same_type_as)
             })
             .map(|i| i + 1)
+    }
+
+    /// The enumeration types the variables declare, each once, in order of first use.
+    pub fn type_definitions(&self) -> Vec<SimpleType> {
+        let mut types: Vec<SimpleType> = Vec::new();
+        for v in &self.variables {
+            if let TypeAttributes::Enumeration { declared_type } = &v.attributes {
+                if !types.iter().any(|t| t.name == declared_type.name) {
+                    types.push(*declared_type);
+                }
+            }
+        }
+        types
     }
 
     fn indices_where(&self, keep: impl Fn(&ScalarVariable) -> bool) -> Vec<usize> {

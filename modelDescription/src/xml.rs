@@ -67,6 +67,10 @@ struct Document {
     author: String,
     #[serde(rename = "@version")]
     version: String,
+    #[serde(rename = "@copyright", skip_serializing_if = "String::is_empty")]
+    copyright: String,
+    #[serde(rename = "@license", skip_serializing_if = "String::is_empty")]
+    license: String,
     #[serde(rename = "@generationTool")]
     generation_tool: String,
     #[serde(rename = "@variableNamingConvention")]
@@ -77,6 +81,8 @@ struct Document {
     co_simulation: CoSimulation,
     #[serde(rename = "UnitDefinitions", skip_serializing_if = "UnitDefinitions::is_empty")]
     unit_definitions: UnitDefinitions,
+    #[serde(rename = "TypeDefinitions", skip_serializing_if = "TypeDefinitions::is_empty")]
+    type_definitions: TypeDefinitions,
     #[serde(rename = "LogCategories")]
     log_categories: LogCategories,
     #[serde(rename = "DefaultExperiment")]
@@ -123,6 +129,44 @@ impl UnitDefinitions {
     fn is_empty(&self) -> bool {
         self.units.is_empty()
     }
+}
+
+#[derive(Serialize)]
+struct TypeDefinitions {
+    #[serde(rename = "SimpleType")]
+    types: Vec<SimpleTypeXml>,
+}
+
+impl TypeDefinitions {
+    fn is_empty(&self) -> bool {
+        self.types.is_empty()
+    }
+}
+
+#[derive(Serialize)]
+struct SimpleTypeXml {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@description", skip_serializing_if = "str::is_empty")]
+    description: &'static str,
+    #[serde(rename = "Enumeration")]
+    enumeration: EnumerationXml,
+}
+
+#[derive(Serialize)]
+struct EnumerationXml {
+    #[serde(rename = "Item")]
+    items: Vec<ItemXml>,
+}
+
+#[derive(Serialize)]
+struct ItemXml {
+    #[serde(rename = "@name")]
+    name: &'static str,
+    #[serde(rename = "@value")]
+    value: i32,
+    #[serde(rename = "@description", skip_serializing_if = "str::is_empty")]
+    description: &'static str,
 }
 
 #[derive(Serialize)]
@@ -229,6 +273,12 @@ enum TypeXml {
         #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
         start: Option<&'static str>,
     },
+    Enumeration {
+        #[serde(rename = "@declaredType")]
+        declared_type: &'static str,
+        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
+        start: Option<i32>,
+    },
     String {
         #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
         start: Option<String>,
@@ -334,6 +384,8 @@ impl Document {
             description: md.description.clone(),
             author: md.author.clone(),
             version: md.version.clone(),
+            copyright: md.copyright.clone(),
+            license: md.license.clone(),
             generation_tool: md.generation_tool.clone(),
             variable_naming_convention: "flat",
             number_of_event_indicators: 0,
@@ -351,6 +403,23 @@ impl Document {
                 provides_directional_derivative: "false",
             },
             unit_definitions: UnitDefinitions { units },
+            type_definitions: TypeDefinitions {
+                types: md
+                    .type_definitions()
+                    .into_iter()
+                    .map(|t| SimpleTypeXml {
+                        name: t.name,
+                        description: t.description,
+                        enumeration: EnumerationXml {
+                            items: t
+                                .items
+                                .iter()
+                                .map(|i| ItemXml { name: i.name, value: i.value, description: i.description })
+                                .collect(),
+                        },
+                    })
+                    .collect(),
+            },
             log_categories: LogCategories {
                 categories: md
                     .log_categories
@@ -425,6 +494,13 @@ fn variable_xml(v: &ScalarVariable) -> ScalarVariableXml {
             min: *min,
             max: *max,
         },
+        (TypeAttributes::Enumeration { declared_type }, start) => TypeXml::Enumeration {
+            declared_type: declared_type.name,
+            start: match start {
+                Some(StartValue::Integer(x)) => Some(*x),
+                _ => None,
+            },
+        },
         (TypeAttributes::Boolean, start) => TypeXml::Boolean {
             start: match start {
                 Some(StartValue::Boolean(b)) => Some(flag(*b)),
@@ -486,6 +562,8 @@ mod tests {
             description: "a sample & <test>".into(),
             author: "me".into(),
             version: "1".into(),
+            copyright: "Copyright (c) the sample authors".into(),
+            license: "MIT OR Apache-2.0".into(),
             generation_tool: "unit test".into(),
             co_simulation: CoSimulationCapabilities {
                 model_identifier: "Sample".into(),
@@ -524,6 +602,82 @@ mod tests {
         ] {
             assert!(xml.contains(needle), "missing {needle} in\n{xml}");
         }
+    }
+
+    const MODE: SimpleType = SimpleType {
+        name: "Mode",
+        description: "how it runs",
+        items: &[
+            EnumerationItem { name: "slow", value: 0, description: "the slow way" },
+            EnumerationItem { name: "fast", value: 1, description: "the fast way" },
+        ],
+    };
+
+    fn with_mode(start: i32) -> ModelDescription {
+        let mut md = sample();
+        md.variables.push(ScalarVariable {
+            name: "mode".into(),
+            value_reference: 4,
+            description: "the mode".into(),
+            causality: Causality::Parameter,
+            variability: Variability::Fixed,
+            initial: None,
+            attributes: TypeAttributes::Enumeration { declared_type: MODE },
+            start: Some(StartValue::Integer(start)),
+            output_dependencies: None,
+            initial_dependencies: None,
+        });
+        md
+    }
+
+    #[test]
+    fn writes_copyright_license_and_enumerations() {
+        let xml = to_xml(&with_mode(1));
+        for needle in [
+            "copyright=\"Copyright (c) the sample authors\"",
+            "license=\"MIT OR Apache-2.0\"",
+            "<TypeDefinitions>\n    <SimpleType name=\"Mode\" description=\"how it runs\">\n      <Enumeration>\n        <Item name=\"slow\" value=\"0\" description=\"the slow way\"/>",
+            "<Item name=\"fast\" value=\"1\" description=\"the fast way\"/>",
+            "<Enumeration declaredType=\"Mode\" start=\"1\"/>",
+        ] {
+            assert!(xml.contains(needle), "missing {needle} in\n{xml}");
+        }
+        // the standard's element order: UnitDefinitions, TypeDefinitions, LogCategories
+        let (u, t, l) = (
+            xml.find("<UnitDefinitions").unwrap(),
+            xml.find("<TypeDefinitions").unwrap(),
+            xml.find("<LogCategories").unwrap(),
+        );
+        assert!(u < t && t < l);
+        assert!(!to_xml(&sample()).contains("TypeDefinitions"), "no enumeration, no section");
+    }
+
+    #[test]
+    fn enumeration_rules() {
+        assert!(crate::rules::check(&with_mode(0)).is_empty());
+        let errors = crate::rules::check(&with_mode(2));
+        assert!(errors.iter().any(|e| e.contains("start 2 is not an item of Mode (0 (slow), 1 (fast))")), "{errors:?}");
+        let mut md = with_mode(0);
+        let mut other = md.variables[4].clone();
+        other.name = "mode2".into();
+        other.value_reference = 5;
+        other.attributes =
+            TypeAttributes::Enumeration { declared_type: SimpleType { items: &MODE.items[..1], ..MODE } };
+        md.variables.push(other);
+        let errors = crate::rules::check(&md);
+        assert!(errors.iter().any(|e| e.contains("declared twice with different items")), "{errors:?}");
+        const BROKEN: SimpleType = SimpleType {
+            name: "Broken",
+            description: "",
+            items: &[
+                EnumerationItem { name: "a", value: 0, description: "" },
+                EnumerationItem { name: "a", value: 0, description: "" },
+            ],
+        };
+        let mut md = with_mode(0);
+        md.variables[4].attributes = TypeAttributes::Enumeration { declared_type: BROKEN };
+        let errors = crate::rules::check(&md);
+        assert!(errors.iter().any(|e| e.contains("repeats")), "{errors:?}");
     }
 
     #[test]

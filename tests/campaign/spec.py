@@ -96,8 +96,16 @@ def _bound(value, type_):
 @lru_cache(maxsize=16)
 def _read(path: str, mtime: float) -> dict[str, Variable]:
     md = read_model_description(path)
-    return {v.name: Variable(v.name, v.type, v.causality, v.variability, _bound(v.min, v.type), _bound(v.max, v.type))
-            for v in md.modelVariables}
+    return {v.name: _variable(v) for v in md.modelVariables}
+
+
+def _variable(v) -> Variable:
+    """An Enumeration is set as the Integer of its items' values (FMI 2.0: fmi2SetInteger), its
+    range that of the item values."""
+    if v.type == "Enumeration":
+        values = [int(item.value) for item in v.declaredType.items]
+        return Variable(v.name, "Integer", v.causality, v.variability, min(values), max(values))
+    return Variable(v.name, v.type, v.causality, v.variability, _bound(v.min, v.type), _bound(v.max, v.type))
 
 
 def variables(fmus: pathlib.Path, unit: str) -> dict[str, Variable]:

@@ -69,6 +69,8 @@ class Unit:
 
     def base_type(self, variable: str) -> str:
         t = self.fmu.variables[variable].type
+        if t == "Enumeration":  # read and written as an fmi2Integer
+            t = "Integer"
         if t not in DTYPES:
             raise ValueError(f"{self.name}.{variable}: {t} variables cannot be connected or recorded")
         return t

@@ -124,6 +124,8 @@ class Fmu:
                 self.slave.setReal([v.valueReference], [float(value)])
             elif v.type == "Integer":
                 self.slave.setInteger([v.valueReference], [int(value)])
+            elif v.type == "Enumeration":  # set with fmi2SetInteger, by item value or item name
+                self.slave.setInteger([v.valueReference], [enumeration_value(v, value)])
             elif v.type == "Boolean":
                 self.slave.setBoolean([v.valueReference], [bool(value)])
             else:
@@ -180,6 +182,17 @@ class Fmu:
 
     def errors(self) -> list[str]:
         return [m.message for m in self.messages if m.status >= 2]
+
+
+def enumeration_value(variable, value) -> int:
+    """The integer of an Enumeration variable's item, given its value or its name."""
+    if isinstance(value, str):
+        for item in variable.declaredType.items:
+            if item.name == value:
+                return int(item.value)
+        names = ", ".join(item.name for item in variable.declaredType.items)
+        raise ValueError(f"{variable.name}: {value!r} is not one of its items ({names})")
+    return int(value)
 
 
 def status_of(call, *args) -> int:

@@ -95,64 +95,109 @@ impl PlantParams {
         (self.vehicle.inertia / self.vehicle.m).sqrt()
     }
 
-    /// Checks every parameter is finite and in its physical range; the error names the parameter and its range.
+    /// Checks every parameter against its accepted range ([`bounds`]); the error names the
+    /// parameter and its range. The FMUs declare the same ranges as the variables' min and max.
     pub fn validate(&self) -> Result<(), String> {
+        // The plant checks at every step: the values alone first (NaN fails every comparison), the
+        // names only to report.
+        let values = self.bounded_values();
+        if values.iter().all(|(_, x, b)| b.contains(*x)) {
+            return Ok(());
+        }
+        for (name, x, b) in values {
+            if !b.contains(x) {
+                return Err(format!("{name} = {x:?} must be in [{:?}, {:?}]", b.min, b.max));
+            }
+        }
+        Ok(())
+    }
+
+    /// Every bounded parameter: (name in messages, value, accepted range).
+    fn bounded_values(&self) -> [(&'static str, f64, Bounds); 14] {
         let v = &self.vehicle;
         let t = &self.terrain;
         let g = &self.reg;
-        // The plant checks at every step: the values alone first (NaN fails every comparison), the
-        // names only to report.
-        let positive = |x: f64| x > 0.0 && x <= f64::MAX;
-        let nonneg = |x: f64| (0.0..=f64::MAX).contains(&x);
-        if positive(v.m)
-            && positive(v.inertia)
-            && positive(v.r)
-            && positive(v.l)
-            && positive(v.h)
-            && positive(v.b)
-            && positive(t.k)
-            && positive(t.g)
-            && positive(g.v_eps)
-            && positive(g.v_fric)
-            && nonneg(t.c)
-            && nonneg(t.mu_l)
-            && nonneg(t.mu_t)
-            && t.phi >= 0.0
-            && t.phi < std::f64::consts::FRAC_PI_2
-        {
-            return Ok(());
-        }
-        let positive = [
-            ("vehicle.m (mass, kg)", v.m),
-            ("vehicle.inertia (I, kg m^2)", v.inertia),
-            ("vehicle.r (sprocket radius, m)", v.r),
-            ("vehicle.l (contact length, m)", v.l),
-            ("vehicle.h (track width, m)", v.h),
-            ("vehicle.b (tread, m)", v.b),
-            ("terrain.k (shear deformation modulus K, m)", t.k),
-            ("terrain.g (gravity, m/s^2)", t.g),
-            ("reg.v_eps (slip-ratio floor, m/s)", g.v_eps),
-            ("reg.v_fric (Coulomb ramp half-width, m/s)", g.v_fric),
-        ];
-        for (name, x) in positive {
-            if !(x.is_finite() && x > 0.0) {
-                return Err(format!("{name} = {x} must be finite and > 0"));
-            }
-        }
-        let nonneg = [
-            ("terrain.c (cohesion, Pa)", t.c),
-            ("terrain.mu_l (longitudinal resistance coefficient)", t.mu_l),
-            ("terrain.mu_t (lateral friction coefficient)", t.mu_t),
-        ];
-        for (name, x) in nonneg {
-            if !(x.is_finite() && x >= 0.0) {
-                return Err(format!("{name} = {x} must be finite and >= 0"));
-            }
-        }
-        if !(t.phi.is_finite() && t.phi >= 0.0 && t.phi < std::f64::consts::FRAC_PI_2) {
-            return Err(format!("terrain.phi (shearing angle, rad) = {} must be in [0, pi/2)", t.phi));
-        }
-        Ok(())
+        [
+            ("vehicle.m (mass m, kg)", v.m, bounds::M),
+            ("vehicle.inertia (yaw inertia I, kg m^2)", v.inertia, bounds::INERTIA),
+            ("vehicle.r (sprocket radius r, m)", v.r, bounds::R),
+            ("vehicle.l (contact length l, m)", v.l, bounds::L),
+            ("vehicle.h (track width h, m)", v.h, bounds::H),
+            ("vehicle.b (tread b, m)", v.b, bounds::B),
+            ("terrain.k (shear deformation modulus K, m)", t.k, bounds::K),
+            ("terrain.c (cohesion c, Pa)", t.c, bounds::C),
+            ("terrain.phi (shearing angle phi, rad)", t.phi, bounds::PHI),
+            ("terrain.mu_l (longitudinal resistance coefficient mu_l)", t.mu_l, bounds::MU_L),
+            ("terrain.mu_t (lateral friction coefficient mu_t)", t.mu_t, bounds::MU_T),
+            ("terrain.g (gravity g, m/s^2)", t.g, bounds::G),
+            ("reg.v_eps (slip-ratio floor v_eps, m/s)", g.v_eps, bounds::V_EPS),
+            ("reg.v_fric (Coulomb ramp half-width v_fric, m/s)", g.v_fric, bounds::V_FRIC),
+        ]
+    }
+}
+
+/// An accepted range, both ends included (as FMI's `min` and `max`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bounds {
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Bounds {
+    /// Whether `x` lies in the range (false for NaN).
+    pub fn contains(&self, x: f64) -> bool {
+        x >= self.min && x <= self.max
+    }
+}
+
+/// The accepted range of each parameter, declared once: [`PlantParams::validate`] checks against
+/// these and the FMUs declare them as the variables' `min` and `max`. Physically generous, but
+/// finite and away from zero where the model divides by the value, so that nothing accepted
+/// overflows (every product and quotient of the model stays far inside f64).
+pub mod bounds {
+    use super::Bounds;
+
+    const fn b(min: f64, max: f64) -> Bounds {
+        Bounds { min, max }
+    }
+
+    /// m, kg: a small robot to a large mining machine.
+    pub const M: Bounds = b(1.0, 1e6);
+    /// I, kg m^2, once resolved (the FMUs' `I = 0` means "derive it from m, l and b").
+    pub const INERTIA: Bounds = b(1e-3, 1e9);
+    /// r, m.
+    pub const R: Bounds = b(0.01, 10.0);
+    /// l, m.
+    pub const L: Bounds = b(0.1, 100.0);
+    /// h, m.
+    pub const H: Bounds = b(0.01, 10.0);
+    /// b, m.
+    pub const B: Bounds = b(0.1, 100.0);
+    /// K, m.
+    pub const K: Bounds = b(1e-4, 10.0);
+    /// c, Pa.
+    pub const C: Bounds = b(0.0, 1e7);
+    /// phi, rad: below pi/2, where tan(phi) diverges.
+    pub const PHI: Bounds = b(0.0, 1.5);
+    /// mu_l.
+    pub const MU_L: Bounds = b(0.0, 10.0);
+    /// mu_t.
+    pub const MU_T: Bounds = b(0.0, 10.0);
+    /// g, m/s^2.
+    pub const G: Bounds = b(0.1, 100.0);
+    /// v_eps, m/s.
+    pub const V_EPS: Bounds = b(1e-6, 10.0);
+    /// v_fric, m/s.
+    pub const V_FRIC: Bounds = b(1e-6, 10.0);
+}
+
+/// The yaw inertia in force for the setting `inertia` (kg m^2): the setting itself if it is not
+/// zero, else the uniform box over the footprint, [`box_inertia`]`(m, l, b)` (docs/model.md §2).
+pub fn resolve_inertia(inertia: f64, m: f64, l: f64, b: f64) -> f64 {
+    if inertia == 0.0 {
+        box_inertia(m, l, b)
+    } else {
+        inertia
     }
 }
 
@@ -172,6 +217,15 @@ mod tests {
         assert_eq!(p.terrain, TerrainParams { k: 0.02, c: 70000.0, phi: 0.67, mu_l: 0.6, mu_t: 0.8, g: 9.81 });
         assert_eq!(p.reg, Regularisation { v_eps: 0.01, v_fric: 0.01 });
         assert!(p.validate().is_ok());
+    }
+
+    #[test]
+    fn zero_inertia_means_the_box_of_m_l_b() {
+        let d = VehicleParams::default();
+        // the default is the derived value, bit for bit
+        assert_eq!(resolve_inertia(0.0, d.m, d.l, d.b).to_bits(), d.inertia.to_bits());
+        assert_eq!(resolve_inertia(0.0, 4440.0, 5.0, 1.1), 4440.0 * (25.0 + 1.21) / 12.0);
+        assert_eq!(resolve_inertia(9000.0, 4440.0, 5.0, 1.1), 9000.0);
     }
 
     #[test]
@@ -209,6 +263,17 @@ mod tests {
             edit(&mut p);
             let e = p.validate().unwrap_err();
             assert!(e.contains(name), "{e} should name {name}");
+        }
+        for (edit, name) in [
+            ((|p| p.vehicle.m = 1e308) as Edit, "vehicle.m"),
+            (|p| p.vehicle.l = 5e-324, "vehicle.l"),
+            (|p| p.terrain.k = 5e-324, "terrain.k"),
+            (|p| p.terrain.g = 1e308, "terrain.g"),
+            (|p| p.terrain.mu_t = 1e308, "terrain.mu_t"),
+        ] {
+            let mut p = PlantParams::default();
+            edit(&mut p);
+            assert!(p.validate().unwrap_err().contains(name), "{name}");
         }
         let mut p = PlantParams::default();
         p.terrain.c = 0.0;
