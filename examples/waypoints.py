@@ -1,6 +1,7 @@
-"""Tramming along waypoints: trajectory = 1, a smooth path through the
-points 'x1,y1; x2,y2; ...' at v_ref with accelerations of path_accel, ending
-at rest on the last point.
+"""Tramming along waypoints: trajectory = 1, straight edges between the
+points 'x1,y1; x2,y2; ...' joined by smooth turns (smallest radius
+turn_radius), at v_ref with accelerations of path_accel, ending at rest on the
+last point.
 
     python examples/waypoints.py [--fmus dist]
 """

@@ -9,6 +9,7 @@ returns every recorded output.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import pathlib
 from dataclasses import dataclass, field
@@ -101,6 +102,19 @@ SCENARIOS = {
                  plant=dict(PAPER_START), controller={"v_ref": 1.0, "omega_ref": -0.1}, t_end=20.0, t_metrics=10.0,
                  estimator=dict(HEADING_UNKNOWN), sensors=dict(NOISY)),
     ]
+}
+
+
+#: Each SSD of each archive and the driver's scenario it stands for (the
+#: loop has no noisy scenario of its own: the paper's with the sensor noise).
+SSP_VARIANTS = {
+    ("TrackedVehicleLoop", "SystemStructure.ssd"): SCENARIOS["B_engineered_real_plant"],
+    ("TrackedVehicleLoop", "tramming.ssd"): SCENARIOS["C_tramming_circle"],
+    ("TrackedVehicleLoop", "noisy.ssd"): dataclasses.replace(SCENARIOS["B_engineered_real_plant"],
+                                                             sensors=dict(NOISY)),
+    ("TrackedVehicleSystem", "SystemStructure.ssd"): SCENARIOS["D_estimated_paper_exact"],
+    ("TrackedVehicleSystem", "tramming.ssd"): SCENARIOS["D_estimated_tramming_exact"],
+    ("TrackedVehicleSystem", "noisy.ssd"): SCENARIOS["D_estimated_paper_noisy"],
 }
 
 

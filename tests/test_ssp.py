@@ -35,17 +35,8 @@ NS = {
 
 ARCHIVES = ["TrackedVehicleLoop", "TrackedVehicleSystem"]
 
-#: Each SSD of each archive and the driver's scenario it stands for (the
-#: loop has no noisy scenario of its own: the paper's with the sensor noise).
-VARIANTS = {
-    ("TrackedVehicleLoop", "SystemStructure.ssd"): S.SCENARIOS["B_engineered_real_plant"],
-    ("TrackedVehicleLoop", "tramming.ssd"): S.SCENARIOS["C_tramming_circle"],
-    ("TrackedVehicleLoop", "noisy.ssd"): dataclasses.replace(S.SCENARIOS["B_engineered_real_plant"],
-                                                             sensors=dict(S.NOISY)),
-    ("TrackedVehicleSystem", "SystemStructure.ssd"): S.SCENARIOS["D_estimated_paper_exact"],
-    ("TrackedVehicleSystem", "tramming.ssd"): S.SCENARIOS["D_estimated_tramming_exact"],
-    ("TrackedVehicleSystem", "noisy.ssd"): S.SCENARIOS["D_estimated_paper_noisy"],
-}
+#: Each SSD of each archive and the driver's scenario it stands for.
+VARIANTS = S.SSP_VARIANTS
 
 MODELS = {"plant": "TrackedVehiclePlant", "estimator": "TrackedVehicleEstimator",
           "controller": "TrackedVehicleController"}
