@@ -1,55 +1,101 @@
 """Estimation errors against sensor noise levels, in the closed loop
 plant -> estimator -> controller -> plant of the paper's scenario
-(engineered controller, GPS at 10 Hz, encoders 0.01 rad/s, ordered master),
-each cell over SEEDS noise seeds: median and 95th percentile. Prints a
-Markdown table (and writes it with --out).
+(D_estimated_paper_noisy: engineered controller, GPS at 10 Hz, encoders
+0.01 rad/s, ordered master): one campaign per (acc, GPS) noise cell
+(tests/campaign, `campaign.tables`), the noise figures set in the plant and
+in the estimator alike, over SEEDS noise seeds (run i: seed 1000 + i):
+median, 95th percentile and worst of each error, and the pass rate against
+the scenario's goals. Prints a Markdown table (and writes it with --out).
 
-    python tests/estimation_table.py --fmus dist [--out results/estimation.md]
+    python tests/estimation_table.py --fmus dist [--out results/estimation.md] [--seeds 50] [--workers 2]
 """
 
 from __future__ import annotations
 
-import copy
+import argparse
 import pathlib
 import sys
 
-import numpy as np
-
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import scenarios as S  # noqa: E402
 
 ACC_LEVELS = [0.005, 0.02, 0.05]   # m/s^2
 GPS_LEVELS = [0.005, 0.02, 0.05]   # m
+SCENARIO = "D_estimated_paper_noisy"
+SEEDS = 50
+FIRST_SEED = 1000
+#: (metric, header, scale, digits)
+COLUMNS = [("est_position_rms_m", "position RMS [cm]", 100.0, 2),
+           ("est_heading_rms_deg", "heading RMS [deg]", 1.0, 3),
+           ("est_yaw_rate_rms_rad_s", "yaw rate RMS [rad/s]", 1.0, 4),
+           ("path_max_m", "distance to circle max, t >= 5 s [cm]", 100.0, 2)]
 
 
-SEEDS = range(1000, 1010)
+def campaign_cells(seeds: int = SEEDS, first_seed: int = FIRST_SEED, levels=None, t_end: float | None = None,
+          name: str = SCENARIO):
+    """One cell per (acc_noise_std, gps_noise_std) of `levels` (default: every
+    pair of ACC_LEVELS x GPS_LEVELS), `seeds` runs each."""
+    from campaign import tables
+
+    levels = [(a, g) for a in ACC_LEVELS for g in GPS_LEVELS] if levels is None else list(levels)
+    out = []
+    for acc, gps in levels:
+        noise = {"acc_noise_std": float(acc), "gps_noise_std": float(gps)}
+        spec = tables.cell_spec(name, seeds, first_seed, t_end=t_end, plant=noise, estimator=noise)
+        out.append(tables.Cell((acc, gps), f"acc{acc:g}_gps{gps:g}", spec))
+    return out
 
 
-def study(fmus: pathlib.Path, name="D_estimated_paper_noisy"):
-    rows = []
-    for acc in ACC_LEVELS:
-        for gps in GPS_LEVELS:
-            ms = []
-            for seed in SEEDS:
-                scenario = copy.deepcopy(S.SCENARIOS[name])
-                scenario.sensors.update(acc_noise_std=acc, gps_noise_std=gps, seed=seed)
-                ms.append(S.metrics(scenario, S.simulate(fmus, scenario)))
-            rows.append((acc, gps, ms))
-    return rows
+def study(fmus: pathlib.Path, out: pathlib.Path | None = None, seeds: int = SEEDS, workers: int | None = None,
+          client=None, cells=None, log=print):
+    """The cells' campaigns (into `out`/acc<a>_gps<g>/, default: a temporary
+    folder); their `campaign.tables.CellResult`s."""
+    import tempfile
+
+    from campaign import tables
+
+    chosen = campaign_cells(seeds) if cells is None else cells
+    if out is None:
+        with tempfile.TemporaryDirectory(prefix="estimation_table_") as tmp:
+            return tables.run_cells(chosen, pathlib.Path(tmp), fmus, workers=workers, client=client, log=log)
+    return tables.run_cells(chosen, out, fmus, workers=workers, client=client, log=log)
 
 
-def table(rows) -> str:
-    lines = [f"Median / 95th percentile over seeds {SEEDS.start} to {SEEDS.stop - 1}; RMS over [2, 10] s.", "",
-             "| acc noise [m/s^2] | GPS noise [m] | position RMS [cm] | heading RMS [deg] | yaw rate RMS [rad/s] | distance to circle max, t >= 5 s [cm] |",
-             "|---|---|---|---|---|---|"]
-    for acc, gps, ms in rows:
-        def cell(key, scale, digits):
-            a = np.array([m[key] for m in ms]) * scale
-            return f"{np.median(a):.{digits}f} / {np.percentile(a, 95):.{digits}f}"
-        lines.append(f"| {acc} | {gps} | {cell('est_position_rms_m', 100, 2)} | {cell('est_heading_rms_deg', 1, 3)} | "
-                     f"{cell('est_yaw_rate_rms_rad_s', 1, 4)} | {cell('distance_max_m', 100, 2)} |")
+def table(results) -> str:
+    from campaign import tables
+
+    first = results[0]
+    runs = sorted({r.runs for r in results})
+    lines = [f"One campaign per cell, {'/'.join(map(str, runs))} runs each (noise seeds {first.spec.seed} to "
+             f"{first.spec.seed + first.spec.runs - 1}); median / 95th percentile / worst over the seeds; "
+             "RMS over [2, 10] s. Passed: " + tables.criteria_text(first.spec.criteria)
+             + " (no failure, no spin-out).", "",
+             "| acc noise [m/s^2] | GPS noise [m] | " + " | ".join(f"{h} median / p95 / worst" for _, h, _, _ in COLUMNS)
+             + " | passed |",
+             "|---|---|" + "---|" * (len(COLUMNS) + 1)]
+    for r in results:
+        acc, gps = r.cell.labels
+        lines.append(f"| {acc:g} | {gps:g} | " + " | ".join(tables.triple(r, m, s, d) for m, _, s, d in COLUMNS)
+                     + f" | {tables.pass_rate(r)} |")
     return "\n".join(lines)
 
 
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--fmus", default="dist", type=pathlib.Path)
+    p.add_argument("--out", type=pathlib.Path, help="write the table to this file too")
+    p.add_argument("--campaigns", type=pathlib.Path, help="folder of the cells' campaigns "
+                                                           "(default: estimation_campaigns/ beside --out, "
+                                                           "without --out a temporary folder)")
+    p.add_argument("--seeds", type=int, default=SEEDS, help=f"runs per cell (default {SEEDS})")
+    p.add_argument("--workers", type=int, help="local dask workers (default: one per core)")
+    args = p.parse_args()
+    folder = args.campaigns or (args.out.parent / "estimation_campaigns" if args.out else None)
+    text = table(study(args.fmus, folder, args.seeds, args.workers))
+    print(text)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text + "\n")
+
+
 if __name__ == "__main__":
-    S.study_main(__doc__, study, table)
+    main()

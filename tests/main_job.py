@@ -1,8 +1,11 @@
 """The main job: runs the scenarios through fmpy and writes one CSV per
 scenario, its plots, and a summary of the metrics into the output folder,
-plus a small Monte Carlo campaign (campaign.md, campaign/).
+the README's tables (robustness.md and estimation.md from one campaign per
+cell, in robustness_campaigns/ and estimation_campaigns/;
+estimation_study.md), plus a small Monte Carlo campaign (campaign.md,
+campaign/).
 
-    python tests/main_job.py --fmus dist --out results [SCENARIO ...]
+    python tests/main_job.py --fmus dist --out results [JOB ...]
 """
 
 from __future__ import annotations
@@ -199,6 +202,36 @@ def study_job(module, filename: str):
     return job
 
 
+def _cells_summary(results) -> dict:
+    """What metrics.json keeps of a table of campaigns."""
+    executed = sum(r.execution.get("executed", 0) for r in results)
+    in_runs = sum(r.execution.get("wall_s", 0.0) for r in results)
+    return {"cells": len(results), "runs": sum(r.runs for r in results), "passed": sum(r.passed for r in results),
+            "failed": sum(r.failed for r in results),
+            "runs_per_s": executed / in_runs if in_runs > 0 else math.nan}
+
+
+def robustness_job(fmus: pathlib.Path, out: pathlib.Path, seeds: int = robustness.SEEDS):
+    """Robustness to a plant that differs from the controller's model
+    (tests/robustness.py): the deterministic perfect-feedback table and the
+    campaign table (estimator in the loop, noisy sensors, one campaign per
+    cell into robustness_campaigns/), both in robustness.md."""
+    text, results = robustness.write(fmus, out / "robustness.md", out / "robustness_campaigns", seeds)
+    print(text)
+    return {"table": str(out / "robustness.md"), **_cells_summary(results)}
+
+
+def estimation_job(fmus: pathlib.Path, out: pathlib.Path, seeds: int = estimation_table.SEEDS):
+    """Estimation errors against the noise levels (tests/estimation_table.py):
+    one campaign per cell into estimation_campaigns/, the table in
+    estimation.md."""
+    results = estimation_table.study(fmus, out / "estimation_campaigns", seeds)
+    text = estimation_table.table(results)
+    (out / "estimation.md").write_text(text + "\n")
+    print(text)
+    return {"table": str(out / "estimation.md"), **_cells_summary(results)}
+
+
 def campaign_job(fmus: pathlib.Path, out: pathlib.Path):
     """A small Monte Carlo campaign on a local dask cluster
     (tests/campaigns/main_job.toml: 40 runs of the tramming loop with the
@@ -221,8 +254,8 @@ def campaign_job(fmus: pathlib.Path, out: pathlib.Path):
 JOBS = {
     "plant_open_loop": plant_open_loop,
     **{name: closed_loop(name) for name in S.SCENARIOS},
-    "robustness": study_job(robustness, "robustness.md"),
-    "estimation": study_job(estimation_table, "estimation.md"),
+    "robustness": robustness_job,
+    "estimation": estimation_job,
     "estimation_study": study_job(estimation_study, "estimation_study.md"),
     "campaign": campaign_job,
 }
@@ -232,13 +265,21 @@ def main():
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--fmus", default="dist", type=pathlib.Path)
     p.add_argument("--out", default="results", type=pathlib.Path)
+    p.add_argument("--robustness-seeds", type=int, default=robustness.SEEDS,
+                   help=f"runs per cell of the robustness campaigns (default {robustness.SEEDS})")
+    p.add_argument("--estimation-seeds", type=int, default=estimation_table.SEEDS,
+                   help=f"runs per cell of the estimation campaigns (default {estimation_table.SEEDS})")
     p.add_argument("jobs", nargs="*", default=list(JOBS), help=f"which (default: all): {', '.join(JOBS)}")
     args = p.parse_args()
+    unknown = [name for name in args.jobs if name not in JOBS]
+    if unknown:
+        p.error(f"unknown job {', '.join(unknown)} (jobs: {', '.join(JOBS)})")
+    options = {"robustness": {"seeds": args.robustness_seeds}, "estimation": {"seeds": args.estimation_seeds}}
     args.out.mkdir(parents=True, exist_ok=True)
     summary = {}
     for name in args.jobs:
         start = time.perf_counter()
-        summary[name] = JOBS[name](args.fmus, args.out)
+        summary[name] = JOBS[name](args.fmus, args.out, **options.get(name, {}))
         wall = time.perf_counter() - start
         print(f"  {name}: {wall:.1f} s wall time -> {args.out}/{name}.csv, {name}.png")
         for k, v in summary[name].items():
