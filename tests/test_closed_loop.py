@@ -74,8 +74,8 @@ def test_B_engineered_controller_meets_the_goal_on_the_real_plant(runs):
 
 @pytest.mark.parametrize("name", ["C_tramming_circle", "C_tramming_waypoints"])
 def test_C_tramming_stays_within_2_cm_of_the_path(runs, name):
-    # Goal: distance to the path < 2 cm for t >= 5 s. Measured: 1.6 cm (circle),
-    # 1.9 cm (waypoints, in the U-turn).
+    # Goal: distance to the path < 2 cm for t >= 5 s. Measured: 1.0 cm (circle),
+    # 1.25 cm (waypoints, in the turn at the bench's third waypoint).
     scenario, data, m = runs(name)
     assert not m["spin_out"]
     assert m["distance_max_m"] < 0.02
