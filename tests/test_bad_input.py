@@ -204,3 +204,158 @@ def test_the_importer_survives_a_barrage_of_null_calls(plant_fmu):
                           cwd=str(ROOT / "tests"))
     assert done.returncode == 0, done.stderr
     assert "survived 29" in done.stdout
+
+
+# -- hardening (issue 10) -----------------------------------------------------
+
+
+def test_an_instance_of_another_fmu_is_refused_and_keeps_working(plant_fmu, controller_fmu):
+    """A plant instance passed to the controller's functions: fmi2Error with a
+    message through the plant's own logger, no crash, and the plant instance
+    goes on (in a separate process: a crash shows as a signal)."""
+    script = textwrap.dedent(f"""
+        import ctypes
+        from cosim import Fmu
+        plant = Fmu({str(plant_fmu)!r}, instance_name="the plant")
+        plant.initialize()
+        controller = Fmu({str(controller_fmu)!r}, instance_name="the controller")
+        controller.initialize()
+        dll = ctypes.CDLL(controller.slave.dll._name)  # the controller's library, bare functions
+        c = ctypes.c_void_p(plant.slave.component)
+        statuses = []
+        statuses.append(dll.fmi2DoStep(c, ctypes.c_double(0.0), ctypes.c_double(1e-3), 1))
+        vr, out = (ctypes.c_uint * 1)(0), (ctypes.c_double * 1)(-1.0)
+        statuses.append(dll.fmi2GetReal(c, vr, 1, out))
+        assert out[0] == -1.0, out[0]
+        dll.fmi2FreeInstance(c)
+        print("statuses", statuses)
+        for m in plant.messages:
+            print("message", m.instance, "|", m.message)
+        assert controller.messages == [], controller.messages
+        plant.set(omega_l_cmd=3.0, omega_r_cmd=3.0)
+        plant.step(1e-3)
+        assert plant.get("v") > 0
+        plant.free()
+        controller.free()
+        print("survived")
+    """)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=60,
+                          cwd=str(ROOT / "tests"))
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "statuses [3, 3]" in done.stdout and "survived" in done.stdout
+    messages = [line for line in done.stdout.splitlines() if line.startswith("message")]
+    assert len(messages) == 3, messages
+    for line, function in zip(messages, ["fmi2DoStep", "fmi2GetReal", "fmi2FreeInstance"]):
+        assert line.startswith("message the plant |"), line
+        assert (f"{function}: instance 'the plant' is an instance of TrackedVehiclePlant from another FMU "
+                "library, not of TrackedVehicleController: refused") in line, line
+
+
+def _state_parts(data: bytes):
+    """(header, payload) of a serialized state (layout: fmi2/src/snapshot.rs)."""
+    guid_len = int.from_bytes(data[12:16], "little")
+    at = 16 + guid_len
+    payload_len = int.from_bytes(data[at:at + 8], "little")
+    return data[:at + 8], data[at + 8:at + 8 + payload_len]
+
+
+def _with_checksum(header: bytes, payload: bytes) -> bytes:
+    import hashlib
+    body = header[:-8] + len(payload).to_bytes(8, "little") + payload
+    return body + hashlib.sha256(body).digest()
+
+
+def _replace(payload: bytes, old: float, new: float, last_only=False) -> bytes:
+    import struct
+    old_b, new_b = struct.pack("<d", old), struct.pack("<d", new)
+    assert old_b in payload, old
+    if last_only:
+        at = payload.rindex(old_b)
+        return payload[:at] + new_b + payload[at + 8:]
+    return payload.replace(old_b, new_b)
+
+
+@pytest.mark.parametrize("case, edit, message", [
+    # the running plant's copy of rtol (the last one in the payload) made NaN: the model's finite check
+    ("NaN in the plant's state", lambda p: _replace(p, 1.2345e-7, math.nan, last_only=True), "plant.plant.tol.rtol = NaN is not finite"),
+    # the parameter itself out of its declared range: the layer's check
+    ("parameter out of range", lambda p: _replace(p, 1.2345e-7, 0.5), "'rtol' = 0.5 is outside its allowed range"),
+    # an inverted range: the internal step bounds h_min > h_max
+    ("inverted range", lambda p: _replace(p, 1e-14, 2.0), "h_max = 1 must be >= h_min = 2"),
+    # a running plant that does not carry the FMU's parameters
+    ("broken invariant", lambda p: _replace(p, 1.2345e-7, 1e-6, last_only=True), "parameters differ"),
+])
+def test_a_crafted_state_with_a_valid_checksum_is_refused(plant_fmu, case, edit, message):
+    fmu = plant(plant_fmu, initialized=False)
+    fmu.set(rtol=1.2345e-7)
+    fmu.slave.enterInitializationMode()
+    fmu.slave.exitInitializationMode()
+    fmu.set(omega_l_cmd=3.0, omega_r_cmd=3.0)
+    fmu.step(1e-3)
+    good = serialized(fmu)
+    header, payload = _state_parts(good)
+    assert _with_checksum(header, payload) == good
+    bad = _with_checksum(header, edit(payload))
+    before = fmu.get("x", "v", "omega")
+    assert status_of(fmu.slave.deSerializeFMUstate, bad) == ERROR
+    assert any("fmi2DeSerializeFMUstate: serialized FMU state refused" in m and message in m
+               for m in fmu.errors()), fmu.errors()
+    assert fmu.get("x", "v", "omega") == before, "the instance keeps its state"
+    fmu.step(1e-3)
+    state = fmu.slave.deSerializeFMUstate(good)  # the untouched bytes still restore
+    fmu.slave.setFMUstate(state)
+    fmu.slave.freeFMUstate(state)
+    fmu.free()
+
+
+@pytest.mark.parametrize("which, parameters", [
+    ("plant", {}),
+    ("controller", {}),
+    ("controller", {"trajectory": 1, "limit_gains": False}),
+])
+def test_states_of_running_fmus_pass_the_validation(plant_fmu, controller_fmu, which, parameters):
+    """Every state an FMU reaches restores: the validation refuses crafted states only."""
+    fmu = Fmu(plant_fmu if which == "plant" else controller_fmu, instance_name=which)
+    state = fmu.slave.getFMUstate()  # before initialisation too
+    fmu.slave.setFMUstate(state)
+    fmu.initialize(**parameters)
+    for _ in range(50):
+        fmu.step(1e-3)
+    fmu.slave.freeFMUstate(state)
+    state = fmu.slave.getFMUstate()
+    fmu.slave.setFMUstate(state)
+    data = fmu.slave.serializeFMUstate(state)
+    other = fmu.slave.deSerializeFMUstate(data)
+    fmu.slave.setFMUstate(other)
+    fmu.step(1e-3)
+    assert fmu.errors() == []
+    fmu.slave.freeFMUstate(state)
+    fmu.slave.freeFMUstate(other)
+    fmu.free()
+
+
+def test_a_huge_refused_string_gives_a_capped_message(controller_fmu):
+    fmu = Fmu(controller_fmu, instance_name="huge")
+    fmu.slave.setupExperiment(startTime=0.0)
+    huge = "0,0; 1," + "x" * 10_000_000
+    assert status_of(lambda: fmu.set(waypoints=huge)) == ERROR
+    errors = fmu.errors()
+    assert len(errors) == 1, [len(m) for m in errors]
+    assert len(errors[0]) <= 4096, len(errors[0])
+    assert "'waypoints' rejected" in errors[0] and "bytes)" in errors[0], errors[0]
+    fmu.free()
+
+
+def test_a_step_beyond_the_integrator_budget_is_refused_at_once(plant_fmu):
+    fmu = plant(plant_fmu)
+    fmu.step(1e-3)
+    diagnostics = ["diag_steps", "diag_rhs_evals", "diag_newton_iterations"]
+    work = fmu.slave.getInteger([fmu.vr(n) for n in diagnostics])
+    assert work[0] > 0
+    fmu.slave.setReal([fmu.vr("omega_l_cmd")], [1e-310])  # subnormal: the case that spent the budget
+    assert status_of(fmu.slave.doStep, 1e-3, 1e300) == ERROR
+    assert any("communicationStepSize 1e300 exceeds the largest communication step this plant accepts, 200000 s"
+               in m for m in fmu.errors()), fmu.errors()
+    assert fmu.slave.getInteger([fmu.vr(n) for n in diagnostics]) == work, "the integrator did not run"
+    fmu.step(1e-3)  # refused, not failed: the instance goes on
+    fmu.free()

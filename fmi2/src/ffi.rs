@@ -6,14 +6,18 @@
 //! NULL where the standard does not allow it, and runs the body under
 //! `catch_unwind`: no panic ever crosses into the importer. A panic puts the
 //! instance into the error state (from which `fmi2Reset` or
-//! `fmi2SetFMUstate` recover) and returns `fmi2Error` with the message logged.
+//! `fmi2SetFMUstate` recover) and returns `fmi2Error` with the message logged
+//! through the instance's logger; the panic hook of [`crate::panics`] keeps it
+//! off the host's stderr.
 
 #![allow(non_camel_case_types, clippy::missing_safety_doc)]
 
 use crate::description::model_description;
-use crate::instance::{Instance, Value, LIVE_TAG};
-use crate::logging::Logger;
+use crate::identity::{self, Header, INSTANCE_MAGIC, STATE_MAGIC};
+use crate::instance::{Instance, Value};
+use crate::logging::{self, Logger, Num};
 use crate::model::Model;
+use crate::panics;
 use crate::snapshot::{self, Boxed};
 use crate::state::State;
 use crate::variables::{Access, BaseType};
@@ -70,26 +74,50 @@ pub fn version() -> *const c_char {
     c"2.0".as_ptr()
 }
 
+/// The message of a panic just caught: what the hook stored (with the
+/// location), else the payload's text.
 fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
-    payload
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".to_string())
+    panics::take().unwrap_or_else(|| panics::payload_text(payload))
 }
 
-/// The instance behind `c`, if `c` is a live instance of this layer.
-unsafe fn instance<'a, M: Model>(c: fmi2Component) -> Option<&'a mut Instance<M>> {
+/// The instance behind `c`, if `c` is a live instance of this library and
+/// model. A live instance of another FMU of this project is refused with a
+/// message logged through the logger that instance was given; anything else
+/// silently (see [`crate::identity`] for what can be told apart).
+unsafe fn instance<'a, M: Model>(c: fmi2Component, function: &str) -> Option<&'a mut Instance<M>> {
     if c.is_null() {
         return None;
     }
-    let inst = c as *mut Instance<M>;
-    // SAFETY: `c` came from `instantiate` (checked by the tag, which is the
-    // first field of the repr(C) struct); a foreign pointer fails the check.
-    if (*inst).tag != LIVE_TAG {
-        return None;
+    // SAFETY: every instance of this project starts with a repr(C) `Header`
+    // (the first field of the repr(C) `Instance`); the rest is trusted only
+    // when the header says the instance is ours. A pointer to anything else
+    // is read as a header: see the module documentation of `identity`.
+    let header = &*(c as *const Header);
+    if header.is_ours::<M>() {
+        return Some(&mut *(c as *mut Instance<M>));
     }
-    Some(&mut *inst)
+    if header.magic == INSTANCE_MAGIC {
+        let message = format!(
+            "{function}: instance '{}' is an instance of {} from another FMU library, not of {}: refused \
+             (call each FMU's functions with its own instances only)",
+            logging::cut_token(&if header.instance_name.is_null() {
+                "?".into()
+            } else {
+                CStr::from_ptr(header.instance_name).to_string_lossy()
+            }),
+            header.model_identifier(),
+            M::info().model_identifier
+        );
+        logging::emit_raw(
+            header.logger,
+            header.environment,
+            header.instance_name,
+            fmi2Status::Error,
+            "logStatusError",
+            &message,
+        );
+    }
+    None
 }
 
 /// Runs `body` on the instance behind `c`, catching panics.
@@ -98,7 +126,8 @@ unsafe fn with_instance<M: Model>(
     function: &str,
     body: impl FnOnce(&mut Instance<M>) -> fmi2Status,
 ) -> fmi2Status {
-    let Some(inst) = instance::<M>(c) else {
+    let _in_call = panics::InCall::enter();
+    let Some(inst) = instance::<M>(c, function) else {
         return fmi2Status::Error;
     };
     let raw: *mut Instance<M> = inst;
@@ -155,6 +184,8 @@ pub unsafe fn instantiate<M: Model>(
     _visible: fmi2Boolean,
     logging_on: fmi2Boolean,
 ) -> fmi2Component {
+    panics::install();
+    let _in_call = panics::InCall::enter();
     let made = catch_unwind(AssertUnwindSafe(|| {
         if functions.is_null() {
             return ptr::null_mut();
@@ -192,7 +223,10 @@ pub unsafe fn instantiate<M: Model>(
         ));
         Box::into_raw(inst) as fmi2Component
     }));
-    made.unwrap_or(ptr::null_mut())
+    made.unwrap_or_else(|_| {
+        panics::take(); // no instance to log it through
+        ptr::null_mut()
+    })
 }
 
 fn model_description_guid<M: Model>() -> String {
@@ -200,10 +234,11 @@ fn model_description_guid<M: Model>() -> String {
 }
 
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
-    if let Some(inst) = instance::<M>(c) {
+    let _in_call = panics::InCall::enter();
+    if let Some(inst) = instance::<M>(c, "fmi2FreeInstance") {
         let _ = catch_unwind(AssertUnwindSafe(|| {
             inst.logger.call("fmi2FreeInstance");
-            inst.tag = 0;
+            inst.header.magic = 0;
             drop(Box::from_raw(inst as *mut Instance<M>));
         }));
     }
@@ -239,7 +274,14 @@ pub unsafe fn setup_experiment<M: Model>(
     stop: f64,
 ) -> fmi2Status {
     with_instance::<M>(c, "fmi2SetupExperiment", |inst| {
-        inst.logger.call(&format!("fmi2SetupExperiment(toleranceDefined={tol_defined}, tolerance={tol}, startTime={start}, stopTimeDefined={stop_defined}, stopTime={stop})"));
+        if inst.logger.traces_calls() {
+            inst.logger.call(&format!(
+                "fmi2SetupExperiment(toleranceDefined={tol_defined}, tolerance={}, startTime={}, stopTimeDefined={stop_defined}, stopTime={})",
+                Num(tol),
+                Num(start),
+                Num(stop)
+            ));
+        }
         inst.setup_experiment((tol_defined != 0).then_some(tol), start, (stop_defined != 0).then_some(stop))
     })
 }
@@ -413,7 +455,7 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_set_prior:
     with_instance::<M>(c, "fmi2DoStep", |inst| {
         let status = inst.do_step(t, h);
         if inst.logger.traces_calls() {
-            inst.logger.call(&format!("fmi2DoStep(t={t}, h={h}) -> {status:?}"));
+            inst.logger.call(&format!("fmi2DoStep(t={}, h={}) -> {status:?}", Num(t), Num(h)));
         }
         status
     })
@@ -424,17 +466,33 @@ pub unsafe fn unsupported<M: Model>(c: fmi2Component, function: &str, why: &str)
     with_instance::<M>(c, function, |inst| inst.fail(fmi2Status::Error, &format!("{function} is not supported: {why}")))
 }
 
-/// The live snapshot behind an `fmi2FMUstate`, if it is one of ours.
+/// The live snapshot behind an `fmi2FMUstate`, if it is one of this library and model.
 unsafe fn boxed<'a, M: Model>(s: fmi2FMUstate) -> Option<&'a mut Boxed<M>> {
     if s.is_null() {
         return None;
     }
-    let b = s as *mut Boxed<M>;
-    ((*b).tag == snapshot::LIVE_TAG).then(|| &mut *b)
+    // SAFETY: as for instances: the first three fields are plain C, checked
+    // before the rest is trusted (see `identity`).
+    let head = &*(s as *const [u64; 3]);
+    let ours =
+        head[0] == STATE_MAGIC && head[1] as usize == identity::library() && head[2] == identity::model_tag::<M>();
+    ours.then(|| &mut *(s as *mut Boxed<M>))
+}
+
+/// Whether `s` is a live FMU state of another FMU of this project.
+unsafe fn foreign_state(s: fmi2FMUstate) -> bool {
+    !s.is_null() && *(s as *const u64) == STATE_MAGIC
 }
 
 fn new_boxed<M: Model>(guid: &str, snapshot: snapshot::Snapshot<M>) -> fmi2FMUstate {
-    Box::into_raw(Box::new(Boxed { tag: snapshot::LIVE_TAG, guid: guid.to_string(), snapshot })) as fmi2FMUstate
+    let b = Boxed {
+        tag: STATE_MAGIC,
+        library: identity::library(),
+        model: identity::model_tag::<M>(),
+        guid: guid.to_string(),
+        snapshot,
+    };
+    Box::into_raw(Box::new(b)) as fmi2FMUstate
 }
 
 /// Stores `snapshot` in `*out`: into the state already there if it is ours, else a new one.
@@ -453,6 +511,10 @@ unsafe fn our_state<'a, M: Model>(
 ) -> Result<&'a snapshot::Snapshot<M>, fmi2Status> {
     match boxed::<M>(s) {
         None if s.is_null() => Err(inst.fail(fmi2Status::Error, &format!("{function}: FMUstate is NULL"))),
+        None if foreign_state(s) => Err(inst.fail(
+            fmi2Status::Error,
+            &format!("{function}: FMUstate is a state of another FMU library, not of this FMU"),
+        )),
         None => Err(inst.fail(
             fmi2Status::Error,
             &format!("{function}: FMUstate is not a live state of this FMU (freed, or from another FMU)"),
@@ -479,10 +541,13 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, s: fmi2FMUstate) -> fmi2
     with_instance::<M>(c, "fmi2SetFMUstate", |inst| {
         inst.logger.call("fmi2SetFMUstate");
         match our_state(inst, s, "fmi2SetFMUstate") {
-            Ok(snapshot) => {
-                inst.restore(snapshot);
-                fmi2Status::OK
-            }
+            Ok(snapshot) => match inst.validate(snapshot) {
+                Ok(()) => {
+                    inst.restore(snapshot);
+                    fmi2Status::OK
+                }
+                Err(e) => inst.fail(fmi2Status::Error, &format!("fmi2SetFMUstate: FMU state refused: {e}")),
+            },
             Err(status) => status,
         }
     })
@@ -632,7 +697,12 @@ pub unsafe fn get_string_status<M: Model>(c: fmi2Component, kind: c_int, v: *mut
 
 /// Writes the generated `modelDescription.xml` into `buf`, snprintf-style.
 pub unsafe fn model_description_xml<M: Model>(buf: *mut c_char, len: usize) -> usize {
-    let xml = catch_unwind(|| model_description::to_xml(&model_description::<M>())).unwrap_or_default();
+    panics::install();
+    let _in_call = panics::InCall::enter();
+    let xml = catch_unwind(|| model_description::to_xml(&model_description::<M>())).unwrap_or_else(|_| {
+        panics::take();
+        String::new()
+    });
     if !buf.is_null() && len > 0 {
         let n = xml.len().min(len - 1);
         ptr::copy_nonoverlapping(xml.as_ptr(), buf as *mut u8, n);

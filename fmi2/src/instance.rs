@@ -7,15 +7,13 @@
 //! before the first value is written.
 
 use crate::ffi::fmi2Status;
-use crate::logging::{to_c_string, Logger};
+use crate::identity::Header;
+use crate::logging::{to_c_string, Logger, Num};
 use crate::model::{Model, StepError};
 use crate::snapshot::{self, Snapshot};
 use crate::state::{Call, State};
 use crate::variables::{Access, BaseType, Variable};
 use std::ffi::CString;
-
-/// Marks live instances, so a stale or foreign pointer is refused.
-pub const LIVE_TAG: u64 = 0x464d_4932_494e_5354;
 
 /// Relative tolerance on `currentCommunicationPoint` against the instance time.
 pub const TIME_TOLERANCE: f64 = 1e-9;
@@ -41,8 +39,9 @@ impl Value<'_> {
 
 #[repr(C)]
 pub struct Instance<M: Model> {
-    /// First field, so that [`crate::ffi`] can check it before trusting the rest.
-    pub tag: u64,
+    /// First field, plain C, so that [`crate::ffi`] can check it before
+    /// trusting the rest (see [`crate::identity`]).
+    pub header: Header,
     pub guid: String,
     pub logger: Logger,
     logging_on: bool,
@@ -61,7 +60,7 @@ pub struct Instance<M: Model> {
 impl<M: Model> Instance<M> {
     pub fn new(guid: String, logger: Logger, logging_on: bool) -> Self {
         Instance {
-            tag: LIVE_TAG,
+            header: Header::new::<M>(M::info().model_identifier, &logger),
             guid,
             logger,
             logging_on,
@@ -105,19 +104,21 @@ impl<M: Model> Instance<M> {
             return s;
         }
         if !start.is_finite() {
-            return self.fail(fmi2Status::Error, &format!("fmi2SetupExperiment: startTime {start} is not finite"));
+            return self
+                .fail(fmi2Status::Error, &format!("fmi2SetupExperiment: startTime {} is not finite", Num(start)));
         }
         if let Some(stop) = stop {
             if !(stop >= start) {
                 return self.fail(
                     fmi2Status::Error,
-                    &format!("fmi2SetupExperiment: stopTime {stop} is before startTime {start}"),
+                    &format!("fmi2SetupExperiment: stopTime {} is before startTime {}", Num(stop), Num(start)),
                 );
             }
         }
         if let Some(tol) = tolerance {
             self.logger.call(&format!(
-                "fmi2SetupExperiment: tolerance {tol} noted; the integrator's tolerances are the parameters of this FMU"
+                "fmi2SetupExperiment: tolerance {} noted; the integrator's tolerances are the parameters of this FMU",
+                Num(tol)
             ));
         }
         self.time = start;
@@ -243,7 +244,7 @@ impl<M: Model> Instance<M> {
         match (&v.access, value) {
             (Access::Real { min, max, .. }, Value::Real(x)) => {
                 if !x.is_finite() {
-                    return Err(format!("{function}: '{}' = {x} rejected: values must be finite", v.name));
+                    return Err(format!("{function}: '{}' = {} rejected: values must be finite", v.name, Num(*x)));
                 }
                 check_range(v.name, *x, *min, *max, function)
             }
@@ -317,14 +318,18 @@ impl<M: Model> Instance<M> {
         if !(h > 0.0 && h.is_finite()) {
             return self.fail(
                 fmi2Status::Error,
-                &format!("fmi2DoStep: communicationStepSize {h} must be positive and finite"),
+                &format!("fmi2DoStep: communicationStepSize {} must be positive and finite", Num(h)),
             );
         }
         let tolerance = TIME_TOLERANCE * self.time.abs().max(h).max(1.0);
         if !t.is_finite() || (t - self.time).abs() > tolerance {
             return self.fail(
                 fmi2Status::Error,
-                &format!("fmi2DoStep: currentCommunicationPoint {t} does not match the FMU's time {}", self.time),
+                &format!(
+                    "fmi2DoStep: currentCommunicationPoint {} does not match the FMU's time {}",
+                    Num(t),
+                    Num(self.time)
+                ),
             );
         }
         if let Some(stop) = self.stop_time {
@@ -332,7 +337,10 @@ impl<M: Model> Instance<M> {
                 return self.fail(
                     fmi2Status::Error,
                     &format!(
-                        "fmi2DoStep: the step from {t} by {h} s ends after stopTime {stop} set by fmi2SetupExperiment"
+                        "fmi2DoStep: the step from {} by {} s ends after stopTime {} set by fmi2SetupExperiment",
+                        Num(t),
+                        Num(h),
+                        Num(stop)
                     ),
                 );
             }
@@ -346,11 +354,13 @@ impl<M: Model> Instance<M> {
             }
             Err(StepError::Discard(e)) => {
                 self.state = State::StepFailed;
-                self.fail(fmi2Status::Discard, &format!("fmi2DoStep: step from t = {t} by {h} s discarded: {e}"))
+                self.fail(
+                    fmi2Status::Discard,
+                    &format!("fmi2DoStep: step from t = {} by {} s discarded: {e}", Num(t), Num(h)),
+                )
             }
-            Err(StepError::Refused(e)) => {
-                self.fail(fmi2Status::Error, &format!("fmi2DoStep: step from t = {t} by {h} s refused: {e}"))
-            }
+            Err(StepError::Refused(e)) => self
+                .fail(fmi2Status::Error, &format!("fmi2DoStep: step from t = {} by {} s refused: {e}", Num(t), Num(h))),
         }
     }
 
@@ -375,6 +385,49 @@ impl<M: Model> Instance<M> {
         }
     }
 
+    /// Whether `s` may replace this instance's state: its times are finite,
+    /// every parameter and input holds a finite value inside its declared
+    /// range (an enumeration one of its items), and the model accepts it
+    /// ([`Model::validate_state`]). A state this layer wrote always passes; a
+    /// crafted one (bytes with a recomputed checksum) may not.
+    pub fn validate(&self, s: &Snapshot<M>) -> Result<(), String> {
+        for (what, t) in [("time", s.time), ("last successful time", s.last_successful_time)] {
+            if !t.is_finite() {
+                return Err(format!("its {what} {} is not finite", Num(t)));
+            }
+        }
+        if let Some(stop) = s.stop_time {
+            if !stop.is_finite() {
+                return Err(format!("its stopTime {} is not finite", Num(stop)));
+            }
+        }
+        for v in &self.variables {
+            let checked = match &v.access {
+                Access::Real { get, set: Some(_), min, max, .. } => {
+                    let x = get(&s.model);
+                    if x.is_finite() {
+                        check_range(v.name, x, *min, *max, "")
+                    } else {
+                        Err(format!("'{}' = {} is not finite", v.name, Num(x)))
+                    }
+                }
+                Access::Integer { get, set: Some(_), enumeration: Some(t), .. } => {
+                    let x = get(&s.model);
+                    match t.item(x) {
+                        Some(_) => Ok(()),
+                        None => Err(format!("'{}' = {x} is not an item of its enumeration {}", v.name, t.name)),
+                    }
+                }
+                Access::Integer { get, set: Some(_), min, max, .. } => {
+                    check_range(v.name, f64::from(get(&s.model)), min.map(f64::from), max.map(f64::from), "")
+                }
+                _ => Ok(()),
+            };
+            checked.map_err(|e| e.trim_start_matches(": ").to_string())?;
+        }
+        s.model.validate_state()
+    }
+
     pub fn restore(&mut self, s: &Snapshot<M>) {
         self.state = s.state;
         self.time = s.time;
@@ -388,8 +441,11 @@ impl<M: Model> Instance<M> {
         snapshot::serialize(&self.guid, s)
     }
 
+    /// The snapshot in `bytes`, refused unless it is intact and [`Instance::validate`] accepts it.
     pub fn deserialize(&self, bytes: &[u8]) -> Result<Snapshot<M>, String> {
-        snapshot::deserialize(&self.guid, bytes)
+        let s = snapshot::deserialize(&self.guid, bytes)?;
+        self.validate(&s).map_err(|e| format!("serialized FMU state refused: {e}"))?;
+        Ok(s)
     }
 }
 
@@ -397,9 +453,9 @@ fn check_range(name: &str, x: f64, min: Option<f64>, max: Option<f64>, function:
     let below = min.is_some_and(|lo| x < lo);
     let above = max.is_some_and(|hi| x > hi);
     if below || above {
-        let lo = min.map_or("-inf".to_string(), |v| v.to_string());
-        let hi = max.map_or("+inf".to_string(), |v| v.to_string());
-        return Err(format!("{function}: '{name}' = {x} is outside its allowed range [{lo}, {hi}]"));
+        let lo = min.map_or("-inf".to_string(), |v| Num(v).to_string());
+        let hi = max.map_or("+inf".to_string(), |v| Num(v).to_string());
+        return Err(format!("{function}: '{name}' = {} is outside its allowed range [{lo}, {hi}]", Num(x)));
     }
     Ok(())
 }

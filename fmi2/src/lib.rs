@@ -13,16 +13,27 @@
 //! - [`instance`]: one FMU instance: the standard's state machine
 //!   ([`state`]), argument checks, value-reference dispatch, logging
 //!   ([`logging`]) and FMU states ([`snapshot`]);
-//! - [`model`] and [`variables`]: what a model provides.
+//! - [`model`] and [`variables`]: what a model provides;
+//! - [`identity`]: how an instance or FMU state of this library is told
+//!   from one of another FMU (each library tags its own);
+//! - [`finite`]: a check for non-finite numbers anywhere in a model's state;
+//! - [`panics`]: the panic hook that keeps panics inside FMI calls off the
+//!   host's stderr (their message goes to the instance's logger).
 //!
-//! Every piece of state lives in the instance: nothing is global, so any
-//! number of instances, with different parameters, run side by side.
+//! Every piece of model state lives in the instance, so any number of
+//! instances, with different parameters, run side by side. The only global
+//! things are per library and hold no model state: the address of a static
+//! that tags this library's instances ([`identity`]) and the panic hook
+//! ([`panics`]).
 
 pub mod description;
 pub mod ffi;
+pub mod finite;
+pub mod identity;
 pub mod instance;
 pub mod logging;
 pub mod model;
+pub mod panics;
 pub mod snapshot;
 pub mod state;
 pub mod variables;

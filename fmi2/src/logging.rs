@@ -1,7 +1,23 @@
 //! Logging through the importer's callback.
+//!
+//! Every message is capped before it leaves ([`capped`]): a token (a run of
+//! non-blank characters) longer than [`MAX_TOKEN`] bytes is cut to its first
+//! [`MAX_TOKEN`] bytes followed by `... (N bytes)`, and a message longer than
+//! [`MAX_MESSAGE`] bytes is cut there, so that a huge argument (an instance
+//! name, a String value) is never echoed in full. Numbers are written by
+//! [`Num`]: the shortest form that reads back to the same value, in
+//! exponent notation when very large or very small (`1e300`, not 301 digits).
 
 use crate::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
+use std::borrow::Cow;
 use std::ffi::CString;
+use std::fmt;
+use std::os::raw::c_char;
+
+/// Longest message passed to the importer, bytes (the cut included).
+pub const MAX_MESSAGE: usize = 4096;
+/// Longest token of a message (and longest instance name) passed in full, bytes.
+pub const MAX_TOKEN: usize = 200;
 
 /// The log categories every FMU of this layer declares, with their meaning.
 pub const CATEGORIES: &[(&str, &str)] = &[
@@ -34,7 +50,13 @@ impl Logger {
     ) -> Self {
         let mut enabled = [true; 5];
         enabled[CALLS] = logging_on;
-        Logger { callback, environment, instance_name: to_c_string(instance_name), enabled }
+        Logger { callback, environment, instance_name: to_c_string(&cut_token(instance_name)), enabled }
+    }
+
+    /// The callback, its environment and the instance name as C values (for
+    /// [`crate::identity::Header`]; the name lives as long as this logger).
+    pub fn raw_parts(&self) -> (Option<fmi2CallbackLogger>, fmi2ComponentEnvironment, *const c_char) {
+        (self.callback, self.environment, self.instance_name.as_ptr())
     }
 
     pub fn instance_name(&self) -> &str {
@@ -90,15 +112,91 @@ impl Logger {
     }
 
     fn emit(&self, status: fmi2Status, category: &str, message: &str) {
-        let Some(callback) = self.callback else { return };
-        // Importers format the message with printf: a bare % would be read
-        // as a conversion and fetch arguments that were never passed.
-        let message = to_c_string(&message.replace('%', "%%"));
-        let category = to_c_string(category);
-        // SAFETY: the importer gave us this callback for exactly this use;
-        // every string is a valid NUL-terminated C string that outlives the call.
-        unsafe {
-            callback(self.environment, self.instance_name.as_ptr(), status, category.as_ptr(), message.as_ptr());
+        // SAFETY: the importer gave us this callback and environment for this
+        // instance; the name is a valid C string owned by `self`.
+        unsafe { emit_raw(self.callback, self.environment, self.instance_name.as_ptr(), status, category, message) }
+    }
+}
+
+/// Passes `message` (capped, `%` escaped) to `callback`, if there is one.
+///
+/// # Safety
+/// `callback` and `environment` are what the importer gave for the instance
+/// named `instance_name`, a valid NUL-terminated string.
+pub unsafe fn emit_raw(
+    callback: Option<fmi2CallbackLogger>,
+    environment: fmi2ComponentEnvironment,
+    instance_name: *const c_char,
+    status: fmi2Status,
+    category: &str,
+    message: &str,
+) {
+    let Some(callback) = callback else { return };
+    // Importers format the message with printf: a bare % would be read
+    // as a conversion and fetch arguments that were never passed.
+    let message = to_c_string(&capped(message).replace('%', "%%"));
+    let category = to_c_string(category);
+    callback(environment, instance_name, status, category.as_ptr(), message.as_ptr());
+}
+
+/// The largest index `<= at` that is a char boundary of `s`.
+fn boundary(s: &str, at: usize) -> usize {
+    let mut at = at.min(s.len());
+    while !s.is_char_boundary(at) {
+        at -= 1;
+    }
+    at
+}
+
+/// `token` itself, or its first [`MAX_TOKEN`] bytes and `... (N bytes)`.
+pub fn cut_token(token: &str) -> Cow<'_, str> {
+    if token.len() <= MAX_TOKEN {
+        Cow::Borrowed(token)
+    } else {
+        Cow::Owned(format!("{}... ({} bytes)", &token[..boundary(token, MAX_TOKEN)], token.len()))
+    }
+}
+
+/// `message` with every token longer than [`MAX_TOKEN`] bytes cut, and the
+/// whole cut to at most [`MAX_MESSAGE`] bytes.
+pub fn capped(message: &str) -> Cow<'_, str> {
+    let long_token = || message.split(char::is_whitespace).any(|t| t.len() > MAX_TOKEN);
+    if message.len() <= MAX_MESSAGE && !long_token() {
+        return Cow::Borrowed(message);
+    }
+    let mut out = String::with_capacity(MAX_MESSAGE);
+    let mut rest = message;
+    while !rest.is_empty() && out.len() <= MAX_MESSAGE {
+        let blank = rest.find(|c: char| !c.is_whitespace()).unwrap_or(rest.len());
+        let blank = boundary(rest, blank.min(MAX_MESSAGE));
+        out.push_str(&rest[..blank]);
+        rest = &rest[blank..];
+        let end = rest.find(char::is_whitespace).unwrap_or(rest.len());
+        out.push_str(&cut_token(&rest[..end]));
+        rest = &rest[end..];
+    }
+    if out.len() > MAX_MESSAGE || !rest.is_empty() {
+        let tail = format!("... (message of {} bytes cut)", message.len());
+        out.truncate(boundary(&out, MAX_MESSAGE - tail.len()));
+        out.push_str(&tail);
+    }
+    Cow::Owned(out)
+}
+
+/// A number in a message: the shortest text that reads back to the same
+/// value, with an exponent outside `1e-5 <= |x| < 1e16` (a `%g`-like short
+/// form that loses nothing): `0.001`, `200000`, `1e300`, `1e-310`, `NaN`, `inf`.
+#[derive(Clone, Copy, Debug)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        let a = x.abs();
+        if !x.is_finite() || x == 0.0 || (1e-5..1e16).contains(&a) {
+            write!(f, "{x}")
+        } else {
+            write!(f, "{x:e}")
         }
     }
 }
@@ -125,6 +223,42 @@ mod tests {
         assert_eq!(log.enabled, [false; 5]);
         log.set_categories(true, &["logAll".into()]).unwrap();
         assert_eq!(log.enabled, [true; 5]);
+    }
+
+    #[test]
+    fn numbers_are_short() {
+        let cases = [
+            (1e300, "1e300"),
+            (1e-310, "1e-310"),
+            (0.001, "0.001"),
+            (-0.5, "-0.5"),
+            (200000.0, "200000"),
+            (1e6, "1000000"),
+            (1.5e20, "1.5e20"),
+            (f64::NAN, "NaN"),
+            (f64::NEG_INFINITY, "-inf"),
+            (0.0, "0"),
+        ];
+        for (x, want) in cases {
+            assert_eq!(Num(x).to_string(), want);
+        }
+    }
+
+    #[test]
+    fn long_tokens_and_messages_are_cut() {
+        assert!(matches!(capped("short message"), Cow::Borrowed(_)));
+        let token = "x".repeat(10_000_000);
+        let long = format!("'name' = {token} rejected");
+        let m = capped(&long);
+        assert!(m.len() <= MAX_MESSAGE, "{}", m.len());
+        assert!(m.starts_with("'name' = xxx") && m.ends_with("... (10000000 bytes) rejected"), "{m}");
+        let words = "ab ".repeat(5_000_000);
+        let m = capped(&words);
+        assert!(m.len() <= MAX_MESSAGE && m.ends_with("... (message of 15000000 bytes cut)"), "{}", m.len());
+        let wide = "\u{e9}".repeat(300); // two bytes each: the cut falls on a char boundary
+        assert!(cut_token(&wide).ends_with("... (600 bytes)"));
+        let name = Logger::new(None, std::ptr::null_mut(), &"n".repeat(1000), false);
+        assert!(name.instance_name().len() < 2 * MAX_TOKEN);
     }
 
     #[test]

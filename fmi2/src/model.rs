@@ -86,4 +86,15 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// Bring output values up to date with the current state and inputs.
     /// The layer calls it before outputs are read after anything changed.
     fn update_outputs(&mut self) {}
+
+    /// Whether `self`, a candidate state from `fmi2DeSerializeFMUstate` or
+    /// `fmi2SetFMUstate`, may replace the live one: `Err` says what is wrong
+    /// (a non-finite number, a parameter its own checks refuse, a broken
+    /// invariant) and the call fails with `fmi2Error`, the instance keeping
+    /// its state. The layer has already checked every parameter and input
+    /// against its declared range. Every state the model reaches through the
+    /// FMI calls must pass. [`crate::finite::all_finite`] helps. Default: `Ok`.
+    fn validate_state(&self) -> Result<(), String> {
+        Ok(())
+    }
 }

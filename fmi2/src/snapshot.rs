@@ -22,8 +22,6 @@ use sha2::{Digest, Sha256};
 
 pub const MAGIC: &[u8; 8] = b"FMI2RSST";
 pub const FORMAT_VERSION: u32 = 1;
-/// Marks live in-memory snapshots, so a pointer that is not ours is refused.
-pub const LIVE_TAG: u64 = 0x464d_4932_5354_4154;
 
 /// Everything needed to continue a run exactly.
 #[derive(Clone, Serialize, Deserialize)]
@@ -37,10 +35,16 @@ pub struct Snapshot<M: Model> {
     pub model: M,
 }
 
-/// What `fmi2FMUstate` points to.
+/// What `fmi2FMUstate` points to. The first three fields are plain C and
+/// checked before the rest is trusted (see [`crate::identity`]).
 #[repr(C)]
 pub struct Boxed<M: Model> {
+    /// [`crate::identity::STATE_MAGIC`] while the state is alive.
     pub tag: u64,
+    /// [`crate::identity::library`] of the library that made it.
+    pub library: usize,
+    /// [`crate::identity::model_tag`] of its model.
+    pub model: u64,
     pub guid: String,
     pub snapshot: Snapshot<M>,
 }

@@ -90,6 +90,8 @@ impl Model for Toy {
                 |m, v| {
                     if v.is_empty() {
                         Err("label must not be empty".into())
+                    } else if v.contains('!') {
+                        Err(format!("label {v} must not contain '!'"))
                     } else {
                         m.label = v.to_string();
                         Ok(())
@@ -135,6 +137,14 @@ impl Model for Toy {
     fn update_outputs(&mut self) {
         self.y = self.gain * self.x;
         self.z = self.x + self.u;
+    }
+
+    fn validate_state(&self) -> Result<(), String> {
+        fmi2::finite::all_finite("toy", self)?;
+        if self.label.is_empty() || self.label.contains('!') {
+            return Err(format!("label {:?} is not one its setter accepts", self.label));
+        }
+        Ok(())
     }
 }
 
@@ -967,9 +977,9 @@ fn parameter_ranges_are_checked_at_set_time() {
         assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), OK);
     }
     let real_cases: &[(f64, &[&str])] = &[
-        (0.0, &["fmi2SetReal", "'T' = 0", "outside its allowed range [0.000001, +inf]"]),
-        (-1.0, &["'T' = -1", "[0.000001, +inf]"]),
-        (9e-7, &["'T' = 0.0000009", "[0.000001, +inf]"]),
+        (0.0, &["fmi2SetReal", "'T' = 0", "outside its allowed range [1e-6, +inf]"]),
+        (-1.0, &["'T' = -1", "[1e-6, +inf]"]),
+        (9e-7, &["'T' = 9e-7", "[1e-6, +inf]"]),
     ];
     for (v, parts) in real_cases {
         assert_eq!(fmu.set_real(&[VR_T], &[*v]), Error, "T = {v}");
@@ -1777,4 +1787,229 @@ fn unsupported_functions_are_errors_with_a_reason() {
     }
     // And with a NULL instance, just the status.
     unsafe { assert_eq!(fmi2CancelStep(ptr::null_mut()), Error) };
+}
+
+// ---------------------------------------------------------------------------
+// Hardening: foreign instances, crafted states, capped messages.
+// ---------------------------------------------------------------------------
+
+/// What an instance of another FMU of this project looks like to this library: the plain-C
+/// header (made by that library's copy of the layer, so with its library tag), then Rust data
+/// this library must never read.
+#[repr(C)]
+struct ForeignInstance {
+    header: fmi2::identity::Header,
+    _rest: [u64; 64],
+}
+
+/// A foreign instance logging into `log` under `name`, from library `library`, model `M`.
+fn foreign<M: 'static>(log: &Log, name: &str, library: usize) -> (Box<ForeignInstance>, fmi2::logging::Logger) {
+    let logger = fmi2::logging::Logger::new(Some(logger()), log as *const Log as *mut c_void, name, false);
+    let mut header = fmi2::identity::Header::new::<M>("OtherModel", &logger);
+    header.library = library;
+    // The rest is poison: reading it as an `Instance<Toy>` would crash or misbehave.
+    (Box::new(ForeignInstance { header, _rest: [0xdead_beef_dead_beef; 64] }), logger)
+}
+
+#[test]
+fn an_instance_of_another_fmu_is_refused_with_a_message_through_its_own_logger() {
+    let log = Box::<Log>::default();
+    let ours = Fmu::new("ours");
+    ours.init();
+    // Another library (another address of the layer's tag static), and another model in this
+    // very binary: both refused.
+    let other_library = fmi2::identity::library() ^ 0x10;
+    let cases = [foreign::<Toy>(&log, "plant", other_library), foreign::<u8>(&log, "plant", fmi2::identity::library())];
+    for (inst, _logger) in &cases {
+        let c = &**inst as *const ForeignInstance as fmi2Component;
+        unsafe {
+            assert_eq!(fmi2DoStep(c, 0.0, 0.1, 1), Error);
+            let mut v = 0.0;
+            assert_eq!(fmi2GetReal(c, &VR_X, 1, &mut v), Error);
+            assert_eq!(v, 0.0, "nothing written");
+            assert_eq!(fmi2Reset(c), Error);
+            fmi2FreeInstance(c);
+        }
+        let entries = log.take();
+        assert_eq!(entries.len(), 4, "{entries:#?}");
+        for (e, function) in entries.iter().zip(["fmi2DoStep", "fmi2GetReal", "fmi2Reset", "fmi2FreeInstance"]) {
+            assert_eq!((e.status, e.instance.as_str(), e.category.as_str()), (Error, "plant", "logStatusError"));
+            assert_contains(
+                &e.message,
+                &[function, "instance 'plant' is an instance of OtherModel from another FMU library, not of Toy"],
+            );
+        }
+        // Not freed, not touched.
+        assert_eq!(inst.header.magic, fmi2::identity::INSTANCE_MAGIC);
+        assert!(inst._rest.iter().all(|&w| w == 0xdead_beef_dead_beef));
+    }
+    // A freed or never-made one is refused silently.
+    let (mut dead, _l) = foreign::<Toy>(&log, "dead", fmi2::identity::library());
+    dead.header.magic = 0;
+    unsafe { assert_eq!(fmi2DoStep(&mut *dead as *mut ForeignInstance as fmi2Component, 0.0, 0.1, 1), Error) };
+    assert!(log.take().is_empty());
+    // Our own instance is unaffected.
+    assert_eq!(ours.step(0.0, 0.1), OK);
+    assert!(ours.log.take().is_empty());
+}
+
+#[test]
+fn a_state_of_another_fmu_is_refused() {
+    let fmu = Fmu::new("states");
+    fmu.init();
+    let mut s: fmi2FMUstate = ptr::null_mut();
+    unsafe { assert_eq!(fmi2GetFMUstate(fmu.c, &mut s), OK) };
+    // The same bytes as one of our states, but tagged by another library.
+    let b = s as *mut fmi2::snapshot::Boxed<Toy>;
+    unsafe {
+        let library = (*b).library;
+        (*b).library ^= 0x10;
+        assert_eq!(fmi2SetFMUstate(fmu.c, s), Error);
+        assert_contains(&fmu.one_message(Error), &["fmi2SetFMUstate", "a state of another FMU library"]);
+        let mut size = 0;
+        assert_eq!(fmi2SerializedFMUstateSize(fmu.c, s, &mut size), Error);
+        fmu.log.take();
+        (*b).library = library;
+        assert_eq!(fmi2SetFMUstate(fmu.c, s), OK);
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut s), OK);
+    }
+}
+
+/// A snapshot of `fmu` after `edit`, serialized with a valid checksum.
+fn crafted(fmu: &Fmu, edit: impl Fn(&mut fmi2::snapshot::Snapshot<Toy>)) -> Vec<u8> {
+    let mut s: fmi2FMUstate = ptr::null_mut();
+    unsafe { assert_eq!(fmi2GetFMUstate(fmu.c, &mut s), OK) };
+    let mut snapshot = unsafe { (*(s as *mut fmi2::snapshot::Boxed<Toy>)).snapshot.clone() };
+    unsafe { assert_eq!(fmi2FreeFMUstate(fmu.c, &mut s), OK) };
+    edit(&mut snapshot);
+    fmi2::snapshot::serialize(&guid(), &snapshot).unwrap()
+}
+
+#[test]
+fn crafted_states_with_a_valid_checksum_are_validated_before_they_replace_the_live_one() {
+    let fmu = Fmu::new("crafted");
+    fmu.init_with(0.0, &[(VR_U, 1.0)]);
+    assert_eq!(fmu.step(0.0, 0.1), OK);
+    let before = fmu.outputs();
+    type Edit = fn(&mut fmi2::snapshot::Snapshot<Toy>);
+    let cases: &[(&str, Edit, &[&str])] = &[
+        ("NaN state", |s| s.model.x = f64::NAN, &["toy.x = NaN is not finite"]),
+        ("infinite output", |s| s.model.y = f64::INFINITY, &["toy.y = inf is not finite"]),
+        ("parameter out of range", |s| s.model.t = 0.0, &["'T' = 0 is outside its allowed range [1e-6, +inf]"]),
+        ("NaN input", |s| s.model.u = f64::NAN, &["'u' = NaN is not finite"]),
+        ("integer out of range", |s| s.model.mode = 7, &["'mode' = 7 is outside its allowed range [0, 1]"]),
+        ("invariant", |s| s.model.label = String::new(), &["label \"\" is not one its setter accepts"]),
+        ("time", |s| s.time = f64::NAN, &["its time NaN is not finite"]),
+        ("stop time", |s| s.stop_time = Some(f64::INFINITY), &["its stopTime inf is not finite"]),
+    ];
+    for (what, edit, parts) in cases {
+        let bytes = crafted(&fmu, edit);
+        let mut s: fmi2FMUstate = ptr::null_mut();
+        let status = unsafe { fmi2DeSerializeFMUstate(fmu.c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s) };
+        assert_eq!(status, Error, "{what}");
+        assert!(s.is_null(), "{what}: no state on failure");
+        let message = fmu.one_message(Error);
+        assert_contains(&message, &["fmi2DeSerializeFMUstate: serialized FMU state refused: "]);
+        assert_contains(&message, parts);
+        // The same candidate as an in-memory state: fmi2SetFMUstate refuses it too.
+        let mut good: fmi2FMUstate = ptr::null_mut();
+        unsafe { assert_eq!(fmi2GetFMUstate(fmu.c, &mut good), OK) };
+        unsafe { edit(&mut (*(good as *mut fmi2::snapshot::Boxed<Toy>)).snapshot) };
+        assert_eq!(unsafe { fmi2SetFMUstate(fmu.c, good) }, Error, "{what}");
+        let message = fmu.one_message(Error);
+        assert_contains(&message, &["fmi2SetFMUstate: FMU state refused: "]);
+        assert_contains(&message, parts);
+        unsafe { assert_eq!(fmi2FreeFMUstate(fmu.c, &mut good), OK) };
+        // The instance kept its state.
+        assert_eq!(fmu.outputs(), before, "{what}");
+    }
+    // The unedited state is accepted, and the run goes on.
+    let bytes = crafted(&fmu, |_| {});
+    let mut s: fmi2FMUstate = ptr::null_mut();
+    unsafe {
+        assert_eq!(fmi2DeSerializeFMUstate(fmu.c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s), OK);
+        assert_eq!(fmi2SetFMUstate(fmu.c, s), OK);
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut s), OK);
+    }
+    assert_eq!(fmu.step(0.1, 0.1), OK);
+    assert!(fmu.log.take().is_empty());
+}
+
+#[test]
+fn huge_arguments_give_capped_messages() {
+    let token = "!".repeat(10_000_000);
+    let fmu = Fmu::new("huge");
+    assert_eq!(fmu.set_strings(&[VR_LABEL], &[&token]), Error);
+    let message = fmu.one_message(Error);
+    assert!(message.len() <= fmi2::logging::MAX_MESSAGE, "{} bytes", message.len());
+    assert_contains(&message, &["fmi2SetString: 'label' rejected: label !!!", "... (10000000 bytes) must not contain"]);
+    // A huge unknown log category, and many huge ones.
+    let names = [cstr(&token), cstr(&"a ".repeat(5_000_000))];
+    for name in &names {
+        let p = [name.as_ptr()];
+        assert_eq!(unsafe { fmi2SetDebugLogging(fmu.c, 1, 1, p.as_ptr()) }, Error);
+        let message = fmu.one_message(Error);
+        assert!(message.len() <= fmi2::logging::MAX_MESSAGE, "{} bytes", message.len());
+        assert_contains(&message, &["fmi2SetDebugLogging: unknown log category", "bytes"]);
+    }
+    // A huge instance name is passed cut, in the trace and as the instanceName of every message.
+    let named = Fmu::with_logging(&"n".repeat(10_000_000), true);
+    assert_eq!(named.set_real(&[VR_X], &[1.0]), Error);
+    let entries = named.log.take();
+    assert!(!entries.is_empty());
+    for e in &entries {
+        assert!(e.instance.len() < 2 * fmi2::logging::MAX_TOKEN && e.instance.ends_with("... (10000000 bytes)"));
+        assert!(e.message.len() <= fmi2::logging::MAX_MESSAGE);
+    }
+    // Numbers are short.
+    named.init();
+    assert_eq!(named.step(0.0, 1e300), Error);
+    let entries = named.log.take();
+    let refused = entries.iter().find(|e| e.status == Error).expect("an error message");
+    assert_contains(&refused.message, &["step from t = 0 by 1e300 s refused"]);
+}
+
+/// Set in the environment of the child process of
+/// [`a_panic_inside_an_fmi_call_is_logged_and_nothing_reaches_stderr`].
+const PANIC_CHILD: &str = "FMI2_ABI_PANIC_CHILD";
+
+/// The child's part: panics inside FMI calls (logged through the callback), then one outside.
+#[test]
+fn panic_child() {
+    if std::env::var_os(PANIC_CHILD).is_none() {
+        return;
+    }
+    let fmu = Fmu::new("child");
+    assert!(fmi2::panics::installed(), "the hook is installed by fmi2Instantiate");
+    fmu.init_with(0.0, &[(VR_U, PANIC_INPUT)]);
+    for k in 0..3 {
+        assert_eq!(fmu.step(0.0, 0.5), Error);
+        let m = fmu.one_message(Error);
+        assert_contains(&m, &["fmi2DoStep: internal error (toy panics on purpose at t = 0, at ", "abi.rs:"]);
+        println!("logged {k}: {m}");
+        unsafe { assert_eq!(fmi2Reset(fmu.c), OK) };
+        fmu.init_with(0.0, &[(VR_U, PANIC_INPUT)]);
+    }
+    // A panic outside FMI calls goes to the previous hook (the default one prints it).
+    let outside = std::panic::catch_unwind(|| panic!("a panic outside any FMI call"));
+    assert!(outside.is_err());
+    println!("child done");
+}
+
+#[test]
+fn a_panic_inside_an_fmi_call_is_logged_and_nothing_reaches_stderr() {
+    if !cfg!(unix) {
+        return; // the hook is installed only where the library can be pinned
+    }
+    let out = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "panic_child", "--nocapture", "--test-threads=1"])
+        .env(PANIC_CHILD, "1")
+        .env("RUST_BACKTRACE", "0")
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    assert!(out.status.success(), "stdout:\n{stdout}\nstderr:\n{stderr}");
+    assert!(stdout.contains("logged 2: fmi2DoStep: internal error") && stdout.contains("child done"), "{stdout}");
+    assert!(!stderr.contains("toy panics on purpose"), "stderr:\n{stderr}");
+    assert!(stderr.contains("a panic outside any FMI call"), "the previous hook still runs outside: {stderr}");
 }

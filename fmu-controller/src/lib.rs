@@ -195,8 +195,10 @@ impl fmu_common::HasPlantParams for TrackedVehicleController {
     }
 }
 
-/// Checks that the commands of an evaluation are finite: a command the plant cannot take (a huge
-/// fed-back state, gains at the end of their range) fails the call instead of reaching the plant.
+/// Checks that the commands and every other output of an evaluation are finite: a command the
+/// plant cannot take (a huge fed-back state, gains at the end of their range) fails the call
+/// instead of reaching the plant, and so does a diagnostic output that overflowed (the demanded
+/// force before the traction limit, the Lyapunov function) behind finite commands.
 fn finite_commands(out: &control::controller::ControlOutput) -> Result<(), String> {
     let commands = [
         ("omega_l_cmd", out.left.sprocket_speed),
@@ -204,10 +206,34 @@ fn finite_commands(out: &control::controller::ControlOutput) -> Result<(), Strin
         ("F_l_cmd", out.left.force),
         ("F_r_cmd", out.right.force),
     ];
-    match commands.iter().find(|(_, x)| !x.is_finite()) {
-        Some((name, x)) => {
-            Err(format!("the command {name} = {x} is not finite (check the fed-back state and the gains)"))
-        }
+    if let Some((name, x)) = commands.iter().find(|(_, x)| !x.is_finite()) {
+        return Err(format!("the command {name} = {x} is not finite (check the fed-back state and the gains)"));
+    }
+    let r = &out.reference;
+    let outputs = [
+        ("x_ref", r.x),
+        ("y_ref", r.y),
+        ("theta_ref", r.theta),
+        ("v_ref_t", r.v),
+        ("omega_ref_t", r.omega),
+        ("e1", out.e[0]),
+        ("e2", out.e[1]),
+        ("e3", out.e[2]),
+        ("v_c", out.v_c),
+        ("omega_c", out.omega_c),
+        ("e_v1", out.e_v[0]),
+        ("e_v2", out.e_v[1]),
+        ("u_model", out.u),
+        ("F_l_demand", out.f_l_demand),
+        ("F_r_demand", out.f_r_demand),
+        ("sigma_l_cmd", out.left.slip),
+        ("sigma_r_cmd", out.right.slip),
+        ("lyapunov_V", out.lyapunov),
+    ];
+    match outputs.iter().find(|(_, x)| !x.is_finite()) {
+        Some((name, x)) => Err(format!(
+            "the output {name} = {x} is not finite behind finite commands (check the fed-back state and the gains)"
+        )),
         None => Ok(()),
     }
 }
@@ -407,6 +433,30 @@ impl Model for TrackedVehicleController {
         finite_commands(&applied.out)?;
         self.applied = applied;
         self.time = time + step;
+        Ok(())
+    }
+
+    /// A restored state (`fmi2SetFMUstate`, `fmi2DeSerializeFMUstate`): every number of the
+    /// parameters and the fed-back state finite, the vehicle model passing its checks, and, once
+    /// initialised, a controller that is exactly the one these parameters build (reference path,
+    /// limited gains, options: no crafted path length or inverted limit) with finite memory and
+    /// a finite last evaluation.
+    fn validate_state(&self) -> Result<(), String> {
+        fmi2::finite::all_finite("model", &self.model)?;
+        fmi2::finite::all_finite("inertia_setting", &self.inertia_setting)?;
+        fmi2::finite::all_finite("gains", &self.gains)?;
+        fmi2::finite::all_finite("settings", &self.settings)?;
+        fmi2::finite::all_finite("feedback", &self.feedback)?;
+        fmi2::finite::all_finite("time", &self.time)?;
+        self.model.validate()?;
+        let Some(controller) = &self.controller else { return Ok(()) };
+        fmi2::finite::all_finite("controller.state", &controller.state)?;
+        fmi2::finite::all_finite("applied", &self.applied)?;
+        let mut expected = self.build()?;
+        expected.state = controller.state;
+        if expected != *controller {
+            return Err("the controller (reference, gains, options) differs from the one its parameters build".into());
+        }
         Ok(())
     }
 

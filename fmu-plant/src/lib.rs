@@ -6,6 +6,7 @@
 //! controller and the estimator connect to), how each maps onto the physics'
 //! parameter and state structs, and the step.
 
+use fmi2::logging::Num;
 use fmi2::model_description::{DefaultExperiment, EnumerationItem, SimpleType};
 use fmi2::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
@@ -94,6 +95,13 @@ pub struct TrackedVehiclePlant {
 }
 
 impl TrackedVehiclePlant {
+    /// The largest communication step the plant accepts, s: its integrator takes at most
+    /// `max_steps_per_call` internal steps of at most `h_max` per call, so a longer step fails
+    /// whatever the inputs; it is refused at once instead of after spending that budget.
+    pub fn largest_step(&self) -> f64 {
+        self.tolerances.max_steps_per_call as f64 * self.tolerances.h_max
+    }
+
     fn drive(&self) -> Drive {
         if self.actuation == ACTUATION_TRACTIVE_FORCES {
             Drive::TractiveForces { f_l: self.cmd.f_l, f_r: self.cmd.f_r }
@@ -317,10 +325,51 @@ impl Model for TrackedVehiclePlant {
     }
 
     fn do_step(&mut self, _time: f64, step: f64) -> Result<(), fmi2::StepError> {
+        let largest = self.largest_step();
+        if step > largest {
+            let (n, h_max) = (self.tolerances.max_steps_per_call, self.tolerances.h_max);
+            return Err(fmi2::StepError::Refused(format!(
+                "communicationStepSize {} exceeds the largest communication step this plant accepts, {} s \
+                 (its integrator takes at most {n} internal steps of at most {} s per call)",
+                Num(step),
+                Num(largest),
+                Num(h_max)
+            )));
+        }
         let drive = self.drive();
         let plant = self.plant.as_mut().ok_or("the plant is not initialised")?;
         let stats = plant.advance(&drive, step).map_err(|e| e.to_string())?;
         self.work.add(&stats);
+        Ok(())
+    }
+
+    /// A restored state (`fmi2SetFMUstate`, `fmi2DeSerializeFMUstate`): every number finite, the
+    /// parameters passing the checks of `fmi2ExitInitializationMode`, and a running plant that
+    /// carries exactly these parameters, with positive step proposals.
+    fn validate_state(&self) -> Result<(), String> {
+        fmi2::finite::all_finite("plant", self)?;
+        self.params.validate()?;
+        self.tolerances.validate()?;
+        self.sensors.validate()?;
+        let Some(plant) = &self.plant else { return Ok(()) };
+        self.sensors.validate_geometry()?;
+        if plant.params != self.params
+            || plant.tol != self.tolerances
+            || plant.sensors != self.sensors
+            || plant.lateral_slip != self.lateral_slip
+        {
+            return Err("the running plant's parameters differ from the FMU's parameters".into());
+        }
+        let st = &plant.state;
+        if !(st.h_next > 0.0 && st.h_restart > 0.0 && st.newton_eta >= 0.0) {
+            return Err(format!(
+                "the integrator memory (h_next {}, h_restart {}, newton_eta {}) must be positive",
+                st.h_next, st.h_restart, st.newton_eta
+            ));
+        }
+        if !(st.time >= st.start_time) || st.start_time != self.start_time {
+            return Err(format!("the plant's time {} is before its start time {}", st.time, st.start_time));
+        }
         Ok(())
     }
 

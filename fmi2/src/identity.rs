@@ -1,0 +1,107 @@
+//! Telling this library's instances and FMU states apart from anything else.
+//!
+//! Every FMU of this workspace links its own copy of this crate, so a
+//! `static` declared here has a different address in each loaded library:
+//! that address ([`library`]) is the library's tag. An instance starts with a
+//! `#[repr(C)]` [`Header`] holding a magic number, the tag of the library
+//! that made it, a hash of the model type and, as plain C values, the
+//! importer's logger callback, its environment and the instance name. An FMU
+//! state ([`crate::snapshot::Boxed`]) starts with the magic, the library tag
+//! and the model hash too.
+//!
+//! What this can tell apart, and what not:
+//! - an instance (or state) of this very library and model: accepted;
+//! - an instance of another FMU of this project (another library, or another
+//!   model type in the same binary), alive: refused with `fmi2Error`, and the
+//!   refusal is logged through the logger callback *that instance* was given
+//!   (the only one the call can reach: the header is plain C data, so reading
+//!   it is safe across libraries, whereas the rest of a foreign instance is
+//!   another library's Rust layout and is never touched);
+//! - a freed instance of this project: refused (the magic is cleared on
+//!   `fmi2FreeInstance`), as long as its memory has not been reused;
+//! - NULL: refused.
+//!
+//! A pointer to anything else (another vendor's instance, a random or
+//! dangling pointer) is read as if it were a header: if its first word is not
+//! the magic it is refused without a message, but reading it at all may
+//! crash the process. C cannot do better: only instances of this project's
+//! FMUs are recognised.
+
+use crate::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment};
+use crate::logging::Logger;
+use std::any::TypeId;
+use std::hash::{Hash, Hasher};
+use std::os::raw::c_char;
+
+/// First word of every live instance ("FMI2INS" and the header layout version 2).
+pub const INSTANCE_MAGIC: u64 = 0x464d_4932_494e_5302;
+/// First word of every live in-memory FMU state ("FMI2STA" and the layout version 2).
+pub const STATE_MAGIC: u64 = 0x464d_4932_5354_4102;
+
+/// The static whose address tags this library (one copy per loaded library).
+static LIBRARY: u8 = 0;
+
+/// The tag of the library this code is linked into.
+pub fn library() -> usize {
+    std::ptr::addr_of!(LIBRARY) as usize
+}
+
+/// A hash of the model type, telling two models apart inside one binary
+/// (the ABI tests export several models into the same executable).
+pub fn model_tag<M: 'static>() -> u64 {
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    TypeId::of::<M>().hash(&mut h);
+    h.finish()
+}
+
+/// The plain-C head of every instance: checked before anything else is trusted.
+#[repr(C)]
+pub struct Header {
+    pub magic: u64,
+    /// [`library`] of the library that made the instance.
+    pub library: usize,
+    /// [`model_tag`] of the instance's model.
+    pub model: u64,
+    /// The model identifier (a `'static` string of the library that made the instance).
+    pub model_identifier: *const u8,
+    pub model_identifier_len: usize,
+    /// The importer's logger for this instance, its environment and the instance name
+    /// (a NUL-terminated string owned by the instance).
+    pub logger: Option<fmi2CallbackLogger>,
+    pub environment: fmi2ComponentEnvironment,
+    pub instance_name: *const c_char,
+}
+
+impl Header {
+    /// The header of a new instance of `M` made by this library, logging through `logger`.
+    pub fn new<M: 'static>(model_identifier: &'static str, logger: &Logger) -> Self {
+        let (callback, environment, instance_name) = logger.raw_parts();
+        Header {
+            magic: INSTANCE_MAGIC,
+            library: library(),
+            model: model_tag::<M>(),
+            model_identifier: model_identifier.as_ptr(),
+            model_identifier_len: model_identifier.len(),
+            logger: callback,
+            environment,
+            instance_name,
+        }
+    }
+
+    /// Whether this header is that of a live instance of `M` made by this library.
+    pub fn is_ours<M: 'static>(&self) -> bool {
+        self.magic == INSTANCE_MAGIC && self.library == library() && self.model == model_tag::<M>()
+    }
+
+    /// The model identifier the header names (capped, lossy: it may come from another library).
+    ///
+    /// # Safety
+    /// `self` is the header of a live instance of this project (its magic matched).
+    pub unsafe fn model_identifier(&self) -> String {
+        if self.model_identifier.is_null() {
+            return "?".into();
+        }
+        let bytes = std::slice::from_raw_parts(self.model_identifier, self.model_identifier_len.min(256));
+        String::from_utf8_lossy(bytes).into_owned()
+    }
+}
