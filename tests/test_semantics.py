@@ -154,6 +154,20 @@ def test_a_non_finite_command_fails_the_controller_step(controller_fmu):
     fmu.free()
 
 
+def test_a_non_finite_diagnostic_output_behind_finite_commands_fails_the_call(controller_fmu):
+    # Found by the random call sequences (tests/call_sequences.py, seed 141): a lateral velocity of
+    # -1e308 fed back in initialization mode with k_y = 1 left the traction-limited commands finite,
+    # but F_l_demand infinite behind fmi2OK.
+    fmu = Fmu(controller_fmu, instance_name="overflow")
+    fmu.setup(k_y=1.0)
+    fmu.enter_initialization()
+    fmu.set(v_lat=-1e308)
+    assert status_of(fmu.slave.exitInitializationMode) == ERROR
+    assert any("not finite" in m and "initialization mode" in m for m in fmu.errors()), fmu.errors()
+    fmu.slave.freeInstance()
+    fmu.slave = None
+
+
 def test_zero_and_small_inertia(plant_fmu):
     status, phase, _ = attempt(plant_fmu, "I", 0.0)
     assert (status, phase) == (OK, "ok")

@@ -1,0 +1,304 @@
+"""Random FMI call sequences over the C ABI of a packaged FMU, checked
+against a shadow of the standard's state machine.
+
+Each sequence instantiates the FMU and makes `calls` random calls, valid and
+invalid: the life cycle (setup, enter and exit initialization, terminate,
+reset), steps of good and bad sizes and times, gets and sets of every type
+with valid and unknown value references and with non-finite, huge and
+out-of-range values, strings of garbage, FMU states taken, restored,
+serialized, corrupted and freed. The shadow machine knows which calls the
+standard allows in which state and what each successful call does to the
+state. A violation is:
+
+- a status outside fmi2OK .. fmi2Pending, or fmi2Fatal;
+- a call the state does not allow that does not return fmi2Error;
+- a non-finite Real from an fmi2GetReal that returned fmi2OK;
+- a caught panic (the layer logs "internal error");
+- the process dying (a crash): the test runs this module in a subprocess.
+
+    python tests/call_sequences.py --fmus dist [--seeds 0-99] [--calls 400]
+
+prints one JSON line per FMU: sequences, calls, statuses seen, violations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import math
+import pathlib
+import random
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from cosim.fmu import Fmu  # noqa: E402
+
+MODELS = ["TrackedVehiclePlant", "TrackedVehicleController", "TrackedVehicleEstimator"]
+OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
+
+ALLOWED = {
+    "setup": {"Instantiated"},
+    "enter": {"Instantiated"},
+    "exit": {"InitializationMode"},
+    "terminate": {"StepComplete", "StepFailed"},
+    "get": {"InitializationMode", "StepComplete", "StepFailed", "Terminated", "Error"},
+    "set": {"Instantiated", "InitializationMode", "StepComplete"},
+    "step": {"StepComplete"},
+    "status": {"StepComplete", "StepFailed", "Terminated"},
+    "reset": None,  # always
+    "fmu_state": None,
+}
+
+REALS = [0.0, 1.0, -1.0, 1e-3, 8.0, -0.8, 0.5, 1e6, -1e6, 1e300, -1e308, 5e-324, math.nan, math.inf, -math.inf]
+STEPS = [1e-3, 1e-3, 1e-3, 2e-3, 0.01, 0.1, 1.0, 0.0, -1e-3, math.nan, math.inf, 5e-324]
+INTEGERS = [0, 1, 2, -1, 7, 2**31 - 1, -(2**31)]
+STRINGS = [b"0,0; 10,0; 20,5", b"0,0; 12,0; 24,0; 30,5; 24,10; 12,10; 0,10", b"", b"garbage", b"0,0;;;1", b"nan,0; 1,1",
+           b"x" * 5000, "\u00e9\u00e8".encode(), b"0,0; 1e308,0"]
+
+
+class Sequence:
+    """One instance, its shadow state and the C functions with their argument types."""
+
+    def __init__(self, fmu_path: pathlib.Path, rng: random.Random):
+        self.rng = rng
+        self.fmu = Fmu(fmu_path, instance_name="fuzz", logging_on=rng.random() < 0.5)
+        self.c = ctypes.c_void_p(self.fmu.slave.component if not isinstance(self.fmu.slave.component, ctypes.c_void_p)
+                                 else self.fmu.slave.component.value)
+        dll = self.fmu.slave.dll
+        self.f = {}
+        vp, u, d, i, sz = ctypes.c_void_p, ctypes.c_uint, ctypes.c_double, ctypes.c_int, ctypes.c_size_t
+        for name, args in {
+            "fmi2SetupExperiment": [vp, i, d, d, i, d],
+            "fmi2EnterInitializationMode": [vp], "fmi2ExitInitializationMode": [vp],
+            "fmi2Terminate": [vp], "fmi2Reset": [vp],
+            "fmi2DoStep": [vp, d, d, i],
+            "fmi2GetReal": [vp, vp, sz, vp], "fmi2SetReal": [vp, vp, sz, vp],
+            "fmi2GetInteger": [vp, vp, sz, vp], "fmi2SetInteger": [vp, vp, sz, vp],
+            "fmi2GetBoolean": [vp, vp, sz, vp], "fmi2SetBoolean": [vp, vp, sz, vp],
+            "fmi2GetString": [vp, vp, sz, vp], "fmi2SetString": [vp, vp, sz, vp],
+            "fmi2GetRealStatus": [vp, i, vp],
+            "fmi2GetFMUstate": [vp, vp], "fmi2SetFMUstate": [vp, vp], "fmi2FreeFMUstate": [vp, vp],
+            "fmi2SerializedFMUstateSize": [vp, vp, vp], "fmi2SerializeFMUstate": [vp, vp, vp, sz],
+            "fmi2DeSerializeFMUstate": [vp, vp, sz, vp],
+        }.items():
+            fn = getattr(dll, name)
+            fn.argtypes, fn.restype = args, ctypes.c_int
+            self.f[name] = fn
+        md = self.fmu.description
+        self.by_type = {t: [v.valueReference for v in md.modelVariables if v.type == t or
+                            (t == "Integer" and v.type == "Enumeration")]
+                        for t in ("Real", "Integer", "Boolean", "String")}
+        self.outputs = {v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"}
+        self.state, self.time = "Instantiated", 0.0
+        self.saved: list[tuple[ctypes.c_void_p, str, float]] = []
+        self.violations: list[str] = []
+        self.statuses: dict[str, int] = {}
+        #: calls made in each shadow state, and successful steps
+        self.visited: dict[str, int] = {}
+        self.steps = 0
+
+    # -- bookkeeping -------------------------------------------------------
+
+    def check(self, call: str, kind: str, status: int, allowed: bool):
+        self.statuses[str(status)] = self.statuses.get(str(status), 0) + 1
+        self.visited[self.state] = self.visited.get(self.state, 0) + 1
+        if call == "fmi2DoStep" and status == OK:
+            self.steps += 1
+        if status not in (OK, WARNING, DISCARD, ERROR, PENDING):
+            self.violations.append(f"{call} in {self.state}: status {status}")
+        if not allowed and status != ERROR:
+            self.violations.append(f"{call} not allowed in {self.state} returned {status}, not fmi2Error")
+
+    def allowed(self, kind: str) -> bool:
+        states = ALLOWED[kind]
+        return states is None or self.state in states
+
+    def vrs(self, base: str) -> list[int]:
+        pool = self.by_type[base] or [0]
+        n = self.rng.choice([0, 1, 1, 2, 3, 5])
+        out = [self.rng.choice(pool) for _ in range(n)]
+        if out and self.rng.random() < 0.15:
+            out[self.rng.randrange(len(out))] = self.rng.choice([9999, 2**32 - 1, 123456])
+        return out
+
+    # -- the calls ---------------------------------------------------------
+
+    def setup(self):
+        allowed = self.allowed("setup")
+        start = self.rng.choice([0.0, 0.0, 1.5, -2.0, math.nan])
+        stop_defined = self.rng.random() < 0.3
+        status = self.f["fmi2SetupExperiment"](self.c, self.rng.random() < 0.3, 1e-6, start, stop_defined,
+                                                start + self.rng.choice([10.0, 0.5, -1.0]))
+        self.check("fmi2SetupExperiment", "setup", status, allowed)
+        if allowed and status <= WARNING:
+            self.time = start
+
+    def lifecycle(self, kind: str, name: str, to: str):
+        allowed = self.allowed(kind)
+        status = self.f[name](self.c)
+        self.check(name, kind, status, allowed)
+        if allowed and status <= WARNING:
+            self.state = to
+            if kind == "reset":
+                self.time = 0.0
+
+    def step(self):
+        allowed = self.allowed("step")
+        h = self.rng.choice(STEPS)
+        t = self.time if self.rng.random() < 0.85 else self.time + self.rng.choice([1.0, -0.5, math.nan])
+        status = self.f["fmi2DoStep"](self.c, t, h, 1)
+        bad = not (math.isfinite(h) and h > 0.0 and math.isfinite(t) and abs(t - self.time) <= 1e-9 * (1 + abs(t)))
+        self.check("fmi2DoStep", "step", status, allowed)
+        if allowed and bad and status != ERROR:
+            self.violations.append(f"fmi2DoStep(t={t}, h={h}) at time {self.time} returned {status}, not fmi2Error")
+        if allowed and status <= WARNING:
+            self.time = t + h
+        elif allowed and status == DISCARD:
+            self.state = "StepFailed"
+
+    def get(self, base: str):
+        allowed = self.allowed("get")
+        vrs = self.vrs(base)
+        n = len(vrs)
+        vr = (ctypes.c_uint * max(n, 1))(*vrs)
+        ctype = {"Real": ctypes.c_double, "Integer": ctypes.c_int, "Boolean": ctypes.c_int, "String": ctypes.c_char_p}[base]
+        values = (ctype * max(n, 1))()
+        status = self.f[f"fmi2Get{base}"](self.c, ctypes.cast(vr, ctypes.c_void_p), n, ctypes.cast(values, ctypes.c_void_p))
+        self.check(f"fmi2Get{base}", "get", status, allowed)
+        if base == "Real" and status == OK and self.state == "StepComplete":
+            for r, v in zip(vrs, values[:n]):
+                if r in self.outputs and not math.isfinite(v):
+                    self.violations.append(f"fmi2GetReal: output vr {r} = {v} with fmi2OK")
+
+    def set(self, base: str):
+        allowed = self.allowed("set")
+        vrs = self.vrs(base)
+        n = len(vrs)
+        vr = (ctypes.c_uint * max(n, 1))(*vrs)
+        if base == "Real":
+            values = (ctypes.c_double * max(n, 1))(*[self.rng.choice(REALS) for _ in range(n)])
+        elif base in ("Integer", "Boolean"):
+            pool = INTEGERS if base == "Integer" else [0, 1, 2, -1]
+            values = (ctypes.c_int * max(n, 1))(*[self.rng.choice(pool) for _ in range(n)])
+        else:
+            values = (ctypes.c_char_p * max(n, 1))(*[self.rng.choice(STRINGS) for _ in range(n)])
+        status = self.f[f"fmi2Set{base}"](self.c, ctypes.cast(vr, ctypes.c_void_p), n, ctypes.cast(values, ctypes.c_void_p))
+        self.check(f"fmi2Set{base}", "set", status, allowed)
+        if base == "Real" and n and any(not math.isfinite(v) for v in values[:n]) and status not in (ERROR,):
+            if allowed:
+                self.violations.append(f"fmi2SetReal of a non-finite value returned {status}, not fmi2Error")
+
+    def status(self):
+        allowed = self.allowed("status")
+        value = ctypes.c_double()
+        status = self.f["fmi2GetRealStatus"](self.c, 2, ctypes.byref(value))  # fmi2LastSuccessfulTime
+        self.check("fmi2GetRealStatus", "status", status, allowed)
+
+    def fmu_state(self):
+        r = self.rng.random()
+        if r < 0.35 or not self.saved:
+            s = ctypes.c_void_p()
+            status = self.f["fmi2GetFMUstate"](self.c, ctypes.byref(s))
+            self.check("fmi2GetFMUstate", "fmu_state", status, True)
+            if status <= WARNING:
+                self.saved.append((s, self.state, self.time))
+        elif r < 0.6:
+            s, state, time = self.rng.choice(self.saved)
+            status = self.f["fmi2SetFMUstate"](self.c, s)
+            self.check("fmi2SetFMUstate", "fmu_state", status, True)
+            if status <= WARNING:
+                self.state, self.time = state, time
+        elif r < 0.7:
+            k = self.rng.randrange(len(self.saved))
+            s, _, _ = self.saved.pop(k)
+            status = self.f["fmi2FreeFMUstate"](self.c, ctypes.byref(s))
+            self.check("fmi2FreeFMUstate", "fmu_state", status, True)
+        else:
+            s, state, time = self.rng.choice(self.saved)
+            size = ctypes.c_size_t()
+            status = self.f["fmi2SerializedFMUstateSize"](self.c, s, ctypes.byref(size))
+            self.check("fmi2SerializedFMUstateSize", "fmu_state", status, True)
+            if status > WARNING:
+                return
+            buffer = (ctypes.c_char * size.value)()
+            status = self.f["fmi2SerializeFMUstate"](self.c, s, buffer, size.value)
+            self.check("fmi2SerializeFMUstate", "fmu_state", status, True)
+            data = bytearray(buffer.raw)
+            corrupt = self.rng.random() < 0.5 and len(data) > 0
+            if corrupt:
+                k = self.rng.randrange(len(data))
+                data[k] ^= 1 << self.rng.randrange(8)
+            if self.rng.random() < 0.1 and len(data) > 0:
+                data = data[: self.rng.randrange(len(data))]
+                corrupt = True
+            raw = (ctypes.c_char * max(len(data), 1)).from_buffer_copy(bytes(data) or b"\0")
+            out = ctypes.c_void_p()
+            status = self.f["fmi2DeSerializeFMUstate"](self.c, raw, len(data), ctypes.byref(out))
+            self.check("fmi2DeSerializeFMUstate", "fmu_state", status, True)
+            if corrupt and status != ERROR:
+                self.violations.append(f"a corrupted serialized state was accepted ({status})")
+            if status <= WARNING:
+                self.saved.append((out, state, time))
+
+    def run(self, calls: int):
+        actions = [
+            (0.06, self.setup),
+            (0.06, lambda: self.lifecycle("enter", "fmi2EnterInitializationMode", "InitializationMode")),
+            (0.06, lambda: self.lifecycle("exit", "fmi2ExitInitializationMode", "StepComplete")),
+            (0.22, self.step),
+            (0.02, lambda: self.lifecycle("terminate", "fmi2Terminate", "Terminated")),
+            (0.05, lambda: self.lifecycle("reset", "fmi2Reset", "Instantiated")),
+            (0.10, lambda: self.get("Real")), (0.03, lambda: self.get("Integer")),
+            (0.02, lambda: self.get("Boolean")), (0.02, lambda: self.get("String")),
+            (0.10, lambda: self.set("Real")), (0.04, lambda: self.set("Integer")),
+            (0.03, lambda: self.set("Boolean")), (0.03, lambda: self.set("String")),
+            (0.03, self.status),
+            (0.15, self.fmu_state),
+        ]
+        weights = [w for w, _ in actions]
+        for _ in range(calls):
+            self.rng.choices(actions, weights)[0][1]()
+        for s, _, _ in self.saved:
+            self.f["fmi2FreeFMUstate"](self.c, ctypes.byref(s))
+        panics = [m.message for m in self.fmu.messages if "internal error" in m.message]
+        self.violations += [f"caught panic: {m[:300]}" for m in panics]
+        self.fmu.slave.freeInstance()
+        self.fmu.slave = None
+
+
+def fuzz(fmu_path: pathlib.Path, seeds, calls: int) -> dict:
+    summary = {"fmu": fmu_path.name, "sequences": 0, "calls": 0, "statuses": {}, "states": {}, "steps": 0,
+               "violations": []}
+    for seed in seeds:
+        sequence = Sequence(fmu_path, random.Random(seed))
+        sequence.run(calls)
+        summary["sequences"] += 1
+        summary["calls"] += calls
+        for k, v in sequence.statuses.items():
+            summary["statuses"][k] = summary["statuses"].get(k, 0) + v
+        for k, v in sequence.visited.items():
+            summary["states"][k] = summary["states"].get(k, 0) + v
+        summary["steps"] += sequence.steps
+        summary["violations"] += [f"seed {seed}: {v}" for v in sequence.violations[:5]]
+    return summary
+
+
+def seed_range(text: str) -> range:
+    a, _, b = text.partition("-")
+    return range(int(a), int(b or a) + 1)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--fmus", type=pathlib.Path, default=pathlib.Path("dist"))
+    p.add_argument("--seeds", type=seed_range, default=seed_range("0-19"))
+    p.add_argument("--calls", type=int, default=400)
+    p.add_argument("--models", nargs="*", default=MODELS)
+    args = p.parse_args(argv)
+    for model in args.models:
+        print(json.dumps(fuzz(args.fmus / f"{model}.fmu", args.seeds, args.calls)), flush=True)
+
+
+if __name__ == "__main__":
+    main()
