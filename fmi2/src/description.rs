@@ -73,3 +73,41 @@ pub fn model_description<M: Model>() -> ModelDescription {
         variables,
     }
 }
+
+/// The model's `modelDescription.xml` and GUID, written once per library and model type (hashing
+/// the description costs far more than an instantiation should), or the reason it cannot be
+/// written: a declaration that breaks the standard's rules.
+#[derive(Clone, Debug)]
+pub struct Written {
+    pub xml: String,
+    pub guid: String,
+}
+
+/// [`Written`] for `M`, from the cache (built on first use).
+pub fn written<M: Model>() -> std::sync::Arc<Result<Written, String>> {
+    use std::any::TypeId;
+    use std::collections::HashMap;
+    use std::sync::{Arc, Mutex, OnceLock};
+    type Cache = Mutex<HashMap<TypeId, Arc<Result<Written, String>>>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    let mut map = cache.lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    map.entry(TypeId::of::<M>()).or_insert_with(|| Arc::new(write::<M>())).clone()
+}
+
+fn write<M: Model>() -> Result<Written, String> {
+    let md = std::panic::catch_unwind(model_description::<M>).map_err(|payload| {
+        let _ = crate::panics::take(); // reported here, not by a later catch site
+        let why = payload
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "a panic while declaring the variables".into());
+        format!("the model description cannot be built: {why}")
+    })?;
+    let problems = model_description::rules::check(&md);
+    if !problems.is_empty() {
+        return Err(format!("the model description breaks the standard's rules: {}", problems.join("; ")));
+    }
+    Ok(Written { xml: model_description::to_xml(&md), guid: model_description::content_guid(&md) })
+}

@@ -12,7 +12,7 @@
 
 #![allow(non_camel_case_types, clippy::missing_safety_doc)]
 
-use crate::description::model_description;
+use crate::description;
 use crate::identity::{self, Header, INSTANCE_MAGIC, STATE_MAGIC};
 use crate::instance::{Instance, Value};
 use crate::logging::{self, Logger, Num};
@@ -207,7 +207,11 @@ pub unsafe fn instantiate<M: Model>(
         if kind != FMI2_CO_SIMULATION {
             return refuse(format!("fmuType {kind} requested, but this FMU implements Co-Simulation (fmuType 1) only"));
         }
-        let expected = model_description_guid::<M>();
+        let written = description::written::<M>();
+        let expected = match written.as_ref() {
+            Ok(w) => w.guid.clone(),
+            Err(why) => return refuse(why.clone()),
+        };
         let given = match c_str(guid, "fmuGUID", "fmi2Instantiate") {
             Ok(g) => g,
             Err(e) => return refuse(e.trim_start_matches("fmi2Instantiate: ").to_string()),
@@ -227,10 +231,6 @@ pub unsafe fn instantiate<M: Model>(
         panics::take(); // no instance to log it through
         ptr::null_mut()
     })
-}
-
-fn model_description_guid<M: Model>() -> String {
-    model_description::content_guid(&model_description::<M>())
 }
 
 pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
@@ -699,10 +699,12 @@ pub unsafe fn get_string_status<M: Model>(c: fmi2Component, kind: c_int, v: *mut
 pub unsafe fn model_description_xml<M: Model>(buf: *mut c_char, len: usize) -> usize {
     panics::install();
     let _in_call = panics::InCall::enter();
-    let xml = catch_unwind(|| model_description::to_xml(&model_description::<M>())).unwrap_or_else(|_| {
-        panics::take();
-        String::new()
-    });
+    // A description that breaks the rules has no XML: the empty string (fmi2Instantiate logs why).
+    let xml = catch_unwind(|| description::written::<M>().as_ref().as_ref().map_or(String::new(), |w| w.xml.clone()))
+        .unwrap_or_else(|_| {
+            panics::take();
+            String::new()
+        });
     if !buf.is_null() && len > 0 {
         let n = xml.len().min(len - 1);
         ptr::copy_nonoverlapping(xml.as_ptr(), buf as *mut u8, n);

@@ -2013,3 +2013,51 @@ fn a_panic_inside_an_fmi_call_is_logged_and_nothing_reaches_stderr() {
     assert!(!stderr.contains("toy panics on purpose"), "stderr:\n{stderr}");
     assert!(stderr.contains("a panic outside any FMI call"), "the previous hook still runs outside: {stderr}");
 }
+
+/// A model whose declaration breaks the rules: an output depending on a variable that does not
+/// exist.
+#[derive(Clone, Serialize, Deserialize, Debug, PartialEq)]
+struct Broken {
+    x: f64,
+}
+
+impl Model for Broken {
+    fn info() -> ModelInfo {
+        ModelInfo { model_name: "Broken", model_identifier: "Broken", ..Toy::info() }
+    }
+
+    fn variables() -> Vec<Variable<Self>> {
+        vec![Variable::<Broken>::output("x", "Depends on nothing declared", None, |m| m.x).depends_on(&["nope"])]
+    }
+
+    fn new() -> Self {
+        Broken { x: 0.0 }
+    }
+
+    fn exit_initialization(&mut self, _start_time: f64) -> Result<(), String> {
+        Ok(())
+    }
+
+    fn do_step(&mut self, _time: f64, _step: f64) -> Result<(), fmi2::StepError> {
+        Ok(())
+    }
+}
+
+#[test]
+fn a_description_that_breaks_the_rules_is_refused_at_instantiation_with_the_reason_logged() {
+    let written = fmi2::description::written::<Broken>();
+    let why = written.as_ref().as_ref().expect_err("the description is invalid");
+    assert_contains(why, &["cannot be built", "nope"]);
+    let log = Box::<Log>::default();
+    let cb = callbacks(&log, true);
+    let (n, g) = (cstr("broken"), cstr("{00000000-0000-0000-0000-000000000000}"));
+    let c = unsafe { fmi2::ffi::instantiate::<Broken>(n.as_ptr(), 1, g.as_ptr(), ptr::null(), &*cb, 0, 0) };
+    assert!(c.is_null());
+    let entries = log.take();
+    assert_eq!(entries.len(), 1, "{entries:#?}");
+    assert_contains(&entries[0].message, &["fmi2Instantiate", "cannot be built", "nope"]);
+    // The valid model's description is written once and shared: the same string every time.
+    let (a, b) = (fmi2::description::written::<Toy>(), fmi2::description::written::<Toy>());
+    assert!(std::sync::Arc::ptr_eq(&a, &b));
+    assert_eq!(a.as_ref().as_ref().unwrap().guid, guid());
+}
