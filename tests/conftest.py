@@ -28,3 +28,11 @@ def plant_fmu() -> pathlib.Path:
 @pytest.fixture(scope="session")
 def controller_fmu() -> pathlib.Path:
     return fmu_path("TrackedVehicleController")
+
+
+@pytest.fixture(scope="session")
+def fmus() -> pathlib.Path:
+    """The folder of the three packaged FMUs (each checked to be there)."""
+    for name in ("TrackedVehiclePlant", "TrackedVehicleController", "TrackedVehicleEstimator"):
+        fmu_path(name)
+    return DIST

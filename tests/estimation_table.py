@@ -12,7 +12,6 @@ the scenario's goals. Prints a Markdown table (and writes it with --out).
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 import sys
 
@@ -80,16 +79,9 @@ def table(results) -> str:
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--fmus", default="dist", type=pathlib.Path)
-    p.add_argument("--out", type=pathlib.Path, help="write the table to this file too")
-    p.add_argument("--campaigns", type=pathlib.Path, help="folder of the cells' campaigns "
-                                                           "(default: estimation_campaigns/ beside --out, "
-                                                           "without --out a temporary folder)")
-    p.add_argument("--seeds", type=int, default=SEEDS, help=f"runs per cell (default {SEEDS})")
-    p.add_argument("--workers", type=int, help="local dask workers (default: one per core)")
-    args = p.parse_args()
-    folder = args.campaigns or (args.out.parent / "estimation_campaigns" if args.out else None)
+    from campaign import tables
+
+    args, folder = tables.table_arguments(__doc__, "estimation_campaigns", SEEDS)
     text = table(study(args.fmus, folder, args.seeds, args.workers))
     print(text)
     if args.out:

@@ -17,7 +17,6 @@ Two tables (`write` puts both into one Markdown file):
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 import sys
 
@@ -194,16 +193,9 @@ def write(fmus: pathlib.Path, out_md: pathlib.Path | None, campaigns: pathlib.Pa
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--fmus", default="dist", type=pathlib.Path)
-    p.add_argument("--out", type=pathlib.Path, help="write the tables to this file too")
-    p.add_argument("--campaigns", type=pathlib.Path, help="folder of the cells' campaigns "
-                                                           "(default: robustness_campaigns/ beside --out, "
-                                                           "without --out a temporary folder)")
-    p.add_argument("--seeds", type=int, default=SEEDS, help=f"runs per cell (default {SEEDS})")
-    p.add_argument("--workers", type=int, help="local dask workers (default: one per core)")
-    args = p.parse_args()
-    folder = args.campaigns or (args.out.parent / "robustness_campaigns" if args.out else None)
+    from campaign import tables
+
+    args, folder = tables.table_arguments(__doc__, "robustness_campaigns", SEEDS, what="tables")
     md, _ = write(args.fmus, args.out, folder, args.seeds, args.workers)
     print(md)
 

@@ -53,13 +53,6 @@ COLUMNS = ["run", "seed", *PARAMETERS, *METRICS, "failed_at_s", "spin_out", "pas
 
 
 @pytest.fixture(scope="module")
-def fmus(plant_fmu, controller_fmu):
-    folder = plant_fmu.parent
-    assert (folder / "TrackedVehicleEstimator.fmu").exists()
-    return folder
-
-
-@pytest.fixture(scope="module")
 def two_workers():
     """A client of a local cluster of 2 worker processes, shared by the tests."""
     with runner.connect(2, dashboard=None) as (client, _):

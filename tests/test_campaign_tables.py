@@ -20,13 +20,6 @@ LEVELS = [(0.005, 0.005), (0.05, 0.05)]
 
 
 @pytest.fixture(scope="module")
-def fmus(plant_fmu, controller_fmu):
-    folder = plant_fmu.parent
-    assert (folder / "TrackedVehicleEstimator.fmu").exists()
-    return folder
-
-
-@pytest.fixture(scope="module")
 def client():
     with runner.connect(2, dashboard=None) as (c, _):
         yield c

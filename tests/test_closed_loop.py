@@ -15,11 +15,6 @@ import scenarios as S
 
 
 @pytest.fixture(scope="module")
-def fmus(plant_fmu, controller_fmu):
-    return plant_fmu.parent
-
-
-@pytest.fixture(scope="module")
 def runs(fmus):
     cache = {}
 

@@ -18,11 +18,6 @@ T_END = 0.5
 CONNECTIONS = [("plant", s, "controller", s) for s in S.STATE] + [("controller", c, "plant", c) for c in S.COMMANDS]
 
 
-@pytest.fixture(scope="module")
-def fmus(plant_fmu, controller_fmu):
-    return plant_fmu.parent
-
-
 def plant_and_controller(fmus, scenario):
     plant = Fmu(fmus / "TrackedVehiclePlant.fmu", instance_name="plant")
     controller = Fmu(fmus / "TrackedVehicleController.fmu", instance_name="controller")

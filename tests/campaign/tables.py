@@ -23,6 +23,7 @@ TOML file would parse to, written out as TOML (`toml_text`) and checked by
 
 from __future__ import annotations
 
+import argparse
 import math
 import pathlib
 import time
@@ -219,3 +220,19 @@ def goals(has_estimator: bool, path_max_m: float | None = None) -> dict:
     if path_max_m is not None:
         out["path_max_m"] = float(path_max_m)
     return out
+
+
+def table_arguments(doc: str, campaigns: str, seeds: int, what: str = "table"):
+    """The command line of a table script (`--fmus`, `--out`, `--campaigns`, `--seeds`,
+    `--workers`): the parsed arguments and the folder of the cells' campaigns (`--campaigns`, or
+    `campaigns` beside `--out`, or None for a temporary folder)."""
+    p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--fmus", default="dist", type=pathlib.Path)
+    p.add_argument("--out", type=pathlib.Path, help=f"write the {what} to this file too")
+    p.add_argument("--campaigns", type=pathlib.Path, help="folder of the cells' campaigns "
+                                                           f"(default: {campaigns}/ beside --out, "
+                                                           "without --out a temporary folder)")
+    p.add_argument("--seeds", type=int, default=seeds, help=f"runs per cell (default {seeds})")
+    p.add_argument("--workers", type=int, help="local dask workers (default: one per core)")
+    args = p.parse_args()
+    return args, args.campaigns or (args.out.parent / campaigns if args.out else None)
