@@ -36,13 +36,25 @@ pub fn check(md: &ModelDescription) -> Vec<String> {
     errors
 }
 
+/// The rules for one variable `v` of `md`, its violations pushed onto `errors` in the order:
+/// description, causality and variability, initial, presence of the start value, type attributes
+/// and start value, dependencies.
 fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<String>) {
-    use Causality as C;
-    use Variability as V;
     let mut err = |msg: String| errors.push(format!("variable '{}': {msg}", v.name));
     if v.description.trim().is_empty() {
         err("has no description".into());
     }
+    check_causality(v, &mut err);
+    check_start_presence(v, &mut err);
+    check_attributes(v, &mut err);
+    check_dependencies(md, v, &mut err);
+}
+
+/// Whether the variability and the `initial` attribute of `v` are allowed for its causality (and
+/// type: only Reals are continuous).
+fn check_causality(v: &ScalarVariable, err: &mut impl FnMut(String)) {
+    use Causality as C;
+    use Variability as V;
     let is_real = matches!(v.attributes, TypeAttributes::Real { .. });
     let combination_ok = match (v.causality, v.variability) {
         (C::Parameter | C::CalculatedParameter, V::Fixed | V::Tunable) => true,
@@ -67,14 +79,25 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
     if !initial_ok {
         err(format!("initial {:?} is not allowed for causality {:?}", v.initial, v.causality));
     }
-    let needs_start =
-        v.causality == C::Input || matches!(v.effective_initial(), Some(Initial::Exact) | Some(Initial::Approx));
-    let forbids_start = v.causality == C::Independent || v.effective_initial() == Some(Initial::Calculated);
+}
+
+/// Whether `v` has a start value exactly when it needs one: inputs and variables initialised
+/// exactly or approximately need one; the independent variable and calculated ones must not have
+/// one.
+fn check_start_presence(v: &ScalarVariable, err: &mut impl FnMut(String)) {
+    let needs_start = v.causality == Causality::Input
+        || matches!(v.effective_initial(), Some(Initial::Exact) | Some(Initial::Approx));
+    let forbids_start = v.causality == Causality::Independent || v.effective_initial() == Some(Initial::Calculated);
     match (&v.start, needs_start, forbids_start) {
         (None, true, _) => err("needs a start value".into()),
         (Some(_), _, true) => err("must not have a start value (initial calculated)".into()),
         _ => {}
     }
+}
+
+/// Whether the type attributes of `v` (unit, range, enumeration type) are consistent, and its
+/// start value, if any, of its type and inside its range.
+fn check_attributes(v: &ScalarVariable, err: &mut impl FnMut(String)) {
     match (&v.attributes, &v.start) {
         (TypeAttributes::Real { unit, min, max }, start) => {
             if let Some(u) = unit {
@@ -89,7 +112,7 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
                     StartValue::Real(x) => Some(*x),
                     _ => None,
                 }),
-                &mut err,
+                err,
             );
             if let Some(s) = start {
                 if !matches!(s, StartValue::Real(x) if x.is_finite()) {
@@ -105,7 +128,7 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
                     StartValue::Integer(x) => Some(f64::from(*x)),
                     _ => None,
                 }),
-                &mut err,
+                err,
             );
         }
         (TypeAttributes::Enumeration { declared_type }, start) => match start {
@@ -124,6 +147,12 @@ fn check_variable(md: &ModelDescription, v: &ScalarVariable, errors: &mut Vec<St
         }
         _ => {}
     }
+}
+
+/// Whether only outputs (and, for initial dependencies, calculated parameters) of `md` declare
+/// dependencies, and only on inputs.
+fn check_dependencies(md: &ModelDescription, v: &ScalarVariable, err: &mut impl FnMut(String)) {
+    use Causality as C;
     if v.output_dependencies.is_some() && v.causality != C::Output {
         err("only outputs declare dependencies".into());
     }

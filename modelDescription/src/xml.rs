@@ -344,7 +344,62 @@ fn initial_name(i: Initial) -> &'static str {
 
 impl Document {
     fn from_description(md: &ModelDescription, guid: &str) -> Self {
-        let cs = &md.co_simulation;
+        Document {
+            fmi_version: "2.0",
+            model_name: md.model_name.clone(),
+            guid: guid.to_string(),
+            description: md.description.clone(),
+            author: md.author.clone(),
+            version: md.version.clone(),
+            copyright: md.copyright.clone(),
+            license: md.license.clone(),
+            generation_tool: md.generation_tool.clone(),
+            variable_naming_convention: "flat",
+            number_of_event_indicators: 0,
+            co_simulation: CoSimulation::from_capabilities(&md.co_simulation),
+            unit_definitions: UnitDefinitions::from_description(md),
+            type_definitions: TypeDefinitions::from_description(md),
+            log_categories: LogCategories {
+                categories: md
+                    .log_categories
+                    .iter()
+                    .map(|c| CategoryXml { name: c.name, description: c.description })
+                    .collect(),
+            },
+            default_experiment: Experiment {
+                start_time: real(md.default_experiment.start_time),
+                stop_time: real(md.default_experiment.stop_time),
+                step_size: real(md.default_experiment.step_size),
+            },
+            model_variables: ModelVariables { variables: md.variables.iter().map(variable_xml).collect() },
+            model_structure: ModelStructure::from_description(md),
+        }
+    }
+}
+
+impl CoSimulation {
+    /// The `CoSimulation` element of an FMU with the capabilities `cs`; every capability the
+    /// declaration does not choose has the layer's fixed value.
+    fn from_capabilities(cs: &CoSimulationCapabilities) -> Self {
+        CoSimulation {
+            model_identifier: cs.model_identifier.clone(),
+            needs_execution_tool: "false",
+            can_handle_variable_communication_step_size: flag(cs.can_handle_variable_communication_step_size),
+            can_interpolate_inputs: "false",
+            max_output_derivative_order: 0,
+            can_run_asynchronuously: "false",
+            can_be_instantiated_only_once_per_process: "false",
+            can_not_use_memory_management_functions: "true",
+            can_get_and_set_fmu_state: flag(cs.can_get_and_set_fmu_state),
+            can_serialize_fmu_state: flag(cs.can_serialize_fmu_state),
+            provides_directional_derivative: "false",
+        }
+    }
+}
+
+impl UnitDefinitions {
+    /// The definitions of the units the Real variables of `md` use, each once, sorted by name.
+    fn from_description(md: &ModelDescription) -> Self {
         let mut unit_names: Vec<&'static str> = md
             .variables
             .iter()
@@ -372,71 +427,44 @@ impl Document {
                 },
             })
             .collect();
+        UnitDefinitions { units }
+    }
+}
+
+impl TypeDefinitions {
+    /// The enumeration types the variables of `md` declare.
+    fn from_description(md: &ModelDescription) -> Self {
+        TypeDefinitions {
+            types: md
+                .type_definitions()
+                .into_iter()
+                .map(|t| SimpleTypeXml {
+                    name: t.name,
+                    description: t.description,
+                    enumeration: EnumerationXml {
+                        items: t
+                            .items
+                            .iter()
+                            .map(|i| ItemXml { name: i.name, value: i.value, description: i.description })
+                            .collect(),
+                    },
+                })
+                .collect(),
+        }
+    }
+}
+
+impl ModelStructure {
+    /// The outputs and initial unknowns of `md`, with their dependencies.
+    fn from_description(md: &ModelDescription) -> Self {
         let outputs =
             unknowns(md, md.output_indices(), |v| v.output_dependencies.as_ref().map(|d| dependency_list(md, d)));
         let initial_unknowns = unknowns(md, md.initial_unknown_indices(), |v| {
             v.initial_dependencies.as_ref().map(|d| initial_dependency_list(md, d))
         });
-        Document {
-            fmi_version: "2.0",
-            model_name: md.model_name.clone(),
-            guid: guid.to_string(),
-            description: md.description.clone(),
-            author: md.author.clone(),
-            version: md.version.clone(),
-            copyright: md.copyright.clone(),
-            license: md.license.clone(),
-            generation_tool: md.generation_tool.clone(),
-            variable_naming_convention: "flat",
-            number_of_event_indicators: 0,
-            co_simulation: CoSimulation {
-                model_identifier: cs.model_identifier.clone(),
-                needs_execution_tool: "false",
-                can_handle_variable_communication_step_size: flag(cs.can_handle_variable_communication_step_size),
-                can_interpolate_inputs: "false",
-                max_output_derivative_order: 0,
-                can_run_asynchronuously: "false",
-                can_be_instantiated_only_once_per_process: "false",
-                can_not_use_memory_management_functions: "true",
-                can_get_and_set_fmu_state: flag(cs.can_get_and_set_fmu_state),
-                can_serialize_fmu_state: flag(cs.can_serialize_fmu_state),
-                provides_directional_derivative: "false",
-            },
-            unit_definitions: UnitDefinitions { units },
-            type_definitions: TypeDefinitions {
-                types: md
-                    .type_definitions()
-                    .into_iter()
-                    .map(|t| SimpleTypeXml {
-                        name: t.name,
-                        description: t.description,
-                        enumeration: EnumerationXml {
-                            items: t
-                                .items
-                                .iter()
-                                .map(|i| ItemXml { name: i.name, value: i.value, description: i.description })
-                                .collect(),
-                        },
-                    })
-                    .collect(),
-            },
-            log_categories: LogCategories {
-                categories: md
-                    .log_categories
-                    .iter()
-                    .map(|c| CategoryXml { name: c.name, description: c.description })
-                    .collect(),
-            },
-            default_experiment: Experiment {
-                start_time: real(md.default_experiment.start_time),
-                stop_time: real(md.default_experiment.stop_time),
-                step_size: real(md.default_experiment.step_size),
-            },
-            model_variables: ModelVariables { variables: md.variables.iter().map(variable_xml).collect() },
-            model_structure: ModelStructure {
-                outputs: Unknowns { unknowns: outputs },
-                initial_unknowns: Unknowns { unknowns: initial_unknowns },
-            },
+        ModelStructure {
+            outputs: Unknowns { unknowns: outputs },
+            initial_unknowns: Unknowns { unknowns: initial_unknowns },
         }
     }
 }

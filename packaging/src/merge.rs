@@ -100,9 +100,36 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Vec<String>, String> {
     }
     let archives: Vec<(&Path, Vec<File>)> =
         inputs.iter().map(|p| read(p).map(|files| (p.as_path(), files))).collect::<Result<_, _>>()?;
-    // The same model: identical descriptions.
+    let xml = common_description(&archives)?;
+    let platforms = platform_folders(&archives)?;
+    let Shared { others, notices } = shared_files(&archives)?;
+    let notice = if notices.is_empty() { None } else { Some(merge_notices(&notices)?) };
+    let mut entries = vec![Entry::text("modelDescription.xml", xml)];
+    for (_, folder) in platforms.values() {
+        for f in folder.values() {
+            entries.push(Entry {
+                name: &f.name,
+                bytes: &f.bytes,
+                mode: f.mode,
+                compression: CompressionMethod::Deflated,
+            });
+        }
+    }
+    for (name, bytes, mode, _) in &others {
+        entries.push(Entry { mode: *mode, ..Entry::text(name, bytes) });
+    }
+    if let Some(notice) = &notice {
+        entries.push(Entry::text(NOTICE, notice.as_bytes()));
+    }
+    archive::write_zip(out, &entries)?;
+    Ok(platforms.into_keys().collect())
+}
+
+/// The `modelDescription.xml` the inputs `archives` share: they must be the same model, with
+/// identical descriptions.
+fn common_description<'a>(archives: &'a [(&'a Path, Vec<File>)]) -> Result<&'a [u8], String> {
     let mut reference: Option<(&Path, &[u8], String)> = None;
-    for (input, files) in &archives {
+    for (input, files) in archives {
         let xml = files
             .iter()
             .find(|f| f.name == "modelDescription.xml")
@@ -130,11 +157,21 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Vec<String>, String> {
             }
         }
     }
-    // Binaries: each platform folder from the first input that has it; a
-    // later one must hold the very same files.
-    let mut platforms: BTreeMap<String, (&Path, BTreeMap<&str, &File>)> = BTreeMap::new();
-    for (input, files) in &archives {
-        let mut own: BTreeMap<String, BTreeMap<&str, &File>> = BTreeMap::new();
+    let (_, xml, _) = reference.ok_or("no input")?;
+    Ok(xml)
+}
+
+/// The files of one platform folder, by path.
+type Folder<'a> = BTreeMap<&'a str, &'a File>;
+
+/// The platform folders of `archives` by platform, each with the input it is taken from: the
+/// first input that has it; a later one must hold the very same files. At least one is required.
+fn platform_folders<'a>(
+    archives: &'a [(&'a Path, Vec<File>)],
+) -> Result<BTreeMap<String, (&'a Path, Folder<'a>)>, String> {
+    let mut platforms: BTreeMap<String, (&Path, Folder)> = BTreeMap::new();
+    for (input, files) in archives {
+        let mut own: BTreeMap<String, Folder> = BTreeMap::new();
         for f in files {
             if let Some(platform) = platform_of(&f.name) {
                 own.entry(platform.to_string()).or_default().insert(f.name.as_str(), f);
@@ -162,11 +199,23 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Vec<String>, String> {
     if platforms.is_empty() {
         return Err("no input has a binaries/<platform> folder".into());
     }
-    // Everything else: the same wherever it is, but the notice, whose
-    // sections are joined.
+    Ok(platforms)
+}
+
+/// The files outside the platform folders and the description, gathered over all inputs.
+struct Shared<'a> {
+    /// Every file but the notice, once: `(name, bytes, mode, first input that has it)`.
+    others: Vec<(&'a str, &'a [u8], u32, &'a Path)>,
+    /// The notice of every input that has one: `(input, text)`.
+    notices: Vec<(&'a Path, String)>,
+}
+
+/// The files of `archives` outside the platform folders and the description: each must be the
+/// same wherever it is (line endings aside), but the notice, whose sections are joined later.
+fn shared_files<'a>(archives: &'a [(&'a Path, Vec<File>)]) -> Result<Shared<'a>, String> {
     let mut others: Vec<(&str, &[u8], u32, &Path)> = Vec::new();
     let mut notices = Vec::new();
-    for (input, files) in &archives {
+    for (input, files) in archives {
         for f in files.iter().filter(|f| platform_of(&f.name).is_none() && f.name != "modelDescription.xml") {
             if f.name == NOTICE {
                 notices.push((*input, String::from_utf8_lossy(&f.bytes).into_owned()));
@@ -181,27 +230,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Vec<String>, String> {
             }
         }
     }
-    let notice = if notices.is_empty() { None } else { Some(merge_notices(&notices)?) };
-    let (_, xml, _) = reference.ok_or("no input")?;
-    let mut entries = vec![Entry::text("modelDescription.xml", xml)];
-    for (_, folder) in platforms.values() {
-        for f in folder.values() {
-            entries.push(Entry {
-                name: &f.name,
-                bytes: &f.bytes,
-                mode: f.mode,
-                compression: CompressionMethod::Deflated,
-            });
-        }
-    }
-    for (name, bytes, mode, _) in &others {
-        entries.push(Entry { mode: *mode, ..Entry::text(name, bytes) });
-    }
-    if let Some(notice) = &notice {
-        entries.push(Entry::text(NOTICE, notice.as_bytes()));
-    }
-    archive::write_zip(out, &entries)?;
-    Ok(platforms.into_keys().collect())
+    Ok(Shared { others, notices })
 }
 
 #[cfg(test)]

@@ -112,40 +112,68 @@ pub fn dependencies(metadata: &Value, manifest: &Path) -> Result<Tree, String> {
         if same_file(&manifest_path, manifest) {
             root = Some(id);
         }
-        let mut kinds = Vec::new();
-        for t in list(p, "targets")? {
-            kinds.extend(list(t, "kind")?.iter().filter_map(Value::as_str));
-        }
-        let optional = |key| p.get(key).and_then(Value::as_str).map(str::to_string);
-        let krate = Crate {
-            name: text(p, "name")?.to_string(),
-            version: text(p, "version")?.to_string(),
-            license: optional("license"),
-            repository: optional("repository"),
-            dir: manifest_path.parent().map(Path::to_path_buf).unwrap_or_default(),
-            license_file: optional("license_file"),
-        };
-        let mut declared = Vec::new();
-        for d in list(p, "dependencies")? {
-            let field = |key| d.get(key).and_then(Value::as_str).map(str::to_string);
-            let optional = d.get("optional").and_then(Value::as_bool).unwrap_or(false);
-            declared.push((text(d, "name")?.to_string(), field("kind"), optional, field("rename")));
-        }
-        let mut features = HashMap::new();
-        if let Some(map) = p.get("features").and_then(Value::as_object) {
-            for (name, enables) in map {
-                let enables = enables.as_array().map(Vec::as_slice).unwrap_or_default();
-                features.insert(name.clone(), enables.iter().filter_map(Value::as_str).map(str::to_string).collect());
-            }
-        }
-        let proc_macro = kinds.contains(&"proc-macro");
-        packages.insert(id, Package { krate, proc_macro, declared, features });
+        packages.insert(id, package(p, &manifest_path)?);
     }
     let root = root.ok_or(format!("{} is not a package of this cargo metadata", manifest.display()))?;
     let members: BTreeSet<&str> = list(metadata, "workspace_members")?.iter().filter_map(Value::as_str).collect();
     let resolve = metadata.get("resolve").ok_or("cargo metadata: no resolve graph")?;
-    // Each node's edges: (dependency id, a normal dependency?, a build dependency?).
-    let mut edges: HashMap<&str, Vec<(&str, bool, bool)>> = HashMap::new();
+    let edges = active_edges(resolve, &packages)?;
+    let is_proc_macro = |id: &str| packages.get(id).is_some_and(|p| p.proc_macro);
+    let (linked, build_seeds) = linked_from(root, &edges, is_proc_macro);
+    let build_time = build_time_from(build_seeds, &edges, &linked);
+    let third_party = |ids: &BTreeSet<&str>| -> Result<Vec<Crate>, String> {
+        let mut crates = Vec::new();
+        for id in ids.iter().filter(|id| !members.contains(**id)) {
+            crates.push(packages.get(id).ok_or(format!("cargo metadata: no package {id}"))?.krate.clone());
+        }
+        crates.sort();
+        Ok(crates)
+    };
+    Ok(Tree { runtime: third_party(&linked)?, build_time: third_party(&build_time)? })
+}
+
+/// What [`dependencies`] needs of the package `p` of the metadata, whose manifest is
+/// `manifest_path`: the crate, whether it is a procedural macro, its declared dependencies and
+/// its features.
+fn package(p: &Value, manifest_path: &Path) -> Result<Package, String> {
+    let mut kinds = Vec::new();
+    for t in list(p, "targets")? {
+        kinds.extend(list(t, "kind")?.iter().filter_map(Value::as_str));
+    }
+    let optional = |key| p.get(key).and_then(Value::as_str).map(str::to_string);
+    let krate = Crate {
+        name: text(p, "name")?.to_string(),
+        version: text(p, "version")?.to_string(),
+        license: optional("license"),
+        repository: optional("repository"),
+        dir: manifest_path.parent().map(Path::to_path_buf).unwrap_or_default(),
+        license_file: optional("license_file"),
+    };
+    let mut declared = Vec::new();
+    for d in list(p, "dependencies")? {
+        let field = |key| d.get(key).and_then(Value::as_str).map(str::to_string);
+        let optional = d.get("optional").and_then(Value::as_bool).unwrap_or(false);
+        declared.push((text(d, "name")?.to_string(), field("kind"), optional, field("rename")));
+    }
+    let mut features = HashMap::new();
+    if let Some(map) = p.get("features").and_then(Value::as_object) {
+        for (name, enables) in map {
+            let enables = enables.as_array().map(Vec::as_slice).unwrap_or_default();
+            features.insert(name.clone(), enables.iter().filter_map(Value::as_str).map(str::to_string).collect());
+        }
+    }
+    let proc_macro = kinds.contains(&"proc-macro");
+    Ok(Package { krate, proc_macro, declared, features })
+}
+
+/// Each node's edges: (dependency id, a normal dependency?, a build dependency?).
+type Edges<'a> = HashMap<&'a str, Vec<(&'a str, bool, bool)>>;
+
+/// The edges of the resolve graph `resolve` by node, each marked as an active normal and/or build
+/// dependency (an optional dependency only a weak feature names is not active, see
+/// [`optional_enabled`]).
+fn active_edges<'a>(resolve: &'a Value, packages: &HashMap<&str, Package>) -> Result<Edges<'a>, String> {
+    let mut edges: Edges = HashMap::new();
     for node in list(resolve, "nodes")? {
         let id = text(node, "id")?;
         let enabled: Vec<&str> = list(node, "features")?.iter().filter_map(Value::as_str).collect();
@@ -165,10 +193,17 @@ pub fn dependencies(metadata: &Value, manifest: &Path) -> Result<Tree, String> {
         }
         edges.insert(id, out);
     }
-    let is_proc_macro = |id: &str| packages.get(id).is_some_and(|p| p.proc_macro);
-    // Linked: reached from the root through normal edges, never entering a
-    // procedural macro. Build time: the procedural macros and build
-    // dependencies met on the way, and everything they depend on.
+    Ok(edges)
+}
+
+/// The packages linked into `root`: those reached from it through normal edges, never entering a
+/// procedural macro; with the procedural macros and build dependencies met on the way (the seeds
+/// of the build-time set, in the order met).
+fn linked_from<'a>(
+    root: &'a str,
+    edges: &Edges<'a>,
+    is_proc_macro: impl Fn(&str) -> bool,
+) -> (BTreeSet<&'a str>, Vec<&'a str>) {
     let mut linked = BTreeSet::from([root]);
     let mut build_seeds = Vec::new();
     let mut queue = VecDeque::from([root]);
@@ -183,6 +218,12 @@ pub fn dependencies(metadata: &Value, manifest: &Path) -> Result<Tree, String> {
             }
         }
     }
+    (linked, build_seeds)
+}
+
+/// The packages only run while building: the seeds `build_seeds` and everything they depend on
+/// (normal or build edges), except the `linked` ones.
+fn build_time_from<'a>(build_seeds: Vec<&'a str>, edges: &Edges<'a>, linked: &BTreeSet<&'a str>) -> BTreeSet<&'a str> {
     let mut build_time = BTreeSet::new();
     let mut queue: VecDeque<&str> = build_seeds.into_iter().collect();
     while let Some(id) = queue.pop_front() {
@@ -195,15 +236,7 @@ pub fn dependencies(metadata: &Value, manifest: &Path) -> Result<Tree, String> {
             }
         }
     }
-    let third_party = |ids: &BTreeSet<&str>| -> Result<Vec<Crate>, String> {
-        let mut crates = Vec::new();
-        for id in ids.iter().filter(|id| !members.contains(**id)) {
-            crates.push(packages.get(id).ok_or(format!("cargo metadata: no package {id}"))?.krate.clone());
-        }
-        crates.sort();
-        Ok(crates)
-    };
-    Ok(Tree { runtime: third_party(&linked)?, build_time: third_party(&build_time)? })
+    build_time
 }
 
 /// Whether a file called `name` in a crate's folder holds its licence or

@@ -563,48 +563,118 @@ pub fn integrate<S: SplitSystem>(
     span: f64,
     tol: &Tolerances,
 ) -> Result<StepStats, IntegratorError> {
-    let mut stats = StepStats::default();
     if !span.is_finite() || span < 0.0 {
         return Err(IntegratorError::NonFinite(format!("communication step {span} must be finite and >= 0")));
     }
     if !y.is_finite() {
         return Err(IntegratorError::NonFinite(format!("state {y:?}")));
     }
-    if let Err(e) = tol.validate() {
-        return Err(IntegratorError::NonFinite(e));
-    }
+    tol.validate().map_err(IntegratorError::NonFinite)?;
     if span == 0.0 {
-        return Ok(stats);
+        return Ok(StepStats::default());
     }
-    let valid = |h: f64| h.is_finite() && h > 0.0;
-    let mut y0 = *y;
-    let mut eta = if mem.eta.is_finite() && mem.eta >= 0.0 { mem.eta } else { 1.0 };
-    let mut h = if valid(mem.h_next) { mem.h_next } else { tol.h_initial };
-    h = h.min(tol.h_max);
-    let mut h_restart = if valid(mem.h_restart) { mem.h_restart.min(tol.h_max) } else { h };
-    let mut first = true;
-    let mut t = 0.0;
-    // rate and Jacobian at y0, set at the start of every step (kept over rejections); the Jacobian
-    // is that of the last step when its Newton iterations contracted fast (then `current` is false)
-    let (mut f0, mut j) = (Vector3::zeros(), Matrix3::zeros());
-    let mut reusable = mem.jacobian.map(|a| Matrix3::from_fn(|r, c| a[r][c]));
-    let mut current = false;
-    let mut fresh = false;
-    // the stages of the last accepted step of this call
-    let mut previous: Option<Stages> = None;
-    let mut last_rejected = false;
-    let mut attempts = 0u64;
-    loop {
-        let remaining = span - t;
-        if remaining <= 0.0 {
-            break;
+    let mut run = Integration::start(sys, y, mem, span, tol);
+    run.advance_to_end()?;
+    run.finish(y, mem);
+    Ok(run.stats)
+}
+
+/// The state of one call of [`integrate`] between its internal steps.
+struct Integration<'a, S> {
+    sys: &'a S,
+    tol: &'a Tolerances,
+    /// Length of the span, s.
+    span: f64,
+    /// Time reached into the span, s.
+    t: f64,
+    /// State at `t`.
+    y0: SplitState,
+    /// Newton contraction estimate.
+    eta: f64,
+    /// Proposed next internal step, s.
+    h: f64,
+    /// Proposal after the first accepted step of this call (until then, that of the last call), s.
+    h_restart: f64,
+    /// Rate at `y0`, set at the start of every step (kept over rejections).
+    f0: Vector3<f64>,
+    /// Jacobian used for the iteration matrix of the steps from `y0`.
+    j: Matrix3<f64>,
+    /// The Jacobian the next step may reuse (that of the last step, when its Newton iterations contracted fast).
+    reusable: Option<Matrix3<f64>>,
+    /// True when `j` was evaluated at `y0` (false when reused from the step before).
+    current: bool,
+    /// True when `f0` and `j` are set for `y0`.
+    fresh: bool,
+    /// The stages of the last accepted step of this call.
+    previous: Option<Stages>,
+    /// True when the last attempt was rejected or failed.
+    last_rejected: bool,
+    /// Steps attempted in this call.
+    attempts: u64,
+    stats: StepStats,
+}
+
+impl<'a, S: SplitSystem> Integration<'a, S> {
+    /// A call starting at `y` with the memory `mem` of the last one: the first step is `mem.h_next`
+    /// (`tol.h_initial` when it is not a positive number), at most `tol.h_max`.
+    fn start(sys: &'a S, y: &SplitState, mem: &Memory, span: f64, tol: &'a Tolerances) -> Self {
+        let valid = |h: f64| h.is_finite() && h > 0.0;
+        let eta = if mem.eta.is_finite() && mem.eta >= 0.0 { mem.eta } else { 1.0 };
+        let h = if valid(mem.h_next) { mem.h_next } else { tol.h_initial };
+        let h = h.min(tol.h_max);
+        let h_restart = if valid(mem.h_restart) { mem.h_restart.min(tol.h_max) } else { h };
+        Self {
+            sys,
+            tol,
+            span,
+            t: 0.0,
+            y0: *y,
+            eta,
+            h,
+            h_restart,
+            f0: Vector3::zeros(),
+            j: Matrix3::zeros(),
+            reusable: mem.jacobian.map(|a| Matrix3::from_fn(|r, c| a[r][c])),
+            current: false,
+            fresh: false,
+            previous: None,
+            last_rejected: false,
+            attempts: 0,
+            stats: StepStats::default(),
         }
-        attempts += 1;
-        if attempts > tol.max_steps_per_call {
-            return Err(IntegratorError::TooManySteps { t, steps: tol.max_steps_per_call });
+    }
+
+    /// Takes internal steps until the end of the span is reached.
+    fn advance_to_end(&mut self) -> Result<(), IntegratorError> {
+        loop {
+            let remaining = self.span - self.t;
+            if remaining <= 0.0 {
+                return Ok(());
+            }
+            self.attempts += 1;
+            if self.attempts > self.tol.max_steps_per_call {
+                return Err(IntegratorError::TooManySteps { t: self.t, steps: self.tol.max_steps_per_call });
+            }
+            let (h_step, landing) = self.step_size(remaining);
+            if !landing && h_step < self.tol.h_min {
+                return Err(IntegratorError::StepTooSmall { h: h_step, t: self.t });
+            }
+            if !self.fresh {
+                self.evaluate_start()?;
+            }
+            match self.attempt(h_step) {
+                Some(att) => self.conclude(&att, h_step, landing),
+                None => self.newton_failed(h_step, remaining)?,
+            }
         }
-        // (not after a rejection: the retry is shorter than the rejected step, so it makes progress)
-        let landing = h * if last_rejected { 1.0 } else { LANDING_STRETCH } >= remaining;
+    }
+
+    /// The size of the next step with `remaining` seconds left, and whether it lands on the end:
+    /// the proposal, stretched to land (not after a rejection: the retry is shorter than the
+    /// rejected step, so it makes progress) or halved to avoid a sliver at the end.
+    fn step_size(&self, remaining: f64) -> (f64, bool) {
+        let h = self.h;
+        let landing = h * if self.last_rejected { 1.0 } else { LANDING_STRETCH } >= remaining;
         let h_step = if landing {
             remaining
         } else if h > 0.5 * remaining {
@@ -612,96 +682,115 @@ pub fn integrate<S: SplitSystem>(
         } else {
             h
         };
-        if !landing && h_step < tol.h_min {
-            return Err(IntegratorError::StepTooSmall { h: h_step, t });
-        }
-        if !fresh {
-            let v = Vector3::from(y0.v);
-            if let Some(old) = reusable {
-                // within the call the last stage rate is the rate at y0 (stiffly accurate), to the
-                // Newton tolerance, which is all the predictors need; after a call boundary the
-                // inputs may have changed
-                j = old;
-                f0 = match &previous {
-                    Some(prev) => prev.rates[5],
-                    None => {
-                        stats.rhs_evals += 1;
-                        sys.fast_rate(&v)
-                    }
-                };
-                current = false;
-            } else {
-                let n;
-                (f0, j, n) = sys.fast_rate_and_jacobian(&v);
-                stats.rhs_evals += n;
-                stats.jacobian_evals += 1;
-                current = true;
-            }
-            if !(f0[0].is_finite() && f0[1].is_finite() && f0[2].is_finite()) {
-                if t == 0.0 {
-                    return Err(IntegratorError::NonFinite(format!("right-hand side {f0:?} at state {y0:?}")));
+        (h_step, landing)
+    }
+
+    /// Sets the rate `f0` and the Jacobian `j` at `y0`: a fresh evaluation of both, or the reusable
+    /// Jacobian with the last stage rate of the step before (a rate evaluation after a call
+    /// boundary). Fails when the rate is not finite.
+    fn evaluate_start(&mut self) -> Result<(), IntegratorError> {
+        let v = Vector3::from(self.y0.v);
+        if let Some(old) = self.reusable {
+            // within the call the last stage rate is the rate at y0 (stiffly accurate), to the
+            // Newton tolerance, which is all the predictors need; after a call boundary the
+            // inputs may have changed
+            self.j = old;
+            self.f0 = match &self.previous {
+                Some(prev) => prev.rates[5],
+                None => {
+                    self.stats.rhs_evals += 1;
+                    self.sys.fast_rate(&v)
                 }
-                return Err(IntegratorError::NonFinite(format!("right-hand side {f0:?} at {t:e} s into the step")));
-            }
-            fresh = true;
+            };
+            self.current = false;
+        } else {
+            let n;
+            (self.f0, self.j, n) = self.sys.fast_rate_and_jacobian(&v);
+            self.stats.rhs_evals += n;
+            self.stats.jacobian_evals += 1;
+            self.current = true;
         }
-        let w = Matrix3::identity() - j * (h_step * GAMMA);
-        stats.factorisations += 1;
-        let att = match w.try_inverse() {
-            Some(winv) => attempt_step(sys, &y0, &f0, &winv, h_step, tol, &mut eta, &mut stats, previous.as_ref()),
-            None => None,
-        };
-        let Some(att) = att else {
-            stats.newton_failures += 1;
-            last_rejected = true;
-            if !current {
-                // first retry with a Jacobian of this point
-                reusable = None;
-                fresh = false;
-                continue;
-            }
-            h = 0.5 * h_step;
-            if h < tol.h_min && h < 0.5 * remaining {
-                return Err(IntegratorError::StepTooSmall { h, t });
-            }
-            continue;
-        };
+        let (f0, t) = (self.f0, self.t);
+        if !(f0[0].is_finite() && f0[1].is_finite() && f0[2].is_finite()) {
+            let at = if t == 0.0 { format!("at state {:?}", self.y0) } else { format!("at {t:e} s into the step") };
+            return Err(IntegratorError::NonFinite(format!("right-hand side {f0:?} {at}")));
+        }
+        self.fresh = true;
+        Ok(())
+    }
+
+    /// One step of size `h_step` from `y0` with the iteration matrix `I - h_step gamma j`; `None`
+    /// when that matrix is singular or the step fails (see [`attempt_step`]).
+    fn attempt(&mut self, h_step: f64) -> Option<Attempt> {
+        let w = Matrix3::identity() - self.j * (h_step * GAMMA);
+        self.stats.factorisations += 1;
+        let winv = w.try_inverse()?;
+        let (sys, tol, previous) = (self.sys, self.tol, self.previous.as_ref());
+        attempt_step(sys, &self.y0, &self.f0, &winv, h_step, tol, &mut self.eta, &mut self.stats, previous)
+    }
+
+    /// After a failed attempt of `h_step` with `remaining` seconds left: retries first with a
+    /// Jacobian of this point when the one used was reused, then with half the step. Fails when
+    /// that half is below `h_min` (and not needed to avoid a sliver at the end).
+    fn newton_failed(&mut self, h_step: f64, remaining: f64) -> Result<(), IntegratorError> {
+        self.stats.newton_failures += 1;
+        self.last_rejected = true;
+        if !self.current {
+            // first retry with a Jacobian of this point
+            self.reusable = None;
+            self.fresh = false;
+            return Ok(());
+        }
+        self.h = 0.5 * h_step;
+        if self.h < self.tol.h_min && self.h < 0.5 * remaining {
+            return Err(IntegratorError::StepTooSmall { h: self.h, t: self.t });
+        }
+        Ok(())
+    }
+
+    /// Accepts the attempted step `att` of size `h_step` (moving to its end) when its error norm is
+    /// at most 1, else rejects it, and sets the next proposal from the error norm (not grown right
+    /// after a rejection; not shrunk by a step shortened to land on the end).
+    fn conclude(&mut self, att: &Attempt, h_step: f64, landing: bool) {
         // err^(-1/4) as two square roots (the order-3 estimate scales as h^4)
         let fac = if att.err > 0.0 { SAFETY / att.err.sqrt().sqrt() } else { FAC_MAX };
-        if att.err <= 1.0 {
-            stats.steps += 1;
-            t = if landing { span } else { t + h_step };
-            y0 = att.y1;
-            previous = Some(att.stages);
-            fresh = false;
-            reusable = (att.theta <= JACOBIAN_REUSE_THETA).then_some(j);
-            let mut fac = fac.clamp(FAC_MIN, FAC_MAX);
-            if last_rejected {
-                fac = fac.min(1.0);
-            }
-            let h_new = h_step * fac;
-            if first {
-                h_restart = h_new.min(tol.h_max);
-                first = false;
-            }
-            // a step shortened to land on the end does not shrink the proposal
-            h = if h_step < h && fac >= 1.0 { h_new.max(h) } else { h_new };
-            h = h.min(tol.h_max);
-            last_rejected = false;
-        } else {
-            stats.rejections += 1;
-            h = h_step * fac.clamp(FAC_MIN, 1.0);
-            last_rejected = true;
+        if att.err > 1.0 {
+            self.stats.rejections += 1;
+            self.h = h_step * fac.clamp(FAC_MIN, 1.0);
+            self.last_rejected = true;
+            return;
         }
+        self.stats.steps += 1;
+        self.t = if landing { self.span } else { self.t + h_step };
+        self.y0 = att.y1;
+        self.previous = Some(att.stages);
+        self.fresh = false;
+        self.reusable = (att.theta <= JACOBIAN_REUSE_THETA).then_some(self.j);
+        let mut fac = fac.clamp(FAC_MIN, FAC_MAX);
+        if self.last_rejected {
+            fac = fac.min(1.0);
+        }
+        let h_new = h_step * fac;
+        if self.stats.steps == 1 {
+            // the first step of this call
+            self.h_restart = h_new.min(self.tol.h_max);
+        }
+        // a step shortened to land on the end does not shrink the proposal
+        let h = if h_step < self.h && fac >= 1.0 { h_new.max(self.h) } else { h_new };
+        self.h = h.min(self.tol.h_max);
+        self.last_rejected = false;
     }
-    *y = y0;
-    mem.h_next = h;
-    mem.h_restart = h_restart;
-    mem.eta = eta;
-    mem.jacobian = reusable.map(|m| {
-        [[m[(0, 0)], m[(0, 1)], m[(0, 2)]], [m[(1, 0)], m[(1, 1)], m[(1, 2)]], [m[(2, 0)], m[(2, 1)], m[(2, 2)]]]
-    });
-    Ok(stats)
+
+    /// Writes the state reached into `y`, and the proposals, the contraction estimate and the
+    /// reusable Jacobian into `mem`.
+    fn finish(&self, y: &mut SplitState, mem: &mut Memory) {
+        *y = self.y0;
+        mem.h_next = self.h;
+        mem.h_restart = self.h_restart;
+        mem.eta = self.eta;
+        // row by row (the matrix stores its columns)
+        mem.jacobian = self.reusable.map(|m| m.transpose().into());
+    }
 }
 
 #[cfg(test)]
