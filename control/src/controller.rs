@@ -60,26 +60,54 @@ pub struct TwistLimits {
     pub approach_angle_max: f64,
 }
 
-/// What is added to the paper's law; each can be switched off.
+/// A setting of the law that can be switched off without losing its value: `value` is kept
+/// while `on` is false, so switching it back on restores it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Switch<T> {
+    pub on: bool,
+    pub value: T,
+}
+
+impl<T: Copy> Switch<T> {
+    /// The setting switched on at `value`.
+    pub const fn on(value: T) -> Self {
+        Switch { on: true, value }
+    }
+
+    /// The same value, switched off.
+    pub const fn off(self) -> Self {
+        Switch { on: false, value: self.value }
+    }
+
+    /// `Some(value)` when on, `None` when off.
+    pub fn get(&self) -> Option<T> {
+        self.on.then_some(self.value)
+    }
+}
+
+/// What is added to the paper's law; each can be switched off. The values of [`Options::engineered`]
+/// are the controller FMU's parameter start values.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Options {
-    /// Traction and sprocket-speed limits of the actuation.
-    pub actuator: ActuatorLimits,
+    /// Largest slip the controller asks for (off: up to full slip, the paper's law verbatim); see
+    /// [`ActuatorLimits::slip_max`].
+    pub slip_max: Switch<f64>,
+    /// Largest sprocket speed magnitude, rad/s (off: unlimited).
+    pub sprocket_speed_max: Switch<f64>,
     /// Freeze the integral of eq. (42) while an actuator limit is active.
     pub anti_windup: bool,
-    /// `Some(tau_d)`: the derivative term uses the analytic `v_c'` minus a
-    /// first-order filtered derivative of the measured twist (time constant
-    /// `tau_d`, s), so steps are not differentiated. `None`: backward
-    /// difference of `e_v` over the sample (the paper's `k_d e_v'` verbatim).
-    pub derivative_filter: Option<f64>,
+    /// On: the derivative term uses the analytic `v_c'` minus a first-order filtered derivative of
+    /// the measured twist (time constant `value`, s), so steps are not differentiated. Off:
+    /// backward difference of `e_v` over the sample (the paper's `k_d e_v'` verbatim).
+    pub derivative_filter: Switch<f64>,
     /// Limits on the kinematic command (38).
-    pub twist_limits: Option<TwistLimits>,
+    pub twist_limits: Switch<TwistLimits>,
     /// Speed below which the slip angle fades out of the heading error, m/s
     /// (see [`slip_angle`]).
     pub v_alpha: f64,
     /// Limit the kinematic gains below the course response's
     /// right-half-plane zero (see [`slip_limited_gains`]).
-    pub gain_limit: Option<GainMargins>,
+    pub gain_limit: Switch<GainMargins>,
     /// Invert the slip law at the track speeds predicted for the end of the
     /// sample instead of the measured ones.
     pub predict_track_speed: bool,
@@ -91,16 +119,16 @@ pub struct Options {
     /// lateral term balances with a steady lateral offset `e2 = -k_theta sin(e3/L) / k_y`
     /// (1.5 cm in the paper's turn with the limited gains).
     pub course_speed: bool,
-    /// `Some(tau_v)`: the track speeds at which the slip law is inverted are
+    /// On: the track speeds at which the slip law is inverted are
     /// the fed-back twist through a complementary filter (time constant
-    /// `tau_v`, s) driven by the acceleration the law asked for, instead of
+    /// `value`, s) driven by the acceleration the law asked for, instead of
     /// the fed-back twist itself. The slip is so stiff (dF/ds of the order of
     /// 1e7 N) that a sprocket speed computed from the measured track speed
     /// makes the track follow the measurement within one sample: any
     /// latency or error of the fed-back state (an estimator, a Jacobi
     /// master's delay) then returns one sample later as a velocity error, and
     /// the loop rings at half the sample rate.
-    pub track_speed_filter: Option<f64>,
+    pub track_speed_filter: Switch<f64>,
     /// Evaluate the Coulomb terms f~1, f~2 of the model at the commanded
     /// twist `(v_c, omega_c)` instead of the measured one, so that a model
     /// that overestimates friction cannot kick the vehicle through zero
@@ -109,18 +137,21 @@ pub struct Options {
 }
 
 impl Options {
-    /// Eq. (42) exactly as printed: no limits, no anti-windup, raw derivative.
+    /// Eq. (42) exactly as printed: no limits, no anti-windup, raw derivative (every switch off,
+    /// the values of [`Options::engineered`] kept).
     pub fn paper() -> Self {
+        let e = Self::engineered();
         Options {
-            actuator: ActuatorLimits { slip_max: None, sprocket_speed_max: None },
+            slip_max: e.slip_max.off(),
+            sprocket_speed_max: e.sprocket_speed_max.off(),
             anti_windup: false,
-            derivative_filter: None,
-            twist_limits: None,
+            derivative_filter: e.derivative_filter.off(),
+            twist_limits: e.twist_limits.off(),
             v_alpha: 0.3,
-            gain_limit: None,
+            gain_limit: e.gain_limit.off(),
             predict_track_speed: false,
             course_speed: false,
-            track_speed_filter: None,
+            track_speed_filter: e.track_speed_filter.off(),
             friction_at_command: false,
         }
     }
@@ -128,10 +159,11 @@ impl Options {
     /// The default of the FMU: works on the real plant with the paper's gains.
     pub fn engineered() -> Self {
         Options {
-            actuator: ActuatorLimits { slip_max: Some(0.2), sprocket_speed_max: Some(40.0) },
+            slip_max: Switch::on(0.2),
+            sprocket_speed_max: Switch::on(40.0),
             anti_windup: true,
-            derivative_filter: Some(0.02),
-            twist_limits: Some(TwistLimits {
+            derivative_filter: Switch::on(0.02),
+            twist_limits: Switch::on(TwistLimits {
                 v_max: 12.0,
                 omega_max: 1.5,
                 lateral_accel_max: 7.0,
@@ -142,12 +174,17 @@ impl Options {
                 approach_angle_max: 0.9,
             }),
             v_alpha: 0.3,
-            gain_limit: Some(GainMargins::default()),
+            gain_limit: Switch::on(GainMargins::default()),
             predict_track_speed: true,
             course_speed: false,
-            track_speed_filter: Some(0.02),
+            track_speed_filter: Switch::on(0.02),
             friction_at_command: true,
         }
+    }
+
+    /// The actuation limits in force.
+    pub fn actuator(&self) -> ActuatorLimits {
+        ActuatorLimits { slip_max: self.slip_max.get(), sprocket_speed_max: self.sprocket_speed_max.get() }
     }
 }
 
@@ -239,7 +276,7 @@ fn twist_of(fb: &Feedback) -> [f64; 3] {
 
 impl Controller {
     pub fn new(model: PlantParams, gains: Gains, options: Options, reference: Reference) -> Self {
-        let (effective_gains, omega_c_cap) = match options.gain_limit {
+        let (effective_gains, omega_c_cap) = match options.gain_limit.get() {
             Some(margins) => {
                 let (v_r, omega_r) = reference.peak_twist();
                 let g = slip_limited_gains(&gains, &model, v_r, omega_r, &margins);
@@ -254,7 +291,7 @@ impl Controller {
     /// difference, or zero before the first step.
     fn twist_rate(&self, fb: &Feedback) -> TwistRate {
         let now = twist_of(fb);
-        let rate: [f64; 3] = match (self.options.derivative_filter, self.state.previous) {
+        let rate: [f64; 3] = match (self.options.derivative_filter.get(), self.state.previous) {
             (_, None) => [0.0; 3],
             (Some(tau), Some(_)) => std::array::from_fn(|k| (now[k] - self.state.filtered[k]) / tau),
             (None, Some((prev, _, h))) => std::array::from_fn(|k| (now[k] - prev[k]) / h),
@@ -283,7 +320,7 @@ impl Controller {
         // The errors the kinematic law sees: the lateral one bounded when the
         // twist is limited (see TwistLimits::approach_angle_max).
         let (mut e_k, mut e_k_dot) = (e, e_dot);
-        if let Some(lim) = self.options.twist_limits {
+        if let Some(lim) = self.options.twist_limits.get() {
             let e2_max = g.k_theta * lim.approach_angle_max.sin() / g.k_y.max(1e-12);
             let th = (e[1] / e2_max).tanh();
             e_k[1] = e2_max * th;
@@ -301,13 +338,13 @@ impl Controller {
         // lateral and heading errors, and an along-track error can be made
         // up later. So the speed yields to the lateral-acceleration limit,
         // not the turn.
-        let omega_max = self.omega_c_cap.min(self.options.twist_limits.map_or(f64::INFINITY, |l| l.omega_max));
+        let omega_max = self.omega_c_cap.min(self.options.twist_limits.get().map_or(f64::INFINITY, |l| l.omega_max));
         if omega_c.abs() > omega_max {
             omega_c = omega_max.copysign(omega_c);
             omega_c_dot = 0.0;
             twist_limited = true;
         }
-        if let Some(lim) = self.options.twist_limits {
+        if let Some(lim) = self.options.twist_limits.get() {
             let v_max =
                 lim.v_max.min(r.v.abs() + lim.catch_up_speed).min(lim.lateral_accel_max / omega_c.abs().max(1e-9));
             if v_c.abs() > v_max {
@@ -329,7 +366,7 @@ impl Controller {
         let command = [k.v_c, big_l * k.omega_c];
         let command_dot = [k.v_c_dot, big_l * k.omega_c_dot];
         let e_v = [command[0] - fb.v, command[1] - big_l * fb.omega];
-        let e_v_dot = match (self.options.derivative_filter, self.state.previous) {
+        let e_v_dot = match (self.options.derivative_filter.get(), self.state.previous) {
             (Some(_), _) => [command_dot[0] - rate.v_dot, command_dot[1] - big_l * rate.omega_dot],
             (None, Some((_, prev, h))) => [(e_v[0] - prev[0]) / h, (e_v[1] - prev[1]) / h],
             (None, None) => [0.0; 2],
@@ -345,8 +382,9 @@ impl Controller {
         let track_accel = [command_dot[0] + g.k_p * e_v[0], (command_dot[1] + g.k_p * e_v[1]) / big_l];
         let (track_twist, v_track, w_track) = self.track_speeds(fb, &track_accel);
         let half_b = p.vehicle.b / 2.0;
-        let left = sprocket_command(p, f_l, v_track + half_b * w_track, &self.options.actuator);
-        let right = sprocket_command(p, f_r, v_track - half_b * w_track, &self.options.actuator);
+        let actuator = self.options.actuator();
+        let left = sprocket_command(p, f_l, v_track + half_b * w_track, &actuator);
+        let right = sprocket_command(p, f_r, v_track - half_b * w_track, &actuator);
         ControlOutput {
             reference: k.reference,
             e: k.e,
@@ -374,7 +412,7 @@ impl Controller {
     fn track_speeds(&self, fb: &Feedback, track_accel: &[f64; 2]) -> ([f64; 2], f64, f64) {
         let (mut v_track, mut w_track) = (fb.v, fb.omega);
         if let (Some(tau), Some(pred), Some((_, _, h))) =
-            (self.options.track_speed_filter, self.state.track_twist, self.state.previous)
+            (self.options.track_speed_filter.get(), self.state.track_twist, self.state.previous)
         {
             let a = -(-h / tau).exp_m1();
             v_track = pred[0] + a * (fb.v - pred[0]);
@@ -431,7 +469,7 @@ impl Controller {
             }
         }
         let now = twist_of(fb);
-        match (self.options.derivative_filter, self.state.previous) {
+        match (self.options.derivative_filter.get(), self.state.previous) {
             (Some(tau), Some(_)) => {
                 let a = -(-h / tau).exp_m1();
                 for (filtered, now) in self.state.filtered.iter_mut().zip(now) {
@@ -444,6 +482,7 @@ impl Controller {
         self.state.track_twist = self
             .options
             .track_speed_filter
+            .get()
             .map(|_| [out.track_twist[0] + h * out.track_accel[0], out.track_twist[1] + h * out.track_accel[1]]);
     }
 }

@@ -10,14 +10,9 @@
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
 
-/// Default mounting points: equilateral triangle of circumradius 0.5 m centred on C, m.
-pub const DEFAULT_ACC_POSITIONS: [[f64; 2]; 3] =
-    [[0.0, 0.5], [-0.4330127018922193, -0.25], [0.4330127018922193, -0.25]];
+/// Default mounting points: the plant's layout (declared once, in the `vehicle` crate).
+pub use vehicle::sensors::DEFAULT_ACC_POSITIONS;
 
-/// Two mounting points closer than this are coincident, m.
-const COINCIDENT_TOL: f64 = 1e-6;
-/// Twice the triangle area over the longest side squared below this: collinear.
-const COLLINEAR_TOL: f64 = 1e-6;
 /// Largest accepted condition number of the design matrix `A`.
 const MAX_CONDITION: f64 = 1e4;
 
@@ -56,43 +51,10 @@ pub fn design_matrix(positions: &[[f64; 2]; 3]) -> SMatrix<f64, 6, 4> {
     a
 }
 
-/// Checks the mounting points: finite, pairwise distinct, not collinear (an Err names why).
+/// Checks the mounting points: finite, pairwise distinct, not collinear (an Err names why and the
+/// parameters): the plant's check, [`vehicle::sensors::check_acc_geometry`].
 pub fn check_geometry(positions: &[[f64; 2]; 3]) -> Result<(), String> {
-    if positions.iter().flatten().any(|c| !c.is_finite()) {
-        return Err(format!("accelerometer positions must be finite, got {positions:?}"));
-    }
-    let d = |i: usize, j: usize| {
-        let (a, b) = (positions[i], positions[j]);
-        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
-    };
-    let (d01, d02, d12) = (d(0, 1), d(0, 2), d(1, 2));
-    if d01 < COINCIDENT_TOL && d02 < COINCIDENT_TOL {
-        return Err(format!(
-            "accelerometer positions are coincident: all three at {:?} (need three distinct, non-collinear points)",
-            positions[0]
-        ));
-    }
-    for (dist, i, j) in [(d01, 0, 1), (d02, 0, 2), (d12, 1, 2)] {
-        if dist < COINCIDENT_TOL {
-            return Err(format!(
-                "accelerometers {} and {} coincide at {:?} (distance {dist:.3e} m < {COINCIDENT_TOL:e} m)",
-                i + 1,
-                j + 1,
-                positions[i]
-            ));
-        }
-    }
-    let (p0, p1, p2) = (positions[0], positions[1], positions[2]);
-    let cross = (p1[0] - p0[0]) * (p2[1] - p0[1]) - (p1[1] - p0[1]) * (p2[0] - p0[0]);
-    let longest = d01.max(d02).max(d12);
-    if cross.abs() / (longest * longest) < COLLINEAR_TOL {
-        return Err(format!(
-            "accelerometer positions {positions:?} are collinear (normalised area {:.3e} < {COLLINEAR_TOL:e}); \
-             the array must span the plane",
-            cross.abs() / (longest * longest)
-        ));
-    }
-    Ok(())
+    vehicle::sensors::check_acc_geometry(positions)
 }
 
 impl Strapdown {

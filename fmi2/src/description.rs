@@ -68,10 +68,24 @@ pub fn model_description<M: Model>() -> ModelDescription {
             can_get_and_set_fmu_state: true,
             can_serialize_fmu_state: true,
         },
-        log_categories: CATEGORIES.iter().map(|(name, description)| LogCategory { name, description }).collect(),
+        log_categories: log_categories::<M>(),
         default_experiment: info.default_experiment,
         variables,
     }
+}
+
+/// The layer's categories, the model's own ([`Model::log_categories`]), then `logAll`, which
+/// switches them all. A model category named like one of the layer's, or twice, is a broken
+/// declaration (a panic here: the description cannot be built and `fmi2Instantiate` says why).
+fn log_categories<M: Model>() -> Vec<LogCategory> {
+    let (own, all) = CATEGORIES.split_at(CATEGORIES.len() - 1);
+    let model = M::log_categories();
+    for (i, (name, _)) in model.iter().enumerate() {
+        if CATEGORIES.iter().chain(&model[..i]).any(|(c, _)| c == name) {
+            panic!("log category '{name}' of the model is declared twice (or by the layer)");
+        }
+    }
+    own.iter().chain(model).chain(all).map(|(name, description)| LogCategory { name, description }).collect()
 }
 
 /// The model's `modelDescription.xml` and GUID, written once per library and model type (hashing

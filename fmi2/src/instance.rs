@@ -9,7 +9,7 @@
 use crate::ffi::fmi2Status;
 use crate::identity::Header;
 use crate::logging::{to_c_string, Logger, Num};
-use crate::model::{Model, StepError};
+use crate::model::{Context, Model, ModelError};
 use crate::snapshot::{self, Snapshot};
 use crate::state::{Call, State};
 use crate::variables::{Access, BaseType, Variable};
@@ -48,17 +48,28 @@ pub struct Instance<M: Model> {
     variables: Vec<Variable<M>>,
     pub state: State,
     pub time: f64,
+    /// `startTime` of `fmi2SetupExperiment` (0 until it is called).
+    start_time: f64,
     last_successful_time: f64,
     /// `stopTime` of `fmi2SetupExperiment`, if defined: no step may pass it.
     stop_time: Option<f64>,
+    /// Whether the model asked to end the simulation ([`ModelError::Terminate`]).
+    terminated: bool,
     outputs_stale: bool,
     pub model: M,
+    /// The engine of the run: `Some` from `fmi2ExitInitializationMode` on.
+    pub running: Option<M::Running>,
+    /// Before that, the engine the outputs of initialization mode are computed from
+    /// ([`Model::preview`]), built on the first read and kept until a parameter or the time
+    /// changes (`None`: not built yet). A cache of `model` and the time, not part of FMU states.
+    preview: Option<Option<M::Running>>,
     /// Keeps the strings returned by `fmi2GetString` alive until the next call.
     strings: Vec<CString>,
 }
 
 impl<M: Model> Instance<M> {
     pub fn new(guid: String, logger: Logger, logging_on: bool) -> Self {
+        let logger = logger.with_model_categories(M::log_categories(), logging_on);
         Instance {
             header: Header::new::<M>(M::info().model_identifier, &logger),
             guid,
@@ -67,10 +78,14 @@ impl<M: Model> Instance<M> {
             variables: M::variables(),
             state: State::Instantiated,
             time: 0.0,
+            start_time: 0.0,
             last_successful_time: 0.0,
             stop_time: None,
+            terminated: false,
             outputs_stale: true,
             model: M::new(),
+            running: None,
+            preview: None,
             strings: Vec::new(),
         }
     }
@@ -122,8 +137,11 @@ impl<M: Model> Instance<M> {
             ));
         }
         self.time = start;
+        self.start_time = start;
         self.last_successful_time = start;
         self.stop_time = stop;
+        self.preview = None;
+        self.outputs_stale = true;
         fmi2Status::OK
     }
 
@@ -140,13 +158,26 @@ impl<M: Model> Instance<M> {
         if let Err(s) = self.check_sequence(Call::ExitInitializationMode, "fmi2ExitInitializationMode") {
             return s;
         }
-        if let Err(e) = self.model.exit_initialization(self.time) {
-            return self.fail(fmi2Status::Error, &format!("fmi2ExitInitializationMode: {e}"));
+        let before = self.model.clone();
+        let ctx = Context::new(self.time, self.start_time, &self.logger);
+        let started = self.model.start(&ctx);
+        let warned = ctx.warned();
+        match started {
+            Ok(running) => self.running = Some(running),
+            Err(e) => {
+                self.model = before;
+                return self.fail(fmi2Status::Error, &format!("fmi2ExitInitializationMode: {}", e.message()));
+            }
         }
+        self.preview = None;
         self.state = State::StepComplete;
         self.last_successful_time = self.time;
         self.outputs_stale = true;
-        fmi2Status::OK
+        if warned {
+            fmi2Status::Warning
+        } else {
+            fmi2Status::OK
+        }
     }
 
     pub fn terminate(&mut self) -> fmi2Status {
@@ -160,8 +191,7 @@ impl<M: Model> Instance<M> {
     /// Back to the freshly instantiated state, start values included.
     pub fn reset(&mut self) -> fmi2Status {
         let mut logger = self.logger.clone();
-        let _ = logger.set_categories(true, &[]);
-        let _ = logger.set_categories(self.logging_on, &["logCalls".to_string()]);
+        logger.restore_defaults(self.logging_on);
         *self = Instance::new(std::mem::take(&mut self.guid), logger, self.logging_on);
         fmi2Status::OK
     }
@@ -186,10 +216,18 @@ impl<M: Model> Instance<M> {
     }
 
     fn refresh_outputs(&mut self) {
-        if self.outputs_stale {
-            self.model.update_outputs();
-            self.outputs_stale = false;
+        if !self.outputs_stale {
+            return;
         }
+        let ctx = Context::new(self.time, self.start_time, &self.logger);
+        match &self.running {
+            Some(running) => self.model.update_outputs(running, &ctx),
+            None => {
+                let preview = self.preview.get_or_insert_with(|| self.model.preview(&ctx));
+                self.model.initial_outputs(preview.as_ref(), &ctx);
+            }
+        }
+        self.outputs_stale = false;
     }
 
     /// `fmi2GetReal` and friends: `read` stores the value of variable `v` at
@@ -278,6 +316,10 @@ impl<M: Model> Instance<M> {
                 return self.fail(fmi2Status::Error, &e);
             }
         }
+        // A parameter (anything but an input) changes what the preview engine is built from.
+        if vrs.iter().any(|&vr| self.variables[vr as usize].causality != model_description::Causality::Input) {
+            self.preview = None;
+        }
         // Only a String setter can refuse a value after the checks above.
         let before = values.iter().any(|v| matches!(v, Value::String(_))).then(|| self.model.clone());
         for (&vr, value) in vrs.iter().zip(values) {
@@ -345,21 +387,40 @@ impl<M: Model> Instance<M> {
                 );
             }
         }
-        match self.model.do_step(t, h) {
+        let Some(running) = self.running.as_mut() else {
+            // Unreachable: the engine exists in every state that allows a step (see `validate`).
+            return self.fail(fmi2Status::Error, "fmi2DoStep: internal error: the run has no engine");
+        };
+        let ctx = Context::new(t, self.start_time, &self.logger);
+        let stepped = self.model.do_step(running, &ctx, h);
+        let warned = ctx.warned();
+        match stepped {
             Ok(()) => {
                 self.time = t + h;
                 self.last_successful_time = self.time;
                 self.outputs_stale = true;
-                fmi2Status::OK
+                if warned {
+                    fmi2Status::Warning
+                } else {
+                    fmi2Status::OK
+                }
             }
-            Err(StepError::Discard(e)) => {
+            Err(ModelError::Discard(e)) => {
                 self.state = State::StepFailed;
                 self.fail(
                     fmi2Status::Discard,
                     &format!("fmi2DoStep: step from t = {} by {} s discarded: {e}", Num(t), Num(h)),
                 )
             }
-            Err(StepError::Refused(e)) => self
+            Err(ModelError::Terminate(e)) => {
+                self.state = State::StepFailed;
+                self.terminated = true;
+                self.fail(
+                    fmi2Status::Discard,
+                    &format!("fmi2DoStep: the model ends the simulation at t = {}: {e}", Num(t)),
+                )
+            }
+            Err(ModelError::Error(e)) => self
                 .fail(fmi2Status::Error, &format!("fmi2DoStep: step from t = {} by {} s refused: {e}", Num(t), Num(h))),
         }
     }
@@ -371,17 +432,20 @@ impl<M: Model> Instance<M> {
 
     pub fn terminated(&self) -> Result<bool, fmi2Status> {
         self.check_sequence(Call::GetStatus, "fmi2GetBooleanStatus")?;
-        Ok(false)
+        Ok(self.terminated)
     }
 
     pub fn snapshot(&self) -> Snapshot<M> {
         Snapshot {
             state: self.state,
             time: self.time,
+            start_time: self.start_time,
             last_successful_time: self.last_successful_time,
             stop_time: self.stop_time,
+            terminated: self.terminated,
             outputs_stale: self.outputs_stale,
             model: self.model.clone(),
+            running: self.running.clone(),
         }
     }
 
@@ -391,7 +455,9 @@ impl<M: Model> Instance<M> {
     /// ([`Model::validate_state`]). A state this layer wrote always passes; a
     /// crafted one (bytes with a recomputed checksum) may not.
     pub fn validate(&self, s: &Snapshot<M>) -> Result<(), String> {
-        for (what, t) in [("time", s.time), ("last successful time", s.last_successful_time)] {
+        for (what, t) in
+            [("time", s.time), ("start time", s.start_time), ("last successful time", s.last_successful_time)]
+        {
             if !t.is_finite() {
                 return Err(format!("its {what} {} is not finite", Num(t)));
             }
@@ -425,16 +491,29 @@ impl<M: Model> Instance<M> {
             };
             checked.map_err(|e| e.trim_start_matches(": ").to_string())?;
         }
-        s.model.validate_state()
+        let started = matches!(s.state, State::StepComplete | State::StepFailed | State::Terminated);
+        let before = matches!(s.state, State::Instantiated | State::InitializationMode);
+        if started && s.running.is_none() || before && s.running.is_some() {
+            return Err(format!(
+                "in state {:?} the run {} an engine",
+                s.state,
+                if started { "must have" } else { "cannot have" }
+            ));
+        }
+        s.model.validate_state(s.running.as_ref())
     }
 
     pub fn restore(&mut self, s: &Snapshot<M>) {
         self.state = s.state;
         self.time = s.time;
+        self.start_time = s.start_time;
         self.last_successful_time = s.last_successful_time;
         self.stop_time = s.stop_time;
+        self.terminated = s.terminated;
         self.outputs_stale = s.outputs_stale;
         self.model = s.model.clone();
+        self.running = s.running.clone();
+        self.preview = None;
     }
 
     pub fn serialize(&self, s: &Snapshot<M>) -> Result<Vec<u8>, String> {

@@ -13,7 +13,8 @@
 //! - [`instance`]: one FMU instance: the standard's state machine
 //!   ([`state`]), argument checks, value-reference dispatch, logging
 //!   ([`logging`]) and FMU states ([`snapshot`]);
-//! - [`model`] and [`variables`]: what a model provides;
+//! - [`model`] and [`variables`]: what a model provides, and the [`Context`] it gets at every
+//!   call (time, logger); [`harness`] drives a model in safe Rust for its own tests;
 //! - [`identity`]: how an instance or FMU state of this library is told
 //!   from one of another FMU (each library tags its own);
 //! - [`finite`]: a check for non-finite numbers anywhere in a model's state;
@@ -29,6 +30,7 @@
 pub mod description;
 pub mod ffi;
 pub mod finite;
+pub mod harness;
 pub mod identity;
 pub mod instance;
 pub mod logging;
@@ -38,7 +40,7 @@ pub mod snapshot;
 pub mod state;
 pub mod variables;
 
-pub use model::{Model, ModelInfo, StepError, COPYRIGHT, LICENSE};
+pub use model::{Context, Model, ModelError, ModelInfo, COPYRIGHT, LICENSE};
 pub use model_description;
 pub use variables::Variable;
 

@@ -19,7 +19,8 @@ pub const MAX_MESSAGE: usize = 4096;
 /// Longest token of a message (and longest instance name) passed in full, bytes.
 pub const MAX_TOKEN: usize = 200;
 
-/// The log categories every FMU of this layer declares, with their meaning.
+/// The log categories every FMU of this layer declares, with their meaning. A model's own
+/// categories ([`crate::Model::log_categories`]) come between `logCalls` and `logAll`.
 pub const CATEGORIES: &[(&str, &str)] = &[
     ("logStatusWarning", "Messages of calls that return fmi2Warning"),
     ("logStatusDiscard", "Messages of calls that return fmi2Discard"),
@@ -30,6 +31,10 @@ pub const CATEGORIES: &[(&str, &str)] = &[
 ];
 
 const CALLS: usize = 4;
+/// The layer's own switchable categories: every one of [`CATEGORIES`] but `logAll`.
+const OWN: usize = 5;
+/// Name of the category that switches all others.
+pub const ALL: &str = "logAll";
 
 /// Which categories are on, and how to reach the importer.
 #[derive(Clone)]
@@ -37,7 +42,10 @@ pub struct Logger {
     callback: Option<fmi2CallbackLogger>,
     environment: fmi2ComponentEnvironment,
     instance_name: CString,
-    enabled: [bool; 5],
+    /// The model's own categories (after the layer's in `enabled`).
+    model_categories: &'static [(&'static str, &'static str)],
+    /// One flag per category: the layer's [`OWN`] first, then the model's.
+    enabled: Vec<bool>,
 }
 
 impl Logger {
@@ -48,9 +56,40 @@ impl Logger {
         instance_name: &str,
         logging_on: bool,
     ) -> Self {
-        let mut enabled = [true; 5];
+        let mut enabled = vec![true; OWN];
         enabled[CALLS] = logging_on;
-        Logger { callback, environment, instance_name: to_c_string(&cut_token(instance_name)), enabled }
+        Logger {
+            callback,
+            environment,
+            instance_name: to_c_string(&cut_token(instance_name)),
+            model_categories: &[],
+            enabled,
+        }
+    }
+
+    /// This logger with the model's own `categories` added, on when `logging_on` (as `logCalls`).
+    pub fn with_model_categories(
+        mut self,
+        categories: &'static [(&'static str, &'static str)],
+        logging_on: bool,
+    ) -> Self {
+        self.model_categories = categories;
+        self.enabled.truncate(OWN);
+        self.enabled.extend(categories.iter().map(|_| logging_on));
+        self
+    }
+
+    /// Back to the categories of a fresh instance: the status categories on, call tracing and the
+    /// model's categories as `logging_on` says.
+    pub fn restore_defaults(&mut self, logging_on: bool) {
+        for (i, on) in self.enabled.iter_mut().enumerate() {
+            *on = i < OWN && i != CALLS || logging_on;
+        }
+    }
+
+    /// Position of category `name` in `enabled`, if it is one of the layer's or the model's.
+    fn index(&self, name: &str) -> Option<usize> {
+        CATEGORIES[..OWN].iter().chain(self.model_categories).position(|(c, _)| *c == name)
     }
 
     /// The callback, its environment and the instance name as C values (for
@@ -67,16 +106,20 @@ impl Logger {
     /// names are rejected, naming the first one, and nothing changes.
     pub fn set_categories(&mut self, on: bool, categories: &[String]) -> Result<(), String> {
         if categories.is_empty() {
-            self.enabled = [on; 5];
+            self.enabled.iter_mut().for_each(|e| *e = on);
             return Ok(());
         }
-        let mut enabled = self.enabled;
+        let mut enabled = self.enabled.clone();
         for name in categories {
-            match CATEGORIES.iter().position(|(c, _)| c == name) {
-                Some(5) => enabled = [on; 5],
+            if name == ALL {
+                enabled.iter_mut().for_each(|e| *e = on);
+                continue;
+            }
+            match self.index(name) {
                 Some(i) => enabled[i] = on,
                 None => {
-                    let known: Vec<&str> = CATEGORIES.iter().map(|(c, _)| *c).collect();
+                    let known: Vec<&str> =
+                        CATEGORIES[..OWN].iter().chain(self.model_categories).map(|(c, _)| *c).chain([ALL]).collect();
                     return Err(format!("unknown log category '{name}' (known: {})", known.join(", ")));
                 }
             }
@@ -101,6 +144,19 @@ impl Logger {
         };
         if self.enabled[index] {
             self.emit(status, category, message);
+        }
+    }
+
+    /// Whether the model's category `name` is on (false for a name the model does not declare).
+    pub fn model_category_on(&self, name: &str) -> bool {
+        self.callback.is_some()
+            && self.model_categories.iter().position(|(c, _)| *c == name).is_some_and(|i| self.enabled[OWN + i])
+    }
+
+    /// Logs a model's message (status `fmi2OK`) in its category `name`, if that is on.
+    pub fn model_message(&self, name: &str, message: &str) {
+        if self.model_category_on(name) {
+            self.emit(fmi2Status::OK, name, message);
         }
     }
 

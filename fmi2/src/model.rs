@@ -1,31 +1,50 @@
 //! What a model provides to the FMI layer.
 
+use crate::logging::Logger;
 use crate::variables::Variable;
 use model_description::DefaultExperiment;
 use serde::{de::DeserializeOwned, Serialize};
+use std::cell::Cell;
 
-/// Why a model did not take a step.
+/// Why a model call did not complete. Whatever the variant, the model leaves its state (and the
+/// running engine) as it was before the call.
 #[derive(Clone, Debug, PartialEq)]
-pub enum StepError {
-    /// The step was attempted and cannot be completed (integration failure,
-    /// non-finite result): `fmi2Discard`. The instance then only reports its
-    /// status, or is reset, restored or terminated.
+pub enum ModelError {
+    /// The step was attempted and cannot be completed (integration failure, non-finite result):
+    /// `fmi2DoStep` returns `fmi2Discard` and the instance then only reports its status, or is
+    /// reset, restored or terminated.
     Discard(String),
-    /// The step was refused before anything was computed, because of its
-    /// arguments (a step size beyond what the model accepts): `fmi2Error`,
-    /// and the instance stays where it was, as for any refused call.
-    Refused(String),
+    /// The call is refused before anything is computed, because of its arguments or of the
+    /// parameters (a step size beyond what the model accepts, parameters that do not fit together):
+    /// `fmi2Error`, and the instance stays where it was, as for any refused call.
+    Error(String),
+    /// The model asks to end the simulation (its end condition is met): `fmi2DoStep` returns
+    /// `fmi2Discard`, `fmi2GetBooleanStatus(fmi2Terminated)` then reports true and
+    /// `fmi2GetRealStatus(fmi2LastSuccessfulTime)` the start of the step, where the slave
+    /// terminated (FMI 2.0, `fmi2StatusKind` `fmi2Terminated`). From [`Model::start`] it fails the
+    /// call like [`ModelError::Error`].
+    Terminate(String),
 }
 
-impl From<String> for StepError {
+impl From<String> for ModelError {
+    /// A plain message is a failed step: [`ModelError::Discard`].
     fn from(message: String) -> Self {
-        StepError::Discard(message)
+        ModelError::Discard(message)
     }
 }
 
-impl From<&str> for StepError {
+impl From<&str> for ModelError {
     fn from(message: &str) -> Self {
-        StepError::Discard(message.to_string())
+        ModelError::Discard(message.to_string())
+    }
+}
+
+impl ModelError {
+    /// The message, whatever the variant.
+    pub fn message(&self) -> &str {
+        match self {
+            ModelError::Discard(m) | ModelError::Error(m) | ModelError::Terminate(m) => m,
+        }
     }
 }
 
@@ -55,11 +74,30 @@ pub struct ModelInfo {
 
 /// A co-simulation model, in safe Rust and without any C.
 ///
-/// The layer owns the call sequence, the argument checks and the value
-/// references; the model owns its numbers. `Clone` gives `fmi2GetFMUstate`,
-/// `Serialize`/`Deserialize` give `fmi2SerializeFMUstate`: everything a model
-/// needs to continue a run must be in the value itself.
+/// The layer owns the call sequence, the argument checks, the value references, the time and the
+/// logger; the model owns its numbers. A model lives in two phases:
+///
+/// - **configuration** (instantiated, initialization mode): the value of `Self` holds the
+///   parameters, the inputs and the output values the importer reads. The outputs of
+///   initialization mode are computed by [`Model::initial_outputs`] from an engine
+///   [`Model::preview`] builds; the layer keeps that engine until a parameter (any variable but an
+///   input) is set or the time changes, so it is built once, not at every read;
+/// - **running** (from `fmi2ExitInitializationMode` on): [`Model::start`] checks the parameters
+///   as a whole and creates the engine of the run, a [`Model::Running`] the layer holds and hands
+///   to [`Model::do_step`] and [`Model::update_outputs`]. There is no "not initialised" case:
+///   the layer calls these only with the engine.
+///
+/// Every call gets a [`Context`]: the current time, the start time and the logger (messages in
+/// the model's own log categories, [`Model::log_categories`], filtered and capped by the layer).
+///
+/// `Clone` gives `fmi2GetFMUstate`, `Serialize`/`Deserialize` give `fmi2SerializeFMUstate`, of
+/// the model and of its running engine together: everything a model needs to continue a run must
+/// be in these two values.
 pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
+    /// The engine of a run: created by [`Model::start`], held by the layer (and in its FMU
+    /// states) until `fmi2Reset`. A model without one uses `()`.
+    type Running: Clone + Serialize + DeserializeOwned + 'static;
+
     /// Name, identifier, description, default experiment.
     fn info() -> ModelInfo;
 
@@ -71,30 +109,102 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// model description's `start` attributes are read from it).
     fn new() -> Self;
 
-    /// Called by `fmi2ExitInitializationMode`: check the parameters as a
-    /// whole (each one is already within its declared min/max) and set up the
-    /// initial state. An `Err` message names the offending parameter and its
-    /// allowed range; the instance then stays in initialization mode.
-    fn exit_initialization(&mut self, start_time: f64) -> Result<(), String>;
+    /// The model's own log categories, `(name, description)`, written into the description's
+    /// `LogCategories` after the layer's ones; messages logged with [`Context::log`] in one of them
+    /// reach the importer while it is on. Like `logCalls`, they are on from instantiation when
+    /// `loggingOn` is true, and `fmi2SetDebugLogging` switches them by name (or all with
+    /// `logAll`). A name must differ from the layer's. Default: none.
+    fn log_categories() -> &'static [(&'static str, &'static str)] {
+        &[]
+    }
 
-    /// Advance from `time` to `time + step` with the inputs held. On `Err`
-    /// the layer reports `fmi2Discard` ([`StepError::Discard`], what a
-    /// `String` error converts into) or `fmi2Error` ([`StepError::Refused`]);
-    /// either way the model must leave its state as it was.
-    fn do_step(&mut self, time: f64, step: f64) -> Result<(), StepError>;
+    /// Called by `fmi2ExitInitializationMode`: check the parameters as a whole (each one is
+    /// already within its declared min/max) and create the engine of the run, starting at
+    /// `ctx.time()`. On `Err` (a message naming the offending parameter and its allowed range)
+    /// the call returns `fmi2Error` and the instance stays in initialization mode, its model as it
+    /// was (the layer restores it).
+    fn start(&mut self, ctx: &Context) -> Result<Self::Running, ModelError>;
 
-    /// Bring output values up to date with the current state and inputs.
-    /// The layer calls it before outputs are read after anything changed.
-    fn update_outputs(&mut self) {}
+    /// The engine the outputs of initialization mode are computed from, built from the parameters
+    /// without the checks of [`Model::start`] (`None`: none can be built from them; the outputs
+    /// then show what [`Model::initial_outputs`] makes of that). Default: `None`.
+    fn preview(&self, _ctx: &Context) -> Option<Self::Running> {
+        None
+    }
 
-    /// Whether `self`, a candidate state from `fmi2DeSerializeFMUstate` or
-    /// `fmi2SetFMUstate`, may replace the live one: `Err` says what is wrong
-    /// (a non-finite number, a parameter its own checks refuse, a broken
-    /// invariant) and the call fails with `fmi2Error`, the instance keeping
-    /// its state. The layer has already checked every parameter and input
-    /// against its declared range. Every state the model reaches through the
-    /// FMI calls must pass. [`crate::finite::all_finite`] helps. Default: `Ok`.
-    fn validate_state(&self) -> Result<(), String> {
+    /// Brings the output values of initialization mode up to date with the parameters and inputs,
+    /// from the engine of [`Model::preview`]. The layer calls it before outputs are read after
+    /// anything changed. Default: nothing.
+    fn initial_outputs(&mut self, _preview: Option<&Self::Running>, _ctx: &Context) {}
+
+    /// Advances `running` from `ctx.time()` (the communication point) to `ctx.time() + step`
+    /// with the inputs held. On `Err` the layer reports `fmi2Discard` ([`ModelError::Discard`],
+    /// what a `String` error converts into, or [`ModelError::Terminate`]) or `fmi2Error`
+    /// ([`ModelError::Error`]); either way the model and `running` must be left as they were.
+    fn do_step(&mut self, running: &mut Self::Running, ctx: &Context, step: f64) -> Result<(), ModelError>;
+
+    /// Brings output values up to date with the running engine and the current inputs. The layer
+    /// calls it before outputs are read after anything changed. Default: nothing.
+    fn update_outputs(&mut self, _running: &Self::Running, _ctx: &Context) {}
+
+    /// Whether `self` and `running` (its engine, `None` before `fmi2ExitInitializationMode`), a
+    /// candidate state from `fmi2DeSerializeFMUstate` or `fmi2SetFMUstate`, may replace the live
+    /// one: `Err` says what is wrong (a non-finite number, a parameter its own checks refuse, a
+    /// broken invariant) and the call fails with `fmi2Error`, the instance keeping its state. The
+    /// layer has already checked every parameter and input against its declared range, and that
+    /// the engine is there exactly when the state says the run has started. Every state the model
+    /// reaches through the FMI calls must pass. [`crate::finite::all_finite`] helps. Default: `Ok`.
+    fn validate_state(&self, _running: Option<&Self::Running>) -> Result<(), String> {
         Ok(())
+    }
+}
+
+/// What the layer tells a model at each call: the time, and a logger routed through the
+/// importer's callback with the layer's category filtering and message caps.
+pub struct Context<'a> {
+    time: f64,
+    start_time: f64,
+    logger: &'a Logger,
+    warned: Cell<bool>,
+}
+
+impl<'a> Context<'a> {
+    /// A context at `time` for a run that started (or starts) at `start_time`, s.
+    pub fn new(time: f64, start_time: f64, logger: &'a Logger) -> Self {
+        Context { time, start_time, logger, warned: Cell::new(false) }
+    }
+
+    /// The current time, s: the communication point of `fmi2DoStep`, else the instance's time.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The start time of the run (`startTime` of `fmi2SetupExperiment`), s.
+    pub fn start_time(&self) -> f64 {
+        self.start_time
+    }
+
+    /// Whether messages in the model's log category `category` reach the importer now (so that a
+    /// model can skip formatting them). A category the model does not declare is never on.
+    pub fn logs(&self, category: &str) -> bool {
+        self.logger.model_category_on(category)
+    }
+
+    /// Logs `message` (debug information, status `fmi2OK`) in the model's log category
+    /// `category`, if it is on.
+    pub fn log(&self, category: &str, message: &str) {
+        self.logger.model_message(category, message);
+    }
+
+    /// Logs a warning (category `logStatusWarning`); the call then returns `fmi2Warning` unless
+    /// it fails.
+    pub fn warn(&self, message: &str) {
+        self.warned.set(true);
+        self.logger.status(crate::ffi::fmi2Status::Warning, message);
+    }
+
+    /// Whether [`Context::warn`] was called.
+    pub fn warned(&self) -> bool {
+        self.warned.get()
     }
 }

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 pub const MAGIC: &[u8; 8] = b"FMI2RSST";
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// Everything needed to continue a run exactly.
 #[derive(Clone, Serialize, Deserialize)]
@@ -29,10 +29,15 @@ pub const FORMAT_VERSION: u32 = 1;
 pub struct Snapshot<M: Model> {
     pub state: State,
     pub time: f64,
+    pub start_time: f64,
     pub last_successful_time: f64,
     pub stop_time: Option<f64>,
+    /// Whether the model asked to end the simulation (`fmi2GetBooleanStatus(fmi2Terminated)`).
+    pub terminated: bool,
     pub outputs_stale: bool,
     pub model: M,
+    /// The engine of the run (`None` before `fmi2ExitInitializationMode`).
+    pub running: Option<M::Running>,
 }
 
 /// What `fmi2FMUstate` points to. The first three fields are plain C and

@@ -10,14 +10,12 @@
 //! initialization mode the outputs are the law at the state set then (the
 //! command for the first step).
 
-use control::actuation::ActuatorLimits;
-use control::controller::{Controller, Options, Reference, Sample, TwistLimits};
-use control::law::{Feedback, GainMargins, Gains};
+use control::controller::{ControlOutput, Controller, Options, Reference, Sample};
+use control::law::{Feedback, Gains};
 use control::reference::{Circle, WaypointPath};
 use fmi2::model_description::{DefaultExperiment, EnumerationItem, SimpleType};
-use fmi2::{Model, ModelInfo, Variable};
+use fmi2::{Context, Model, ModelError, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
-use vehicle::params::{bounds, Bounds};
 use vehicle::PlantParams;
 
 /// Which reference (parameter `trajectory`, an Enumeration of type [`TRAJECTORY`]).
@@ -45,7 +43,8 @@ pub const TRAJECTORY: SimpleType = SimpleType {
 /// A bench of blast holes: two rows 10 m apart, driven as a U.
 pub const DEFAULT_WAYPOINTS: &str = "0,0; 12,0; 24,0; 30,5; 24,10; 12,10; 0,10";
 
-/// The FMU's parameters beyond gains and vehicle: reference and options.
+/// The FMU's parameters beyond gains and vehicle: the reference, and the law's options held as
+/// `control::Options` itself (its [`Options::engineered`] values are the start values).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Settings {
     pub trajectory: i32,
@@ -53,97 +52,23 @@ pub struct Settings {
     pub waypoints: String,
     pub path_accel: f64,
     pub turn_radius: f64,
-    pub limit_traction: bool,
-    pub slip_max: f64,
-    pub limit_sprocket_speed: bool,
-    pub omega_sprocket_max: f64,
-    pub anti_windup: bool,
-    pub filter_derivative: bool,
-    pub tau_d: f64,
-    pub limit_twist: bool,
-    pub v_c_max: f64,
-    pub omega_c_max: f64,
-    pub a_lat_max: f64,
-    pub catch_up_speed: f64,
-    pub approach_angle_max: f64,
-    pub v_alpha: f64,
-    pub limit_gains: bool,
-    pub predict_track_speed: bool,
-    pub course_speed: bool,
-    pub filter_track_speed: bool,
-    pub tau_v: f64,
-    pub friction_at_command: bool,
-    pub heading_margin: f64,
-    pub lateral_margin: f64,
-    pub yaw_margin: f64,
+    pub options: Options,
 }
 
 impl Default for Settings {
     fn default() -> Self {
-        let e = Options::engineered();
-        let twist = e.twist_limits.expect("engineered options limit the twist");
         Settings {
             trajectory: TRAJECTORY_CIRCLE,
             circle: Circle { x0: 0.0, y0: 0.0, theta0: 0.0, v: 8.0, omega: -0.8 },
             waypoints: DEFAULT_WAYPOINTS.to_string(),
             path_accel: 0.5,
             turn_radius: control::reference::DEFAULT_TURN_RADIUS,
-            limit_traction: true,
-            slip_max: e.actuator.slip_max.expect("engineered"),
-            limit_sprocket_speed: true,
-            omega_sprocket_max: e.actuator.sprocket_speed_max.expect("engineered"),
-            anti_windup: e.anti_windup,
-            filter_derivative: true,
-            tau_d: e.derivative_filter.expect("engineered"),
-            limit_twist: true,
-            v_c_max: twist.v_max,
-            omega_c_max: twist.omega_max,
-            a_lat_max: twist.lateral_accel_max,
-            catch_up_speed: twist.catch_up_speed,
-            approach_angle_max: twist.approach_angle_max,
-            v_alpha: e.v_alpha,
-            limit_gains: true,
-            predict_track_speed: e.predict_track_speed,
-            course_speed: e.course_speed,
-            filter_track_speed: true,
-            tau_v: e.track_speed_filter.expect("engineered"),
-            friction_at_command: e.friction_at_command,
-            heading_margin: GainMargins::default().heading,
-            lateral_margin: GainMargins::default().lateral,
-            yaw_margin: GainMargins::default().yaw,
+            options: Options::engineered(),
         }
     }
 }
 
 impl Settings {
-    fn options(&self) -> Options {
-        Options {
-            actuator: ActuatorLimits {
-                slip_max: self.limit_traction.then_some(self.slip_max),
-                sprocket_speed_max: self.limit_sprocket_speed.then_some(self.omega_sprocket_max),
-            },
-            anti_windup: self.anti_windup,
-            derivative_filter: self.filter_derivative.then_some(self.tau_d),
-            twist_limits: self.limit_twist.then_some(TwistLimits {
-                v_max: self.v_c_max,
-                omega_max: self.omega_c_max,
-                lateral_accel_max: self.a_lat_max,
-                catch_up_speed: self.catch_up_speed,
-                approach_angle_max: self.approach_angle_max,
-            }),
-            v_alpha: self.v_alpha,
-            predict_track_speed: self.predict_track_speed,
-            course_speed: self.course_speed,
-            track_speed_filter: self.filter_track_speed.then_some(self.tau_v),
-            friction_at_command: self.friction_at_command,
-            gain_limit: self.limit_gains.then_some(GainMargins {
-                heading: self.heading_margin,
-                lateral: self.lateral_margin,
-                yaw: self.yaw_margin,
-            }),
-        }
-    }
-
     fn reference(&self) -> Result<Reference, String> {
         match self.trajectory {
             TRAJECTORY_WAYPOINTS => {
@@ -166,17 +91,25 @@ pub struct TrackedVehicleController {
     pub gains: Gains,
     pub settings: Settings,
     pub feedback: Feedback,
-    /// `None` until `fmi2ExitInitializationMode`.
-    pub controller: Option<Controller>,
-    pub time: f64,
     /// What the outputs show: the law at the feedback set (initialization
     /// mode), then the evaluation acting over the coming step.
+    pub out: ControlOutput,
+    /// The gains in use (outputs `k_theta_eff`, `k_y_eff`): as set in initialization mode, then
+    /// those of the running controller (after `limit_gains`).
+    pub effective_gains: Gains,
+}
+
+/// The engine of a run (held by the FMI layer from `fmi2ExitInitializationMode` on): the law with
+/// its memory, and the evaluation acting over the coming step (the one-step latency).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ControllerRun {
+    pub controller: Controller,
     pub applied: Sample,
 }
 
 impl TrackedVehicleController {
     fn build(&self) -> Result<Controller, String> {
-        Ok(Controller::new(self.model, self.gains, self.settings.options(), self.settings.reference()?))
+        Ok(Controller::new(self.model, self.gains, self.settings.options, self.settings.reference()?))
     }
 }
 
@@ -246,14 +179,14 @@ macro_rules! parameter {
     };
 }
 
-/// A Boolean parameter bound to a field of the settings.
+/// A Boolean parameter bound to a switch of the law's options (`settings.options.<place>`).
 macro_rules! switch {
-    ($name:literal, $desc:literal, $field:ident) => {
+    ($name:literal, $desc:literal, $($place:ident).+) => {
         Variable::boolean_parameter(
             $name,
             $desc,
-            |s: &TrackedVehicleController| s.settings.$field,
-            |s: &mut TrackedVehicleController, v| s.settings.$field = v,
+            |s: &TrackedVehicleController| s.settings.options.$($place).+,
+            |s: &mut TrackedVehicleController, v| s.settings.options.$($place).+ = v,
         )
     };
 }
@@ -262,7 +195,7 @@ macro_rules! switch {
 macro_rules! output {
     ($name:literal, $unit:expr, $desc:literal, |$o:ident| $e:expr) => {
         Variable::output($name, $desc, $unit, |s: &TrackedVehicleController| {
-            let $o = &s.applied.out;
+            let $o = &s.out;
             $e
         })
         .depends_on(&[])
@@ -286,6 +219,8 @@ fn flag(b: bool) -> f64 {
 }
 
 impl Model for TrackedVehicleController {
+    type Running = ControllerRun;
+
     fn info() -> ModelInfo {
         ModelInfo {
             model_name: "TrackedVehicleController",
@@ -306,12 +241,10 @@ impl Model for TrackedVehicleController {
             gains: Gains::default(),
             settings: Settings::default(),
             feedback: Feedback::default(),
-            controller: None,
-            time: 0.0,
-            applied: Sample::default(),
+            out: ControlOutput::default(),
+            effective_gains: Gains::default(),
         };
         fmu_common::HasPlantParams::sync_inertia(&mut s);
-        s.update_outputs();
         s
     }
 
@@ -343,7 +276,7 @@ impl Model for TrackedVehicleController {
             output!("e1", m, "Forward pose error in the body frame (eq. 36)", |o| o.e[0]),
             output!("e2", m, "Lateral pose error in the body frame (eq. 36)", |o| o.e[1]),
             Variable::output("e3", "Heading error theta_ref - beta, beta = theta + alpha (eq. 36 divided by L)", rad, |s: &Self| {
-                s.applied.out.e[2] / s.model.gyration_length()
+                s.out.e[2] / s.model.gyration_length()
             })
             .depends_on(&[])
             .initially_depends_on(INPUTS),
@@ -383,57 +316,78 @@ impl Model for TrackedVehicleController {
             parameter!("path_accel", Some("m/s2"), Some(1e-3), Some(100.0), "Acceleration and deceleration of the speed profile along a waypoint path", settings.path_accel),
             parameter!("turn_radius", Some("m"), Some(1e-3), Some(1e4), "Smallest radius of curvature of the waypoint path (trajectory = waypoints): straight edges between the waypoints, joined at each by a turn whose curvature rises smoothly to 1/turn_radius and falls back; a waypoint path whose edges are too short for its turns is refused", settings.turn_radius),
             // Parameters: engineering beyond the paper (each can be switched off).
-            switch!("limit_traction", "Clip demanded forces to the traction at slip_max (off: the paper's law verbatim)", limit_traction),
-            parameter!("slip_max", None, Some(1e-6), Some(1.0), "Largest slip ratio commanded when limit_traction is on", settings.slip_max),
-            switch!("limit_sprocket_speed", "Clip sprocket commands to omega_sprocket_max", limit_sprocket_speed),
-            parameter!("omega_sprocket_max", rads, Some(1e-6), Some(1e4), "Sprocket speed limit when limit_sprocket_speed is on", settings.omega_sprocket_max),
+            switch!("limit_traction", "Clip demanded forces to the traction at slip_max (off: the paper's law verbatim)", slip_max.on),
+            parameter!("slip_max", None, Some(1e-6), Some(1.0), "Largest slip ratio commanded when limit_traction is on", settings.options.slip_max.value),
+            switch!("limit_sprocket_speed", "Clip sprocket commands to omega_sprocket_max", sprocket_speed_max.on),
+            parameter!("omega_sprocket_max", rads, Some(1e-6), Some(1e4), "Sprocket speed limit when limit_sprocket_speed is on", settings.options.sprocket_speed_max.value),
             switch!("anti_windup", "Freeze the integral term while an actuator limit is active", anti_windup),
-            switch!("filter_derivative", "Derivative term from the analytic v_c' and a filtered derivative of the measured twist (off: backward difference of e_v)", filter_derivative),
-            parameter!("tau_d", Some("s"), Some(1e-6), Some(1e3), "Time constant of the derivative filter", settings.tau_d),
-            switch!("limit_twist", "Clip the kinematic command (38) to v_c_max, omega_c_max and a_lat_max", limit_twist),
-            parameter!("v_c_max", ms, Some(0.0), Some(100.0), "Limit of |v_c|", settings.v_c_max),
-            parameter!("omega_c_max", rads, Some(0.0), Some(100.0), "Limit of |omega_c|", settings.omega_c_max),
+            switch!("filter_derivative", "Derivative term from the analytic v_c' and a filtered derivative of the measured twist (off: backward difference of e_v)", derivative_filter.on),
+            parameter!("tau_d", Some("s"), Some(1e-6), Some(1e3), "Time constant of the derivative filter", settings.options.derivative_filter.value),
+            switch!("limit_twist", "Clip the kinematic command (38) to v_c_max, omega_c_max and a_lat_max", twist_limits.on),
+            parameter!("v_c_max", ms, Some(0.0), Some(100.0), "Limit of |v_c|", settings.options.twist_limits.value.v_max),
+            parameter!("omega_c_max", rads, Some(0.0), Some(100.0), "Limit of |omega_c|", settings.options.twist_limits.value.omega_max),
             switch!("predict_track_speed", "Invert the slip law (eq. 2) at the track speeds predicted for the end of the sample, not the measured ones", predict_track_speed),
             switch!("course_speed", "Feed the reference speed forward along the course, v_c = v_r cos(alpha) cos(e3/L) + k_x e1 (off: eq. 38's v_r cos(e3/L) + k_x e1, which drives a vehicle sliding at the slip angle alpha 1/cos(alpha) too fast along its course and leaves a steady along-track lag and lateral offset on a curve)", course_speed),
-            switch!("filter_track_speed", "Invert the slip law at the fed-back twist through a complementary filter driven by the acceleration the law asks for (time constant tau_v), not at the fed-back twist itself: the slip is so stiff that the track follows the sprocket within a sample, so latency or noise in the fed-back speed would return as a speed error one sample later", filter_track_speed),
-            parameter!("tau_v", Some("s"), Some(1e-6), Some(1e3), "Time constant of the track-speed filter", settings.tau_v),
+            switch!("filter_track_speed", "Invert the slip law at the fed-back twist through a complementary filter driven by the acceleration the law asks for (time constant tau_v), not at the fed-back twist itself: the slip is so stiff that the track follows the sprocket within a sample, so latency or noise in the fed-back speed would return as a speed error one sample later", track_speed_filter.on),
+            parameter!("tau_v", Some("s"), Some(1e-6), Some(1e3), "Time constant of the track-speed filter", settings.options.track_speed_filter.value),
             switch!("friction_at_command", "Evaluate the Coulomb terms f~1, f~2 of eq. (42) at the commanded twist (v_c, omega_c) instead of the measured one", friction_at_command),
-            switch!("limit_gains", "Limit k_theta and k_y so that the course loops stay below the right-half-plane zero a = 2 mu_t g / (l |omega_ref|) of the sliding vehicle (off: the gains as set)", limit_gains),
-            parameter!("heading_margin", None, Some(1.0), Some(1e3), "limit_gains: v_ref k_theta <= a / heading_margin", settings.heading_margin),
-            parameter!("lateral_margin", None, Some(1.0), Some(1e3), "limit_gains: v_ref sqrt(k_y) <= a / lateral_margin", settings.lateral_margin),
-            parameter!("yaw_margin", None, Some(1.0), Some(1e3), "limit_gains: |omega_c| capped so that a(omega_c) >= yaw_margin v_ref k_theta", settings.yaw_margin),
-            Variable::output("k_theta_eff", "Heading gain in use (k_theta after limit_gains)", None, |s: &Self| s.controller.as_ref().map_or(s.gains.k_theta, |c| c.effective_gains.k_theta)).depends_on(&[]),
-            Variable::output("k_y_eff", "Lateral gain in use (k_y after limit_gains)", None, |s: &Self| s.controller.as_ref().map_or(s.gains.k_y, |c| c.effective_gains.k_y)).depends_on(&[]),
-            parameter!("v_alpha", ms, Some(1e-6), Some(100.0), "Speed below which the slip angle fades out of the heading error: alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))", settings.v_alpha),
-            parameter!("a_lat_max", Some("m/s2"), Some(0.0), Some(1e3), "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.a_lat_max),
-            parameter!("catch_up_speed", ms, Some(0.0), Some(100.0), "limit_twist: |v_c| <= |v_ref| + catch_up_speed while making up an along-track lag", settings.catch_up_speed),
-            parameter!("approach_angle_max", rad, Some(1e-3), Some(std::f64::consts::FRAC_PI_2), "limit_twist: largest angle at which the law steers back to the path (the lateral error enters eq. 38 through e2_max tanh(e2/e2_max))", settings.approach_angle_max),
+            switch!("limit_gains", "Limit k_theta and k_y so that the course loops stay below the right-half-plane zero a = 2 mu_t g / (l |omega_ref|) of the sliding vehicle (off: the gains as set)", gain_limit.on),
+            parameter!("heading_margin", None, Some(1.0), Some(1e3), "limit_gains: v_ref k_theta <= a / heading_margin", settings.options.gain_limit.value.heading),
+            parameter!("lateral_margin", None, Some(1.0), Some(1e3), "limit_gains: v_ref sqrt(k_y) <= a / lateral_margin", settings.options.gain_limit.value.lateral),
+            parameter!("yaw_margin", None, Some(1.0), Some(1e3), "limit_gains: |omega_c| capped so that a(omega_c) >= yaw_margin v_ref k_theta", settings.options.gain_limit.value.yaw),
+            Variable::output("k_theta_eff", "Heading gain in use (k_theta after limit_gains)", None, |s: &Self| s.effective_gains.k_theta).depends_on(&[]),
+            Variable::output("k_y_eff", "Lateral gain in use (k_y after limit_gains)", None, |s: &Self| s.effective_gains.k_y).depends_on(&[]),
+            parameter!("v_alpha", ms, Some(1e-6), Some(100.0), "Speed below which the slip angle fades out of the heading error: alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))", settings.options.v_alpha),
+            parameter!("a_lat_max", Some("m/s2"), Some(0.0), Some(1e3), "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.options.twist_limits.value.lateral_accel_max),
+            parameter!("catch_up_speed", ms, Some(0.0), Some(100.0), "limit_twist: |v_c| <= |v_ref| + catch_up_speed while making up an along-track lag", settings.options.twist_limits.value.catch_up_speed),
+            parameter!("approach_angle_max", rad, Some(1e-3), Some(std::f64::consts::FRAC_PI_2), "limit_twist: largest angle at which the law steers back to the path (the lateral error enters eq. 38 through e2_max tanh(e2/e2_max))", settings.options.twist_limits.value.approach_angle_max),
         ];
         vars.extend(fmu_common::plant_parameters());
         // The law divides by mu_t (the zero of the sliding vehicle, a = 2 mu_t g / (l |omega|)).
-        fmu_common::narrow(&mut vars, "mu_t", Bounds { min: 1e-3, max: bounds::MU_T.max });
+        fmu_common::narrow(&mut vars, &fmu_common::MU_T_DIVISOR);
         vars
     }
 
-    fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
-        self.model.validate()?;
-        let controller = self.build()?;
-        let out = controller.evaluate(start_time, &self.feedback);
-        finite_commands(&out).map_err(|e| format!("at the fed-back state set in initialization mode, {e}"))?;
-        self.applied = Sample { t: start_time, feedback: self.feedback, out };
-        self.controller = Some(controller);
-        self.time = start_time;
+    fn start(&mut self, ctx: &Context) -> Result<ControllerRun, ModelError> {
+        self.model.validate().map_err(ModelError::Error)?;
+        let controller = self.build().map_err(ModelError::Error)?;
+        let t = ctx.time();
+        let out = controller.evaluate(t, &self.feedback);
+        finite_commands(&out)
+            .map_err(|e| ModelError::Error(format!("at the fed-back state set in initialization mode, {e}")))?;
+        self.out = out;
+        self.effective_gains = controller.effective_gains;
+        Ok(ControllerRun { controller, applied: Sample { t, feedback: self.feedback, out } })
+    }
+
+    /// The controller the parameters build (`None` if they do not), for the outputs of
+    /// initialization mode.
+    fn preview(&self, _ctx: &Context) -> Option<ControllerRun> {
+        self.build().ok().map(|controller| ControllerRun { controller, applied: Sample::default() })
+    }
+
+    /// The law at the feedback set (the default output if the parameters build no controller).
+    fn initial_outputs(&mut self, preview: Option<&ControllerRun>, ctx: &Context) {
+        self.out = preview.map(|r| r.controller.evaluate(ctx.time(), &self.feedback)).unwrap_or_default();
+        self.effective_gains = self.gains;
+    }
+
+    fn do_step(&mut self, run: &mut ControllerRun, _ctx: &Context, step: f64) -> Result<(), ModelError> {
+        let memory = run.controller.state;
+        let applied = run.controller.step_with_latency(&run.applied, &self.feedback, step);
+        // On a non-finite command the run keeps its state (the step is discarded).
+        if let Err(e) = finite_commands(&applied.out) {
+            run.controller.state = memory;
+            return Err(ModelError::Discard(e));
+        }
+        run.applied = applied;
         Ok(())
     }
 
-    fn do_step(&mut self, time: f64, step: f64) -> Result<(), fmi2::StepError> {
-        let controller = self.controller.as_mut().ok_or("the controller is not initialised")?;
-        let applied = controller.step_with_latency(&self.applied, &self.feedback, step);
-        // On a non-finite command the instance keeps its state (the step is discarded).
-        finite_commands(&applied.out)?;
-        self.applied = applied;
-        self.time = time + step;
-        Ok(())
+    /// The evaluation acting over the coming step.
+    fn update_outputs(&mut self, run: &ControllerRun, _ctx: &Context) {
+        self.out = run.applied.out;
+        self.effective_gains = run.controller.effective_gains;
     }
 
     /// A restored state (`fmi2SetFMUstate`, `fmi2DeSerializeFMUstate`): every number of the
@@ -441,31 +395,24 @@ impl Model for TrackedVehicleController {
     /// initialised, a controller that is exactly the one these parameters build (reference path,
     /// limited gains, options: no crafted path length or inverted limit) with finite memory and
     /// a finite last evaluation.
-    fn validate_state(&self) -> Result<(), String> {
+    fn validate_state(&self, running: Option<&ControllerRun>) -> Result<(), String> {
         fmi2::finite::all_finite("model", &self.model)?;
         fmi2::finite::all_finite("inertia_setting", &self.inertia_setting)?;
         fmi2::finite::all_finite("gains", &self.gains)?;
         fmi2::finite::all_finite("settings", &self.settings)?;
         fmi2::finite::all_finite("feedback", &self.feedback)?;
-        fmi2::finite::all_finite("time", &self.time)?;
         self.model.validate()?;
-        let Some(controller) = &self.controller else { return Ok(()) };
+        let Some(ControllerRun { controller, applied }) = running else { return Ok(()) };
         fmi2::finite::all_finite("controller.state", &controller.state)?;
-        fmi2::finite::all_finite("applied", &self.applied)?;
+        fmi2::finite::all_finite("applied", applied)?;
+        fmi2::finite::all_finite("out", &self.out)?;
+        fmi2::finite::all_finite("effective_gains", &self.effective_gains)?;
         let mut expected = self.build()?;
         expected.state = controller.state;
         if expected != *controller {
             return Err("the controller (reference, gains, options) differs from the one its parameters build".into());
         }
         Ok(())
-    }
-
-    fn update_outputs(&mut self) {
-        // After initialization the outputs change only in fmi2DoStep.
-        if self.controller.is_none() {
-            let out = self.build().map(|c| c.evaluate(self.time, &self.feedback)).unwrap_or_default();
-            self.applied = Sample { t: self.time, feedback: self.feedback, out };
-        }
     }
 }
 
@@ -474,19 +421,20 @@ fmi2::export_fmi2!(TrackedVehicleController);
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fmi2::harness::Harness;
     use fmi2::model_description::rules;
 
     #[test]
     fn a_non_finite_command_fails_the_call() {
-        let mut s = <TrackedVehicleController as Model>::new();
+        let mut s = Harness::new(<TrackedVehicleController as Model>::new());
         s.exit_initialization(0.0).unwrap();
         s.do_step(0.0, 1e-3).unwrap();
         s.feedback.v = -1e308;
         match s.do_step(1e-3, 1e-3) {
-            Err(fmi2::StepError::Discard(e)) => assert!(e.contains("not finite"), "{e}"),
+            Err(fmi2::ModelError::Discard(e)) => assert!(e.contains("not finite"), "{e}"),
             other => panic!("expected a discarded step, got {other:?}"),
         }
-        let mut s = <TrackedVehicleController as Model>::new();
+        let mut s = Harness::new(<TrackedVehicleController as Model>::new());
         s.feedback.v = -1e308;
         let e = s.exit_initialization(0.0).unwrap_err();
         assert!(e.contains("not finite") && e.contains("initialization mode"), "{e}");

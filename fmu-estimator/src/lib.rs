@@ -17,35 +17,19 @@ use estimation::{
     AccModel, Estimate, Estimator, FilterSettings, GpsFix, InitialState, LateralAid, Readings, SensorGeometry,
 };
 use fmi2::model_description::DefaultExperiment;
-use fmi2::{Model, ModelInfo, StepError, Variable};
+use fmi2::{Context, Model, ModelError, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 use vehicle::sensors::gps_sample_index;
+use vehicle::{PlantParams, SensorParams};
 
-/// The sensor figures shared with the plant (same names and defaults).
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
-pub struct SensorNoise {
-    pub acc_noise_std: f64,
-    pub gps_noise_std: f64,
-    pub gps_period: f64,
-    pub enc_noise_std: f64,
-}
-
-/// The accelerometer inputs and what they stand for (parameters `acc_point_sample`, `hold_end_readings`).
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
-pub struct AccInputs {
-    /// The plant's `acc_point_sample`: false = means over the last step.
-    pub point_sample: bool,
-    /// With point samples: hold each over the step that ends at it (true) or interpolate (false).
-    pub hold_end: bool,
-}
-
-impl AccInputs {
-    fn model(&self) -> AccModel {
-        match (self.point_sample, self.hold_end) {
-            (false, _) => AccModel::StepMean,
-            (true, true) => AccModel::PointHold,
-            (true, false) => AccModel::PointLinear,
-        }
+/// The model of the accelerometer readings: the plant's `acc_point_sample` (false: means over the
+/// last step) and, with point samples, `hold_end_readings` (hold each over the step that ends at it,
+/// or interpolate).
+fn acc_model(point_sample: bool, hold_end: bool) -> AccModel {
+    match (point_sample, hold_end) {
+        (false, _) => AccModel::StepMean,
+        (true, true) => AccModel::PointHold,
+        (true, false) => AccModel::PointLinear,
     }
 }
 
@@ -62,9 +46,14 @@ pub struct Inputs {
 /// One estimator instance.
 #[derive(Clone, Serialize, Deserialize)]
 pub struct TrackedVehicleEstimator {
-    pub geometry: SensorGeometry,
-    pub noise: SensorNoise,
-    pub acc: AccInputs,
+    /// The sensor group shared with the plant (mounting, noise figures, `acc_point_sample`; the
+    /// plant's `seed` is not a parameter here).
+    pub sensors: SensorParams,
+    /// Sprocket radius `r` and tread `b` for the encoders, m.
+    pub sprocket_radius: f64,
+    pub tread: f64,
+    /// Parameter `hold_end_readings`.
+    pub hold_end_readings: bool,
     pub init: InitialState,
     pub use_encoders: bool,
     /// Process noise densities (see `FilterSettings`).
@@ -77,23 +66,24 @@ pub struct TrackedVehicleEstimator {
     pub slip_std: f64,
     pub slip_corr_time: f64,
     pub inputs: Inputs,
-    /// `None` until `fmi2ExitInitializationMode`.
-    pub estimator: Option<Estimator>,
-    pub start_time: f64,
-    /// Index of the last GPS sample the filter has used.
-    pub last_gps_sample: Option<u64>,
     /// The outputs: the prior in initialization mode, then the estimate at the end of the last step.
     pub out: Estimate,
 }
 
+/// The engine of a run (held by the FMI layer from `fmi2ExitInitializationMode` on): the filter
+/// and the GPS samples it has used.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EstimatorRun {
+    pub estimator: Estimator,
+    /// Index of the last GPS sample the filter has used.
+    pub last_gps_sample: Option<u64>,
+}
+
 impl TrackedVehicleEstimator {
     fn settings(&self) -> FilterSettings {
-        let mut s = FilterSettings::from_sensor_noise(
-            self.noise.acc_noise_std,
-            self.noise.gps_noise_std,
-            self.noise.enc_noise_std,
-        );
-        s.acc_model = self.acc.model();
+        let noise = &self.sensors;
+        let mut s = FilterSettings::from_sensor_noise(noise.acc_noise_std, noise.gps_noise_std, noise.enc_noise_std);
+        s.acc_model = acc_model(noise.acc_point_sample, self.hold_end_readings);
         s.use_encoders = self.use_encoders;
         s.accel_psd = self.accel_psd;
         s.yaw_accel_psd = self.yaw_accel_psd;
@@ -103,26 +93,38 @@ impl TrackedVehicleEstimator {
         s
     }
 
-    fn build(&self) -> Result<Estimator, String> {
-        Estimator::new(self.geometry.clone(), self.settings(), self.init.clone())
-    }
-
-    /// The GPS sample held at time `t` (the plant's clock: sample k taken at `start + k gps_period`,
-    /// a fresh one at every communication point when the period is 0): its index and age, s.
-    fn gps_sample(&self, t: f64) -> (u64, f64) {
-        let period = self.noise.gps_period;
-        if period > 0.0 {
-            let k = gps_sample_index(t, self.start_time, period);
-            (k, (t - (self.start_time + k as f64 * period)).max(0.0))
-        } else {
-            (vehicle::sensors::time_tick(t - self.start_time), 0.0)
+    /// The sensor geometry the filter is told: the shared mounting points, `r` and `b`.
+    fn geometry(&self) -> SensorGeometry {
+        SensorGeometry {
+            acc_positions: self.sensors.acc_positions,
+            gps_lever_arm: self.sensors.gps_offset,
+            sprocket_radius: self.sprocket_radius,
+            tread: self.tread,
         }
     }
 
-    /// The readings at time `t`: a GPS fix only when its sample is new and the receiver has one.
-    fn readings(&self, t: f64) -> (Readings, Option<u64>) {
-        let (k, age) = self.gps_sample(t);
-        let fresh = self.inputs.gps_valid > 0.5 && self.last_gps_sample != Some(k);
+    fn build(&self) -> Result<Estimator, String> {
+        Estimator::new(self.geometry(), self.settings(), self.init.clone())
+    }
+
+    /// The GPS sample held at time `t` of a run started at `start` (the plant's clock: sample k
+    /// taken at `start + k gps_period`, a fresh one at every communication point when the period
+    /// is 0): its index and age, s.
+    fn gps_sample(&self, t: f64, start: f64) -> (u64, f64) {
+        let period = self.sensors.gps_period;
+        if period > 0.0 {
+            let k = gps_sample_index(t, start, period);
+            (k, (t - (start + k as f64 * period)).max(0.0))
+        } else {
+            (vehicle::sensors::time_tick(t - start), 0.0)
+        }
+    }
+
+    /// The readings at time `t` of a run started at `start`: a GPS fix only when its sample is new
+    /// (not `last_gps_sample`) and the receiver has one.
+    fn readings(&self, t: f64, start: f64, last_gps_sample: Option<u64>) -> (Readings, Option<u64>) {
+        let (k, age) = self.gps_sample(t, start);
+        let fresh = self.inputs.gps_valid > 0.5 && last_gps_sample != Some(k);
         let gps = fresh.then_some(GpsFix { position: self.inputs.gps, age });
         (Readings { acc: self.inputs.acc, gps, enc: self.inputs.enc }, fresh.then_some(k))
     }
@@ -172,6 +174,8 @@ const NONNEG: Option<f64> = Some(0.0);
 const NONE: Option<f64> = None;
 
 impl Model for TrackedVehicleEstimator {
+    type Running = EstimatorRun;
+
     fn info() -> ModelInfo {
         ModelInfo {
             model_name: "TrackedVehicleEstimator",
@@ -187,10 +191,14 @@ impl Model for TrackedVehicleEstimator {
 
     fn new() -> Self {
         let defaults = FilterSettings::default();
-        let mut s = TrackedVehicleEstimator {
-            geometry: SensorGeometry::default(),
-            noise: SensorNoise { acc_noise_std: 0.0, gps_noise_std: 0.0, gps_period: 0.0, enc_noise_std: 0.0 },
-            acc: AccInputs { point_sample: false, hold_end: true },
+        // The parameters shared with the plant start at the plant's defaults.
+        let vehicle = PlantParams::default();
+        let terrain = vehicle.terrain;
+        TrackedVehicleEstimator {
+            sensors: SensorParams::default(),
+            sprocket_radius: vehicle.vehicle.r,
+            tread: vehicle.vehicle.b,
+            hold_end_readings: true,
             init: InitialState::default(),
             // Off by default: a slip ratio modelled as zero-mean noise biases the
             // yaw rate in a steady turn, where the inner track brakes (measured
@@ -199,17 +207,12 @@ impl Model for TrackedVehicleEstimator {
             accel_psd: defaults.accel_psd,
             yaw_accel_psd: defaults.yaw_accel_psd,
             use_lateral_aid: true,
-            lateral_aid: LateralAid::default(),
+            lateral_aid: LateralAid { mu_t: terrain.mu_t, g: terrain.g, l: vehicle.vehicle.l, ..LateralAid::default() },
             slip_std: defaults.slip_std,
             slip_corr_time: defaults.slip_corr_time,
             inputs: Inputs { gps_valid: 1.0, ..Inputs::default() },
-            estimator: None,
-            start_time: 0.0,
-            last_gps_sample: None,
             out: Estimate::default(),
-        };
-        s.update_outputs();
-        s
+        }
     }
 
     fn variables() -> Vec<Variable<Self>> {
@@ -218,7 +221,7 @@ impl Model for TrackedVehicleEstimator {
         let ms2 = Some("m/s2");
         let rad = Some("rad");
         let rads = Some("rad/s");
-        vec![
+        let mut vars = vec![
             // Inputs: the plant's sensor outputs.
             reading!("acc1_x", ms2, "Accelerometer 1 reading, body x (specific force; see acc_point_sample)", s => s.inputs.acc[0][0]),
             reading!("acc1_y", ms2, "Accelerometer 1 reading, body y", s => s.inputs.acc[0][1]),
@@ -256,24 +259,17 @@ impl Model for TrackedVehicleEstimator {
             output!("health", None, "Consistency of the readings with the filter's model: the largest of the running mean of the GPS innovations (nis_gps) and of the strapdown residual (acc_nis), each over the bound it exceeds with probability 1e-6 in a matched run. Below 1: the std_* outputs describe the error. Above 1: a parameter that must equal the plant's does not (sensor mounting, noise figures, mu_t, l, g), or a sensor is faulty; the estimate is then not to be trusted", s => s.out.consistency.health()),
             output!("acc_nis", None, "Running mean over about 0.1 s of the normalised strapdown residual |a - A z|^2 / acc_noise_std^2 (2 when the three accelerometers agree with their mounting and noise figure)", s => s.out.consistency.acc_nis_mean),
             output!("acc_residual", ms2, "Residual norm of the strapdown least-squares fit of the last readings (consistency of the three accelerometers)", s => s.out.acc_residual),
-            // Parameters: sensor geometry (the plant's names and defaults).
-            parameter!("acc1_px", m, NONE, NONE, "Accelerometer 1 mounting point, body x", s => s.geometry.acc_positions[0][0]),
-            parameter!("acc1_py", m, NONE, NONE, "Accelerometer 1 mounting point, body y", s => s.geometry.acc_positions[0][1]),
-            parameter!("acc2_px", m, NONE, NONE, "Accelerometer 2 mounting point, body x", s => s.geometry.acc_positions[1][0]),
-            parameter!("acc2_py", m, NONE, NONE, "Accelerometer 2 mounting point, body y", s => s.geometry.acc_positions[1][1]),
-            parameter!("acc3_px", m, NONE, NONE, "Accelerometer 3 mounting point, body x", s => s.geometry.acc_positions[2][0]),
-            parameter!("acc3_py", m, NONE, NONE, "Accelerometer 3 mounting point, body y", s => s.geometry.acc_positions[2][1]),
-            parameter!("gps_px", m, Some(-100.0), Some(100.0), "GPS antenna lever arm, body x", s => s.geometry.gps_lever_arm[0]),
-            parameter!("gps_py", m, Some(-100.0), Some(100.0), "GPS antenna lever arm, body y", s => s.geometry.gps_lever_arm[1]),
-            parameter!("r", m, Some(1e-3), NONE, "Sprocket pitch radius (Table 1), for the encoders", s => s.geometry.sprocket_radius),
-            parameter!("b", m, Some(1e-3), NONE, "Tread (Table 1), for the encoders", s => s.geometry.tread),
-            // Parameters: what the readings are (the plant's names and defaults).
-            Variable::boolean_parameter("acc_point_sample", "false (default): each accelerometer reading is the mean specific force over the communication step that ends at it (a delta-v IMU; the plant's default); true: an instantaneous sample at the communication point", |s: &Self| s.acc.point_sample, |s, v| s.acc.point_sample = v),
-            Variable::boolean_parameter("hold_end_readings", "With acc_point_sample: true holds each reading over the step that ends at it (the plant's samples are taken under the drive that acted up to the communication point); false interpolates linearly between consecutive readings", |s: &Self| s.acc.hold_end, |s, v| s.acc.hold_end = v),
-            parameter!("acc_noise_std", ms2, NONNEG, NONE, "Accelerometer white noise per reading, each axis (floored at 1e-3 in the filter)", s => s.noise.acc_noise_std),
-            parameter!("gps_noise_std", m, NONNEG, Some(1e4), "GPS white noise, each axis (floored at 1e-3 in the filter)", s => s.noise.gps_noise_std),
-            parameter!("gps_period", Some("s"), NONNEG, NONE, "GPS sample period, sample 0 at the start time (0: every communication point)", s => s.noise.gps_period),
-            parameter!("enc_noise_std", rads, NONNEG, NONE, "Encoder white noise (floored at 1e-3 in the filter)", s => s.noise.enc_noise_std),
+            // Parameters: the sensor group, r and b (declared with the plant's: same names, defaults and ranges).
+        ];
+        vars.extend(fmu_common::sensor_geometry());
+        vars.extend([
+            fmu_common::R.bind(|s: &Self| s.sprocket_radius, |s, v| s.sprocket_radius = v),
+            fmu_common::B.bind(|s: &Self| s.tread, |s, v| s.tread = v),
+            fmu_common::acc_point_sample(),
+            Variable::boolean_parameter("hold_end_readings", "With acc_point_sample: true holds each reading over the step that ends at it (the plant's samples are taken under the drive that acted up to the communication point); false interpolates linearly between consecutive readings", |s: &Self| s.hold_end_readings, |s, v| s.hold_end_readings = v),
+        ]);
+        vars.extend(fmu_common::sensor_figures());
+        vars.extend([
             // Parameters: the filter's models.
             parameter!("accel_psd", None, NONNEG, NONE, "Process noise: PSD of unmodelled body acceleration, m^2/s^3", s => s.accel_psd),
             parameter!("yaw_accel_psd", None, NONNEG, NONE, "Process noise: PSD of unmodelled yaw acceleration, rad^2/s^3", s => s.yaw_accel_psd),
@@ -281,49 +277,61 @@ impl Model for TrackedVehicleEstimator {
             parameter!("slip_std", None, NONNEG, NONE, "Encoders: stationary standard deviation of each track's slip ratio (a first-order Gauss-Markov state)", s => s.slip_std),
             parameter!("slip_corr_time", Some("s"), NONNEG, NONE, "Encoders: correlation time of the slip ratio (0: white)", s => s.slip_corr_time),
             Variable::boolean_parameter("use_lateral_aid", "Aid the lateral velocity with the footprint friction read backwards: v_lat = -a_Cy l |omega| / (2 mu_t g) while the instantaneous centre lies on the footprint (eq. 25); on by default: it makes the heading observable at tramming speed (a heading error and a lateral-velocity error of v dtheta give the same track over the ground); it assumes the terrain's mu_t, g and l, so a terrain mismatch biases it within lateral_aid_std", |s: &Self| s.use_lateral_aid, |s, v| s.use_lateral_aid = v),
-            parameter!("mu_t", None, Some(1e-3), NONE, "Lateral friction coefficient for the lateral aid (Table 1)", s => s.lateral_aid.mu_t),
-            parameter!("g", Some("m/s2"), Some(1e-3), NONE, "Gravitational acceleration for the lateral aid", s => s.lateral_aid.g),
-            parameter!("l", m, Some(1e-3), NONE, "Track contact length for the lateral aid (Table 1)", s => s.lateral_aid.l),
+            fmu_common::MU_T_DIVISOR.bind(|s: &Self| s.lateral_aid.mu_t, |s, v| s.lateral_aid.mu_t = v),
+            fmu_common::G.bind(|s: &Self| s.lateral_aid.g, |s, v| s.lateral_aid.g = v),
+            fmu_common::L.bind(|s: &Self| s.lateral_aid.l, |s, v| s.lateral_aid.l = v),
             parameter!("lateral_aid_std", ms, Some(1e-9), NONE, "Uncertainty of the lateral aid independent of its size (unmodelled lateral forces)", s => s.lateral_aid.std),
             parameter!("lateral_aid_rel_std", None, Some(0.0), NONE, "Uncertainty of the lateral aid relative to the lateral velocity it predicts (mismatch of mu_t or l)", s => s.lateral_aid.rel_std),
             // Parameters: initialisation (the position comes from the first GPS fix).
-            parameter!("theta0", rad, NONE, NONE, "Initial heading", s => s.init.theta),
+            fmu_common::THETA0.bind(|s: &Self| s.init.theta, |s, v| s.init.theta = v),
             parameter!("theta0_std", rad, Some(1e-9), Some(1e3), "Standard deviation of the initial heading", s => s.init.theta_std),
-            parameter!("v0", ms, NONE, NONE, "Initial forward velocity", s => s.init.twist[0]),
-            parameter!("omega0", rads, NONE, NONE, "Initial yaw rate", s => s.init.twist[2]),
-        ]
+            fmu_common::V0.bind(|s: &Self| s.init.twist[0], |s, v| s.init.twist[0] = v),
+            fmu_common::OMEGA0.bind(|s: &Self| s.init.twist[2], |s, v| s.init.twist[2] = v),
+        ]);
+        vars
     }
 
-    fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
-        let estimator = self.build()?;
-        self.out = estimator.initial_estimate(start_time, self.inputs.gps);
-        self.estimator = Some(estimator);
-        self.start_time = start_time;
-        self.last_gps_sample = None;
-        Ok(())
+    fn start(&mut self, ctx: &Context) -> Result<EstimatorRun, ModelError> {
+        let estimator = self.build().map_err(ModelError::Error)?;
+        self.out = estimator.initial_estimate(ctx.time(), self.inputs.gps);
+        Ok(EstimatorRun { estimator, last_gps_sample: None })
     }
 
-    fn do_step(&mut self, time: f64, step: f64) -> Result<(), StepError> {
+    /// The filter the parameters build (`None` if they do not), for the prior of initialization mode.
+    fn preview(&self, _ctx: &Context) -> Option<EstimatorRun> {
+        self.build().ok().map(|estimator| EstimatorRun { estimator, last_gps_sample: None })
+    }
+
+    /// The prior placed at the GPS inputs (the default estimate if the parameters build no filter).
+    fn initial_outputs(&mut self, preview: Option<&EstimatorRun>, ctx: &Context) {
+        self.out = preview.map(|r| r.estimator.initial_estimate(ctx.start_time(), self.inputs.gps)).unwrap_or_default();
+    }
+
+    fn do_step(&mut self, run: &mut EstimatorRun, ctx: &Context, step: f64) -> Result<(), ModelError> {
         if step > estimation::max_interval() {
-            return Err(StepError::Refused(format!(
+            return Err(ModelError::Error(format!(
                 "the largest communication step this estimator accepts is {} s",
                 estimation::max_interval()
             )));
         }
-        let (readings, sample) = self.readings(time);
-        let estimator = self.estimator.as_mut().ok_or("the estimator is not initialised")?;
-        self.out = estimator.step(time, &readings, time + step)?;
+        let time = ctx.time();
+        let (readings, sample) = self.readings(time, ctx.start_time(), run.last_gps_sample);
+        self.out = run.estimator.step(time, &readings, time + step)?;
         if sample.is_some() {
-            self.last_gps_sample = sample;
+            run.last_gps_sample = sample;
         }
         Ok(())
     }
+    // Outputs change only in initialization mode (the prior at the GPS inputs) and at steps:
+    // `update_outputs` has nothing to do.
+}
 
-    fn update_outputs(&mut self) {
-        // Outputs change only in initialization mode (the prior at the GPS inputs) and at steps.
-        if self.estimator.is_none() {
-            self.out = self.build().map(|e| e.initial_estimate(self.start_time, self.inputs.gps)).unwrap_or_default();
-        }
+impl fmu_common::HasSensors for TrackedVehicleEstimator {
+    fn sensors(&self) -> &SensorParams {
+        &self.sensors
+    }
+    fn sensors_mut(&mut self) -> &mut SensorParams {
+        &mut self.sensors
     }
 }
 
@@ -332,6 +340,7 @@ fmi2::export_fmi2!(TrackedVehicleEstimator);
 #[cfg(test)]
 mod tests {
     use super::*;
+    use fmi2::harness::Harness;
     use fmi2::model_description::{rules, Causality};
 
     #[test]
@@ -354,8 +363,8 @@ mod tests {
         }
     }
 
-    fn initialised() -> TrackedVehicleEstimator {
-        let mut s = <TrackedVehicleEstimator as Model>::new();
+    fn initialised() -> Harness<TrackedVehicleEstimator> {
+        let mut s = Harness::new(<TrackedVehicleEstimator as Model>::new());
         s.inputs.gps = [3.0, -2.0];
         s.exit_initialization(0.0).unwrap();
         s
@@ -377,36 +386,37 @@ mod tests {
     fn a_step_longer_than_the_budget_is_refused_and_a_blow_up_discarded() {
         let mut s = initialised();
         s.do_step(0.0, 1e-3).unwrap();
-        let before = (s.out, s.estimator.clone());
+        let before = (s.out, s.running.clone());
         match s.do_step(1e-3, 1e300) {
-            Err(StepError::Refused(m)) => {
+            Err(ModelError::Error(m)) => {
                 assert!(m.contains("largest communication step") && m.contains("10 s"), "{m}")
             }
             other => panic!("{other:?}"),
         }
         s.inputs.acc[2][1] = 1000.0;
-        assert!(matches!(s.do_step(1e-3, 10.0), Err(StepError::Discard(_))));
-        assert_eq!((s.out, s.estimator.clone()), before, "nothing changed");
+        assert!(matches!(s.do_step(1e-3, 10.0), Err(ModelError::Discard(_))));
+        assert_eq!((s.out, s.running.clone()), before, "nothing changed");
         assert!(s.out.x.is_finite());
     }
 
     #[test]
     fn gps_samples_follow_the_plants_clock() {
-        let mut s = <TrackedVehicleEstimator as Model>::new();
-        s.noise.gps_period = 0.1;
+        let mut s = Harness::new(<TrackedVehicleEstimator as Model>::new());
+        s.sensors.gps_period = 0.1;
         s.exit_initialization(2.0).unwrap();
+        let mut last = None;
         // (time, new sample expected, age)
         for (t, new, age) in
             [(2.0, true, 0.0), (2.05, false, 0.0), (2.1 - 1e-9, true, 0.0), (2.13, false, 0.0), (2.35, true, 0.05)]
         {
-            let (r, k) = s.readings(t);
+            let (r, k) = s.readings(t, 2.0, last);
             assert_eq!(r.gps.is_some(), new, "t = {t}");
             if let Some(fix) = r.gps {
                 assert!((fix.age - age).abs() < 1e-6, "t = {t}: {}", fix.age);
-                s.last_gps_sample = k;
+                last = k;
             }
         }
         s.inputs.gps_valid = 0.0;
-        assert!(s.readings(2.45).0.gps.is_none(), "no fix in a dropout");
+        assert!(s.readings(2.45, 2.0, last).0.gps.is_none(), "no fix in a dropout");
     }
 }

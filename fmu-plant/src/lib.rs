@@ -8,7 +8,7 @@
 
 use fmi2::logging::Num;
 use fmi2::model_description::{DefaultExperiment, EnumerationItem, SimpleType};
-use fmi2::{Model, ModelInfo, Variable};
+use fmi2::{Context, Model, ModelError, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 use vehicle::{Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, StepStats, Tolerances, Twist};
 
@@ -67,7 +67,11 @@ impl Default for Commands {
     }
 }
 
-/// One plant instance: parameters, inputs, the running plant and its outputs.
+/// The plant's log category: the work of the internal integrator at each communication step.
+pub const LOG_INTEGRATOR: &str = "logIntegrator";
+
+/// One plant instance: parameters, inputs and outputs. The running plant (`vehicle::Plant`) is
+/// the engine the FMI layer holds ([`Model::Running`]).
 #[derive(Clone, Serialize, Deserialize)]
 pub struct TrackedVehiclePlant {
     /// The parameters in force (`params.vehicle.inertia` resolved from `inertia_setting`).
@@ -82,12 +86,9 @@ pub struct TrackedVehiclePlant {
     /// Sensor geometry, sampling and noise (parameters `acc*_p*`, `gps_p*`, `*_noise_std`, `gps_period`,
     /// `seed`, `acc_point_sample`).
     pub sensors: SensorParams,
-    /// Start time of the run, s (set by `fmi2ExitInitializationMode`).
-    pub start_time: f64,
     pub cmd: Commands,
-    /// `None` until `fmi2ExitInitializationMode`: until then the state
-    /// follows the initial-state parameters.
-    pub plant: Option<Plant>,
+    /// The outputs: of the running plant, or in initialization mode of the plant the initial-state
+    /// parameters start.
     pub out: PlantOutputs,
     /// Work of the internal integrator summed over all communication steps since
     /// `fmi2ExitInitializationMode` (the `diag_*` local variables).
@@ -110,7 +111,8 @@ impl TrackedVehiclePlant {
         }
     }
 
-    fn initial_plant(&self) -> Plant {
+    /// The plant at the initial-state parameters, its clock starting at `start_time`, s.
+    fn initial_plant(&self, start_time: f64) -> Plant {
         let i = &self.initial;
         let mut plant = Plant::new(
             self.params,
@@ -120,7 +122,7 @@ impl TrackedVehiclePlant {
         );
         plant.lateral_slip = self.lateral_slip;
         plant.sensors = self.sensors;
-        plant.set_start_time(self.start_time);
+        plant.set_start_time(start_time);
         plant
     }
 }
@@ -164,9 +166,6 @@ macro_rules! sensor_output {
 /// Range of the initial position, m (UTM coordinates fit).
 const POS_MIN: Option<f64> = Some(-1e7);
 const POS_MAX: Option<f64> = Some(1e7);
-/// Range of the sensors' body-frame mounting coordinates, m.
-const MOUNT_MIN: Option<f64> = Some(-100.0);
-const MOUNT_MAX: Option<f64> = Some(100.0);
 /// Outputs that depend on no input directly: the pose and twist, and the
 /// sensors. The sensors read the last communication step (the accelerometers
 /// its mean specific force, or the specific force at the communication point
@@ -191,7 +190,48 @@ impl fmu_common::HasPlantParams for TrackedVehiclePlant {
     }
 }
 
+/// Parameter `seed`: the seed of the sensor noise.
+fn seed() -> Variable<TrackedVehiclePlant> {
+    Variable::integer_parameter(
+        "seed",
+        "Seed of the sensor noise (same seed, same noise, whatever the communication step)",
+        |s: &TrackedVehiclePlant| s.sensors.seed.min(i32::MAX as u64) as i32,
+        |s, v| s.sensors.seed = v.max(0) as u64,
+    )
+    .range(Some(0.0), Some(f64::from(i32::MAX)))
+}
+
+/// The integrator's tolerances and the diagnostics of its work (a declaration table, one line each).
+#[rustfmt::skip]
+fn numerics_and_diagnostics() -> Vec<Variable<TrackedVehiclePlant>> {
+    vec![
+        // Parameters: regularisation and numerics.
+        parameter!("rtol", None, Some(1e-14), Some(1e-2), "Relative tolerance of the internal SDIRK4 integrator", tolerances.rtol),
+        parameter!("atol", None, Some(1e-16), Some(1.0), "Absolute tolerance of the internal SDIRK4 integrator (units of each state)", tolerances.atol),
+        // Locals: work of the internal integrator since initialisation (diagnostics, read-only).
+        diagnostic!("diag_steps", "Diagnostic: accepted internal SDIRK4 steps since initialisation", steps),
+        diagnostic!("diag_rejections", "Diagnostic: internal steps rejected by the error test since initialisation", rejections),
+        diagnostic!("diag_newton_failures", "Diagnostic: internal steps abandoned because Newton did not converge, since initialisation", newton_failures),
+        diagnostic!("diag_newton_iterations", "Diagnostic: Newton iterations (all stages of all attempted internal steps) since initialisation", newton_iterations),
+        diagnostic!("diag_jacobian_evals", "Diagnostic: Jacobian evaluations of the twist dynamics since initialisation", jacobian_evals),
+        diagnostic!("diag_factorisations", "Diagnostic: factorisations of the Newton iteration matrix I - h gamma J since initialisation", factorisations),
+        diagnostic!("diag_rhs_evals", "Diagnostic: evaluations of the twist dynamics since initialisation", rhs_evals),
+    ]
+}
+
+impl fmu_common::HasSensors for TrackedVehiclePlant {
+    fn sensors(&self) -> &SensorParams {
+        &self.sensors
+    }
+    fn sensors_mut(&mut self) -> &mut SensorParams {
+        &mut self.sensors
+    }
+}
+
 impl Model for TrackedVehiclePlant {
+    /// The plant being integrated, from `fmi2ExitInitializationMode` on.
+    type Running = Plant;
+
     fn info() -> ModelInfo {
         ModelInfo {
             model_name: "TrackedVehiclePlant",
@@ -214,14 +254,11 @@ impl Model for TrackedVehiclePlant {
             lateral_slip: true,
             initial: InitialState::default(),
             sensors: SensorParams::default(),
-            start_time: 0.0,
             cmd: Commands::default(),
-            plant: None,
             out: PlantOutputs::default(),
             work: StepStats::default(),
         };
         fmu_common::HasPlantParams::sync_inertia(&mut s);
-        s.update_outputs();
         s
     }
 
@@ -276,59 +313,52 @@ impl Model for TrackedVehiclePlant {
             // Parameters: initial state.
             parameter!("x0", m, POS_MIN, POS_MAX, "Initial x of C", initial.x0),
             parameter!("y0", m, POS_MIN, POS_MAX, "Initial y of C", initial.y0),
-            parameter!("theta0", rad, Some(-1e3), Some(1e3), "Initial heading", initial.theta0),
-            parameter!("v0", ms, Some(-100.0), Some(100.0), "Initial forward velocity", initial.v0),
-            parameter!("omega0", rads, Some(-100.0), Some(100.0), "Initial yaw rate", initial.omega0),
-            // Parameters: sensors.
-            parameter!("acc_noise_std", ms2, Some(0.0), Some(1e3), "Accelerometer noise standard deviation, white, each axis", sensors.acc_noise_std),
-            parameter!("gps_noise_std", m, Some(0.0), Some(1e4), "GPS noise standard deviation, white, each axis (one draw per GPS sample)", sensors.gps_noise_std),
-            parameter!("gps_period", Some("s"), Some(0.0), Some(1e6), "GPS sample period (sample-and-hold, sample 0 at the start time); 0 = a fresh sample at every communication point", sensors.gps_period),
-            parameter!("enc_noise_std", rads, Some(0.0), Some(1e3), "Encoder noise standard deviation, white, each track", sensors.enc_noise_std),
-            Variable::boolean_parameter("acc_point_sample", "false (default, what a real IMU delivers): each accelerometer reads the mean specific force over the last communication step, i.e. the velocity change over the step divided by its length, so the plant's fast slip transients are not aliased; true: the specific force at the communication point (a point sample under the drive of the last step)", |s: &Self| s.sensors.acc_point_sample, |s, v| s.sensors.acc_point_sample = v),
-            Variable::integer_parameter("seed", "Seed of the sensor noise (same seed, same noise, whatever the communication step)", |s: &Self| s.sensors.seed.min(i32::MAX as u64) as i32, |s, v| s.sensors.seed = v.max(0) as u64)
-                .range(Some(0.0), Some(f64::from(i32::MAX))),
-            parameter!("acc1_px", m, MOUNT_MIN, MOUNT_MAX, "Body-frame x of accelerometer 1 relative to C", sensors.acc_positions[0][0]),
-            parameter!("acc1_py", m, MOUNT_MIN, MOUNT_MAX, "Body-frame y of accelerometer 1 relative to C", sensors.acc_positions[0][1]),
-            parameter!("acc2_px", m, MOUNT_MIN, MOUNT_MAX, "Body-frame x of accelerometer 2 relative to C", sensors.acc_positions[1][0]),
-            parameter!("acc2_py", m, MOUNT_MIN, MOUNT_MAX, "Body-frame y of accelerometer 2 relative to C", sensors.acc_positions[1][1]),
-            parameter!("acc3_px", m, MOUNT_MIN, MOUNT_MAX, "Body-frame x of accelerometer 3 relative to C", sensors.acc_positions[2][0]),
-            parameter!("acc3_py", m, MOUNT_MIN, MOUNT_MAX, "Body-frame y of accelerometer 3 relative to C", sensors.acc_positions[2][1]),
-            parameter!("gps_px", m, MOUNT_MIN, MOUNT_MAX, "Body-frame x of the GPS antenna relative to C (lever arm)", sensors.gps_offset[0]),
-            parameter!("gps_py", m, MOUNT_MIN, MOUNT_MAX, "Body-frame y of the GPS antenna relative to C (lever arm)", sensors.gps_offset[1]),
-            // Parameters: regularisation and numerics.
-            parameter!("rtol", None, Some(1e-14), Some(1e-2), "Relative tolerance of the internal SDIRK4 integrator", tolerances.rtol),
-            parameter!("atol", None, Some(1e-16), Some(1.0), "Absolute tolerance of the internal SDIRK4 integrator (units of each state)", tolerances.atol),
-            // Locals: work of the internal integrator since initialisation (diagnostics, read-only).
-            diagnostic!("diag_steps", "Diagnostic: accepted internal SDIRK4 steps since initialisation", steps),
-            diagnostic!("diag_rejections", "Diagnostic: internal steps rejected by the error test since initialisation", rejections),
-            diagnostic!("diag_newton_failures", "Diagnostic: internal steps abandoned because Newton did not converge, since initialisation", newton_failures),
-            diagnostic!("diag_newton_iterations", "Diagnostic: Newton iterations (all stages of all attempted internal steps) since initialisation", newton_iterations),
-            diagnostic!("diag_jacobian_evals", "Diagnostic: Jacobian evaluations of the twist dynamics since initialisation", jacobian_evals),
-            diagnostic!("diag_factorisations", "Diagnostic: factorisations of the Newton iteration matrix I - h gamma J since initialisation", factorisations),
-            diagnostic!("diag_rhs_evals", "Diagnostic: evaluations of the twist dynamics since initialisation", rhs_evals),
+            fmu_common::THETA0.bind(|s: &Self| s.initial.theta0, |s, v| s.initial.theta0 = v),
+            fmu_common::V0.bind(|s: &Self| s.initial.v0, |s, v| s.initial.v0 = v),
+            fmu_common::OMEGA0.bind(|s: &Self| s.initial.omega0, |s, v| s.initial.omega0 = v),
+            // Parameters: sensors (the group shared with the estimator, and the noise seed).
         ];
+        variables.extend(fmu_common::sensor_figures());
+        variables.push(fmu_common::acc_point_sample());
+        variables.push(seed());
+        variables.extend(fmu_common::sensor_geometry());
+        variables.extend(numerics_and_diagnostics());
         variables.extend(fmu_common::plant_parameters());
         variables
     }
 
-    fn exit_initialization(&mut self, start_time: f64) -> Result<(), String> {
-        self.params.validate()?;
-        self.tolerances.validate()?;
-        self.sensors.validate_geometry()?;
-        if !start_time.is_finite() {
-            return Err(format!("start time {start_time} must be finite"));
-        }
-        self.start_time = start_time;
-        self.plant = Some(self.initial_plant());
-        self.work = StepStats::default();
-        Ok(())
+    fn log_categories() -> &'static [(&'static str, &'static str)] {
+        &[(LOG_INTEGRATOR, "The internal SDIRK4 integrator's work over each communication step (debug)")]
     }
 
-    fn do_step(&mut self, _time: f64, step: f64) -> Result<(), fmi2::StepError> {
+    fn start(&mut self, ctx: &Context) -> Result<Plant, ModelError> {
+        self.params.validate().map_err(ModelError::Error)?;
+        self.tolerances.validate().map_err(ModelError::Error)?;
+        self.sensors.validate_geometry().map_err(ModelError::Error)?;
+        let start_time = ctx.time();
+        if !start_time.is_finite() {
+            return Err(ModelError::Error(format!("start time {start_time} must be finite")));
+        }
+        self.work = StepStats::default();
+        Ok(self.initial_plant(start_time))
+    }
+
+    /// The plant at the initial-state parameters: before the first step its state follows them.
+    fn preview(&self, ctx: &Context) -> Option<Plant> {
+        Some(self.initial_plant(ctx.time()))
+    }
+
+    fn initial_outputs(&mut self, preview: Option<&Plant>, _ctx: &Context) {
+        if let Some(plant) = preview {
+            self.out = plant.outputs(&self.drive());
+        }
+    }
+
+    fn do_step(&mut self, plant: &mut Plant, ctx: &Context, step: f64) -> Result<(), ModelError> {
         let largest = self.largest_step();
         if step > largest {
             let (n, h_max) = (self.tolerances.max_steps_per_call, self.tolerances.h_max);
-            return Err(fmi2::StepError::Refused(format!(
+            return Err(ModelError::Error(format!(
                 "communicationStepSize {} exceeds the largest communication step this plant accepts, {} s \
                  (its integrator takes at most {n} internal steps of at most {} s per call)",
                 Num(step),
@@ -336,22 +366,24 @@ impl Model for TrackedVehiclePlant {
                 Num(h_max)
             )));
         }
-        let drive = self.drive();
-        let plant = self.plant.as_mut().ok_or("the plant is not initialised")?;
-        let stats = plant.advance(&drive, step).map_err(|e| e.to_string())?;
+        let stats = plant.advance(&self.drive(), step).map_err(|e| e.to_string())?;
         self.work.add(&stats);
+        if ctx.logs(LOG_INTEGRATOR) {
+            ctx.log(LOG_INTEGRATOR, &step_report(ctx.time(), step, &stats));
+        }
         Ok(())
     }
 
     /// A restored state (`fmi2SetFMUstate`, `fmi2DeSerializeFMUstate`): every number finite, the
     /// parameters passing the checks of `fmi2ExitInitializationMode`, and a running plant that
     /// carries exactly these parameters, with positive step proposals.
-    fn validate_state(&self) -> Result<(), String> {
+    fn validate_state(&self, running: Option<&Plant>) -> Result<(), String> {
         fmi2::finite::all_finite("plant", self)?;
         self.params.validate()?;
         self.tolerances.validate()?;
         self.sensors.validate()?;
-        let Some(plant) = &self.plant else { return Ok(()) };
+        let Some(plant) = running else { return Ok(()) };
+        fmi2::finite::all_finite("plant.plant", plant)?;
         self.sensors.validate_geometry()?;
         if plant.params != self.params
             || plant.tol != self.tolerances
@@ -367,367 +399,37 @@ impl Model for TrackedVehiclePlant {
                 st.h_next, st.h_restart, st.newton_eta
             ));
         }
-        if !(st.time >= st.start_time) || st.start_time != self.start_time {
+        if !(st.time >= st.start_time) {
             return Err(format!("the plant's time {} is before its start time {}", st.time, st.start_time));
         }
         Ok(())
     }
 
-    fn update_outputs(&mut self) {
-        let drive = self.drive();
+    fn update_outputs(&mut self, plant: &Plant, _ctx: &Context) {
         // The plant's sensor readings depend on its state only (see NO_DEPS); the drive enters the
         // forces and slips.
-        self.out = match &self.plant {
-            Some(plant) => plant.outputs(&drive),
-            None => self.initial_plant().outputs(&drive),
-        };
+        self.out = plant.outputs(&self.drive());
     }
+}
+
+/// The message of [`LOG_INTEGRATOR`] for the step from `t` by `h` s that took `stats`.
+fn step_report(t: f64, h: f64, stats: &StepStats) -> String {
+    format!(
+        "step from t = {} by {} s: {} internal steps, {} rejected, {} Newton failures, {} Newton iterations, \
+         {} Jacobians, {} factorisations, {} evaluations of the dynamics",
+        Num(t),
+        Num(h),
+        stats.steps,
+        stats.rejections,
+        stats.newton_failures,
+        stats.newton_iterations,
+        stats.jacobian_evals,
+        stats.factorisations,
+        stats.rhs_evals
+    )
 }
 
 fmi2::export_fmi2!(TrackedVehiclePlant);
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use fmi2::model_description::{rules, Causality, StartValue, TypeAttributes};
-
-    #[test]
-    fn description_is_valid_and_has_the_interface_names() {
-        let md = fmi2::description::model_description::<TrackedVehiclePlant>();
-        assert_eq!(rules::check(&md), Vec::<String>::new());
-        let names: Vec<(&str, Causality)> = md.variables.iter().map(|v| (v.name.as_str(), v.causality)).collect();
-        for (name, causality) in [
-            ("omega_l_cmd", Causality::Input),
-            ("omega_r_cmd", Causality::Input),
-            ("F_l_cmd", Causality::Input),
-            ("F_r_cmd", Causality::Input),
-            ("actuation", Causality::Parameter),
-            ("m", Causality::Parameter),
-            ("I", Causality::Parameter),
-            ("r", Causality::Parameter),
-            ("l", Causality::Parameter),
-            ("h", Causality::Parameter),
-            ("b", Causality::Parameter),
-            ("K", Causality::Parameter),
-            ("c", Causality::Parameter),
-            ("phi", Causality::Parameter),
-            ("mu_l", Causality::Parameter),
-            ("mu_t", Causality::Parameter),
-            ("g", Causality::Parameter),
-            ("x0", Causality::Parameter),
-            ("y0", Causality::Parameter),
-            ("theta0", Causality::Parameter),
-            ("v0", Causality::Parameter),
-            ("omega0", Causality::Parameter),
-            ("x", Causality::Output),
-            ("y", Causality::Output),
-            ("theta", Causality::Output),
-            ("v", Causality::Output),
-            ("v_lat", Causality::Output),
-            ("omega", Causality::Output),
-            ("alpha", Causality::Output),
-            ("beta", Causality::Output),
-            ("u_icr", Causality::Output),
-            ("sigma_l", Causality::Output),
-            ("sigma_r", Causality::Output),
-            ("F_l", Causality::Output),
-            ("F_r", Causality::Output),
-        ] {
-            assert!(names.contains(&(name, causality)), "{name} ({causality:?}) missing");
-        }
-    }
-
-    #[test]
-    fn table_1_defaults_are_the_start_values() {
-        let md = fmi2::model_description::to_xml(&fmi2::description::model_description::<TrackedVehiclePlant>());
-        for needle in [
-            r#"name="m" valueReference"#,
-            r#"start="3700""#,
-            r#"start="0.67""#,
-            r#"start="70000""#,
-            r#"<Real unit="kg.m2" start="0" min="0" max="1000000000"/>"#,
-            r#"copyright="Copyright (c) 2026 the tracked-vehicle-fmu contributors""#,
-            r#"license="MIT OR Apache-2.0""#,
-            r#"<Enumeration declaredType="Actuation" start="0"/>"#,
-            r#"<Item name="sprocket_speed" value="0""#,
-            r#"<Item name="force" value="1""#,
-        ] {
-            assert!(md.contains(needle), "{needle}");
-        }
-        // I = 0 derives the inertia: with Table 1 it is the 8081.4 kg m^2 of before, bit for bit
-        let s = <TrackedVehiclePlant as Model>::new();
-        assert_eq!(s.params.vehicle.inertia.to_bits(), 8_081.416_666_666_667_f64.to_bits());
-        assert_eq!(s.params, PlantParams::default());
-    }
-
-    /// Sets a Real variable by name through its declared setter, as `fmi2SetReal` does.
-    fn set(s: &mut TrackedVehiclePlant, name: &str, value: f64) {
-        let vars = TrackedVehiclePlant::variables();
-        let v = vars.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
-        match v.access {
-            fmi2::variables::Access::Real { set: Some(set), .. } => set(s, value),
-            _ => panic!("{name} is not a settable Real"),
-        }
-    }
-
-    fn get(s: &TrackedVehiclePlant, name: &str) -> f64 {
-        let vars = TrackedVehiclePlant::variables();
-        let v = vars.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
-        match v.access {
-            fmi2::variables::Access::Real { get, .. } => get(s),
-            _ => panic!("{name} is not a Real"),
-        }
-    }
-
-    #[test]
-    fn the_yaw_inertia_follows_m_l_b_unless_set() {
-        let mut s = <TrackedVehiclePlant as Model>::new();
-        assert_eq!(get(&s, "I"), 0.0);
-        set(&mut s, "m", 4440.0);
-        let derived = 4440.0 * (5.0f64 * 5.0 + 1.1 * 1.1) / 12.0;
-        assert_eq!(get(&s, "I_effective"), derived);
-        set(&mut s, "l", 4.0); // in any order
-        assert_eq!(get(&s, "I_effective"), 4440.0 * (16.0 + 1.21) / 12.0);
-        set(&mut s, "I", 9000.0);
-        assert_eq!(get(&s, "I_effective"), 9000.0);
-        set(&mut s, "m", 3000.0);
-        assert_eq!(get(&s, "I_effective"), 9000.0, "a set inertia is used as is");
-        set(&mut s, "I", 0.0);
-        assert_eq!(get(&s, "I_effective"), 3000.0 * (16.0 + 1.21) / 12.0);
-        // below the accepted positive inertia (but not 0): refused at initialisation, naming I
-        set(&mut s, "I", 1e-6);
-        assert!(s.exit_initialization(0.0).unwrap_err().contains("yaw inertia I"));
-    }
-
-    /// Yaw rate after `t` s of a pure turning moment from rest (tractive forces, no friction).
-    fn yaw_rate_under_a_moment(edit: impl Fn(&mut TrackedVehiclePlant)) -> f64 {
-        let mut s = <TrackedVehiclePlant as Model>::new();
-        s.actuation = ACTUATION_TRACTIVE_FORCES;
-        s.cmd = Commands { omega_l: 0.0, omega_r: 0.0, f_l: 1e4, f_r: -1e4 };
-        set(&mut s, "mu_t", 0.0);
-        set(&mut s, "mu_l", 0.0);
-        edit(&mut s);
-        s.exit_initialization(0.0).unwrap();
-        for k in 0..10 {
-            s.do_step(k as f64 * 1e-3, 1e-3).unwrap();
-        }
-        s.update_outputs();
-        s.out.omega
-    }
-
-    #[test]
-    fn a_heavier_vehicle_turns_slower_under_the_same_moment() {
-        // omega(t) = (F_l - F_r) (b/2) t / I: the yaw acceleration scales with 1/I = 12/(m (l^2 + b^2))
-        let light = yaw_rate_under_a_moment(|_| {});
-        let heavy = yaw_rate_under_a_moment(|s| set(s, "m", 4440.0));
-        let want = 2e4 * 0.55 * 0.01 / (3700.0 * (25.0 + 1.21) / 12.0);
-        assert!((light - want).abs() < 1e-9 * want, "{light} vs {want}");
-        assert!((heavy / light - 3700.0 / 4440.0).abs() < 1e-9, "{heavy} / {light}");
-        let fixed = yaw_rate_under_a_moment(|s| {
-            set(s, "I", 8_081.416_666_666_667);
-            set(s, "m", 4440.0);
-        });
-        assert!((fixed - light).abs() < 1e-9 * light, "I set: the mass does not change it");
-    }
-
-    #[test]
-    fn sensor_variables_are_declared_with_their_dependencies() {
-        let md = fmi2::description::model_description::<TrackedVehiclePlant>();
-        let find =
-            |name: &str| md.variables.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
-        let cmds: Vec<u32> =
-            ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"].iter().map(|n| find(n).value_reference).collect();
-        for name in ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "enc_l", "enc_r"] {
-            let v = find(name);
-            assert_eq!(v.causality, Causality::Output, "{name}");
-            // Read under the drive of the last step: no direct feedthrough.
-            assert_eq!(v.output_dependencies, Some(vec![]), "{name}");
-            assert!(!cmds.is_empty());
-        }
-        for name in ["gps_x", "gps_y"] {
-            assert_eq!(find(name).causality, Causality::Output);
-            assert_eq!(find(name).output_dependencies, Some(vec![]), "{name}");
-        }
-        // Mean over the step by default; the description says what each value means.
-        let point = find("acc_point_sample");
-        assert_eq!(point.causality, Causality::Parameter);
-        assert!(matches!(point.attributes, TypeAttributes::Boolean));
-        assert_eq!(point.start, Some(StartValue::Boolean(false)));
-        for needle in ["false", "true", "mean", "real IMU", "divided by its length", "point sample"] {
-            assert!(point.description.contains(needle), "{needle}: {}", point.description);
-        }
-        assert!(!<TrackedVehiclePlant as Model>::new().sensors.acc_point_sample);
-        for name in [
-            "acc_noise_std",
-            "gps_noise_std",
-            "gps_period",
-            "enc_noise_std",
-            "seed",
-            "acc1_px",
-            "acc1_py",
-            "acc2_px",
-            "acc2_py",
-            "acc3_px",
-            "acc3_py",
-            "gps_px",
-            "gps_py",
-        ] {
-            assert_eq!(find(name).causality, Causality::Parameter, "{name}");
-        }
-        let xml = fmi2::model_description::to_xml(&md);
-        for needle in
-            [r#"start="0.4330127018922193""#, r#"start="-0.4330127018922193""#, r#"start="-0.25""#, r#"unit="m/s2""#]
-        {
-            assert!(xml.contains(needle), "{needle}");
-        }
-    }
-
-    fn initialised(f: impl Fn(&mut TrackedVehiclePlant)) -> Result<TrackedVehiclePlant, String> {
-        let mut s = <TrackedVehiclePlant as Model>::new();
-        f(&mut s);
-        s.exit_initialization(0.0).map(|_| s)
-    }
-
-    #[test]
-    fn degenerate_accelerometer_geometry_is_rejected_at_initialization() {
-        type Case = (fn(&mut TrackedVehiclePlant), &'static str);
-        let cases: [Case; 3] = [
-            (|s| s.sensors.acc_positions[1] = s.sensors.acc_positions[0], "coincide"),
-            (|s| s.sensors.acc_positions = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], "collinear"),
-            (|s| s.sensors.gps_period = -1.0, "gps_period"),
-        ];
-        for (f, what) in cases {
-            let e = initialised(f).err().expect("must be rejected");
-            assert!(e.contains(what) && (e.contains("acc") || e.contains("gps")), "{e}");
-        }
-        assert!(initialised(|_| {}).is_ok());
-    }
-
-    /// The sensor outputs (accelerometers, encoders) as bits.
-    fn sensor_bits(s: &TrackedVehiclePlant) -> ([[u64; 2]; 3], [u64; 2]) {
-        (s.out.acc.map(|a| a.map(f64::to_bits)), s.out.enc.map(f64::to_bits))
-    }
-
-    /// Command sets that must not move the sensor outputs at a given instant: (actuation, commands).
-    const COMMANDS: [(i32, Commands); 4] = [
-        (ACTUATION_SPROCKET_SPEEDS, Commands { omega_l: 17.0, omega_r: 13.0, f_l: 0.0, f_r: 0.0 }),
-        (ACTUATION_SPROCKET_SPEEDS, Commands { omega_l: -30.0, omega_r: 4.0, f_l: 5e4, f_r: 0.0 }),
-        (ACTUATION_TRACTIVE_FORCES, Commands { omega_l: 0.0, omega_r: 0.0, f_l: 1e5, f_r: -1e5 }),
-        (ACTUATION_TRACTIVE_FORCES, Commands { omega_l: 9.0, omega_r: 9.0, f_l: 0.0, f_r: 0.0 }),
-    ];
-
-    #[test]
-    fn sensor_readings_before_the_first_step_do_not_depend_on_the_commands() {
-        for point in [false, true] {
-            for (v0, omega0) in [(0.0, 0.0), (5.0, 0.7), (-2.0, -1.2)] {
-                let mut s = <TrackedVehiclePlant as Model>::new();
-                s.initial.v0 = v0;
-                s.initial.omega0 = omega0;
-                s.sensors.acc_point_sample = point;
-                // in initialization mode (no plant yet), then initialised but before the first step
-                for initialised in [false, true] {
-                    if initialised {
-                        s.exit_initialization(0.0).unwrap();
-                    }
-                    let mut first = None;
-                    for (actuation, cmd) in COMMANDS {
-                        (s.actuation, s.cmd) = (actuation, cmd);
-                        s.update_outputs();
-                        let bits = sensor_bits(&s);
-                        assert_eq!(*first.get_or_insert(bits), bits, "v0 {v0} omega0 {omega0} {cmd:?}");
-                    }
-                    // the initial twist held steady: a_i = (0, omega v0) - omega^2 r_i, enc = V_track / r
-                    let p = &s.params.vehicle;
-                    for (a, r) in s.out.acc.iter().zip(s.sensors.acc_positions.iter()) {
-                        let want = [-omega0 * omega0 * r[0], omega0 * v0 - omega0 * omega0 * r[1]];
-                        assert!((a[0] - want[0]).abs() < 1e-14 && (a[1] - want[1]).abs() < 1e-14, "{a:?} vs {want:?}");
-                    }
-                    let enc = [(v0 + 0.5 * p.b * omega0) / p.r, (v0 - 0.5 * p.b * omega0) / p.r];
-                    assert!((s.out.enc[0] - enc[0]).abs() < 1e-14 && (s.out.enc[1] - enc[1]).abs() < 1e-14);
-                }
-                // after a step, the readings are those of the step, whatever is commanded next
-                s.cmd = COMMANDS[0].1;
-                s.actuation = ACTUATION_SPROCKET_SPEEDS;
-                s.do_step(0.0, 1e-3).unwrap();
-                s.update_outputs();
-                let after = sensor_bits(&s);
-                assert_eq!(s.out.enc, [17.0, 13.0]);
-                for (actuation, cmd) in COMMANDS {
-                    (s.actuation, s.cmd) = (actuation, cmd);
-                    s.update_outputs();
-                    assert_eq!(sensor_bits(&s), after, "{cmd:?}");
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn diagnostics_count_the_integrator_work_since_initialisation() {
-        let md = fmi2::description::model_description::<TrackedVehiclePlant>();
-        let names = [
-            "diag_steps",
-            "diag_rejections",
-            "diag_newton_failures",
-            "diag_newton_iterations",
-            "diag_jacobian_evals",
-            "diag_factorisations",
-            "diag_rhs_evals",
-        ];
-        for name in names {
-            let v = md.variables.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
-            assert_eq!(v.causality, Causality::Local, "{name}");
-            assert!(matches!(v.attributes, TypeAttributes::Integer { .. }), "{name}: a count, without a unit");
-            assert!(v.description.starts_with("Diagnostic"), "{name}");
-        }
-        let mut s = initialised(|s| {
-            s.cmd.omega_l = 17.0;
-            s.cmd.omega_r = 14.0;
-        })
-        .unwrap();
-        assert_eq!(s.work, StepStats::default());
-        for k in 0..100 {
-            s.do_step(k as f64 * 1e-3, 1e-3).unwrap();
-        }
-        let w = s.work;
-        assert!(w.steps >= 100 && w.newton_iterations >= 5 * w.steps, "{w:?}");
-        assert!(w.rhs_evals >= w.newton_iterations && w.factorisations >= w.steps, "{w:?}");
-        s.exit_initialization(0.0).unwrap();
-        assert_eq!(s.work, StepStats::default(), "a new run counts from zero");
-    }
-
-    #[test]
-    fn steps_produce_sensor_outputs_and_state_round_trips() {
-        let mut s = initialised(|s| {
-            s.cmd.omega_l = 17.0;
-            s.cmd.omega_r = 14.0;
-            s.sensors.gps_period = 0.1;
-            s.sensors.gps_noise_std = 0.2;
-            s.sensors.acc_noise_std = 0.05;
-            s.sensors.seed = 4;
-        })
-        .unwrap();
-        let mut t = 0.0;
-        for _ in 0..500 {
-            s.do_step(t, 1e-3).unwrap();
-            t += 1e-3;
-        }
-        s.update_outputs();
-        let plant = s.plant.as_ref().unwrap();
-        assert!((plant.state.time - 0.5).abs() < 1e-12);
-        assert_eq!(plant.state.gps_hold.index, 5);
-        let o = s.out;
-        assert_eq!(o.enc, [17.0, 14.0]);
-        for x in o.acc.iter().flatten().chain(o.gps.iter()) {
-            assert!(x.is_finite());
-        }
-        let mut copy = s.clone();
-        for _ in 0..50 {
-            s.do_step(t, 1e-3).unwrap();
-            copy.do_step(t, 1e-3).unwrap();
-            t += 1e-3;
-        }
-        s.update_outputs();
-        copy.update_outputs();
-        assert_eq!(s.out, copy.out);
-    }
-}
+mod tests;

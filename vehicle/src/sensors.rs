@@ -38,6 +38,53 @@ pub const COLLINEAR_TOL: f64 = 1e-6;
 /// Distance, m, below which two accelerometer mounting points count as coincident.
 pub const COINCIDENT_TOL: f64 = 1e-6;
 
+/// Default accelerometer mounting points, body frame relative to C, m: an equilateral triangle of
+/// circumradius 0.5 m centred on C (the plant's and the estimator's default layout).
+pub const DEFAULT_ACC_POSITIONS: [[f64; 2]; 3] =
+    [[0.0, 0.5], [-0.4330127018922193, -0.25], [0.4330127018922193, -0.25]];
+
+/// Checks that three accelerometer mounting points (body frame, m) span the plane, as the
+/// least-squares strapdown (docs/model.md §10) needs: every coordinate finite, no two points within
+/// [`COINCIDENT_TOL`] of each other, the triangle not (nearly) collinear ([`COLLINEAR_TOL`]). The
+/// error names the parameters (`acc1_px` ... `acc3_py`).
+pub fn check_acc_geometry(p: &[[f64; 2]; 3]) -> Result<(), String> {
+    for (i, r) in p.iter().enumerate() {
+        for (axis, x) in ["px", "py"].iter().zip(r.iter()) {
+            if !x.is_finite() {
+                return Err(format!("accelerometer mounting point acc{}_{axis} = {x} must be finite (m)", i + 1));
+            }
+        }
+    }
+    let d = |i: usize, j: usize| (p[i][0] - p[j][0]).hypot(p[i][1] - p[j][1]);
+    if !(d(0, 1) > COINCIDENT_TOL) && !(d(0, 2) > COINCIDENT_TOL) {
+        return Err(format!(
+            "accelerometers 1, 2 and 3 are coincident: all at (acc1_px, acc1_py) = ({}, {}) (need three distinct, non-collinear points)",
+            p[0][0], p[0][1]
+        ));
+    }
+    let mut longest: f64 = 0.0;
+    for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+        let d = d(i, j);
+        if !(d > COINCIDENT_TOL) {
+            return Err(format!(
+                "accelerometers {a} and {b} coincide: (acc{a}_px, acc{a}_py) = ({}, {}) and (acc{b}_px, acc{b}_py) = ({}, {}) are {d} m apart (need > {COINCIDENT_TOL} m)",
+                p[i][0], p[i][1], p[j][0], p[j][1],
+                a = i + 1,
+                b = j + 1
+            ));
+        }
+        longest = longest.max(d);
+    }
+    let cross = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
+    if !(cross.abs() > COLLINEAR_TOL * longest * longest) {
+        return Err(format!(
+            "accelerometers 1, 2, 3 at (acc1_px, acc1_py) = ({}, {}), (acc2_px, acc2_py) = ({}, {}), (acc3_px, acc3_py) = ({}, {}) are (nearly) collinear: the estimator needs a non-degenerate triangle",
+            p[0][0], p[0][1], p[1][0], p[1][1], p[2][0], p[2][1]
+        ));
+    }
+    Ok(())
+}
+
 /// Sensor geometry, sampling and imperfections (the plant's sensor parameters).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensorParams {
@@ -65,7 +112,7 @@ pub struct SensorParams {
 impl Default for SensorParams {
     fn default() -> Self {
         Self {
-            acc_positions: [[0.0, 0.5], [-0.4330127018922193, -0.25], [0.4330127018922193, -0.25]],
+            acc_positions: DEFAULT_ACC_POSITIONS,
             gps_offset: [0.0, 0.0],
             acc_noise_std: 0.0,
             gps_noise_std: 0.0,
@@ -120,32 +167,10 @@ impl SensorParams {
         Ok(())
     }
 
-    /// Checks the accelerometer triangle is non-degenerate (no two points coincide, not collinear), as
-    /// the estimator's least-squares problem (docs/model.md §10) needs; the error names the parameters.
+    /// [`SensorParams::validate`], then [`check_acc_geometry`] of the accelerometer triangle.
     pub fn validate_geometry(&self) -> Result<(), String> {
         self.validate()?;
-        let p = &self.acc_positions;
-        let mut longest: f64 = 0.0;
-        for (i, j) in [(0, 1), (0, 2), (1, 2)] {
-            let d = (p[i][0] - p[j][0]).hypot(p[i][1] - p[j][1]);
-            if !(d > COINCIDENT_TOL) {
-                return Err(format!(
-                    "accelerometers {a} and {b} coincide: (acc{a}_px, acc{a}_py) = ({}, {}) and (acc{b}_px, acc{b}_py) = ({}, {}) are {d} m apart (need > {COINCIDENT_TOL} m)",
-                    p[i][0], p[i][1], p[j][0], p[j][1],
-                    a = i + 1,
-                    b = j + 1
-                ));
-            }
-            longest = longest.max(d);
-        }
-        let cross = (p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[1][1] - p[0][1]) * (p[2][0] - p[0][0]);
-        if !(cross.abs() > COLLINEAR_TOL * longest * longest) {
-            return Err(format!(
-                "accelerometers 1, 2, 3 at (acc1_px, acc1_py) = ({}, {}), (acc2_px, acc2_py) = ({}, {}), (acc3_px, acc3_py) = ({}, {}) are (nearly) collinear: the estimator needs a non-degenerate triangle",
-                p[0][0], p[0][1], p[1][0], p[1][1], p[2][0], p[2][1]
-            ));
-        }
-        Ok(())
+        check_acc_geometry(&self.acc_positions)
     }
 }
 
