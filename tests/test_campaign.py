@@ -80,6 +80,14 @@ def same_table(a: pathlib.Path, b: pathlib.Path) -> bool:
     return ta.schema.equals(tb.schema, check_metadata=True) and ta.to_pandas().equals(tb.to_pandas())
 
 
+def default_sigint():
+    """In the child before exec: SIGINT back to its default. A shell that starts a job in the
+    background without job control ignores SIGINT for it, the ignore is inherited, and a Python
+    that starts with SIGINT ignored never raises KeyboardInterrupt, so Ctrl-C would not reach the
+    campaign."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def parts_lines(out: pathlib.Path) -> int:
     return sum(len(f.read_text().splitlines()) for f in (out / "parts").glob("*.jsonl"))
 
@@ -147,17 +155,15 @@ def test_draws_depend_on_the_seed_and_run_only(fmus):
 
 def test_resume_after_an_interruption_runs_only_the_missing_runs(reference, fmus, spec_file, two_workers, tmp_path):
     # The campaign in a process of its own, stopped by Ctrl-C (SIGINT) once
-    # two runs are done; 40 runs (about 20 s on one worker) so that it cannot
-    # finish first even when the interrupt lands seconds late on a loaded
-    # machine (with 12 runs it once did).
-    spec12 = tmp_path / "forty.toml"
-    spec12.write_text(SPEC.replace("runs = 6", "runs = 40"))
+    # two runs are done; 12 runs so that it cannot finish first.
+    spec12 = tmp_path / "twelve.toml"
+    spec12.write_text(SPEC.replace("runs = 6", "runs = 12"))
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(TESTS)}
     proc = subprocess.Popen([sys.executable, "-m", "campaign", str(spec12), "--workers", "1", "--out", str(out),
                              "--fmus", str(fmus), "--no-progress", "--dashboard", "none"],
                             env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+                            text=True, preexec_fn=default_sigint)
     try:
         deadline = time.monotonic() + 90
         while parts_lines(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
@@ -171,16 +177,16 @@ def test_resume_after_an_interruption_runs_only_the_missing_runs(reference, fmus
     assert "campaign interrupted" in output
     assert not (out / "runs.parquet").exists()
     done = set(storage.CampaignDir(out).records())
-    assert 2 <= len(done) < 40
+    assert 2 <= len(done) < 12
     # a record cut short by the interruption is not a run done
     part = next((out / "parts").glob("*.jsonl"))
     with part.open("a") as f:
-        f.write('{"run": 39, "seed": 10')
+        f.write('{"run": 11, "seed": 10')
     assert set(storage.CampaignDir(out).records()) == done
     again = runner.run_campaign(spec12, out, fmus, client=two_workers, progress=False, log=lambda *a: None)
-    assert again.executed == 40 - len(done)
+    assert again.executed == 12 - len(done)
     frame = again.frame
-    assert frame["run"].tolist() == list(range(40))
+    assert frame["run"].tolist() == list(range(12))
     # the first 6 are the reference campaign's runs, value for value
     first = frame.iloc[:6].reset_index(drop=True)
     assert first.equals(reference.frame)
