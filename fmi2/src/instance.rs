@@ -161,7 +161,7 @@ impl<M: Model> Instance<M> {
         let before = self.model.clone();
         let ctx = Context::new(self.time, self.start_time, &self.logger);
         let started = self.model.start(&ctx);
-        let warned = ctx.warned();
+        let success = ctx.success_status();
         match started {
             Ok(running) => self.running = Some(running),
             Err(e) => {
@@ -173,11 +173,7 @@ impl<M: Model> Instance<M> {
         self.state = State::StepComplete;
         self.last_successful_time = self.time;
         self.outputs_stale = true;
-        if warned {
-            fmi2Status::Warning
-        } else {
-            fmi2Status::OK
-        }
+        success
     }
 
     pub fn terminate(&mut self) -> fmi2Status {
@@ -393,17 +389,13 @@ impl<M: Model> Instance<M> {
         };
         let ctx = Context::new(t, self.start_time, &self.logger);
         let stepped = self.model.do_step(running, &ctx, h);
-        let warned = ctx.warned();
+        let success = ctx.success_status();
         match stepped {
             Ok(()) => {
                 self.time = t + h;
                 self.last_successful_time = self.time;
                 self.outputs_stale = true;
-                if warned {
-                    fmi2Status::Warning
-                } else {
-                    fmi2Status::OK
-                }
+                success
             }
             Err(ModelError::Discard(e)) => {
                 self.state = State::StepFailed;

@@ -207,4 +207,14 @@ impl<'a> Context<'a> {
     pub fn warned(&self) -> bool {
         self.warned.get()
     }
+
+    /// The status of a call that succeeded with this context: `fmi2Warning` if the model warned,
+    /// else `fmi2OK`.
+    pub(crate) fn success_status(&self) -> crate::ffi::fmi2Status {
+        if self.warned() {
+            crate::ffi::fmi2Status::Warning
+        } else {
+            crate::ffi::fmi2Status::OK
+        }
+    }
 }
