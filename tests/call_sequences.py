@@ -90,6 +90,7 @@ class Sequence:
                             (t == "Integer" and v.type == "Enumeration")]
                         for t in ("Real", "Integer", "Boolean", "String")}
         self.outputs = {v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"}
+        self.inputs = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
         self.state, self.time = "Instantiated", 0.0
         self.saved: list[tuple[ctypes.c_void_p, str, float]] = []
         self.violations: list[str] = []
@@ -189,6 +190,17 @@ class Sequence:
             if allowed:
                 self.violations.append(f"fmi2SetReal of a non-finite value returned {status}, not fmi2Error")
 
+    def poison(self):
+        """An input far beyond anything physical, so that steps that must fail (fmi2Discard, the
+        state StepFailed) are reached by design and not by the luck of the draw."""
+        if not self.inputs:
+            return self.set("Real")
+        allowed = self.allowed("set")
+        vr = (ctypes.c_uint * 1)(self.rng.choice(self.inputs))
+        value = (ctypes.c_double * 1)(self.rng.choice([1e308, -1e308, 1e300, -1e300, 1e30]))
+        status = self.f["fmi2SetReal"](self.c, ctypes.cast(vr, ctypes.c_void_p), 1, ctypes.cast(value, ctypes.c_void_p))
+        self.check("fmi2SetReal", "set", status, allowed)
+
     def status(self):
         allowed = self.allowed("status")
         value = ctypes.c_double()
@@ -251,7 +263,7 @@ class Sequence:
             (0.05, lambda: self.lifecycle("reset", "fmi2Reset", "Instantiated")),
             (0.10, lambda: self.get("Real")), (0.03, lambda: self.get("Integer")),
             (0.02, lambda: self.get("Boolean")), (0.02, lambda: self.get("String")),
-            (0.10, lambda: self.set("Real")), (0.04, lambda: self.set("Integer")),
+            (0.08, lambda: self.set("Real")), (0.02, self.poison), (0.04, lambda: self.set("Integer")),
             (0.03, lambda: self.set("Boolean")), (0.03, lambda: self.set("String")),
             (0.03, self.status),
             (0.15, self.fmu_state),

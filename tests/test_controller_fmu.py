@@ -43,8 +43,10 @@ def test_paper_start_gives_the_papers_first_command(controller_fmu):
     # origin, eq. (38) asks for v_c = 8 + 12 * 1 = 20 m/s and
     # omega_c = -0.8 + 8 (6.3 * 2) = 100 rad/s (paper's law, no limits).
     # The state is set before the end of initialization: the outputs then
-    # hold the command for the first step.
-    fmu = controller(controller_fmu, limit_twist=False, limit_gains=False, x=-1.0, y=-2.0)
+    # hold the command for the first step. weigh_slip off: eq. (36) corrects
+    # the heading by the measured slip angle (0 at rest), not by half the
+    # reference turn's.
+    fmu = controller(controller_fmu, limit_twist=False, limit_gains=False, weigh_slip=False, x=-1.0, y=-2.0)
     e1, e2, e3, v_c, w_c = fmu.get("e1", "e2", "e3", "v_c", "omega_c")
     assert (e1, e2, e3) == pytest.approx((1.0, 2.0, 0.0), abs=1e-12)
     assert v_c == pytest.approx(20.0, rel=1e-12)
@@ -52,6 +54,21 @@ def test_paper_start_gives_the_papers_first_command(controller_fmu):
     # Turning left (omega_c > 0) needs the left track to pull harder.
     f_l, f_r = fmu.get("F_l_demand", "F_r_demand")
     assert f_l > f_r
+    fmu.free()
+
+
+@pytest.mark.parametrize("weight", [0.5, 0.0, 1.0])
+def test_weigh_slip_corrects_the_heading_by_the_reference_turns_slip_angle(controller_fmu, weight):
+    # At rest on the reference heading the measured slip angle is 0, so e3 is
+    # -(1 - w) alpha_r. The paper's turn in steady state on the footprint
+    # friction: tan(alpha) = -omega_r |omega_r| l / (2 mu_t g), C moving at
+    # v_r = 8 m/s along its course (v = v_r cos(alpha), v_lat = v_r sin(alpha)),
+    # the slip angle faded at standstill by v_alpha = 0.3 m/s.
+    fmu = controller(controller_fmu, limit_twist=False, limit_gains=False, slip_weight=weight)
+    a = math.atan(0.8 * 0.8 * 5.0 / (2 * 0.8 * 9.81))
+    v, v_lat = 8.0 * math.cos(a), 8.0 * math.sin(a)
+    alpha_r = math.atan(v_lat / math.hypot(v, 0.3))
+    assert fmu.get("e3") == pytest.approx(-(1.0 - weight) * alpha_r, abs=1e-12)
     fmu.free()
 
 

@@ -134,6 +134,18 @@ pub struct Options {
     /// that overestimates friction cannot kick the vehicle through zero
     /// yaw rate ("desired compensation").
     pub friction_at_command: bool,
+    /// On: the heading error (36) corrects the heading by `w alpha + (1 - w) alpha_r`, the
+    /// measured slip angle weighted by `value = w` in [0, 1] plus the rest of the reference turn's
+    /// steady one ([`reference_slip_angle`]); off: by the measured `alpha` alone (`w = 1`). The
+    /// course `theta + alpha` answers a yaw-rate change through a right-half-plane zero, the
+    /// heading `theta + alpha / 2` through none: at `w = 1/2` the linearised lateral loop
+    /// `s^3 + (a + (1 - 2w) V_t) s^2 + (a V_t - V_y) s + a V_y` (docs/model.md §11) is no longer
+    /// damped down by the heading gain, and the margins of [`GainMargins::default`] are chosen
+    /// for it (damping 0.52 in the paper's turn, against 0.26 with `w = 1` at margins 2.5 / 3.5).
+    /// `alpha_r` comes from the controller's model: a plant with 20 % more lateral friction
+    /// slides at a 17 % smaller angle and the paper's turn then ends 16 cm off the path (7 cm with
+    /// `w = 1`).
+    pub slip_weight: Switch<f64>,
 }
 
 impl Options {
@@ -153,6 +165,7 @@ impl Options {
             course_speed: false,
             track_speed_filter: e.track_speed_filter.off(),
             friction_at_command: false,
+            slip_weight: e.slip_weight.off(),
         }
     }
 
@@ -176,9 +189,10 @@ impl Options {
             v_alpha: 0.3,
             gain_limit: Switch::on(GainMargins::default()),
             predict_track_speed: true,
-            course_speed: false,
+            course_speed: true,
             track_speed_filter: Switch::on(0.02),
             friction_at_command: true,
+            slip_weight: Switch::on(0.5),
         }
     }
 
@@ -222,6 +236,10 @@ pub struct ControlOutput {
     /// Lyapunov function (44), J.
     pub lyapunov: f64,
     pub twist_limited: bool,
+    /// Measured slip angle ([`slip_angle`]) and the reference turn's steady one
+    /// ([`reference_slip_angle`]), rad.
+    pub alpha: f64,
+    pub alpha_r: f64,
     /// `(v, omega)` at which the slip law was inverted, and the acceleration
     /// the law asked for over the coming sample, m/s2 and rad/s2.
     pub track_twist: [f64; 2],
@@ -268,6 +286,9 @@ struct KinematicCommand {
     v_c_dot: f64,
     omega_c_dot: f64,
     twist_limited: bool,
+    /// Measured slip angle and the reference turn's steady one, rad.
+    alpha: f64,
+    alpha_r: f64,
 }
 
 fn twist_of(fb: &Feedback) -> [f64; 3] {
@@ -315,8 +336,15 @@ impl Controller {
         let alpha = slip_angle(fb.v, fb.v_lat, self.options.v_alpha);
         let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, self.options.v_alpha, rate);
         let r = self.reference.sample(t);
-        let e = pose_error(&r, fb, alpha, big_l);
-        let e_dot = pose_error_rate(&r, fb, &e, alpha_dot, big_l);
+        // The slip angle the heading error (36) corrects for: measured, or blended with the
+        // reference turn's (see Options::slip_weight).
+        let (alpha_r, alpha_r_dot) = reference_slip_angle(&self.model, &r, self.options.v_alpha);
+        let (alpha_e, alpha_e_dot) = match self.options.slip_weight.get() {
+            Some(w) => (w * alpha + (1.0 - w) * alpha_r, w * alpha_dot + (1.0 - w) * alpha_r_dot),
+            None => (alpha, alpha_dot),
+        };
+        let e = pose_error(&r, fb, alpha_e, big_l);
+        let e_dot = pose_error_rate(&r, fb, &e, alpha_e_dot, big_l);
         // The errors the kinematic law sees: the lateral one bounded when the
         // twist is limited (see TwistLimits::approach_angle_max).
         let (mut e_k, mut e_k_dot) = (e, e_dot);
@@ -353,7 +381,7 @@ impl Controller {
                 twist_limited = true;
             }
         }
-        KinematicCommand { reference: r, e, v_c, omega_c, v_c_dot, omega_c_dot, twist_limited }
+        KinematicCommand { reference: r, e, v_c, omega_c, v_c_dot, omega_c_dot, twist_limited, alpha, alpha_r }
     }
 
     /// The computed-torque law (42) on the reduced model (31) for the command `k`, its track
@@ -398,6 +426,8 @@ impl Controller {
             right,
             lyapunov: lyapunov(&model, &e_v, &self.state.integral, g),
             twist_limited: k.twist_limited,
+            alpha: k.alpha,
+            alpha_r: k.alpha_r,
             track_twist,
             track_accel,
         }

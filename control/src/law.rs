@@ -124,6 +124,32 @@ pub fn course_response_zero(p: &PlantParams, omega: f64) -> f64 {
     2.0 * p.terrain.mu_t * p.terrain.g / (p.vehicle.l * omega.abs().max(1e-9))
 }
 
+/// Slip angle of the reference twist in a steady turn, and its rate, as
+/// [`slip_angle`] computes it: the reference speed `v_r` is the speed along
+/// the course, split as `v = v_r cos(alpha)`, `v_lat = v_r sin(alpha)`, where
+/// the footprint friction of eq. (25) balances the centripetal force,
+/// `m omega v = F_y`, at the instantaneous-centre offset (eq. 13)
+/// `u = v |omega| l / (2 mu_t g)`, so `tan(alpha) = -omega |omega| l / (2 mu_t g)`
+/// whatever the speed; with `|u|` held within the footprint's half length.
+/// In the paper's turn (8 m/s, -0.8 rad/s) it is 0.201 rad.
+pub fn reference_slip_angle(p: &PlantParams, r: &RefSample, v_alpha: f64) -> (f64, f64) {
+    let c = p.vehicle.l / (2.0 * p.terrain.mu_t * p.terrain.g);
+    let tan = -r.omega * r.omega.abs() * c;
+    let tan_dot = -2.0 * r.omega.abs() * r.omega_dot * c;
+    let (cos, sin) = (1.0 / (1.0 + tan * tan).sqrt(), tan / (1.0 + tan * tan).sqrt());
+    let angle_dot = tan_dot / (1.0 + tan * tan);
+    let v = r.v * cos;
+    let v_dot = r.v_dot * cos - r.v * sin * angle_dot;
+    let (mut v_lat, mut v_lat_dot) = (r.v * sin, r.v_dot * sin + r.v * cos * angle_dot);
+    let u_max = 0.5 * p.vehicle.l;
+    if v_lat.abs() > u_max * r.omega.abs() {
+        let u = u_max.copysign(v);
+        (v_lat, v_lat_dot) = (-r.omega * u, -r.omega_dot * u);
+    }
+    let rate = TwistRate { v_dot, v_lat_dot, omega_dot: r.omega_dot };
+    (slip_angle(v, v_lat, v_alpha), slip_angle_rate(v, v_lat, v_alpha, &rate))
+}
+
 /// How far below [`course_response_zero`] the kinematic loops stay.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GainMargins {
@@ -138,7 +164,7 @@ pub struct GainMargins {
 
 impl Default for GainMargins {
     fn default() -> Self {
-        GainMargins { heading: 2.5, lateral: 3.5, yaw: 1.2 }
+        GainMargins { heading: 1.5, lateral: 2.8, yaw: 1.0 }
     }
 }
 
@@ -480,6 +506,53 @@ mod tests {
     }
 
     #[test]
+    fn reference_slip_angle_is_the_steady_footprint_balance() {
+        let p = params();
+        // l / (2 mu_t g) of the default vehicle and terrain, s^2
+        let c = 5.0 / (2.0 * 0.8 * 9.81);
+        // The steady turn at course speed v_r: tan(alpha) = -omega |omega| c, v = v_r cos(alpha),
+        // v_lat = v_r sin(alpha), unless |v_lat / omega| would leave the footprint (l/2 = 2.5 m).
+        let free = |v_r: f64, omega: f64| {
+            let a = (-omega * omega.abs() * c).atan();
+            (v_r * a.cos(), v_r * a.sin())
+        };
+        let cases = [
+            (8.0, -0.8, free(8.0, -0.8)), // clockwise: C slides out to the left
+            (8.0, 0.8, free(8.0, 0.8)),
+            (1.0, -0.1, free(1.0, -0.1)),
+            (-2.0, 0.5, free(-2.0, 0.5)),
+            (8.0, -3.0, (8.0 * (-9.0 * c).atan().cos(), 3.0 * 2.5)), // at the footprint's end
+            (8.0, 0.0, (8.0, 0.0)),
+            (0.0, 0.5, (0.0, 0.0)),
+        ];
+        for (v_r, omega, (v, v_lat)) in cases {
+            let r = RefSample { v: v_r, omega, ..Default::default() };
+            let (alpha, alpha_dot) = reference_slip_angle(&p, &r, 0.3);
+            let want = (v_lat / (v * v + 0.09f64).sqrt()).atan();
+            assert!((alpha - want).abs() < 1e-12, "v_r {v_r} omega {omega}: {alpha} vs {want}");
+            assert_eq!(alpha_dot, 0.0, "a constant reference twist has a constant slip angle");
+        }
+        // The paper's turn: 0.201 rad, as the plant's steady turn (atan(v_lat / v) = 0.2012 rad).
+        let paper = RefSample { v: 8.0, omega: -0.8, ..Default::default() };
+        assert!((reference_slip_angle(&p, &paper, 0.3).0 - 0.2010).abs() < 2e-4);
+        // The rate is the derivative along a reference whose speed and yaw rate change.
+        let at = |t: f64| RefSample {
+            v: 2.0 + 0.5 * t,
+            omega: -0.1 - 0.05 * t,
+            v_dot: 0.5,
+            omega_dot: -0.05,
+            ..Default::default()
+        };
+        for t in [0.0, 1.0, 3.0] {
+            let h = 1e-5;
+            let numeric =
+                (reference_slip_angle(&p, &at(t + h), 0.3).0 - reference_slip_angle(&p, &at(t - h), 0.3).0) / (2.0 * h);
+            let analytic = reference_slip_angle(&p, &at(t), 0.3).1;
+            assert!((numeric - analytic).abs() < 1e-8 * analytic.abs().max(1e-3), "t {t}: {numeric} vs {analytic}");
+        }
+    }
+
+    #[test]
     fn gains_are_limited_only_where_sliding_makes_the_course_lag() {
         let p = params();
         let g = Gains::default();
@@ -487,7 +560,8 @@ mod tests {
         let a = course_response_zero(&p, -0.8);
         assert!((a - 3.924).abs() < 1e-9);
         let fast = slip_limited_gains(&g, &p, 8.0, -0.8, &GainMargins::default());
-        assert!((fast.k_theta - a / 20.0).abs() < 1e-12 && (fast.k_y - (a / 28.0).powi(2)).abs() < 1e-12);
+        // margins 1.5 and 2.8: k_theta = a / (1.5 * 8), k_y = (a / (2.8 * 8))^2
+        assert!((fast.k_theta - a / 12.0).abs() < 1e-12 && (fast.k_y - (a / 22.4).powi(2)).abs() < 1e-12);
         assert_eq!((fast.k_x, fast.k_p, fast.k_i, fast.k_d), (g.k_x, g.k_p, g.k_i, g.k_d));
         // Tramming at 1 m/s on the same circle: the paper's gains stand.
         assert_eq!(slip_limited_gains(&g, &p, 1.0, -0.1, &GainMargins::default()), g);
@@ -498,9 +572,10 @@ mod tests {
         for (v_r, gains) in [(8.0, fast), (1.0, g)] {
             let cap = yaw_rate_cap(&gains, &p, v_r, &GainMargins::default());
             let a = course_response_zero(&p, cap);
-            assert!((a - 1.2 * v_r * gains.k_theta).abs() < 1e-9 * a);
+            assert!((a - 1.0 * v_r * gains.k_theta).abs() < 1e-9 * a);
         }
-        assert!((yaw_rate_cap(&g, &p, 1.0, &GainMargins::default()) - 0.7927).abs() < 1e-3);
+        // 2 mu_t g / (l yaw v_r k_theta) = 15.696 / (5 * 1.0 * 1.0 * 3.3)
+        assert!((yaw_rate_cap(&g, &p, 1.0, &GainMargins::default()) - 0.95127).abs() < 1e-4);
     }
 
     #[test]
