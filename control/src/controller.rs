@@ -10,8 +10,9 @@
 use crate::actuation::{sprocket_command, ActuatorLimits, TrackCommand};
 use crate::law::*;
 use crate::reference::{Circle, RefSample, WaypointPath};
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
-use vehicle::PlantParams;
+use vehicle::{rotate, PlanarState, PlantParams, Pose, Twist};
 
 /// The reference motion.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -192,11 +193,11 @@ impl Options {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ControllerState {
     /// `int e_v dt`, m.
-    pub integral: Vec2,
+    pub integral: Vector2<f64>,
     /// Low-passed `(v, v_lat, omega)` of the derivative filter.
     pub filtered: [f64; 3],
     /// The previous sample's `(v, v_lat, omega)`, `e_v` and step, for backward differences.
-    pub previous: Option<([f64; 3], Vec2, f64)>,
+    pub previous: Option<([f64; 3], Vector2<f64>, f64)>,
     /// The track-speed filter's prediction of `(v, omega)` for the coming sample.
     pub track_twist: Option<[f64; 2]>,
 }
@@ -211,7 +212,7 @@ pub struct ControlOutput {
     pub v_c: f64,
     pub omega_c: f64,
     /// Homogeneous twist error `[v_c - v, L (omega_c - omega)]`, m/s.
-    pub e_v: Vec2,
+    pub e_v: Vector2<f64>,
     /// Instantaneous-centre offset used by the model, m.
     pub u: f64,
     /// Track forces demanded by eq. (42), before any limit, N.
@@ -239,7 +240,7 @@ impl ControlOutput {
 pub struct Sample {
     /// Time the output applies from, s.
     pub t: f64,
-    pub feedback: Feedback,
+    pub feedback: PlanarState,
     pub out: ControlOutput,
 }
 
@@ -270,8 +271,8 @@ struct KinematicCommand {
     twist_limited: bool,
 }
 
-fn twist_of(fb: &Feedback) -> [f64; 3] {
-    [fb.v, fb.v_lat, fb.omega]
+fn twist_of(fb: &PlanarState) -> [f64; 3] {
+    [fb.twist.v, fb.twist.v_lat, fb.twist.omega]
 }
 
 impl Controller {
@@ -289,7 +290,7 @@ impl Controller {
 
     /// Estimated rate of the fed-back twist: filtered derivative, or backward
     /// difference, or zero before the first step.
-    fn twist_rate(&self, fb: &Feedback) -> TwistRate {
+    fn twist_rate(&self, fb: &PlanarState) -> TwistRate {
         let now = twist_of(fb);
         let rate: [f64; 3] = match (self.options.derivative_filter.get(), self.state.previous) {
             (_, None) => [0.0; 3],
@@ -301,7 +302,7 @@ impl Controller {
 
     /// The law at time `t` for the fed-back state `fb`: the kinematic stage (eqs. 35-39), then the
     /// dynamic one (eqs. 31, 42 and the inversion of the traction and slip laws).
-    pub fn evaluate(&self, t: f64, fb: &Feedback) -> ControlOutput {
+    pub fn evaluate(&self, t: f64, fb: &PlanarState) -> ControlOutput {
         let rate = self.twist_rate(fb);
         let k = self.kinematic_stage(t, fb, &rate);
         self.dynamic_stage(fb, &rate, &k)
@@ -309,11 +310,11 @@ impl Controller {
 
     /// Reference, pose error (36) and the auxiliary twist command (38) with its rate (39), after
     /// the twist limits.
-    fn kinematic_stage(&self, t: f64, fb: &Feedback, rate: &TwistRate) -> KinematicCommand {
+    fn kinematic_stage(&self, t: f64, fb: &PlanarState, rate: &TwistRate) -> KinematicCommand {
         let g = &self.effective_gains;
         let big_l = self.model.gyration_length();
-        let alpha = slip_angle(fb.v, fb.v_lat, self.options.v_alpha);
-        let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, self.options.v_alpha, rate);
+        let alpha = slip_angle(fb.twist.v, fb.twist.v_lat, self.options.v_alpha);
+        let alpha_dot = slip_angle_rate(fb.twist.v, fb.twist.v_lat, self.options.v_alpha, rate);
         let r = self.reference.sample(t);
         let e = pose_error(&r, fb, alpha, big_l);
         let e_dot = pose_error_rate(&r, fb, &e, alpha_dot, big_l);
@@ -358,20 +359,21 @@ impl Controller {
 
     /// The computed-torque law (42) on the reduced model (31) for the command `k`, its track
     /// forces, and the sprocket speeds that develop them (the inverted traction and slip laws).
-    fn dynamic_stage(&self, fb: &Feedback, rate: &TwistRate, k: &KinematicCommand) -> ControlOutput {
+    fn dynamic_stage(&self, fb: &PlanarState, rate: &TwistRate, k: &KinematicCommand) -> ControlOutput {
         let p = &self.model;
         let g = &self.effective_gains;
         let big_l = p.gyration_length();
-        let (u, u_dot) = icr_offset_and_rate(fb.v_lat, fb.omega, rate, p.vehicle.l / 2.0);
-        let command = [k.v_c, big_l * k.omega_c];
-        let command_dot = [k.v_c_dot, big_l * k.omega_c_dot];
-        let e_v = [command[0] - fb.v, command[1] - big_l * fb.omega];
+        let tw = &fb.twist;
+        let (u, u_dot) = icr_offset_and_rate(tw.v_lat, tw.omega, rate, p.vehicle.l / 2.0);
+        let command = Vector2::new(k.v_c, big_l * k.omega_c);
+        let command_dot = Vector2::new(k.v_c_dot, big_l * k.omega_c_dot);
+        let e_v = command - Vector2::new(tw.v, big_l * tw.omega);
         let e_v_dot = match (self.options.derivative_filter.get(), self.state.previous) {
-            (Some(_), _) => [command_dot[0] - rate.v_dot, command_dot[1] - big_l * rate.omega_dot],
-            (None, Some((_, prev, h))) => [(e_v[0] - prev[0]) / h, (e_v[1] - prev[1]) / h],
-            (None, None) => [0.0; 2],
+            (Some(_), _) => command_dot - Vector2::new(rate.v_dot, big_l * rate.omega_dot),
+            (None, Some((_, prev, h))) => (e_v - prev) / h,
+            (None, None) => Vector2::zeros(),
         };
-        let mut model = reduced_model(p, fb.v, fb.omega, u, u_dot);
+        let mut model = reduced_model(p, tw.v, tw.omega, u, u_dot);
         if self.options.friction_at_command {
             let at_command = reduced_model(p, k.v_c, k.omega_c, u, u_dot);
             model.f1 = at_command.f1;
@@ -409,14 +411,15 @@ impl Controller {
     /// the track speed moves, which near standstill is most of the story).
     /// Returns the filtered `(v, omega)` the prediction starts from, and the forward speed and yaw
     /// rate the inversion uses.
-    fn track_speeds(&self, fb: &Feedback, track_accel: &[f64; 2]) -> ([f64; 2], f64, f64) {
-        let (mut v_track, mut w_track) = (fb.v, fb.omega);
+    fn track_speeds(&self, fb: &PlanarState, track_accel: &[f64; 2]) -> ([f64; 2], f64, f64) {
+        let (v, omega) = (fb.twist.v, fb.twist.omega);
+        let (mut v_track, mut w_track) = (v, omega);
         if let (Some(tau), Some(pred), Some((_, _, h))) =
             (self.options.track_speed_filter.get(), self.state.track_twist, self.state.previous)
         {
             let a = -(-h / tau).exp_m1();
-            v_track = pred[0] + a * (fb.v - pred[0]);
-            w_track = pred[1] + a * (fb.omega - pred[1]);
+            v_track = pred[0] + a * (v - pred[0]);
+            w_track = pred[1] + a * (omega - pred[1]);
         }
         let track_twist = [v_track, w_track];
         if let (true, Some((_, _, h))) = (self.options.predict_track_speed, self.state.previous) {
@@ -430,20 +433,19 @@ impl Controller {
     /// output `applied` acts: the forward speed and yaw rate at the acceleration the law asked for
     /// (at the measured rate while an actuator limit holds it back), the lateral velocity at its
     /// measured rate, the pose along the mean twist (midpoint rule).
-    pub fn predict_feedback(&self, fb: &Feedback, applied: &ControlOutput, h: f64) -> Feedback {
+    pub fn predict_feedback(&self, fb: &PlanarState, applied: &ControlOutput, h: f64) -> PlanarState {
         let rate = self.twist_rate(fb);
         let [a_v, a_w] = if applied.actuator_limited() { [rate.v_dot, rate.omega_dot] } else { applied.track_accel };
-        let (v, v_lat, omega) = (fb.v + h * a_v, fb.v_lat + h * rate.v_lat_dot, fb.omega + h * a_w);
-        let (vm, vlm, wm) = ((fb.v + v) / 2.0, (fb.v_lat + v_lat) / 2.0, (fb.omega + omega) / 2.0);
-        let (sn, c) = (fb.theta + h * wm / 2.0).sin_cos();
-        Feedback {
-            x: fb.x + h * (vm * c - vlm * sn),
-            y: fb.y + h * (vm * sn + vlm * c),
-            theta: fb.theta + h * wm,
-            v,
-            v_lat,
-            omega,
-        }
+        let (tw, pose) = (&fb.twist, &fb.pose);
+        let twist = Twist { v: tw.v + h * a_v, v_lat: tw.v_lat + h * rate.v_lat_dot, omega: tw.omega + h * a_w };
+        let mean = Twist {
+            v: (tw.v + twist.v) / 2.0,
+            v_lat: (tw.v_lat + twist.v_lat) / 2.0,
+            omega: (tw.omega + twist.omega) / 2.0,
+        };
+        let velocity = rotate(pose.theta + h * mean.omega / 2.0, mean.velocity());
+        let pose = Pose { x: pose.x + h * velocity.x, y: pose.y + h * velocity.y, theta: pose.theta + h * mean.omega };
+        PlanarState { pose, twist }
     }
 
     /// One sample of the controller with one sample of computation latency, as a digital
@@ -452,7 +454,7 @@ impl Controller {
     /// sample `applied` covers, the feedback carried to the end of it
     /// ([`Controller::predict_feedback`]) and the law evaluated there: the result applies from
     /// `applied.t + h` on and depends only on feedback measured before it.
-    pub fn step_with_latency(&mut self, applied: &Sample, fb: &Feedback, h: f64) -> Sample {
+    pub fn step_with_latency(&mut self, applied: &Sample, fb: &PlanarState, h: f64) -> Sample {
         self.advance(h, &applied.feedback, &applied.out);
         let feedback = self.predict_feedback(fb, &applied.out, h);
         let t = applied.t + h;
@@ -461,7 +463,7 @@ impl Controller {
 
     /// Advances the memory over one sample of `h` seconds after `evaluate`
     /// gave `out` for `fb`.
-    pub fn advance(&mut self, h: f64, fb: &Feedback, out: &ControlOutput) {
+    pub fn advance(&mut self, h: f64, fb: &PlanarState, out: &ControlOutput) {
         let frozen = self.options.anti_windup && out.actuator_limited();
         if !frozen {
             for k in 0..2 {
@@ -498,15 +500,16 @@ mod tests {
 
     /// The pose and twist after `h` s of constant forward and yaw acceleration `acc`, lateral
     /// velocity held, integrated finely (RK4, 1000 steps).
-    fn exact(fb: &Feedback, acc: [f64; 2], h: f64) -> Feedback {
+    fn exact(fb: &PlanarState, acc: [f64; 2], h: f64) -> PlanarState {
         let n = 1000;
         let dt = h / n as f64;
+        let tw = fb.twist;
         let rate = |s: &[f64; 4], t: f64| {
-            let (v, w) = (fb.v + acc[0] * t, fb.omega + acc[1] * t);
+            let (v, w) = (tw.v + acc[0] * t, tw.omega + acc[1] * t);
             let (sn, c) = s[2].sin_cos();
-            [v * c - fb.v_lat * sn, v * sn + fb.v_lat * c, w, 0.0]
+            [v * c - tw.v_lat * sn, v * sn + tw.v_lat * c, w, 0.0]
         };
-        let mut s = [fb.x, fb.y, fb.theta, 0.0];
+        let mut s = [fb.pose.x, fb.pose.y, fb.pose.theta, 0.0];
         for k in 0..n {
             let t = k as f64 * dt;
             let k1 = rate(&s, t);
@@ -515,20 +518,30 @@ mod tests {
             let k4 = rate(&std::array::from_fn(|i| s[i] + dt * k3[i]), t + dt);
             s = std::array::from_fn(|i| s[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
         }
-        Feedback { x: s[0], y: s[1], theta: s[2], v: fb.v + acc[0] * h, v_lat: fb.v_lat, omega: fb.omega + acc[1] * h }
+        PlanarState {
+            pose: Pose { x: s[0], y: s[1], theta: s[2] },
+            twist: Twist { v: tw.v + acc[0] * h, v_lat: tw.v_lat, omega: tw.omega + acc[1] * h },
+        }
     }
 
     #[test]
     fn predicted_feedback_is_the_kinematics_to_third_order() {
         let c = controller();
-        let fb = Feedback { x: 1.0, y: -2.0, theta: 0.3, v: 7.8, v_lat: 1.6, omega: -0.8 };
+        let fb = PlanarState {
+            pose: Pose { x: 1.0, y: -2.0, theta: 0.3 },
+            twist: Twist { v: 7.8, v_lat: 1.6, omega: -0.8 },
+        };
         // (commanded accelerations, m/s2 and rad/s2): cruising, braking in a tightening turn
         for acc in [[0.0, 0.0], [-2.0, -1.5]] {
             let applied = ControlOutput { track_accel: acc, ..ControlOutput::default() };
             let error = |h: f64| {
                 let (p, e) = (c.predict_feedback(&fb, &applied, h), exact(&fb, acc, h));
-                assert!((p.v - e.v).abs() < 1e-12 && (p.omega - e.omega).abs() < 1e-12 && p.v_lat == e.v_lat);
-                (p.x - e.x).hypot(p.y - e.y) + 10.0 * (p.theta - e.theta).abs()
+                assert!(
+                    (p.twist.v - e.twist.v).abs() < 1e-12
+                        && (p.twist.omega - e.twist.omega).abs() < 1e-12
+                        && p.twist.v_lat == e.twist.v_lat
+                );
+                (p.pose.x - e.pose.x).hypot(p.pose.y - e.pose.y) + 10.0 * (p.pose.theta - e.pose.theta).abs()
             };
             // a 10 ms step at 8 m/s turning at 0.8 rad/s: chord against arc, v h (omega h)^2 / 24
             let (e1, e2) = (error(1e-2), error(5e-3));
@@ -541,9 +554,9 @@ mod tests {
     #[test]
     fn a_step_with_latency_evaluates_the_law_at_the_predicted_feedback_of_the_next_sample() {
         let mut c = controller();
-        let fb0 = Feedback { x: -1.0, y: -2.0, ..Feedback::default() };
+        let fb0 = PlanarState { pose: Pose { x: -1.0, y: -2.0, theta: 0.0 }, ..PlanarState::default() };
         let applied = Sample { t: 0.0, feedback: fb0, out: c.evaluate(0.0, &fb0) };
-        let fb = Feedback { v: 0.01, ..fb0 };
+        let fb = PlanarState { twist: Twist { v: 0.01, ..fb0.twist }, ..fb0 };
         let mut reference = c.clone();
         let next = c.step_with_latency(&applied, &fb, 1e-3);
         reference.advance(1e-3, &fb0, &applied.out);

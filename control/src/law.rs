@@ -8,14 +8,10 @@
 //! velocity of C (the `v` for which eq. 19 holds).
 
 use crate::reference::RefSample;
+use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 use vehicle::friction::{lateral_friction, longitudinal_resistance};
-use vehicle::PlantParams;
-
-/// A 2-vector (homogeneous twist, generalized force).
-pub type Vec2 = [f64; 2];
-/// A 2x2 matrix, row-major.
-pub type Mat2 = [[f64; 2]; 2];
+use vehicle::{PlanarState, PlantParams};
 
 /// The gains of eqs. (38) and (42); defaults are the paper's (section 4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -31,26 +27,6 @@ pub struct Gains {
 impl Default for Gains {
     fn default() -> Self {
         Gains { k_x: 12.0, k_y: 6.3, k_theta: 3.3, k_p: 36.0, k_i: 30.0, k_d: 16.0 }
-    }
-}
-
-/// The state fed back to the controller (true or estimated).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Feedback {
-    pub x: f64,
-    pub y: f64,
-    pub theta: f64,
-    /// Body-frame forward velocity of C, m/s.
-    pub v: f64,
-    /// Body-frame lateral velocity of C, m/s.
-    pub v_lat: f64,
-    /// Yaw rate, rad/s.
-    pub omega: f64,
-}
-
-impl Feedback {
-    pub fn is_finite(&self) -> bool {
-        [self.x, self.y, self.theta, self.v, self.v_lat, self.omega].iter().all(|x| x.is_finite())
     }
 }
 
@@ -154,22 +130,23 @@ pub fn slip_limited_gains(g: &Gains, p: &PlantParams, v_r: f64, omega_r: f64, m:
 /// Pose error in the body frame, eq. (36): `[e1, e2, e3]` with
 /// `e3 = L (theta_r - beta)`, `beta = theta + alpha`, the heading difference
 /// wrapped into (-pi, pi].
-pub fn pose_error(r: &RefSample, fb: &Feedback, alpha: f64, gyration: f64) -> [f64; 3] {
-    let (s, c) = fb.theta.sin_cos();
-    let (dx, dy) = (r.x - fb.x, r.y - fb.y);
-    [c * dx + s * dy, -s * dx + c * dy, gyration * wrap_angle(r.theta - (fb.theta + alpha))]
+pub fn pose_error(r: &RefSample, fb: &PlanarState, alpha: f64, gyration: f64) -> [f64; 3] {
+    let pose = &fb.pose;
+    let (s, c) = pose.theta.sin_cos();
+    let (dx, dy) = (r.x - pose.x, r.y - pose.y);
+    [c * dx + s * dy, -s * dx + c * dy, gyration * wrap_angle(r.theta - (pose.theta + alpha))]
 }
 
 /// Rate of the pose error, eq. (37) written with the body-frame twist:
 /// `e1' = omega e2 + v_r cos(theta_r - theta) - v`,
 /// `e2' = -omega e1 + v_r sin(theta_r - theta) - v_lat`,
 /// `e3' = L (omega_r - omega - alpha')`.
-pub fn pose_error_rate(r: &RefSample, fb: &Feedback, e: &[f64; 3], alpha_dot: f64, gyration: f64) -> [f64; 3] {
-    let d = r.theta - fb.theta;
+pub fn pose_error_rate(r: &RefSample, fb: &PlanarState, e: &[f64; 3], alpha_dot: f64, gyration: f64) -> [f64; 3] {
+    let (d, tw) = (r.theta - fb.pose.theta, &fb.twist);
     [
-        fb.omega * e[1] + r.v * d.cos() - fb.v,
-        -fb.omega * e[0] + r.v * d.sin() - fb.v_lat,
-        gyration * (r.omega - fb.omega - alpha_dot),
+        tw.omega * e[1] + r.v * d.cos() - tw.v,
+        -tw.omega * e[0] + r.v * d.sin() - tw.v_lat,
+        gyration * (r.omega - tw.omega - alpha_dot),
     ]
 }
 
@@ -214,16 +191,16 @@ pub fn course_speed_correction(
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReducedModel {
     /// `m diag(1, 1 + u^2/L^2)`.
-    pub mass: Mat2,
+    pub mass: Matrix2<f64>,
     /// `m [[0, u omega/L], [-u omega/L, u u'/L^2]]`.
-    pub coriolis: Mat2,
+    pub coriolis: Matrix2<f64>,
     /// `[[1, 1], [b/2L, -b/2L]]`.
-    pub input: Mat2,
+    pub input: Matrix2<f64>,
     /// Longitudinal resistances `[R_l + R_r, (R_l - R_r) b/2L]` (eq. 24, each opposing its track).
-    pub f1: Vec2,
+    pub f1: Vector2<f64>,
     /// Lateral friction about the instantaneous centre `[0, (u F_y - M_z)/L]`: for
     /// `|u| < l/2`, `sgn(omega) mu_t W (u^2 + l^2/4)/(L l)` (docs/model.md §4).
-    pub f2: Vec2,
+    pub f2: Vector2<f64>,
     /// The instantaneous-centre offset it was built with, m.
     pub u: f64,
     /// Radius of gyration `L`, m.
@@ -243,49 +220,51 @@ pub fn reduced_model(p: &PlantParams, v: f64, omega: f64, u: f64, u_dot: f64) ->
     // Lateral slip velocity of C implied by the constraint (13).
     let (f_y, m_z) = lateral_friction(-u * omega, omega, p.vehicle.l, p.terrain.mu_t, w, p.reg.v_fric);
     ReducedModel {
-        mass: [[m, 0.0], [0.0, m * (1.0 + u * u / (big_l * big_l))]],
-        coriolis: [[0.0, m * u * omega / big_l], [-m * u * omega / big_l, m * u * u_dot / (big_l * big_l)]],
-        input: [[1.0, 1.0], [half_b / big_l, -half_b / big_l]],
-        f1: [r_l + r_r, (r_l - r_r) * half_b / big_l],
-        f2: [0.0, (u * f_y - m_z) / big_l],
+        mass: Matrix2::new(m, 0.0, 0.0, m * (1.0 + u * u / (big_l * big_l))),
+        coriolis: Matrix2::new(0.0, m * u * omega / big_l, -m * u * omega / big_l, m * u * u_dot / (big_l * big_l)),
+        input: Matrix2::new(1.0, 1.0, half_b / big_l, -half_b / big_l),
+        f1: Vector2::new(r_l + r_r, (r_l - r_r) * half_b / big_l),
+        f2: Vector2::new(0.0, (u * f_y - m_z) / big_l),
         u,
         gyration: big_l,
     }
 }
 
-pub fn mat_vec(a: &Mat2, x: &Vec2) -> Vec2 {
-    [a[0][0] * x[0] + a[0][1] * x[1], a[1][0] * x[0] + a[1][1] * x[1]]
+/// `a x`, each row summed left to right (`a00 x0 + a01 x1`): the evaluation order the law's results
+/// are reproduced with, bit for bit.
+pub fn mat_vec(a: &Matrix2<f64>, x: &Vector2<f64>) -> Vector2<f64> {
+    Vector2::new(a[(0, 0)] * x[0] + a[(0, 1)] * x[1], a[(1, 0)] * x[0] + a[(1, 1)] * x[1])
 }
 
 /// The modified PID computed-torque law, eq. (42): the generalized force
 /// `B~ tau = M~(v_c' + k_p e_v) + C~ v_c + f~1 + f~2 + k_p e_v + k_i int(e_v) + k_d e_v'`.
 pub fn computed_torque(
     model: &ReducedModel,
-    v_c: &Vec2,
-    v_c_dot: &Vec2,
-    e_v: &Vec2,
-    e_v_int: &Vec2,
-    e_v_dot: &Vec2,
+    v_c: &Vector2<f64>,
+    v_c_dot: &Vector2<f64>,
+    e_v: &Vector2<f64>,
+    e_v_int: &Vector2<f64>,
+    e_v_dot: &Vector2<f64>,
     g: &Gains,
-) -> Vec2 {
-    let accel = [v_c_dot[0] + g.k_p * e_v[0], v_c_dot[1] + g.k_p * e_v[1]];
+) -> Vector2<f64> {
+    let accel = v_c_dot + e_v * g.k_p;
     let inertial = mat_vec(&model.mass, &accel);
     let coriolis = mat_vec(&model.coriolis, v_c);
-    std::array::from_fn(|k| {
+    Vector2::from_fn(|k, _| {
         inertial[k] + coriolis[k] + model.f1[k] + model.f2[k] + g.k_p * e_v[k] + g.k_i * e_v_int[k] + g.k_d * e_v_dot[k]
     })
 }
 
 /// The track forces `tau = [F_l, F_r]` with `B~ tau = w`: `B~` is constant
 /// and invertible, `F_l = (w1 + (2L/b) w2)/2`, `F_r = (w1 - (2L/b) w2)/2`.
-pub fn track_forces(model: &ReducedModel, w: &Vec2) -> (f64, f64) {
-    let lever = 1.0 / model.input[1][0];
+pub fn track_forces(model: &ReducedModel, w: &Vector2<f64>) -> (f64, f64) {
+    let lever = 1.0 / model.input[(1, 0)];
     ((w[0] + lever * w[1]) / 2.0, (w[0] - lever * w[1]) / 2.0)
 }
 
 /// Lyapunov function of eq. (44):
 /// `V = 1/2 e_v^T (M~ + k_d 1) e_v + 1/2 k_i |int(e_v)|^2`, J.
-pub fn lyapunov(model: &ReducedModel, e_v: &Vec2, e_v_int: &Vec2, g: &Gains) -> f64 {
+pub fn lyapunov(model: &ReducedModel, e_v: &Vector2<f64>, e_v_int: &Vector2<f64>, g: &Gains) -> f64 {
     let me = mat_vec(&model.mass, e_v);
     0.5 * (e_v[0] * (me[0] + g.k_d * e_v[0]) + e_v[1] * (me[1] + g.k_d * e_v[1]))
         + 0.5 * g.k_i * (e_v_int[0] * e_v_int[0] + e_v_int[1] * e_v_int[1])
@@ -303,6 +282,7 @@ pub fn yaw_rate_cap(g: &Gains, p: &PlantParams, v_r: f64, m: &GainMargins) -> f6
 #[cfg(test)]
 mod tests {
     use super::*;
+    use vehicle::{Pose, Twist};
 
     fn params() -> PlantParams {
         PlantParams::default()
@@ -330,14 +310,14 @@ mod tests {
     #[test]
     fn track_forces_invert_the_input_matrix() {
         let model = reduced_model(&params(), 3.0, 0.4, 0.5, 0.1);
-        for w in [[1000.0, 0.0], [0.0, 500.0], [-2e4, 3e4]] {
+        for w in [[1000.0, 0.0], [0.0, 500.0], [-2e4, 3e4]].map(Vector2::from) {
             let (f_l, f_r) = track_forces(&model, &w);
-            let back = mat_vec(&model.input, &[f_l, f_r]);
+            let back = mat_vec(&model.input, &Vector2::new(f_l, f_r));
             let tol = 1e-12 * (1.0 + w[0].abs() + w[1].abs());
             assert!((back[0] - w[0]).abs() < tol && (back[1] - w[1]).abs() < tol, "{w:?} -> {back:?}");
         }
         // Positive generalized yaw force = left track pushes harder (sign convention).
-        let (f_l, f_r) = track_forces(&model, &[0.0, 100.0]);
+        let (f_l, f_r) = track_forces(&model, &Vector2::new(0.0, 100.0));
         assert!(f_l > 0.0 && f_r < 0.0);
     }
 
@@ -354,16 +334,14 @@ mod tests {
             let m_plus = reduced_model(&p, 5.0, omega(t + h), u(t + h), 0.0).mass;
             let m_minus = reduced_model(&p, 5.0, omega(t - h), u(t - h), 0.0).mass;
             let c = reduced_model(&p, 5.0, omega(t), u(t), u_dot(t)).coriolis;
-            let d: Mat2 = std::array::from_fn(|i| {
-                std::array::from_fn(|j| (m_plus[i][j] - m_minus[i][j]) / (2.0 * h) - 2.0 * c[i][j])
-            });
+            let d = (m_plus - m_minus) / (2.0 * h) - 2.0 * c;
             let scale = p.vehicle.m;
             for i in 0..2 {
                 for j in 0..2 {
-                    assert!((d[i][j] + d[j][i]).abs() < 1e-6 * scale, "t {t}: D = {d:?}");
+                    assert!((d[(i, j)] + d[(j, i)]).abs() < 1e-6 * scale, "t {t}: D = {d:?}");
                 }
             }
-            assert!(d[0][1].abs() > 1e-3 * scale || omega(t) * u(t) == 0.0, "skew part present");
+            assert!(d[(0, 1)].abs() > 1e-3 * scale || omega(t) * u(t) == 0.0, "skew part present");
         }
     }
 
@@ -383,7 +361,7 @@ mod tests {
             // Body twist (v, v_lat, omega) and its integral, with a slip angle that varies.
             let theta = 0.1 + 0.5 * t;
             let (v, v_lat) = (3.0 + t, -0.4 * t);
-            Feedback { x: 2.0 * t, y: -t, theta, v, v_lat, omega: 0.5 }
+            PlanarState { pose: Pose { x: 2.0 * t, y: -t, theta }, twist: Twist { v, v_lat, omega: 0.5 } }
         };
         // Make the vehicle's pose consistent with its twist: x' = v cos - v_lat sin etc.
         // (build it by integrating the twist numerically on a fine grid).
@@ -395,22 +373,23 @@ mod tests {
         for k in 0..=n {
             let t = k as f64 * dt;
             let f = vehicle(t);
-            samples.push(Feedback { x: pose.0, y: pose.1, theta: pose.2, ..f });
+            samples.push(PlanarState { pose: Pose { x: pose.0, y: pose.1, theta: pose.2 }, ..f });
             let (s, c) = pose.2.sin_cos();
-            pose.0 += dt * (f.v * c - f.v_lat * s);
-            pose.1 += dt * (f.v * s + f.v_lat * c);
-            pose.2 += dt * f.omega;
+            let tw = f.twist;
+            pose.0 += dt * (tw.v * c - tw.v_lat * s);
+            pose.1 += dt * (tw.v * s + tw.v_lat * c);
+            pose.2 += dt * tw.omega;
         }
         let at = |k: usize| {
             let fb = samples[k];
-            let alpha = slip_angle(fb.v, fb.v_lat, 0.3);
+            let alpha = slip_angle(fb.twist.v, fb.twist.v_lat, 0.3);
             pose_error(&reference(k as f64 * dt), &fb, alpha, big_l)
         };
         for k in [50_000usize, 100_000, 150_000] {
             let t = k as f64 * dt;
             let fb = samples[k];
             let rate = TwistRate { v_dot: 1.0, v_lat_dot: -0.4, omega_dot: 0.0 };
-            let alpha_dot = slip_angle_rate(fb.v, fb.v_lat, 0.3, &rate);
+            let alpha_dot = slip_angle_rate(fb.twist.v, fb.twist.v_lat, 0.3, &rate);
             let e = at(k);
             let analytic = pose_error_rate(&reference(t), &fb, &e, alpha_dot, big_l);
             let (ep, em) = (at(k + 1), at(k - 1));

@@ -6,21 +6,18 @@
 
 use control::law::*;
 use control::reference::Circle;
-use vehicle::PlantParams;
+use nalgebra::{Matrix2, Vector2};
+use vehicle::{PlanarState, PlantParams, Pose, Twist};
 
 type State = [f64; 7]; // x, y, theta, v, omega, int e_v (2)
 
-fn inverse(a: &Mat2) -> Mat2 {
-    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-    [[a[1][1] / det, -a[0][1] / det], [-a[1][0] / det, a[0][0] / det]]
+/// The fed-back state of `y` (no lateral velocity).
+fn feedback(y: &State) -> PlanarState {
+    PlanarState { pose: Pose { x: y[0], y: y[1], theta: y[2] }, twist: Twist { v: y[3], v_lat: 0.0, omega: y[4] } }
 }
 
-fn add(a: &Vec2, b: &Vec2) -> Vec2 {
-    [a[0] + b[0], a[1] + b[1]]
-}
-
-fn scale(s: f64, a: &Vec2) -> Vec2 {
-    [s * a[0], s * a[1]]
+fn inverse(a: &Matrix2<f64>) -> Matrix2<f64> {
+    a.try_inverse().expect("invertible")
 }
 
 /// Closes eq. (42) around eq. (31) exactly: the law needs e_v' = v_c' - ups',
@@ -29,21 +26,21 @@ fn scale(s: f64, a: &Vec2) -> Vec2 {
 /// then ups' = M^-1 (w - C ups - f).
 fn closed_loop_rate(
     model: &ReducedModel,
-    ups: &Vec2,
-    command: &Vec2,
-    command_dot: &Vec2,
-    integral: &Vec2,
+    ups: &Vector2<f64>,
+    command: &Vector2<f64>,
+    command_dot: &Vector2<f64>,
+    integral: &Vector2<f64>,
     g: &Gains,
-) -> (Vec2, Vec2) {
-    let e_v = [command[0] - ups[0], command[1] - ups[1]];
-    let a = computed_torque(model, command, command_dot, &e_v, integral, &[0.0, 0.0], g);
+) -> (Vector2<f64>, Vector2<f64>) {
+    let e_v = command - ups;
+    let a = computed_torque(model, command, command_dot, &e_v, integral, &Vector2::zeros(), g);
     let m_inv = inverse(&model.mass);
-    let f = add(&model.f1, &model.f2);
-    let c_ups_f = add(&mat_vec(&model.coriolis, ups), &f);
-    let rhs = add(&add(&a, &scale(g.k_d, command_dot)), &scale(g.k_d, &mat_vec(&m_inv, &c_ups_f)));
-    let lhs: Mat2 = std::array::from_fn(|i| std::array::from_fn(|j| (i == j) as u8 as f64 + g.k_d * m_inv[i][j]));
-    let w = mat_vec(&inverse(&lhs), &rhs);
-    let ups_dot = mat_vec(&m_inv, &[w[0] - c_ups_f[0], w[1] - c_ups_f[1]]);
+    let f = model.f1 + model.f2;
+    let c_ups_f = model.coriolis * ups + f;
+    let rhs = a + command_dot * g.k_d + m_inv * c_ups_f * g.k_d;
+    let lhs = Matrix2::identity() + m_inv * g.k_d;
+    let w = inverse(&lhs) * rhs;
+    let ups_dot = m_inv * (w - c_ups_f);
     (ups_dot, e_v)
 }
 
@@ -62,8 +59,8 @@ fn u_of(t: f64) -> (f64, f64) {
 }
 
 /// A smooth twist command with known derivative: homogeneous `[v_c, L omega_c]`.
-fn command_of(t: f64, big_l: f64) -> (Vec2, Vec2) {
-    ([5.0 + t.sin(), big_l * 0.5 * (0.7 * t).cos()], [t.cos(), -big_l * 0.35 * (0.7 * t).sin()])
+fn command_of(t: f64, big_l: f64) -> (Vector2<f64>, Vector2<f64>) {
+    (Vector2::new(5.0 + t.sin(), big_l * 0.5 * (0.7 * t).cos()), Vector2::new(t.cos(), -big_l * 0.35 * (0.7 * t).sin()))
 }
 
 #[test]
@@ -77,9 +74,9 @@ fn twist_error_obeys_eq_43_and_the_lyapunov_function_never_increases() {
     };
     let rate = |t: f64, y: &State| -> State {
         let model = model_at(t, y);
-        let ups = [y[3], big_l * y[4]];
+        let ups = Vector2::new(y[3], big_l * y[4]);
         let (command, command_dot) = command_of(t, big_l);
-        let (ups_dot, e_v) = closed_loop_rate(&model, &ups, &command, &command_dot, &[y[5], y[6]], &g);
+        let (ups_dot, e_v) = closed_loop_rate(&model, &ups, &command, &command_dot, &Vector2::new(y[5], y[6]), &g);
         [0.0, 0.0, y[4], ups_dot[0], ups_dot[1] / big_l, e_v[0], e_v[1]]
     };
     // Start with a large twist error: at rest, commanded 6 m/s and 0.5 rad/s.
@@ -87,8 +84,8 @@ fn twist_error_obeys_eq_43_and_the_lyapunov_function_never_increases() {
     let dt = 1e-4;
     let lyap = |t: f64, y: &State| {
         let (command, _) = command_of(t, big_l);
-        let e_v = [command[0] - y[3], command[1] - big_l * y[4]];
-        (lyapunov(&model_at(t, y), &e_v, &[y[5], y[6]], &g), e_v)
+        let e_v = command - Vector2::new(y[3], big_l * y[4]);
+        (lyapunov(&model_at(t, y), &e_v, &Vector2::new(y[5], y[6]), &g), e_v)
     };
     let (mut v_prev, _) = lyap(0.0, &y);
     let v0 = v_prev;
@@ -100,11 +97,9 @@ fn twist_error_obeys_eq_43_and_the_lyapunov_function_never_increases() {
         let r = rate(t, &y);
         let (_, command_dot) = command_of(t, big_l);
         let (_, e_v) = lyap(t, &y);
-        let e_v_dot = [command_dot[0] - r[3], command_dot[1] - big_l * r[4]];
-        let mk = [[model.mass[0][0] + g.k_d, model.mass[0][1]], [model.mass[1][0], model.mass[1][1] + g.k_d]];
-        let ck: Mat2 = std::array::from_fn(|i| {
-            std::array::from_fn(|j| model.coriolis[i][j] + g.k_p * model.mass[i][j] + g.k_p * ((i == j) as u8 as f64))
-        });
+        let e_v_dot = command_dot - Vector2::new(r[3], big_l * r[4]);
+        let mk = model.mass + Matrix2::identity() * g.k_d;
+        let ck = model.coriolis + model.mass * g.k_p + Matrix2::identity() * g.k_p;
         let a = mat_vec(&mk, &e_v_dot);
         let b = mat_vec(&ck, &e_v);
         for i in 0..2 {
@@ -112,8 +107,8 @@ fn twist_error_obeys_eq_43_and_the_lyapunov_function_never_increases() {
             max_residual = max_residual.max(residual);
         }
         // Eq. (46): V' = -e_v^T (k_p M~ + k_p) e_v <= 0.
-        let expected_rate = -(e_v[0] * (g.k_p * model.mass[0][0] + g.k_p) * e_v[0]
-            + e_v[1] * (g.k_p * model.mass[1][1] + g.k_p) * e_v[1]);
+        let expected_rate = -(e_v[0] * (g.k_p * model.mass[(0, 0)] + g.k_p) * e_v[0]
+            + e_v[1] * (g.k_p * model.mass[(1, 1)] + g.k_p) * e_v[1]);
         y = rk4(&y, dt, &rate, t);
         let (v_now, _) = lyap(t + dt, &y);
         assert!(v_now <= v_prev * (1.0 + 1e-12) + 1e-12, "V grew at t = {t}: {v_prev} -> {v_now}");
@@ -139,7 +134,7 @@ fn backstepping_converges_onto_the_papers_circle() {
     let big_l = p.gyration_length();
     let circle = Circle { x0: 0.0, y0: 0.0, theta0: 0.0, v: 8.0, omega: -0.8 };
     let rate = |t: f64, y: &State| -> State {
-        let fb = Feedback { x: y[0], y: y[1], theta: y[2], v: y[3], v_lat: 0.0, omega: y[4] };
+        let fb = feedback(y);
         let r = circle.sample(t);
         let e = pose_error(&r, &fb, 0.0, big_l);
         let e_dot = pose_error_rate(&r, &fb, &e, 0.0, big_l);
@@ -148,10 +143,10 @@ fn backstepping_converges_onto_the_papers_circle() {
         let model = reduced_model(&p, y[3], y[4], 0.0, 0.0);
         let (ups_dot, e_v) = closed_loop_rate(
             &model,
-            &[y[3], big_l * y[4]],
-            &[v_c, big_l * omega_c],
-            &[v_c_dot, big_l * omega_c_dot],
-            &[y[5], y[6]],
+            &Vector2::new(y[3], big_l * y[4]),
+            &Vector2::new(v_c, big_l * omega_c),
+            &Vector2::new(v_c_dot, big_l * omega_c_dot),
+            &Vector2::new(y[5], y[6]),
             &g,
         );
         let (s, c) = y[2].sin_cos();
@@ -165,7 +160,7 @@ fn backstepping_converges_onto_the_papers_circle() {
     }
     let t = n as f64 * dt;
     let r = circle.sample(t);
-    let e = pose_error(&r, &Feedback { x: y[0], y: y[1], theta: y[2], v: y[3], v_lat: 0.0, omega: y[4] }, 0.0, big_l);
+    let e = pose_error(&r, &feedback(&y), 0.0, big_l);
     assert!(e[0].abs() < 1e-3 && e[1].abs() < 1e-3 && e[2].abs() < 1e-3, "pose error at 10 s: {e:?}");
     let radius = (y[0].powi(2) + (y[1] + 10.0).powi(2)).sqrt();
     assert!((radius - 10.0).abs() < 1e-3, "distance from the circle's centre {radius}");

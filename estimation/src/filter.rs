@@ -37,6 +37,7 @@ use crate::strapdown::{Strapdown, StrapdownSolution};
 use model::{Belief, Inputs, Mat8, ProcessNoise, Vec8, IS, ITH, IV, IVL, IW, IX, IY, N};
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
+use vehicle::{PlanarState, Pose, Twist};
 
 /// Std of the position before any GPS fix when no initial position is given, m.
 pub const UNKNOWN_POSITION_STD: f64 = 1e3;
@@ -53,7 +54,7 @@ const TIME_TOLERANCE: f64 = 1e-9;
 
 /// Slip angle alpha = atan(v_lat/v) (eq. 1a), 0 at rest: the plant's own definition.
 pub fn slip_angle(v: f64, v_lat: f64) -> f64 {
-    vehicle::dynamics::slip_angle(&vehicle::Twist { vx: v, vy: v_lat, omega: 0.0 })
+    vehicle::dynamics::slip_angle(&Twist { v, v_lat, omega: 0.0 })
 }
 
 /// Strapdown solution as process inputs `[a_Cx, a_Cy, theta_ddot]`.
@@ -83,7 +84,7 @@ pub struct Estimator {
 impl Estimator {
     /// Builds the estimator; the position is taken from `init` or, if `None`, from the first fix.
     pub fn new(geometry: SensorGeometry, settings: FilterSettings, init: InitialState) -> Result<Self, String> {
-        let strapdown = Strapdown::new(geometry.acc_positions)?;
+        let strapdown = Strapdown::new(geometry.mounting.acc_positions)?;
         geometry.validate()?;
         settings.validate()?;
         init.validate()?;
@@ -138,7 +139,7 @@ impl Estimator {
                 (p, sd * sd, false)
             }
             (None, Some(f)) => {
-                let (l, _) = measure::lever(i.theta, self.geometry.gps_lever_arm);
+                let (l, _) = measure::lever(i.theta, self.geometry.mounting.gps_lever_arm);
                 ([f[0] - l[0], f[1] - l[1]], gps_var, true)
             }
             (None, None) => ([0.0; 2], UNKNOWN_POSITION_STD.powi(2), false),
@@ -156,7 +157,7 @@ impl Estimator {
         let mut p = Mat8::from_diagonal(&Vec8::from([pos_var, pos_var, th, tw, tw, tw, sv, sv]));
         if arm_var {
             // C = antenna - R(theta) r_g: the heading's uncertainty moves C along dR r_g
-            let (_, dl) = measure::lever(i.theta, self.geometry.gps_lever_arm);
+            let (_, dl) = measure::lever(i.theta, self.geometry.mounting.gps_lever_arm);
             for a in 0..2 {
                 for c in 0..2 {
                     p[(a, c)] += dl[a] * dl[c] * th;
@@ -292,7 +293,7 @@ impl Estimator {
         // The first fix of a run without an initial position placed the prior: not used twice.
         let placed = self.time.is_none() && self.init.position.is_none();
         if let Some(fix) = r.gps.as_ref().filter(|_| !placed) {
-            let nis = measure::gps(b, fix.position, fix.age, self.geometry.gps_lever_arm, s.gps_var());
+            let nis = measure::gps(b, fix.position, fix.age, self.geometry.mounting.gps_lever_arm, s.gps_var());
             // A re-acquisition (see measure::gps) is not an innovation of the model: not averaged.
             if nis.is_finite() && nis <= measure::GPS_REACQUIRE_NIS {
                 c.gps_nis = nis;
@@ -347,12 +348,10 @@ impl Estimator {
         let sd = |i: usize| b.p[(i, i)].max(0.0).sqrt();
         Estimate {
             t,
-            x: b.s[IX],
-            y: b.s[IY],
-            theta: b.s[ITH],
-            v: b.s[IV],
-            v_lat: b.s[IVL],
-            omega: b.s[IW],
+            planar: PlanarState {
+                pose: Pose { x: b.s[IX], y: b.s[IY], theta: b.s[ITH] },
+                twist: Twist { v: b.s[IV], v_lat: b.s[IVL], omega: b.s[IW] },
+            },
             theta_ddot: sol.theta_ddot,
             alpha: slip_angle(b.s[IV], b.s[IVL]),
             slip: [b.s[IS[0]], b.s[IS[1]]],

@@ -22,4 +22,4 @@ pub use filter::{
     max_interval, slip_angle, AccModel, Consistency, Estimate, Estimator, FilterSettings, GpsFix, InitialState,
     LateralAid, Readings, SensorGeometry, ACC_STD_FLOOR, ENC_STD_FLOOR, GPS_STD_FLOOR,
 };
-pub use strapdown::{Strapdown, StrapdownSolution, DEFAULT_ACC_POSITIONS};
+pub use strapdown::{Strapdown, StrapdownSolution};

@@ -9,9 +9,7 @@
 
 use nalgebra::{SMatrix, SVector};
 use serde::{Deserialize, Serialize};
-
-/// Default mounting points: the plant's layout (declared once, in the `vehicle` crate).
-pub use vehicle::sensors::DEFAULT_ACC_POSITIONS;
+use vehicle::sensors::check_acc_geometry;
 
 /// Largest accepted condition number of the design matrix `A`.
 const MAX_CONDITION: f64 = 1e4;
@@ -51,16 +49,11 @@ pub fn design_matrix(positions: &[[f64; 2]; 3]) -> SMatrix<f64, 6, 4> {
     a
 }
 
-/// Checks the mounting points: finite, pairwise distinct, not collinear (an Err names why and the
-/// parameters): the plant's check, [`vehicle::sensors::check_acc_geometry`].
-pub fn check_geometry(positions: &[[f64; 2]; 3]) -> Result<(), String> {
-    vehicle::sensors::check_acc_geometry(positions)
-}
-
 impl Strapdown {
     /// Builds the array from the three body-frame mounting points (relative to C), m.
     pub fn new(positions: [[f64; 2]; 3]) -> Result<Self, String> {
-        check_geometry(&positions)?;
+        // finite, pairwise distinct, not collinear: the plant's own check of its mounting points
+        check_acc_geometry(&positions)?;
         let a = design_matrix(&positions);
         let ata = a.transpose() * a;
         let eig = ata.symmetric_eigen().eigenvalues;
@@ -129,6 +122,7 @@ impl Strapdown {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use vehicle::sensors::DEFAULT_ACC_POSITIONS;
 
     #[test]
     fn default_geometry_is_well_conditioned() {

@@ -2,17 +2,14 @@
 //! the plant's sensor models, exact or with seeded white noise.
 
 use crate::filter::{GpsFix, Readings, SensorGeometry};
+use nalgebra::Vector2;
+use vehicle::{rotate, PlanarState, Pose, Twist};
 
 /// Truth at one instant.
 #[derive(Clone, Copy, Debug)]
 pub struct Truth {
     pub t: f64,
-    pub x: f64,
-    pub y: f64,
-    pub theta: f64,
-    pub v: f64,
-    pub v_lat: f64,
-    pub omega: f64,
+    pub planar: PlanarState,
     pub theta_ddot: f64,
     pub a_c: [f64; 2],
 }
@@ -85,8 +82,7 @@ fn twist<P: Profile>(p: &P, t: f64) -> (f64, f64, f64, f64, f64, f64) {
 pub fn trajectory<P: Profile>(p: &P, h: f64, n: usize) -> Vec<Truth> {
     let vel = |t: f64| {
         let (v, _, vl, _, _, _) = twist(p, t);
-        let th = p.theta(t);
-        [v * th.cos() - vl * th.sin(), v * th.sin() + vl * th.cos()]
+        rotate(p.theta(t), Vector2::new(v, vl))
     };
     let gl = [(-(0.6f64).sqrt(), 5.0 / 9.0), (0.0, 8.0 / 9.0), ((0.6f64).sqrt(), 5.0 / 9.0)];
     let (mut x, mut y) = (0.0, 0.0);
@@ -104,12 +100,7 @@ pub fn trajectory<P: Profile>(p: &P, h: f64, n: usize) -> Vec<Truth> {
         let (v, dv, vl, dvl, w, dw) = twist(p, t);
         out.push(Truth {
             t,
-            x,
-            y,
-            theta: p.theta(t),
-            v,
-            v_lat: vl,
-            omega: w,
+            planar: PlanarState { pose: Pose { x, y, theta: p.theta(t) }, twist: Twist { v, v_lat: vl, omega: w } },
             theta_ddot: dw,
             a_c: [dv - w * vl, dvl + w * v],
         });
@@ -151,7 +142,8 @@ pub struct Noise {
 
 /// Exact accelerometer readings at one instant: `a_i = a_C + theta_ddot E r_i - omega^2 r_i`.
 pub fn point_acc(g: &SensorGeometry, tr: &Truth) -> [[f64; 2]; 3] {
-    vehicle::sensors::specific_force(tr.a_c, tr.theta_ddot, tr.omega * tr.omega, &g.acc_positions)
+    let w = tr.planar.twist.omega;
+    vehicle::sensors::specific_force(tr.a_c, tr.theta_ddot, w * w, &g.mounting.acc_positions)
 }
 
 /// Exact mean accelerometer readings over `[t - h, t]` (5-point Gauss-Legendre quadrature of the
@@ -161,12 +153,7 @@ pub fn mean_acc<P: Profile>(p: &P, g: &SensorGeometry, t: f64, h: f64) -> [[f64;
         let (v, dv, vl, dvl, w, dw) = twist(p, t);
         let tr = Truth {
             t,
-            x: 0.0,
-            y: 0.0,
-            theta: 0.0,
-            v,
-            v_lat: vl,
-            omega: w,
+            planar: PlanarState { pose: Pose::default(), twist: Twist { v, v_lat: vl, omega: w } },
             theta_ddot: dw,
             a_c: [dv - w * vl, dvl + w * v],
         };
@@ -197,7 +184,7 @@ pub fn mean_acc<P: Profile>(p: &P, g: &SensorGeometry, t: f64, h: f64) -> [[f64;
 
 /// Slip ratio of the synthetic tracks: grows with turning and acceleration.
 pub fn slip(tr: &Truth) -> f64 {
-    0.001 + 0.005 * tr.omega.abs() + 0.005 * tr.a_c[0].abs()
+    0.001 + 0.005 * tr.planar.twist.omega.abs() + 0.005 * tr.a_c[0].abs()
 }
 
 /// Plant-like sensor readings of a truth sample, with the exact accelerometer readings `acc` (point
@@ -212,12 +199,12 @@ pub fn readings(
     gps_new: bool,
 ) -> Readings {
     let acc = acc.map(|a| [a[0] + noise.acc * rng.gauss(), a[1] + noise.acc * rng.gauss()]);
-    let (c, s) = (tr.theta.cos(), tr.theta.sin());
-    let [gx, gy] = g.gps_lever_arm;
-    let fix = [tr.x + c * gx - s * gy + noise.gps * rng.gauss(), tr.y + s * gx + c * gy + noise.gps * rng.gauss()];
+    let antenna = tr.planar.pose.point(g.mounting.gps_lever_arm.into());
+    let fix = [antenna.x + noise.gps * rng.gauss(), antenna.y + noise.gps * rng.gauss()];
     let sigma = slip(tr);
-    let vl = tr.v + g.tread / 2.0 * tr.omega;
-    let vr = tr.v - g.tread / 2.0 * tr.omega;
+    let Twist { v, omega, .. } = tr.planar.twist;
+    let vl = v + g.tread / 2.0 * omega;
+    let vr = v - g.tread / 2.0 * omega;
     let r = g.sprocket_radius;
     let enc =
         [vl / (r * (1.0 - sigma)) + noise.enc * rng.gauss(), vr / (r * (1.0 - sigma * 0.8)) + noise.enc * rng.gauss()];

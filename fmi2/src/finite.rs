@@ -5,7 +5,7 @@ use serde::ser::{self, Serialize};
 use std::fmt;
 
 /// `Ok` if every `f32`/`f64` inside `value` is finite; else `Err` naming the
-/// first one that is not by its path (`plant.state.twist.vx = NaN`), with
+/// first one that is not by its path (`plant.state.twist.v = NaN`), with
 /// `what` as the first segment.
 pub fn all_finite<T: Serialize + ?Sized>(what: &str, value: &T) -> Result<(), String> {
     let mut path = vec![what.to_string()];

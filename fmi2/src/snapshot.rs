@@ -21,7 +21,8 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 pub const MAGIC: &[u8; 8] = b"FMI2RSST";
-pub const FORMAT_VERSION: u32 = 2;
+/// Version of the serialized layout: 3 since the plant's outputs embed its planar state and forces.
+pub const FORMAT_VERSION: u32 = 3;
 
 /// Everything needed to continue a run exactly.
 #[derive(Clone, Serialize, Deserialize)]

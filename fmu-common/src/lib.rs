@@ -243,7 +243,7 @@ mod tests {
             let fmi2::variables::Access::Real { set: Some(set), .. } = &v.access else { panic!("{}", v.name) };
             set(&mut both, i as f64);
         }
-        assert_eq!(both.sensors.acc_positions, [[0.0, 1.0], [2.0, 3.0], [4.0, 5.0]]);
-        assert_eq!(both.sensors.gps_offset, [6.0, 7.0]);
+        assert_eq!(both.sensors.mounting.acc_positions, [[0.0, 1.0], [2.0, 3.0], [4.0, 5.0]]);
+        assert_eq!(both.sensors.mounting.gps_lever_arm, [6.0, 7.0]);
     }
 }

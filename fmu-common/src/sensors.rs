@@ -68,14 +68,14 @@ macro_rules! sensor {
 pub fn sensor_geometry<M: HasSensors + 'static>() -> Vec<Variable<M>> {
     let [a1x, a1y, a2x, a2y, a3x, a3y, gx, gy] = GEOMETRY;
     vec![
-        sensor!(a1x, acc_positions[0][0]),
-        sensor!(a1y, acc_positions[0][1]),
-        sensor!(a2x, acc_positions[1][0]),
-        sensor!(a2y, acc_positions[1][1]),
-        sensor!(a3x, acc_positions[2][0]),
-        sensor!(a3y, acc_positions[2][1]),
-        sensor!(gx, gps_offset[0]),
-        sensor!(gy, gps_offset[1]),
+        sensor!(a1x, mounting.acc_positions[0][0]),
+        sensor!(a1y, mounting.acc_positions[0][1]),
+        sensor!(a2x, mounting.acc_positions[1][0]),
+        sensor!(a2y, mounting.acc_positions[1][1]),
+        sensor!(a3x, mounting.acc_positions[2][0]),
+        sensor!(a3y, mounting.acc_positions[2][1]),
+        sensor!(gx, mounting.gps_lever_arm[0]),
+        sensor!(gy, mounting.gps_lever_arm[1]),
     ]
 }
 

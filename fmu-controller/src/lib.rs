@@ -11,12 +11,12 @@
 //! command for the first step).
 
 use control::controller::{ControlOutput, Controller, Options, Reference, Sample};
-use control::law::{Feedback, Gains};
+use control::law::Gains;
 use control::reference::{Circle, WaypointPath};
 use fmi2::model_description::{DefaultExperiment, EnumerationItem, SimpleType};
 use fmi2::{Context, Model, ModelError, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
-use vehicle::PlantParams;
+use vehicle::{PlanarState, PlantParams};
 
 /// Which reference (parameter `trajectory`, an Enumeration of type [`TRAJECTORY`]).
 pub const TRAJECTORY_CIRCLE: i32 = 0;
@@ -90,7 +90,7 @@ pub struct TrackedVehicleController {
     pub inertia_setting: f64,
     pub gains: Gains,
     pub settings: Settings,
-    pub feedback: Feedback,
+    pub feedback: PlanarState,
     /// What the outputs show: the law at the feedback set (initialization
     /// mode), then the evaluation acting over the coming step.
     pub out: ControlOutput,
@@ -218,50 +218,23 @@ fn flag(b: bool) -> f64 {
     }
 }
 
-impl Model for TrackedVehicleController {
-    type Running = ControllerRun;
-
-    fn info() -> ModelInfo {
-        ModelInfo {
-            model_name: "TrackedVehicleController",
-            model_identifier: "TrackedVehicleController",
-            description: "Trajectory tracking of a tracked vehicle: Kanayama kinematic law backstepped into a modified PID computed-torque controller, with slip (Zou, Angeles & Hassani 2018)",
-            author: "tracked-fmus developers",
-            version: env!("CARGO_PKG_VERSION"),
-            copyright: fmi2::COPYRIGHT,
-            license: fmi2::LICENSE,
-            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
-        }
-    }
-
-    fn new() -> Self {
-        let mut s = TrackedVehicleController {
-            model: PlantParams::default(),
-            inertia_setting: fmu_common::INERTIA_DERIVED,
-            gains: Gains::default(),
-            settings: Settings::default(),
-            feedback: Feedback::default(),
-            out: ControlOutput::default(),
-            effective_gains: Gains::default(),
-        };
-        fmu_common::HasPlantParams::sync_inertia(&mut s);
-        s
-    }
-
-    fn variables() -> Vec<Variable<Self>> {
+impl TrackedVehicleController {
+    /// The inputs (the fed-back state) and the outputs, in the order of their value references.
+    #[rustfmt::skip]
+    fn io_variables() -> Vec<Variable<Self>> {
         let m = Some("m");
         let ms = Some("m/s");
         let rad = Some("rad");
         let rads = Some("rad/s");
         let n = Some("N");
-        let mut vars = vec![
+        vec![
             // Inputs: the fed-back state.
-            Variable::input("x", "Fed-back inertial x of C", m, |s: &Self| s.feedback.x, |s, v| s.feedback.x = v),
-            Variable::input("y", "Fed-back inertial y of C", m, |s: &Self| s.feedback.y, |s, v| s.feedback.y = v),
-            Variable::input("theta", "Fed-back heading", rad, |s: &Self| s.feedback.theta, |s, v| s.feedback.theta = v),
-            Variable::input("v", "Fed-back body-frame forward velocity of C", ms, |s: &Self| s.feedback.v, |s, v| s.feedback.v = v),
-            Variable::input("v_lat", "Fed-back body-frame lateral velocity of C", ms, |s: &Self| s.feedback.v_lat, |s, v| s.feedback.v_lat = v),
-            Variable::input("omega", "Fed-back yaw rate", rads, |s: &Self| s.feedback.omega, |s, v| s.feedback.omega = v),
+            Variable::input("x", "Fed-back inertial x of C", m, |s: &Self| s.feedback.pose.x, |s, v| s.feedback.pose.x = v),
+            Variable::input("y", "Fed-back inertial y of C", m, |s: &Self| s.feedback.pose.y, |s, v| s.feedback.pose.y = v),
+            Variable::input("theta", "Fed-back heading", rad, |s: &Self| s.feedback.pose.theta, |s, v| s.feedback.pose.theta = v),
+            Variable::input("v", "Fed-back body-frame forward velocity of C", ms, |s: &Self| s.feedback.twist.v, |s, v| s.feedback.twist.v = v),
+            Variable::input("v_lat", "Fed-back body-frame lateral velocity of C", ms, |s: &Self| s.feedback.twist.v_lat, |s, v| s.feedback.twist.v_lat = v),
+            Variable::input("omega", "Fed-back yaw rate", rads, |s: &Self| s.feedback.twist.omega, |s, v| s.feedback.twist.omega = v),
             // Outputs: commands.
             output!("omega_l_cmd", rads, "Left sprocket angular velocity command (traction law and slip inverted, eqs. 23, 2a)", |o| o.left.sprocket_speed),
             output!("omega_r_cmd", rads, "Right sprocket angular velocity command (eqs. 23, 2b)", |o| o.right.sprocket_speed),
@@ -294,6 +267,47 @@ impl Model for TrackedVehicleController {
             output!("traction_limited", None, "1 while a demanded force exceeds the traction limit, else 0", |o| flag(o.left.traction_limited || o.right.traction_limited)),
             output!("sprocket_limited", None, "1 while a sprocket command is clipped to omega_sprocket_max, else 0", |o| flag(o.left.speed_limited || o.right.speed_limited)),
             output!("twist_limited", None, "1 while the kinematic command (38) is clipped by the twist limits, else 0", |o| flag(o.twist_limited)),
+        ]
+    }
+}
+
+impl Model for TrackedVehicleController {
+    type Running = ControllerRun;
+
+    fn info() -> ModelInfo {
+        ModelInfo {
+            model_name: "TrackedVehicleController",
+            model_identifier: "TrackedVehicleController",
+            description: "Trajectory tracking of a tracked vehicle: Kanayama kinematic law backstepped into a modified PID computed-torque controller, with slip (Zou, Angeles & Hassani 2018)",
+            author: "tracked-fmus developers",
+            version: env!("CARGO_PKG_VERSION"),
+            copyright: fmi2::COPYRIGHT,
+            license: fmi2::LICENSE,
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
+        }
+    }
+
+    fn new() -> Self {
+        let mut s = TrackedVehicleController {
+            model: PlantParams::default(),
+            inertia_setting: fmu_common::INERTIA_DERIVED,
+            gains: Gains::default(),
+            settings: Settings::default(),
+            feedback: PlanarState::default(),
+            out: ControlOutput::default(),
+            effective_gains: Gains::default(),
+        };
+        fmu_common::HasPlantParams::sync_inertia(&mut s);
+        s
+    }
+
+    fn variables() -> Vec<Variable<Self>> {
+        let m = Some("m");
+        let ms = Some("m/s");
+        let rad = Some("rad");
+        let rads = Some("rad/s");
+        let mut vars = Self::io_variables();
+        vars.extend([
             // Parameters: gains (section 4).
             parameter!("k_x", Some("1/s"), Some(0.0), GAIN_MAX, "Kinematic gain on the forward error (eq. 38)", gains.k_x),
             parameter!("k_y", None, GAIN_MIN, GAIN_MAX, "Kinematic gain on the lateral error, 1/m^2 (eq. 38)", gains.k_y),
@@ -341,7 +355,7 @@ impl Model for TrackedVehicleController {
             parameter!("a_lat_max", Some("m/s2"), Some(0.0), Some(1e3), "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.options.twist_limits.value.lateral_accel_max),
             parameter!("catch_up_speed", ms, Some(0.0), Some(100.0), "limit_twist: |v_c| <= |v_ref| + catch_up_speed while making up an along-track lag", settings.options.twist_limits.value.catch_up_speed),
             parameter!("approach_angle_max", rad, Some(1e-3), Some(std::f64::consts::FRAC_PI_2), "limit_twist: largest angle at which the law steers back to the path (the lateral error enters eq. 38 through e2_max tanh(e2/e2_max))", settings.options.twist_limits.value.approach_angle_max),
-        ];
+        ]);
         vars.extend(fmu_common::plant_parameters());
         // The law divides by mu_t (the zero of the sliding vehicle, a = 2 mu_t g / (l |omega|)).
         fmu_common::narrow(&mut vars, &fmu_common::MU_T_DIVISOR);
@@ -429,13 +443,13 @@ mod tests {
         let mut s = Harness::new(<TrackedVehicleController as Model>::new());
         s.exit_initialization(0.0).unwrap();
         s.do_step(0.0, 1e-3).unwrap();
-        s.feedback.v = -1e308;
+        s.feedback.twist.v = -1e308;
         match s.do_step(1e-3, 1e-3) {
             Err(fmi2::ModelError::Discard(e)) => assert!(e.contains("not finite"), "{e}"),
             other => panic!("expected a discarded step, got {other:?}"),
         }
         let mut s = Harness::new(<TrackedVehicleController as Model>::new());
-        s.feedback.v = -1e308;
+        s.feedback.twist.v = -1e308;
         let e = s.exit_initialization(0.0).unwrap_err();
         assert!(e.contains("not finite") && e.contains("initialization mode"), "{e}");
     }

@@ -95,12 +95,7 @@ impl TrackedVehicleEstimator {
 
     /// The sensor geometry the filter is told: the shared mounting points, `r` and `b`.
     fn geometry(&self) -> SensorGeometry {
-        SensorGeometry {
-            acc_positions: self.sensors.acc_positions,
-            gps_lever_arm: self.sensors.gps_offset,
-            sprocket_radius: self.sprocket_radius,
-            tread: self.tread,
-        }
+        SensorGeometry { mounting: self.sensors.mounting, sprocket_radius: self.sprocket_radius, tread: self.tread }
     }
 
     fn build(&self) -> Result<Estimator, String> {
@@ -236,12 +231,12 @@ impl Model for TrackedVehicleEstimator {
             Variable::input("gps_valid", "1 while the GPS has a fix, 0 during a dropout (the GPS inputs are then ignored and the filter dead-reckons)", None, |s: &Self| s.inputs.gps_valid, |s, v| s.inputs.gps_valid = v)
                 .range(Some(0.0), Some(1.0)),
             // Outputs: the estimate at the end of the last step (same meaning as the plant's outputs).
-            output!("x", m, "Estimated inertial x of the centre of mass C", s => s.out.x),
-            output!("y", m, "Estimated inertial y of C", s => s.out.y),
-            output!("theta", rad, "Estimated heading (continuous, not wrapped)", s => s.out.theta),
-            output!("v", ms, "Estimated body-frame forward velocity of C", s => s.out.v),
-            output!("v_lat", ms, "Estimated body-frame lateral velocity of C", s => s.out.v_lat),
-            output!("omega", rads, "Estimated yaw rate", s => s.out.omega),
+            output!("x", m, "Estimated inertial x of the centre of mass C", s => s.out.planar.pose.x),
+            output!("y", m, "Estimated inertial y of C", s => s.out.planar.pose.y),
+            output!("theta", rad, "Estimated heading (continuous, not wrapped)", s => s.out.planar.pose.theta),
+            output!("v", ms, "Estimated body-frame forward velocity of C", s => s.out.planar.twist.v),
+            output!("v_lat", ms, "Estimated body-frame lateral velocity of C", s => s.out.planar.twist.v_lat),
+            output!("omega", rads, "Estimated yaw rate", s => s.out.planar.twist.omega),
             output!("theta_ddot", Some("rad/s2"), "Yaw acceleration of the last readings (strapdown least squares)", s => s.out.theta_ddot),
             output!("alpha", rad, "Estimated slip angle atan(v_lat / v)", s => s.out.alpha),
             output!("slip_l", None, "Estimated slip ratio of the left track (the plant's sigma_l)", s => s.out.slip[0]),
@@ -373,13 +368,21 @@ mod tests {
     #[test]
     fn outputs_change_at_steps_only() {
         let mut s = initialised();
-        assert_eq!((s.out.x, s.out.y), (3.0, -2.0), "the prior at the GPS inputs of initialization mode");
+        assert_eq!(
+            (s.out.planar.pose.x, s.out.planar.pose.y),
+            (3.0, -2.0),
+            "the prior at the GPS inputs of initialization mode"
+        );
         // inputs set at the communication point do not reach the outputs before the step
         s.inputs.gps = [4.0, -2.0];
         s.update_outputs();
-        assert_eq!((s.out.x, s.out.y), (3.0, -2.0));
+        assert_eq!((s.out.planar.pose.x, s.out.planar.pose.y), (3.0, -2.0));
         s.do_step(0.0, 1e-3).unwrap();
-        assert_eq!((s.out.x, s.out.y, s.out.t), (4.0, -2.0, 1e-3), "first fix, predicted to the step's end");
+        assert_eq!(
+            (s.out.planar.pose.x, s.out.planar.pose.y, s.out.t),
+            (4.0, -2.0, 1e-3),
+            "first fix, predicted to the step's end"
+        );
     }
 
     #[test]
@@ -396,7 +399,7 @@ mod tests {
         s.inputs.acc[2][1] = 1000.0;
         assert!(matches!(s.do_step(1e-3, 10.0), Err(ModelError::Discard(_))));
         assert_eq!((s.out, s.running.clone()), before, "nothing changed");
-        assert!(s.out.x.is_finite());
+        assert!(s.out.planar.pose.x.is_finite());
     }
 
     #[test]

@@ -118,7 +118,7 @@ impl TrackedVehiclePlant {
             self.params,
             self.tolerances,
             Pose { x: i.x0, y: i.y0, theta: i.theta0 },
-            Twist { vx: i.v0, vy: 0.0, omega: i.omega0 },
+            Twist { v: i.v0, v_lat: 0.0, omega: i.omega0 },
         );
         plant.lateral_slip = self.lateral_slip;
         plant.sensors = self.sensors;
@@ -141,8 +141,8 @@ macro_rules! parameter {
 
 /// A Real output bound to a field of the cached outputs.
 macro_rules! output {
-    ($name:literal, $unit:expr, $desc:literal, $field:ident, [$($dep:literal),*]) => {
-        Variable::output($name, $desc, $unit, |s: &TrackedVehiclePlant| s.out.$field).depends_on(&[$($dep),*])
+    ($name:literal, $unit:expr, $desc:literal, $($field:ident).+, [$($dep:literal),*]) => {
+        Variable::output($name, $desc, $unit, |s: &TrackedVehiclePlant| s.out.$($field).+).depends_on(&[$($dep),*])
     };
 }
 
@@ -276,24 +276,24 @@ impl Model for TrackedVehiclePlant {
             Variable::input("F_l_cmd", "Left tractive force command (actuation = 1)", n, |s: &Self| s.cmd.f_l, |s, v| s.cmd.f_l = v),
             Variable::input("F_r_cmd", "Right tractive force command (actuation = 1)", n, |s: &Self| s.cmd.f_r, |s, v| s.cmd.f_r = v),
             // Outputs: pose and twist of C.
-            output!("x", m, "Inertial x of the centre of mass C", x, []),
-            output!("y", m, "Inertial y of the centre of mass C", y, []),
-            output!("theta", rad, "Heading: angle from the inertial x axis to the body x axis (positive when the left track runs faster)", theta, []),
-            output!("v", ms, "Body-frame forward velocity of C", v, []),
-            output!("v_lat", ms, "Body-frame lateral velocity of C (positive towards body +y)", v_lat, []),
-            output!("omega", rads, "Yaw rate theta_dot", omega, []),
+            output!("x", m, "Inertial x of the centre of mass C", planar.pose.x, []),
+            output!("y", m, "Inertial y of the centre of mass C", planar.pose.y, []),
+            output!("theta", rad, "Heading: angle from the inertial x axis to the body x axis (positive when the left track runs faster)", planar.pose.theta, []),
+            output!("v", ms, "Body-frame forward velocity of C", planar.twist.v, []),
+            output!("v_lat", ms, "Body-frame lateral velocity of C (positive towards body +y)", planar.twist.v_lat, []),
+            output!("omega", rads, "Yaw rate theta_dot", planar.twist.omega, []),
             output!("alpha", rad, "Slip angle atan(v_lat / v) (eq. 1a)", alpha, []),
             output!("beta", rad, "Direction of travel theta + alpha (eq. 36)", beta, []),
             output!("u_icr", m, "Offset of the instantaneous centre ahead of C, -v_lat/omega (eq. 13), regularised at omega = 0", u_icr, []),
             // Outputs: track-terrain interaction.
-            output!("sigma_l", None, "Left track slip ratio (eq. 2a; in [-1, 1], negative when braking)", sigma_l, ["omega_l_cmd", "F_l_cmd"]),
-            output!("sigma_r", None, "Right track slip ratio (eq. 2b; in [-1, 1], negative when braking)", sigma_r, ["omega_r_cmd", "F_r_cmd"]),
-            output!("F_l", n, "Tractive force developed by the left track (eq. 23)", f_l, ["omega_l_cmd", "F_l_cmd"]),
-            output!("F_r", n, "Tractive force developed by the right track (eq. 23)", f_r, ["omega_r_cmd", "F_r_cmd"]),
-            output!("R_l", n, "Longitudinal motion resistance of the left track (eq. 24), opposing its motion", r_l, []),
-            output!("R_r", n, "Longitudinal motion resistance of the right track (eq. 24), opposing its motion", r_r, []),
-            output!("F_y", n, "Lateral friction force on the vehicle (eq. 25)", f_y, []),
-            output!("M_z", Some("N.m"), "Lateral friction moment on the vehicle about C (eq. 27, sign corrected: opposes rotation)", m_z, []),
+            output!("sigma_l", None, "Left track slip ratio (eq. 2a; in [-1, 1], negative when braking)", forces.sigma_l, ["omega_l_cmd", "F_l_cmd"]),
+            output!("sigma_r", None, "Right track slip ratio (eq. 2b; in [-1, 1], negative when braking)", forces.sigma_r, ["omega_r_cmd", "F_r_cmd"]),
+            output!("F_l", n, "Tractive force developed by the left track (eq. 23)", forces.f_l, ["omega_l_cmd", "F_l_cmd"]),
+            output!("F_r", n, "Tractive force developed by the right track (eq. 23)", forces.f_r, ["omega_r_cmd", "F_r_cmd"]),
+            output!("R_l", n, "Longitudinal motion resistance of the left track (eq. 24), opposing its motion", forces.r_l, []),
+            output!("R_r", n, "Longitudinal motion resistance of the right track (eq. 24), opposing its motion", forces.r_r, []),
+            output!("F_y", n, "Lateral friction force on the vehicle (eq. 25)", forces.f_y, []),
+            output!("M_z", Some("N.m"), "Lateral friction moment on the vehicle about C (eq. 27, sign corrected: opposes rotation)", forces.m_z, []),
             output!("V_l", ms, "Forward speed of the left track, v + (b/2) omega", v_l, []),
             output!("V_r", ms, "Forward speed of the right track, v - (b/2) omega", v_r, []),
             // Outputs: sensors (exact unless the noise parameters are set).

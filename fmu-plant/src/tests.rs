@@ -129,7 +129,7 @@ fn yaw_rate_under_a_moment(edit: impl Fn(&mut TrackedVehiclePlant)) -> f64 {
         s.do_step(k as f64 * 1e-3, 1e-3).unwrap();
     }
     s.update_outputs();
-    s.out.omega
+    s.out.planar.twist.omega
 }
 
 #[test]
@@ -208,8 +208,8 @@ fn initialised(f: impl Fn(&mut TrackedVehiclePlant)) -> Result<Harness<TrackedVe
 fn degenerate_accelerometer_geometry_is_rejected_at_initialization() {
     type Case = (fn(&mut TrackedVehiclePlant), &'static str);
     let cases: [Case; 3] = [
-        (|s| s.sensors.acc_positions[1] = s.sensors.acc_positions[0], "coincide"),
-        (|s| s.sensors.acc_positions = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], "collinear"),
+        (|s| s.sensors.mounting.acc_positions[1] = s.sensors.mounting.acc_positions[0], "coincide"),
+        (|s| s.sensors.mounting.acc_positions = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], "collinear"),
         (|s| s.sensors.gps_period = -1.0, "gps_period"),
     ];
     for (f, what) in cases {
@@ -254,7 +254,7 @@ fn sensor_readings_before_the_first_step_do_not_depend_on_the_commands() {
                 }
                 // the initial twist held steady: a_i = (0, omega v0) - omega^2 r_i, enc = V_track / r
                 let p = &s.params.vehicle;
-                for (a, r) in s.out.acc.iter().zip(s.sensors.acc_positions.iter()) {
+                for (a, r) in s.out.acc.iter().zip(s.sensors.mounting.acc_positions.iter()) {
                     let want = [-omega0 * omega0 * r[0], omega0 * v0 - omega0 * omega0 * r[1]];
                     assert!((a[0] - want[0]).abs() < 1e-14 && (a[1] - want[1]).abs() < 1e-14, "{a:?} vs {want:?}");
                 }

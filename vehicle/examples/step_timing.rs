@@ -6,20 +6,20 @@ use std::time::Instant;
 use vehicle::terramechanics::{slip_for_traction, sprocket_speed_for_slip};
 use vehicle::{Drive, Plant, PlantParams, Pose, StepStats, Tolerances, Twist};
 
-/// Sprocket speeds of the steady turn at body speed `vx` (m/s) and yaw rate `omega` (rad/s).
-fn turn_drive(p: &PlantParams, vx: f64, omega: f64) -> Drive {
+/// Sprocket speeds of the steady turn at body speed `v` (m/s) and yaw rate `omega` (rad/s).
+fn turn_drive(p: &PlantParams, v: f64, omega: f64) -> Drive {
     let (m, g, l, b) = (p.vehicle.m, p.terrain.g, p.vehicle.l, p.vehicle.b);
     let (w, mu_t) = (p.weight(), p.terrain.mu_t);
-    let u = vx * omega.abs() * l / (2.0 * mu_t * g);
-    let vy = -u * omega;
-    let sum = p.terrain.mu_l * w - m * omega * vy;
+    let u = v * omega.abs() * l / (2.0 * mu_t * g);
+    let v_lat = -u * omega;
+    let sum = p.terrain.mu_l * w - m * omega * v_lat;
     let diff = mu_t * w / l * (l * l / 4.0 - u * u) / (b / 2.0) * omega.signum();
     let (fm, k, r, e) = (p.max_traction(), p.terrain.k, p.vehicle.r, p.reg.v_eps);
     let sl = slip_for_traction((sum + diff) / 2.0, fm, l, k).slip;
     let sr = slip_for_traction((sum - diff) / 2.0, fm, l, k).slip;
     Drive::SprocketSpeeds {
-        omega_l: sprocket_speed_for_slip(sl, vx + b / 2.0 * omega, r, e),
-        omega_r: sprocket_speed_for_slip(sr, vx - b / 2.0 * omega, r, e),
+        omega_l: sprocket_speed_for_slip(sl, v + b / 2.0 * omega, r, e),
+        omega_r: sprocket_speed_for_slip(sr, v - b / 2.0 * omega, r, e),
     }
 }
 
@@ -67,7 +67,16 @@ fn main() {
             p.advance(&turn, 1e-3).unwrap();
         }
         let o = p.outputs(&turn);
-        measure(&format!("steady turn v={:.2} R={:.2}", o.v, o.v.hypot(o.v_lat) / o.omega), &mut p, turn, 20_000);
+        measure(
+            &format!(
+                "steady turn v={:.2} R={:.2}",
+                o.planar.twist.v,
+                o.planar.twist.v.hypot(o.planar.twist.v_lat) / o.planar.twist.omega
+            ),
+            &mut p,
+            turn,
+            20_000,
+        );
         println!();
     }
 }

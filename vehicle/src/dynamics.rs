@@ -3,32 +3,17 @@
 //!
 //! Sign convention (paper, docs/model.md §1): x_B forward, y_B to the left of x_B in the usual x-y plane,
 //! yaw counter-clockwise. The track called "left" sits at body `y = -b/2`, so it runs faster when the
-//! yaw rate is positive: `V_l = vx + (b/2) omega`, `V_r = vx - (b/2) omega`, and a left track
+//! yaw rate is positive: `V_l = v + (b/2) omega`, `V_r = v - (b/2) omega`, and a left track
 //! running faster turns the vehicle towards increasing theta.
 
 use serde::{Deserialize, Serialize};
 
 use crate::friction::{lateral_friction, lateral_friction_with_slopes, longitudinal_resistance};
 use crate::params::PlantParams;
+use crate::planar::{rotate, Pose, Twist};
 use crate::terramechanics::{
     slip_for_traction, slip_ratio, slip_ratio_track_speed_slope, traction_force, traction_force_slope,
 };
-
-/// Body-frame velocity of C (vx forward, vy lateral, m/s) and yaw rate omega (rad/s).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Twist {
-    pub vx: f64,
-    pub vy: f64,
-    pub omega: f64,
-}
-
-/// Inertial position of C (m) and heading theta (rad).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Pose {
-    pub x: f64,
-    pub y: f64,
-    pub theta: f64,
-}
 
 /// What drives the tracks during a step.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -67,10 +52,10 @@ pub struct Forces {
     pub sigma_r: f64,
 }
 
-/// Longitudinal speeds of the left and right track centre lines, m/s: `vx ± (b/2) omega` (eq. 2).
+/// Longitudinal speeds of the left and right track centre lines, m/s: `v ± (b/2) omega` (eq. 2).
 pub fn track_speeds(twist: &Twist, b: f64) -> (f64, f64) {
     let d = 0.5 * b * twist.omega;
-    (twist.vx + d, twist.vx - d)
+    (twist.v + d, twist.v - d)
 }
 
 /// Forces of section 2.3 (eqs. 22-27) for the given twist and drive.
@@ -126,7 +111,7 @@ impl<'a> ForceModel<'a> {
         };
         let r_l = longitudinal_resistance(vl, t.mu_l, w, p.reg.v_fric);
         let r_r = longitudinal_resistance(vr, t.mu_l, w, p.reg.v_fric);
-        let (f_y, m_z) = lateral_friction(twist.vy, twist.omega, v.l, t.mu_t, w, p.reg.v_fric);
+        let (f_y, m_z) = lateral_friction(twist.v_lat, twist.omega, v.l, t.mu_t, w, p.reg.v_fric);
         Forces { f_l, f_r, r_l, r_r, f_y, m_z, sigma_l, sigma_r }
     }
 
@@ -136,7 +121,7 @@ impl<'a> ForceModel<'a> {
         twist_rate(self.params, twist, &self.forces_no_sigma(twist, drive))
     }
 
-    /// Analytic Jacobian d(twist rate)/d(vx, vy, omega), rows (vx', vy', omega'); one-sided at the
+    /// Analytic Jacobian d(twist rate)/d(v, v_lat, omega), rows (v', v_lat', omega'); one-sided at the
     /// kinks of the regularised laws.
     pub fn twist_jacobian(&self, twist: &Twist, drive: &Drive) -> [[f64; 3]; 3] {
         self.twist_rate_and_jacobian(twist, drive).1
@@ -169,7 +154,7 @@ impl<'a> ForceModel<'a> {
         let wf = p.reg.v_fric;
         let r_l = longitudinal_resistance(vl, t.mu_l, w, wf);
         let r_r = longitudinal_resistance(vr, t.mu_l, w, wf);
-        let (f_y, m_z, lj) = lateral_friction_with_slopes(twist.vy, twist.omega, v.l, t.mu_t, w, wf);
+        let (f_y, m_z, lj) = lateral_friction_with_slopes(twist.v_lat, twist.omega, v.l, t.mu_t, w, wf);
         let forces = Forces { f_l, f_r, r_l, r_r, f_y, m_z, sigma_l: 0.0, sigma_r: 0.0 };
         let dr = |vt: f64| if wf > 0.0 && vt.abs() < wf { t.mu_l * 0.5 * w / wf } else { 0.0 };
         let a_l = dfl - dr(vl);
@@ -177,8 +162,8 @@ impl<'a> ForceModel<'a> {
         let hb = 0.5 * v.b;
         let (inv_m, inv_i) = (1.0 / v.m, 1.0 / v.inertia);
         let jacobian = [
-            [(a_l + a_r) * inv_m, twist.omega, hb * (a_l - a_r) * inv_m + twist.vy],
-            [-twist.omega, lj[0][0] * inv_m, lj[0][1] * inv_m - twist.vx],
+            [(a_l + a_r) * inv_m, twist.omega, hb * (a_l - a_r) * inv_m + twist.v_lat],
+            [-twist.omega, lj[0][0] * inv_m, lj[0][1] * inv_m - twist.v],
             [hb * (a_l - a_r) * inv_i, lj[1][0] * inv_i, (hb * hb * (a_l + a_r) + lj[1][1]) * inv_i],
         ];
         (twist_rate(p, twist, &forces), jacobian)
@@ -186,7 +171,7 @@ impl<'a> ForceModel<'a> {
 }
 
 /// Body-frame Newton-Euler (eq. 20, corrected per docs/model.md §3):
-/// `m (vx' - omega vy) = F_l + F_r - R_l - R_r`, `m (vy' + omega vx) = F_y`,
+/// `m (v' - omega v_lat) = F_l + F_r - R_l - R_r`, `m (v_lat' + omega v) = F_y`,
 /// `I omega' = (F_l - F_r) b/2 - (R_l - R_r) b/2 + M_z`.
 ///
 /// Moment of the resistances: `R_l` acts along -x at `y = -b/2`, moment `y Fx - ... = (-b/2)(-(-R_l))`
@@ -200,14 +185,14 @@ pub fn twist_rate(p: &PlantParams, twist: &Twist, f: &Forces) -> Twist {
     // Sums grouped so that the left/right mirror image is reproduced bit for bit.
     let fx = (f.f_l + f.f_r) - (f.r_l + f.r_r);
     let mz = (f.f_l - f.f_r) * half_b - (f.r_l - f.r_r) * half_b + f.m_z;
-    Twist { vx: fx * inv_m + twist.omega * twist.vy, vy: f.f_y * inv_m - twist.omega * twist.vx, omega: mz * inv_i }
+    Twist { v: fx * inv_m + twist.omega * twist.v_lat, v_lat: f.f_y * inv_m - twist.omega * twist.v, omega: mz * inv_i }
 }
 
-/// Pose rates (eq. 5 with the rotation matrix of eq. 4): `x' = vx cos th - vy sin th`,
-/// `y' = vx sin th + vy cos th`, `theta' = omega`.
+/// Pose rates (eq. 5 with the rotation matrix of eq. 4): `x' = v cos th - v_lat sin th`,
+/// `y' = v sin th + v_lat cos th`, `theta' = omega`.
 pub fn pose_rate(pose: &Pose, twist: &Twist) -> Pose {
-    let (s, c) = pose.theta.sin_cos();
-    Pose { x: twist.vx * c - twist.vy * s, y: twist.vx * s + twist.vy * c, theta: twist.omega }
+    let r = rotate(pose.theta, twist.velocity());
+    Pose { x: r.x, y: r.y, theta: twist.omega }
 }
 
 /// Largest heading difference, rad, over which [`sin_cos_near`] applies.
@@ -229,25 +214,25 @@ pub fn sin_cos_near(theta: f64, theta0: f64, s0: f64, c0: f64) -> Option<(f64, f
     Some((s0 * cd + c0 * sd, c0 * cd - s0 * sd))
 }
 
-/// Slip angle alpha = atan(vy/vx), rad (eq. 1a); 0 at vx = vy = 0, ±pi/2 at vx = 0. For vx < 0 it
+/// Slip angle alpha = atan(v_lat/v), rad (eq. 1a); 0 at v = v_lat = 0, ±pi/2 at v = 0. For v < 0 it
 /// is measured from the -x_B direction (the direction of travel when reversing).
 pub fn slip_angle(twist: &Twist) -> f64 {
-    if twist.vx == 0.0 && twist.vy == 0.0 {
+    if twist.v == 0.0 && twist.v_lat == 0.0 {
         0.0
     } else {
-        (twist.vy / twist.vx).atan()
+        (twist.v_lat / twist.v).atan()
     }
 }
 
-/// Offset of the instantaneous centre of rotation along x_B, m (eq. 13): `u = -vy/omega`, regularised
-/// as `-vy omega / (omega^2 + 1e-12)` so it stays finite (and tends to 0) as omega -> 0.
+/// Offset of the instantaneous centre of rotation along x_B, m (eq. 13): `u = -v_lat/omega`, regularised
+/// as `-v_lat omega / (omega^2 + 1e-12)` so it stays finite (and tends to 0) as omega -> 0.
 pub fn icr_offset(twist: &Twist) -> f64 {
-    -twist.vy * twist.omega / (twist.omega * twist.omega + 1e-12)
+    -twist.v_lat * twist.omega / (twist.omega * twist.omega + 1e-12)
 }
 
-/// Kinetic energy `m (vx^2 + vy^2)/2 + I omega^2/2`, J.
+/// Kinetic energy `m (v^2 + v_lat^2)/2 + I omega^2/2`, J.
 pub fn kinetic_energy(p: &PlantParams, twist: &Twist) -> f64 {
-    0.5 * p.vehicle.m * (twist.vx * twist.vx + twist.vy * twist.vy)
+    0.5 * p.vehicle.m * (twist.v * twist.v + twist.v_lat * twist.v_lat)
         + 0.5 * p.vehicle.inertia * twist.omega * twist.omega
 }
 
@@ -257,9 +242,9 @@ mod tests {
 
     #[test]
     fn track_speeds_left_is_faster_for_positive_yaw() {
-        let (vl, vr) = track_speeds(&Twist { vx: 2.0, vy: 0.3, omega: 1.0 }, 1.1);
+        let (vl, vr) = track_speeds(&Twist { v: 2.0, v_lat: 0.3, omega: 1.0 }, 1.1);
         assert!((vl - 2.55).abs() < 1e-15 && (vr - 1.45).abs() < 1e-15);
-        // rigid-body check: velocity of the point (0, -b/2) is vx - omega * y = vx + omega b/2
+        // rigid-body check: velocity of the point (0, -b/2) is v - omega * y = v + omega b/2
         let y_left = -0.55;
         assert!((vl - (2.0 - 1.0 * y_left)).abs() < 1e-15);
     }
@@ -283,22 +268,22 @@ mod tests {
             let rate = twist_rate(&p, &tw, &f);
             assert!((rate.omega * inertia - want).abs() < 1e-9, "{f:?}");
             let fx = f_l + f_r - r_l - r_r;
-            assert!((rate.vx * p.vehicle.m - fx).abs() < 1e-9);
+            assert!((rate.v * p.vehicle.m - fx).abs() < 1e-9);
         }
     }
 
     #[test]
     fn coriolis_terms() {
         let p = PlantParams::default();
-        let tw = Twist { vx: 3.0, vy: -1.0, omega: 0.5 };
+        let tw = Twist { v: 3.0, v_lat: -1.0, omega: 0.5 };
         let rate = twist_rate(&p, &tw, &Forces::default());
-        assert!((rate.vx + 0.5).abs() < 1e-15);
-        assert!((rate.vy + 0.5 * 3.0).abs() < 1e-15);
+        assert!((rate.v + 0.5).abs() < 1e-15);
+        assert!((rate.v_lat + 0.5 * 3.0).abs() < 1e-15);
     }
 
     #[test]
     fn pose_rate_rotation() {
-        let tw = Twist { vx: 2.0, vy: 1.0, omega: 0.3 };
+        let tw = Twist { v: 2.0, v_lat: 1.0, omega: 0.3 };
         let cases =
             [(0.0, (2.0, 1.0)), (std::f64::consts::FRAC_PI_2, (-1.0, 2.0)), (std::f64::consts::PI, (-2.0, -1.0))];
         for (th, (xd, yd)) in cases {
@@ -325,7 +310,7 @@ mod tests {
     #[test]
     fn forces_sprocket_and_ideal() {
         let p = PlantParams::default();
-        let tw = Twist { vx: 7.5, vy: 0.0, omega: 0.0 };
+        let tw = Twist { v: 7.5, v_lat: 0.0, omega: 0.0 };
         let f = forces(&p, &tw, &Drive::SprocketSpeeds { omega_l: 16.0, omega_r: 16.0 });
         assert!((f.sigma_l - (1.0 - 7.5 / 8.0)).abs() < 1e-15);
         assert_eq!(f.f_l, f.f_r);
@@ -342,12 +327,12 @@ mod tests {
         let p = PlantParams::default();
         let fm = ForceModel::new(&p);
         let states = [
-            Twist { vx: 7.5, vy: 0.0, omega: 0.0 },
-            Twist { vx: 8.0, vy: -1.6, omega: 0.8 },
-            Twist { vx: 0.003, vy: 0.002, omega: -0.001 },
-            Twist { vx: 0.0, vy: 0.0, omega: 3.5 },
-            Twist { vx: -2.0, vy: 0.5, omega: -0.3 },
-            Twist { vx: 1.0, vy: 3.0, omega: 0.2 },
+            Twist { v: 7.5, v_lat: 0.0, omega: 0.0 },
+            Twist { v: 8.0, v_lat: -1.6, omega: 0.8 },
+            Twist { v: 0.003, v_lat: 0.002, omega: -0.001 },
+            Twist { v: 0.0, v_lat: 0.0, omega: 3.5 },
+            Twist { v: -2.0, v_lat: 0.5, omega: -0.3 },
+            Twist { v: 1.0, v_lat: 3.0, omega: 0.2 },
         ];
         let drives = [
             Drive::SprocketSpeeds { omega_l: 16.0, omega_r: 16.0 },
@@ -359,17 +344,20 @@ mod tests {
         for tw in states {
             for d in drives {
                 let j = fm.twist_jacobian(&tw, &d);
-                let x = [tw.vx, tw.vy, tw.omega];
+                let x = [tw.v, tw.v_lat, tw.omega];
                 for c in 0..3 {
                     let h = 1e-7 * x[c].abs().max(0.1);
                     let mut xp = x;
                     let mut xm = x;
                     xp[c] += h;
                     xm[c] -= h;
-                    let rp = fm.twist_rate(&Twist { vx: xp[0], vy: xp[1], omega: xp[2] }, &d);
-                    let rm = fm.twist_rate(&Twist { vx: xm[0], vy: xm[1], omega: xm[2] }, &d);
-                    let col =
-                        [(rp.vx - rm.vx) / (2.0 * h), (rp.vy - rm.vy) / (2.0 * h), (rp.omega - rm.omega) / (2.0 * h)];
+                    let rp = fm.twist_rate(&Twist { v: xp[0], v_lat: xp[1], omega: xp[2] }, &d);
+                    let rm = fm.twist_rate(&Twist { v: xm[0], v_lat: xm[1], omega: xm[2] }, &d);
+                    let col = [
+                        (rp.v - rm.v) / (2.0 * h),
+                        (rp.v_lat - rm.v_lat) / (2.0 * h),
+                        (rp.omega - rm.omega) / (2.0 * h),
+                    ];
                     for r in 0..3 {
                         let scale = j[r].iter().fold(1.0f64, |a, b| a.max(b.abs()));
                         assert!(
@@ -388,16 +376,16 @@ mod tests {
     fn fused_rate_and_jacobian_are_those_of_the_separate_functions() {
         let p = PlantParams::default();
         let fm = ForceModel::new(&p);
-        for vx in [-3.0, 0.0, 0.004, 7.9] {
-            for (vy, omega) in [(0.0, 0.0), (1.6, -0.8), (-0.003, 0.002), (0.4, 2.5)] {
-                let tw = Twist { vx, vy, omega };
+        for v in [-3.0, 0.0, 0.004, 7.9] {
+            for (v_lat, omega) in [(0.0, 0.0), (1.6, -0.8), (-0.003, 0.002), (0.4, 2.5)] {
+                let tw = Twist { v, v_lat, omega };
                 for d in [
                     Drive::SprocketSpeeds { omega_l: 16.9, omega_r: 15.1 },
                     Drive::SprocketSpeeds { omega_l: 4.0, omega_r: -4.0 },
                     Drive::TractiveForces { f_l: 3e4, f_r: -1e3 },
                 ] {
                     let (rate, j) = fm.twist_rate_and_jacobian(&tw, &d);
-                    let bits = |t: Twist| [t.vx, t.vy, t.omega].map(f64::to_bits);
+                    let bits = |t: Twist| [t.v, t.v_lat, t.omega].map(f64::to_bits);
                     assert_eq!(bits(rate), bits(fm.twist_rate(&tw, &d)), "{tw:?} {d:?}");
                     assert_eq!(j, fm.twist_jacobian(&tw, &d));
                 }
@@ -408,10 +396,10 @@ mod tests {
     #[test]
     fn slip_angle_and_icr() {
         let cases = [
-            (Twist { vx: 0.0, vy: 0.0, omega: 0.0 }, 0.0, 0.0),
-            (Twist { vx: 8.0, vy: -1.6, omega: 0.8 }, (-0.2f64).atan(), 2.0),
-            (Twist { vx: 1.0, vy: 0.5, omega: 0.0 }, 0.5f64.atan(), 0.0),
-            (Twist { vx: 0.0, vy: 1.0, omega: -1.0 }, std::f64::consts::FRAC_PI_2, 1.0),
+            (Twist { v: 0.0, v_lat: 0.0, omega: 0.0 }, 0.0, 0.0),
+            (Twist { v: 8.0, v_lat: -1.6, omega: 0.8 }, (-0.2f64).atan(), 2.0),
+            (Twist { v: 1.0, v_lat: 0.5, omega: 0.0 }, 0.5f64.atan(), 0.0),
+            (Twist { v: 0.0, v_lat: 1.0, omega: -1.0 }, std::f64::consts::FRAC_PI_2, 1.0),
         ];
         for (tw, alpha, u) in cases {
             assert!((slip_angle(&tw) - alpha).abs() < 1e-12, "{tw:?}");

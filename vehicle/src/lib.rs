@@ -10,12 +10,14 @@ pub mod dynamics;
 pub mod friction;
 pub mod integrator;
 pub mod params;
+pub mod planar;
 pub mod plant;
 pub mod sensors;
 pub mod terramechanics;
 
-pub use dynamics::{Drive, Forces, Pose, Twist};
+pub use dynamics::{Drive, Forces};
 pub use integrator::{StepStats, Tolerances};
 pub use params::{PlantParams, Regularisation, TerrainParams, VehicleParams};
+pub use planar::{perp, rotate, PlanarState, Pose, Twist};
 pub use plant::{LastStep, Plant, PlantError, PlantOutputs, PlantState};
-pub use sensors::{GpsHold, SensorParams, StepMeans};
+pub use sensors::{GpsHold, SensorMounting, SensorParams, StepMeans};

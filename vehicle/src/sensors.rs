@@ -3,7 +3,7 @@
 //! seed and independent of the communication step.
 //!
 //! Accelerometers read the body-frame specific force on level ground at their mounting point r_i,
-//! `f_i = a_C + omega' E r_i - omega^2 r_i` with `a_C = (vx' - omega vy, vy' + omega vx)` and
+//! `f_i = a_C + omega' E r_i - omega^2 r_i` with `a_C = (v' - omega v_lat, v_lat' + omega v)` and
 //! `E = [[0, -1], [1, 0]]` ([`specific_force`]). A real IMU delivers the mean of `f_i` over its sample
 //! interval (delta-v divided by the interval), which is what the plant outputs by default: the means
 //! of `a_C`, `omega'` and `omega^2` over the last communication step ([`StepMeans`], [`step_means`],
@@ -18,9 +18,10 @@
 //! whole microseconds ([`time_tick`]) for the accelerometers, the encoders and an unsampled GPS
 //! (`gps_period = 0`), and the GPS sample index `k` when `gps_period > 0`.
 
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{Pose, Twist};
+use crate::planar::{Pose, Twist};
 
 /// Channel ids of the noise generator: one independent white sequence each.
 pub mod channel {
@@ -85,13 +86,62 @@ pub fn check_acc_geometry(p: &[[f64; 2]; 3]) -> Result<(), String> {
     Ok(())
 }
 
+/// Where the sensors sit on the body, body frame relative to C, m: the plant's sensor geometry and
+/// the one the estimator is told (the one accelerometer-geometry type of the workspace, checked by
+/// [`check_acc_geometry`], default layout [`DEFAULT_ACC_POSITIONS`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorMounting {
+    /// Mounting points r_i of the three biaxial accelerometers, m.
+    pub acc_positions: [[f64; 2]; 3],
+    /// GPS antenna lever arm r_g, m.
+    pub gps_lever_arm: [f64; 2],
+}
+
+impl Default for SensorMounting {
+    fn default() -> Self {
+        Self { acc_positions: DEFAULT_ACC_POSITIONS, gps_lever_arm: [0.0, 0.0] }
+    }
+}
+
+impl SensorMounting {
+    /// True when every coordinate is finite (checked at every step: no names, see
+    /// [`SensorMounting::check_finite`] for the error).
+    fn is_finite(&self) -> bool {
+        let [[a, b], [c, d], [e, f]] = self.acc_positions;
+        let [g, h] = self.gps_lever_arm;
+        // a NaN or an infinity makes the sum non-finite (so can an overflow: the checks below decide)
+        (a + b + c + d + e + f + g + h).abs() <= f64::MAX
+    }
+
+    /// Err naming the first non-finite coordinate (`acc1_px` ... `acc3_py`, `gps_px`, `gps_py`).
+    pub fn check_finite(&self) -> Result<(), String> {
+        for (i, p) in self.acc_positions.iter().enumerate() {
+            for (axis, x) in ["px", "py"].iter().zip(p.iter()) {
+                if !x.is_finite() {
+                    return Err(format!("acc{}_{axis} = {x} must be finite (m)", i + 1));
+                }
+            }
+        }
+        for (axis, x) in ["gps_px", "gps_py"].iter().zip(self.gps_lever_arm.iter()) {
+            if !x.is_finite() {
+                return Err(format!("{axis} = {x} must be finite (m)"));
+            }
+        }
+        Ok(())
+    }
+
+    /// [`SensorMounting::check_finite`], then [`check_acc_geometry`] of the accelerometer triangle.
+    pub fn validate(&self) -> Result<(), String> {
+        self.check_finite()?;
+        check_acc_geometry(&self.acc_positions)
+    }
+}
+
 /// Sensor geometry, sampling and imperfections (the plant's sensor parameters).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensorParams {
-    /// Body-frame mounting points r_i of the three biaxial accelerometers relative to C, m.
-    pub acc_positions: [[f64; 2]; 3],
-    /// GPS antenna lever arm in the body frame relative to C, m.
-    pub gps_offset: [f64; 2],
+    /// Where the accelerometers and the GPS antenna are mounted.
+    pub mounting: SensorMounting,
     /// Accelerometer noise standard deviation per axis, m/s^2.
     pub acc_noise_std: f64,
     /// GPS noise standard deviation per axis, m.
@@ -112,8 +162,7 @@ pub struct SensorParams {
 impl Default for SensorParams {
     fn default() -> Self {
         Self {
-            acc_positions: DEFAULT_ACC_POSITIONS,
-            gps_offset: [0.0, 0.0],
+            mounting: SensorMounting::default(),
             acc_noise_std: 0.0,
             gps_noise_std: 0.0,
             gps_period: 0.0,
@@ -129,10 +178,7 @@ impl SensorParams {
     pub fn validate(&self) -> Result<(), String> {
         // checked at every step: the values alone first (NaN fails every comparison), the names
         // only to report
-        let [[a, b], [c, d], [e, f]] = self.acc_positions;
-        let [g, h] = self.gps_offset;
-        // a NaN or an infinity makes the sum non-finite (so can an overflow: the checks below decide)
-        let finite = (a + b + c + d + e + f + g + h).abs() <= f64::MAX;
+        let finite = self.mounting.is_finite();
         let nonneg = |x: f64| (0.0..=f64::MAX).contains(&x);
         if finite
             && nonneg(self.acc_noise_std)
@@ -142,18 +188,7 @@ impl SensorParams {
         {
             return Ok(());
         }
-        for (i, p) in self.acc_positions.iter().enumerate() {
-            for (axis, x) in ["px", "py"].iter().zip(p.iter()) {
-                if !x.is_finite() {
-                    return Err(format!("acc{}_{axis} = {x} must be finite (m)", i + 1));
-                }
-            }
-        }
-        for (axis, x) in ["gps_px", "gps_py"].iter().zip(self.gps_offset.iter()) {
-            if !x.is_finite() {
-                return Err(format!("{axis} = {x} must be finite (m)"));
-            }
-        }
+        self.mounting.check_finite()?;
         for (name, x) in [
             ("acc_noise_std (m/s^2)", self.acc_noise_std),
             ("gps_noise_std (m)", self.gps_noise_std),
@@ -170,7 +205,7 @@ impl SensorParams {
     /// [`SensorParams::validate`], then [`check_acc_geometry`] of the accelerometer triangle.
     pub fn validate_geometry(&self) -> Result<(), String> {
         self.validate()?;
-        check_acc_geometry(&self.acc_positions)
+        check_acc_geometry(&self.mounting.acc_positions)
     }
 }
 
@@ -182,20 +217,20 @@ pub fn specific_force(a_c: [f64; 2], omega_dot: f64, omega_sq: f64, positions: &
 /// Point sample of the accelerometers at `twist` with twist derivative `rate` (as from `twist_rate`).
 ///
 /// The body-frame specific force on level ground at each mounting point:
-/// `a_i = a_C + omega' E r_i - omega^2 r_i`, `a_C = (vx' - omega vy, vy' + omega vx)`.
+/// `a_i = a_C + omega' E r_i - omega^2 r_i`, `a_C = (v' - omega v_lat, v_lat' + omega v)`.
 pub fn accelerometer_readings(twist: &Twist, rate: &Twist, positions: &[[f64; 2]; 3]) -> [[f64; 2]; 3] {
-    let a_c = [rate.vx - twist.omega * twist.vy, rate.vy + twist.omega * twist.vx];
+    let a_c = [rate.v - twist.omega * twist.v_lat, rate.v_lat + twist.omega * twist.v];
     specific_force(a_c, rate.omega, twist.omega * twist.omega, positions)
 }
 
-/// Accelerometer readings of `twist` held steady: `a_C = (-omega vy, omega vx)`, `a_i = a_C - omega^2 r_i`.
+/// Accelerometer readings of `twist` held steady: `a_C = (-omega v_lat, omega v)`, `a_i = a_C - omega^2 r_i`.
 pub fn steady_accelerometer_readings(twist: &Twist, positions: &[[f64; 2]; 3]) -> [[f64; 2]; 3] {
     accelerometer_readings(twist, &Twist::default(), positions)
 }
 
 /// Means over one sample interval of the rigid-body terms the accelerometers read (SI units).
 ///
-/// Over `[t_0, t_0 + h]`: `a_c` is the mean of `a_C = (vx' - omega vy, vy' + omega vx)`, m/s^2,
+/// Over `[t_0, t_0 + h]`: `a_c` is the mean of `a_C = (v' - omega v_lat, v_lat' + omega v)`, m/s^2,
 /// `omega_dot` the mean of `omega'`, rad/s^2, `omega_sq` the mean of `omega^2`, rad^2/s^2; the mean
 /// reading at r_i is then `a_c + omega_dot E r_i - omega_sq r_i` ([`mean_accelerometer_readings`]).
 /// These are the four unknowns of the stacked accelerometer equations, averaged over the interval.
@@ -216,7 +251,7 @@ pub fn step_means(start: &Twist, end: &Twist, integrals: &[f64; 3], h: f64) -> S
     let [w_vy, w_vx, w2] = *integrals;
     StepMeans {
         h,
-        a_c: [(end.vx - start.vx - w_vy) / h, (end.vy - start.vy + w_vx) / h],
+        a_c: [(end.v - start.v - w_vy) / h, (end.v_lat - start.v_lat + w_vx) / h],
         omega_dot: (end.omega - start.omega) / h,
         omega_sq: w2 / h,
     }
@@ -227,15 +262,14 @@ pub fn mean_accelerometer_readings(m: &StepMeans, positions: &[[f64; 2]; 3]) -> 
     specific_force(m.a_c, m.omega_dot, m.omega_sq, positions)
 }
 
-/// Integrands of the accelerometer quadratures at `twist`: (omega vy, omega vx, omega^2), see [`step_means`].
+/// Integrands of the accelerometer quadratures at `twist`: (omega v_lat, omega v, omega^2), see [`step_means`].
 pub fn accelerometer_integrands(twist: &Twist) -> [f64; 3] {
-    [twist.omega * twist.vy, twist.omega * twist.vx, twist.omega * twist.omega]
+    [twist.omega * twist.v_lat, twist.omega * twist.v, twist.omega * twist.omega]
 }
 
-/// Inertial antenna position `(x, y) + R(theta) offset`, m.
-pub fn gps_position(pose: &Pose, offset: &[f64; 2]) -> [f64; 2] {
-    let (s, c) = pose.theta.sin_cos();
-    [pose.x + c * offset[0] - s * offset[1], pose.y + s * offset[0] + c * offset[1]]
+/// Inertial antenna position `(x, y) + R(theta) r_g` for the lever arm `r_g`, m.
+pub fn gps_position(pose: &Pose, lever_arm: &[f64; 2]) -> [f64; 2] {
+    pose.point(Vector2::from(*lever_arm)).into()
 }
 
 /// Noise tick of a time-sampled channel: the time in whole microseconds (saturating, never panics).
@@ -311,11 +345,11 @@ mod tests {
     #[test]
     fn default_geometry_is_an_equilateral_triangle_centred_on_c() {
         let p = SensorParams::default();
-        assert_eq!(p.acc_positions, DEFAULT);
-        for r in p.acc_positions {
+        assert_eq!(p.mounting.acc_positions, DEFAULT);
+        for r in p.mounting.acc_positions {
             assert!(close(r[0].hypot(r[1]), 0.5, 1e-15));
         }
-        let sum = p.acc_positions.iter().fold([0.0, 0.0], |s, r| [s[0] + r[0], s[1] + r[1]]);
+        let sum = p.mounting.acc_positions.iter().fold([0.0, 0.0], |s, r| [s[0] + r[0], s[1] + r[1]]);
         assert!(sum[0].abs() < 1e-15 && sum[1].abs() < 1e-15);
         p.validate_geometry().unwrap();
     }
@@ -328,8 +362,8 @@ mod tests {
             (|p| p.gps_noise_std = f64::NAN, "gps_noise_std"),
             (|p| p.gps_period = -0.1, "gps_period"),
             (|p| p.enc_noise_std = f64::INFINITY, "enc_noise_std"),
-            (|p| p.acc_positions[1][1] = f64::NAN, "acc2_py"),
-            (|p| p.gps_offset[0] = f64::INFINITY, "gps_px"),
+            (|p| p.mounting.acc_positions[1][1] = f64::NAN, "acc2_py"),
+            (|p| p.mounting.gps_lever_arm[0] = f64::INFINITY, "gps_px"),
         ];
         for (f, name) in cases {
             let mut p = SensorParams::default();
@@ -348,11 +382,16 @@ mod tests {
             ([[-1.0, 0.0], [0.0, 1e-9], [1.0, 0.0]], "collinear", "acc1_px"),
         ];
         for (pos, what, name) in cases {
-            let p = SensorParams { acc_positions: pos, ..SensorParams::default() };
+            let p = SensorParams {
+                mounting: SensorMounting { acc_positions: pos, ..SensorMounting::default() },
+                ..SensorParams::default()
+            };
             let e = p.validate_geometry().unwrap_err();
             assert!(e.contains(what) && e.contains(name), "{e}");
         }
-        let ok = SensorParams { acc_positions: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]], ..SensorParams::default() };
+        let mounting =
+            SensorMounting { acc_positions: [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]], ..SensorMounting::default() };
+        let ok = SensorParams { mounting, ..SensorParams::default() };
         ok.validate_geometry().unwrap();
     }
 
@@ -360,24 +399,24 @@ mod tests {
     fn pure_spin_and_straight_acceleration_closed_forms() {
         // (twist, rate, expected reading at r as a function of r)
         let w = 0.9;
-        let spin = Twist { vx: 0.0, vy: 0.0, omega: w };
+        let spin = Twist { v: 0.0, v_lat: 0.0, omega: w };
         let still = Twist::default();
         for r in DEFAULT.iter().chain([[2.0, -3.0], [0.0, 0.0]].iter()) {
             let a = accelerometer_readings(&spin, &still, &[*r; 3]);
             assert!(close(a[0][0], -w * w * r[0], 1e-15) && close(a[0][1], -w * w * r[1], 1e-15), "{a:?}");
             // straight line, accelerating: a_C everywhere
             let a = accelerometer_readings(
-                &Twist { vx: 3.0, vy: 0.0, omega: 0.0 },
-                &Twist { vx: 1.5, vy: -0.2, omega: 0.0 },
+                &Twist { v: 3.0, v_lat: 0.0, omega: 0.0 },
+                &Twist { v: 1.5, v_lat: -0.2, omega: 0.0 },
                 &[*r; 3],
             );
             assert_eq!(a[2], [1.5, -0.2]);
             // yaw acceleration from rest: tangential omega' E r
-            let a = accelerometer_readings(&still, &Twist { vx: 0.0, vy: 0.0, omega: 2.0 }, &[*r; 3]);
+            let a = accelerometer_readings(&still, &Twist { v: 0.0, v_lat: 0.0, omega: 2.0 }, &[*r; 3]);
             assert_eq!(a[1], [-2.0 * r[1], 2.0 * r[0]]);
         }
         // steady circle at C: a_C = omega x v points to the centre
-        let a = accelerometer_readings(&Twist { vx: 8.0, vy: 0.0, omega: -0.8 }, &still, &[[0.0, 0.0]; 3]);
+        let a = accelerometer_readings(&Twist { v: 8.0, v_lat: 0.0, omega: -0.8 }, &still, &[[0.0, 0.0]; 3]);
         assert!(close(a[0][1], -6.4, 1e-15) && a[0][0] == 0.0);
     }
 
@@ -400,7 +439,7 @@ mod tests {
         let (cm, thm) = traj(t - d);
         let (_, th) = traj(t);
         let v = rot_t(th, [(cp[0] - cm[0]) / (2.0 * d), (cp[1] - cm[1]) / (2.0 * d)]);
-        Twist { vx: v[0], vy: v[1], omega: (thp - thm) / (2.0 * d) }
+        Twist { v: v[0], v_lat: v[1], omega: (thp - thm) / (2.0 * d) }
     }
 
     #[test]
@@ -411,8 +450,8 @@ mod tests {
             let tw = twist_at(t, 1e-5);
             let (tp, tm) = (twist_at(t + d, 1e-5), twist_at(t - d, 1e-5));
             let rate = Twist {
-                vx: (tp.vx - tm.vx) / (2.0 * d),
-                vy: (tp.vy - tm.vy) / (2.0 * d),
+                v: (tp.v - tm.v) / (2.0 * d),
+                v_lat: (tp.v_lat - tm.v_lat) / (2.0 * d),
                 omega: (tp.omega - tm.omega) / (2.0 * d),
             };
             let got = accelerometer_readings(&tw, &rate, &r);
@@ -441,12 +480,12 @@ mod tests {
 
     #[test]
     fn steady_readings_closed_form() {
-        // (twist, r, expected a_i = (-omega vy - omega^2 rx, omega vx - omega^2 ry))
+        // (twist, r, expected a_i = (-omega v_lat - omega^2 rx, omega v - omega^2 ry))
         let cases = [
             (Twist::default(), [0.3, -0.2], [0.0, 0.0]),
-            (Twist { vx: 8.0, vy: 0.0, omega: -0.8 }, [0.0, 0.0], [0.0, -6.4]),
-            (Twist { vx: 0.0, vy: 0.0, omega: 2.0 }, [0.5, -1.0], [-2.0, 4.0]),
-            (Twist { vx: 3.0, vy: 0.4, omega: 0.5 }, [1.0, 2.0], [-0.2 - 0.25, 1.5 - 0.5]),
+            (Twist { v: 8.0, v_lat: 0.0, omega: -0.8 }, [0.0, 0.0], [0.0, -6.4]),
+            (Twist { v: 0.0, v_lat: 0.0, omega: 2.0 }, [0.5, -1.0], [-2.0, 4.0]),
+            (Twist { v: 3.0, v_lat: 0.4, omega: 0.5 }, [1.0, 2.0], [-0.2 - 0.25, 1.5 - 0.5]),
         ];
         for (tw, r, want) in cases {
             let a = steady_accelerometer_readings(&tw, &[r; 3]);
@@ -462,7 +501,7 @@ mod tests {
 
     #[test]
     fn step_means_are_the_time_average_of_point_samples() {
-        // Analytic twists: vx = a0 + a1 t + a2 t^2, vy = c0 + c1 sin(3 t), omega = w0 + al t + be t^3.
+        // Analytic twists: v = a0 + a1 t + a2 t^2, v_lat = c0 + c1 sin(3 t), omega = w0 + al t + be t^3.
         // Reference: the point samples of `accelerometer_readings` with the exact rates, averaged by
         // Simpson (10 000 sub-intervals: error < 1e-13 for these smooth functions). The integrals fed
         // to `step_means`, as the integrator supplies them, come from the antiderivatives (Simpson
@@ -476,14 +515,17 @@ mod tests {
         ];
         for ([a0, a1, a2, c0, c1, w0, al, be], h) in cases {
             let tw = |t: f64| Twist {
-                vx: a0 + a1 * t + a2 * t * t,
-                vy: c0 + c1 * (3.0 * t).sin(),
+                v: a0 + a1 * t + a2 * t * t,
+                v_lat: c0 + c1 * (3.0 * t).sin(),
                 omega: w0 + al * t + be * t * t * t,
             };
-            let rate =
-                |t: f64| Twist { vx: a1 + 2.0 * a2 * t, vy: 3.0 * c1 * (3.0 * t).cos(), omega: al + 3.0 * be * t * t };
+            let rate = |t: f64| Twist {
+                v: a1 + 2.0 * a2 * t,
+                v_lat: 3.0 * c1 * (3.0 * t).cos(),
+                omega: al + 3.0 * be * t * t,
+            };
             let integral = |g: &dyn Fn(f64) -> f64| simpson(g, h, 10_000);
-            // antiderivatives of omega vy, omega vx, omega^2 over [0, h]
+            // antiderivatives of omega v_lat, omega v, omega^2 over [0, h]
             let w_int = |t: f64| w0 * t + al * t * t / 2.0 + be * t.powi(4) / 4.0;
             let i_wvy = c0 * w_int(h) + c1 * simpson(|t| (w0 + al * t + be * t * t * t) * (3.0 * t).sin(), h, 10_000);
             let i_wvx = {

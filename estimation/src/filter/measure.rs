@@ -2,6 +2,7 @@
 
 use super::model::{Belief, Mat8, IS, ITH, IV, IVL, IW, IX, IY, N};
 use nalgebra::{Matrix2, SMatrix, Vector2};
+use vehicle::{perp, rotate};
 
 /// Scalar EKF update for `z - h(s) = innov` with row `hrow` and measurement variance `var`
 /// (Joseph form). Returns the normalised innovation squared `innov^2 / S`, or `None` (and no
@@ -105,9 +106,8 @@ pub fn slow_track(b: &mut Belief, k: usize, rw: f64, half_tread: f64, var: f64, 
 
 /// Antenna lever arm in the inertial frame `R(theta) r_g` and its derivative with respect to theta.
 pub fn lever(theta: f64, arm: [f64; 2]) -> ([f64; 2], [f64; 2]) {
-    let (s, c) = theta.sin_cos();
-    let [gx, gy] = arm;
-    ([c * gx - s * gy, s * gx + c * gy], [-s * gx - c * gy, c * gx - s * gy])
+    let l = rotate(theta, arm.into());
+    (l.into(), perp(l).into())
 }
 
 /// Normalised innovation squared of a GPS fix (100 sigma) beyond which the fix is not an

@@ -1,8 +1,8 @@
 //! What the filter is told: sensor geometry, noise figures, the model of the accelerometer readings,
 //! the initial belief; what it is given at each communication point (readings); what it returns.
 
-use crate::strapdown::DEFAULT_ACC_POSITIONS;
 use serde::{Deserialize, Serialize};
+use vehicle::{PlanarState, SensorMounting};
 
 /// Floor applied to a zero (or tiny) accelerometer noise std, m/s^2.
 pub const ACC_STD_FLOOR: f64 = 1e-3;
@@ -11,13 +11,12 @@ pub const GPS_STD_FLOOR: f64 = 1e-3;
 /// Floor applied to a zero (or tiny) encoder noise std, rad/s.
 pub const ENC_STD_FLOOR: f64 = 1e-3;
 
-/// Sensor geometry: the plant's parameters of the same meaning.
+/// Sensor geometry: the plant's parameters of the same meaning (the mounting is the plant's own
+/// type).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SensorGeometry {
-    /// Body-frame accelerometer mounting points relative to C, m.
-    pub acc_positions: [[f64; 2]; 3],
-    /// Body-frame GPS antenna lever arm relative to C, m.
-    pub gps_lever_arm: [f64; 2],
+    /// Body-frame accelerometer mounting points and GPS antenna lever arm relative to C, m.
+    pub mounting: SensorMounting,
     /// Sprocket radius r, m.
     pub sprocket_radius: f64,
     /// Tread b (track centre distance), m.
@@ -26,20 +25,16 @@ pub struct SensorGeometry {
 
 impl Default for SensorGeometry {
     fn default() -> Self {
-        Self { acc_positions: DEFAULT_ACC_POSITIONS, gps_lever_arm: [0.0, 0.0], sprocket_radius: 0.5, tread: 1.1 }
+        Self { mounting: SensorMounting::default(), sprocket_radius: 0.5, tread: 1.1 }
     }
 }
 
 impl SensorGeometry {
-    /// Err naming the first non-finite or out-of-range value (the mounting points are checked by
-    /// the strapdown).
+    /// Err naming the first non-finite or out-of-range value: the mounting by the plant's own check
+    /// ([`SensorMounting::validate`]), then `r` and `b`.
     pub fn validate(&self) -> Result<(), String> {
-        for (name, v) in [
-            ("gps lever arm x (gps_px)", self.gps_lever_arm[0]),
-            ("gps lever arm y (gps_py)", self.gps_lever_arm[1]),
-            ("sprocket radius (r)", self.sprocket_radius),
-            ("tread (b)", self.tread),
-        ] {
+        self.mounting.validate()?;
+        for (name, v) in [("sprocket radius (r)", self.sprocket_radius), ("tread (b)", self.tread)] {
             if !v.is_finite() {
                 return Err(format!("{name} must be finite, got {v}"));
             }
@@ -430,18 +425,9 @@ impl Consistency {
 pub struct Estimate {
     /// Time the estimate refers to, s.
     pub t: f64,
-    /// Position of C, m.
-    pub x: f64,
-    /// Position of C, m.
-    pub y: f64,
-    /// Heading, rad (continuous, not wrapped).
-    pub theta: f64,
-    /// Body-frame forward velocity of C, m/s.
-    pub v: f64,
-    /// Body-frame lateral velocity of C, m/s.
-    pub v_lat: f64,
-    /// Yaw rate, rad/s.
-    pub omega: f64,
+    /// Pose of C, m and rad (heading continuous, not wrapped), and its body-frame twist, m/s and
+    /// rad/s.
+    pub planar: PlanarState,
     /// Yaw acceleration from the last readings (strapdown least squares), rad/s^2.
     pub theta_ddot: f64,
     /// Slip angle atan(v_lat/v), rad; 0 at rest (same definition as the plant's).

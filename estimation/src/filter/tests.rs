@@ -1,5 +1,6 @@
 use super::*;
 use crate::testsim::{mean_acc, point_acc, readings, slip, trajectory, Noise, Paper, Profile, Rng, Slalom, Truth};
+use vehicle::SensorMounting;
 
 const H: f64 = 1e-3;
 const N_STEPS: usize = 10_000;
@@ -60,13 +61,13 @@ fn run<P: Profile>(p: &P, cfg: &Run) -> Trace {
 }
 
 fn pos_err(s: &(Truth, Estimate)) -> f64 {
-    (s.1.x - s.0.x).hypot(s.1.y - s.0.y)
+    (s.1.planar.pose.x - s.0.planar.pose.x).hypot(s.1.planar.pose.y - s.0.planar.pose.y)
 }
 fn heading_err(s: &(Truth, Estimate)) -> f64 {
-    s.1.theta - s.0.theta
+    s.1.planar.pose.theta - s.0.planar.pose.theta
 }
 fn yaw_rate_err(s: &(Truth, Estimate)) -> f64 {
-    s.1.omega - s.0.omega
+    s.1.planar.twist.omega - s.0.planar.twist.omega
 }
 
 fn max_abs(tr: &Trace, t0: f64, f: impl Fn(&(Truth, Estimate)) -> f64) -> f64 {
@@ -92,7 +93,11 @@ fn nees(s: &(Truth, Estimate)) -> f64 {
         e.cov_y_theta,
         e.std_theta.powi(2),
     );
-    let d = nalgebra::Vector3::new(e.x - s.0.x, e.y - s.0.y, e.theta - s.0.theta);
+    let d = nalgebra::Vector3::new(
+        e.planar.pose.x - s.0.planar.pose.x,
+        e.planar.pose.y - s.0.planar.pose.y,
+        e.planar.pose.theta - s.0.planar.pose.theta,
+    );
     (d.transpose() * p.try_inverse().unwrap() * d)[(0, 0)]
 }
 
@@ -100,11 +105,14 @@ fn nees(s: &(Truth, Estimate)) -> f64 {
 fn scenario_is_the_papers() {
     let truth = trajectory(&Paper, H, N_STEPS);
     let last = truth.last().unwrap();
-    assert!((last.v - 8.0).abs() < 0.01 && (last.omega + 0.8).abs() < 0.01, "{last:?}");
-    let max_vl = truth.iter().map(|t| t.v_lat.abs()).fold(0.0, f64::max);
-    let max_w = truth.iter().map(|t| t.omega.abs()).fold(0.0, f64::max);
+    assert!((last.planar.twist.v - 8.0).abs() < 0.01 && (last.planar.twist.omega + 0.8).abs() < 0.01, "{last:?}");
+    let max_vl = truth.iter().map(|t| t.planar.twist.v_lat.abs()).fold(0.0, f64::max);
+    let max_w = truth.iter().map(|t| t.planar.twist.omega.abs()).fold(0.0, f64::max);
     assert!(max_vl > 1.5 && max_vl < 1.7 && max_w > 0.75 && max_w < 1.1, "{max_vl} {max_w}");
-    assert!(truth.iter().any(|t| t.omega > 0.2) && truth.iter().any(|t| t.omega < -0.2), "yaw rate changes sign");
+    assert!(
+        truth.iter().any(|t| t.planar.twist.omega > 0.2) && truth.iter().any(|t| t.planar.twist.omega < -0.2),
+        "yaw rate changes sign"
+    );
 }
 
 #[test]
@@ -123,7 +131,10 @@ fn noise_free_within_1mm_and_1mrad() {
         let cfg = Run {
             gps_every: every,
             acc_model,
-            geometry: SensorGeometry { gps_lever_arm: arm, ..Default::default() },
+            geometry: SensorGeometry {
+                mounting: SensorMounting { gps_lever_arm: arm, ..SensorMounting::default() },
+                ..Default::default()
+            },
             ..Default::default()
         };
         for (name, tr) in [("paper", run(&Paper, &cfg)), ("slalom", run(&Slalom, &cfg))] {
@@ -169,7 +180,8 @@ fn nees_of_the_pose_is_inside_its_95_percent_band() {
 #[test]
 fn yaw_rate_sign_through_zero_crossings() {
     let truth = trajectory(&Slalom, H, N_STEPS);
-    let crossings = truth.windows(2).filter(|w| w[0].omega.signum() != w[1].omega.signum()).count();
+    let crossings =
+        truth.windows(2).filter(|w| w[0].planar.twist.omega.signum() != w[1].planar.twist.omega.signum()).count();
     assert!(crossings >= 3, "{crossings}");
     let mut cases = vec![("exact".to_string(), Run::default(), 1e-3)];
     for seed in SEEDS {
@@ -178,14 +190,14 @@ fn yaw_rate_sign_through_zero_crossings() {
     for (name, cfg, tol) in cases {
         let tr = run(&Slalom, &cfg);
         for s in &tr {
-            if s.0.omega.abs() > 0.05 {
+            if s.0.planar.twist.omega.abs() > 0.05 {
                 assert_eq!(
-                    s.1.omega.signum(),
-                    s.0.omega.signum(),
+                    s.1.planar.twist.omega.signum(),
+                    s.0.planar.twist.omega.signum(),
                     "{name} t = {}: {} vs {}",
                     s.0.t,
-                    s.1.omega,
-                    s.0.omega
+                    s.1.planar.twist.omega,
+                    s.0.planar.twist.omega
                 );
             }
         }
@@ -257,7 +269,7 @@ fn prediction_is_pure_and_close_to_the_truth_one_step_ahead() {
         assert_eq!(twin.step(tr.t, &r, tr.t + H).unwrap(), p);
         assert_eq!(est, twin, "predict must not change the estimator");
         if let Some(next) = truth.get(k + 1) {
-            worst = worst.max((p.x - next.x).hypot(p.y - next.y));
+            worst = worst.max((p.planar.pose.x - next.planar.pose.x).hypot(p.planar.pose.y - next.planar.pose.y));
         }
     }
     println!("one-step prediction: worst position error {worst:.2e} m");
@@ -270,22 +282,25 @@ fn rest_readings() -> Readings {
 
 #[test]
 fn first_fix_initialises() {
-    let g = SensorGeometry { gps_lever_arm: [1.0, 0.0], ..Default::default() };
+    let g = SensorGeometry {
+        mounting: SensorMounting { gps_lever_arm: [1.0, 0.0], ..SensorMounting::default() },
+        ..Default::default()
+    };
     let init = InitialState { theta: std::f64::consts::FRAC_PI_2, ..Default::default() };
     let mut est = Estimator::new(g, FilterSettings::default(), init).unwrap();
     assert!(!est.is_initialised());
     // antenna 1 m ahead, heading +y: C is 1 m behind the antenna in -y
     let e = est.initial_estimate(0.0, [3.0, -2.0]);
-    assert!((e.x - 3.0).abs() < 1e-9 && (e.y + 3.0).abs() < 1e-9, "{e:?}");
+    assert!((e.planar.pose.x - 3.0).abs() < 1e-9 && (e.planar.pose.y + 3.0).abs() < 1e-9, "{e:?}");
     assert_eq!(e.alpha, 0.0);
     est.update(0.0, &rest_readings()).unwrap();
     assert!(est.is_initialised());
     let e2 = est.posterior();
-    assert!((e2.x - 3.0).abs() < 1e-9 && (e2.y + 3.0).abs() < 1e-9, "{e2:?}");
+    assert!((e2.planar.pose.x - 3.0).abs() < 1e-9 && (e2.planar.pose.y + 3.0).abs() < 1e-9, "{e2:?}");
     // the placing fix is not used twice: the position std is the GPS std
     assert!((e2.std_y - GPS_STD_FLOOR).abs() < 1e-12, "{}", e2.std_y);
     est.update(H, &Readings { gps: None, ..rest_readings() }).unwrap();
-    assert!((est.posterior().x - 3.0).abs() < 1e-9);
+    assert!((est.posterior().planar.pose.x - 3.0).abs() < 1e-9);
 }
 
 #[test]
@@ -317,7 +332,10 @@ fn errors_on_bad_input_change_nothing() {
     // a step whose prediction fails commits nothing either
     assert!(est.step(H, &Readings { gps: None, ..rest_readings() }, 1e300).is_err());
     assert_eq!(est, before);
-    let geo = SensorGeometry { acc_positions: [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], ..Default::default() };
+    let geo = SensorGeometry {
+        mounting: SensorMounting { acc_positions: [[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]], ..SensorMounting::default() },
+        ..Default::default()
+    };
     assert!(Estimator::new(geo, FilterSettings::default(), InitialState::default()).unwrap_err().contains("collinear"));
     let s = FilterSettings { gps_std: -1.0, ..Default::default() };
     assert!(Estimator::new(SensorGeometry::default(), s, InitialState::default()).unwrap_err().contains("gps_std"));
@@ -347,7 +365,7 @@ fn long_steps_and_long_outage_stay_finite_and_honest() {
         est.update(k as f64 * 0.1, &r).unwrap();
     }
     let e = est.posterior();
-    assert!(e.x.is_finite() && e.std_x > 0.0 && (e.x - 3.0).abs() < 5.0 * e.std_x, "{e:?}");
+    assert!(e.planar.pose.x.is_finite() && e.std_x > 0.0 && (e.planar.pose.x - 3.0).abs() < 5.0 * e.std_x, "{e:?}");
 }
 
 #[test]
@@ -371,10 +389,13 @@ fn standing_still_the_heading_does_not_drift() {
         let e = est.posterior();
         println!(
             "20 s at rest, low-speed encoders {low_speed}: heading {:.3} deg (std {:.3} deg)",
-            e.theta.to_degrees(),
+            e.planar.pose.theta.to_degrees(),
             e.std_theta.to_degrees()
         );
-        assert!(e.theta.to_degrees().abs() < bound && e.theta.abs() < 4.0 * e.std_theta, "{e:?}");
+        assert!(
+            e.planar.pose.theta.to_degrees().abs() < bound && e.planar.pose.theta.abs() < 4.0 * e.std_theta,
+            "{e:?}"
+        );
     }
 }
 

@@ -7,10 +7,11 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::dynamics::{
-    forces, icr_offset, sin_cos_near, slip_angle, track_speeds, twist_rate, Drive, ForceModel, Pose, Twist,
+    forces, icr_offset, sin_cos_near, slip_angle, track_speeds, twist_rate, Drive, ForceModel, Forces,
 };
 use crate::integrator::{integrate, IntegratorError, Memory, SplitState, SplitSystem, StepStats, Tolerances};
 use crate::params::PlantParams;
+use crate::planar::{PlanarState, Pose, Twist};
 use crate::sensors::{
     accelerometer_integrands, accelerometer_readings, channel, gps_position, gps_sample_index,
     mean_accelerometer_readings, steady_accelerometer_readings, step_means, time_tick, with_noise, GpsHold,
@@ -97,34 +98,17 @@ impl std::error::Error for PlantError {}
 /// Everything an observer of the plant may want at one instant (SI units, radians).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlantOutputs {
-    /// Inertial position of C, m, and heading, rad.
-    pub x: f64,
-    pub y: f64,
-    pub theta: f64,
-    /// Longitudinal body velocity vx, m/s (the `v` of eq. 19 / 33).
-    pub v: f64,
-    /// Lateral body velocity vy, m/s.
-    pub v_lat: f64,
-    /// Yaw rate, rad/s.
-    pub omega: f64,
-    /// Slip angle atan(vy/vx), rad (eq. 1a).
+    /// Pose and twist of C (`twist.v` is the `v` of eqs. 19 and 33).
+    pub planar: PlanarState,
+    /// Slip angle atan(v_lat/v), rad (eq. 1a).
     pub alpha: f64,
     /// Course angle theta + alpha, rad.
     pub beta: f64,
-    /// ICR offset u = -vy/omega (regularised), m (eq. 13).
+    /// ICR offset u = -v_lat/omega (regularised), m (eq. 13).
     pub u_icr: f64,
-    /// Track slips (eq. 2, normalised).
-    pub sigma_l: f64,
-    pub sigma_r: f64,
-    /// Tractive forces, N.
-    pub f_l: f64,
-    pub f_r: f64,
-    /// Longitudinal resistances, N.
-    pub r_l: f64,
-    pub r_r: f64,
-    /// Lateral friction force, N, and moment about C, N m.
-    pub f_y: f64,
-    pub m_z: f64,
+    /// Forces and track slips for the drive the outputs were asked for (eqs. 2, 23-27). Without
+    /// lateral slip `f_y` is the constraint force that keeps v_lat = 0.
+    pub forces: Forces,
     /// Track longitudinal speeds, m/s.
     pub v_l: f64,
     pub v_r: f64,
@@ -177,17 +161,17 @@ impl<'a> PlantSystem<'a> {
 impl SplitSystem for PlantSystem<'_> {
     #[inline(always)]
     fn fast_rate(&self, v: &Vector3<f64>) -> Vector3<f64> {
-        let tw = Twist { vx: v[0], vy: v[1], omega: v[2] };
+        let tw = Twist { v: v[0], v_lat: v[1], omega: v[2] };
         let r = self.model.twist_rate(&tw, &self.drive);
-        Vector3::new(r.vx, if self.lateral_slip { r.vy } else { 0.0 }, r.omega)
+        Vector3::new(r.v, if self.lateral_slip { r.v_lat } else { 0.0 }, r.omega)
     }
     fn fast_jacobian(&self, v: &Vector3<f64>, _f0: &Vector3<f64>) -> (Matrix3<f64>, u64) {
-        let j = self.model.twist_jacobian(&Twist { vx: v[0], vy: v[1], omega: v[2] }, &self.drive);
+        let j = self.model.twist_jacobian(&Twist { v: v[0], v_lat: v[1], omega: v[2] }, &self.drive);
         (self.constrained_jacobian(&j), 0)
     }
     fn fast_rate_and_jacobian(&self, v: &Vector3<f64>) -> (Vector3<f64>, Matrix3<f64>, u64) {
-        let (r, j) = self.model.twist_rate_and_jacobian(&Twist { vx: v[0], vy: v[1], omega: v[2] }, &self.drive);
-        (Vector3::new(r.vx, if self.lateral_slip { r.vy } else { 0.0 }, r.omega), self.constrained_jacobian(&j), 1)
+        let (r, j) = self.model.twist_rate_and_jacobian(&Twist { v: v[0], v_lat: v[1], omega: v[2] }, &self.drive);
+        (Vector3::new(r.v, if self.lateral_slip { r.v_lat } else { 0.0 }, r.omega), self.constrained_jacobian(&j), 1)
     }
     #[inline]
     fn angle_rate(&self, v: &Vector3<f64>) -> f64 {
@@ -203,7 +187,7 @@ impl SplitSystem for PlantSystem<'_> {
     /// The accelerometer integrands at the stage values, which carry the lateral constraint when it is on.
     #[inline]
     fn quadrature_rate(&self, v: &Vector3<f64>) -> [f64; 3] {
-        accelerometer_integrands(&Twist { vx: v[0], vy: v[1], omega: v[2] })
+        accelerometer_integrands(&Twist { v: v[0], v_lat: v[1], omega: v[2] })
     }
 }
 
@@ -251,7 +235,7 @@ impl Plant {
         let s = &self.state;
         // The quadratures start from 0 and run over the whole step, across internal steps and the GPS split.
         let mut y = SplitState {
-            v: [s.twist.vx, s.twist.vy, s.twist.omega],
+            v: [s.twist.v, s.twist.v_lat, s.twist.omega],
             angle: s.pose.theta,
             pos: [s.pose.x, s.pose.y],
             quad: [0.0; 3],
@@ -292,7 +276,7 @@ impl Plant {
         } else {
             stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
         }
-        let twist = Twist { vx: y.v[0], vy: y.v[1], omega: y.v[2] };
+        let twist = Twist { v: y.v[0], v_lat: y.v[1], omega: y.v[2] };
         let last_step = if h > 0.0 {
             Some(LastStep { drive: *drive, means: step_means(&s.twist, &twist, &y.quad, h) })
         } else {
@@ -322,25 +306,14 @@ impl Plant {
         let (v_l, v_r) = track_speeds(&s.twist, p.vehicle.b);
         let alpha = slip_angle(&s.twist);
         let (acc, gps, enc) = self.sensor_readings_with(Some((drive, &f)));
+        // Without lateral slip F_y is the constraint force that keeps v_lat = 0.
+        let f_y = if self.lateral_slip { f.f_y } else { p.vehicle.m * s.twist.omega * s.twist.v };
         PlantOutputs {
-            x: s.pose.x,
-            y: s.pose.y,
-            theta: s.pose.theta,
-            v: s.twist.vx,
-            v_lat: s.twist.vy,
-            omega: s.twist.omega,
+            planar: PlanarState { pose: s.pose, twist: s.twist },
             alpha,
             beta: s.pose.theta + alpha,
             u_icr: icr_offset(&s.twist),
-            sigma_l: f.sigma_l,
-            sigma_r: f.sigma_r,
-            f_l: f.f_l,
-            f_r: f.f_r,
-            r_l: f.r_l,
-            r_r: f.r_r,
-            // Without lateral slip F_y is the constraint force that keeps v_lat = 0.
-            f_y: if self.lateral_slip { f.f_y } else { p.vehicle.m * s.twist.omega * s.twist.vx },
-            m_z: f.m_z,
+            forces: Forces { f_y, ..f },
             v_l,
             v_r,
             acc,
@@ -361,17 +334,14 @@ impl Plant {
 
     /// [`Plant::sensor_readings`], reusing the forces `known.1` at the current state when `known.0` is
     /// the last step's drive.
-    fn sensor_readings_with(
-        &self,
-        known: Option<(&Drive, &crate::dynamics::Forces)>,
-    ) -> ([[f64; 2]; 3], [f64; 2], [f64; 2]) {
+    fn sensor_readings_with(&self, known: Option<(&Drive, &Forces)>) -> ([[f64; 2]; 3], [f64; 2], [f64; 2]) {
         let p = &self.params;
         let s = &self.state;
         let sn = &self.sensors;
         let tick = time_tick(s.time);
         let (mut acc, w) = match &s.last_step {
             None => (
-                steady_accelerometer_readings(&s.twist, &sn.acc_positions),
+                steady_accelerometer_readings(&s.twist, &sn.mounting.acc_positions),
                 steady_encoder_speeds(&s.twist, p.vehicle.b, p.vehicle.r),
             ),
             Some(last) => {
@@ -383,11 +353,11 @@ impl Plant {
                     // The plant's own accelerations (eq. 20), with the lateral constraint when it is on.
                     let mut rate = twist_rate(p, &s.twist, &f);
                     if !self.lateral_slip {
-                        rate.vy = 0.0;
+                        rate.v_lat = 0.0;
                     }
-                    accelerometer_readings(&s.twist, &rate, &sn.acc_positions)
+                    accelerometer_readings(&s.twist, &rate, &sn.mounting.acc_positions)
                 } else {
-                    mean_accelerometer_readings(&last.means, &sn.acc_positions)
+                    mean_accelerometer_readings(&last.means, &sn.mounting.acc_positions)
                 };
                 (acc, encoder_speeds(p, &s.twist, &last.drive, &f))
             }
@@ -399,7 +369,7 @@ impl Plant {
         }
         let (gps_pose, gps_tick) =
             if sn.gps_period > 0.0 { (s.gps_hold.pose, s.gps_hold.index) } else { (s.pose, tick) };
-        let g = gps_position(&gps_pose, &sn.gps_offset);
+        let g = gps_position(&gps_pose, &sn.mounting.gps_lever_arm);
         let gps = [
             with_noise(g[0], sn.gps_noise_std, sn.seed, channel::GPS_X, gps_tick),
             with_noise(g[1], sn.gps_noise_std, sn.seed, channel::GPS_Y, gps_tick),
@@ -433,7 +403,7 @@ pub fn steady_encoder_speeds(twist: &Twist, b: f64, r: f64) -> [f64; 2] {
 /// sprocket drive; for a force drive, the sprocket speed that would produce the developed slip
 /// (`f.sigma_*`, eq. 23 inverted) at the track's speed (eq. 2 inverted), i.e. what an encoder would
 /// read if the force were produced by that slip (very large, but finite, when the force saturates).
-pub fn encoder_speeds(p: &PlantParams, twist: &Twist, drive: &Drive, f: &crate::dynamics::Forces) -> [f64; 2] {
+pub fn encoder_speeds(p: &PlantParams, twist: &Twist, drive: &Drive, f: &Forces) -> [f64; 2] {
     match *drive {
         Drive::SprocketSpeeds { omega_l, omega_r } => [omega_l, omega_r],
         Drive::TractiveForces { .. } => {
@@ -458,18 +428,21 @@ mod lateral_constraint_tests {
         let drive = Drive::SprocketSpeeds { omega_l: 17.5, omega_r: 14.5 };
         for _ in 0..5000 {
             plant.advance(&drive, 1e-3).unwrap();
-            assert_eq!(plant.state.twist.vy, 0.0);
+            assert_eq!(plant.state.twist.v_lat, 0.0);
         }
         let out = plant.outputs(&drive);
         let p = PlantParams::default();
         let wong = p.terrain.mu_t * p.weight() * p.vehicle.l / 4.0;
-        assert!(out.omega > 0.1);
+        assert!(out.planar.twist.omega > 0.1);
         assert!(
-            ((out.f_l - out.f_r) * p.vehicle.b / 2.0 - wong).abs() < 1e-3 * wong,
+            ((out.forces.f_l - out.forces.f_r) * p.vehicle.b / 2.0 - wong).abs() < 1e-3 * wong,
             "{} vs {wong}",
-            (out.f_l - out.f_r) * p.vehicle.b / 2.0
+            (out.forces.f_l - out.forces.f_r) * p.vehicle.b / 2.0
         );
-        assert!((out.f_y - p.vehicle.m * out.omega * out.v).abs() < 1e-9 * out.f_y.abs());
+        assert!(
+            (out.forces.f_y - p.vehicle.m * out.planar.twist.omega * out.planar.twist.v).abs()
+                < 1e-9 * out.forces.f_y.abs()
+        );
         assert_eq!(out.u_icr, 0.0);
     }
 }

@@ -4,6 +4,7 @@
 use super::tests::*;
 use super::*;
 use crate::dynamics::twist_rate;
+use crate::sensors::SensorMounting;
 
 // ---- sensors ----
 
@@ -28,20 +29,20 @@ fn s1_steady_turn_accelerometers_are_constant_and_match_the_closed_form() {
             }
         }
     }
-    // steady: a_C = (-omega vy, omega vx), a_i = a_C - omega^2 r_i
+    // steady: a_C = (-omega v_lat, omega v), a_i = a_C - omega^2 r_i
     let o = p.outputs(&d);
-    let (w, vx, vy) = (o.omega, o.v, o.v_lat);
-    for (a, r) in o.acc.iter().zip(p.sensors.acc_positions.iter()) {
-        let want = [-w * vy - w * w * r[0], w * vx - w * w * r[1]];
+    let (w, v, v_lat) = (o.planar.twist.omega, o.planar.twist.v, o.planar.twist.v_lat);
+    for (a, r) in o.acc.iter().zip(p.sensors.mounting.acc_positions.iter()) {
+        let want = [-w * v_lat - w * w * r[0], w * v - w * w * r[1]];
         assert!((a[0] - want[0]).abs() < 1e-5 && (a[1] - want[1]).abs() < 1e-5, "{a:?} vs {want:?}");
     }
     // the mean over the centred triangle is a_C; its lateral part is the centripetal F_y / m
     let mean_y = o.acc.iter().map(|a| a[1]).sum::<f64>() / 3.0;
-    assert!((mean_y - o.f_y / PlantParams::default().vehicle.m).abs() < 1e-6 * mean_y.abs());
+    assert!((mean_y - o.forces.f_y / PlantParams::default().vehicle.m).abs() < 1e-6 * mean_y.abs());
     // encoders read the commanded sprocket speeds exactly
     let Drive::SprocketSpeeds { omega_l, omega_r } = d else { unreachable!() };
     assert_eq!(o.enc, [omega_l, omega_r]);
-    assert_eq!(o.gps, [o.x, o.y]);
+    assert_eq!(o.gps, [o.planar.pose.x, o.planar.pose.y]);
 }
 
 #[test]
@@ -49,7 +50,7 @@ fn s2_point_sampled_accelerometers_use_the_plant_accelerations_also_without_late
     let d = sprockets(14.0, 11.0);
     for lateral in [true, false] {
         let mut p = sensor_plant(SensorParams { acc_point_sample: true, ..SensorParams::default() });
-        p.state.twist = Twist { vx: 2.0, vy: 0.0, omega: 0.1 };
+        p.state.twist = Twist { v: 2.0, v_lat: 0.0, omega: 0.1 };
         p.lateral_slip = lateral;
         run(&mut p, d, 0.3, 1e-3);
         // body-frame acceleration of C from the velocity change over a short step
@@ -59,11 +60,11 @@ fn s2_point_sampled_accelerometers_use_the_plant_accelerations_also_without_late
         p.advance(&d, hh).unwrap();
         let after = p.state;
         let rate = Twist {
-            vx: (after.twist.vx - before.twist.vx) / hh,
-            vy: (after.twist.vy - before.twist.vy) / hh,
+            v: (after.twist.v - before.twist.v) / hh,
+            v_lat: (after.twist.v_lat - before.twist.v_lat) / hh,
             omega: (after.twist.omega - before.twist.omega) / hh,
         };
-        let want = crate::sensors::accelerometer_readings(&before.twist, &rate, &p.sensors.acc_positions);
+        let want = crate::sensors::accelerometer_readings(&before.twist, &rate, &p.sensors.mounting.acc_positions);
         for i in 0..3 {
             for ax in 0..2 {
                 assert!(
@@ -74,9 +75,7 @@ fn s2_point_sampled_accelerometers_use_the_plant_accelerations_also_without_late
             }
         }
         if !lateral {
-            assert!(
-                (o.acc.iter().map(|a| a[1]).sum::<f64>() / 3.0 - before.twist.omega * before.twist.vx).abs() < 1e-9
-            );
+            assert!((o.acc.iter().map(|a| a[1]).sum::<f64>() / 3.0 - before.twist.omega * before.twist.v).abs() < 1e-9);
         }
     }
 }
@@ -85,11 +84,11 @@ fn s2_point_sampled_accelerometers_use_the_plant_accelerations_also_without_late
 fn s3_force_drive_encoders_invert_the_developed_slip() {
     let pr = PlantParams::default();
     let d = Drive::TractiveForces { f_l: 30_000.0, f_r: 20_000.0 };
-    let mut p = plant_at(Twist { vx: 3.0, vy: 0.0, omega: 0.0 });
+    let mut p = plant_at(Twist { v: 3.0, v_lat: 0.0, omega: 0.0 });
     run(&mut p, d, 0.5, 1e-3);
     let o = p.outputs(&d);
     let (r, e) = (pr.vehicle.r, pr.reg.v_eps);
-    for (w, vt, sigma) in [(o.enc[0], o.v_l, o.sigma_l), (o.enc[1], o.v_r, o.sigma_r)] {
+    for (w, vt, sigma) in [(o.enc[0], o.v_l, o.forces.sigma_l), (o.enc[1], o.v_r, o.forces.sigma_r)] {
         assert!(w.is_finite() && w > 0.0);
         // slip_ratio(enc, V) reproduces the developed slip, and so the commanded force through eq. 23
         let back = crate::terramechanics::slip_ratio(w, vt, r, e);
@@ -98,15 +97,20 @@ fn s3_force_drive_encoders_invert_the_developed_slip() {
     assert!(o.enc[0] > o.enc[1]);
 }
 
+/// The default mounting with the GPS antenna at `arm`.
+fn lever_arm(arm: [f64; 2]) -> SensorMounting {
+    SensorMounting { gps_lever_arm: arm, ..SensorMounting::default() }
+}
+
 #[test]
 fn s4_gps_lever_arm_rotates_with_the_plant_heading() {
     let d = sprockets(4.0, -4.0);
-    let mut p = sensor_plant(SensorParams { gps_offset: [1.5, -0.5], ..SensorParams::default() });
+    let mut p = sensor_plant(SensorParams { mounting: lever_arm([1.5, -0.5]), ..SensorParams::default() });
     for _ in 0..200 {
         p.advance(&d, 5e-3).unwrap();
         let o = p.outputs(&d);
-        let (s, c) = o.theta.sin_cos();
-        let want = [o.x + 1.5 * c + 0.5 * s, o.y + 1.5 * s - 0.5 * c];
+        let (s, c) = o.planar.pose.theta.sin_cos();
+        let want = [o.planar.pose.x + 1.5 * c + 0.5 * s, o.planar.pose.y + 1.5 * s - 0.5 * c];
         assert!((o.gps[0] - want[0]).abs() < 1e-12 && (o.gps[1] - want[1]).abs() < 1e-12);
     }
     assert!(p.state.pose.theta > 1.0, "must have turned");
@@ -117,18 +121,23 @@ fn gps_run(h: f64, period: f64, t_end: f64, noise: f64) -> Vec<(u64, [f64; 2], f
     let d = turn_drive(8.0, 0.8);
     let mut p = sensor_plant(SensorParams {
         gps_period: period,
-        gps_offset: [0.8, 0.3],
+        mounting: lever_arm([0.8, 0.3]),
         gps_noise_std: noise,
         seed: 3,
         ..SensorParams::default()
     });
-    p.state.twist = Twist { vx: 6.0, vy: 0.0, omega: 0.5 };
+    p.state.twist = Twist { v: 6.0, v_lat: 0.0, omega: 0.5 };
     let n = (t_end / h).round() as usize;
     let mut v = Vec::with_capacity(n);
     for _ in 0..n {
         p.advance(&d, h).unwrap();
         let o = p.outputs(&d);
-        v.push((p.state.gps_hold.index, o.gps, p.state.time, gps_position(&p.state.pose, &p.sensors.gps_offset)));
+        v.push((
+            p.state.gps_hold.index,
+            o.gps,
+            p.state.time,
+            gps_position(&p.state.pose, &p.sensors.mounting.gps_lever_arm),
+        ));
     }
     v
 }
@@ -234,11 +243,15 @@ fn s7_noise_reproducible_step_independent_and_exact_at_zero() {
     run(&mut p, d, 1.0, 1e-3);
     let f = forces(&p.params, &p.state.twist, &d);
     let rate = twist_rate(&p.params, &p.state.twist, &f);
-    let acc = crate::sensors::accelerometer_readings(&p.state.twist, &rate, &SensorParams::default().acc_positions);
+    let acc =
+        crate::sensors::accelerometer_readings(&p.state.twist, &rate, &SensorParams::default().mounting.acc_positions);
     assert_eq!(clean.acc, acc);
     assert_eq!(clean.gps, [p.state.pose.x, p.state.pose.y]);
     // the physics does not depend on the noise
-    assert_eq!((o1.x, o1.y, o1.theta), (clean.x, clean.y, clean.theta));
+    assert_eq!(
+        (o1.planar.pose.x, o1.planar.pose.y, o1.planar.pose.theta),
+        (clean.planar.pose.x, clean.planar.pose.y, clean.planar.pose.theta)
+    );
 }
 
 #[test]
@@ -312,9 +325,9 @@ fn point_sample(p: &Plant, d: &Drive) -> [[f64; 2]; 3] {
     let f = forces(&p.params, &p.state.twist, d);
     let mut rate = twist_rate(&p.params, &p.state.twist, &f);
     if !p.lateral_slip {
-        rate.vy = 0.0;
+        rate.v_lat = 0.0;
     }
-    crate::sensors::accelerometer_readings(&p.state.twist, &rate, &p.sensors.acc_positions)
+    crate::sensors::accelerometer_readings(&p.state.twist, &rate, &p.sensors.mounting.acc_positions)
 }
 
 /// Composite Simpson over `n` (even) equal sub-intervals of `h`: `(h / 3n) (g_0 + 4 g_1 + 2 g_2 + ... + g_n)`.
@@ -356,16 +369,16 @@ const SIMPSON_FLOOR: f64 = 1e-7;
 /// trajectory is only as exact as its integrator: the integrals of the step err by what the end
 /// states of the plant's step (`a`) and of the fine run (`b`) differ. The velocity changes enter
 /// directly, the yaw rate's weighted by the lever arm |r|; the heading's error is that of the
-/// integral of omega, which the quadratures weigh by |v| (omega vx, omega vy) and 2 |omega| |r|
+/// integral of omega, which the quadratures weigh by |v| (omega v, omega v_lat) and 2 |omega| |r|
 /// (omega^2); the position's error that of the integral of the velocity, weighed by |omega|.
 /// A factor 2 of margin, plus `floor` (the reference's own error).
 fn trajectory_bound(start: &Plant, a: &Plant, b: &Plant, h: f64, floor: f64) -> f64 {
     let (sa, sb) = (&a.state, &b.state);
     let tw = [start.state.twist, sa.twist];
-    let v = tw.iter().map(|t| t.vx.hypot(t.vy)).fold(0.0, f64::max);
+    let v = tw.iter().map(|t| t.v.hypot(t.v_lat)).fold(0.0, f64::max);
     let w = tw.iter().map(|t| t.omega.abs()).fold(0.0, f64::max);
-    let r = a.sensors.acc_positions.iter().map(|r| r[0].hypot(r[1])).fold(0.0, f64::max);
-    let e_v = (sa.twist.vx - sb.twist.vx).abs() + (sa.twist.vy - sb.twist.vy).abs();
+    let r = a.sensors.mounting.acc_positions.iter().map(|r| r[0].hypot(r[1])).fold(0.0, f64::max);
+    let e_v = (sa.twist.v - sb.twist.v).abs() + (sa.twist.v_lat - sb.twist.v_lat).abs();
     let e_w = (sa.twist.omega - sb.twist.omega).abs();
     let e_th = (sa.pose.theta - sb.pose.theta).abs();
     let e_p = (sa.pose.x - sb.pose.x).hypot(sa.pose.y - sb.pose.y);
@@ -461,10 +474,10 @@ fn s13_steady_turn_mean_equals_point_sample_equals_closed_form_and_noise_is_the_
         let mut pt = m.clone();
         pt.sensors.acc_point_sample = true;
         let (mean, point) = (m.outputs(&d).acc, pt.outputs(&d).acc);
-        // steady: a_C = (-omega vy, omega vx), a_i = a_C - omega^2 r_i
-        let Twist { vx, vy, omega: w } = m.state.twist;
-        for (i, r) in m.sensors.acc_positions.iter().enumerate() {
-            let want = [-w * vy - w * w * r[0], w * vx - w * w * r[1]];
+        // steady: a_C = (-omega v_lat, omega v), a_i = a_C - omega^2 r_i
+        let Twist { v, v_lat, omega: w } = m.state.twist;
+        for (i, r) in m.sensors.mounting.acc_positions.iter().enumerate() {
+            let want = [-w * v_lat - w * w * r[0], w * v - w * w * r[1]];
             for ax in 0..2 {
                 // settled: the twist rates are < 1e-6 (t3), which bounds both deviations
                 assert!((mean[i][ax] - want[ax]).abs() < 1e-5, "h {h}: mean {mean:?} vs {want:?}");
@@ -495,7 +508,7 @@ fn s14_pure_moment_tangential_part_of_the_mean_is_the_yaw_rate_change_over_h() {
     let d = Drive::TractiveForces { f_l: 60_000.0, f_r: -60_000.0 };
     for h in [1e-3f64, 1e-2] {
         let mut p = plant_at(Twist::default());
-        let pos = p.sensors.acc_positions;
+        let pos = p.sensors.mounting.acc_positions;
         let n = (0.5 / h).round() as usize;
         let mut worst_radial: f64 = 0.0;
         let mut w_prev = 0.0;
@@ -544,9 +557,9 @@ fn s15_before_the_first_step_readings_are_the_steady_twist_whatever_the_commands
     ];
     let twists = [
         Twist::default(),
-        Twist { vx: 5.0, vy: 0.0, omega: 0.7 },
-        Twist { vx: -2.0, vy: 0.0, omega: -1.2 },
-        Twist { vx: 3.0, vy: 0.4, omega: 0.5 },
+        Twist { v: 5.0, v_lat: 0.0, omega: 0.7 },
+        Twist { v: -2.0, v_lat: 0.0, omega: -1.2 },
+        Twist { v: 3.0, v_lat: 0.4, omega: 0.5 },
     ];
     for tw in twists {
         for point in [false, true] {
@@ -572,16 +585,16 @@ fn s15_before_the_first_step_readings_are_the_steady_twist_whatever_the_commands
                 }
                 let (acc, _, enc) = p.sensor_readings();
                 assert_eq!((acc, enc), (first.acc, first.enc));
-                let Twist { vx, vy, omega: w } = tw;
+                let Twist { v, v_lat, omega: w } = tw;
                 let tick = time_tick(2.5);
-                for (i, r) in p.sensors.acc_positions.iter().enumerate() {
-                    let want = [-w * vy - w * w * r[0], w * vx - w * w * r[1]];
+                for (i, r) in p.sensors.mounting.acc_positions.iter().enumerate() {
+                    let want = [-w * v_lat - w * w * r[0], w * v - w * w * r[1]];
                     for ax in 0..2 {
                         let draw = noise * crate::sensors::standard_normal(2, channel::ACC[i][ax], tick);
                         assert!((acc[i][ax] - draw - want[ax]).abs() < 1e-14, "{tw:?}: {acc:?} vs {want:?}");
                     }
                 }
-                let want = [(vx + 0.5 * b * w) / rad, (vx - 0.5 * b * w) / rad];
+                let want = [(v + 0.5 * b * w) / rad, (v - 0.5 * b * w) / rad];
                 let draws =
                     [channel::ENC_L, channel::ENC_R].map(|c| noise * crate::sensors::standard_normal(2, c, tick));
                 for s in 0..2 {
@@ -598,16 +611,16 @@ fn s16_without_lateral_slip_the_mean_lateral_part_at_c_is_the_mean_of_omega_vx()
     let d = sprockets(14.0, 11.0);
     for h in [1e-3, 1e-2] {
         for t_start in [0.0, 0.05, 0.3] {
-            let mut p = plant_at(Twist { vx: 2.0, vy: 0.0, omega: 0.1 });
+            let mut p = plant_at(Twist { v: 2.0, v_lat: 0.0, omega: 0.1 });
             p.lateral_slip = false;
             run(&mut p, d, t_start, h);
             let (mean, coarse) = mean_over(&p, &d, h);
-            assert_eq!(coarse.state.twist.vy, 0.0);
-            let (w_vx, fine) = fine_run(&p, &d, h, N, |q| q.state.twist.omega * q.state.twist.vx);
+            assert_eq!(coarse.state.twist.v_lat, 0.0);
+            let (w_vx, fine) = fine_run(&p, &d, h, N, |q| q.state.twist.omega * q.state.twist.v);
             let want = simpson(&w_vx, h) / h;
-            let [_, ay, _, _] = decompose(&mean, &p.sensors.acc_positions);
+            let [_, ay, _, _] = decompose(&mean, &p.sensors.mounting.acc_positions);
             let bound = trajectory_bound(&p, &coarse, &fine, h, SIMPSON_FLOOR);
-            eprintln!("s16 h {h} t {t_start}: mean a_Cy {ay} vs mean omega vx {want}, |diff| {:e}", (ay - want).abs());
+            eprintln!("s16 h {h} t {t_start}: mean a_Cy {ay} vs mean omega v {want}, |diff| {:e}", (ay - want).abs());
             assert!((ay - want).abs() <= bound, "h {h} t {t_start}: {ay} vs {want} (bound {bound:e})");
         }
     }
@@ -622,7 +635,7 @@ fn s17_turn_in_point_samples_alias_the_means_telescope() {
     let d = sprockets(17.0, 13.0);
     let h = 1e-3;
     let mut p = plant_at(Twist::default());
-    let pos = p.sensors.acc_positions;
+    let pos = p.sensors.mounting.acc_positions;
     let (mut omega, mut wd_mean, mut wd_point) = (vec![0.0], vec![], vec![]);
     let (mut max_diff, mut max_at) = (0.0f64, 0.0);
     for _ in 0..500 {

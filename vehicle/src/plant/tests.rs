@@ -50,9 +50,9 @@ fn t1_straight_run_settles_at_traction_equal_resistance() {
     let s_star = bisect(|s| naive_eq23(s, fm, l, k) - target, 1e-12, 1.0);
     let v_star = pr.vehicle.r * w * (1.0 - s_star);
     let tw = p.state.twist;
-    eprintln!("t1: vx {} vs closed form {v_star} (s* = {s_star}), rel {:e}", tw.vx, (tw.vx - v_star) / v_star);
-    assert!(((tw.vx - v_star) / v_star).abs() < 1e-6, "vx {} vs {v_star}", tw.vx);
-    assert!(tw.vy.abs() < 1e-12 && tw.omega.abs() < 1e-12, "{tw:?}");
+    eprintln!("t1: v {} vs closed form {v_star} (s* = {s_star}), rel {:e}", tw.v, (tw.v - v_star) / v_star);
+    assert!(((tw.v - v_star) / v_star).abs() < 1e-6, "v {} vs {v_star}", tw.v);
+    assert!(tw.v_lat.abs() < 1e-12 && tw.omega.abs() < 1e-12, "{tw:?}");
     assert!(p.state.pose.y.abs() < 1e-9 && p.state.pose.theta.abs() < 1e-12);
 }
 
@@ -65,26 +65,26 @@ fn t2_spin_in_place_moment_balance() {
     let pr = PlantParams::default();
     let (w, l, b) = (pr.weight(), pr.vehicle.l, pr.vehicle.b);
     let want = pr.terrain.mu_t * w * l / 4.0 + pr.terrain.mu_l * w * b / 2.0;
-    let got = (o.f_l - o.f_r) * b / 2.0;
-    eprintln!("t2: (F_l - F_r) b/2 = {got} vs {want}, rel {:e}; omega {}", (got - want) / want, o.omega);
+    let got = (o.forces.f_l - o.forces.f_r) * b / 2.0;
+    eprintln!("t2: (F_l - F_r) b/2 = {got} vs {want}, rel {:e}; omega {}", (got - want) / want, o.planar.twist.omega);
     assert!(((got - want) / want).abs() < 1e-3, "{got} vs {want}");
-    assert!(o.v.abs() < 1e-9 && o.v_lat.abs() < 1e-9 && o.u_icr.abs() < 1e-6, "{o:?}");
-    assert!(o.omega > 0.0, "left forward, right backward turns towards +theta");
+    assert!(o.planar.twist.v.abs() < 1e-9 && o.planar.twist.v_lat.abs() < 1e-9 && o.u_icr.abs() < 1e-6, "{o:?}");
+    assert!(o.planar.twist.omega > 0.0, "left forward, right backward turns towards +theta");
 }
 
-/// Sprocket speeds for the steady turn at vx, omega (chosen with the crate's inverses; the checks
+/// Sprocket speeds for the steady turn at v, omega (chosen with the crate's inverses; the checks
 /// below do not depend on how the input was found).
-pub(super) fn turn_drive(vx: f64, omega: f64) -> Drive {
+pub(super) fn turn_drive(v: f64, omega: f64) -> Drive {
     let pr = PlantParams::default();
     let (m, g, l, b) = (pr.vehicle.m, pr.terrain.g, pr.vehicle.l, pr.vehicle.b);
     let (w, mu_t) = (pr.weight(), pr.terrain.mu_t);
-    let u = vx * omega.abs() * l / (2.0 * mu_t * g);
-    let vy = -u * omega;
-    let sum = pr.terrain.mu_l * w - m * omega * vy;
+    let u = v * omega.abs() * l / (2.0 * mu_t * g);
+    let v_lat = -u * omega;
+    let sum = pr.terrain.mu_l * w - m * omega * v_lat;
     let diff = mu_t * w / l * (l * l / 4.0 - u * u) / (b / 2.0) * omega.signum();
     let (fl, fr) = ((sum + diff) / 2.0, (sum - diff) / 2.0);
     let (fm, k, r, e) = (pr.max_traction(), pr.terrain.k, pr.vehicle.r, pr.reg.v_eps);
-    let (vl, vr) = (vx + b / 2.0 * omega, vx - b / 2.0 * omega);
+    let (vl, vr) = (v + b / 2.0 * omega, v - b / 2.0 * omega);
     let sl = slip_for_traction(fl, fm, l, k).slip;
     let sr = slip_for_traction(fr, fm, l, k).slip;
     sprockets(sprocket_speed_for_slip(sl, vl, r, e), sprocket_speed_for_slip(sr, vr, r, e))
@@ -98,44 +98,44 @@ fn t3_steady_turn_icr_offset_slip_angle_lateral_balance() {
     let o = p.outputs(&d);
     let pr = PlantParams::default();
     let (m, g, l, mu_t) = (pr.vehicle.m, pr.terrain.g, pr.vehicle.l, pr.terrain.mu_t);
-    assert!((o.v - 8.0).abs() < 0.1 && (o.omega - 0.8).abs() < 0.02, "{o:?}");
-    let radius = o.v.hypot(o.v_lat) / o.omega.abs();
+    assert!((o.planar.twist.v - 8.0).abs() < 0.1 && (o.planar.twist.omega - 0.8).abs() < 0.02, "{o:?}");
+    let radius = o.planar.twist.v.hypot(o.planar.twist.v_lat) / o.planar.twist.omega.abs();
     assert!((radius - 10.0).abs() < 0.5, "R = {radius}");
-    let u_want = o.v * o.omega.abs() * l / (2.0 * mu_t * g);
+    let u_want = o.planar.twist.v * o.planar.twist.omega.abs() * l / (2.0 * mu_t * g);
     eprintln!(
-        "t3: v {} omega {} R {radius}: u {} vs {u_want} rel {:e}; F_y {} vs m omega vx {}",
-        o.v,
-        o.omega,
+        "t3: v {} omega {} R {radius}: u {} vs {u_want} rel {:e}; F_y {} vs m omega v {}",
+        o.planar.twist.v,
+        o.planar.twist.omega,
         o.u_icr,
         (o.u_icr - u_want) / u_want,
-        o.f_y,
-        m * o.omega * o.v
+        o.forces.f_y,
+        m * o.planar.twist.omega * o.planar.twist.v
     );
     assert!(((o.u_icr - u_want) / u_want).abs() < 1e-3, "u {} vs {u_want}", o.u_icr);
     assert!(o.u_icr > 0.0 && o.u_icr < l / 2.0, "ICR ahead of C, inside the footprint");
-    assert!((o.alpha - (o.v_lat / o.v).atan()).abs() < 1e-12);
+    assert!((o.alpha - (o.planar.twist.v_lat / o.planar.twist.v).atan()).abs() < 1e-12);
     assert!(o.alpha < 0.0, "CG slides outward (to -y for a left turn)");
-    let fy_want = m * o.omega * o.v;
-    assert!(((o.f_y - fy_want) / fy_want).abs() < 1e-6, "{} vs {fy_want}", o.f_y);
+    let fy_want = m * o.planar.twist.omega * o.planar.twist.v;
+    assert!(((o.forces.f_y - fy_want) / fy_want).abs() < 1e-6, "{} vs {fy_want}", o.forces.f_y);
     // the path follows the rotation matrix of eq. (4): position increments over a short step match
-    // (vx cos th - vy sin th, vx sin th + vy cos th) at the mid-step heading, course angle theta + alpha
+    // (v cos th - v_lat sin th, v sin th + v_lat cos th) at the mid-step heading, course angle theta + alpha
     let before = p.state;
     let hh = 1e-4;
     p.advance(&d, hh).unwrap();
     let after = p.state;
     let th = 0.5 * (before.pose.theta + after.pose.theta);
-    let (vx, vy) = (before.twist.vx, before.twist.vy);
+    let (v, v_lat) = (before.twist.v, before.twist.v_lat);
     let xd = (after.pose.x - before.pose.x) / hh;
     let yd = (after.pose.y - before.pose.y) / hh;
-    assert!((xd - (vx * th.cos() - vy * th.sin())).abs() < 1e-6, "x rate {xd}");
-    assert!((yd - (vx * th.sin() + vy * th.cos())).abs() < 1e-6, "y rate {yd}");
+    assert!((xd - (v * th.cos() - v_lat * th.sin())).abs() < 1e-6, "x rate {xd}");
+    assert!((yd - (v * th.sin() + v_lat * th.cos())).abs() < 1e-6, "y rate {yd}");
     let course = yd.atan2(xd);
     let beta = th + o.alpha;
     let dc = (course - beta + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI) - std::f64::consts::PI;
     assert!(dc.abs() < 1e-6, "course {course} vs beta {beta}");
     // settled
     let rate = twist_rate(&pr, &p.state.twist, &forces(&pr, &p.state.twist, &d));
-    assert!(rate.vx.abs() < 1e-6 && rate.vy.abs() < 1e-6 && rate.omega.abs() < 1e-6, "{rate:?}");
+    assert!(rate.v.abs() < 1e-6 && rate.v_lat.abs() < 1e-6 && rate.omega.abs() < 1e-6, "{rate:?}");
 }
 
 #[test]
@@ -144,7 +144,7 @@ fn t4_rest_with_zero_commands_stays_exactly_zero() {
         let mut p = plant_at(Twist::default());
         run(&mut p, d, 10.0, 1e-3);
         let s = p.state;
-        for x in [s.pose.x, s.pose.y, s.pose.theta, s.twist.vx, s.twist.vy, s.twist.omega] {
+        for x in [s.pose.x, s.pose.y, s.pose.theta, s.twist.v, s.twist.v_lat, s.twist.omega] {
             assert_eq!(x, 0.0);
         }
         assert!(s.h_next.is_finite() && s.h_next <= p.tol.h_max);
@@ -162,8 +162,8 @@ fn t5_mirror_image() {
     assert!(close(sa.pose.x, sb.pose.x));
     assert!(close(sa.pose.y, -sb.pose.y));
     assert!(close(sa.pose.theta, -sb.pose.theta));
-    assert!(close(sa.twist.vx, sb.twist.vx));
-    assert!(close(sa.twist.vy, -sb.twist.vy));
+    assert!(close(sa.twist.v, sb.twist.v));
+    assert!(close(sa.twist.v_lat, -sb.twist.v_lat));
     assert!(close(sa.twist.omega, -sb.twist.omega));
     assert!(sa.pose.theta.abs() > 0.1, "the run must actually turn");
 }
@@ -176,13 +176,13 @@ fn t6_left_faster_turns_towards_positive_theta() {
     assert!(p.state.twist.omega > 0.0 && p.state.pose.theta > 0.0);
     assert!(p.state.pose.y > 0.0, "a left turn (theta increasing) bends the path towards +y");
     let o = p.outputs(&d);
-    assert!(o.v_l > o.v_r && o.f_l > o.f_r);
+    assert!(o.v_l > o.v_r && o.forces.f_l > o.forces.f_r);
 }
 
 #[test]
 fn t7_coasting_dissipates_energy() {
     let pr = PlantParams::default();
-    let mut p = plant_at(Twist { vx: 5.0, vy: 1.0, omega: 0.7 });
+    let mut p = plant_at(Twist { v: 5.0, v_lat: 1.0, omega: 0.7 });
     let d = Drive::TractiveForces { f_l: 0.0, f_r: 0.0 };
     let mut e_prev = kinetic_energy(&pr, &p.state.twist);
     let e0 = e_prev;
@@ -196,8 +196,8 @@ fn t7_coasting_dissipates_energy() {
 }
 
 pub(super) fn rel_close(a: &PlantState, b: &PlantState, tol: f64) -> Result<(), String> {
-    let va = [a.pose.x, a.pose.y, a.pose.theta, a.twist.vx, a.twist.vy, a.twist.omega];
-    let vb = [b.pose.x, b.pose.y, b.pose.theta, b.twist.vx, b.twist.vy, b.twist.omega];
+    let va = [a.pose.x, a.pose.y, a.pose.theta, a.twist.v, a.twist.v_lat, a.twist.omega];
+    let vb = [b.pose.x, b.pose.y, b.pose.theta, b.twist.v, b.twist.v_lat, b.twist.omega];
     let dev = va.iter().zip(vb.iter()).map(|(x, y)| (x - y).abs() / x.abs().max(1.0)).fold(0.0, f64::max);
     eprintln!("max relative deviation {dev:e}");
     for (x, y) in va.iter().zip(vb.iter()) {
@@ -294,8 +294,8 @@ fn t9_clone_and_serde_round_trip_continue_bit_identically() {
             s.pose.x,
             s.pose.y,
             s.pose.theta,
-            s.twist.vx,
-            s.twist.vy,
+            s.twist.v,
+            s.twist.v_lat,
             s.twist.omega,
             s.h_next,
             s.h_restart,
@@ -319,23 +319,25 @@ fn t11_ideal_loop_acceleration_and_work() {
     // the moment (F_l - F_r) b/2 must beat Wong's mu_t W l/4 = 36 kN m, or the yaw sticks
     let (fl, fr) = (80_000.0, 5_000.0);
     let d = Drive::TractiveForces { f_l: fl, f_r: fr };
-    // direct: at a state with omega = 0, vx' = (F_l + F_r - R_l - R_r)/m
-    let tw0 = Twist { vx: 3.0, vy: 0.0, omega: 0.0 };
+    // direct: at a state with omega = 0, v' = (F_l + F_r - R_l - R_r)/m
+    let tw0 = Twist { v: 3.0, v_lat: 0.0, omega: 0.0 };
     let mut p = plant_at(tw0);
     let hh = 1e-6;
     p.advance(&d, hh).unwrap();
     let r = pr.terrain.mu_l * pr.weight() / 2.0;
     let ax = (fl + fr - 2.0 * r) / pr.vehicle.m;
-    let ax_num = (p.state.twist.vx - tw0.vx) / hh;
+    let ax_num = (p.state.twist.v - tw0.v) / hh;
     assert!((ax_num - ax).abs() < 1e-4 * ax.abs(), "{ax_num} vs {ax}");
     let o = p.outputs(&d);
-    assert_eq!((o.f_l, o.f_r), (fl, fr));
+    assert_eq!((o.forces.f_l, o.forces.f_r), (fl, fr));
     // work: kinetic energy change equals the integrated power of all external forces
     let mut p = plant_at(tw0);
     let dt = 1e-4;
     let power = |p: &Plant| {
         let o = p.outputs(&d);
-        o.f_l * o.v_l + o.f_r * o.v_r - o.r_l * o.v_l - o.r_r * o.v_r + o.f_y * o.v_lat + o.m_z * o.omega
+        o.forces.f_l * o.v_l + o.forces.f_r * o.v_r - o.forces.r_l * o.v_l - o.forces.r_r * o.v_r
+            + o.forces.f_y * o.planar.twist.v_lat
+            + o.forces.m_z * o.planar.twist.omega
     };
     let e0 = kinetic_energy(&pr, &p.state.twist);
     let mut work = 0.0;
@@ -353,7 +355,7 @@ fn t11_ideal_loop_acceleration_and_work() {
 
 #[test]
 fn bad_input_is_rejected_and_state_unchanged() {
-    let mut p = plant_at(Twist { vx: 1.0, vy: 0.0, omega: 0.0 });
+    let mut p = plant_at(Twist { v: 1.0, v_lat: 0.0, omega: 0.0 });
     run(&mut p, sprockets(3.0, 3.0), 0.1, 1e-3);
     let before = p.clone();
     assert!(matches!(p.advance(&sprockets(f64::NAN, 1.0), 1e-3), Err(PlantError::InvalidInput(_))));
@@ -368,7 +370,7 @@ fn bad_input_is_rejected_and_state_unchanged() {
     q.params.vehicle.m = -1.0;
     assert!(matches!(q.advance(&sprockets(1.0, 1.0), 1e-3), Err(PlantError::InvalidParameters(_))));
     let mut q = p.clone();
-    q.state.twist.vx = f64::NAN;
+    q.state.twist.v = f64::NAN;
     let q0 = q.clone();
     assert!(q.advance(&sprockets(1.0, 1.0), 1e-3).is_err());
     assert_eq!(format!("{q:?}"), format!("{q0:?}"));
@@ -392,7 +394,19 @@ fn extreme_but_finite_inputs_stay_finite() {
             }
         }
         let o = p.outputs(&d);
-        for x in [o.x, o.y, o.theta, o.v, o.v_lat, o.omega, o.alpha, o.beta, o.u_icr, o.f_y, o.m_z] {
+        for x in [
+            o.planar.pose.x,
+            o.planar.pose.y,
+            o.planar.pose.theta,
+            o.planar.twist.v,
+            o.planar.twist.v_lat,
+            o.planar.twist.omega,
+            o.alpha,
+            o.beta,
+            o.u_icr,
+            o.forces.f_y,
+            o.forces.m_z,
+        ] {
             assert!(x.is_finite(), "{o:?}");
         }
     }
