@@ -218,43 +218,17 @@ fn flag(b: bool) -> f64 {
     }
 }
 
-impl Model for TrackedVehicleController {
-    type Running = ControllerRun;
-
-    fn info() -> ModelInfo {
-        ModelInfo {
-            model_name: "TrackedVehicleController",
-            model_identifier: "TrackedVehicleController",
-            description: "Trajectory tracking of a tracked vehicle: Kanayama kinematic law backstepped into a modified PID computed-torque controller, with slip (Zou, Angeles & Hassani 2018)",
-            author: "tracked-fmus developers",
-            version: env!("CARGO_PKG_VERSION"),
-            copyright: fmi2::COPYRIGHT,
-            license: fmi2::LICENSE,
-            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
-        }
-    }
-
-    fn new() -> Self {
-        let mut s = TrackedVehicleController {
-            model: PlantParams::default(),
-            inertia_setting: fmu_common::INERTIA_DERIVED,
-            gains: Gains::default(),
-            settings: Settings::default(),
-            feedback: Feedback::default(),
-            out: ControlOutput::default(),
-            effective_gains: Gains::default(),
-        };
-        fmu_common::HasPlantParams::sync_inertia(&mut s);
-        s
-    }
-
-    fn variables() -> Vec<Variable<Self>> {
+/// The variables, in the order of their value references (declared in parts).
+impl TrackedVehicleController {
+    /// The inputs (the fed-back state) and the outputs.
+    #[rustfmt::skip]
+    fn signals() -> Vec<Variable<Self>> {
         let m = Some("m");
         let ms = Some("m/s");
         let rad = Some("rad");
         let rads = Some("rad/s");
         let n = Some("N");
-        let mut vars = vec![
+        vec![
             // Inputs: the fed-back state.
             Variable::input("x", "Fed-back inertial x of C", m, |s: &Self| s.feedback.x, |s, v| s.feedback.x = v),
             Variable::input("y", "Fed-back inertial y of C", m, |s: &Self| s.feedback.y, |s, v| s.feedback.y = v),
@@ -294,6 +268,17 @@ impl Model for TrackedVehicleController {
             output!("traction_limited", None, "1 while a demanded force exceeds the traction limit, else 0", |o| flag(o.left.traction_limited || o.right.traction_limited)),
             output!("sprocket_limited", None, "1 while a sprocket command is clipped to omega_sprocket_max, else 0", |o| flag(o.left.speed_limited || o.right.speed_limited)),
             output!("twist_limited", None, "1 while the kinematic command (38) is clipped by the twist limits, else 0", |o| flag(o.twist_limited)),
+        ]
+    }
+
+    /// The parameters of the law: gains, reference, the engineering beyond the paper.
+    #[rustfmt::skip]
+    fn law_parameters() -> Vec<Variable<Self>> {
+        let m = Some("m");
+        let ms = Some("m/s");
+        let rad = Some("rad");
+        let rads = Some("rad/s");
+        vec![
             // Parameters: gains (section 4).
             parameter!("k_x", Some("1/s"), Some(0.0), GAIN_MAX, "Kinematic gain on the forward error (eq. 38)", gains.k_x),
             parameter!("k_y", None, GAIN_MIN, GAIN_MAX, "Kinematic gain on the lateral error, 1/m^2 (eq. 38)", gains.k_y),
@@ -341,7 +326,43 @@ impl Model for TrackedVehicleController {
             parameter!("a_lat_max", Some("m/s2"), Some(0.0), Some(1e3), "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.options.twist_limits.value.lateral_accel_max),
             parameter!("catch_up_speed", ms, Some(0.0), Some(100.0), "limit_twist: |v_c| <= |v_ref| + catch_up_speed while making up an along-track lag", settings.options.twist_limits.value.catch_up_speed),
             parameter!("approach_angle_max", rad, Some(1e-3), Some(std::f64::consts::FRAC_PI_2), "limit_twist: largest angle at which the law steers back to the path (the lateral error enters eq. 38 through e2_max tanh(e2/e2_max))", settings.options.twist_limits.value.approach_angle_max),
-        ];
+        ]
+    }
+}
+
+impl Model for TrackedVehicleController {
+    type Running = ControllerRun;
+
+    fn info() -> ModelInfo {
+        ModelInfo {
+            model_name: "TrackedVehicleController",
+            model_identifier: "TrackedVehicleController",
+            description: "Trajectory tracking of a tracked vehicle: Kanayama kinematic law backstepped into a modified PID computed-torque controller, with slip (Zou, Angeles & Hassani 2018)",
+            author: "tracked-fmus developers",
+            version: env!("CARGO_PKG_VERSION"),
+            copyright: fmi2::COPYRIGHT,
+            license: fmi2::LICENSE,
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
+        }
+    }
+
+    fn new() -> Self {
+        let mut s = TrackedVehicleController {
+            model: PlantParams::default(),
+            inertia_setting: fmu_common::INERTIA_DERIVED,
+            gains: Gains::default(),
+            settings: Settings::default(),
+            feedback: Feedback::default(),
+            out: ControlOutput::default(),
+            effective_gains: Gains::default(),
+        };
+        fmu_common::HasPlantParams::sync_inertia(&mut s);
+        s
+    }
+
+    fn variables() -> Vec<Variable<Self>> {
+        let mut vars = Self::signals();
+        vars.extend(Self::law_parameters());
         vars.extend(fmu_common::plant_parameters());
         // The law divides by mu_t (the zero of the sliding vehicle, a = 2 mu_t g / (l |omega|)).
         fmu_common::narrow(&mut vars, &fmu_common::MU_T_DIVISOR);
