@@ -42,7 +42,10 @@ class Unit:
                 self.slave.setInteger([self.vr[name]], [int(value)])
 
     def get(self, *names):
-        return self.slave.getReal([self.vr[n] for n in names])
+        if all(self.types[n] == "Real" for n in names):
+            return self.slave.getReal([self.vr[n] for n in names])
+        getters = {"Real": self.slave.getReal, "Integer": self.slave.getInteger, "Boolean": self.slave.getBoolean}
+        return [getters[self.types[n]]([self.vr[n]])[0] for n in names]
 
     def free(self):
         self.slave.terminate()
@@ -85,6 +88,9 @@ def propagate(units, connections):
 
 STATE = ["x", "y", "theta", "v", "v_lat", "omega"]
 SENSORS = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"]
+#: The plant's count of GPS fixes (an Integer): tells the estimator which GPS
+#: readings are new fixes.
+GPS_FIXES = ["gps_fix_count"]
 COMMANDS = ["omega_l_cmd", "omega_r_cmd"]
 
 
@@ -92,7 +98,8 @@ def feedback_loop(estimator: bool):
     """The wiring: plant -> controller -> plant, or plant -> estimator ->
     controller -> plant."""
     if estimator:
-        fb = [("plant", s, "estimator", s) for s in SENSORS] + [("estimator", s, "controller", s) for s in STATE]
+        fb = [("plant", s, "estimator", s) for s in SENSORS + GPS_FIXES]
+        fb += [("estimator", s, "controller", s) for s in STATE]
     else:
         fb = [("plant", s, "controller", s) for s in STATE]
     return fb + [("controller", c, "plant", c) for c in COMMANDS]

@@ -88,7 +88,8 @@ def loop_signals(fmus: pathlib.Path):
     try:
         for fmu in units.values():
             fmu.setup()
-        feedback = [("plant", s, "estimator", s) for s in S.SENSORS] + [("estimator", s, "controller", s) for s in S.STATE]
+        feedback = ([("plant", s, "estimator", s) for s in S.SENSORS + S.GPS_FIXES]
+                    + [("estimator", s, "controller", s) for s in S.STATE])
         system = System(units, feedback + [("controller", c, "plant", c) for c in S.COMMANDS])
         names = {u: (variables(fmus / f"{m}.fmu", "input"), variables(fmus / f"{m}.fmu", "output"))
                  for u, m in MODELS.items()}

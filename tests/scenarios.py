@@ -20,6 +20,10 @@ from cosim import Fmu, System
 
 STATE = ["x", "y", "theta", "v", "v_lat", "omega"]
 SENSORS = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"]
+#: The plant's count of GPS fixes (an Integer), wired into the estimator's
+#: input of the same name after the sensors: how the estimator tells a fresh
+#: fix from one held (unwired, it rebuilds the plant's GPS clock).
+GPS_FIXES = ["gps_fix_count"]
 ESTIMATOR_RECORD = STATE + ["theta_ddot", "std_x", "std_y", "std_theta", "std_v", "std_omega", "cov_x_y",
                             "cov_x_theta", "cov_y_theta", "slip_l", "slip_r", "nis_gps", "nis_enc", "acc_nis", "health"]
 
@@ -119,10 +123,12 @@ SSP_VARIANTS = {
 
 
 def build(fmus: pathlib.Path, scenario: Scenario, plant_overrides=None, controller_overrides=None,
-          estimator_overrides=None, master="ordered"):
+          estimator_overrides=None, master="ordered", gps_fix_count=True):
     """The scenario's instances with their parameters set (not initialised)
     and connected: (system, record), `record` the outputs `simulate` records
-    per instance. Free with `system.free()`."""
+    per instance. `gps_fix_count=False` leaves the estimator's input of that
+    name unwired (it then rebuilds the plant's GPS clock). Free with
+    `system.free()`."""
     fmus_by_name = {}
     try:
         plant = fmus_by_name["plant"] = Fmu(fmus / "TrackedVehiclePlant.fmu", instance_name="plant")
@@ -138,7 +144,8 @@ def build(fmus: pathlib.Path, scenario: Scenario, plant_overrides=None, controll
             estimator.setup(**{"theta0": scenario.plant.get("theta0", 0.0), **noise, **scenario.estimator,
                                **(estimator_overrides or {})})
             record["estimator"] = ESTIMATOR_RECORD
-            feedback = [("plant", s, "estimator", s) for s in SENSORS] + [("estimator", s, "controller", s) for s in STATE]
+            measured = SENSORS + (GPS_FIXES if gps_fix_count else [])
+            feedback = [("plant", s, "estimator", s) for s in measured] + [("estimator", s, "controller", s) for s in STATE]
         return System(fmus_by_name, feedback + [("controller", c, "plant", c) for c in COMMANDS], master=master), record
     except BaseException:
         for fmu in fmus_by_name.values():
@@ -147,12 +154,15 @@ def build(fmus: pathlib.Path, scenario: Scenario, plant_overrides=None, controll
 
 
 def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overrides=None, controller_overrides=None,
-             estimator_overrides=None, before_step=None, master="ordered"):
+             estimator_overrides=None, before_step=None, master="ordered", gps_fix_count=True, record_more=None):
     """Runs one scenario; returns {'time', 'plant.x', ..., 'controller.e1', ...,
     'failure'}. The instances get their parameters, then the system
     initialises them together (enter, propagate, exit) and steps them with
-    `master` ("ordered" or "jacobi", see `cosim.System`)."""
-    system, record = build(fmus, scenario, plant_overrides, controller_overrides, estimator_overrides, master)
+    `master` ("ordered" or "jacobi", see `cosim.System`). `gps_fix_count`:
+    see `build`; `record_more`: {instance: [variable, ...]} recorded besides."""
+    system, record = build(fmus, scenario, plant_overrides, controller_overrides, estimator_overrides, master,
+                           gps_fix_count)
+    record = {name: variables + (record_more or {}).get(name, []) for name, variables in record.items()}
     try:
         system.initialize()
         data = system.run(scenario.t_end, scenario.h, record, progress=progress, before_step=before_step)

@@ -8,6 +8,7 @@ issue's goals, not measured values (the figures measured are in the README,
 from the many-seed study `tests/estimation_study.py`)."""
 
 import copy
+import dataclasses
 import math
 import zipfile
 
@@ -235,7 +236,7 @@ def test_estimates_are_the_same_under_both_masters_when_nothing_feeds_through(pl
         plant.setup(**S.NOISY, x0=1.0, y0=2.0)
         estimator.setup(**{k: v for k, v in S.NOISY.items() if k != "seed"})
         system = System({"plant": plant, "estimator": estimator},
-                        [("plant", s, "estimator", s) for s in S.SENSORS], master=master)
+                        [("plant", s, "estimator", s) for s in S.SENSORS + S.GPS_FIXES], master=master)
         system.initialize()
 
         def drive(system):
@@ -300,3 +301,41 @@ def test_simulate_fmu_runs_the_default_experiment(estimator_fmu):
     assert result["time"][-1] == pytest.approx(10.0)
     # All readings zero: the vehicle is at rest at the origin.
     assert np.all(np.abs(result["x"]) < 1e-9) and np.all(np.abs(result["omega"]) < 1e-9)
+
+
+#: What the GPS protocol tests record besides the scenario's outputs.
+FIX_COUNTS = {"plant": ["gps_fix_count"], "estimator": ["gps_fixes_used"]}
+
+
+def test_the_gps_fix_count_wired_or_not_gives_bit_identical_estimates(plant_fmu):
+    # Wired, the plant's gps_fix_count tells the estimator which readings are
+    # fresh fixes; unwired (its start value -1), the estimator rebuilds the
+    # plant's GPS clock from its own time. Both name the same fixes.
+    scenario = dataclasses.replace(S.SCENARIOS["D_estimated_paper_noisy"], t_end=1.0)
+    runs = {wired: S.simulate(plant_fmu.parent, scenario, gps_fix_count=wired, record_more=FIX_COUNTS)
+            for wired in (True, False)}
+    estimates = [name for name in runs[True] if name.startswith("estimator.")]
+    assert len(estimates) == len(S.ESTIMATOR_RECORD) + 1
+    for name in estimates:
+        np.testing.assert_array_equal(runs[True][name], runs[False][name], err_msg=name)
+    # the fixes taken at 0, 0.1, ..., 0.9 s, each used by the step that follows it
+    assert runs[True]["estimator.gps_fixes_used"][-1] == 10
+    assert runs[True]["plant.gps_fix_count"][-1] == 11
+
+
+@pytest.mark.parametrize("wired", [True, False])
+def test_each_plant_fix_is_used_once_when_the_period_is_not_a_multiple_of_the_step(plant_fmu, wired):
+    # GPS at 33 ms, communication every 10 ms: the plant takes fix n at
+    # (n - 1) 33 ms and holds it over three or four points; the estimator must
+    # use it exactly once, at the first point that shows it.
+    scenario = dataclasses.replace(S.SCENARIOS["D_estimated_tramming_exact"], t_end=2.0, h=0.01,
+                                   sensors={"gps_period": 0.033})
+    data = S.simulate(plant_fmu.parent, scenario, gps_fix_count=wired, record_more=FIX_COUNTS)
+    assert data["failure"] is None
+    t, count, used = data["time"], data["plant.gps_fix_count"], data["estimator.gps_fixes_used"]
+    np.testing.assert_array_equal(count, np.floor(t / 0.033 + 1e-6) + 1)
+    assert set(np.diff(count)) == {0.0, 1.0}
+    # a fix shown at a point is used by the step from it: one fix used per fix taken
+    assert used[0] == 0
+    np.testing.assert_array_equal(used[1:], count[:-1])
+    assert used[-1] == 61, "fixes at 0, 33, ..., 1980 ms"

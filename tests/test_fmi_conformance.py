@@ -109,7 +109,7 @@ def test_no_output_answers_an_input_in_step_mode_and_initialization_has_no_loop(
     causality = lambda i: variables[i - 1].get("causality")  # noqa: E731
     # what the loops connect: the plant's state and sensors, every output of the others
     # (the plant's slips and tractive forces answer the commands they develop from)
-    looped = set(S.STATE + S.SENSORS) if model == "TrackedVehiclePlant" else None
+    looped = set(S.STATE + S.SENSORS + S.GPS_FIXES) if model == "TrackedVehiclePlant" else None
     for unknown in structure.find("Outputs"):
         i = int(unknown.get("index"))
         assert unknown.get("dependencies") is not None, name(i)

@@ -194,6 +194,35 @@ impl<M> Variable<M> {
         )
     }
 
+    /// A discrete Integer input: a value that changes only at communication points (a count, an
+    /// index), set with `fmi2SetInteger`.
+    pub fn integer_input(
+        name: &'static str,
+        description: &'static str,
+        get: fn(&M) -> i32,
+        set: fn(&mut M, i32),
+    ) -> Self {
+        Self::new(
+            name,
+            description,
+            Causality::Input,
+            Variability::Discrete,
+            Access::Integer { min: None, max: None, get, set: Some(set), enumeration: None },
+        )
+    }
+
+    /// A discrete Integer output: a value that changes only at communication points (a count, an
+    /// index), read with `fmi2GetInteger`.
+    pub fn integer_output(name: &'static str, description: &'static str, get: fn(&M) -> i32) -> Self {
+        Self::new(
+            name,
+            description,
+            Causality::Output,
+            Variability::Discrete,
+            Access::Integer { min: None, max: None, get, set: None, enumeration: None },
+        )
+    }
+
     /// A continuous Real input.
     pub fn input(
         name: &'static str,
@@ -296,5 +325,29 @@ impl<M> Variable<M> {
     pub fn settable_after_init(&self) -> bool {
         self.causality == Causality::Input
             || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integer_inputs_and_outputs_are_discrete_and_only_inputs_are_settable() {
+        let input = Variable::<i32>::integer_input("n_in", "a count set by the importer", |m| *m, |m, v| *m = v);
+        let output = Variable::<i32>::integer_output("n_out", "a count the model reports", |m| *m);
+        assert_eq!((input.causality, input.variability), (Causality::Input, Variability::Discrete));
+        assert_eq!((output.causality, output.variability), (Causality::Output, Variability::Discrete));
+        assert_eq!((input.base_type(), output.base_type()), (BaseType::Integer, BaseType::Integer));
+        assert!(input.settable_before_init() && input.settable_after_init());
+        assert!(!output.settable_before_init() && !output.settable_after_init());
+        let mut m = 0;
+        match (&input.access, &output.access) {
+            (Access::Integer { set: Some(set), .. }, Access::Integer { get, set: None, .. }) => {
+                set(&mut m, 7);
+                assert_eq!(get(&m), 7);
+            }
+            _ => panic!("integer access expected"),
+        }
     }
 }

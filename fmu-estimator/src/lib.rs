@@ -19,7 +19,7 @@ use estimation::{
 use fmi2::model_description::DefaultExperiment;
 use fmi2::{Context, Model, ModelError, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
-use vehicle::sensors::gps_sample_index;
+use vehicle::sensors::{gps_sample_at, gps_sample_time, GpsSample};
 use vehicle::{PlantParams, SensorParams};
 
 /// The model of the accelerometer readings: the plant's `acc_point_sample` (false: means over the
@@ -41,7 +41,13 @@ pub struct Inputs {
     pub enc: [f64; 2],
     /// Input `gps_valid`: 0 while the receiver has no fix (a dropout).
     pub gps_valid: f64,
+    /// Input `gps_fix_count`: the plant's count of GPS fixes ([`GPS_FIX_COUNT_UNCONNECTED`] when not
+    /// connected): a count n > 0 names the plant's fix n, the sample of index n - 1.
+    pub gps_fix_count: i32,
 }
+
+/// The start value of the input `gps_fix_count`: not connected (so is any negative value).
+pub const GPS_FIX_COUNT_UNCONNECTED: i32 = -1;
 
 /// One estimator instance.
 #[derive(Clone, Serialize, Deserialize)]
@@ -68,6 +74,8 @@ pub struct TrackedVehicleEstimator {
     pub inputs: Inputs,
     /// The outputs: the prior in initialization mode, then the estimate at the end of the last step.
     pub out: Estimate,
+    /// GPS fixes the filter has used since `fmi2ExitInitializationMode` (the local `gps_fixes_used`).
+    pub gps_fixes_used: u64,
 }
 
 /// The engine of a run (held by the FMI layer from `fmi2ExitInitializationMode` on): the filter
@@ -107,26 +115,34 @@ impl TrackedVehicleEstimator {
         Estimator::new(self.geometry(), self.settings(), self.init.clone())
     }
 
-    /// The GPS sample held at time `t` of a run started at `start` (the plant's clock: sample k
-    /// taken at `start + k gps_period`, a fresh one at every communication point when the period
-    /// is 0): its index and age, s.
-    fn gps_sample(&self, t: f64, start: f64) -> (u64, f64) {
+    /// The GPS sample at the inputs at time `t` of a run started at `start`: its index and age, s;
+    /// `None` before the plant's first fix. With the input `gps_fix_count` connected (a count n
+    /// from 1 to `i32::MAX - 1`) the sample is the plant's fix n, index n - 1, taken at
+    /// `start + (n - 1) gps_period` (at `t` when `gps_period = 0`); a count of 0 means no fix yet.
+    /// Not connected (a negative count) or saturated (`i32::MAX`), the sample is rebuilt from the
+    /// plant's own clock, [`gps_sample_at`], which names the same samples when both run from the
+    /// same start time with the same `gps_period`.
+    fn gps_sample(&self, t: f64, start: f64) -> Option<(u64, f64)> {
         let period = self.sensors.gps_period;
-        if period > 0.0 {
-            let k = gps_sample_index(t, start, period);
-            (k, (t - (start + k as f64 * period)).max(0.0))
-        } else {
-            (vehicle::sensors::time_tick(t - start), 0.0)
-        }
+        let sample = match self.inputs.gps_fix_count {
+            0 => return None,
+            n if n > 0 && n < i32::MAX => {
+                let index = (n - 1) as u64;
+                let time = if period > 0.0 { gps_sample_time(index, start, period) } else { t };
+                GpsSample { index, time }
+            }
+            _ => gps_sample_at(t, start, period),
+        };
+        Some((sample.index, (t - sample.time).max(0.0)))
     }
 
     /// The readings at time `t` of a run started at `start`: a GPS fix only when its sample is new
-    /// (not `last_gps_sample`) and the receiver has one.
+    /// (not `last_gps_sample`) and the receiver has one; with the index of that fresh sample.
     fn readings(&self, t: f64, start: f64, last_gps_sample: Option<u64>) -> (Readings, Option<u64>) {
-        let (k, age) = self.gps_sample(t, start);
-        let fresh = self.inputs.gps_valid > 0.5 && last_gps_sample != Some(k);
-        let gps = fresh.then_some(GpsFix { position: self.inputs.gps, age });
-        (Readings { acc: self.inputs.acc, gps, enc: self.inputs.enc }, fresh.then_some(k))
+        let sample = self.gps_sample(t, start).filter(|&(k, _)| last_gps_sample != Some(k));
+        let fresh = sample.filter(|_| self.inputs.gps_valid > 0.5);
+        let gps = fresh.map(|(_, age)| GpsFix { position: self.inputs.gps, age });
+        (Readings { acc: self.inputs.acc, gps, enc: self.inputs.enc }, fresh.map(|(k, _)| k))
     }
 }
 
@@ -167,9 +183,21 @@ macro_rules! output {
     };
 }
 
-/// The inputs: the plant's sensor outputs and the GPS validity flag.
-pub const INPUTS: &[&str] =
-    &["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r", "gps_valid"];
+/// The inputs: the plant's sensor outputs, the GPS validity flag and the plant's count of GPS fixes.
+pub const INPUTS: &[&str] = &[
+    "acc1_x",
+    "acc1_y",
+    "acc2_x",
+    "acc2_y",
+    "acc3_x",
+    "acc3_y",
+    "gps_x",
+    "gps_y",
+    "enc_l",
+    "enc_r",
+    "gps_valid",
+    "gps_fix_count",
+];
 const NONNEG: Option<f64> = Some(0.0);
 const NONE: Option<f64> = None;
 
@@ -210,8 +238,9 @@ impl Model for TrackedVehicleEstimator {
             lateral_aid: LateralAid { mu_t: terrain.mu_t, g: terrain.g, l: vehicle.vehicle.l, ..LateralAid::default() },
             slip_std: defaults.slip_std,
             slip_corr_time: defaults.slip_corr_time,
-            inputs: Inputs { gps_valid: 1.0, ..Inputs::default() },
+            inputs: Inputs { gps_valid: 1.0, gps_fix_count: GPS_FIX_COUNT_UNCONNECTED, ..Inputs::default() },
             out: Estimate::default(),
+            gps_fixes_used: 0,
         }
     }
 
@@ -288,12 +317,14 @@ impl Model for TrackedVehicleEstimator {
             fmu_common::V0.bind(|s: &Self| s.init.twist[0], |s, v| s.init.twist[0] = v),
             fmu_common::OMEGA0.bind(|s: &Self| s.init.twist[2], |s, v| s.init.twist[2] = v),
         ]);
+        vars.extend(gps_protocol());
         vars
     }
 
     fn start(&mut self, ctx: &Context) -> Result<EstimatorRun, ModelError> {
         let estimator = self.build().map_err(ModelError::Error)?;
         self.out = estimator.initial_estimate(ctx.time(), self.inputs.gps);
+        self.gps_fixes_used = 0;
         Ok(EstimatorRun { estimator, last_gps_sample: None })
     }
 
@@ -319,11 +350,41 @@ impl Model for TrackedVehicleEstimator {
         self.out = run.estimator.step(time, &readings, time + step)?;
         if sample.is_some() {
             run.last_gps_sample = sample;
+            self.gps_fixes_used = self.gps_fixes_used.saturating_add(1);
         }
         Ok(())
     }
     // Outputs change only in initialization mode (the prior at the GPS inputs) and at steps:
     // `update_outputs` has nothing to do.
+}
+
+/// The GPS protocol with the plant: the input `gps_fix_count` and the local `gps_fixes_used`
+/// (appended after every other variable, so that the value references declared before keep
+/// their values).
+fn gps_protocol() -> Vec<Variable<TrackedVehicleEstimator>> {
+    vec![
+        Variable::integer_input(
+            "gps_fix_count",
+            "The plant's gps_fix_count: GPS fixes taken since initialization, the one in gps_x, gps_y the \
+             last. The inputs are a fresh fix when the count differs from the one last used (and gps_valid \
+             is 1); fix n was taken at startTime + (n - 1) gps_period (at the communication point when \
+             gps_period = 0), which gives its age; 0: no fix yet. -1 (the start value): not connected, and \
+             so is 2147483647 (the plant's count saturated): the fixes are then told from \
+             the plant's clock rebuilt from this unit's own time (sample k at startTime + k gps_period, a \
+             communication point short of an instant by at most 1e-6 gps_period having reached it; with \
+             gps_period = 0 a fresh fix at every communication point at least a microsecond after the \
+             last), the same fixes when both units start together with the same gps_period",
+            |s: &TrackedVehicleEstimator| s.inputs.gps_fix_count,
+            |s: &mut TrackedVehicleEstimator, v| s.inputs.gps_fix_count = v,
+        )
+        .range(Some(f64::from(GPS_FIX_COUNT_UNCONNECTED)), None),
+        Variable::integer_local(
+            "gps_fixes_used",
+            "Diagnostic: GPS fixes the filter has used since initialization (fresh fixes while gps_valid is \
+             1; saturates at 2147483647)",
+            |s: &TrackedVehicleEstimator| i32::try_from(s.gps_fixes_used).unwrap_or(i32::MAX),
+        ),
+    ]
 }
 
 impl fmu_common::HasSensors for TrackedVehicleEstimator {
@@ -418,5 +479,57 @@ mod tests {
         }
         s.inputs.gps_valid = 0.0;
         assert!(s.readings(2.45, 2.0, last).0.gps.is_none(), "no fix in a dropout");
+    }
+
+    #[test]
+    fn the_fix_count_and_the_plants_clock_tell_the_same_fresh_fixes_and_ages() {
+        use vehicle::{Drive, Plant, Pose, Tolerances, Twist};
+        let drive = Drive::SprocketSpeeds { omega_l: 17.0, omega_r: 14.0 };
+        // (start time, gps_period, communication step): 33 ms is not a multiple of 10 ms
+        for (start, period, h) in [(0.0, 0.1, 1e-3), (2.0, 0.1, 0.03), (0.0, 0.033, 0.01), (1.5, 0.0, 1e-3)] {
+            let mut plant =
+                Plant::new(PlantParams::default(), Tolerances::default(), Pose::default(), Twist::default());
+            plant.sensors.gps_period = period;
+            plant.set_start_time(start);
+            let mut est = <TrackedVehicleEstimator as Model>::new();
+            est.sensors.gps_period = period;
+            let (mut counted_last, mut clock_last, mut used) = (None, None, 0);
+            for k in 0..300 {
+                // the master's communication point; the plant's time is the sum of its steps
+                let t = start + k as f64 * h;
+                let count = i32::try_from(plant.gps_fixes()).unwrap();
+                est.inputs.gps_fix_count = count;
+                let (counted, counted_fresh) = est.readings(t, start, counted_last);
+                est.inputs.gps_fix_count = GPS_FIX_COUNT_UNCONNECTED;
+                let (clock, clock_fresh) = est.readings(t, start, clock_last);
+                let age = |r: &Readings| r.gps.map(|fix| fix.age.to_bits());
+                assert_eq!(age(&counted), age(&clock), "start {start} period {period} t {t}: fresh and age");
+                if counted_fresh.is_some() {
+                    assert_eq!(counted_fresh, Some(count as u64 - 1), "fix n is sample n - 1");
+                    (counted_last, used) = (counted_fresh, used + 1);
+                }
+                clock_last = clock_fresh.or(clock_last);
+                assert_eq!(used, count, "start {start} period {period} t {t}: one fix used per plant fix");
+                plant.advance(&drive, h).unwrap();
+            }
+        }
+    }
+
+    #[test]
+    fn a_connected_count_decides_the_fixes_used() {
+        let mut s = initialised();
+        // (count at the communication point, fixes used after the step); 0: no fix yet
+        for (k, (count, used)) in [(0, 0), (1, 1), (1, 1), (3, 2), (3, 2), (4, 3)].into_iter().enumerate() {
+            s.inputs.gps_fix_count = count;
+            s.do_step(k as f64 * 1e-3, 1e-3).unwrap();
+            assert_eq!(s.gps_fixes_used, used, "step {k}");
+        }
+        s.inputs.gps_valid = 0.0;
+        s.inputs.gps_fix_count = 5;
+        s.do_step(6e-3, 1e-3).unwrap();
+        assert_eq!(s.gps_fixes_used, 3, "none in a dropout");
+        s.inputs.gps_valid = 1.0;
+        s.do_step(7e-3, 1e-3).unwrap();
+        assert_eq!(s.gps_fixes_used, 4, "the fix held over the dropout, once it ends");
     }
 }

@@ -201,6 +201,22 @@ fn seed() -> Variable<TrackedVehiclePlant> {
     .range(Some(0.0), Some(f64::from(i32::MAX)))
 }
 
+/// Output `gps_fix_count`: the plant's side of the GPS protocol with the estimator (appended after
+/// every other variable, so that the value references declared before it keep their values).
+fn gps_fix_count() -> Variable<TrackedVehiclePlant> {
+    Variable::integer_output(
+        "gps_fix_count",
+        "Number of GPS fixes taken since initialization, the one in gps_x, gps_y the last: 1 from \
+         initialization (the fix taken at the start time), then with gps_period > 0 the index k + 1 of the \
+         sample held (sample k is taken at startTime + k gps_period; a communication point short of an \
+         instant by at most 1e-6 gps_period has reached it), with gps_period = 0 one more at the end of \
+         every step of positive length (a fresh fix at every communication point). It changes exactly when \
+         gps_x, gps_y become a new fix (connect it to the estimator's gps_fix_count); saturates at 2147483647",
+        |s: &TrackedVehiclePlant| i32::try_from(s.out.gps_fixes).unwrap_or(i32::MAX),
+    )
+    .depends_on(NO_DEPS)
+}
+
 /// The integrator's tolerances and the diagnostics of its work (a declaration table, one line each).
 #[rustfmt::skip]
 fn numerics_and_diagnostics() -> Vec<Variable<TrackedVehiclePlant>> {
@@ -324,6 +340,7 @@ impl Model for TrackedVehiclePlant {
         variables.extend(fmu_common::sensor_geometry());
         variables.extend(numerics_and_diagnostics());
         variables.extend(fmu_common::plant_parameters());
+        variables.push(gps_fix_count());
         variables
     }
 
@@ -401,6 +418,13 @@ impl Model for TrackedVehiclePlant {
         }
         if !(st.time >= st.start_time) {
             return Err(format!("the plant's time {} is before its start time {}", st.time, st.start_time));
+        }
+        let held = st.gps_hold.index.saturating_add(1);
+        if st.gps_fixes == 0 || (plant.sensors.gps_period > 0.0 && st.gps_fixes != held) {
+            return Err(format!(
+                "the plant's count of GPS fixes {} does not follow its GPS sample {}",
+                st.gps_fixes, st.gps_hold.index
+            ));
         }
         Ok(())
     }

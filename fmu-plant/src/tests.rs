@@ -388,6 +388,7 @@ fn steps_produce_sensor_outputs_and_state_round_trips() {
     assert!((plant.state.time - 0.5).abs() < 1e-12);
     assert_eq!(plant.state.gps_hold.index, 5);
     let o = s.out;
+    assert_eq!(o.gps_fixes, 6, "the fix of the start and those at 0.1 ... 0.5 s");
     assert_eq!(o.enc, [17.0, 14.0]);
     for x in o.acc.iter().flatten().chain(o.gps.iter()) {
         assert!(x.is_finite());
@@ -401,4 +402,45 @@ fn steps_produce_sensor_outputs_and_state_round_trips() {
     s.update_outputs();
     copy.update_outputs();
     assert_eq!(s.out, copy.out);
+}
+
+#[test]
+fn gps_fix_count_is_the_last_variable_and_counts_the_fixes() {
+    let md = fmi2::description::model_description::<TrackedVehiclePlant>();
+    let last = md.variables.last().unwrap();
+    assert_eq!((last.name.as_str(), last.causality), ("gps_fix_count", Causality::Output));
+    assert_eq!(last.variability, fmi2::model_description::Variability::Discrete);
+    assert!(matches!(last.attributes, TypeAttributes::Integer { .. }));
+    assert_eq!(last.output_dependencies, Some(vec![]));
+    let vr = (md.variables.len() - 1) as u32;
+    let count = |s: &Harness<TrackedVehiclePlant>| match &TrackedVehiclePlant::variables()[vr as usize].access {
+        fmi2::variables::Access::Integer { get, .. } => get(s),
+        _ => unreachable!(),
+    };
+    // (gps_period, step, steps, the count after each step): 0.033 s is not a multiple of 10 ms
+    for (period, h, counts) in [
+        (0.0, 1e-3, &[2, 3, 4, 5][..]),
+        (0.1, 0.03, &[1, 1, 1, 2, 2, 2, 3][..]),
+        (0.033, 0.01, &[1, 1, 1, 2, 2, 2, 3, 3, 3, 4][..]),
+    ] {
+        let mut s = initialised(|s| s.sensors.gps_period = period).unwrap();
+        s.update_outputs();
+        assert_eq!(count(&s), 1, "the fix of the start");
+        let mut t = 0.0;
+        let mut gps = s.out.gps;
+        for (k, &want) in counts.iter().enumerate() {
+            s.do_step(t, h).unwrap();
+            t += h;
+            s.update_outputs();
+            assert_eq!(count(&s), want, "period {period}, after step {k}");
+            let fresh = count(&s) != if k == 0 { 1 } else { counts[k - 1] };
+            assert_eq!(s.out.gps != gps, fresh, "period {period}, step {k}: the reading changes with the count");
+            gps = s.out.gps;
+        }
+        // a step of length 0 takes no fix
+        let before = count(&s);
+        s.do_step(t, 0.0).unwrap();
+        s.update_outputs();
+        assert_eq!(count(&s), before, "period {period}");
+    }
 }

@@ -329,7 +329,7 @@ pub fn write(out: &Path, system: &System, packaged: &[(PathBuf, Description)]) -
 mod tests {
     use super::*;
     use crate::description::Variable;
-    use crate::systems::{self, Parameter, COMMANDS, SENSORS, STATE};
+    use crate::systems::{self, Parameter, COMMANDS, GPS_FIXES, SENSORS, STATE};
     use quick_xml::events::Event;
     use quick_xml::Reader;
 
@@ -337,7 +337,14 @@ mod tests {
         Variable {
             name: name.into(),
             causality: causality.into(),
-            variability: if causality == "parameter" { "fixed" } else { "continuous" }.into(),
+            variability: if causality == "parameter" {
+                "fixed"
+            } else if type_name == "Real" {
+                "continuous"
+            } else {
+                "discrete"
+            }
+            .into(),
             description: String::new(),
             type_name: type_name.into(),
             unit: String::new(),
@@ -371,7 +378,9 @@ mod tests {
         plant.extend([of(&["x0", "y0", "theta0"], "parameter"), of(&noise, "parameter")].concat());
         plant.push(variable("seed", "parameter", "Integer"));
         plant.push(variable("actuation", "parameter", "Enumeration"));
+        plant.push(variable(GPS_FIXES[0], "output", "Integer"));
         let mut estimator = [of(&SENSORS, "input"), of(&["gps_valid"], "input"), of(&STATE, "output")].concat();
+        estimator.push(variable(GPS_FIXES[0], "input", "Integer"));
         estimator.extend([of(&noise, "parameter"), of(&["theta0"], "parameter")].concat());
         let controller = [
             of(&STATE, "input"),
@@ -479,6 +488,14 @@ mod tests {
     }
 
     #[test]
+    fn the_count_of_gps_fixes_is_an_integer_connector_at_both_ends() {
+        let descriptions = stand_ins();
+        let ssd = render_ssd(&systems::estimated_loop(), &models(&descriptions), 0).unwrap();
+        assert!(ssd.contains("<ssd:Connector name=\"gps_fix_count\" kind=\"output\"><ssc:Integer/>"), "{ssd}");
+        assert!(ssd.contains("<ssd:Connector name=\"gps_fix_count\" kind=\"input\"><ssc:Integer/>"), "{ssd}");
+    }
+
+    #[test]
     fn the_ssd_carries_the_experiment_and_both_vendor_annotations() {
         let descriptions = stand_ins();
         let system = systems::estimated_loop();
@@ -505,7 +522,7 @@ mod tests {
             .filter(|(n, a)| n == "ssd:Connector" && a["kind"] == "output")
             .map(|(_, a)| a["name"].clone())
             .collect();
-        assert_eq!(plant, [&SENSORS[..], &STATE[..]].concat());
+        assert_eq!(plant, [&SENSORS[..], &GPS_FIXES[..], &STATE[..]].concat());
     }
 
     #[test]

@@ -3,9 +3,10 @@
 //!
 //! The connection lists are those of the Python driver's scenarios (the
 //! tests compare the two): the plant's state straight into the controller
-//! (`TrackedVehicleLoop`, perfect state feedback), or the plant's sensors into
-//! the estimator and the estimate into the controller
-//! (`TrackedVehicleSystem`); the controller's commands into the plant in both.
+//! (`TrackedVehicleLoop`, perfect state feedback), or the plant's sensors and
+//! its count of GPS fixes into the estimator and the estimate into the
+//! controller (`TrackedVehicleSystem`); the controller's commands into the
+//! plant in both.
 //! Each parameter set is one of the scenarios; the first is the archive's
 //! default (`SystemStructure.ssd`), the others are its variants.
 
@@ -15,6 +16,10 @@ pub const STATE: [&str; 6] = ["x", "y", "theta", "v", "v_lat", "omega"];
 /// The plant's sensor outputs: the estimator's measurement inputs.
 pub const SENSORS: [&str; 10] =
     ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"];
+
+/// The plant's count of GPS fixes (an Integer): the estimator's input that tells a fresh fix from
+/// one held, wired after the sensors.
+pub const GPS_FIXES: [&str; 1] = ["gps_fix_count"];
 
 /// The controller's commands: sprocket speeds and tractive forces, the plant's inputs.
 pub const COMMANDS: [&str; 4] = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"];
@@ -148,6 +153,7 @@ pub fn estimated_loop() -> System {
         instances: vec![PLANT, ESTIMATOR, CONTROLLER],
         connections: [
             links("plant", "estimator", &SENSORS),
+            links("plant", "estimator", &GPS_FIXES),
             links("estimator", "controller", &STATE),
             links("controller", "plant", &COMMANDS),
         ]
@@ -263,8 +269,9 @@ mod tests {
     #[test]
     fn the_system_runs_sensors_through_the_estimator() {
         let c = pairs(&estimated_loop());
-        assert_eq!(c.len(), SENSORS.len() + STATE.len() + COMMANDS.len());
+        assert_eq!(c.len(), SENSORS.len() + GPS_FIXES.len() + STATE.len() + COMMANDS.len());
         assert!(c.contains(&("plant", "gps_x", "estimator", "gps_x")));
+        assert_eq!(c[SENSORS.len()], ("plant", "gps_fix_count", "estimator", "gps_fix_count"), "after the sensors");
         assert!(c.contains(&("estimator", "omega", "controller", "omega")));
         assert!(!c.iter().any(|&(from, _, to, _)| from == "plant" && to == "controller"));
     }

@@ -285,7 +285,8 @@ pub struct GpsHold {
 pub const GPS_INSTANT_TOL: f64 = 1e-6;
 
 /// Index of the last GPS sample instant `t_k = t0 + k period <= t` (with [`GPS_INSTANT_TOL`]); 0
-/// before the start or when `period` is not positive.
+/// before the start or when `period` is not positive. See [`gps_sample_at`], the clock that also
+/// covers `period = 0`.
 pub fn gps_sample_index(t: f64, t0: f64, period: f64) -> u64 {
     if !(period > 0.0) {
         return 0;
@@ -295,6 +296,42 @@ pub fn gps_sample_index(t: f64, t0: f64, period: f64) -> u64 {
         k as u64 // saturates for huge values
     } else {
         0
+    }
+}
+
+/// One GPS sample of the clock [`gps_sample_at`]: its index and the time it was taken.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GpsSample {
+    /// Sample index k: 0 for the sample taken at the start of the run.
+    pub index: u64,
+    /// When the sample was taken, s ([`gps_sample_time`]; with `period = 0`, the time asked about).
+    pub time: f64,
+}
+
+/// When GPS sample `k` of a run started at `t0` is taken, s: `t0 + k period`.
+pub fn gps_sample_time(k: u64, t0: f64, period: f64) -> f64 {
+    t0 + k as f64 * period
+}
+
+/// The GPS clock, the one place that decides which sample is held at time `t` of a run started
+/// at `t0`, s, with sample period `period`, s:
+///
+/// - `period > 0`: sample k is taken at [`gps_sample_time`] `t0 + k period` and held until the
+///   next; the sample held at `t` is [`gps_sample_index`] (a time short of an instant by at most
+///   [`GPS_INSTANT_TOL`] periods has reached it), 0 before the start.
+/// - `period` 0 (or not positive): a fresh sample at every communication point, taken at `t`. The
+///   clock does not know the communication points, so it names the sample at `t` by its noise
+///   tick from the start, [`time_tick`]`(t - t0)`: points less than half a microsecond apart
+///   read as one sample.
+///
+/// The plant holds its GPS output by it; an estimator that is not told the plant's count of
+/// fixes rebuilds the same samples from its own time with it.
+pub fn gps_sample_at(t: f64, t0: f64, period: f64) -> GpsSample {
+    if period > 0.0 {
+        let index = gps_sample_index(t, t0, period);
+        GpsSample { index, time: gps_sample_time(index, t0, period) }
+    } else {
+        GpsSample { index: time_tick(t - t0), time: t }
     }
 }
 
@@ -601,6 +638,44 @@ mod tests {
             (1e300, 0.0, 1e-300, u64::MAX),
         ] {
             assert_eq!(gps_sample_index(t, t0, period), want, "t {t} t0 {t0} period {period}");
+        }
+    }
+
+    #[test]
+    fn gps_clock_table() {
+        // (t, t0, period, index, time taken)
+        let tol = GPS_INSTANT_TOL;
+        for (t, t0, period, index, time) in [
+            // on the instants and between them
+            (0.0, 0.0, 0.1, 0, 0.0),
+            (0.05, 0.0, 0.1, 0, 0.0),
+            (0.1, 0.0, 0.1, 1, 0.1),
+            (0.25, 0.0, 0.1, 2, 0.2),
+            // a time short of an instant by less than the tolerance has reached it, by more has not
+            (0.1 - 0.5 * tol * 0.1, 0.0, 0.1, 1, 0.1),
+            (0.1 - 2.0 * tol * 0.1, 0.0, 0.1, 0, 0.0),
+            (0.3 - 1e-15, 0.0, 0.1, 3, 0.30000000000000004),
+            // a start time not 0: the samples are counted from it
+            (2.0, 2.0, 0.1, 0, 2.0),
+            (2.1 - 1e-9, 2.0, 0.1, 1, 2.1),
+            (2.35, 2.0, 0.1, 3, 2.3),
+            (1.5, 2.0, 0.1, 0, 2.0),
+            // a period that is not a multiple of the step
+            (0.04, 0.0, 0.033, 1, 0.033),
+            (0.07, 0.0, 0.033, 2, 0.066),
+            // period 0: the sample at t, named by its microsecond tick from the start
+            (0.0, 0.0, 0.0, 0, 0.0),
+            (1e-3, 0.0, 0.0, 1000, 1e-3),
+            (2.5, 2.0, 0.0, 500_000, 2.5),
+            (2.5 + 4e-7, 2.0, 0.0, 500_000, 2.5 + 4e-7),
+        ] {
+            let s = gps_sample_at(t, t0, period);
+            assert_eq!(s.index, index, "t {t} t0 {t0} period {period}");
+            assert!((s.time - time).abs() < 1e-12, "t {t} t0 {t0} period {period}: taken at {}", s.time);
+            if period > 0.0 {
+                assert_eq!(s.index, gps_sample_index(t, t0, period));
+                assert_eq!(s.time.to_bits(), gps_sample_time(s.index, t0, period).to_bits());
+            }
         }
     }
 }

@@ -12,7 +12,7 @@ use crate::dynamics::{
 use crate::integrator::{integrate, IntegratorError, Memory, SplitState, SplitSystem, StepStats, Tolerances};
 use crate::params::PlantParams;
 use crate::sensors::{
-    accelerometer_integrands, accelerometer_readings, channel, gps_position, gps_sample_index,
+    accelerometer_integrands, accelerometer_readings, channel, gps_position, gps_sample_at,
     mean_accelerometer_readings, steady_accelerometer_readings, step_means, time_tick, with_noise, GpsHold,
     SensorParams, StepMeans, GPS_INSTANT_TOL,
 };
@@ -40,6 +40,8 @@ pub struct PlantState {
     pub start_time: f64,
     /// The GPS sample currently held (sample-and-hold, `gps_period > 0`).
     pub gps_hold: GpsHold,
+    /// GPS fixes taken since the start (see [`Plant::gps_fixes`]).
+    pub gps_fixes: u64,
     /// The last communication step as the accelerometers and encoders read it: its drive and its
     /// means. `None` before the first step (of length > 0): the sensors then read the current twist
     /// held steady, independently of any drive.
@@ -137,6 +139,8 @@ pub struct PlantOutputs {
     /// Encoder readings: left and right sprocket angular velocities, rad/s (with noise), under the
     /// drive of the last step; before the first step, those of the current twist without slip.
     pub enc: [f64; 2],
+    /// GPS fixes taken since the start, the one in `gps` the last ([`Plant::gps_fixes`]).
+    pub gps_fixes: u64,
 }
 
 /// The plant's equations in the integrator's split form, for a held drive.
@@ -222,17 +226,28 @@ impl Plant {
             time: 0.0,
             start_time: 0.0,
             gps_hold,
+            gps_fixes: 1,
             last_step: None,
         };
         Self { params, tol, lateral_slip: true, sensors: SensorParams::default(), state }
     }
 
     /// Starts the run at time `t0`, s: sets the current and start times and takes GPS sample 0 at the
-    /// current pose (call after setting the initial pose, before the first `advance`).
+    /// current pose, the first fix (call after setting the initial pose, before the first `advance`).
     pub fn set_start_time(&mut self, t0: f64) {
         self.state.time = t0;
         self.state.start_time = t0;
         self.state.gps_hold = GpsHold { index: 0, pose: self.state.pose };
+        self.state.gps_fixes = 1;
+    }
+
+    /// GPS fixes taken since the start, counting the one taken at the start: with `gps_period > 0`
+    /// the index of the sample held plus 1 (the samples of the clock [`gps_sample_at`]); with
+    /// `gps_period = 0`, where a fresh fix is taken at every communication point, 1 plus the number
+    /// of steps of positive length. It changes exactly when the GPS reading is a new fix
+    /// (saturating at `u64::MAX`).
+    pub fn gps_fixes(&self) -> u64 {
+        self.state.gps_fixes
     }
 
     /// Integrates the plant over `[t, t + h]` (h in s) with `drive` held constant, and records the
@@ -262,36 +277,9 @@ impl Plant {
         let h_first = if held { s.h_next } else { s.h_restart };
         let mut mem = Memory { h_next: h_first, h_restart: s.h_restart, eta: s.newton_eta, jacobian: s.jacobian };
         let sys = PlantSystem::new(ForceModel::new(&self.params), *drive, self.lateral_slip);
-        let (t, t0, period) = (s.time, s.start_time, self.sensors.gps_period);
+        let (t, period) = (s.time, self.sensors.gps_period);
         let t_end = t + h;
-        let mut hold = s.gps_hold;
-        let k_end = gps_sample_index(t_end, t0, period);
-        let pose_of = |y: &SplitState| Pose { x: y.pos[0], y: y.pos[1], theta: y.angle };
-        let mut stats = StepStats::default();
-        if period > 0.0 && k_end > hold.index {
-            // Only the last sample instant inside the step matters for the held output: split there.
-            let t_k = t0 + k_end as f64 * period;
-            let first = (t_k - t).clamp(0.0, h);
-            let slack = GPS_INSTANT_TOL * period;
-            if first <= slack {
-                // the instant is (within rounding) the start of the step
-                hold = GpsHold { index: k_end, pose: pose_of(&y) };
-                stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
-            } else if h - first <= slack {
-                // ... or its end
-                stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
-                hold = GpsHold { index: k_end, pose: pose_of(&y) };
-            } else {
-                stats.add(&integrate(&sys, &mut y, &mut mem, first, &self.tol).map_err(PlantError::Integration)?);
-                hold = GpsHold { index: k_end, pose: pose_of(&y) };
-                // the second part continues the first (no jump there): keep the first part's restart
-                let h_restart = mem.h_restart;
-                stats.add(&integrate(&sys, &mut y, &mut mem, h - first, &self.tol).map_err(PlantError::Integration)?);
-                mem.h_restart = h_restart;
-            }
-        } else {
-            stats = integrate(&sys, &mut y, &mut mem, h, &self.tol).map_err(PlantError::Integration)?;
-        }
+        let (hold, stats) = self.integrate_to_gps_sample(&sys, &mut y, &mut mem, h)?;
         let twist = Twist { vx: y.v[0], vy: y.v[1], omega: y.v[2] };
         let last_step = if h > 0.0 {
             Some(LastStep { drive: *drive, means: step_means(&s.twist, &twist, &y.quad, h) })
@@ -306,11 +294,59 @@ impl Plant {
             newton_eta: mem.eta,
             jacobian: mem.jacobian,
             time: t_end,
-            start_time: t0,
+            start_time: s.start_time,
             gps_hold: hold,
+            gps_fixes: if period > 0.0 {
+                hold.index.saturating_add(1)
+            } else if h > 0.0 {
+                s.gps_fixes.saturating_add(1)
+            } else {
+                s.gps_fixes
+            },
             last_step,
         };
         Ok(stats)
+    }
+
+    /// Integrates `y` over the step of length `h` from the state's time, split at the last GPS sample
+    /// instant inside it (`gps_period > 0`), if any; returns the GPS sample then held and the work.
+    fn integrate_to_gps_sample(
+        &self,
+        sys: &PlantSystem,
+        y: &mut SplitState,
+        mem: &mut Memory,
+        h: f64,
+    ) -> Result<(GpsHold, StepStats), PlantError> {
+        let s = &self.state;
+        let (t, t0, period) = (s.time, s.start_time, self.sensors.gps_period);
+        let run = |y: &mut SplitState, mem: &mut Memory, h: f64| {
+            integrate(sys, y, mem, h, &self.tol).map_err(PlantError::Integration)
+        };
+        let sample = gps_sample_at(t + h, t0, period);
+        if !(period > 0.0 && sample.index > s.gps_hold.index) {
+            return Ok((s.gps_hold, run(y, mem, h)?));
+        }
+        // Only the last sample instant inside the step matters for the held output: split there.
+        let first = (sample.time - t).clamp(0.0, h);
+        let slack = GPS_INSTANT_TOL * period;
+        let index = sample.index;
+        if first <= slack {
+            // the instant is (within rounding) the start of the step
+            let hold = GpsHold { index, pose: pose_of(y) };
+            Ok((hold, run(y, mem, h)?))
+        } else if h - first <= slack {
+            // ... or its end
+            let stats = run(y, mem, h)?;
+            Ok((GpsHold { index, pose: pose_of(y) }, stats))
+        } else {
+            let mut stats = run(y, mem, first)?;
+            let hold = GpsHold { index, pose: pose_of(y) };
+            // the second part continues the first (no jump there): keep the first part's restart
+            let h_restart = mem.h_restart;
+            stats.add(&run(y, mem, h - first)?);
+            mem.h_restart = h_restart;
+            Ok((hold, stats))
+        }
     }
 
     /// Outputs at the current state: forces and slips for the given drive; the sensor readings from the
@@ -346,6 +382,7 @@ impl Plant {
             acc,
             gps,
             enc,
+            gps_fixes: s.gps_fixes,
         }
     }
 
@@ -410,6 +447,11 @@ impl Plant {
         ];
         (acc, gps, enc)
     }
+}
+
+/// The pose in the integrator's state.
+fn pose_of(y: &SplitState) -> Pose {
+    Pose { x: y.pos[0], y: y.pos[1], theta: y.angle }
 }
 
 /// True when `a` and `b` are the same drive bit for bit (so that forces computed for one hold for the other).

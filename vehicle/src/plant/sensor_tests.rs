@@ -4,6 +4,7 @@
 use super::tests::*;
 use super::*;
 use crate::dynamics::twist_rate;
+use crate::sensors::gps_sample_index;
 
 // ---- sensors ----
 
