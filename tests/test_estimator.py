@@ -316,8 +316,9 @@ def test_the_gps_fix_count_wired_or_not_gives_bit_identical_estimates(plant_fmu)
             for wired in (True, False)}
     estimates = [name for name in runs[True] if name.startswith("estimator.")]
     assert len(estimates) == len(S.ESTIMATOR_RECORD) + 1
-    for name in estimates:
-        np.testing.assert_array_equal(runs[True][name], runs[False][name], err_msg=name)
+    for name in estimates:  # bit for bit
+        np.testing.assert_array_equal(runs[True][name].view(np.uint64), runs[False][name].view(np.uint64),
+                                      err_msg=name)
     # the fixes taken at 0, 0.1, ..., 0.9 s, each used by the step that follows it
     assert runs[True]["estimator.gps_fixes_used"][-1] == 10
     assert runs[True]["plant.gps_fix_count"][-1] == 11
