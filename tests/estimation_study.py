@@ -2,8 +2,11 @@
 (the paper's turn at 8 m/s, the tramming circle at 1 m/s, the waypoint bench
 path at 1 m/s) and each master, the distribution over seeds of the
 estimation errors (RMS over [2, T] s) and of the distance to the path
-(t >= 5 s): median, 95th percentile and worst. Prints a Markdown table and
-writes it with --out; the README's table comes from it.
+(t >= 5 s): median, 95th percentile and worst. Then the same seeds with the
+estimator's initial heading 20 deg off (theta0_std 0.6 rad): the heading
+error after 6 s and the distance to the path from 6 s (paper) or 10 s
+(tramming). Prints Markdown tables and writes them with --out; the README's
+tables come from them.
 
     python tests/estimation_study.py --fmus dist [--out results/estimation_study.md] [--seeds 50]
 """
@@ -28,21 +31,66 @@ METRICS = [("est_position_rms_m", "position RMS [cm]", 100.0, 2), ("est_heading_
 FIRST_SEED = 1000
 
 
+#: The loops whose estimator starts 20 deg off the plant's heading, and the time from which its
+#: heading error must stay below 1 deg.
+ALIGNMENT_LOOPS = [("paper turn, 8 m/s", "D_estimated_paper_heading_unknown"),
+                   ("tramming circle, 1 m/s", "D_estimated_tramming_heading_unknown")]
+ALIGNED_FROM_S = 6.0
+
+
+def heading_error_after_deg(data, t_from: float) -> float:
+    """Largest |estimated - true heading| for t >= t_from, deg."""
+    late = data["time"] >= t_from - 1e-9
+    return float(np.degrees(np.abs(S.wrap(data["estimator.theta"] - data["plant.theta"]))[late].max()))
+
+
+def runs(fmus: pathlib.Path, name: str, seeds: int, master: str):
+    """(scenario, data) of each seed of the loop `name`."""
+    for k in range(seeds):
+        scenario = copy.deepcopy(S.SCENARIOS[name])
+        scenario.sensors["seed"] = FIRST_SEED + k
+        yield scenario, S.simulate(fmus, scenario, master=master)
+
+
 def study(fmus: pathlib.Path, seeds: int = 50, masters=("ordered", "jacobi"), progress=print):
-    rows = []
+    rows, alignment = [], []
     for label, name in LOOPS:
         for master in masters:
-            ms = []
-            for k in range(seeds):
-                scenario = copy.deepcopy(S.SCENARIOS[name])
-                scenario.sensors["seed"] = FIRST_SEED + k
-                ms.append(S.metrics(scenario, S.simulate(fmus, scenario, master=master)))
-            rows.append((label, master, ms))
+            rows.append((label, master, [S.metrics(sc, d) for sc, d in runs(fmus, name, seeds, master)]))
             progress(f"  {label}, {master}: {seeds} seeds done")
-    return rows
+    for label, name in ALIGNMENT_LOOPS:
+        for master in masters:
+            cells = []
+            for sc, d in runs(fmus, name, seeds, master):
+                m = S.metrics(sc, d)
+                failed = "distance_max_m" not in m or m["spin_out"]
+                cells.append(None if failed else (heading_error_after_deg(d, ALIGNED_FROM_S), m["distance_max_m"],
+                                                  sc.t_metrics))
+            alignment.append((label, master, cells))
+            progress(f"  {label}, heading unknown, {master}: {seeds} seeds done")
+    return {"loops": rows, "alignment": alignment}
 
 
-def table(rows) -> str:
+def table(result) -> str:
+    return loop_table(result["loops"]) + "\n\n" + alignment_table(result["alignment"])
+
+
+def alignment_table(rows) -> str:
+    lines = ["Initial heading unknown: the estimator's `theta0` 20 deg off the plant's, `theta0_std = 0.6 rad`; "
+             "the same noise and seeds.", "",
+             f"| loop | master | heading error max, t >= {ALIGNED_FROM_S:g} s [deg] median / p95 / worst | "
+             "distance to the path [cm] median / p95 / worst | from [s] | failed |", "|---|---|---|---|---|---|"]
+    for label, master, cells in rows:
+        ok = [c for c in cells if c is not None]
+        parts = []
+        for j, scale, digits in ((0, 1.0, 3), (1, 100.0, 2)):
+            a = np.array([c[j] for c in ok]) * scale
+            parts.append(f"{np.median(a):.{digits}f} / {np.percentile(a, 95):.{digits}f} / {a.max():.{digits}f}")
+        lines.append(f"| {label} | {master} | " + " | ".join(parts) + f" | {ok[0][2]:g} | {len(cells) - len(ok)} |")
+    return "\n".join(lines)
+
+
+def loop_table(rows) -> str:
     seeds = len(rows[0][2])
     head = "| loop | master | " + " | ".join(f"{t} median / p95 / worst" for _, t, _, _ in METRICS) + " | mean NEES (band) | failed |"
     lines = [f"Noise: acc 0.02 m/s^2, GPS 0.02 m at 10 Hz, encoders 0.01 rad/s; seeds {FIRST_SEED} to {FIRST_SEED + seeds - 1}.", "",
