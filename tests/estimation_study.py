@@ -64,9 +64,8 @@ def study(fmus: pathlib.Path, seeds: int = 50, masters=("ordered", "jacobi"), pr
             for sc, d in runs(fmus, name, seeds, master):
                 m = S.metrics(sc, d)
                 failed = "distance_max_m" not in m or m["spin_out"]
-                cells.append(None if failed else (heading_error_after_deg(d, ALIGNED_FROM_S), m["distance_max_m"],
-                                                  sc.t_metrics))
-            alignment.append((label, master, cells))
+                cells.append(None if failed else (heading_error_after_deg(d, ALIGNED_FROM_S), m["distance_max_m"]))
+            alignment.append((label, master, S.SCENARIOS[name].t_metrics, cells))
             progress(f"  {label}, heading unknown, {master}: {seeds} seeds done")
     return {"loops": rows, "alignment": alignment}
 
@@ -80,13 +79,13 @@ def alignment_table(rows) -> str:
              "the same noise and seeds.", "",
              f"| loop | master | heading error max, t >= {ALIGNED_FROM_S:g} s [deg] median / p95 / worst | "
              "distance to the path [cm] median / p95 / worst | from [s] | failed |", "|---|---|---|---|---|---|"]
-    for label, master, cells in rows:
+    for label, master, t_from, cells in rows:
         ok = [c for c in cells if c is not None]
         parts = []
         for j, scale, digits in ((0, 1.0, 3), (1, 100.0, 2)):
             a = np.array([c[j] for c in ok]) * scale
             parts.append(f"{np.median(a):.{digits}f} / {np.percentile(a, 95):.{digits}f} / {a.max():.{digits}f}")
-        lines.append(f"| {label} | {master} | " + " | ".join(parts) + f" | {ok[0][2]:g} | {len(cells) - len(ok)} |")
+        lines.append(f"| {label} | {master} | " + " | ".join(parts) + f" | {t_from:g} | {len(cells) - len(ok)} |")
     return "\n".join(lines)
 
 

@@ -237,10 +237,6 @@ pub struct ControlOutput {
     /// Lyapunov function (44), J.
     pub lyapunov: f64,
     pub twist_limited: bool,
-    /// Measured slip angle ([`slip_angle`]) and the reference turn's steady one
-    /// ([`reference_slip_angle`]), rad.
-    pub alpha: f64,
-    pub alpha_r: f64,
     /// `(v, omega)` at which the slip law was inverted, and the acceleration
     /// the law asked for over the coming sample, m/s2 and rad/s2.
     pub track_twist: [f64; 2],
@@ -287,9 +283,6 @@ struct KinematicCommand {
     v_c_dot: f64,
     omega_c_dot: f64,
     twist_limited: bool,
-    /// Measured slip angle and the reference turn's steady one, rad.
-    alpha: f64,
-    alpha_r: f64,
 }
 
 fn twist_of(fb: &PlanarState) -> [f64; 3] {
@@ -339,9 +332,11 @@ impl Controller {
         let r = self.reference.sample(t);
         // The slip angle the heading error (36) corrects for: measured, or blended with the
         // reference turn's (see Options::slip_weight).
-        let (alpha_r, alpha_r_dot) = reference_slip_angle(&self.model, &r, self.options.v_alpha);
         let (alpha_e, alpha_e_dot) = match self.options.slip_weight.get() {
-            Some(w) => (w * alpha + (1.0 - w) * alpha_r, w * alpha_dot + (1.0 - w) * alpha_r_dot),
+            Some(w) => {
+                let (alpha_r, alpha_r_dot) = reference_slip_angle(&self.model, &r, self.options.v_alpha);
+                (w * alpha + (1.0 - w) * alpha_r, w * alpha_dot + (1.0 - w) * alpha_r_dot)
+            }
             None => (alpha, alpha_dot),
         };
         let e = pose_error(&r, fb, alpha_e, big_l);
@@ -382,7 +377,7 @@ impl Controller {
                 twist_limited = true;
             }
         }
-        KinematicCommand { reference: r, e, v_c, omega_c, v_c_dot, omega_c_dot, twist_limited, alpha, alpha_r }
+        KinematicCommand { reference: r, e, v_c, omega_c, v_c_dot, omega_c_dot, twist_limited }
     }
 
     /// The computed-torque law (42) on the reduced model (31) for the command `k`, its track
@@ -428,8 +423,6 @@ impl Controller {
             right,
             lyapunov: lyapunov(&model, &e_v, &self.state.integral, g),
             twist_limited: k.twist_limited,
-            alpha: k.alpha,
-            alpha_r: k.alpha_r,
             track_twist,
             track_accel,
         }

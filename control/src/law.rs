@@ -112,7 +112,8 @@ pub fn reference_slip_angle(p: &PlantParams, r: &RefSample, v_alpha: f64) -> (f6
     let c = p.vehicle.l / (2.0 * p.terrain.mu_t * p.terrain.g);
     let tan = -r.omega * r.omega.abs() * c;
     let tan_dot = -2.0 * r.omega.abs() * r.omega_dot * c;
-    let (cos, sin) = (1.0 / (1.0 + tan * tan).sqrt(), tan / (1.0 + tan * tan).sqrt());
+    let secant = (1.0 + tan * tan).sqrt();
+    let (cos, sin) = (1.0 / secant, tan / secant);
     let angle_dot = tan_dot / (1.0 + tan * tan);
     let v = r.v * cos;
     let v_dot = r.v_dot * cos - r.v * sin * angle_dot;
