@@ -24,8 +24,12 @@ SENSORS = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", 
 #: input of the same name after the sensors: how the estimator tells a fresh
 #: fix from one held (unwired, it rebuilds the plant's GPS clock).
 GPS_FIXES = ["gps_fix_count"]
+#: What the estimator learns of the ground, wired into the controller's input
+#: of the same name (unwired, the controller takes its own mu_t parameter).
+TERRAIN = ["mu_t_est"]
 ESTIMATOR_RECORD = STATE + ["theta_ddot", "std_x", "std_y", "std_theta", "std_v", "std_omega", "cov_x_y",
-                            "cov_x_theta", "cov_y_theta", "slip_l", "slip_r", "nis_gps", "nis_enc", "acc_nis", "health"]
+                            "cov_x_theta", "cov_y_theta", "slip_l", "slip_r", "nis_gps", "nis_enc", "acc_nis", "health",
+                    "mu_t_est", "mu_t_std"]
 
 #: The noise figures of the estimator issue's test (also set in the estimator).
 NOISY = {"acc_noise_std": 0.02, "gps_noise_std": 0.02, "gps_period": 0.1, "enc_noise_std": 0.01, "seed": 1}
@@ -146,7 +150,8 @@ def build(fmus: pathlib.Path, scenario: Scenario, plant_overrides=None, controll
                                **(estimator_overrides or {})})
             record["estimator"] = ESTIMATOR_RECORD
             measured = SENSORS + (GPS_FIXES if gps_fix_count else [])
-            feedback = [("plant", s, "estimator", s) for s in measured] + [("estimator", s, "controller", s) for s in STATE]
+            feedback = ([("plant", s, "estimator", s) for s in measured]
+                        + [("estimator", s, "controller", s) for s in STATE + TERRAIN])
         return System(fmus_by_name, feedback + [("controller", c, "plant", c) for c in COMMANDS], master=master), record
     except BaseException:
         for fmu in fmus_by_name.values():

@@ -285,21 +285,39 @@ struct KinematicCommand {
     twist_limited: bool,
 }
 
+/// The gains in use and the largest `|omega_c|` they allow: `gains` limited by
+/// `options.gain_limit` for the peak twist of `reference` on the ground of `model`.
+fn limited_gains(model: &PlantParams, gains: &Gains, options: &Options, reference: &Reference) -> (Gains, f64) {
+    match options.gain_limit.get() {
+        Some(margins) => {
+            let (v_r, omega_r) = reference.peak_twist();
+            let g = slip_limited_gains(gains, model, v_r, omega_r, &margins);
+            (g, yaw_rate_cap(&g, model, v_r, &margins))
+        }
+        None => (*gains, f64::INFINITY),
+    }
+}
+
 fn twist_of(fb: &PlanarState) -> [f64; 3] {
     [fb.twist.v, fb.twist.v_lat, fb.twist.omega]
 }
 
 impl Controller {
     pub fn new(model: PlantParams, gains: Gains, options: Options, reference: Reference) -> Self {
-        let (effective_gains, omega_c_cap) = match options.gain_limit.get() {
-            Some(margins) => {
-                let (v_r, omega_r) = reference.peak_twist();
-                let g = slip_limited_gains(&gains, &model, v_r, omega_r, &margins);
-                (g, yaw_rate_cap(&g, &model, v_r, &margins))
-            }
-            None => (gains, f64::INFINITY),
-        };
+        let (effective_gains, omega_c_cap) = limited_gains(&model, &gains, &options, &reference);
         Controller { model, gains, options, reference, effective_gains, omega_c_cap, state: ControllerState::default() }
+    }
+
+    /// Takes `mu_t` as the ground's lateral friction from now on: in the reference turn's slip
+    /// angle, the friction feed-forward of the reduced model and the gain limits below the sliding
+    /// vehicle's right-half-plane zero, which are derived anew. Nothing changes when `mu_t` is the
+    /// one in use.
+    pub fn set_lateral_friction(&mut self, mu_t: f64) {
+        if mu_t != self.model.terrain.mu_t {
+            self.model.terrain.mu_t = mu_t;
+            (self.effective_gains, self.omega_c_cap) =
+                limited_gains(&self.model, &self.gains, &self.options, &self.reference);
+        }
     }
 
     /// Estimated rate of the fed-back twist: filtered derivative, or backward

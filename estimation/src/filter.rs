@@ -1,9 +1,11 @@
 //! Extended Kalman filter for the pose and twist of C (paper section 3.1).
 //!
-//! State `[x, y, theta, v, v_lat, omega, s_l, s_r]`: pose and body-frame twist of C and the slip
-//! ratio of each track. The strapdown accelerations are *inputs* of the process model (see
-//! [`model`]); the slips are first-order Gauss-Markov processes (`slip_std`, `slip_corr_time`), so
-//! the encoders enter with their white noise only.
+//! State `[x, y, theta, v, v_lat, omega, s_l, s_r, mu_t]`: pose and body-frame twist of C, the slip
+//! ratio of each track and the ground's lateral friction coefficient. The strapdown accelerations
+//! are *inputs* of the process model (see [`model`]); the slips are first-order Gauss-Markov
+//! processes (`slip_std`, `slip_corr_time`), so the encoders enter with their white noise only;
+//! mu_t is a random walk held in its physical range (see [`LateralAid`]), learnt through the
+//! lateral aid.
 //!
 //! **Timing.** [`Estimator::update`] takes the readings of one communication point `t`: it
 //! propagates the posterior from the previous point to `t` with those readings (a step mean covers
@@ -19,7 +21,8 @@
 //! * the encoders, `r w_k = V_k + s_k max(|r w_k|, |V_k|, v_eps)` (the plant's slip ratio solved
 //!   for the sprocket speed); an innovation beyond 4 sigma is a slip jump, absorbed by the slip;
 //! * at low speed, when the encoders are not fused with slip states, the encoders as track speeds;
-//! * the lateral-velocity aid, when enabled;
+//! * the lateral aid, when enabled: the lateral velocity, or at full sliding mu_t, from the
+//!   footprint friction;
 //! * a GPS fix, with the antenna's lever arm and the fix's age.
 
 pub mod measure;
@@ -34,7 +37,7 @@ pub use settings::{
 };
 
 use crate::strapdown::{Strapdown, StrapdownSolution};
-use model::{Belief, Inputs, Mat8, ProcessNoise, Vec8, IS, ITH, IV, IVL, IW, IX, IY, N};
+use model::{Belief, Inputs, ProcessNoise, StateMat, StateVec, IMU, IS, ITH, IV, IVL, IW, IX, IY, N};
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 use vehicle::{PlanarState, Pose, Twist};
@@ -144,7 +147,7 @@ impl Estimator {
             }
             (None, None) => ([0.0; 2], UNKNOWN_POSITION_STD.powi(2), false),
         };
-        let mut s = Vec8::zeros();
+        let mut s = StateVec::zeros();
         s[IX] = pos[0];
         s[IY] = pos[1];
         s[ITH] = i.theta;
@@ -154,7 +157,10 @@ impl Estimator {
         let tw = i.twist_std.max(1e-6).powi(2);
         let th = i.theta_std.max(1e-9).powi(2);
         let sv = self.settings.slip_var();
-        let mut p = Mat8::from_diagonal(&Vec8::from([pos_var, pos_var, th, tw, tw, tw, sv, sv]));
+        let aid = self.friction_model();
+        s[IMU] = aid.mu_t;
+        let mv = aid.mu_t_std.powi(2);
+        let mut p = StateMat::from_diagonal(&StateVec::from([pos_var, pos_var, th, tw, tw, tw, sv, sv, mv]));
         if arm_var {
             // C = antenna - R(theta) r_g: the heading's uncertainty moves C along dR r_g
             let (_, dl) = measure::lever(i.theta, self.geometry.mounting.gps_lever_arm);
@@ -170,7 +176,7 @@ impl Estimator {
     }
 
     fn belief(&self) -> Belief {
-        Belief { s: Vec8::from(self.state), p: Mat8::from_fn(|i, j| self.cov[i][j]) }
+        Belief { s: StateVec::from(self.state), p: StateMat::from_fn(|i, j| self.cov[i][j]) }
     }
 
     fn process_noise(&self, interval: f64) -> ProcessNoise {
@@ -181,7 +187,15 @@ impl Estimator {
         q[(0, 0)] += s.accel_psd;
         q[(1, 1)] += s.accel_psd;
         q[(2, 2)] += s.yaw_accel_psd;
-        ProcessNoise { inputs: q, slip_var: s.slip_var(), slip_tau: s.slip_corr_time }
+        let aid = self.friction_model();
+        let mu_t_psd = if aid.learns() { aid.mu_t_rate_std.powi(2) } else { 0.0 };
+        ProcessNoise { inputs: q, slip_var: s.slip_var(), slip_tau: s.slip_corr_time, mu_t_psd }
+    }
+
+    /// The footprint-friction model of the filter's mu_t: the lateral aid's, or (aid off) the
+    /// default one held at its prior.
+    fn friction_model(&self) -> LateralAid {
+        self.settings.lateral_aid.unwrap_or(LateralAid { mu_t_std: 0.0, ..LateralAid::default() })
     }
 
     /// The estimate before any readings, at the antenna position `gps` (or `init.position`), for
@@ -289,6 +303,7 @@ impl Estimator {
         }
         if let Some(aid) = &s.lateral_aid {
             measure::lateral_aid(b, sol.a_c[1], aid, s.acc_var() * uc[1][1]);
+            measure::bound_friction(b, aid);
         }
         // The first fix of a run without an initial position placed the prior: not used twice.
         let placed = self.time.is_none() && self.init.position.is_none();
@@ -355,6 +370,8 @@ impl Estimator {
             theta_ddot: sol.theta_ddot,
             alpha: slip_angle(b.s[IV], b.s[IVL]),
             slip: [b.s[IS[0]], b.s[IS[1]]],
+            mu_t: b.s[IMU],
+            std_mu_t: sd(IMU),
             std_x: sd(IX),
             std_y: sd(IY),
             std_theta: sd(ITH),

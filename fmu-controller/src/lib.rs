@@ -81,6 +81,11 @@ impl Settings {
     }
 }
 
+/// The smallest and largest lateral friction the law takes (it divides by it): the parameter
+/// `mu_t`'s range.
+const MU_T_SMALLEST: f64 = fmu_common::MU_T_DIVISOR.bounds.min;
+const MU_T_LARGEST: f64 = fmu_common::MU_T_DIVISOR.bounds.max;
+
 /// One controller instance.
 #[derive(Clone, Serialize, Deserialize)]
 pub struct TrackedVehicleController {
@@ -91,6 +96,9 @@ pub struct TrackedVehicleController {
     pub gains: Gains,
     pub settings: Settings,
     pub feedback: PlanarState,
+    /// Input `mu_t_est`: the ground's lateral friction as an estimator has learnt it; 0 (its start
+    /// value, what an unconnected input keeps) leaves the parameter `mu_t` in force.
+    pub mu_t_est: f64,
     /// What the outputs show: the law at the feedback set (initialization
     /// mode), then the evaluation acting over the coming step.
     pub out: ControlOutput,
@@ -110,6 +118,16 @@ pub struct ControllerRun {
 impl TrackedVehicleController {
     fn build(&self) -> Result<Controller, String> {
         Ok(Controller::new(self.model, self.gains, self.settings.options, self.settings.reference()?))
+    }
+
+    /// The ground's lateral friction the law takes: the input `mu_t_est` when it is set (> 0,
+    /// held in the parameter's range), else the parameter `mu_t`.
+    fn lateral_friction(&self) -> f64 {
+        if self.mu_t_est > 0.0 {
+            self.mu_t_est.clamp(MU_T_SMALLEST, MU_T_LARGEST)
+        } else {
+            self.model.terrain.mu_t
+        }
     }
 }
 
@@ -294,6 +312,7 @@ impl Model for TrackedVehicleController {
             gains: Gains::default(),
             settings: Settings::default(),
             feedback: PlanarState::default(),
+            mu_t_est: 0.0,
             out: ControlOutput::default(),
             effective_gains: Gains::default(),
         };
@@ -361,12 +380,18 @@ impl Model for TrackedVehicleController {
         vars.extend(fmu_common::plant_parameters());
         // The law divides by mu_t (the zero of the sliding vehicle, a = 2 mu_t g / (l |omega|)).
         fmu_common::narrow(&mut vars, &fmu_common::MU_T_DIVISOR);
+        // Appended after the variables of earlier versions, so that their value references stay.
+        vars.push(
+            Variable::input("mu_t_est", "Lateral friction coefficient of the ground as an estimator has learnt it (the estimator's output of the same name): the law takes it in place of the parameter mu_t, in the reference turn's slip angle, the friction feed-forward and the gain limits. 0, the start value, which an unconnected input keeps: the parameter mu_t", None, |s: &Self| s.mu_t_est, |s, v| s.mu_t_est = v)
+                .range(Some(0.0), Some(MU_T_LARGEST)),
+        );
         vars
     }
 
     fn start(&mut self, ctx: &Context) -> Result<ControllerRun, ModelError> {
         self.model.validate().map_err(ModelError::Error)?;
-        let controller = self.build().map_err(ModelError::Error)?;
+        let mut controller = self.build().map_err(ModelError::Error)?;
+        controller.set_lateral_friction(self.lateral_friction());
         let t = ctx.time();
         let out = controller.evaluate(t, &self.feedback);
         finite_commands(&out)
@@ -379,7 +404,10 @@ impl Model for TrackedVehicleController {
     /// The controller the parameters build (`None` if they do not), for the outputs of
     /// initialization mode.
     fn preview(&self, _ctx: &Context) -> Option<ControllerRun> {
-        self.build().ok().map(|controller| ControllerRun { controller, applied: Sample::default() })
+        self.build().ok().map(|mut controller| {
+            controller.set_lateral_friction(self.lateral_friction());
+            ControllerRun { controller, applied: Sample::default() }
+        })
     }
 
     /// The law at the feedback set (the default output if the parameters build no controller).
@@ -389,11 +417,12 @@ impl Model for TrackedVehicleController {
     }
 
     fn do_step(&mut self, run: &mut ControllerRun, _ctx: &Context, step: f64) -> Result<(), ModelError> {
-        let memory = run.controller.state;
+        let memory = run.controller.clone();
+        run.controller.set_lateral_friction(self.lateral_friction());
         let applied = run.controller.step_with_latency(&run.applied, &self.feedback, step);
         // On a non-finite command the run keeps its state (the step is discarded).
         if let Err(e) = finite_commands(&applied.out) {
-            run.controller.state = memory;
+            run.controller = memory;
             return Err(ModelError::Discard(e));
         }
         run.applied = applied;
@@ -425,6 +454,12 @@ impl Model for TrackedVehicleController {
         fmi2::finite::all_finite("effective_gains", &self.effective_gains)?;
         let mut expected = self.build()?;
         expected.state = controller.state;
+        // the ground the last step took (the input mu_t_est, or the parameter): in range, like it
+        let mu_t = controller.model.terrain.mu_t;
+        if !(MU_T_SMALLEST..=MU_T_LARGEST).contains(&mu_t) {
+            return Err(format!("the controller's mu_t {mu_t} lies outside [{MU_T_SMALLEST}, {MU_T_LARGEST}]"));
+        }
+        expected.set_lateral_friction(mu_t);
         if expected != *controller {
             return Err("the controller (reference, gains, options) differs from the one its parameters build".into());
         }

@@ -313,6 +313,7 @@ impl Model for TrackedVehicleEstimator {
             fmu_common::OMEGA0.bind(|s: &Self| s.init.twist[2], |s, v| s.init.twist[2] = v),
         ]);
         vars.extend(gps_protocol());
+        vars.extend(friction_learning());
         vars
     }
 
@@ -379,6 +380,19 @@ fn gps_protocol() -> Vec<Variable<TrackedVehicleEstimator>> {
              1; saturates at 2147483647)",
             |s: &TrackedVehicleEstimator| i32::try_from(s.gps_fixes_used).unwrap_or(i32::MAX),
         ),
+    ]
+}
+
+/// The ground's lateral friction as a state of the filter: what it learns (outputs, appended after
+/// the variables of earlier versions so that their value references stay) and how it may move.
+fn friction_learning() -> Vec<Variable<TrackedVehicleEstimator>> {
+    vec![
+        output!("mu_t_est", None, "Lateral friction coefficient of the ground as the filter has learnt it from the turns (the footprint friction against the GPS course and the accelerometers): wire it into the controller's input of the same name. It stays at mu_t on straight runs, where nothing informs it, and its std then grows towards mu_t_prior_std", s => s.out.mu_t),
+        output!("mu_t_std", None, "Standard deviation of mu_t_est", s => s.out.std_mu_t),
+        parameter!("mu_t_prior_std", None, NONNEG, Some(1.0), "Prior standard deviation of the ground's mu_t about the parameter mu_t, and the largest it may grow to where nothing informs it (0: mu_t is known exactly and not learnt)", s => s.lateral_aid.mu_t_std),
+        parameter!("mu_t_rate_std", None, NONNEG, Some(1.0), "Random walk of the ground's mu_t: the standard deviation it may change by over one second, 1/sqrt(s) (how fast the ground may change; over T seconds it is mu_t_rate_std sqrt(T))", s => s.lateral_aid.mu_t_rate_std),
+        parameter!("mu_t_min", None, Some(1e-3), NONE, "Smallest mu_t the filter may learn (the physical range of the ground)", s => s.lateral_aid.mu_t_range[0]),
+        parameter!("mu_t_max", None, Some(1e-3), NONE, "Largest mu_t the filter may learn", s => s.lateral_aid.mu_t_range[1]),
     ]
 }
 

@@ -1,6 +1,6 @@
 //! Measurement updates of the filter: sequential scalar EKF updates in Joseph form.
 
-use super::model::{Belief, Mat8, IS, ITH, IV, IVL, IW, IX, IY, N};
+use super::model::{Belief, StateMat, IMU, IS, ITH, IV, IVL, IW, IX, IY, N};
 use nalgebra::{Matrix2, SMatrix, Vector2};
 use vehicle::{perp, rotate};
 
@@ -16,7 +16,7 @@ pub fn scalar_update(b: &mut Belief, hrow: &[f64; N], innov: f64, var: f64) -> O
     }
     let k = ph / sv;
     b.s += k * innov;
-    let ikh = Mat8::identity() - k * hv;
+    let ikh = StateMat::identity() - k * hv;
     b.p = ikh * b.p * ikh.transpose() + k * k.transpose() * var;
     b.p = (b.p + b.p.transpose()) * 0.5;
     Some(innov * innov / sv)
@@ -167,35 +167,86 @@ pub fn gps(b: &mut Belief, fix: [f64; 2], age: f64, arm: [f64; 2], var: f64) -> 
     nis
 }
 
-/// The lateral-velocity aid: `v_lat = -a_Cy l |omega| / (2 mu_t g)` while the instantaneous centre
-/// lies well inside the footprint; `acc_y_var` the variance of the strapdown's `a_Cy`.
-pub fn lateral_aid(b: &mut Belief, a_cy: f64, aid: &super::LateralAid, acc_y_var: f64) -> bool {
+/// What [`lateral_aid`] made of one reading.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AidUse {
+    /// Not applied: the yaw rate is below the aid's `omega_min`, or the reading lies between the
+    /// two regimes (the instantaneous centre near the footprint's end).
+    Skipped,
+    /// The instantaneous centre lies on the footprint: the lateral velocity from the friction.
+    Footprint,
+    /// The whole footprint slides: the friction coefficient from the lateral specific force.
+    FullSlide,
+}
+
+/// The lateral aid: the footprint friction (eq. 25) read backwards, with the filter's own mu_t
+/// (`aid.mu_t` when it is not learnt). While the instantaneous centre `u = a_Cy l sgn(omega) /
+/// (2 mu_t g)` lies well inside the footprint, `v_lat = -a_Cy l |omega| / (2 mu_t g)`; while the
+/// filter's kinematic centre `-v_lat / omega` lies beyond the footprint's end on the same side, the
+/// whole footprint slides and `|a_Cy| = mu_t g`. `acc_y_var` is the variance of the strapdown's
+/// `a_Cy`.
+pub fn lateral_aid(b: &mut Belief, a_cy: f64, aid: &super::LateralAid, acc_y_var: f64) -> AidUse {
     let w = b.s[IW];
-    let u = a_cy * aid.l / (2.0 * aid.mu_t * aid.g) * w.signum();
-    if w.abs() < aid.omega_min || u.abs() > aid.fraction * aid.l / 2.0 {
-        return false;
+    let mu_t = b.s[IMU];
+    let u = a_cy * aid.l / (2.0 * mu_t * aid.g) * w.signum();
+    if w.abs() < aid.omega_min {
+        return AidUse::Skipped;
     }
-    let gain = aid.l * w.abs() / (2.0 * aid.mu_t * aid.g);
     let mut hrow = [0.0; N];
-    hrow[IVL] = 1.0;
-    let model = -a_cy * gain;
-    let var = aid.std * aid.std + (aid.rel_std * model).powi(2) + gain * gain * acc_y_var;
-    scalar_update(b, &hrow, model - b.s[IVL], var).is_some()
+    if u.abs() <= aid.fraction * aid.l / 2.0 {
+        let gain = aid.l * w.abs() / (2.0 * mu_t * aid.g);
+        let model = -a_cy * gain;
+        hrow[IVL] = 1.0;
+        hrow[IMU] = model / mu_t;
+        let var = aid.std * aid.std + (aid.rel_std * model).powi(2) + gain * gain * acc_y_var;
+        return match scalar_update(b, &hrow, model - b.s[IVL], var) {
+            Some(_) => AidUse::Footprint,
+            None => AidUse::Skipped,
+        };
+    }
+    let u_kinematic = -b.s[IVL] / w;
+    if !(aid.learns() && u_kinematic * u > 0.0 && u_kinematic.abs() > aid.l / 2.0) {
+        return AidUse::Skipped;
+    }
+    hrow[IMU] = aid.g;
+    let var = acc_y_var + (aid.rel_std * mu_t * aid.g).powi(2);
+    match scalar_update(b, &hrow, a_cy.abs() - mu_t * aid.g, var) {
+        Some(_) => AidUse::FullSlide,
+        None => AidUse::Skipped,
+    }
+}
+
+/// Holds the filter's mu_t inside the aid's physical range, and its variance at most the prior's
+/// (where nothing informs it, the random walk's variance stops growing there).
+pub fn bound_friction(b: &mut Belief, aid: &super::LateralAid) {
+    let [lo, hi] = aid.mu_t_range;
+    b.s[IMU] = b.s[IMU].clamp(lo, hi);
+    let cap = aid.mu_t_std * aid.mu_t_std;
+    let var = b.p[(IMU, IMU)];
+    if var > cap {
+        // scaling the row and column keeps the covariance positive semi-definite
+        let k = (cap / var).sqrt();
+        for j in 0..N {
+            b.p[(IMU, j)] *= k;
+            b.p[(j, IMU)] *= k;
+        }
+        b.p[(IMU, IMU)] = cap;
+    }
 }
 
 #[cfg(test)]
 mod tests {
-    use super::super::model::Vec8;
+    use super::super::model::StateVec;
     use super::*;
 
     fn belief(s: [f64; N], var: f64) -> Belief {
-        Belief { s: Vec8::from(s), p: Mat8::identity() * var }
+        Belief { s: StateVec::from(s), p: StateMat::identity() * var }
     }
 
     #[test]
     fn scalar_update_is_the_textbook_one() {
         // prior x ~ N(1, 4), measurement z = 3 with var 1: posterior mean 1 + 4/5 * 2, var 4/5
-        let mut b = belief([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0], 4.0);
+        let mut b = belief([1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.8], 4.0);
         let mut h = [0.0; N];
         h[IX] = 1.0;
         let nis = scalar_update(&mut b, &h, 2.0, 1.0).unwrap();

@@ -1,22 +1,24 @@
 //! The process model of the filter and its propagation over a time interval.
 //!
-//! State `s = [x, y, theta, v, v_lat, omega, s_l, s_r]`; the strapdown's body-frame acceleration
-//! `a_C` and yaw acceleration are *inputs* (a mechanisation, as in an INS), the slips are
-//! first-order Gauss-Markov processes:
+//! State `s = [x, y, theta, v, v_lat, omega, s_l, s_r, mu_t]`; the strapdown's body-frame
+//! acceleration `a_C` and yaw acceleration are *inputs* (a mechanisation, as in an INS), the slips
+//! are first-order Gauss-Markov processes and the ground's lateral friction coefficient a random
+//! walk:
 //!
 //! ```text
 //! x' = v cos(theta) - v_lat sin(theta)    v'     = a_Cx + omega v_lat
 //! y' = v sin(theta) + v_lat cos(theta)    v_lat' = a_Cy - omega v
 //! theta' = omega                          omega' = theta_ddot
 //! s_l' = -s_l / tau + w_l                 s_r'   = -s_r / tau + w_r
+//! mu_t' = w_mu
 //! ```
 
 use nalgebra::{SMatrix, SVector};
 
 /// Dimension of the state.
-pub const N: usize = 8;
-pub type Vec8 = SVector<f64, N>;
-pub type Mat8 = SMatrix<f64, N, N>;
+pub const N: usize = 9;
+pub type StateVec = SVector<f64, N>;
+pub type StateMat = SMatrix<f64, N, N>;
 
 pub const IX: usize = 0;
 pub const IY: usize = 1;
@@ -26,6 +28,8 @@ pub const IVL: usize = 4;
 pub const IW: usize = 5;
 /// Slip of the left and right track.
 pub const IS: [usize; 2] = [6, 7];
+/// Lateral friction coefficient of the ground, mu_t (the footprint friction of eq. 25).
+pub const IMU: usize = 8;
 
 /// Longest internal propagation sub-step, s (a longer interval is subdivided).
 pub const MAX_SUBSTEP: f64 = 0.005;
@@ -43,8 +47,8 @@ pub type Inputs = [f64; 3];
 /// Mean and covariance of the filter.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Belief {
-    pub s: Vec8,
-    pub p: Mat8,
+    pub s: StateVec,
+    pub p: StateMat,
 }
 
 impl Belief {
@@ -55,10 +59,10 @@ impl Belief {
 }
 
 /// Rate of the kinematic part (the slips are handled exactly, see [`propagate`]).
-fn rate(s: &Vec8, u: &Inputs) -> Vec8 {
+fn rate(s: &StateVec, u: &Inputs) -> StateVec {
     let (sn, c) = s[ITH].sin_cos();
     let (v, vl, w) = (s[IV], s[IVL], s[IW]);
-    let mut d = Vec8::zeros();
+    let mut d = StateVec::zeros();
     d[IX] = v * c - vl * sn;
     d[IY] = v * sn + vl * c;
     d[ITH] = w;
@@ -69,10 +73,10 @@ fn rate(s: &Vec8, u: &Inputs) -> Vec8 {
 }
 
 /// Jacobian of [`rate`] with respect to the kinematic states.
-fn rate_jacobian(s: &Vec8) -> Mat8 {
+fn rate_jacobian(s: &StateVec) -> StateMat {
     let (sn, c) = s[ITH].sin_cos();
     let (v, vl, w) = (s[IV], s[IVL], s[IW]);
-    let mut f = Mat8::zeros();
+    let mut f = StateMat::zeros();
     f[(IX, ITH)] = -v * sn - vl * c;
     f[(IX, IV)] = c;
     f[(IX, IVL)] = -sn;
@@ -93,7 +97,7 @@ pub fn lerp(u0: &Inputs, u1: &Inputs, t: f64) -> Inputs {
 }
 
 /// One classical RK4 step of [`rate`] over `h` with inputs linear from `u0` to `u1`.
-fn rk4(s: &Vec8, u0: &Inputs, u1: &Inputs, h: f64) -> Vec8 {
+fn rk4(s: &StateVec, u0: &Inputs, u1: &Inputs, h: f64) -> StateVec {
     let um = lerp(u0, u1, 0.5);
     let k1 = rate(s, u0);
     let k2 = rate(&(s + k1 * (h / 2.0)), &um);
@@ -112,11 +116,13 @@ pub struct ProcessNoise {
     pub slip_var: f64,
     /// Correlation time of the slips, s (0: white).
     pub slip_tau: f64,
+    /// PSD of the random walk of mu_t, 1/s (0: mu_t stays as it is believed).
+    pub mu_t_psd: f64,
 }
 
 /// Propagates `b` over `h` >= 0 s with inputs linear from `u0` to `u1` (RK4 mean, second-order
-/// transition matrix and process noise for the kinematic block, exact Gauss-Markov slips), in at
-/// most [`MAX_SUBSTEPS`] sub-steps. Err when `h` needs more.
+/// transition matrix and process noise for the kinematic block, exact Gauss-Markov slips, an exact
+/// random walk of mu_t), in at most [`MAX_SUBSTEPS`] sub-steps. Err when `h` needs more.
 pub fn propagate(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &ProcessNoise) -> Result<Belief, String> {
     if !(h.is_finite() && h >= 0.0) {
         return Err(format!("propagation interval {h} s must be finite and >= 0"));
@@ -129,7 +135,7 @@ pub fn propagate(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &ProcessNoise)
     }
     let n = ((h / MAX_SUBSTEP).ceil() as usize).clamp(1, MAX_SUBSTEPS);
     let dt = h / n as f64;
-    let mut qc = Mat8::zeros();
+    let mut qc = StateMat::zeros();
     qc.fixed_view_mut::<3, 3>(IV, IV).copy_from(&q.inputs);
     let decay = if q.slip_tau > 0.0 { (-dt / q.slip_tau).exp() } else { 0.0 };
     let slip_q = q.slip_var * (1.0 - decay * decay);
@@ -139,7 +145,7 @@ pub fn propagate(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &ProcessNoise)
         let ub = lerp(u0, u1, (k + 1) as f64 / n as f64);
         let mut s1 = rk4(&s, &ua, &ub, dt);
         let f = (rate_jacobian(&s) + rate_jacobian(&s1)) * 0.5;
-        let mut phi = Mat8::identity() + f * dt + f * f * (dt * dt / 2.0);
+        let mut phi = StateMat::identity() + f * dt + f * f * (dt * dt / 2.0);
         let fq = f * qc;
         let mut qd = qc * dt + (fq + fq.transpose()) * (dt * dt / 2.0) + f * qc * f.transpose() * (dt.powi(3) / 3.0);
         for i in IS {
@@ -147,6 +153,7 @@ pub fn propagate(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &ProcessNoise)
             phi[(i, i)] = decay;
             qd[(i, i)] = slip_q;
         }
+        qd[(IMU, IMU)] = q.mu_t_psd * dt;
         p = phi * p * phi.transpose() + qd;
         p = (p + p.transpose()) * 0.5;
         s = s1;
@@ -159,7 +166,7 @@ mod tests {
     use super::*;
 
     fn quiet() -> ProcessNoise {
-        ProcessNoise { inputs: SMatrix::zeros(), slip_var: 0.0, slip_tau: 1.0 }
+        ProcessNoise { inputs: SMatrix::zeros(), slip_var: 0.0, slip_tau: 1.0, mu_t_psd: 0.0 }
     }
 
     #[test]
@@ -171,11 +178,11 @@ mod tests {
             ([0.0, 0.0, 0.4], [0.0; 3], 1.5),
         ];
         for (u, tw, h) in cases {
-            let mut s = Vec8::zeros();
+            let mut s = StateVec::zeros();
             s[IV] = tw[0];
             s[IVL] = tw[1];
             s[IW] = tw[2];
-            let b = Belief { s, p: Mat8::zeros() };
+            let b = Belief { s, p: StateMat::zeros() };
             let out = propagate(&b, &u, &u, h, &quiet()).unwrap();
             let (v, w) = (out.s[IV], out.s[IW]);
             if u[2] != 0.0 {
@@ -194,9 +201,9 @@ mod tests {
 
     #[test]
     fn slips_decay_and_their_variance_tends_to_the_stationary_one() {
-        let mut s = Vec8::zeros();
+        let mut s = StateVec::zeros();
         s[IS[0]] = 0.3;
-        let b = Belief { s, p: Mat8::zeros() };
+        let b = Belief { s, p: StateMat::zeros() };
         let q = ProcessNoise { slip_var: 0.02f64.powi(2), ..quiet() };
         let out = propagate(&b, &[0.0; 3], &[0.0; 3], 3.0, &q).unwrap();
         assert!((out.s[IS[0]] - 0.3 * (-3.0f64).exp()).abs() < 1e-12);
@@ -206,7 +213,7 @@ mod tests {
 
     #[test]
     fn bounded_work() {
-        let b = Belief { s: Vec8::zeros(), p: Mat8::identity() };
+        let b = Belief { s: StateVec::zeros(), p: StateMat::identity() };
         for h in [1e300, f64::INFINITY, f64::NAN, -1.0, max_interval() * 1.0001] {
             assert!(propagate(&b, &[0.0; 3], &[0.0; 3], h, &quiet()).is_err(), "{h}");
         }

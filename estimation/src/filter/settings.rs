@@ -107,19 +107,31 @@ pub const YAW_RATE_MAGNITUDE_MIN: f64 = 0.05;
 
 /// The footprint friction of the plant (eq. 25) read backwards: while the instantaneous centre lies
 /// on the footprint (`|u| < l/2`), the measured lateral specific force is
-/// `a_Cy = 2 sgn(omega) mu_t g u / l`, so `v_lat = -u omega = -a_Cy l |omega| / (2 mu_t g)`.
+/// `a_Cy = 2 sgn(omega) mu_t g u / l`, so `v_lat = -u omega = -a_Cy l |omega| / (2 mu_t g)`; once the
+/// whole footprint slides (`|u| >= l/2`) it is `|a_Cy| = mu_t g`.
+///
+/// The ground's `mu_t` is a state of the filter (a random walk from the prior `mu_t`, `mu_t_std`),
+/// learnt from what the two relations and the kinematics (GPS course against heading) must agree
+/// on; `mu_t_std = 0` holds it at `mu_t`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LateralAid {
-    /// Lateral friction coefficient mu_t (Table 1).
+    /// Lateral friction coefficient mu_t (Table 1): the prior mean of the filter's `mu_t`.
     pub mu_t: f64,
+    /// Prior std of the ground's mu_t (0: mu_t is known and not learnt); also the largest std the
+    /// filter's mu_t may drift to where nothing informs it.
+    pub mu_t_std: f64,
+    /// Std of the random walk of mu_t over one second, 1/sqrt(s): how fast the ground may change.
+    pub mu_t_rate_std: f64,
+    /// The physical range of mu_t: the filter's mean is held inside it.
+    pub mu_t_range: [f64; 2],
     /// Gravity, m/s^2.
     pub g: f64,
     /// Track contact length l, m.
     pub l: f64,
     /// Std of the model's lateral velocity independent of its size (unmodelled lateral forces), m/s.
     pub std: f64,
-    /// Std of the model's lateral velocity relative to its size (the uncertainty of mu_t and l
-    /// scales the whole prediction).
+    /// Std of the model's lateral velocity relative to its size (what the state mu_t does not
+    /// explain: the footprint's load distribution, l).
     pub rel_std: f64,
     /// Used only while `|u| <= fraction * l/2` ...
     pub fraction: f64,
@@ -129,12 +141,23 @@ pub struct LateralAid {
 
 impl Default for LateralAid {
     fn default() -> Self {
-        LateralAid { mu_t: 0.8, g: 9.81, l: 5.0, std: 0.01, rel_std: 0.03, fraction: 0.9, omega_min: 0.0 }
+        LateralAid {
+            mu_t: 0.8,
+            mu_t_std: 0.2,
+            mu_t_rate_std: 0.01,
+            mu_t_range: [0.2, 1.5],
+            g: 9.81,
+            l: 5.0,
+            std: 0.01,
+            rel_std: 0.03,
+            fraction: 0.9,
+            omega_min: 0.0,
+        }
     }
 }
 
 impl LateralAid {
-    /// Err naming the first non-finite or non-positive value.
+    /// Err naming the first non-finite or out-of-range value.
     pub fn validate(&self) -> Result<(), String> {
         for (name, v) in [
             ("mu_t", self.mu_t),
@@ -147,12 +170,29 @@ impl LateralAid {
                 return Err(format!("lateral aid: {name} must be finite and > 0, got {v}"));
             }
         }
-        for (name, v) in [("omega_min", self.omega_min), ("lateral_aid_rel_std", self.rel_std)] {
+        for (name, v) in [
+            ("omega_min", self.omega_min),
+            ("lateral_aid_rel_std", self.rel_std),
+            ("mu_t_prior_std", self.mu_t_std),
+            ("mu_t_rate_std", self.mu_t_rate_std),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("lateral aid: {name} must be finite and >= 0, got {v}"));
             }
         }
+        let [lo, hi] = self.mu_t_range;
+        if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= self.mu_t && self.mu_t <= hi) {
+            return Err(format!(
+                "lateral aid: the range of mu_t [{lo}, {hi}] must be finite, > 0 and hold mu_t = {}",
+                self.mu_t
+            ));
+        }
         Ok(())
+    }
+
+    /// True when the filter learns mu_t.
+    pub fn learns(&self) -> bool {
+        self.mu_t_std > 0.0
     }
 }
 
@@ -434,6 +474,9 @@ pub struct Estimate {
     pub alpha: f64,
     /// Estimated slip ratios of the left and right track.
     pub slip: [f64; 2],
+    /// The ground's lateral friction coefficient mu_t and its std.
+    pub mu_t: f64,
+    pub std_mu_t: f64,
     /// Std of x, m.
     pub std_x: f64,
     /// Std of y, m.
