@@ -9,6 +9,7 @@
 
 use crate::actuation::{sprocket_command, ActuatorLimits, TrackCommand};
 use crate::law::*;
+use crate::pacing::{ground_pace, next_pace, paced_sample, target_pace, Pace, Pacing, LOOK_AHEAD_SAMPLES, NO_LIMIT};
 use crate::reference::{Circle, RefSample, WaypointPath};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
@@ -147,6 +148,11 @@ pub struct Options {
     /// slides at a 17 % smaller angle and the paper's turn then ends 16 cm off the path (7 cm with
     /// `w = 1`).
     pub slip_weight: Switch<f64>,
+    /// On: where the ground cannot carry the turn the reference asks for (more lateral
+    /// acceleration than a margin of `mu_t g`), the reference's timing yields and the path is
+    /// followed at the speed the ground carries (see [`crate::pacing`]); off: the reference's own
+    /// timing always.
+    pub pacing: Switch<Pacing>,
 }
 
 impl Options {
@@ -167,6 +173,7 @@ impl Options {
             track_speed_filter: e.track_speed_filter.off(),
             friction_at_command: false,
             slip_weight: e.slip_weight.off(),
+            pacing: e.pacing.off(),
         }
     }
 
@@ -194,6 +201,7 @@ impl Options {
             track_speed_filter: Switch::on(0.02),
             friction_at_command: true,
             slip_weight: Switch::on(0.5),
+            pacing: Switch::on(Pacing::default()),
         }
     }
 
@@ -214,6 +222,9 @@ pub struct ControllerState {
     pub previous: Option<([f64; 3], Vector2<f64>, f64)>,
     /// The track-speed filter's prediction of `(v, omega)` for the coming sample.
     pub track_twist: Option<[f64; 2]>,
+    /// Where the reference is followed at the coming sample (with pacing on; `None` before the
+    /// first sample).
+    pub pace: Option<Pace>,
 }
 
 /// Everything the controller computes at one sample.
@@ -241,6 +252,11 @@ pub struct ControlOutput {
     /// the law asked for over the coming sample, m/s2 and rad/s2.
     pub track_twist: [f64; 2],
     pub track_accel: [f64; 2],
+    /// Where the reference was followed (pacing on; else the reference's own timing, pace 1).
+    pub pace: Pace,
+    /// The reference is followed slower than its own timing, because the ground cannot carry its
+    /// turn (or could not, and the lag is not yet made up).
+    pub speed_limited: bool,
 }
 
 impl ControlOutput {
@@ -276,6 +292,7 @@ pub struct Controller {
 /// What the kinematic stage of the law hands to the dynamic one.
 struct KinematicCommand {
     reference: RefSample,
+    pace: Pace,
     /// Pose error (36), `e3` in m.
     e: [f64; 3],
     v_c: f64,
@@ -347,7 +364,7 @@ impl Controller {
         let big_l = self.model.gyration_length();
         let alpha = slip_angle(fb.twist.v, fb.twist.v_lat, self.options.v_alpha);
         let alpha_dot = slip_angle_rate(fb.twist.v, fb.twist.v_lat, self.options.v_alpha, rate);
-        let r = self.reference.sample(t);
+        let (r, pace) = self.followed_reference(t);
         // The slip angle the heading error (36) corrects for: measured, or blended with the
         // reference turn's (see Options::slip_weight).
         let (alpha_e, alpha_e_dot) = match self.options.slip_weight.get() {
@@ -387,15 +404,61 @@ impl Controller {
             twist_limited = true;
         }
         if let Some(lim) = self.options.twist_limits.get() {
-            let v_max =
-                lim.v_max.min(r.v.abs() + lim.catch_up_speed).min(lim.lateral_accel_max / omega_c.abs().max(1e-9));
+            let v_max = lim
+                .v_max
+                .min(r.v.abs() + lim.catch_up_speed)
+                .min(self.lateral_accel_max(&lim) / omega_c.abs().max(1e-9));
             if v_c.abs() > v_max {
                 v_c = v_max.copysign(v_c);
                 v_c_dot = 0.0;
                 twist_limited = true;
             }
         }
-        KinematicCommand { reference: r, e, v_c, omega_c, v_c_dot, omega_c_dot, twist_limited }
+        KinematicCommand { reference: r, pace, e, v_c, omega_c, v_c_dot, omega_c_dot, twist_limited }
+    }
+
+    /// The bound of the commanded turn's lateral acceleration `|v_c omega_c|`: the twist limit's,
+    /// and with pacing on at most the margin of the ground's `mu_t g` that the reference may ask
+    /// for too.
+    fn lateral_accel_max(&self, lim: &TwistLimits) -> f64 {
+        match self.options.pacing.get() {
+            Some(p) => lim.lateral_accel_max.min(p.friction_margin * self.model.terrain.mu_t * self.model.terrain.g),
+            None => lim.lateral_accel_max,
+        }
+    }
+
+    /// The reference as followed at controller time `t`, and where: at its own timing, or (pacing
+    /// on) at the reference time and pace of the memory, the turn ahead checked against the ground.
+    fn followed_reference(&self, t: f64) -> (RefSample, Pace) {
+        let Some(pacing) = self.options.pacing.get() else {
+            let own = Pace { time: t, ref_time: t, pace: 1.0, pace_rate: 0.0, ground_pace: NO_LIMIT };
+            return (self.reference.sample(t), own);
+        };
+        let mut pace =
+            self.state.pace.unwrap_or(Pace { time: t, ref_time: t, pace: 1.0, pace_rate: 0.0, ground_pace: 1.0 });
+        let r = self.reference.sample(pace.ref_time);
+        pace.ground_pace = self.ground_pace_ahead(pace.ref_time, pace.pace, &pacing);
+        if self.state.pace.is_none() {
+            pace.pace = pace.ground_pace.min(1.0);
+        }
+        (paced_sample(&r, pace.pace, pace.pace_rate), pace)
+    }
+
+    /// The largest pace the ground carries over the reference ahead of `ref_time`, within the
+    /// distance in which the pace can be brought down from `pace` ([`LOOK_AHEAD_SAMPLES`] samples).
+    fn ground_pace_ahead(&self, ref_time: f64, pace: f64, pacing: &Pacing) -> f64 {
+        let (v_peak, _) = self.reference.peak_twist();
+        let (mu_t, g) = (self.model.terrain.mu_t, self.model.terrain.g);
+        // braking the along-path speed pace v_peak at `accel` takes pace v_peak / accel seconds,
+        // in which the reference time advances by about pace times that
+        let horizon = pace * pace * v_peak / pacing.accel.max(1e-9);
+        let dt = horizon / (LOOK_AHEAD_SAMPLES - 1) as f64;
+        (0..LOOK_AHEAD_SAMPLES)
+            .map(|k| {
+                let r = self.reference.sample(ref_time + k as f64 * dt);
+                ground_pace(r.v, r.omega, mu_t, g, pacing.friction_margin)
+            })
+            .fold(NO_LIMIT, f64::min)
     }
 
     /// The computed-torque law (42) on the reduced model (31) for the command `k`, its track
@@ -430,6 +493,8 @@ impl Controller {
         let right = sprocket_command(p, f_r, v_track - half_b * w_track, &actuator);
         ControlOutput {
             reference: k.reference,
+            pace: k.pace,
+            speed_limited: k.pace.pace < 1.0,
             e: k.e,
             v_c: k.v_c,
             omega_c: k.omega_c,
@@ -522,6 +587,19 @@ impl Controller {
             _ => self.state.filtered = now,
         }
         self.state.previous = Some((now, out.e_v, h));
+        self.state.pace = self.options.pacing.get().map(|pacing| {
+            let p = out.pace;
+            let (v_peak, _) = self.reference.peak_twist();
+            let target = target_pace(p.ground_pace, p.time - p.ref_time, &pacing);
+            let pace = next_pace(p.pace, target, h, v_peak, pacing.accel);
+            Pace {
+                time: p.time + h,
+                ref_time: p.ref_time + h * (p.pace + pace) / 2.0,
+                pace,
+                pace_rate: if h > 0.0 { (pace - p.pace) / h } else { 0.0 },
+                ground_pace: p.ground_pace,
+            }
+        });
         self.state.track_twist = self
             .options
             .track_speed_filter

@@ -4,4 +4,5 @@
 pub mod actuation;
 pub mod controller;
 pub mod law;
+pub mod pacing;
 pub mod reference;

@@ -223,6 +223,12 @@ impl<M> Variable<M> {
         )
     }
 
+    /// A discrete Boolean output: a flag that changes only at communication points, read with
+    /// `fmi2GetBoolean`.
+    pub fn boolean_output(name: &'static str, description: &'static str, get: fn(&M) -> bool) -> Self {
+        Self::new(name, description, Causality::Output, Variability::Discrete, Access::Boolean { get, set: None })
+    }
+
     /// A continuous Real input.
     pub fn input(
         name: &'static str,

@@ -289,6 +289,23 @@ impl TrackedVehicleController {
     }
 }
 
+impl TrackedVehicleController {
+    /// How the reference's timing yields to the ground: parameters and what a user sees of it
+    /// (appended after the variables of earlier versions, so that their value references stay).
+    #[rustfmt::skip]
+    fn pacing_variables() -> Vec<Variable<Self>> {
+        vec![
+            switch!("pace_to_ground", "Where the ground cannot carry the turn the reference asks for (more lateral acceleration than friction_margin mu_t g, mu_t the input mu_t_est or the parameter), follow the path at the speed the ground carries: the reference's timing yields, the path does not; the lag is made up where the ground allows (off: the reference's own timing always)", pacing.on),
+            parameter!("friction_margin", None, Some(1e-3), Some(1.0), "pace_to_ground: the fraction of mu_t g a turn may ask for as lateral acceleration", settings.options.pacing.value.friction_margin),
+            parameter!("pace_accel", Some("m/s2"), Some(1e-3), Some(100.0), "pace_to_ground: the along-path acceleration with which the speed yields and comes back", settings.options.pacing.value.accel),
+            Variable::boolean_output("speed_limited", "pace_to_ground: true while the reference is followed slower than its own timing, because the ground cannot carry its turn (or could not, and the lag is not yet made up)", |s: &Self| s.out.speed_limited)
+                .depends_on(&[]).initially_depends_on(INPUTS),
+            output!("v_allowed", Some("m/s"), "The speed the ground carries on the reference ahead, at most the reference's own speed (pace_to_ground; else the reference's speed)", |o| o.pace.ground_pace.min(1.0) * (o.reference.v / o.pace.pace.max(1e-12)).abs()),
+            output!("t_ref", Some("s"), "The reference time followed: the time itself, or behind it by the lag that slowing for the ground left (pace_to_ground)", |o| o.pace.ref_time),
+        ]
+    }
+}
+
 impl Model for TrackedVehicleController {
     type Running = ControllerRun;
 
@@ -381,6 +398,7 @@ impl Model for TrackedVehicleController {
         // The law divides by mu_t (the zero of the sliding vehicle, a = 2 mu_t g / (l |omega|)).
         fmu_common::narrow(&mut vars, &fmu_common::MU_T_DIVISOR);
         // Appended after the variables of earlier versions, so that their value references stay.
+        vars.extend(Self::pacing_variables());
         vars.push(
             Variable::input("mu_t_est", "Lateral friction coefficient of the ground as an estimator has learnt it (the estimator's output of the same name): the law takes it in place of the parameter mu_t, in the reference turn's slip angle, the friction feed-forward and the gain limits. 0, the start value, which an unconnected input keeps: the parameter mu_t", None, |s: &Self| s.mu_t_est, |s, v| s.mu_t_est = v)
                 .range(Some(0.0), Some(MU_T_LARGEST)),
