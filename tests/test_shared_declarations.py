@@ -10,10 +10,14 @@ plant's state into the controller, its sensor readings into the estimator, the
 commands back into the plant) is an output in one and an input in the other,
 so only its type and unit must agree.
 
-One difference is declared on purpose and checked as such: the controller and
-the estimator accept `mu_t` from 1e-3 on (the law's gain limit and the lateral
-aid divide by it) while the plant also takes a frictionless terrain, `mu_t = 0`
-(fmu-common's `MU_T_DIVISOR`, the `MU_T` declaration with a narrower min)."""
+Two differences are declared on purpose and checked as such: the controller
+and the estimator accept `mu_t` from 1e-3 on (the law's gain limit and the
+lateral aid divide by it) while the plant also takes a frictionless terrain,
+`mu_t = 0` (fmu-common's `MU_T_DIVISOR`, the `MU_T` declaration with a
+narrower min); and the plant's terrain parameters `mu_t`, `mu_l`, `c`, `phi`,
+`K` are tunable (the ground may change during a run, fmu-plant's
+`TUNABLE_TERRAIN`) while the controller's and the estimator's models of the
+terrain stay fixed."""
 
 import zipfile
 import xml.etree.ElementTree as ET
@@ -24,8 +28,11 @@ NAMES = ["TrackedVehiclePlant", "TrackedVehicleController", "TrackedVehicleEstim
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
 #: What must agree between the declarations of a parameter carried by several FMUs.
 PARAMETER_FIELDS = ("causality", "variability", "type", "declaredType", "start", "unit", "min", "max", "description")
-#: The only declared differences: name -> {field: {FMU: value}} for the FMUs that narrow it.
-NARROWED = {"mu_t": {"min": {"TrackedVehicleController": "0.001", "TrackedVehicleEstimator": "0.001"}}}
+#: The only declared differences: name -> {field: {FMU: value}} for the FMUs that narrow its range
+#: (min) or make it tunable (variability).
+TUNABLE = {"variability": {"TrackedVehiclePlant": "tunable"}}
+NARROWED = {"mu_t": {"min": {"TrackedVehicleController": "0.001", "TrackedVehicleEstimator": "0.001"}, **TUNABLE},
+            **{name: TUNABLE for name in ("mu_l", "c", "phi", "K")}}
 #: What must agree between the ends of a connected signal.
 SIGNAL_FIELDS = ("type", "unit")
 
@@ -98,6 +105,8 @@ def test_a_declared_narrowing_is_what_the_descriptions_say(declarations, name):
             assert declarations[fmu][name][field] == value, f"{fmu}: {name}.{field}"
             if field == "min":
                 assert float(value) > float(other), f"{fmu}: {name}.{field} {value} is not narrower than {other}"
+            if field == "variability":
+                assert other == "fixed", f"{name}: the other FMUs' models of the terrain are {other}"
 
 
 def test_a_shared_name_is_a_parameter_everywhere_or_nowhere(declarations):

@@ -59,6 +59,22 @@ impl<M: Model> Harness<M> {
         self.model.do_step(running, &ctx, step)
     }
 
+    /// What setting tunable parameters does once the run has started, after the caller has
+    /// written them into the model at `time`: [`Model::retune`], the model restored to `before`
+    /// (the model as it was before the caller wrote them) on failure. Before
+    /// [`Harness::exit_initialization`] an [`ModelError::Error`].
+    pub fn retune(&mut self, time: f64, before: M) -> Result<(), ModelError> {
+        let Some(running) = self.running.as_mut() else {
+            return Err(ModelError::Error("the harness has not started the run".into()));
+        };
+        let ctx = Context::new(time, self.start_time, &self.logger);
+        let retuned = self.model.retune(running, &ctx);
+        if retuned.is_err() {
+            self.model = before;
+        }
+        retuned
+    }
+
     /// Brings the outputs up to date at `time`: [`Model::update_outputs`] once the run has
     /// started, else [`Model::initial_outputs`] from a fresh [`Model::preview`].
     pub fn outputs_at(&mut self, time: f64) {

@@ -298,7 +298,10 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    /// `fmi2SetReal` and friends. All values are checked before any is applied.
+    /// `fmi2SetReal` and friends. All values are checked before any is applied. Once the run has
+    /// started, tunable parameters set by the call are handed to the engine ([`Model::retune`],
+    /// once per call, after every value is written); if the model refuses them, the model is
+    /// restored as it was and the call fails with `fmi2Error`.
     pub fn set_values(&mut self, function: &str, vrs: &[u32], values: &[Value]) -> fmi2Status {
         if let Err(s) = self.check_sequence(Call::SetValues, function) {
             return s;
@@ -316,8 +319,15 @@ impl<M: Model> Instance<M> {
         if vrs.iter().any(|&vr| self.variables[vr as usize].causality != model_description::Causality::Input) {
             self.preview = None;
         }
-        // Only a String setter can refuse a value after the checks above.
-        let before = values.iter().any(|v| matches!(v, Value::String(_))).then(|| self.model.clone());
+        // A tunable parameter set while running goes on to the engine, which may refuse it.
+        let retune = self.running.is_some()
+            && vrs.iter().any(|&vr| {
+                let v = &self.variables[vr as usize];
+                v.causality == model_description::Causality::Parameter
+                    && v.variability == model_description::Variability::Tunable
+            });
+        // Only a String setter or the engine can refuse a value after the checks above.
+        let before = (retune || values.iter().any(|v| matches!(v, Value::String(_)))).then(|| self.model.clone());
         for (&vr, value) in vrs.iter().zip(values) {
             let v = &self.variables[vr as usize];
             let applied = match (&v.access, value) {
@@ -345,8 +355,21 @@ impl<M: Model> Instance<M> {
                 return self.fail(fmi2Status::Error, &e);
             }
         }
+        let mut status = fmi2Status::OK;
+        if let (true, Some(running)) = (retune, self.running.as_mut()) {
+            let ctx = Context::new(self.time, self.start_time, &self.logger);
+            let retuned = self.model.retune(running, &ctx);
+            status = ctx.success_status();
+            if let Err(e) = retuned {
+                if let Some(before) = before {
+                    self.model = before;
+                }
+                return self
+                    .fail(fmi2Status::Error, &format!("{function}: refused by the running model: {}", e.message()));
+            }
+        }
         self.outputs_stale = true;
-        fmi2Status::OK
+        status
     }
 
     pub fn do_step(&mut self, t: f64, h: f64) -> fmi2Status {

@@ -85,7 +85,8 @@ pub struct ModelInfo {
 /// - **running** (from `fmi2ExitInitializationMode` on): [`Model::start`] checks the parameters
 ///   as a whole and creates the engine of the run, a [`Model::Running`] the layer holds and hands
 ///   to [`Model::do_step`] and [`Model::update_outputs`]. There is no "not initialised" case:
-///   the layer calls these only with the engine.
+///   the layer calls these only with the engine. A tunable parameter the importer sets between
+///   steps reaches the engine through [`Model::retune`].
 ///
 /// Every call gets a [`Context`]: the current time, the start time and the logger (messages in
 /// the model's own log categories, [`Model::log_categories`], filtered and capped by the layer).
@@ -142,6 +143,20 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// what a `String` error converts into, or [`ModelError::Terminate`]) or `fmi2Error`
     /// ([`ModelError::Error`]); either way the model and `running` must be left as they were.
     fn do_step(&mut self, running: &mut Self::Running, ctx: &Context, step: f64) -> Result<(), ModelError>;
+
+    /// Hands the running engine the tunable parameters the importer has just set: called by
+    /// `fmi2SetReal` and friends after they have written one or more tunable parameters (each
+    /// already within its declared min/max) while the run is on (from `fmi2ExitInitializationMode`
+    /// on), once per call, before the outputs are read or the next `fmi2DoStep` advances
+    /// `running`. Check the parameters as [`Model::start`] does and bring `running` into line, so
+    /// that it works with the new values from the next step on. On `Err` (a message naming the
+    /// offending parameter and its allowed range) the call returns `fmi2Error` and the layer
+    /// restores the model as it was before the call; `running` must be left as it was (as by
+    /// [`Model::do_step`]). Default: `Ok`, nothing (a model that reads its tunable parameters from
+    /// `self` at each step needs nothing more).
+    fn retune(&mut self, _running: &mut Self::Running, _ctx: &Context) -> Result<(), ModelError> {
+        Ok(())
+    }
 
     /// Brings output values up to date with the running engine and the current inputs. The layer
     /// calls it before outputs are read after anything changed. Default: nothing.

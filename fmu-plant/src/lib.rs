@@ -7,7 +7,7 @@
 //! parameter and state structs, and the step.
 
 use fmi2::logging::Num;
-use fmi2::model_description::{DefaultExperiment, EnumerationItem, SimpleType};
+use fmi2::model_description::{DefaultExperiment, EnumerationItem, SimpleType, Variability};
 use fmi2::{Context, Model, ModelError, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 use vehicle::{Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, StepStats, Tolerances, Twist};
@@ -66,6 +66,13 @@ impl Default for Commands {
         Commands { omega_l: DEFAULT_OMEGA_L_CMD, omega_r: DEFAULT_OMEGA_R_CMD, f_l: 0.0, f_r: 0.0 }
     }
 }
+
+/// The parameters that may change during a run (variability `tunable`): the terrain's `mu_t`,
+/// `mu_l`, `c`, `phi` and `K`, the ground under the tracks. Set between steps, they act from the
+/// next `fmi2DoStep` on ([`vehicle::Plant::set_terrain`]); the FMU state carries the values in
+/// force. The controller and the estimator keep their own terrain models, fixed.
+pub const TUNABLE_TERRAIN: [&str; 5] =
+    [fmu_common::MU_T.name, fmu_common::MU_L.name, fmu_common::C.name, fmu_common::PHI.name, fmu_common::K.name];
 
 /// The plant's log category: the work of the internal integrator at each communication step.
 pub const LOG_INTEGRATOR: &str = "logIntegrator";
@@ -341,6 +348,9 @@ impl Model for TrackedVehiclePlant {
         variables.extend(numerics_and_diagnostics());
         variables.extend(fmu_common::plant_parameters());
         variables.push(gps_fix_count());
+        for v in variables.iter_mut().filter(|v| TUNABLE_TERRAIN.contains(&v.name)) {
+            v.variability = Variability::Tunable;
+        }
         variables
     }
 
@@ -369,6 +379,13 @@ impl Model for TrackedVehiclePlant {
         if let Some(plant) = preview {
             self.out = plant.outputs(&self.drive());
         }
+    }
+
+    /// A terrain parameter set between steps: checked as at initialization (the parameters as a
+    /// whole), then the running plant drives on the new ground from the next step on.
+    fn retune(&mut self, plant: &mut Plant, _ctx: &Context) -> Result<(), ModelError> {
+        self.params.validate().map_err(ModelError::Error)?;
+        plant.set_terrain(self.params.terrain).map_err(ModelError::Error)
     }
 
     fn do_step(&mut self, plant: &mut Plant, ctx: &Context, step: f64) -> Result<(), ModelError> {

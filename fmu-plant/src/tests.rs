@@ -444,3 +444,52 @@ fn gps_fix_count_is_the_last_variable_and_counts_the_fixes() {
         assert_eq!(count(&s), before, "period {period}");
     }
 }
+
+#[test]
+fn exactly_the_terrain_parameters_are_tunable() {
+    let md = fmi2::description::model_description::<TrackedVehiclePlant>();
+    let tunable: Vec<&str> = md
+        .variables
+        .iter()
+        .filter(|v| v.variability == fmi2::model_description::Variability::Tunable)
+        .map(|v| v.name.as_str())
+        .collect();
+    assert_eq!(tunable, ["K", "c", "phi", "mu_l", "mu_t"]);
+    for v in md.variables.iter().filter(|v| tunable.contains(&v.name.as_str())) {
+        assert_eq!(v.causality, Causality::Parameter, "{}", v.name);
+    }
+}
+
+#[test]
+fn a_tunable_terrain_parameter_reaches_the_running_plant() {
+    // coasting straight at 5 m/s: each track's resistance is mu_l W/2 (eq. 24)
+    let mut s = initialised(|s| {
+        s.actuation = ACTUATION_TRACTIVE_FORCES;
+        s.initial.v0 = 5.0;
+    })
+    .unwrap();
+    let mut t = 0.0;
+    for _ in 0..10 {
+        s.do_step(t, 1e-3).unwrap();
+        t += 1e-3;
+    }
+    let before = s.model.clone();
+    set(&mut s, "mu_l", 0.3);
+    set(&mut s, "K", 0.05);
+    s.retune(t, before).unwrap();
+    let plant = s.running.as_ref().unwrap();
+    assert_eq!((plant.params.terrain.mu_l, plant.params.terrain.k), (0.3, 0.05));
+    assert_eq!(plant.params, s.params);
+    s.validate_state().unwrap();
+    s.update_outputs();
+    assert_eq!((s.out.forces.r_l, s.out.forces.r_r), (0.3 * s.params.weight() / 2.0, 0.3 * s.params.weight() / 2.0));
+    s.do_step(t, 1e-3).unwrap();
+
+    // a value the plant's own checks refuse (the layer's range check bypassed): nothing changes
+    let (model, plant) = (s.model.clone(), s.running.clone());
+    set(&mut s, "phi", 1.57);
+    let e = s.retune(t, model.clone()).unwrap_err();
+    assert!(matches!(&e, ModelError::Error(m) if m.contains("terrain.phi")), "{e:?}");
+    assert_eq!(s.params, model.params);
+    assert_eq!(s.running, plant);
+}

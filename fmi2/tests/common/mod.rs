@@ -64,6 +64,10 @@ pub const MAX_STEP: f64 = 1e3;
 pub const TERMINATE_INPUT: f64 = 777.0;
 /// `do_step` completes with a warning for this input value ([`fmi2::Context::warn`]).
 pub const WARN_INPUT: f64 = 555.0;
+/// The toy's own check of its parameters as a whole, at `fmi2ExitInitializationMode` and when the
+/// tunable `gain` is set while running: `|gain| T` must not exceed this (`gain` has no declared
+/// range, so only the model refuses it).
+pub const GAIN_T_LIMIT: f64 = 1e7;
 /// The toy's own log category: one debug message per step.
 pub const LOG_TOY_STEPS: &str = "logToySteps";
 
@@ -139,7 +143,12 @@ impl Model for Toy {
                 self.t
             )));
         }
+        self.check_gain()?;
         Ok(ToyRun::default())
+    }
+
+    fn retune(&mut self, _running: &mut ToyRun, _ctx: &fmi2::Context) -> Result<(), fmi2::ModelError> {
+        self.check_gain()
     }
 
     fn preview(&self, _ctx: &fmi2::Context) -> Option<ToyRun> {
@@ -192,6 +201,19 @@ impl Model for Toy {
         fmi2::finite::all_finite("toy", self)?;
         if self.label.is_empty() || self.label.contains('!') {
             return Err(format!("label {:?} is not one its setter accepts", self.label));
+        }
+        Ok(())
+    }
+}
+
+impl Toy {
+    /// `|gain| T` within [`GAIN_T_LIMIT`].
+    fn check_gain(&self) -> Result<(), fmi2::ModelError> {
+        if self.gain.abs() * self.t > GAIN_T_LIMIT {
+            return Err(fmi2::ModelError::Error(format!(
+                "parameter 'gain' = {} with 'T' = {} s: |gain| T must not exceed {GAIN_T_LIMIT} s",
+                self.gain, self.t
+            )));
         }
         Ok(())
     }

@@ -10,7 +10,7 @@ use crate::dynamics::{
     forces, icr_offset, sin_cos_near, slip_angle, track_speeds, twist_rate, Drive, ForceModel, Forces,
 };
 use crate::integrator::{integrate, IntegratorError, Memory, SplitState, SplitSystem, StepStats, Tolerances};
-use crate::params::PlantParams;
+use crate::params::{PlantParams, TerrainParams};
 use crate::planar::{PlanarState, Pose, Twist};
 use crate::sensors::{
     accelerometer_integrands, accelerometer_readings, channel, gps_position, gps_sample_at,
@@ -223,6 +223,25 @@ impl Plant {
         self.state.start_time = t0;
         self.state.gps_hold = GpsHold { index: 0, pose: self.state.pose };
         self.state.gps_fixes = 1;
+    }
+
+    /// The ground changes under the running plant: `terrain` replaces `params.terrain` from the
+    /// next [`Plant::advance`] on, if the parameters with it pass [`PlantParams::validate`] (else
+    /// the error says which is out of its range and the plant is left as it was). The pose, the
+    /// twist and the sensors' memory of the last step are kept; the integrator's memory is not
+    /// carried over the jump in the forces: the next internal step starts from the proposal that
+    /// follows a jump of the drive ([`PlantState::h_restart`]) with a fresh Jacobian. The terrain
+    /// already in force changes nothing (not even the integrator's memory).
+    pub fn set_terrain(&mut self, terrain: TerrainParams) -> Result<(), String> {
+        if terrain == self.params.terrain {
+            return Ok(());
+        }
+        let params = PlantParams { terrain, ..self.params };
+        params.validate()?;
+        self.params = params;
+        self.state.h_next = self.state.h_restart;
+        self.state.jacobian = None;
+        Ok(())
     }
 
     /// GPS fixes taken since the start, counting the one taken at the start: with `gps_period > 0`

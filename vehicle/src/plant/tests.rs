@@ -411,3 +411,57 @@ fn extreme_but_finite_inputs_stay_finite() {
         }
     }
 }
+
+#[test]
+fn a_terrain_change_acts_from_the_next_step_on() {
+    // Coasting straight at 10 m/s: each track slides faster than the Coulomb ramp, so
+    // m v' = -2 mu_l W/2 (eq. 24), v' = -mu_l g, before and after the change.
+    let coast = Drive::TractiveForces { f_l: 0.0, f_r: 0.0 };
+    let mut p = plant_at(Twist { v: 10.0, v_lat: 0.0, omega: 0.0 });
+    run(&mut p, coast, 0.2, 1e-3);
+    let g = p.params.terrain.g;
+    let v0 = p.state.twist.v;
+    run(&mut p, coast, 0.1, 1e-3);
+    assert!(((v0 - p.state.twist.v) / 0.1 - 0.6 * g).abs() < 1e-6 * g);
+    assert!(p.state.jacobian.is_some());
+    let before = p.state;
+    p.set_terrain(TerrainParams { mu_l: 0.25, ..p.params.terrain }).unwrap();
+    assert_eq!(p.params.terrain.mu_l, 0.25);
+    // the state is kept; the integrator restarts as after a jump of the drive, with a fresh Jacobian
+    assert_eq!((p.state.pose, p.state.twist, p.state.last_step), (before.pose, before.twist, before.last_step));
+    assert_eq!((p.state.h_next, p.state.jacobian), (before.h_restart, None));
+    let f = p.outputs(&coast).forces;
+    assert_eq!((f.r_l, f.r_r), (0.25 * p.params.weight() / 2.0, 0.25 * p.params.weight() / 2.0));
+    let v1 = p.state.twist.v;
+    run(&mut p, coast, 0.1, 1e-3);
+    assert!(((v1 - p.state.twist.v) / 0.1 - 0.25 * g).abs() < 1e-6 * g, "{}", p.state.twist.v);
+}
+
+#[test]
+fn a_refused_or_unchanged_terrain_leaves_the_plant_as_it_was() {
+    let d = turn_drive(8.0, 0.8);
+    let mut p = plant_at(Twist::default());
+    run(&mut p, d, 0.3, 1e-3);
+    let kept = p.clone();
+    type Edit = fn(&mut TerrainParams);
+    for (edit, name) in [
+        ((|t| t.mu_l = -0.1) as Edit, "terrain.mu_l"),
+        (|t| t.mu_t = f64::NAN, "terrain.mu_t"),
+        (|t| t.c = 2e7, "terrain.c"),
+        (|t| t.phi = 1.6, "terrain.phi"),
+        (|t| t.k = 0.0, "terrain.k"),
+    ] {
+        let mut t = p.params.terrain;
+        edit(&mut t);
+        let e = p.set_terrain(t).unwrap_err();
+        assert!(e.contains(name), "{e} should name {name}");
+        assert_eq!(p, kept);
+    }
+    // the terrain in force: not even the integrator's memory changes, so the run continues bit for bit
+    p.set_terrain(kept.params.terrain).unwrap();
+    assert_eq!(p, kept);
+    let mut q = kept.clone();
+    run(&mut p, d, 0.1, 1e-3);
+    run(&mut q, d, 0.1, 1e-3);
+    assert_eq!(p, q);
+}
