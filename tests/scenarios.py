@@ -66,6 +66,10 @@ class Scenario:
     estimator: dict | None = None
     #: sensor noise figures, set in the plant and (but the seed) in the estimator
     sensors: dict = field(default_factory=dict)
+    #: variables changed during the run, (time s, instance, variable, value):
+    #: each set at the first communication point t >= time, e.g. the ground
+    #: under the plant, [(10.0, "plant", "mu_l", 0.3)] (see `cosim.System.run`)
+    changes: list = field(default_factory=list)
 
 
 SCENARIOS = {
@@ -159,14 +163,16 @@ def simulate(fmus: pathlib.Path, scenario: Scenario, progress=None, plant_overri
     """Runs one scenario; returns {'time', 'plant.x', ..., 'controller.e1', ...,
     'failure'}. The instances get their parameters, then the system
     initialises them together (enter, propagate, exit) and steps them with
-    `master` ("ordered" or "jacobi", see `cosim.System`). `gps_fix_count`:
+    `master` ("ordered" or "jacobi", see `cosim.System`), making the
+    scenario's `changes` on the way. `gps_fix_count`:
     see `build`; `record_more`: {instance: [variable, ...]} recorded besides."""
     system, record = build(fmus, scenario, plant_overrides, controller_overrides, estimator_overrides, master,
                            gps_fix_count)
     record = {name: variables + (record_more or {}).get(name, []) for name, variables in record.items()}
     try:
         system.initialize()
-        data = system.run(scenario.t_end, scenario.h, record, progress=progress, before_step=before_step)
+        data = system.run(scenario.t_end, scenario.h, record, progress=progress, before_step=before_step,
+                          changes=scenario.changes)
         data["failure"] = system.failure
         return data
     finally:

@@ -245,6 +245,7 @@ def test_failing_runs_are_rows_with_the_fmus_message(fmus, two_workers, tmp_path
         tmp_path / "summary.md").read_text()
 
 
+CHANGE = 'scenario = "C_tramming_circle"\nruns = 2\n[[change]]\n'
 BAD = [
     ("scenario", 'scenario = "Z_no_such_scenario"\nruns = 2\n'),
     ("scenario", "runs = 2\n"),
@@ -283,7 +284,82 @@ BAD = [
     ("criteria.est_position_rms_m",
      'scenario = "C_tramming_circle"\nruns = 2\n[criteria]\nest_position_rms_m = 0.02\n'),
     ("criteria.path_max_m", 'scenario = "C_tramming_circle"\nruns = 2\n[criteria]\npath_max_m = -1.0\n'),
+    ("change", 'scenario = "C_tramming_circle"\nruns = 2\nchange = 3\n'),
+    ("change1.parameter", CHANGE + 'parameter = "plant.m"\ntime = 1.0\nvalue = 3000.0\n'),
+    ("change1.parameter", CHANGE + 'parameter = "controller.mu_l"\ntime = 1.0\nvalue = 0.3\n'),
+    ("change1.parameter", CHANGE + 'parameter = "tractor.mu_l"\ntime = 1.0\nvalue = 0.3\n'),
+    ("change1.parameter", CHANGE + 'parameter = "plant.mu_x"\ntime = 1.0\nvalue = 0.3\n'),
+    ("change1.parameter", CHANGE + 'parameter = "estimator.mu_t"\ntime = 1.0\nvalue = 0.3\n'),
+    ("change1.value", CHANGE + 'parameter = "plant.mu_l"\ntime = 1.0\n'),
+    ("change1.at", CHANGE + 'parameter = "plant.mu_l"\nat = 1.0\ntime = 1.0\nvalue = 0.3\n'),
+    ("change1.time", CHANGE + 'parameter = "plant.mu_l"\ntime = 30.0\nvalue = 0.3\n'),
+    ("change1.time", CHANGE + 'parameter = "plant.mu_l"\ntime = { normal = [0.0, 1.0] }\nvalue = 0.3\n'),
+    ("change1.plant.mu_l", CHANGE + 'parameter = "plant.mu_l"\ntime = 1.0\nvalue = { uniform = [0.3, 11.0] }\n'),
+    ("change2.plant.K", CHANGE + 'parameter = "plant.mu_l"\ntime = 1.0\nvalue = 0.3\n'
+     '[[change]]\nparameter = "plant.K"\ntime = 2.0\nvalue = "soft"\n'),
 ]
+
+
+#: The ground changes during each run: mu_l drawn, at a time drawn.
+CHANGING = """
+scenario = "C_tramming_circle"
+runs = 3
+seed = 10
+t_end = 6.0
+
+[plant]
+mu_t = { uniform = [0.72, 0.88] }
+
+[[change]]
+parameter = "plant.mu_l"
+time = { uniform = [2.0, 4.0] }
+value = { uniform = [0.2, 0.3] }
+
+[[change]]
+parameter = "plant.c"
+time = 5.0
+value = 50000.0
+"""
+
+
+def test_a_change_is_drawn_per_run_and_made_during_it(fmus, two_workers, tmp_path):
+    import dataclasses
+
+    import scenarios as S
+    from campaign import metrics as M
+
+    spec = parse(CHANGING, fmus)
+    assert [(c.unit, c.name) for c in spec.changes] == [("plant", "mu_l"), ("plant", "c")]
+    keys = ["plant.mu_t", "change1.time", "change1.plant.mu_l", "change2.time", "change2.plant.c"]
+    assert [p.key for p in spec.parameters] == keys
+    draws = spec.draw_all()
+    for values in draws:
+        assert 2.0 <= values["change1.time"] <= 4.0 and 0.2 <= values["change1.plant.mu_l"] <= 0.3
+        assert (values["change2.time"], values["change2.plant.c"]) == (5.0, 50000.0)
+    assert len({d["change1.time"] for d in draws}) == 3
+    # drawn like any parameter: from the key's own stream, whatever else the spec holds
+    alone = parse(CHANGING.split("[plant]")[0] + CHANGING.split("mu_t = { uniform = [0.72, 0.88] }")[1], fmus)
+    assert [d["change1.time"] for d in alone.draw_all()] == [d["change1.time"] for d in draws]
+    assert spec.overrides(draws[0]) == {"plant": {"mu_t": draws[0]["plant.mu_t"]}, "controller": {}, "estimator": {}}
+    assert spec.scheduled(draws[0]) == [(draws[0]["change1.time"], "plant", "mu_l", draws[0]["change1.plant.mu_l"]),
+                                        (5.0, "plant", "c", 50000.0)]
+    assert "changes" not in parse(SPEC, fmus).identity()["scenario_definition"], "old campaigns keep their identity"
+
+    frame = runner.run_campaign(spec, tmp_path, fmus, client=two_workers, progress=False, log=lambda *a: None).frame
+    assert [c for c in keys if c not in frame.columns] == []
+    assert "`change1.plant.mu_l` | uniform [0.2, 0.3]" in (tmp_path / "summary.md").read_text()
+    # run 1 again by hand with the drawn values: the same figures, and not those of the ground unchanged
+    values = draws[1]
+    scenario = dataclasses.replace(S.SCENARIOS["C_tramming_circle"], t_end=6.0, changes=spec.scheduled(values))
+    overrides = {"mu_t": values["plant.mu_t"], "seed": 11}
+    figures = {}
+    for name, run in [("changed", scenario), ("unchanged", dataclasses.replace(scenario, changes=[]))]:
+        figures[name] = M.extract(S.metrics(run, S.simulate(fmus, run, plant_overrides=overrides)), False)
+    row = frame.iloc[1]
+    assert row["change1.plant.mu_l"] == values["change1.plant.mu_l"] and row["seed"] == 11
+    names = [m.name for m in M.metrics_for(False)]
+    assert [row[m] for m in names] == [figures["changed"][m] for m in names]
+    assert figures["changed"]["along_track_lag_final_m"] != figures["unchanged"]["along_track_lag_final_m"]
 
 
 @pytest.mark.parametrize("key, text", BAD, ids=[f"{k}-{i}" for i, (k, _) in enumerate(BAD)])

@@ -111,7 +111,7 @@ def simulate(fmus: pathlib.Path, scenario, overrides: dict, master: str):
                              overrides.get("estimator"), master)
     try:
         system.initialize()
-        data = system.run(scenario.t_end, scenario.h, record)
+        data = system.run(scenario.t_end, scenario.h, record, changes=scenario.changes)
         data["failure"] = system.failure
         return data, ""
     except FMICallException as e:  # an FMU refused a call: the run fails, with its messages

@@ -18,6 +18,7 @@ and to those that join later.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import logging
 import os
@@ -153,7 +154,13 @@ def _slots(client) -> int:
 
 def _tasks(spec: Spec, draws: list[dict], runs: list[int], key: str) -> list[dict]:
     scenario = spec.scenario_object()
-    return [{"run": i, "seed": spec.noise_seed(i), "scenario": scenario, "master": spec.master,
+
+    def of_run(i):  # the scenario with the run's drawn changes, if the spec has any
+        if not spec.changes:
+            return scenario
+        return dataclasses.replace(scenario, changes=list(scenario.changes) + spec.scheduled(draws[i]))
+
+    return [{"run": i, "seed": spec.noise_seed(i), "scenario": of_run(i), "master": spec.master,
              "overrides": spec.overrides(draws[i]), "has_estimator": spec.has_estimator, "fmus": key}
             for i in runs]
 

@@ -19,6 +19,11 @@ parameters of every run drawn from it.
     [criteria]                                 # optional: metric = max allowed
     path_max_m = 0.05
 
+    [[change]]                                 # optional, any number: a tunable
+    parameter = "plant.mu_l"                   # parameter changed during the run
+    time = { uniform = [8.0, 12.0] }           # s, fixed or drawn, in [0, t_end]
+    value = { uniform = [0.3, 0.4] }           # fixed or drawn, in its declared range
+
 A value is fixed (a number, a boolean, a string, as the parameter's type
 asks) or a distribution: `uniform = [low, high]`, `normal = [mean, std]`,
 `loguniform = [low, high]` (0 < low) for Real parameters, `choice = [v, ...]`
@@ -26,13 +31,21 @@ for any type. The sections set parameters of one FMU only: a drawn plant
 parameter makes the truth differ from the controller's and the estimator's
 models, which keep their own values.
 
+A `[[change]]` sets a tunable parameter (variability "tunable" in the model
+description: the plant's terrain) at the first communication point t >=
+`time` of the run (`scenarios.Scenario.changes`, `cosim.System.run`). Its
+time and value are drawn like parameters, under the keys `change<k>.time`
+and `change<k>.<unit>.<name>` (k = 1, 2, ... in the spec's order), which
+are also their columns in runs.parquet.
+
 Everything is checked before any run starts, and a `SpecError` names the key
 at fault: an unknown scenario, section or top-level key, a name that is not a
 parameter of that FMU (an input, an output, a misspelling), a value of the
 wrong type or outside the range the model description declares (a
 distribution's bounds, and every value a normal distribution draws for the
 campaign's runs), a malformed distribution, an unknown metric or a bad limit
-in [criteria].
+in [criteria], a change of a parameter that is not tunable or at a time
+outside [0, t_end].
 
 Draws are reproducible whatever executes them: the value of parameter `key`
 in run `i` comes from its own generator, `numpy.random.default_rng([seed, i,
@@ -59,7 +72,9 @@ from . import metrics as M
 #: The FMU of each section.
 UNITS = {"plant": "TrackedVehiclePlant.fmu", "controller": "TrackedVehicleController.fmu",
          "estimator": "TrackedVehicleEstimator.fmu"}
-TOP_KEYS = ["scenario", "runs", "seed", "t_end", "master", "plant", "controller", "estimator", "criteria"]
+TOP_KEYS = ["scenario", "runs", "seed", "t_end", "master", "plant", "controller", "estimator", "criteria", "change"]
+#: The keys of one [[change]].
+CHANGE_KEYS = ("parameter", "time", "value")
 MASTERS = ("ordered", "jacobi")
 #: Parameters the campaign sets itself.
 OWNED = {"plant.seed": "the campaign sets the noise seed (run i: seed + i); set the top-level `seed` instead"}
@@ -223,6 +238,19 @@ class Parameter:
         return not isinstance(self.dist, Fixed)
 
 
+@dataclass(frozen=True)
+class Change:
+    """One [[change]]: the tunable parameter `unit.name` set during each run,
+    at the time and to the value its two `Parameter`s draw (their `unit` is
+    `change<k>`, so their keys are `change<k>.time` and
+    `change<k>.<unit>.<name>`)."""
+
+    unit: str
+    name: str
+    time: Parameter
+    value: Parameter
+
+
 # -- the spec ----------------------------------------------------------------
 
 
@@ -245,6 +273,8 @@ class Spec:
     text: str = ""
     #: where it was read from, for messages
     source: str = "spec"
+    #: the [[change]] tables (their time and value are among `parameters`)
+    changes: list[Change] = dataclasses.field(default_factory=list)
 
     @property
     def metric_names(self) -> list[str]:
@@ -281,8 +311,14 @@ class Spec:
         """{unit: {name: value}} from a run's values by key."""
         out: dict[str, dict] = {unit: {} for unit in UNITS}
         for p in self.parameters:
-            out[p.unit][p.name] = values[p.key]
+            if p.unit in UNITS:  # not the time or value of a change
+                out[p.unit][p.name] = values[p.key]
         return out
+
+    def scheduled(self, values: dict) -> list[tuple]:
+        """The run's changes from its values by key: [(time, unit, name,
+        value)], as `scenarios.Scenario.changes` takes them."""
+        return [(values[c.time.key], c.unit, c.name, values[c.value.key]) for c in self.changes]
 
     def scenario_object(self):
         """The `scenarios.Scenario` the runs use (with `t_end` applied)."""
@@ -295,7 +331,11 @@ class Spec:
         """What makes two specs the same campaign (the runs' values): all but
         `runs` (a campaign can be extended) and [criteria] (which only
         decides `passed`, recomputed from the stored metrics)."""
-        return {"scenario": self.scenario, "scenario_definition": dataclasses.asdict(self.scenario_object()),
+        definition = dataclasses.asdict(self.scenario_object())
+        if not definition.get("changes"):
+            # a scenario without changes is the campaign it was before scenarios could have them
+            definition.pop("changes", None)
+        return {"scenario": self.scenario, "scenario_definition": definition,
                 "seed": self.seed, "master": self.master,
                 "parameters": [{"key": p.key, **p.dist.to_json()} for p in self.parameters]}
 
@@ -401,6 +441,44 @@ def _parameters(unit: str, table, fmus: pathlib.Path) -> list[Parameter]:
     return out
 
 
+def _changes(tables, fmus: pathlib.Path, has_estimator: bool, t_end: float) -> list[Change]:
+    """The [[change]] tables, checked: each names a tunable parameter of a
+    unit of the loop, with a time in [0, t_end] and a value in the
+    parameter's declared range, fixed or drawn."""
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise SpecError(f"change: expected [[change]] tables of {', '.join(CHANGE_KEYS)}, got {tables!r}")
+    out = []
+    for k, table in enumerate(tables, 1):
+        where = f"change{k}"
+        for key in table:
+            if key not in CHANGE_KEYS:
+                raise SpecError(f"{where}.{key}: unknown key (a [[change]] has: {', '.join(CHANGE_KEYS)})")
+        for key in CHANGE_KEYS:
+            if key not in table:
+                raise SpecError(f"{where}.{key}: required (a [[change]] has: {', '.join(CHANGE_KEYS)})")
+        target = table["parameter"]
+        unit, _, name = target.partition(".") if isinstance(target, str) else ("", "", "")
+        if unit not in UNITS or not name:
+            raise SpecError(f"{where}.parameter: expected \"<unit>.<name>\" with unit one of {', '.join(UNITS)}, "
+                            f"got {target!r}")
+        if unit == "estimator" and not has_estimator:
+            raise SpecError(f"{where}.parameter: the scenario has no estimator in the loop")
+        known = variables(fmus, unit)
+        var = known.get(name)
+        if var is None:
+            raise SpecError(f"{where}.parameter: {UNITS[unit]} has no parameter {name!r}")
+        if var.causality != "parameter" or var.variability != "tunable":
+            what = f"a {var.variability} parameter" if var.causality == "parameter" else f"a {var.causality}"
+            tunable = sorted(v.name for v in known.values() if v.causality == "parameter" and v.variability == "tunable")
+            raise SpecError(f"{where}.parameter: {target} is {what} of {UNITS[unit]}, not a tunable parameter: only "
+                            f"those can change during a run ({', '.join(tunable) or 'it has none'})")
+        clock = Variable("time", "Real", "parameter", "fixed", 0.0, t_end)
+        time = Parameter(where, "time", "Real", _distribution(f"{where}.time", clock, table["time"]))
+        value = Parameter(where, target, var.type, _distribution(f"{where}.{target}", var, table["value"]))
+        out.append(Change(unit, name, time, value))
+    return out
+
+
 def parse(spec: str | dict, fmus: pathlib.Path, source: str = "spec") -> Spec:
     """A validated `Spec` from TOML text or an already parsed dict, against
     the model descriptions of the FMUs in `fmus`. Raises `SpecError`."""
@@ -451,6 +529,10 @@ def parse(spec: str | dict, fmus: pathlib.Path, source: str = "spec") -> Spec:
         if unit == "estimator" and not has_estimator:
             raise SpecError(f"estimator: the scenario {name} has no estimator in the loop")
         parameters += _parameters(unit, spec[unit], fmus)
+    t_run = scenario.t_end if t_end is None else t_end
+    changes = _changes(spec["change"], fmus, has_estimator, t_run) if "change" in spec else []
+    for c in changes:
+        parameters += [c.time, c.value]
     names = {m.name for m in M.metrics_for(has_estimator)}
     if "criteria" in spec:
         table = spec["criteria"]
@@ -469,10 +551,16 @@ def parse(spec: str | dict, fmus: pathlib.Path, source: str = "spec") -> Spec:
         default = False
     else:
         criteria, default = M.default_criteria(has_estimator), True
-    result = Spec(name, runs, seed, t_end, master, parameters, criteria, default, has_estimator, text, source)
+    result = Spec(name, runs, seed, t_end, master, parameters, criteria, default, has_estimator, text, source,
+                  changes)
     for p in parameters:
-        var = variables(fmus, p.unit)[p.name]
-        result._bounds[p.key] = (var.min, var.max)
+        if p.unit in UNITS:
+            var = variables(fmus, p.unit)[p.name]
+            result._bounds[p.key] = (var.min, var.max)
+    for c in changes:
+        var = variables(fmus, c.unit)[c.name]
+        result._bounds[c.time.key] = (0.0, t_run)
+        result._bounds[c.value.key] = (var.min, var.max)
     return result
 
 

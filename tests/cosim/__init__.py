@@ -17,7 +17,7 @@ Used by the main job, the studies, the tests and the benchmarks.
 from fmpy.fmi1 import FMICallException
 
 from .fmu import STATUS, Fmu, LogMessage, run, status_of, unpacked
-from .system import MASTERS, Connection, System
+from .system import MASTERS, Change, Connection, System
 
-__all__ = ["Connection", "Fmu", "FMICallException", "LogMessage", "MASTERS", "STATUS", "System", "run",
+__all__ = ["Change", "Connection", "Fmu", "FMICallException", "LogMessage", "MASTERS", "STATUS", "System", "run",
            "status_of", "unpacked"]

@@ -4,13 +4,29 @@ by a master algorithm of the caller's choice, with batched direct C calls."""
 from __future__ import annotations
 
 import ctypes
+import math
 from typing import NamedTuple
 
 import numpy as np
 
-from .capi import DISCARD, DTYPES, WARNING, Unit, failed, pointer, run_calls
+from .capi import DISCARD, DTYPES, WARNING, FMICallException, Unit, failed, pointer, run_calls
 
 MASTERS = ("ordered", "jacobi")
+#: A communication point short of a scheduled change's time by at most this
+#: fraction of the communication step has reached it (the rounding of
+#: t0 + k h), as the plant's GPS clock does with its sample instants.
+CHANGE_TIME_TOL = 1e-6
+
+
+class Change(NamedTuple):
+    """A scheduled change of a variable of one instance during a run (a
+    tunable parameter, such as the plant's terrain): `fmi2Set<type>` of
+    `value` at the first communication point t >= `time`."""
+
+    time: float
+    unit: str
+    name: str
+    value: object
 
 
 class Connection(NamedTuple):
@@ -65,6 +81,13 @@ class System:
     (`Fmu.setup(**parameters)`). Instances initialised one by one
     (`Fmu.initialize`) may be connected too; they then see each other's
     outputs first at the first communication point.
+
+    `run(..., changes=[(time, instance, variable, value), ...])` sets
+    variables during the run (a tunable parameter: the ground under the
+    plant), each at the first communication point t >= time, before anything
+    else happens at that point: the values then moved, recorded and stepped
+    from are those after the change, the same under both masters. Changes
+    due at the same point are made in the order given.
 
     The C functions are called directly (see `capi`): per communication point
     one get per source FMU and type, one set per target FMU and type, one
@@ -242,13 +265,44 @@ class System:
             col += len(variables)
         return columns, np.empty((n_rows, col)), calls
 
-    def run(self, t_end: float, h: float, record: dict[str, list[str]], record_every=1, progress=None, before_step=None):
+    def _schedule(self, changes) -> list[Change]:
+        """`changes` as `Change`s in the order they are made (by time, then
+        as given), each checked to name an instance and one of its variables
+        at a finite time: a `ValueError` before the run starts."""
+        out = []
+        for change in changes or ():
+            c = Change(*change)
+            if c.unit not in self.fmus:
+                raise ValueError(f"change {tuple(c)}: no instance {c.unit!r} (the system has {', '.join(self.fmus)})")
+            if c.name not in self.fmus[c.unit].variables:
+                raise ValueError(f"change {tuple(c)}: instance {c.unit!r} has no variable {c.name!r}")
+            if not (isinstance(c.time, (int, float)) and math.isfinite(c.time)):
+                raise ValueError(f"change {tuple(c)}: the time {c.time!r} is not a finite number")
+            out.append(c)
+        return sorted(out, key=lambda c: c.time)
+
+    def _change(self, c: Change):
+        """Makes one scheduled change; a refusal raises the FMU's
+        `FMICallException` with the instance's name in `.instance`."""
+        try:
+            self.fmus[c.unit].set(**{c.name: c.value})
+        except FMICallException as e:
+            e.instance = c.unit
+            raise
+
+    def run(self, t_end: float, h: float, record: dict[str, list[str]], record_every=1, progress=None, before_step=None,
+            changes=None):
         """Steps to `t_end`; returns {'time': ..., 'inst.var': ...} arrays of
         the recorded outputs at every `record_every`-th point. A step that an
         FMU discards ends the run early: `self.failure` is then
         `(time, messages)`, else None. `before_step(system)`, if given, runs
         at every communication point after the connections (to script an
-        event, such as a sensor dropout)."""
+        event, such as a sensor dropout). `changes`: (time, instance,
+        variable, value) tuples, each set at the first communication point
+        t >= time (within `CHANGE_TIME_TOL` h), first thing at that point
+        (see the class)."""
+        pending = self._schedule(changes)
+        pending.reverse()  # popped from the end, the earliest first
         self.failure = None
         t0 = self.time
         n = int(round((t_end - t0) / h))
@@ -261,6 +315,8 @@ class System:
         now, step, no_set_prior = ctypes.c_double(), ctypes.c_double(h), ctypes.c_int(1)
         r = 0
         for k in range(n + 1):
+            while pending and self.time >= pending[-1].time - CHANGE_TIME_TOL * h:
+                self._change(pending.pop())
             for function, args, name, instance in propagation:
                 status = function(*args)
                 if status > WARNING:
