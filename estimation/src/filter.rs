@@ -32,8 +32,8 @@ mod settings;
 pub use model::{max_interval, MAX_SUBSTEP, MAX_SUBSTEPS};
 pub use settings::{
     ema_chi_square_bound, standard_normal_quantile, AccModel, Consistency, Estimate, FilterSettings, GpsFix,
-    InitialState, LateralAid, Readings, SensorGeometry, ACC_NIS_WINDOW, ACC_STD_FLOOR, ENC_STD_FLOOR, GPS_STD_FLOOR,
-    HEALTH_FALSE_ALARM, NIS_WINDOW, YAW_RATE_MAGNITUDE_MIN,
+    InitialState, LateralAid, Readings, SensorGeometry, ACC_NIS_WINDOW, ACC_STD_FLOOR, AID_NIS_WINDOW, ENC_STD_FLOOR,
+    GPS_STD_FLOOR, HEALTH_FALSE_ALARM, NIS_WINDOW, YAW_RATE_MAGNITUDE_MIN,
 };
 
 use crate::strapdown::{Strapdown, StrapdownSolution};
@@ -188,7 +188,8 @@ impl Estimator {
         q[(1, 1)] += s.accel_psd;
         q[(2, 2)] += s.yaw_accel_psd;
         let aid = self.friction_model();
-        let mu_t_psd = if aid.learns() { aid.mu_t_rate_std.powi(2) } else { 0.0 };
+        let rate = if self.consistency.ground_change { aid.mu_t_change_std } else { aid.mu_t_rate_std };
+        let mu_t_psd = if aid.learns() { rate * rate } else { 0.0 };
         ProcessNoise { inputs: q, slip_var: s.slip_var(), slip_tau: s.slip_corr_time, mu_t_psd }
     }
 
@@ -302,8 +303,16 @@ impl Estimator {
             }
         }
         if let Some(aid) = &s.lateral_aid {
-            measure::lateral_aid(b, sol.a_c[1], aid, s.acc_var() * uc[1][1]);
+            let (_, nis) = measure::lateral_aid(b, sol.a_c[1], aid, s.acc_var() * uc[1][1]);
             measure::bound_friction(b, aid);
+            let w = if self.updates == 0 { 1.0 } else { (dt / AID_NIS_WINDOW).clamp(0.0, 1.0) };
+            if nis.is_finite() {
+                c.aid_nis_mean += w * (nis.min(1e6) - c.aid_nis_mean);
+            }
+            // beyond what the aid's own noise explains (its chi-square bound at the false-alarm
+            // rate of the health monitors)
+            let bound = ema_chi_square_bound(1.0, w.max(1e-6), HEALTH_FALSE_ALARM);
+            c.ground_change = aid.learns() && w > 0.0 && c.aid_nis_mean > bound;
         }
         // The first fix of a run without an initial position placed the prior: not used twice.
         let placed = self.time.is_none() && self.init.position.is_none();

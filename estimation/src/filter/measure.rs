@@ -185,12 +185,14 @@ pub enum AidUse {
 /// filter's kinematic centre `-v_lat / omega` lies beyond the footprint's end on the same side, the
 /// whole footprint slides and `|a_Cy| = mu_t g`. `acc_y_var` is the variance of the strapdown's
 /// `a_Cy`.
-pub fn lateral_aid(b: &mut Belief, a_cy: f64, aid: &super::LateralAid, acc_y_var: f64) -> AidUse {
+/// Returns what it made of the reading, and the normalised innovation squared of the update
+/// (NaN where skipped).
+pub fn lateral_aid(b: &mut Belief, a_cy: f64, aid: &super::LateralAid, acc_y_var: f64) -> (AidUse, f64) {
     let w = b.s[IW];
     let mu_t = b.s[IMU];
     let u = a_cy * aid.l / (2.0 * mu_t * aid.g) * w.signum();
     if w.abs() < aid.omega_min {
-        return AidUse::Skipped;
+        return (AidUse::Skipped, f64::NAN);
     }
     let mut hrow = [0.0; N];
     if u.abs() <= aid.fraction * aid.l / 2.0 {
@@ -200,19 +202,19 @@ pub fn lateral_aid(b: &mut Belief, a_cy: f64, aid: &super::LateralAid, acc_y_var
         hrow[IMU] = model / mu_t;
         let var = aid.std * aid.std + (aid.rel_std * model).powi(2) + gain * gain * acc_y_var;
         return match scalar_update(b, &hrow, model - b.s[IVL], var) {
-            Some(_) => AidUse::Footprint,
-            None => AidUse::Skipped,
+            Some(nis) => (AidUse::Footprint, nis),
+            None => (AidUse::Skipped, f64::NAN),
         };
     }
     let u_kinematic = -b.s[IVL] / w;
     if !(aid.learns() && u_kinematic * u > 0.0 && u_kinematic.abs() > aid.l / 2.0) {
-        return AidUse::Skipped;
+        return (AidUse::Skipped, f64::NAN);
     }
     hrow[IMU] = aid.g;
     let var = acc_y_var + (aid.rel_std * mu_t * aid.g).powi(2);
     match scalar_update(b, &hrow, a_cy.abs() - mu_t * aid.g, var) {
-        Some(_) => AidUse::FullSlide,
-        None => AidUse::Skipped,
+        Some(nis) => (AidUse::FullSlide, nis),
+        None => (AidUse::Skipped, f64::NAN),
     }
 }
 

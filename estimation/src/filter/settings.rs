@@ -120,8 +120,12 @@ pub struct LateralAid {
     /// Prior std of the ground's mu_t (0: mu_t is known and not learnt); also the largest std the
     /// filter's mu_t may drift to where nothing informs it.
     pub mu_t_std: f64,
-    /// Std of the random walk of mu_t over one second, 1/sqrt(s): how fast the ground may change.
+    /// Std of the random walk of mu_t over one second, 1/sqrt(s): how fast the ground changes
+    /// under the vehicle as a rule.
     pub mu_t_rate_std: f64,
+    /// The same while the aid disagrees with the filter's mu_t ([`Consistency::ground_change`]):
+    /// how fast the filter lets mu_t follow a change of the ground, 1/sqrt(s).
+    pub mu_t_change_std: f64,
     /// The physical range of mu_t: the filter's mean is held inside it.
     pub mu_t_range: [f64; 2],
     /// Gravity, m/s^2.
@@ -144,7 +148,8 @@ impl Default for LateralAid {
         LateralAid {
             mu_t: 0.8,
             mu_t_std: 0.2,
-            mu_t_rate_std: 0.01,
+            mu_t_rate_std: 0.001,
+            mu_t_change_std: 0.03,
             mu_t_range: [0.2, 1.5],
             g: 9.81,
             l: 5.0,
@@ -175,6 +180,7 @@ impl LateralAid {
             ("lateral_aid_rel_std", self.rel_std),
             ("mu_t_prior_std", self.mu_t_std),
             ("mu_t_rate_std", self.mu_t_rate_std),
+            ("mu_t_change_std", self.mu_t_change_std),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("lateral aid: {name} must be finite and >= 0, got {v}"));
@@ -385,12 +391,22 @@ pub struct Consistency {
     pub acc_nis_mean: f64,
     /// Weight of the last reading in `acc_nis_mean` (the interval over [`ACC_NIS_WINDOW`]).
     pub acc_nis_weight: f64,
+    /// Exponentially weighted mean over about [`AID_NIS_WINDOW`] s of the lateral aid's NIS (1
+    /// degree of freedom; below 1 where the aid's model-error terms exceed what the plant shows).
+    pub aid_nis_mean: f64,
+    /// True while `aid_nis_mean` exceeds the bound a matched run exceeds with probability
+    /// [`HEALTH_FALSE_ALARM`] ([`ema_chi_square_bound`]): the footprint friction no longer agrees
+    /// with the filter's mu_t, and mu_t is let move at `mu_t_change_std`.
+    pub ground_change: bool,
 }
 
 /// Length of the NIS running means: GPS fixes, or seconds for the encoders.
 pub const NIS_WINDOW: f64 = 20.0;
 /// Length of the running mean of the strapdown residual, s.
 pub const ACC_NIS_WINDOW: f64 = 0.1;
+/// Length of the running mean of the lateral aid's NIS, s.
+pub const AID_NIS_WINDOW: f64 = 0.2;
+
 /// False-alarm probability per evaluation of each monitor of [`Consistency::health`].
 pub const HEALTH_FALSE_ALARM: f64 = 1e-9;
 
