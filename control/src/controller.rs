@@ -8,6 +8,7 @@
 //! adds what a real plant with slip and traction limits needs (docs/model.md §8).
 
 use crate::actuation::{sprocket_command, ActuatorLimits, TrackCommand};
+use crate::friction::{friction_per_unit_mu, lateral_specific_force, FrictionObserver, OMEGA_MIN};
 use crate::law::*;
 use crate::pacing::{ground_pace, next_pace, paced_sample, target_pace, Pace, Pacing, LOOK_AHEAD_SAMPLES, NO_LIMIT};
 use crate::reference::{Circle, RefSample, WaypointPath};
@@ -153,6 +154,9 @@ pub struct Options {
     /// followed at the speed the ground carries (see [`crate::pacing`]); off: the reference's own
     /// timing always.
     pub pacing: Switch<Pacing>,
+    /// Learn the ground's lateral friction from the fed-back twist ([`crate::friction`]), for a
+    /// controller without an estimator to tell it; see [`Controller::learnt_friction`].
+    pub learn_friction: bool,
 }
 
 impl Options {
@@ -174,6 +178,7 @@ impl Options {
             friction_at_command: false,
             slip_weight: e.slip_weight.off(),
             pacing: e.pacing.off(),
+            learn_friction: false,
         }
     }
 
@@ -202,6 +207,7 @@ impl Options {
             friction_at_command: true,
             slip_weight: Switch::on(0.5),
             pacing: Switch::on(Pacing::default()),
+            learn_friction: false,
         }
     }
 
@@ -225,6 +231,8 @@ pub struct ControllerState {
     /// Where the reference is followed at the coming sample (with pacing on; `None` before the
     /// first sample).
     pub pace: Option<Pace>,
+    /// What the fed-back twist tells of the ground (with `learn_friction`).
+    pub friction: FrictionObserver,
 }
 
 /// Everything the controller computes at one sample.
@@ -567,9 +575,20 @@ impl Controller {
         Sample { t, feedback, out: self.evaluate(t, &feedback) }
     }
 
+    /// The ground's lateral friction learnt from the fed-back twist, once the turns have told it
+    /// (`None` without `learn_friction`, or before).
+    pub fn learnt_friction(&self) -> Option<f64> {
+        self.options.learn_friction.then(|| self.state.friction.ground()).flatten()
+    }
+
     /// Advances the memory over one sample of `h` seconds after `evaluate`
     /// gave `out` for `fb`.
     pub fn advance(&mut self, h: f64, fb: &PlanarState, out: &ControlOutput) {
+        if self.options.learn_friction && fb.twist.omega.abs() >= OMEGA_MIN {
+            let rate = self.twist_rate(fb);
+            let f = friction_per_unit_mu(fb.twist.v_lat, fb.twist.omega, &self.model);
+            self.state.friction.update(f, lateral_specific_force(&fb.twist, rate.v_lat_dot), h);
+        }
         let frozen = self.options.anti_windup && out.actuator_limited();
         if !frozen {
             for k in 0..2 {
