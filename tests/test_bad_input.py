@@ -82,13 +82,20 @@ def test_bad_call_is_refused_with_a_message_and_the_instance_carries_on(plant_fm
     fmu.free()
 
 
-@pytest.mark.parametrize("name, value, why, good", [
-    ("I", 1e-6, "yaw inertia I", 0.0),  # within [0, 1e9], but a positive inertia must be at least 1e-3
-    ("rtol", 1e-6, None, 1e-8),  # accepted: a control case
+def _acc1(fmu):
+    """The start values of accelerometer 1's mounting point (acc1_px, acc1_py)."""
+    return {f"acc2_{axis}": float(fmu.variables[f"acc1_{axis}"].start) for axis in ("px", "py")}
+
+
+@pytest.mark.parametrize("case, values, why", [
+    # each within its range, but accelerometer 2 mounted where accelerometer 1 is
+    ("coincident accelerometers", _acc1, "accelerometers 1 and 2 coincide"),
+    ("rtol", lambda f: {"rtol": 1e-6}, None),  # accepted: a control case
 ])
-def test_parameters_are_checked_as_a_whole_at_exit_initialization(plant_fmu, name, value, why, good):
+def test_parameters_are_checked_as_a_whole_at_exit_initialization(plant_fmu, case, values, why):
     fmu = plant(plant_fmu, initialized=False)
-    fmu.set(**{name: value})
+    good = {name: float(fmu.variables[name].start) for name in values(fmu)}
+    fmu.set(**values(fmu))
     fmu.slave.enterInitializationMode()
     if why is None:
         fmu.slave.exitInitializationMode()
@@ -96,8 +103,52 @@ def test_parameters_are_checked_as_a_whole_at_exit_initialization(plant_fmu, nam
         return
     assert status_of(fmu.slave.exitInitializationMode) == ERROR
     assert any(why in m and "fmi2ExitInitializationMode" in m for m in fmu.errors()), fmu.errors()
-    fmu.set(**{name: good})
+    fmu.set(**good)
     fmu.slave.exitInitializationMode()  # corrected, it goes on
+    fmu.free()
+
+
+@pytest.mark.parametrize("which", ["plant", "controller"])
+@pytest.mark.parametrize("value", [5e-324, 1e-6])
+def test_a_positive_inertia_below_its_minimum_is_refused_where_it_is_set(plant_fmu, controller_fmu, which, value):
+    """Issue 19 item 5: `I` = 5e-324 is within the declared [0, 1e9] (0 means "derived"), but a
+    positive inertia must be at least 1e-3. It used to be accepted by fmi2SetReal, and the
+    controller's outputs in initialization mode were then NaN with fmi2OK (the law divides by
+    sqrt(I/m)); only fmi2ExitInitializationMode refused it. fmi2SetReal now refuses it, with the
+    reason, and the instance keeps the inertia it had."""
+    fmu = Fmu(plant_fmu if which == "plant" else controller_fmu, instance_name=which)
+    fmu.slave.setupExperiment(startTime=0.0)
+    assert status_of(lambda: fmu.set(I=value)) == ERROR
+    text = {5e-324: "5e-324", 1e-6: "1e-6"}[value]
+    assert any(f"fmi2SetReal: 'I' = {text} rejected: a positive yaw inertia I must be at least 1e-3 kg m^2"
+               in m for m in fmu.errors()), fmu.errors()
+    fmu.slave.enterInitializationMode()
+    outputs = [v.name for v in fmu.description.modelVariables if v.causality == "output" and v.type == "Real"]
+    values = fmu.get(*outputs)
+    assert all(math.isfinite(x) for x in values), dict(zip(outputs, values))
+    assert fmu.get("I") == 0.0 and fmu.get("I_effective") == 3700.0 * (5.0**2 + 1.1**2) / 12.0
+    fmu.set(I=1e-3)  # the smallest positive inertia accepted
+    assert fmu.get("I_effective") == 1e-3
+    fmu.free()
+
+
+def test_an_output_the_values_set_do_not_define_is_refused_not_returned_as_nan(controller_fmu):
+    """The layer's guard behind every such check: in initialization mode the controller's outputs
+    are the law at the fed-back state set then, which a state far beyond anything physical makes
+    overflow; fmi2GetReal then fails naming the output instead of returning NaN with fmi2OK (and
+    fmi2ExitInitializationMode refuses that state)."""
+    fmu = Fmu(controller_fmu, instance_name="overflow")
+    fmu.slave.setupExperiment(startTime=0.0)
+    fmu.slave.enterInitializationMode()
+    fmu.set(v=-1e308)
+    assert status_of(fmu.get, "F_l_cmd") == ERROR
+    assert any("fmi2GetReal: 'F_l_cmd' = " in m and "is not finite in state InitializationMode" in m
+               for m in fmu.errors()), fmu.errors()
+    assert math.isfinite(fmu.get("x_ref")), "an output the state set defines is still read"
+    assert status_of(fmu.slave.exitInitializationMode) == ERROR
+    fmu.set(v=0.0)
+    assert math.isfinite(fmu.get("F_l_cmd"))
+    fmu.slave.exitInitializationMode()
     fmu.free()
 
 

@@ -144,10 +144,17 @@ def test_waypoints_round_trip(controller_fmu):
 def test_controller_parameters_are_checked_at_initialization(controller_fmu):
     fmu = Fmu(controller_fmu, instance_name="controller")
     fmu.slave.setupExperiment(startTime=0.0)
-    fmu.set(I=1e-6)  # in the declared [0, 1e9], but a positive inertia must be at least 1e-3 kg m^2
+    # in the declared [0, 1e9], but a positive inertia must be at least 1e-3 kg m^2: refused where
+    # it is set (issue 19 item 5; the law divides by sqrt(I/m) in initialization mode already)
+    assert status_of(lambda: fmu.set(I=1e-6)) == ERROR
+    assert any("yaw inertia I" in msg and "fmi2SetReal" in msg for msg in fmu.errors())
+    # each accepted alone, together a path too short for its turns: refused as a whole
+    fmu.slave.setString([fmu.vr("waypoints")], ["0,0; 1,0; 1,1"])
+    fmu.set(trajectory=1, v_ref=1.0)
     fmu.slave.enterInitializationMode()
     assert status_of(fmu.slave.exitInitializationMode) == ERROR
-    assert any("yaw inertia I" in msg and "fmi2ExitInitializationMode" in msg for msg in fmu.errors())
+    assert any("waypoints 1 and 2 are 1.0000 m apart" in msg and "fmi2ExitInitializationMode" in msg
+               for msg in fmu.errors()), fmu.errors()
     fmu.free()
 
 

@@ -171,8 +171,9 @@ def test_a_non_finite_diagnostic_output_behind_finite_commands_fails_the_call(co
 def test_zero_and_small_inertia(plant_fmu):
     status, phase, _ = attempt(plant_fmu, "I", 0.0)
     assert (status, phase) == (OK, "ok")
-    status, phase, messages = attempt(plant_fmu, "I", 1e-6)  # positive but below 1e-3: refused, naming I
-    assert (status, phase) == (ERROR, "init") and any("yaw inertia I" in m for m in messages), messages
+    # positive but below 1e-3: refused where it is set, naming I (issue 19 item 5)
+    status, phase, messages = attempt(plant_fmu, "I", 1e-6)
+    assert (status, phase) == (ERROR, "set") and any("yaw inertia I" in m for m in messages), messages
 
 
 # -- the yaw inertia ----------------------------------------------------------

@@ -65,17 +65,26 @@ pub struct Instance<M: Model> {
     preview: Option<Option<M::Running>>,
     /// Keeps the strings returned by `fmi2GetString` alive until the next call.
     strings: Vec<CString>,
+    /// Positions in `variables` of the Real outputs, each checked finite after every step.
+    real_outputs: Vec<usize>,
 }
 
 impl<M: Model> Instance<M> {
     pub fn new(guid: String, logger: Logger, logging_on: bool) -> Self {
         let logger = logger.with_model_categories(M::log_categories(), logging_on);
+        let variables = M::variables();
+        let real_outputs = (0..variables.len())
+            .filter(|&i| {
+                let v = &variables[i];
+                v.causality == model_description::Causality::Output && v.base_type() == BaseType::Real
+            })
+            .collect();
         Instance {
             header: Header::new::<M>(M::info().model_identifier, &logger),
             guid,
             logger,
             logging_on,
-            variables: M::variables(),
+            variables,
             state: State::Instantiated,
             time: 0.0,
             start_time: 0.0,
@@ -87,6 +96,7 @@ impl<M: Model> Instance<M> {
             running: None,
             preview: None,
             strings: Vec::new(),
+            real_outputs,
         }
     }
 
@@ -244,6 +254,11 @@ impl<M: Model> Instance<M> {
             }
         }
         self.refresh_outputs();
+        if base == BaseType::Real {
+            if let Err(e) = self.finite_values(vrs) {
+                return self.fail(fmi2Status::Error, &format!("{function}: {e}"));
+            }
+        }
         if base == BaseType::String {
             self.strings.clear();
         }
@@ -251,6 +266,32 @@ impl<M: Model> Instance<M> {
             read(i, &self.variables[vr as usize].access, &self.model, &mut self.strings);
         }
         fmi2Status::OK
+    }
+
+    /// `Err` naming the first of the Real variables `vrs` whose value is not finite: a value the
+    /// model could not compute from what was set (in initialization mode, parameters that
+    /// `fmi2ExitInitializationMode` would refuse as a whole) is refused, never passed on.
+    fn finite_values(&self, vrs: &[u32]) -> Result<(), String> {
+        for &vr in vrs {
+            let v = &self.variables[vr as usize];
+            if let Access::Real { get, .. } = &v.access {
+                let x = get(&self.model);
+                if !x.is_finite() {
+                    return Err(format!(
+                        "'{}' = {} is not finite in state {:?}: the values set do not define it{}",
+                        v.name,
+                        Num(x),
+                        self.state,
+                        if self.running.is_none() {
+                            " (fmi2ExitInitializationMode checks the values set as a whole)"
+                        } else {
+                            ""
+                        }
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Keeps `s` alive until the next `fmi2GetString` and returns its pointer.
@@ -280,7 +321,8 @@ impl<M: Model> Instance<M> {
                 if !x.is_finite() {
                     return Err(format!("{function}: '{}' = {} rejected: values must be finite", v.name, Num(*x)));
                 }
-                check_range(v.name, *x, *min, *max, function)
+                check_range(v.name, *x, *min, *max, function)?;
+                check_accepted(v, *x, function)
             }
             (Access::Integer { enumeration: Some(t), .. }, Value::Integer(x)) => match t.item(*x) {
                 Some(_) => Ok(()),
@@ -387,14 +429,24 @@ impl<M: Model> Instance<M> {
             // Unreachable: the engine exists in every state that allows a step (see `validate`).
             return self.fail(fmi2Status::Error, "fmi2DoStep: internal error: the run has no engine");
         };
+        // Kept to put back if the step's outputs are not finite (a model's own failures leave it
+        // as it was, see `Model::do_step`).
+        let before = (self.model.clone(), running.clone());
         let ctx = Context::new(t, self.start_time, &self.logger);
-        let stepped = self.model.do_step(running, &ctx, h);
+        let stepped = self.model.do_step(running, &ctx, h).and_then(|()| {
+            // Every Real output finite at the end of the step, or the step is discarded.
+            self.model.update_outputs(running, &ctx);
+            finite_outputs(&self.variables, &self.real_outputs, &self.model).map_err(ModelError::Discard)
+        });
         let success = ctx.success_status();
+        if stepped.is_err() {
+            (self.model, *running) = before;
+        }
         match stepped {
             Ok(()) => {
                 self.time = t + h;
                 self.last_successful_time = self.time;
-                self.outputs_stale = true;
+                self.outputs_stale = false;
                 success
             }
             Err(ModelError::Discard(e)) => {
@@ -464,7 +516,7 @@ impl<M: Model> Instance<M> {
                 Access::Real { get, set: Some(_), min, max, .. } => {
                     let x = get(&s.model);
                     if x.is_finite() {
-                        check_range(v.name, x, *min, *max, "")
+                        check_range(v.name, x, *min, *max, "").and_then(|()| check_accepted(v, x, ""))
                     } else {
                         Err(format!("'{}' = {} is not finite", v.name, Num(x)))
                     }
@@ -517,6 +569,29 @@ impl<M: Model> Instance<M> {
         let s = snapshot::deserialize(&self.guid, bytes)?;
         self.validate(&s).map_err(|e| format!("serialized FMU state refused: {e}"))?;
         Ok(s)
+    }
+}
+
+/// `Err` naming the first of the Real outputs at positions `outputs` of `variables` whose value in
+/// `model` is not finite (checked after every step).
+fn finite_outputs<M>(variables: &[Variable<M>], outputs: &[usize], model: &M) -> Result<(), String> {
+    for &i in outputs {
+        let v = &variables[i];
+        if let Access::Real { get, .. } = &v.access {
+            let x = get(model);
+            if !x.is_finite() {
+                return Err(format!("the output '{}' came out {}, not finite", v.name, Num(x)));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The check of [`Variable::accepting`], if `v` has one.
+fn check_accepted<M>(v: &Variable<M>, x: f64, function: &str) -> Result<(), String> {
+    match v.accepts {
+        Some(check) => check(x).map_err(|why| format!("{function}: '{}' = {} rejected: {why}", v.name, Num(x))),
+        None => Ok(()),
     }
 }
 

@@ -69,7 +69,13 @@ pub struct Variable<M> {
     /// For outputs: names of the inputs it depends on in initialization mode, when they differ
     /// from `depends_on` (`None`: the same as `depends_on`).
     pub initially_depends_on: Option<Vec<&'static str>>,
+    /// For Real parameters and inputs: a check beyond `min` and `max` that a value must pass where
+    /// it is set ([`Variable::accepting`]); `Err` says why it is refused.
+    pub accepts: Option<RealCheck>,
 }
+
+/// A check of a Real value beyond its declared range: `Err` says why the value is refused.
+pub type RealCheck = fn(f64) -> Result<(), String>;
 
 impl<M> Variable<M> {
     fn new(
@@ -88,6 +94,7 @@ impl<M> Variable<M> {
             access,
             depends_on: None,
             initially_depends_on: None,
+            accepts: None,
         }
     }
 
@@ -278,6 +285,20 @@ impl<M> Variable<M> {
             }
             _ => panic!("variable '{}': only Real and Integer variables have a range", self.name),
         }
+    }
+
+    /// Refuses, where it is set (`fmi2SetReal`) and in restored FMU states, every value of this Real
+    /// variable that `check` refuses, besides those outside its declared range: a value the range
+    /// of the description cannot exclude (a parameter whose 0 means "derived" and whose other
+    /// values must be at least some minimum). The message of `check` is logged with the refusal.
+    pub fn accepting(mut self, check: RealCheck) -> Self {
+        assert!(
+            matches!(self.access, Access::Real { .. }),
+            "variable '{}': only a Real variable takes a check",
+            self.name
+        );
+        self.accepts = Some(check);
+        self
     }
 
     /// Declares a parameter tunable (settable between steps).

@@ -408,3 +408,91 @@ fn crafted_states_with_a_valid_checksum_are_validated_before_they_replace_the_li
     assert_eq!(fmu.step(0.1, 0.1), OK);
     assert!(fmu.log.take().is_empty());
 }
+
+/// Restores `bytes` (a serialized state) into `fmu`, asserting that it is accepted.
+fn restore(fmu: &Fmu, bytes: &[u8]) {
+    let mut s: fmi2FMUstate = ptr::null_mut();
+    unsafe {
+        let status = fmi2DeSerializeFMUstate(fmu.c, bytes.as_ptr() as *const c_char, bytes.len(), &mut s);
+        assert_eq!(status, OK, "{:?}", fmu.log.take());
+        assert_eq!(fmi2SetFMUstate(fmu.c, s), OK, "{:?}", fmu.log.take());
+        assert_eq!(fmi2FreeFMUstate(fmu.c, &mut s), OK);
+    }
+}
+
+/// A crafted state every number of which is finite and in range (so the validation lets it in),
+/// but whose outputs overflow: they are refused when read, and a step that makes them is
+/// discarded with the instance left as it was, never completed with fmi2OK.
+#[test]
+fn a_state_whose_outputs_come_out_non_finite_is_discarded_at_the_step_and_refused_at_the_get() {
+    let fmu = Fmu::new("overflow");
+    fmu.init_with(0.0, &[(VR_U, 1.0)]);
+    assert_eq!(fmu.step(0.0, 0.1), OK);
+    // y = gain x = 2e308 overflows; held, x stays where it is
+    let bytes = crafted(&fmu, |s| {
+        (s.model.x, s.model.hold, s.outputs_stale) = (1e308, true, true);
+    });
+    restore(&fmu, &bytes);
+    assert!(fmu.log.take().is_empty(), "a finite state in range passes the validation");
+    assert_eq!(fmu.get_real(&[VR_X]), (OK, vec![1e308]));
+    assert_eq!(fmu.get_real(&[VR_X, VR_Y]).0, Error);
+    assert_contains(&fmu.one_message(Error), &["fmi2GetReal: 'y' = inf is not finite in state StepComplete"]);
+    assert_eq!(fmu.step(0.1, 0.1), Discard);
+    assert_contains(
+        &fmu.one_message(Discard),
+        &["fmi2DoStep: step from t = 0.1 by 0.1 s discarded: the output 'y' came out inf, not finite"],
+    );
+    let mut t = 0.0;
+    assert_eq!(unsafe { fmi2GetRealStatus(fmu.c, LAST_SUCCESSFUL_TIME, &mut t) }, OK);
+    assert_eq!(t, 0.1, "the step did not complete");
+    assert_eq!(fmu.get_real(&[VR_X, VR_Z]), (OK, vec![1e308, 1e308 + 1.0]), "the state as it was");
+    // restored to a good state, the run goes on
+    let good = |s: &mut fmi2::snapshot::Snapshot<Toy>| {
+        (s.model.x, s.model.y, s.model.hold, s.state) = (0.5, 1.0, false, fmi2::state::State::StepComplete)
+    };
+    restore(&fmu, &crafted(&fmu, good));
+    assert_eq!(fmu.step(0.1, 0.1), OK);
+    assert!(fmu.log.take().is_empty());
+
+    // In initialization mode, an output the values set do not define is refused when read.
+    let fmu = Fmu::new("overflow in initialization mode");
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+    }
+    restore(&fmu, &crafted(&fmu, |s| (s.model.x, s.outputs_stale) = (1e308, true)));
+    assert_eq!(fmu.get_real(&[VR_Z]), (OK, vec![1e308]));
+    assert_eq!(fmu.get_real(&[VR_Y]).0, Error);
+    assert_contains(
+        &fmu.one_message(Error),
+        &["fmi2GetReal: 'y' = inf is not finite in state InitializationMode", "checks the values set as a whole"],
+    );
+}
+
+/// Inputs and parameters in range that drive the state to overflow: the step that would make an
+/// output non-finite is discarded and the state is the last finite one.
+#[test]
+fn a_step_that_overflows_is_discarded_and_leaves_the_last_finite_state() {
+    let fmu = Fmu::new("euler");
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), OK);
+        assert_eq!(fmi2EnterInitializationMode(fmu.c), OK);
+    }
+    assert_eq!(fmu.set_integer(&[VR_MODE], &[1]), OK); // forward Euler, unstable at h >> T
+    assert_eq!(fmu.set_real(&[VR_T, VR_U], &[1e-6, 1e6]), OK);
+    unsafe { assert_eq!(fmi2ExitInitializationMode(fmu.c), OK) };
+    let (mut t, mut last) = (0.0, fmu.outputs());
+    loop {
+        let status = fmu.step(t, 1.0);
+        if status != OK {
+            assert_eq!(status, Discard);
+            break;
+        }
+        t += 1.0;
+        last = fmu.outputs();
+        assert!(t < 100.0, "no overflow");
+    }
+    assert_contains(&fmu.one_message(Discard), &["discarded: the output '", "' came out ", "not finite"]);
+    assert_eq!(fmu.outputs(), last, "the state of the last completed step");
+    assert!(last.iter().all(|x| x.is_finite()));
+}

@@ -118,6 +118,21 @@ pub trait HasPlantParams {
     }
 }
 
+/// The values of parameter `I` beyond its declared range [0, 1e9] that are refused where they are
+/// set: a positive inertia below `bounds::INERTIA.min` (the description's range cannot exclude
+/// them, since 0 means "derived"; `PlantParams::validate` would refuse them only at
+/// `fmi2ExitInitializationMode`, and the controller's law divides by sqrt(I/m) before that).
+fn inertia_setting(i: f64) -> Result<(), String> {
+    if i == INERTIA_DERIVED || i >= bounds::INERTIA.min {
+        Ok(())
+    } else {
+        Err(format!(
+            "a positive yaw inertia I must be at least {:e} kg m^2 (0 derives it from m, l and b)",
+            bounds::INERTIA.min
+        ))
+    }
+}
+
 /// Start value of `I`: derive the inertia from `m`, `l` and `b`.
 pub const INERTIA_DERIVED: f64 = 0.0;
 
@@ -151,7 +166,8 @@ pub fn plant_parameters<M: HasPlantParams + 'static>() -> Vec<Variable<M>> {
                 s.sync_inertia();
             },
         )
-        .range(Some(INERTIA_DERIVED), Some(bounds::INERTIA.max)),
+        .range(Some(INERTIA_DERIVED), Some(bounds::INERTIA.max))
+        .accepting(inertia_setting),
         Variable::calculated_parameter(
             "I_effective",
             "Yaw moment of inertia in force: I if it is set (> 0), else m (l^2 + b^2)/12",
@@ -233,6 +249,19 @@ mod tests {
         }
         // mu_t for the controller and the estimator: narrower than the plant's, never wider
         const { assert!(MU_T_DIVISOR.bounds.min > MU_T.bounds.min && MU_T_DIVISOR.bounds.max == MU_T.bounds.max) };
+    }
+
+    #[test]
+    fn a_positive_inertia_below_the_minimum_is_refused_where_it_is_set() {
+        let vars = plant_parameters::<Both>();
+        let i = vars.iter().find(|v| v.name == "I").unwrap();
+        let check = i.accepts.expect("I has a check beyond its range");
+        for ok in [INERTIA_DERIVED, bounds::INERTIA.min, 8081.4, bounds::INERTIA.max] {
+            assert_eq!(check(ok), Ok(()), "{ok}");
+        }
+        for bad in [5e-324, 1e-6, 0.999e-3] {
+            assert!(check(bad).unwrap_err().contains("at least 1e-3"), "{bad}");
+        }
     }
 
     #[test]
