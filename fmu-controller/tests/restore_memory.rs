@@ -1,0 +1,109 @@
+//! A restored controller continues exactly, and only with all of its memory: the continuation
+//! after a restore that resets any one field of the law's memory (integral, derivative filter,
+//! previous sample, track-speed filter) or the evaluation acting over the coming step differs
+//! from that of the intact restore. What the FMU-state round trips of
+//! `tests/test_fmu_state_roundtrip.py` rely on to catch a restore that drops a field.
+//!
+//! Found on the way: `state.track_twist` is rebuilt at the start of every step from the
+//! evaluation acting over that step, so the track-speed filter's memory in an FMU state is that
+//! evaluation's filtered twist and acceleration (checked below).
+
+use control::controller::ControlOutput;
+use fmi2::harness::Harness;
+use fmi2::Model;
+use tracked_vehicle_controller::{ControllerRun, TrackedVehicleController};
+use vehicle::{Drive, Plant, PlantParams, Pose, Tolerances, Twist};
+
+const H: f64 = 1e-3;
+
+/// The controller and the vehicle it drives, stepped as a master does (the plant under the
+/// command the controller output at the communication point).
+#[derive(Clone)]
+struct Loop {
+    controller: Harness<TrackedVehicleController>,
+    plant: Plant,
+    k: usize,
+}
+
+impl Loop {
+    /// Tramming at 1 m/s on a 10 m circle from the paper's start (-1, -2, 0) at rest.
+    fn tramming() -> Self {
+        let plant = Plant::new(
+            PlantParams::default(),
+            Tolerances::default(),
+            Pose { x: -1.0, y: -2.0, theta: 0.0 },
+            Twist::default(),
+        );
+        let mut controller = Harness::new(<TrackedVehicleController as Model>::new());
+        controller.settings.circle.v = 1.0;
+        controller.settings.circle.omega = -0.1;
+        controller.feedback = plant.outputs(&Drive::SprocketSpeeds { omega_l: 0.0, omega_r: 0.0 }).planar;
+        controller.exit_initialization(0.0).unwrap();
+        Loop { controller, plant, k: 0 }
+    }
+
+    fn drive(out: &ControlOutput) -> Drive {
+        Drive::SprocketSpeeds { omega_l: out.left.sprocket_speed, omega_r: out.right.sprocket_speed }
+    }
+
+    /// `n` communication steps; the controller's outputs at each new point.
+    fn run(&mut self, n: usize) -> Vec<ControlOutput> {
+        (0..n)
+            .map(|_| {
+                let t = self.k as f64 * H;
+                let drive = Self::drive(&self.controller.out);
+                self.controller.feedback = self.plant.outputs(&drive).planar;
+                self.controller.do_step(t, H).unwrap();
+                self.controller.outputs_at(t + H);
+                self.plant.advance(&drive, H).unwrap();
+                self.k += 1;
+                self.controller.out
+            })
+            .collect()
+    }
+}
+
+/// Each part of the controller's memory, and the restore that resets it to its default.
+#[allow(clippy::type_complexity)]
+const FIELDS: &[(&str, fn(&mut ControllerRun))] = &[
+    ("integral", |r| r.controller.state.integral = Default::default()),
+    ("derivative filter state", |r| r.controller.state.filtered = Default::default()),
+    ("previous sample", |r| r.controller.state.previous = None),
+    // The track-speed filter's memory between samples: the filtered twist and the acceleration of
+    // the evaluation acting over the coming step, from which each step's first act (advancing the
+    // memory over the sample that evaluation covers) rebuilds `state.track_twist`.
+    ("track-speed filter (its filtered twist)", |r| r.applied.out.track_twist = Default::default()),
+    ("track-speed filter (the acceleration it predicts with)", |r| r.applied.out.track_accel = Default::default()),
+    ("evaluation acting over the coming step", |r| r.applied = Default::default()),
+];
+
+/// How many of the samples of two continuations differ.
+fn differences(a: &[ControlOutput], b: &[ControlOutput]) -> usize {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).filter(|(x, y)| x != y).count()
+}
+
+#[test]
+fn a_restore_that_resets_any_one_field_of_the_memory_changes_the_continuation() {
+    let mut system = Loop::tramming();
+    system.run(2000); // mid-run: 2 s into the turn-in
+    let saved = system.clone();
+    let uninterrupted = system.run(300);
+    let mut intact = saved.clone();
+    assert_eq!(differences(&intact.run(300), &uninterrupted), 0, "the intact restore continues exactly");
+    let memory = saved.controller.running.as_ref().unwrap();
+    assert!(memory.controller.state.previous.is_some() && memory.controller.state.track_twist.is_some());
+    for (field, reset) in FIELDS {
+        let mut restored = saved.clone();
+        let run = restored.controller.running.as_mut().unwrap();
+        reset(run);
+        assert!(run != memory, "{field}: the reset changes the memory");
+        let n = differences(&restored.run(300), &uninterrupted);
+        assert!(n > 0, "a restore without the {field} continues unchanged");
+    }
+    // `state.track_twist` itself is rebuilt from the evaluation acting over the coming step before
+    // it is read: the copy in an FMU state carries nothing the rows above do not.
+    let mut restored = saved.clone();
+    restored.controller.running.as_mut().unwrap().controller.state.track_twist = None;
+    assert_eq!(differences(&restored.run(300), &uninterrupted), 0);
+}
