@@ -74,13 +74,9 @@ mod tests {
         let p = PlantParams::default();
         let (l, g) = (p.vehicle.l, p.terrain.g);
         // (v_lat, omega): the paper's steady turn, a tighter one, full sliding both ways
-        for (v_lat, omega) in [(1.6, -0.8), (-0.5, 0.4), (6.0, -0.8), (-3.0, 0.5)] {
+        for (v_lat, omega) in [(1.6f64, -0.8f64), (-0.5, 0.4), (6.0, -0.8), (-3.0, 0.5)] {
             let u = -v_lat / omega;
-            let want = if u.abs() < l / 2.0 {
-                2.0 * omega.signum() * g * u / l
-            } else {
-                -g * v_lat.signum()
-            };
+            let want = if u.abs() < l / 2.0 { 2.0 * omega.signum() * g * u / l } else { -g * v_lat.signum() };
             let f = friction_per_unit_mu(v_lat, omega, &p);
             assert!((f - want).abs() < 1e-9 * g, "{v_lat} {omega}: {f} against {want}");
         }

@@ -99,6 +99,8 @@ pub struct TrackedVehicleController {
     /// Input `mu_t_est`: the ground's lateral friction as an estimator has learnt it; 0 (its start
     /// value, what an unconnected input keeps) leaves the parameter `mu_t` in force.
     pub mu_t_est: f64,
+    /// The ground's lateral friction the running law takes (output `mu_t_used`).
+    pub mu_t_used: f64,
     /// What the outputs show: the law at the feedback set (initialization
     /// mode), then the evaluation acting over the coming step.
     pub out: ControlOutput,
@@ -121,12 +123,13 @@ impl TrackedVehicleController {
     }
 
     /// The ground's lateral friction the law takes: the input `mu_t_est` when it is set (> 0,
-    /// held in the parameter's range), else the parameter `mu_t`.
-    fn lateral_friction(&self) -> f64 {
+    /// held in the parameter's range), else what `controller` has learnt of it from the fed-back
+    /// twist (`learn_mu_t`), else the parameter `mu_t`.
+    fn lateral_friction(&self, controller: Option<&Controller>) -> f64 {
         if self.mu_t_est > 0.0 {
             self.mu_t_est.clamp(MU_T_SMALLEST, MU_T_LARGEST)
         } else {
-            self.model.terrain.mu_t
+            controller.and_then(Controller::learnt_friction).unwrap_or(self.model.terrain.mu_t)
         }
     }
 }
@@ -297,10 +300,12 @@ impl TrackedVehicleController {
         vec![
             switch!("pace_to_ground", "Where the ground cannot carry the turn the reference asks for (more lateral acceleration than friction_margin mu_t g, mu_t the input mu_t_est or the parameter), follow the path at the speed the ground carries: the reference's timing yields, the path does not; the lag is made up where the ground allows (off: the reference's own timing always)", pacing.on),
             parameter!("friction_margin", None, Some(1e-3), Some(1.0), "pace_to_ground: the fraction of mu_t g a turn may ask for as lateral acceleration", settings.options.pacing.value.friction_margin),
+            switch!("learn_mu_t", "With the input mu_t_est unconnected (0), learn the ground's lateral friction from the fed-back twist: the least-squares slope of the lateral specific force v_lat' + omega v on the footprint friction per unit mu_t, forgetting over about 1 s, used once a turn has informed it (for perfect state feedback; off: the parameter mu_t)", learn_friction),
             parameter!("pace_accel", Some("m/s2"), Some(1e-3), Some(100.0), "pace_to_ground: the along-path acceleration with which the speed yields and comes back", settings.options.pacing.value.accel),
             Variable::boolean_output("speed_limited", "pace_to_ground: true while the reference is followed slower than its own timing, because the ground cannot carry its turn (or could not, and the lag is not yet made up)", |s: &Self| s.out.speed_limited)
                 .depends_on(&[]).initially_depends_on(INPUTS),
             output!("v_allowed", Some("m/s"), "The speed the ground carries on the reference ahead, at most the reference's own speed (pace_to_ground; else the reference's speed)", |o| o.pace.ground_pace.min(1.0) * (o.reference.v / o.pace.pace.max(1e-12)).abs()),
+            Variable::output("mu_t_used", "The ground's lateral friction the law takes: the input mu_t_est, or what learn_mu_t has learnt, or the parameter mu_t", None, |s: &Self| s.mu_t_used).depends_on(&[]),
             output!("t_ref", Some("s"), "The reference time followed: the time itself, or behind it by the lag that slowing for the ground left (pace_to_ground)", |o| o.pace.ref_time),
         ]
     }
@@ -330,6 +335,7 @@ impl Model for TrackedVehicleController {
             settings: Settings::default(),
             feedback: PlanarState::default(),
             mu_t_est: 0.0,
+            mu_t_used: PlantParams::default().terrain.mu_t,
             out: ControlOutput::default(),
             effective_gains: Gains::default(),
         };
@@ -409,34 +415,41 @@ impl Model for TrackedVehicleController {
     fn start(&mut self, ctx: &Context) -> Result<ControllerRun, ModelError> {
         self.model.validate().map_err(ModelError::Error)?;
         let mut controller = self.build().map_err(ModelError::Error)?;
-        controller.set_lateral_friction(self.lateral_friction());
+        controller.set_lateral_friction(self.lateral_friction(None));
         let t = ctx.time();
         let out = controller.evaluate(t, &self.feedback);
         finite_commands(&out)
             .map_err(|e| ModelError::Error(format!("at the fed-back state set in initialization mode, {e}")))?;
         self.out = out;
         self.effective_gains = controller.effective_gains;
+        self.mu_t_used = controller.model.terrain.mu_t;
         Ok(ControllerRun { controller, applied: Sample { t, feedback: self.feedback, out } })
     }
 
     /// The controller the parameters build (`None` if they do not), for the outputs of
     /// initialization mode.
     fn preview(&self, _ctx: &Context) -> Option<ControllerRun> {
-        self.build().ok().map(|mut controller| {
-            controller.set_lateral_friction(self.lateral_friction());
-            ControllerRun { controller, applied: Sample::default() }
-        })
+        self.build().ok().map(|controller| ControllerRun { controller, applied: Sample::default() })
     }
 
-    /// The law at the feedback set (the default output if the parameters build no controller).
+    /// The law at the feedback set and the ground of the input `mu_t_est` (an input, so not in
+    /// the cached preview) or the parameter; the default output if the parameters build no
+    /// controller.
     fn initial_outputs(&mut self, preview: Option<&ControllerRun>, ctx: &Context) {
-        self.out = preview.map(|r| r.controller.evaluate(ctx.time(), &self.feedback)).unwrap_or_default();
+        self.mu_t_used = self.lateral_friction(None);
+        self.out = preview
+            .map(|r| {
+                let mut controller = r.controller.clone();
+                controller.set_lateral_friction(self.mu_t_used);
+                controller.evaluate(ctx.time(), &self.feedback)
+            })
+            .unwrap_or_default();
         self.effective_gains = self.gains;
     }
 
     fn do_step(&mut self, run: &mut ControllerRun, _ctx: &Context, step: f64) -> Result<(), ModelError> {
         let memory = run.controller.clone();
-        run.controller.set_lateral_friction(self.lateral_friction());
+        run.controller.set_lateral_friction(self.lateral_friction(Some(&run.controller)));
         let applied = run.controller.step_with_latency(&run.applied, &self.feedback, step);
         // On a non-finite command the run keeps its state (the step is discarded).
         if let Err(e) = finite_commands(&applied.out) {
@@ -451,6 +464,7 @@ impl Model for TrackedVehicleController {
     fn update_outputs(&mut self, run: &ControllerRun, _ctx: &Context) {
         self.out = run.applied.out;
         self.effective_gains = run.controller.effective_gains;
+        self.mu_t_used = run.controller.model.terrain.mu_t;
     }
 
     /// A restored state (`fmi2SetFMUstate`, `fmi2DeSerializeFMUstate`): every number of the
