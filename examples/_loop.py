@@ -91,6 +91,9 @@ SENSORS = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", 
 #: The plant's count of GPS fixes (an Integer): tells the estimator which GPS
 #: readings are new fixes.
 GPS_FIXES = ["gps_fix_count"]
+#: What the estimator learns of the ground's lateral friction: the controller
+#: takes it in place of its own mu_t.
+TERRAIN = ["mu_t_est"]
 COMMANDS = ["omega_l_cmd", "omega_r_cmd"]
 
 
@@ -99,7 +102,7 @@ def feedback_loop(estimator: bool):
     controller -> plant."""
     if estimator:
         fb = [("plant", s, "estimator", s) for s in SENSORS + GPS_FIXES]
-        fb += [("estimator", s, "controller", s) for s in STATE]
+        fb += [("estimator", s, "controller", s) for s in STATE + TERRAIN]
     else:
         fb = [("plant", s, "controller", s) for s in STATE]
     return fb + [("controller", c, "plant", c) for c in COMMANDS]

@@ -32,6 +32,8 @@ def numbers(text):
     ("three_unit_loop", lambda n: n[0] < 2.0 and n[1] < 1.0),
     # a mismatched plant: still on the circle within 10 cm
     ("heavier_softer", lambda n: n[0] < 10.0),
+    # ground the loop was not told: mu_t learnt within 3 % by 6 s, on the circle within 5 cm after 8 s
+    ("unknown_ground", lambda n: abs(n[0] / n[2] - 1.0) < 0.03 and n[3] < 5.0),
 ])
 def test_example_runs_and_meets_its_goal(plant_fmu, name, check):
     text = run_example(name)

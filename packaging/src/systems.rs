@@ -4,9 +4,9 @@
 //! The connection lists are those of the Python driver's scenarios (the
 //! tests compare the two): the plant's state straight into the controller
 //! (`TrackedVehicleLoop`, perfect state feedback), or the plant's sensors and
-//! its count of GPS fixes into the estimator and the estimate into the
-//! controller (`TrackedVehicleSystem`); the controller's commands into the
-//! plant in both.
+//! its count of GPS fixes into the estimator and the estimate, with what it
+//! has learnt of the ground, into the controller (`TrackedVehicleSystem`); the
+//! controller's commands into the plant in both.
 //! Each parameter set is one of the scenarios; the first is the archive's
 //! default (`SystemStructure.ssd`), the others are its variants.
 
@@ -20,6 +20,10 @@ pub const SENSORS: [&str; 10] =
 /// The plant's count of GPS fixes (an Integer): the estimator's input that tells a fresh fix from
 /// one held, wired after the sensors.
 pub const GPS_FIXES: [&str; 1] = ["gps_fix_count"];
+
+/// What the estimator learns of the ground: the controller's input that replaces its own `mu_t`,
+/// wired after the state.
+pub const TERRAIN: [&str; 1] = ["mu_t_est"];
 
 /// The controller's commands: sprocket speeds and tractive forces, the plant's inputs.
 pub const COMMANDS: [&str; 4] = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"];
@@ -155,6 +159,7 @@ pub fn estimated_loop() -> System {
             links("plant", "estimator", &SENSORS),
             links("plant", "estimator", &GPS_FIXES),
             links("estimator", "controller", &STATE),
+            links("estimator", "controller", &TERRAIN),
             links("controller", "plant", &COMMANDS),
         ]
         .concat(),
@@ -269,10 +274,12 @@ mod tests {
     #[test]
     fn the_system_runs_sensors_through_the_estimator() {
         let c = pairs(&estimated_loop());
-        assert_eq!(c.len(), SENSORS.len() + GPS_FIXES.len() + STATE.len() + COMMANDS.len());
+        assert_eq!(c.len(), SENSORS.len() + GPS_FIXES.len() + STATE.len() + TERRAIN.len() + COMMANDS.len());
         assert!(c.contains(&("plant", "gps_x", "estimator", "gps_x")));
         assert_eq!(c[SENSORS.len()], ("plant", "gps_fix_count", "estimator", "gps_fix_count"), "after the sensors");
         assert!(c.contains(&("estimator", "omega", "controller", "omega")));
+        let after_state = SENSORS.len() + GPS_FIXES.len() + STATE.len();
+        assert_eq!(c[after_state], ("estimator", "mu_t_est", "controller", "mu_t_est"), "after the state");
         assert!(!c.iter().any(|&(from, _, to, _)| from == "plant" && to == "controller"));
     }
 
