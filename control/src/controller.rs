@@ -704,4 +704,54 @@ mod tests {
         assert_eq!(next.out, reference.evaluate(1e-3, &predicted));
         assert_eq!(c.state, reference.state, "the memory advanced over the applied sample");
     }
+
+    #[test]
+    fn a_new_ground_is_the_controller_built_on_it_and_the_same_ground_changes_nothing() {
+        let mut c = controller();
+        let before = c.clone();
+        c.set_lateral_friction(c.model.terrain.mu_t);
+        assert_eq!(c, before);
+        for mu_t in [0.55, 0.7, 0.96] {
+            c.set_lateral_friction(mu_t);
+            let mut model = PlantParams::default();
+            model.terrain.mu_t = mu_t;
+            let built = Controller::new(model, c.gains, c.options, c.reference.clone());
+            assert_eq!(c, built, "mu_t {mu_t}");
+        }
+        // less friction, a nearer right-half-plane zero: lower gains
+        let (mut low, mut high) = (controller(), controller());
+        low.set_lateral_friction(0.6);
+        high.set_lateral_friction(1.0);
+        assert!(low.effective_gains.k_theta < high.effective_gains.k_theta);
+    }
+
+    #[test]
+    fn the_reference_yields_where_the_ground_cannot_carry_its_turn() {
+        // the paper's turn (6.4 m/s^2) on 0.6 (0.9 mu_t g = 5.3 m/s^2): the pace falls to
+        // sqrt(5.3 / 6.4) at 1/8 per second (1 m/s^2 at 8 m/s), and the memory says where
+        let mut c = controller();
+        c.set_lateral_friction(0.6);
+        let fb = PlanarState::default();
+        let want = (0.9 * 0.6 * 9.81 / 6.4f64).sqrt();
+        let first = c.evaluate(0.0, &fb);
+        assert!(first.speed_limited && (first.pace.pace - want).abs() < 1e-12, "starts at the ground's pace");
+        let (mut t, mut out) = (0.0, first);
+        for _ in 0..1000 {
+            c.advance(1e-3, &fb, &out);
+            t += 1e-3;
+            out = c.evaluate(t, &fb);
+        }
+        assert!((out.pace.pace - want).abs() < 1e-12 && out.speed_limited);
+        assert!((out.pace.ref_time - want * t).abs() < 1e-9, "{} against {}", out.pace.ref_time, want * t);
+        assert!((out.reference.v - want * 8.0).abs() < 1e-12);
+        // the ground comes back: the pace rises at most 1/8 per second, beyond 1 to make up the lag
+        c.set_lateral_friction(0.8);
+        for _ in 0..3000 {
+            c.advance(1e-3, &fb, &out);
+            t += 1e-3;
+            out = c.evaluate(t, &fb);
+        }
+        assert!(out.pace.pace > 1.0 && out.pace.pace <= 1.1 + 1e-12, "catching up: {}", out.pace.pace);
+        assert!(!out.speed_limited);
+    }
 }

@@ -180,10 +180,11 @@ pub enum AidUse {
 }
 
 /// The lateral aid: the footprint friction (eq. 25) read backwards, with the filter's own mu_t
-/// (`aid.mu_t` when it is not learnt). While the instantaneous centre `u = a_Cy l sgn(omega) /
-/// (2 mu_t g)` lies well inside the footprint, `v_lat = -a_Cy l |omega| / (2 mu_t g)`; while the
-/// filter's kinematic centre `-v_lat / omega` lies beyond the footprint's end on the same side, the
-/// whole footprint slides and `|a_Cy| = mu_t g`. `acc_y_var` is the variance of the strapdown's
+/// (`aid.mu_t` when it is not learnt). While the filter's kinematic centre `-v_lat / omega` lies
+/// beyond the footprint's end (by three of its standard deviations, on the side of the lateral
+/// force), the whole footprint slides and `|a_Cy| = mu_t g` (only read when mu_t is learnt); else,
+/// while the centre the lateral force gives, `u = a_Cy l sgn(omega) / (2 mu_t g)`, lies well
+/// inside the footprint, `v_lat = -a_Cy l |omega| / (2 mu_t g)`. `acc_y_var` is the variance of the strapdown's
 /// `a_Cy`.
 /// Returns what it made of the reading, and the normalised innovation squared of the update
 /// (NaN where skipped).
@@ -195,25 +196,28 @@ pub fn lateral_aid(b: &mut Belief, a_cy: f64, aid: &super::LateralAid, acc_y_var
         return (AidUse::Skipped, f64::NAN);
     }
     let mut hrow = [0.0; N];
-    if u.abs() <= aid.fraction * aid.l / 2.0 {
-        let gain = aid.l * w.abs() / (2.0 * mu_t * aid.g);
-        let model = -a_cy * gain;
-        hrow[IVL] = 1.0;
-        hrow[IMU] = model / mu_t;
-        let var = aid.std * aid.std + (aid.rel_std * model).powi(2) + gain * gain * acc_y_var;
-        return match scalar_update(b, &hrow, model - b.s[IVL], var) {
-            Some(nis) => (AidUse::Footprint, nis),
+    // the kinematic centre beyond the footprint's end by three of its standard deviations, on the
+    // side the lateral force says: the whole footprint slides, whatever mu_t the filter believes
+    let u_kinematic = -b.s[IVL] / w;
+    let u_std = b.p[(IVL, IVL)].max(0.0).sqrt() / w.abs();
+    if aid.learns() && u_kinematic * u > 0.0 && u_kinematic.abs() - 3.0 * u_std > aid.l / 2.0 {
+        hrow[IMU] = aid.g;
+        let var = acc_y_var + (aid.rel_std * mu_t * aid.g).powi(2);
+        return match scalar_update(b, &hrow, a_cy.abs() - mu_t * aid.g, var) {
+            Some(nis) => (AidUse::FullSlide, nis),
             None => (AidUse::Skipped, f64::NAN),
         };
     }
-    let u_kinematic = -b.s[IVL] / w;
-    if !(aid.learns() && u_kinematic * u > 0.0 && u_kinematic.abs() > aid.l / 2.0) {
+    if u.abs() > aid.fraction * aid.l / 2.0 {
         return (AidUse::Skipped, f64::NAN);
     }
-    hrow[IMU] = aid.g;
-    let var = acc_y_var + (aid.rel_std * mu_t * aid.g).powi(2);
-    match scalar_update(b, &hrow, a_cy.abs() - mu_t * aid.g, var) {
-        Some(nis) => (AidUse::FullSlide, nis),
+    let gain = aid.l * w.abs() / (2.0 * mu_t * aid.g);
+    let model = -a_cy * gain;
+    hrow[IVL] = 1.0;
+    hrow[IMU] = model / mu_t;
+    let var = aid.std * aid.std + (aid.rel_std * model).powi(2) + gain * gain * acc_y_var;
+    match scalar_update(b, &hrow, model - b.s[IVL], var) {
+        Some(nis) => (AidUse::Footprint, nis),
         None => (AidUse::Skipped, f64::NAN),
     }
 }
@@ -369,5 +373,75 @@ mod tests {
         let nis = gps(&mut b, [0.0, 0.9], 0.05, [1.0, 0.0], 1e-6);
         assert!(nis < 1e-9, "{nis}");
         assert!(b.s[IX].abs() < 1e-9 && b.s[IY].abs() < 1e-9);
+    }
+
+    fn aid() -> super::super::LateralAid {
+        super::super::LateralAid::default()
+    }
+
+    /// A belief in the paper's steady turn (v = 8, omega = -0.8) with v_lat known to `vl_var` and
+    /// mu_t believed `mu` +- 0.2.
+    fn turning(v_lat: f64, mu: f64, vl_var: f64) -> Belief {
+        let mut b = belief([0.0, 0.0, 0.0, 8.0, v_lat, -0.8, 0.0, 0.0, mu], 1e-12);
+        b.p[(IVL, IVL)] = vl_var;
+        b.p[(IMU, IMU)] = 0.04;
+        b
+    }
+
+    #[test]
+    fn the_footprint_aid_learns_mu_t_from_a_known_lateral_velocity() {
+        // a_Cy = omega v = -4 m/s^2 (5 m/s) on ground of mu_t 0.7: v_lat = -a_Cy l |omega| / (2 mu_t g)
+        let (a_cy, mu_true) = (-4.0, 0.7);
+        let v_lat = -a_cy * 5.0 * 0.8 / (2.0 * mu_true * 9.81);
+        let mut b = turning(v_lat, 0.8, 1e-10);
+        for _ in 0..200 {
+            assert_eq!(lateral_aid(&mut b, a_cy, &aid(), 1e-6).0, AidUse::Footprint);
+        }
+        assert!((b.s[IMU] - mu_true).abs() < 1e-4, "{}", b.s[IMU]);
+        assert!(b.p[(IMU, IMU)] < 1e-5);
+    }
+
+    #[test]
+    fn at_full_sliding_the_aid_reads_mu_t_from_the_lateral_specific_force() {
+        // the whole footprint slides (u = -v_lat / omega = 7.5 m > l/2): |a_Cy| = mu_t g
+        let (mu_true, mu) = (0.55, 0.62);
+        let mut b = turning(6.0, mu, 1e-4);
+        let a_cy = -mu_true * 9.81;
+        for _ in 0..100 {
+            assert_eq!(lateral_aid(&mut b, a_cy, &aid(), 1e-4).0, AidUse::FullSlide);
+        }
+        assert!((b.s[IMU] - mu_true).abs() < 1e-3, "{}", b.s[IMU]);
+        assert!((b.s[IVL] - 6.0).abs() < 1e-9, "the lateral velocity is not what it reads");
+        // a ground known exactly (aid.mu_t_std = 0, its variance 0) is not read there
+        let known = super::super::LateralAid { mu_t_std: 0.0, ..aid() };
+        let mut b = turning(6.0, mu, 1e-4);
+        b.p[(IMU, IMU)] = 0.0;
+        assert_ne!(lateral_aid(&mut b, a_cy, &known, 1e-4).0, AidUse::FullSlide);
+        assert_eq!(b.s[IMU], mu);
+        // between the regimes (the centre from a_Cy beyond the fraction, the kinematic one inside
+        // the footprint) nothing is read
+        let mut b = turning(1.9, 0.58, 1e-4);
+        let before = b.clone();
+        let (used, nis) = lateral_aid(&mut b, a_cy, &aid(), 1e-4);
+        assert!(used == AidUse::Skipped && nis.is_nan() && b == before);
+    }
+
+    #[test]
+    fn the_friction_state_is_held_in_its_range_and_its_variance_at_the_prior() {
+        let a = aid();
+        let mut b = belief([0.0, 0.0, 0.0, 8.0, 1.0, -0.8, 0.0, 0.0, 1.9], 1e-2);
+        b.p[(IMU, IMU)] = 0.5;
+        b.p[(IMU, IVL)] = 0.05;
+        b.p[(IVL, IMU)] = 0.05;
+        bound_friction(&mut b, &a);
+        assert_eq!(b.s[IMU], a.mu_t_range[1]);
+        assert!((b.p[(IMU, IMU)] - a.mu_t_std.powi(2)).abs() < 1e-15);
+        // the correlation is kept: the row and column are scaled alike
+        let rho = |b: &Belief| b.p[(IMU, IVL)] / (b.p[(IMU, IMU)] * b.p[(IVL, IVL)]).sqrt();
+        assert!((rho(&b) - 0.05 / (0.5f64 * 1e-2).sqrt()).abs() < 1e-12);
+        assert!(b.p.symmetric_eigenvalues().iter().all(|&e| e > 0.0));
+        b.s[IMU] = 0.0;
+        bound_friction(&mut b, &a);
+        assert_eq!(b.s[IMU], a.mu_t_range[0]);
     }
 }

@@ -219,4 +219,16 @@ mod tests {
         }
         assert!(propagate(&b, &[0.0; 3], &[0.0; 3], max_interval(), &quiet()).is_ok());
     }
+
+    #[test]
+    fn the_ground_is_a_random_walk() {
+        // mu_t keeps its mean; its variance grows by the PSD times the interval, exactly
+        let mut s = StateVec::zeros();
+        s[IMU] = 0.7;
+        let b = Belief { s, p: StateMat::zeros() };
+        let q = ProcessNoise { mu_t_psd: 1e-4, ..quiet() };
+        let out = propagate(&b, &[0.0; 3], &[0.0; 3], 2.5, &q).unwrap();
+        assert_eq!(out.s[IMU], 0.7);
+        assert!((out.p[(IMU, IMU)] - 2.5e-4).abs() < 1e-15, "{}", out.p[(IMU, IMU)]);
+    }
 }
