@@ -89,7 +89,7 @@ def loop_signals(fmus: pathlib.Path):
         for fmu in units.values():
             fmu.setup()
         feedback = ([("plant", s, "estimator", s) for s in S.SENSORS + S.GPS_FIXES]
-                    + [("estimator", s, "controller", s) for s in S.STATE])
+                    + [("estimator", s, "controller", s) for s in S.STATE + S.TERRAIN])
         system = System(units, feedback + [("controller", c, "plant", c) for c in S.COMMANDS])
         names = {u: (variables(fmus / f"{m}.fmu", "input"), variables(fmus / f"{m}.fmu", "output"))
                  for u, m in MODELS.items()}
@@ -112,9 +112,12 @@ def structured(data, unit, names):
 
 
 def replay(fmu: pathlib.Path, inputs):
-    """The unit alone through fmpy, as a user's regression test runs it."""
-    return simulate_fmu(str(fmu), start_time=0.0, stop_time=T_END, output_interval=STEP, input=inputs,
-                        output=list(variables(fmu, "output")), validate=False)
+    """The unit alone through fmpy, as a user's regression test runs it
+    (Boolean outputs as 0 and 1, as the cross-check CSV files write them)."""
+    result = simulate_fmu(str(fmu), start_time=0.0, stop_time=T_END, output_interval=STEP, input=inputs,
+                          output=list(variables(fmu, "output")), validate=False)
+    return result.astype([(n, np.float64 if result.dtype[n] == np.bool_ else result.dtype[n])
+                          for n in result.dtype.names])
 
 
 def feedthrough(fmu: pathlib.Path) -> list[str]:

@@ -225,7 +225,7 @@ def test_another_campaign_in_the_folder_is_refused_and_criteria_need_no_rerun(re
 
 def test_failing_runs_are_rows_with_the_fmus_message(fmus, two_workers, tmp_path):
     # A positive yaw inertia below 1e-3 kg m^2 is inside the declared range [0, 1e9] of I (0 derives
-    # it) but refused at initialization (fmi2Error): rows, not crashes.
+    # it) but refused where it is set (fmi2Error): rows, not crashes, with the FMU's reason.
     text = SPEC.replace("m = { normal = [3700.0, 185.0] }", "m = 3700.0\nI = { choice = [0.0, 1e-9, 1e-6] }").replace(
         "runs = 6", "runs = 9")
     spec = parse(text, fmus)
@@ -240,7 +240,7 @@ def test_failing_runs_are_rows_with_the_fmus_message(fmus, two_workers, tmp_path
             continue
         assert not row["passed"] and row["failed_at_s"] == 0.0
         assert math.isnan(row["path_max_m"]) and math.isnan(row["est_position_rms_m"])
-        assert row["failure"].startswith("plant: fmi2ExitInitializationMode") and "vehicle.inertia" in row["failure"]
+        assert row["failure"].startswith("plant: fmi2SetReal(I = ") and "yaw inertia" in row["failure"], row["failure"]
     assert "failed (the run ended early): " + str(sum(i != 0.0 for i in inertias)) in (
         tmp_path / "summary.md").read_text()
 

@@ -197,14 +197,14 @@ def test_unknown_initial_heading_aligns_while_moving(runs, loop, seed, master):
     # (a parameter that must equal the estimator's, set in the plant only)
     {"gps_px": 1.0},   # GPS antenna mounted 1 m ahead of C
     {"acc1_px": 0.1},  # accelerometer 1 mounted 10 cm off
-    {"mu_t": 0.64},    # terrain with 20 % less lateral friction than the lateral aid assumes
-], ids=["gps lever arm", "accelerometer mounting", "mu_t"])
+    {"gps_noise_std": 0.08},  # a GPS four times noisier than the estimator is told
+], ids=["gps lever arm", "accelerometer mounting", "gps noise"])
 @pytest.mark.parametrize("loop", ["paper", "tramming"])
 def test_health_rises_above_its_bound_within_5_s_of_a_mismatch(plant_fmu, loop, fault):
-    # Measured (seeds 1000-1004): above 1 after 2.0 s (GPS lever arm and
-    # mu_t: the GPS monitor starts after 20 fixes; tramming mu_t 2.0-3.3 s,
-    # the smallest effect) or 0.01-0.13 s (accelerometer mounting), peaks
-    # 1.4-3e4; matched runs stay below 0.91.
+    # Above 1 from 2.0 s (GPS lever arm and noise: the GPS monitor starts
+    # after 20 fixes) or within 0.13 s (accelerometer mounting); matched runs
+    # stay below 0.91. Terrain the aid was not told is no longer such a
+    # fault: the estimator learns it (tests/test_terrain.py).
     scenario = copy.deepcopy(S.SCENARIOS[LOOPS[loop][0]])
     scenario.sensors["seed"] = SEEDS[0]
     data = S.simulate(plant_fmu.parent, scenario, plant_overrides=fault)

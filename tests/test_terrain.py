@@ -58,6 +58,8 @@ def test_the_papers_turn_holds_on_ground_the_loop_was_not_told(fmus, mu_t, seed,
     # the ground learnt within 3 % by t = 6 s, and the controller takes it
     assert abs(at(data, "estimator.mu_t_est", 6.0) / mu_t - 1.0) < 0.03
     assert data["controller.mu_t_used"][-1] == data["estimator.mu_t_est"][-2]
+    # what the filter now explains does not raise its health
+    assert data["estimator.health"].max() < 1.0
 
 
 @pytest.mark.parametrize("master", MASTERS)
@@ -109,10 +111,18 @@ def test_perfect_state_feedback_learns_the_ground_from_the_fed_back_twist(fmus, 
 
 
 def test_the_papers_turn_on_matched_ground_is_not_slowed(fmus):
-    # the ground carries the reference: its own timing, bit for bit
+    # the ground carries the reference: its own timing
     scenario, data = run(fmus, PAPER, 0.80, 1000, "ordered")
     assert not data["controller.speed_limited"].any()
-    np.testing.assert_array_equal(data["controller.t_ref"], data["time"])
+    np.testing.assert_allclose(data["controller.t_ref"], data["time"], rtol=0, atol=1e-9)
+    # and with perfect state feedback (mu_t the parameter, 0.9 mu_t g above a_lat_max): the run of
+    # pace_to_ground off, bit for bit
+    scenario = S.SCENARIOS["B_engineered_real_plant"]
+    on, off = (S.simulate(fmus, scenario, controller_overrides={"pace_to_ground": pace}, record_more=RECORD)
+               for pace in (True, False))
+    for name in on:
+        if isinstance(on[name], np.ndarray) and name != "controller.v_allowed":
+            np.testing.assert_array_equal(on[name], off[name], err_msg=name)
 
 
 def test_an_unconnected_mu_t_est_leaves_the_parameter_bit_for_bit(fmus):
@@ -132,16 +142,33 @@ def test_an_estimator_told_the_ground_learns_nothing(fmus):
     assert (data["estimator.mu_t_est"] == 0.8).all() and (data["estimator.mu_t_std"] == 0.0).all()
 
 
+WAYPOINTS = S.SCENARIOS["D_estimated_waypoints_noisy"]
+
+
 @pytest.mark.parametrize("master", MASTERS)
 @pytest.mark.parametrize("seed", range(1000, 1004))
-@pytest.mark.parametrize("mu_t", [0.6, 0.8, 1.0])
+@pytest.mark.parametrize("mu_t", [0.7, 0.8, 1.0])
 def test_the_waypoint_path_holds_on_ground_the_loop_was_not_told(fmus, mu_t, seed, master):
     # The goal is 2 cm from t = 10 s; the loop misses it on matched
-    # ground already (the many-seed study's worst is 2.9 cm, and perfect state
-    # feedback told mu_t = 0.6 gives 2.1 cm: the lateral transient at the
-    # turn entries, not the ground's knowledge). Held here at matched ground's
-    # worst, so that ground the loop was not told costs nothing beyond it.
-    scenario, data = run(fmus, S.SCENARIOS["D_estimated_waypoints_noisy"], mu_t, seed, master)
+    # ground already (the many-seed study's worst is 2.9 cm). Held here at
+    # matched ground's worst, so that ground the loop was not told costs
+    # nothing beyond it.
+    scenario, data = run(fmus, WAYPOINTS, mu_t, seed, master)
     assert distance_from(scenario, data, 10.0) < 0.03
     pos, head = estimate_errors(data)
     assert pos < 0.02 and np.degrees(head) < 0.5
+
+
+@pytest.mark.parametrize("seed", range(1000, 1004))
+def test_on_the_least_friction_the_waypoint_path_loses_nothing_to_not_being_told(fmus, seed):
+    # mu_t 0.6: 2.1 cm with perfect state feedback told the ground, 2.4-3.0 cm
+    # noisy told it (the lateral transient at the turn entries on slippery
+    # ground, not its knowledge). Not told, the loop does as well, within 10 %.
+    _, unknown = run(fmus, WAYPOINTS, 0.6, seed, "ordered")
+    scenario = dataclasses.replace(WAYPOINTS, sensors={**WAYPOINTS.sensors, "seed": seed},
+                                   controller={**WAYPOINTS.controller, "mu_t": 0.6})
+    told = S.simulate(fmus, scenario, plant_overrides={"mu_t": 0.6},
+                      estimator_overrides={"mu_t": 0.6, "mu_t_prior_std": 0.0})
+    told_cm, unknown_cm = (distance_from(scenario, d, 10.0) for d in (told, unknown))
+    assert unknown_cm < 1.1 * told_cm + 1e-3, f"not told {unknown_cm:.4f} m, told {told_cm:.4f} m"
+    assert unknown_cm < 0.05

@@ -393,7 +393,7 @@ fn friction_learning() -> Vec<Variable<TrackedVehicleEstimator>> {
         parameter!("mu_t_rate_std", None, NONNEG, Some(1.0), "Random walk of the ground's mu_t: the standard deviation it may change by over one second, 1/sqrt(s) (how fast the ground may change; over T seconds it is mu_t_rate_std sqrt(T))", s => s.lateral_aid.mu_t_rate_std),
         parameter!("mu_t_change_std", None, NONNEG, Some(1.0), "The random walk of mu_t while the lateral aid disagrees with the filter's mu_t (nis_aid above the bound a matched run exceeds with probability 1e-9, about 1.5 at a 1 ms step): how fast the filter lets mu_t follow a change of the ground, 1/sqrt(s)", s => s.lateral_aid.mu_t_change_std),
         output!("nis_aid", None, "Running mean over about 0.2 s of the normalised innovation squared of the lateral aid (at most 1 in a matched run, far below where the aid's model-error terms dominate; above its 1e-9 bound, about 1.5 at a 1 ms step, the filter takes the ground to have changed and lets mu_t_est move at mu_t_change_std)", s => s.out.consistency.aid_nis_mean),
-        parameter!("mu_t_min", None, Some(1e-3), NONE, "Smallest mu_t the filter may learn (the physical range of the ground)", s => s.lateral_aid.mu_t_range[0]),
+        parameter!("mu_t_min", None, Some(1e-3), NONE, "Smallest mu_t the filter may learn (the physical range of the ground; the range always holds the prior mu_t)", s => s.lateral_aid.mu_t_range[0]),
         parameter!("mu_t_max", None, Some(1e-3), NONE, "Largest mu_t the filter may learn", s => s.lateral_aid.mu_t_range[1]),
     ]
 }

@@ -72,6 +72,7 @@ class Fmu:
         """`messages`: a list to collect this instance's log into (default: a
         new one), so that a refused instantiation can still be inspected."""
         self.description, self.unzipdir = unpacked(fmu_path)
+        self.instance_name = instance_name
         md = self.description
         self.variables = {v.name: v for v in md.modelVariables}
         self.messages: list[LogMessage] = [] if messages is None else messages
@@ -117,19 +118,31 @@ class Fmu:
         return self.variables[name].valueReference
 
     def set(self, **values):
-        """Set variables by name; the type comes from the description."""
+        """Set variables by name; the type comes from the description. A
+        refused value raises `FMICallException` naming the instance, the
+        variable and the FMU's logged reason (`.instance` holds the name)."""
         for name, value in values.items():
-            v = self.variables[name]
-            if v.type == "Real":
-                self.slave.setReal([v.valueReference], [float(value)])
-            elif v.type == "Integer":
-                self.slave.setInteger([v.valueReference], [int(value)])
-            elif v.type == "Enumeration":  # set with fmi2SetInteger, by item value or item name
-                self.slave.setInteger([v.valueReference], [enumeration_value(v, value)])
-            elif v.type == "Boolean":
-                self.slave.setBoolean([v.valueReference], [bool(value)])
-            else:
-                self.slave.setString([v.valueReference], [str(value)])
+            try:
+                self._set_one(name, value)
+            except FMICallException as e:
+                reason = self.errors()[-1] if self.errors() else str(e)
+                refused = FMICallException(function=e.function, status=e.status)
+                refused.args = (f"{self.instance_name}: {e.function}({name} = {value!r}): {reason}",)
+                refused.instance = self.instance_name
+                raise refused from e
+
+    def _set_one(self, name, value):
+        v = self.variables[name]
+        if v.type == "Real":
+            self.slave.setReal([v.valueReference], [float(value)])
+        elif v.type == "Integer":
+            self.slave.setInteger([v.valueReference], [int(value)])
+        elif v.type == "Enumeration":  # set with fmi2SetInteger, by item value or item name
+            self.slave.setInteger([v.valueReference], [enumeration_value(v, value)])
+        elif v.type == "Boolean":
+            self.slave.setBoolean([v.valueReference], [bool(value)])
+        else:
+            self.slave.setString([v.valueReference], [str(value)])
 
     def get(self, *names):
         """Real values by name: one float for one name, else a list."""

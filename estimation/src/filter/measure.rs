@@ -225,7 +225,7 @@ pub fn lateral_aid(b: &mut Belief, a_cy: f64, aid: &super::LateralAid, acc_y_var
 /// Holds the filter's mu_t inside the aid's physical range, and its variance at most the prior's
 /// (where nothing informs it, the random walk's variance stops growing there).
 pub fn bound_friction(b: &mut Belief, aid: &super::LateralAid) {
-    let [lo, hi] = aid.mu_t_range;
+    let [lo, hi] = aid.range();
     b.s[IMU] = b.s[IMU].clamp(lo, hi);
     let cap = aid.mu_t_std * aid.mu_t_std;
     let var = b.p[(IMU, IMU)];

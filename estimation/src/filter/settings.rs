@@ -126,7 +126,7 @@ pub struct LateralAid {
     /// The same while the aid disagrees with the filter's mu_t ([`Consistency::ground_change`]):
     /// how fast the filter lets mu_t follow a change of the ground, 1/sqrt(s).
     pub mu_t_change_std: f64,
-    /// The physical range of mu_t: the filter's mean is held inside it.
+    /// The physical range of mu_t: the filter's mean is held inside it (see [`LateralAid::range`]).
     pub mu_t_range: [f64; 2],
     /// Gravity, m/s^2.
     pub g: f64,
@@ -187,13 +187,18 @@ impl LateralAid {
             }
         }
         let [lo, hi] = self.mu_t_range;
-        if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= self.mu_t && self.mu_t <= hi) {
-            return Err(format!(
-                "lateral aid: the range of mu_t [{lo}, {hi}] must be finite, > 0 and hold mu_t = {}",
-                self.mu_t
-            ));
+        if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && 0.0 < hi) {
+            return Err(format!("lateral aid: the range of mu_t [{lo}, {hi}] must be finite and > 0"));
         }
         Ok(())
+    }
+
+    /// The range the filter's mu_t is held in: the smallest holding both ends of `mu_t_range` and
+    /// the prior `mu_t` (so a prior outside the range, or ends given in the wrong order, still
+    /// make one).
+    pub fn range(&self) -> [f64; 2] {
+        let [a, b] = self.mu_t_range;
+        [a.min(b).min(self.mu_t), a.max(b).max(self.mu_t)]
     }
 
     /// True when the filter learns mu_t.
