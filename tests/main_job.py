@@ -1,8 +1,8 @@
 """The main job: runs the scenarios through fmpy and writes one CSV per
 scenario, its plots, and a summary of the metrics into the output folder,
-the README's tables (robustness.md and estimation.md from one campaign per
-cell, in robustness_campaigns/ and estimation_campaigns/;
-estimation_study.md), plus a small Monte Carlo campaign (campaign.md,
+the README's tables (robustness.md, terrain.md and estimation.md from one
+campaign per cell, in robustness_campaigns/, terrain_campaigns/ and
+estimation_campaigns/; estimation_study.md), plus a small Monte Carlo campaign (campaign.md,
 campaign/).
 
     python tests/main_job.py --fmus dist --out results [JOB ...]
@@ -29,6 +29,7 @@ import estimation_study  # noqa: E402
 import estimation_table  # noqa: E402
 import robustness  # noqa: E402
 import scenarios as S  # noqa: E402
+import terrain_study  # noqa: E402
 from cosim import Fmu, run  # noqa: E402
 
 PLANT_OUTPUTS = ["x", "y", "theta", "v", "v_lat", "omega", "alpha", "u_icr",
@@ -232,6 +233,15 @@ def estimation_job(fmus: pathlib.Path, out: pathlib.Path, seeds: int = estimatio
     return {"table": str(out / "estimation.md"), **_cells_summary(results)}
 
 
+def terrain_job(fmus: pathlib.Path, out: pathlib.Path, seeds: int = terrain_study.SEEDS):
+    """Ground the loop was not told about (tests/terrain_study.py): one
+    campaign per plant mu_t and loop, and one that draws the ground and the
+    load, into terrain_campaigns/; the table in terrain.md."""
+    text, results = terrain_study.write(fmus, out / "terrain.md", out / "terrain_campaigns", seeds)
+    print(text)
+    return {"table": str(out / "terrain.md"), **_cells_summary(results)}
+
+
 def campaign_job(fmus: pathlib.Path, out: pathlib.Path):
     """A small Monte Carlo campaign on a local dask cluster
     (tests/campaigns/main_job.toml: 40 runs of the tramming loop with the
@@ -255,6 +265,7 @@ JOBS = {
     "plant_open_loop": plant_open_loop,
     **{name: closed_loop(name) for name in S.SCENARIOS},
     "robustness": robustness_job,
+    "terrain": terrain_job,
     "estimation": estimation_job,
     "estimation_study": study_job(estimation_study, "estimation_study.md"),
     "campaign": campaign_job,
@@ -269,12 +280,15 @@ def main():
                    help=f"runs per cell of the robustness campaigns (default {robustness.SEEDS})")
     p.add_argument("--estimation-seeds", type=int, default=estimation_table.SEEDS,
                    help=f"runs per cell of the estimation campaigns (default {estimation_table.SEEDS})")
+    p.add_argument("--terrain-seeds", type=int, default=terrain_study.SEEDS,
+                   help=f"runs per cell of the terrain campaigns (default {terrain_study.SEEDS})")
     p.add_argument("jobs", nargs="*", default=list(JOBS), help=f"which (default: all): {', '.join(JOBS)}")
     args = p.parse_args()
     unknown = [name for name in args.jobs if name not in JOBS]
     if unknown:
         p.error(f"unknown job {', '.join(unknown)} (jobs: {', '.join(JOBS)})")
-    options = {"robustness": {"seeds": args.robustness_seeds}, "estimation": {"seeds": args.estimation_seeds}}
+    options = {"robustness": {"seeds": args.robustness_seeds}, "estimation": {"seeds": args.estimation_seeds},
+               "terrain": {"seeds": args.terrain_seeds}}
     args.out.mkdir(parents=True, exist_ok=True)
     summary = {}
     for name in args.jobs:

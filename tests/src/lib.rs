@@ -115,6 +115,7 @@ impl PackagedFmu {
             set_real: self.symbol("fmi2SetReal"),
             get_real: self.symbol("fmi2GetReal"),
             get_integer: self.symbol("fmi2GetInteger"),
+            set_integer: self.symbol("fmi2SetInteger"),
         };
         let setup: Setup = self.symbol("fmi2SetupExperiment");
         let enter: Simple = self.symbol("fmi2EnterInitializationMode");
@@ -145,6 +146,7 @@ pub struct Instance<'a> {
     set_real: SetReal,
     get_real: GetReal,
     get_integer: GetInteger,
+    set_integer: SetInteger,
 }
 
 impl Instance<'_> {
@@ -166,6 +168,12 @@ impl Instance<'_> {
         let mut value = 0;
         assert_eq!(unsafe { (self.get_integer)(self.c, &vr, 1, &mut value) }, fmi2Status::OK, "get {name}");
         value
+    }
+
+    /// Sets an Integer variable by name.
+    pub fn set_integer(&self, name: &str, value: i32) {
+        let vr = self.fmu.vr(name);
+        assert_eq!(unsafe { (self.set_integer)(self.c, &vr, 1, &value) }, fmi2Status::OK, "set {name}");
     }
 
     /// Sets Real variables by value reference.

@@ -5,6 +5,8 @@
 //! communication step of `fmi2DoStep` of the plant alone (straight run, steady
 //! turn, start from rest), and of each FMU in the closed loop plant ->
 //! controller -> plant of the paper's scenario (engineered controller). For
+//! the three-FMU loop plant -> estimator -> controller -> plant with noisy sensors, each FMU's
+//! `fmi2DoStep` timed apart. For
 //! the plant it also prints the work of its internal integrator per
 //! communication step, read from its `diag_*` local variables: accepted and
 //! rejected internal steps, Newton failures and iterations, Jacobian
@@ -138,6 +140,57 @@ fn closed_loop(plant: &PackagedFmu, controller: &PackagedFmu) -> f64 {
     t
 }
 
+/// Median ns per step of each FMU's `fmi2DoStep` in the three-FMU loop with noisy sensors
+/// (acc 0.02 m/s^2, GPS 0.02 m at 10 Hz, encoders 0.01 rad/s), the paper's scenario: plant,
+/// estimator, controller.
+fn three_unit_loop(plant: &PackagedFmu, estimator: &PackagedFmu, controller: &PackagedFmu) -> [f64; 3] {
+    let state = ["x", "y", "theta", "v", "v_lat", "omega", "mu_t_est"];
+    let sensors = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"];
+    let commands = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"];
+    let vrs = |fmu: &PackagedFmu, names: &[&str]| -> Vec<u32> { names.iter().map(|n| fmu.vr(n)).collect() };
+    let (plant_sensors, est_sensors) = (vrs(plant, &sensors), vrs(estimator, &sensors));
+    let (est_state, ctl_state) = (vrs(estimator, &state), vrs(controller, &state));
+    let (ctl_commands, plant_commands) = (vrs(controller, &commands), vrs(plant, &commands));
+    let noise = [("acc_noise_std", 0.02), ("gps_noise_std", 0.02), ("gps_period", 0.1), ("enc_noise_std", 0.01)];
+    let plant_parameters: Vec<(&str, f64)> = [("x0", -1.0), ("y0", -2.0)].into_iter().chain(noise).collect();
+    let (mut t_plant, mut t_est, mut t_ctl) = (Vec::new(), Vec::new(), Vec::new());
+    let n = 10_000;
+    for run in 0..RUNS {
+        let mut p = plant.instance(&plant_parameters, &[("seed", run as i32 + 1)]);
+        let mut e = estimator.instance(&noise, &[]);
+        let mut c = controller.instance(&[], &[]);
+        let (mut readings, mut estimate, mut us) = ([0.0; 10], [0.0; 7], [0.0; 4]);
+        let (mut dp, mut de, mut dc) = (0.0, 0.0, 0.0);
+        for _ in 0..n {
+            p.get_many(&plant_sensors, &mut readings);
+            e.set_many(&est_sensors, &readings);
+            e.set_integer("gps_fix_count", p.get_integer("gps_fix_count"));
+            e.get_many(&est_state, &mut estimate);
+            c.set_many(&ctl_state, &estimate);
+            c.get_many(&ctl_commands, &mut us);
+            p.set_many(&plant_commands, &us);
+            let s = Instant::now();
+            e.step(H);
+            de += s.elapsed().as_secs_f64();
+            let s = Instant::now();
+            c.step(H);
+            dc += s.elapsed().as_secs_f64();
+            let s = Instant::now();
+            p.step(H);
+            dp += s.elapsed().as_secs_f64();
+        }
+        t_plant.push(dp / n as f64);
+        t_est.push(de / n as f64);
+        t_ctl.push(dc / n as f64);
+    }
+    let t = [median(t_plant) * 1e9, median(t_est) * 1e9, median(t_ctl) * 1e9];
+    println!("three-FMU loop with noisy sensors, paper's scenario, 10 s at h = 1 ms, median of {RUNS} runs");
+    for (name, ns) in ["plant", "estimator", "controller"].iter().zip(t) {
+        println!("  {:<36} {:>8.0} ns/step", format!("{name} fmi2DoStep"), ns);
+    }
+    t
+}
+
 fn main() {
     let dist = std::env::args().nth(1).unwrap_or_else(|| "dist".into());
     let load = |name: &str| {
@@ -146,6 +199,11 @@ fn main() {
     };
     let plant = load("TrackedVehiclePlant");
     let steady = plant_alone(&plant);
-    let closed = closed_loop(&plant, &load("TrackedVehicleController"));
-    println!("summary: plant fmi2DoStep median, steady run (slower case) {steady:.0} ns/step, closed loop {closed:.0} ns/step");
+    let controller = load("TrackedVehicleController");
+    let closed = closed_loop(&plant, &controller);
+    let [_, estimator, _] = three_unit_loop(&plant, &load("TrackedVehicleEstimator"), &controller);
+    println!(
+        "summary: plant fmi2DoStep median, steady run (slower case) {steady:.0} ns/step, closed loop {closed:.0} ns/step; \
+         estimator fmi2DoStep in the three-FMU loop {estimator:.0} ns/step"
+    );
 }
