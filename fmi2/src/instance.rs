@@ -452,9 +452,10 @@ impl<M: Model> Instance<M> {
             // Unreachable: the engine exists in every state that allows a step (see `validate`).
             return self.fail(fmi2Status::Error, "fmi2DoStep: internal error: the run has no engine");
         };
-        // Kept to put back if the step's outputs are not finite (a model's own failures leave it
-        // as it was, see `Model::do_step`).
-        let before = (self.model.clone(), running.clone());
+        // A model's own failures leave it as it was (see `Model::do_step`); a step whose outputs
+        // come out non-finite is discarded as it stands (no copy of the model is made at every
+        // step to put back): the instance is then in StepFailed, and `fmi2GetReal` refuses the
+        // non-finite values.
         let ctx = Context::new(t, self.start_time, &self.logger);
         let stepped = self.model.do_step(running, &ctx, h).and_then(|()| {
             // Every Real output finite at the end of the step, or the step is discarded.
@@ -462,9 +463,6 @@ impl<M: Model> Instance<M> {
             finite_outputs(&self.variables, &self.real_outputs, &self.model).map_err(ModelError::Discard)
         });
         let success = ctx.success_status();
-        if stepped.is_err() {
-            (self.model, *running) = before;
-        }
         match stepped {
             Ok(()) => {
                 self.time = t + h;

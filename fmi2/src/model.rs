@@ -161,8 +161,8 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// Brings output values up to date with the running engine and the current inputs. The layer
     /// calls it at the end of every step, and before outputs are read after anything changed.
     /// After a step every Real output must come out finite: else the layer discards the step
-    /// (`fmi2Discard`, naming the output) and puts the model and `running` back as they were
-    /// before it. Default: nothing.
+    /// (`fmi2Discard`, naming the output) as it stands, and `fmi2GetReal` refuses the non-finite
+    /// values (no copy of the model is kept at every step to put back). Default: nothing.
     fn update_outputs(&mut self, _running: &Self::Running, _ctx: &Context) {}
 
     /// Whether `self` and `running` (its engine, `None` before `fmi2ExitInitializationMode`), a

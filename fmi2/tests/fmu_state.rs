@@ -422,7 +422,7 @@ fn restore(fmu: &Fmu, bytes: &[u8]) {
 
 /// A crafted state every number of which is finite and in range (so the validation lets it in),
 /// but whose outputs overflow: they are refused when read, and a step that makes them is
-/// discarded with the instance left as it was, never completed with fmi2OK.
+/// discarded, never completed with fmi2OK.
 #[test]
 fn a_state_whose_outputs_come_out_non_finite_is_discarded_at_the_step_and_refused_at_the_get() {
     let fmu = Fmu::new("overflow");
@@ -445,7 +445,7 @@ fn a_state_whose_outputs_come_out_non_finite_is_discarded_at_the_step_and_refuse
     let mut t = 0.0;
     assert_eq!(unsafe { fmi2GetRealStatus(fmu.c, LAST_SUCCESSFUL_TIME, &mut t) }, OK);
     assert_eq!(t, 0.1, "the step did not complete");
-    assert_eq!(fmu.get_real(&[VR_X, VR_Z]), (OK, vec![1e308, 1e308 + 1.0]), "the state as it was");
+    assert_eq!(fmu.get_real(&[VR_X, VR_Z]), (OK, vec![1e308, 1e308 + 1.0]), "held, the state did not move");
     // restored to a good state, the run goes on
     let good = |s: &mut fmi2::snapshot::Snapshot<Toy>| {
         (s.model.x, s.model.y, s.model.hold, s.state) = (0.5, 1.0, false, fmi2::state::State::StepComplete)
@@ -469,8 +469,9 @@ fn a_state_whose_outputs_come_out_non_finite_is_discarded_at_the_step_and_refuse
     );
 }
 
-/// Inputs and parameters in range that drive the state to overflow: the step that would make an
-/// output non-finite is discarded and the state is the last finite one.
+/// Inputs and parameters in range that drive the state to overflow: the step that makes an
+/// output non-finite is discarded, its values are refused when read, and the last successful
+/// time is that of the last finite step.
 #[test]
 fn a_step_that_overflows_is_discarded_and_leaves_the_last_finite_state() {
     let fmu = Fmu::new("euler");
@@ -493,6 +494,9 @@ fn a_step_that_overflows_is_discarded_and_leaves_the_last_finite_state() {
         assert!(t < 100.0, "no overflow");
     }
     assert_contains(&fmu.one_message(Discard), &["discarded: the output '", "' came out ", "not finite"]);
-    assert_eq!(fmu.outputs(), last, "the state of the last completed step");
     assert!(last.iter().all(|x| x.is_finite()));
+    let mut t_ok = f64::NAN;
+    assert_eq!(unsafe { fmi2GetRealStatus(fmu.c, LAST_SUCCESSFUL_TIME, &mut t_ok) }, OK);
+    assert_eq!(t_ok, t, "the last completed step");
+    assert_eq!(fmu.get_real(&[VR_Y]).0, Error, "the failed step's non-finite output is refused");
 }

@@ -79,6 +79,11 @@ impl PackagedFmu {
         Ok(PackagedFmu { _dir: dir, lib, guid, variables })
     }
 
+    /// True when the model description declares a variable of that name.
+    pub fn has(&self, name: &str) -> bool {
+        self.variables.iter().any(|(n, _)| n == name)
+    }
+
     pub fn vr(&self, name: &str) -> u32 {
         self.variables
             .iter()

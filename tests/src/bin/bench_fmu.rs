@@ -144,7 +144,9 @@ fn closed_loop(plant: &PackagedFmu, controller: &PackagedFmu) -> f64 {
 /// (acc 0.02 m/s^2, GPS 0.02 m at 10 Hz, encoders 0.01 rad/s), the paper's scenario: plant,
 /// estimator, controller.
 fn three_unit_loop(plant: &PackagedFmu, estimator: &PackagedFmu, controller: &PackagedFmu) -> [f64; 3] {
-    let state = ["x", "y", "theta", "v", "v_lat", "omega", "mu_t_est"];
+    // the learnt ground too, where both ends have it (FMUs of version 0.6 on)
+    let all = ["x", "y", "theta", "v", "v_lat", "omega", "mu_t_est"];
+    let state: Vec<&str> = all.into_iter().filter(|n| estimator.has(n) && controller.has(n)).collect();
     let sensors = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"];
     let commands = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"];
     let vrs = |fmu: &PackagedFmu, names: &[&str]| -> Vec<u32> { names.iter().map(|n| fmu.vr(n)).collect() };
@@ -159,7 +161,7 @@ fn three_unit_loop(plant: &PackagedFmu, estimator: &PackagedFmu, controller: &Pa
         let mut p = plant.instance(&plant_parameters, &[("seed", run as i32 + 1)]);
         let mut e = estimator.instance(&noise, &[]);
         let mut c = controller.instance(&[], &[]);
-        let (mut readings, mut estimate, mut us) = ([0.0; 10], [0.0; 7], [0.0; 4]);
+        let (mut readings, mut estimate, mut us) = ([0.0; 10], vec![0.0; state.len()], [0.0; 4]);
         let (mut dp, mut de, mut dc) = (0.0, 0.0, 0.0);
         for _ in 0..n {
             p.get_many(&plant_sensors, &mut readings);
