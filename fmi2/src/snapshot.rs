@@ -21,9 +21,10 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 pub const MAGIC: &[u8; 8] = b"FMI2RSST";
-/// Version of the serialized layout: 3 since the plant's outputs embed its planar state and
-/// forces and the plant and estimator count GPS fixes.
-pub const FORMAT_VERSION: u32 = 3;
+/// Version of the serialized layout: 4 since the estimator's filter holds the ground's mu_t and
+/// the controller's memory its pace and friction observer (3: the plant's outputs embed its planar
+/// state and forces, and the plant and estimator count GPS fixes).
+pub const FORMAT_VERSION: u32 = 4;
 
 /// Everything needed to continue a run exactly.
 #[derive(Clone, Serialize, Deserialize)]

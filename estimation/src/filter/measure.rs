@@ -1,24 +1,32 @@
 //! Measurement updates of the filter: sequential scalar EKF updates in Joseph form.
 
-use super::model::{Belief, StateMat, IMU, IS, ITH, IV, IVL, IW, IX, IY, N};
-use nalgebra::{Matrix2, SMatrix, Vector2};
+use super::model::{Belief, IMU, IS, ITH, IV, IVL, IW, IX, IY, N};
+use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 use vehicle::{perp, rotate};
 
 /// Scalar EKF update for `z - h(s) = innov` with row `hrow` and measurement variance `var`
-/// (Joseph form). Returns the normalised innovation squared `innov^2 / S`, or `None` (and no
-/// change) when the innovation variance is not positive and finite.
+/// (Joseph form, expanded for a scalar measurement: `(I - k h) P (I - k h)^T + k var k^T =
+/// P - k (P h^T)^T - (P h^T) k^T + (h P h^T + var) k k^T`, O(N^2)). Returns the normalised
+/// innovation squared `innov^2 / S`, or `None` (and no change) when the innovation variance is not
+/// positive and finite.
 pub fn scalar_update(b: &mut Belief, hrow: &[f64; N], innov: f64, var: f64) -> Option<f64> {
-    let hv = SMatrix::<f64, 1, N>::from_row_slice(hrow);
-    let ph = b.p * hv.transpose();
-    let sv = (hv * ph)[(0, 0)] + var;
+    let h = SVector::<f64, N>::from_row_slice(hrow);
+    let ph = b.p * h;
+    let sv = h.dot(&ph) + var;
     if !(sv.is_finite() && sv > 0.0 && innov.is_finite()) {
         return None;
     }
     let k = ph / sv;
     b.s += k * innov;
-    let ikh = StateMat::identity() - k * hv;
-    b.p = ikh * b.p * ikh.transpose() + k * k.transpose() * var;
-    b.p = (b.p + b.p.transpose()) * 0.5;
+    // the upper triangle, mirrored: a symmetric covariance (every update and propagation keeps it
+    // so) stays exactly symmetric
+    for i in 0..N {
+        for j in i..N {
+            let x = b.p[(i, j)] + sv * k[i] * k[j] - k[i] * ph[j] - ph[i] * k[j];
+            b.p[(i, j)] = x;
+            b.p[(j, i)] = x;
+        }
+    }
     Some(innov * innov / sv)
 }
 
@@ -242,7 +250,7 @@ pub fn bound_friction(b: &mut Belief, aid: &super::LateralAid) {
 
 #[cfg(test)]
 mod tests {
-    use super::super::model::StateVec;
+    use super::super::model::{StateMat, StateVec};
     use super::*;
 
     fn belief(s: [f64; N], var: f64) -> Belief {

@@ -30,6 +30,10 @@ pub const IW: usize = 5;
 pub const IS: [usize; 2] = [6, 7];
 /// Lateral friction coefficient of the ground, mu_t (the footprint friction of eq. 25).
 pub const IMU: usize = 8;
+/// The kinematic states `x .. omega` come first, then the `NX` states whose process is a decay or
+/// a random walk (the slips, mu_t).
+const NK: usize = 6;
+const NX: usize = N - NK;
 
 /// Longest internal propagation sub-step, s (a longer interval is subdivided).
 pub const MAX_SUBSTEP: f64 = 0.005;
@@ -72,11 +76,12 @@ fn rate(s: &StateVec, u: &Inputs) -> StateVec {
     d
 }
 
-/// Jacobian of [`rate`] with respect to the kinematic states.
-fn rate_jacobian(s: &StateVec) -> StateMat {
+/// Jacobian of [`rate`] with respect to the kinematic states `x .. omega` (the rates of those depend
+/// on nothing else; the slips and mu_t are handled apart, see [`propagate`]).
+fn kinematic_jacobian(s: &StateVec) -> SMatrix<f64, NK, NK> {
     let (sn, c) = s[ITH].sin_cos();
     let (v, vl, w) = (s[IV], s[IVL], s[IW]);
-    let mut f = StateMat::zeros();
+    let mut f = SMatrix::<f64, NK, NK>::zeros();
     f[(IX, ITH)] = -v * sn - vl * c;
     f[(IX, IV)] = c;
     f[(IX, IVL)] = -sn;
@@ -89,6 +94,25 @@ fn rate_jacobian(s: &StateVec) -> StateMat {
     f[(IVL, IV)] = -w;
     f[(IVL, IW)] = -v;
     f
+}
+
+/// Discrete process noise of the kinematic block over `dt` to second order,
+/// `Qc dt + (F Qc + Qc F^T) dt^2/2 + F Qc F^T dt^3/3`, where the continuous noise `Qc` is `inputs`
+/// on the block `v, v_lat, omega` (the noise enters through the inputs alone).
+fn kinematic_process_noise(f: &SMatrix<f64, NK, NK>, inputs: &SMatrix<f64, 3, 3>, dt: f64) -> SMatrix<f64, NK, NK> {
+    let f_in = f.fixed_columns::<3>(IV);
+    let fq = f_in * inputs; // F Qc: its three nonzero columns
+    let mut qd = fq * f_in.transpose() * (dt.powi(3) / 3.0);
+    let mut block = qd.fixed_view_mut::<3, 3>(IV, IV);
+    block += inputs * dt;
+    for c in 0..3 {
+        for r in 0..NK {
+            let x = fq[(r, c)] * (dt * dt / 2.0);
+            qd[(r, IV + c)] += x;
+            qd[(IV + c, r)] += x;
+        }
+    }
+    qd
 }
 
 /// Linear interpolation of the inputs at fraction `t` of an interval.
@@ -135,26 +159,36 @@ pub fn propagate(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &ProcessNoise)
     }
     let n = ((h / MAX_SUBSTEP).ceil() as usize).clamp(1, MAX_SUBSTEPS);
     let dt = h / n as f64;
-    let mut qc = StateMat::zeros();
-    qc.fixed_view_mut::<3, 3>(IV, IV).copy_from(&q.inputs);
     let decay = if q.slip_tau > 0.0 { (-dt / q.slip_tau).exp() } else { 0.0 };
     let slip_q = q.slip_var * (1.0 - decay * decay);
+    // The transition is block diagonal: the kinematic block (x .. omega, whose rates depend on
+    // neither the slips nor mu_t) and the diagonal of the slips' decay and mu_t's 1.
+    let d = SVector::<f64, NX>::from([decay, decay, 1.0]);
+    let qx = SVector::<f64, NX>::from([slip_q, slip_q, q.mu_t_psd * dt]);
     let (mut s, mut p) = (b.s, b.p);
     for k in 0..n {
         let ua = lerp(u0, u1, k as f64 / n as f64);
         let ub = lerp(u0, u1, (k + 1) as f64 / n as f64);
         let mut s1 = rk4(&s, &ua, &ub, dt);
-        let f = (rate_jacobian(&s) + rate_jacobian(&s1)) * 0.5;
-        let mut phi = StateMat::identity() + f * dt + f * f * (dt * dt / 2.0);
-        let fq = f * qc;
-        let mut qd = qc * dt + (fq + fq.transpose()) * (dt * dt / 2.0) + f * qc * f.transpose() * (dt.powi(3) / 3.0);
+        let f = (kinematic_jacobian(&s) + kinematic_jacobian(&s1)) * 0.5;
+        let phi = SMatrix::<f64, NK, NK>::identity() + f * dt + f * f * (dt * dt / 2.0);
+        let qd = kinematic_process_noise(&f, &q.inputs, dt);
+        let pkk = p.fixed_view::<NK, NK>(0, 0).into_owned();
+        let pkx = p.fixed_view::<NK, NX>(0, NK).into_owned();
+        let new_kk = phi * pkk * phi.transpose() + qd;
+        let new_kx = phi * pkx * SMatrix::<f64, NX, NX>::from_diagonal(&d);
+        p.fixed_view_mut::<NK, NK>(0, 0).copy_from(&new_kk);
+        p.fixed_view_mut::<NK, NX>(0, NK).copy_from(&new_kx);
+        p.fixed_view_mut::<NX, NK>(NK, 0).copy_from(&new_kx.transpose());
+        for i in 0..NX {
+            for j in 0..NX {
+                p[(NK + i, NK + j)] *= d[i] * d[j];
+            }
+            p[(NK + i, NK + i)] += qx[i];
+        }
         for i in IS {
             s1[i] = s[i] * decay;
-            phi[(i, i)] = decay;
-            qd[(i, i)] = slip_q;
         }
-        qd[(IMU, IMU)] = q.mu_t_psd * dt;
-        p = phi * p * phi.transpose() + qd;
         p = (p + p.transpose()) * 0.5;
         s = s1;
     }
