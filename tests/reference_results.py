@@ -113,11 +113,17 @@ def structured(data, unit, names):
 
 def replay(fmu: pathlib.Path, inputs):
     """The unit alone through fmpy, as a user's regression test runs it
-    (Boolean outputs as 0 and 1, as the cross-check CSV files write them)."""
+    (the outputs in the model description's order, Boolean ones as 0 and 1,
+    as the cross-check CSV files write them)."""
+    names = ["time"] + variables(fmu, "output")
     result = simulate_fmu(str(fmu), start_time=0.0, stop_time=T_END, output_interval=STEP, input=inputs,
-                          output=list(variables(fmu, "output")), validate=False)
-    return result.astype([(n, np.float64 if result.dtype[n] == np.bool_ else result.dtype[n])
-                          for n in result.dtype.names])
+                          output=names[1:], validate=False)
+    # in the model description's order (fmpy groups the outputs by type)
+    out = np.zeros(len(result), dtype=[(n, np.float64 if result.dtype[n] == np.bool_ else result.dtype[n])
+                                       for n in names])
+    for n in names:
+        out[n] = result[n]
+    return out
 
 
 def feedthrough(fmu: pathlib.Path) -> list[str]:
