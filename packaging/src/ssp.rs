@@ -329,7 +329,7 @@ pub fn write(out: &Path, system: &System, packaged: &[(PathBuf, Description)]) -
 mod tests {
     use super::*;
     use crate::description::Variable;
-    use crate::systems::{self, Parameter, COMMANDS, GPS_FIXES, SENSORS, STATE};
+    use crate::systems::{self, Parameter, COMMANDS, GPS_FIXES, SENSORS, STATE, TERRAIN};
     use quick_xml::events::Event;
     use quick_xml::Reader;
 
@@ -379,11 +379,13 @@ mod tests {
         plant.push(variable("seed", "parameter", "Integer"));
         plant.push(variable("actuation", "parameter", "Enumeration"));
         plant.push(variable(GPS_FIXES[0], "output", "Integer"));
-        let mut estimator = [of(&SENSORS, "input"), of(&["gps_valid"], "input"), of(&STATE, "output")].concat();
+        let mut estimator =
+            [of(&SENSORS, "input"), of(&["gps_valid"], "input"), of(&STATE, "output"), of(&TERRAIN, "output")].concat();
         estimator.push(variable(GPS_FIXES[0], "input", "Integer"));
         estimator.extend([of(&noise, "parameter"), of(&["theta0"], "parameter")].concat());
         let controller = [
             of(&STATE, "input"),
+            of(&TERRAIN, "input"),
             of(&COMMANDS, "output"),
             of(&["e1"], "output"),
             of(&["v_ref", "omega_ref"], "parameter"),
