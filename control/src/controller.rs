@@ -445,28 +445,27 @@ impl Controller {
         let mut pace =
             self.state.pace.unwrap_or(Pace { time: t, ref_time: t, pace: 1.0, pace_rate: 0.0, ground_pace: 1.0 });
         let r = self.reference.sample(pace.ref_time);
-        pace.ground_pace = self.ground_pace_ahead(pace.ref_time, pace.pace, &pacing);
+        pace.ground_pace = self.ground_pace_ahead(&r, pace.ref_time, pace.pace, &pacing);
         if self.state.pace.is_none() {
             pace.pace = pace.ground_pace.min(1.0);
         }
         (paced_sample(&r, pace.pace, pace.pace_rate), pace)
     }
 
-    /// The largest pace the ground carries over the reference ahead of `ref_time`, within the
-    /// distance in which the pace can be brought down from `pace` ([`LOOK_AHEAD_SAMPLES`] samples).
-    fn ground_pace_ahead(&self, ref_time: f64, pace: f64, pacing: &Pacing) -> f64 {
+    /// The largest pace the ground carries over the reference ahead of `ref_time` (where it is
+    /// `now`), within the distance in which the pace can be brought down from `pace`
+    /// ([`LOOK_AHEAD_SAMPLES`] samples).
+    fn ground_pace_ahead(&self, now: &RefSample, ref_time: f64, pace: f64, pacing: &Pacing) -> f64 {
         let (v_peak, _) = self.reference.peak_twist();
         let (mu_t, g) = (self.model.terrain.mu_t, self.model.terrain.g);
+        let carried = |r: &RefSample| ground_pace(r.v, r.omega, mu_t, g, pacing.friction_margin);
         // braking the along-path speed pace v_peak at `accel` takes pace v_peak / accel seconds,
         // in which the reference time advances by about pace times that
         let horizon = pace * pace * v_peak / pacing.accel.max(1e-9);
         let dt = horizon / (LOOK_AHEAD_SAMPLES - 1) as f64;
-        (0..LOOK_AHEAD_SAMPLES)
-            .map(|k| {
-                let r = self.reference.sample(ref_time + k as f64 * dt);
-                ground_pace(r.v, r.omega, mu_t, g, pacing.friction_margin)
-            })
-            .fold(NO_LIMIT, f64::min)
+        (1..LOOK_AHEAD_SAMPLES)
+            .map(|k| carried(&self.reference.sample(ref_time + k as f64 * dt)))
+            .fold(carried(now), f64::min)
     }
 
     /// The computed-torque law (42) on the reduced model (31) for the command `k`, its track
