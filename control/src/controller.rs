@@ -14,7 +14,11 @@ use crate::pacing::{ground_pace, next_pace, paced_sample, target_pace, Pace, Pac
 use crate::reference::{Circle, RefSample, WaypointPath};
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
+use vehicle::terramechanics::{sprocket_speed_for_slip, traction_force};
 use vehicle::{rotate, PlanarState, PlantParams, Pose, Twist};
+
+/// Smallest `1 - slip_max` the rate bound divides by.
+const FULL_SLIP_MARGIN: f64 = 1e-3;
 
 /// The reference motion.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -323,6 +327,32 @@ fn limited_gains(model: &PlantParams, gains: &Gains, options: &Options, referenc
     }
 }
 
+/// The largest communication step, s, at which the loop still tracks as designed, for the
+/// velocity-loop gain `k_p` (1/s) and a reference turn of lateral acceleration `lateral_accel`
+/// (m/s2, `v_ref |omega_ref|`) on ground of grip `mu_t g` (m/s2):
+/// `h_max = (1 - lateral_accel / (mu_t g)) / k_p`.
+///
+/// - `1 / k_p`: the law asks the tracks for the acceleration `k_p e_v` and the stiff slip
+///   delivers it within the sample, so with the one step of computation latency the twist error
+///   runs `e[k+1] = e[k] - h k_p e[k-1]`, whose roots have `|z|^2 = h k_p`: stable, and
+///   without overshoot past the command, only for `h k_p < 1`.
+/// - `1 - lateral_accel / (mu_t g)`: in a turn the ground's friction carries the turn's lateral
+///   acceleration and only this share of it is left for the loop's corrections. The ringing a
+///   coarser step leaves in the demanded track forces then reaches the traction limit, and the
+///   loop falls into a limit cycle on it (the paper's turn at 8 m/s, 82 % of `mu_t g`: 0.5 cm off
+///   the path at a 6 ms step, 14 cm at 7 ms). That the bound shrinks in proportion to this share
+///   is measured, not derived: on 10 m to 20 m circles at 4 m/s to 8 m/s, 20 % to 82 % of
+///   `mu_t g`, every step up to the bound tracks as 1 ms does, and tracking breaks down at 1.0
+///   to 1.4 times it in the turns near the grip (61 % and 82 %), later in gentler ones (tramming
+///   at 1 m/s still tracks at a 100 ms step, 3.6 times its bound).
+///
+/// The paper's gains give 5.1 ms in the paper's turn (8 m/s, 10 m radius, `mu_t` 0.8) and
+/// 27 ms tramming at 1 m/s on the same circle. A turn at or beyond the grip gives 0.
+pub fn largest_design_step(k_p: f64, lateral_accel: f64, grip: f64) -> f64 {
+    let share = if grip > 0.0 { (1.0 - lateral_accel.abs() / grip).max(0.0) } else { 0.0 };
+    share / k_p.max(f64::MIN_POSITIVE)
+}
+
 fn twist_of(fb: &PlanarState) -> [f64; 3] {
     [fb.twist.v, fb.twist.v_lat, fb.twist.omega]
 }
@@ -537,6 +567,7 @@ impl Controller {
         }
         let track_twist = [v_track, w_track];
         if let (true, Some((_, _, h))) = (self.options.predict_track_speed, self.state.previous) {
+            let h = self.extrapolation_horizon(h);
             v_track += h * track_accel[0];
             w_track += h * track_accel[1];
         }
@@ -551,7 +582,8 @@ impl Controller {
         let rate = self.twist_rate(fb);
         let [a_v, a_w] = if applied.actuator_limited() { [rate.v_dot, rate.omega_dot] } else { applied.track_accel };
         let (tw, pose) = (&fb.twist, &fb.pose);
-        let twist = Twist { v: tw.v + h * a_v, v_lat: tw.v_lat + h * rate.v_lat_dot, omega: tw.omega + h * a_w };
+        let ht = self.extrapolation_horizon(h);
+        let twist = Twist { v: tw.v + ht * a_v, v_lat: tw.v_lat + ht * rate.v_lat_dot, omega: tw.omega + ht * a_w };
         let mean = Twist {
             v: (tw.v + twist.v) / 2.0,
             v_lat: (tw.v_lat + twist.v_lat) / 2.0,
@@ -567,18 +599,104 @@ impl Controller {
     /// the previous sample), `fb` the feedback measured now. The memory is advanced over the
     /// sample `applied` covers, the feedback carried to the end of it
     /// ([`Controller::predict_feedback`]) and the law evaluated there: the result applies from
-    /// `applied.t + h` on and depends only on feedback measured before it.
+    /// `applied.t + h` on and depends only on feedback measured before it. At a step beyond
+    /// [`Controller::largest_design_step`] the sprocket commands are held within
+    /// [`Controller::sprocket_rate_bound`] of those of `applied`.
     pub fn step_with_latency(&mut self, applied: &Sample, fb: &PlanarState, h: f64) -> Sample {
         self.advance(h, &applied.feedback, &applied.out);
         let feedback = self.predict_feedback(fb, &applied.out, h);
         let t = applied.t + h;
-        Sample { t, feedback, out: self.evaluate(t, &feedback) }
+        let mut out = self.evaluate(t, &feedback);
+        // Beyond the design step only: at the design step the start from rest asks for a faster
+        // sprocket change than the bound (0.004 to 1.5 rad/s in the first millisecond of the
+        // paper's run, the law inverting the slip at the track speed it predicts at the commanded
+        // acceleration), and the runs within the design steps are kept as they were.
+        if h > self.largest_design_step() {
+            self.limit_sprocket_rate(&mut out, &applied.out, [fb, &feedback], h);
+        }
+        Sample { t, feedback, out }
+    }
+
+    /// The largest change of a track's sprocket command over a step of `h` seconds that the
+    /// track can follow, rad/s, for a track moving at up to `track_speed` (m/s) now (`None`
+    /// without `slip_max`, whose full-slip range is unbounded): the jump across the whole
+    /// commanded slip range `[-slip_max, slip_max]` at the track speed the step can reach (the
+    /// slip is so stiff that the track develops any slip within the sample), plus the change of
+    /// the track speed itself over the step at the traction limit's acceleration, the force at
+    /// `slip_max` of both tracks in the combination that accelerates one track most
+    /// (`2 F/m + F b^2 / (2 I)`). A command that moves faster asks for a slip or an
+    /// acceleration the ground does not give.
+    pub fn sprocket_rate_bound(&self, track_speed: f64, h: f64) -> Option<f64> {
+        let s_max = self.options.slip_max.get()?;
+        let p = &self.model;
+        let (r, v_eps) = (p.vehicle.r, p.reg.v_eps);
+        let force = traction_force(s_max, p.max_traction(), p.vehicle.l, p.terrain.k);
+        let accel = force * (2.0 / p.vehicle.m + p.vehicle.b * p.vehicle.b / (2.0 * p.vehicle.inertia));
+        let reach = track_speed.abs() + accel * h;
+        let swing = sprocket_speed_for_slip(s_max, reach, r, v_eps) - sprocket_speed_for_slip(-s_max, reach, r, v_eps);
+        Some(swing.abs() + accel * h / (r * (1.0 - s_max).max(FULL_SLIP_MARGIN)))
+    }
+
+    /// Holds each sprocket command of `out` within [`Controller::sprocket_rate_bound`] of the
+    /// command `previous` that acted over the step, at the larger of the track speeds of the
+    /// fed-back and the predicted twist in `states`; a command so held says `speed_limited`.
+    fn limit_sprocket_rate(
+        &self,
+        out: &mut ControlOutput,
+        previous: &ControlOutput,
+        states: [&PlanarState; 2],
+        h: f64,
+    ) {
+        let half_b = self.model.vehicle.b / 2.0;
+        let speed =
+            |sign: f64| states.iter().map(|s| (s.twist.v + sign * half_b * s.twist.omega).abs()).fold(0.0, f64::max);
+        for (track, before, sign) in [(&mut out.left, &previous.left, 1.0), (&mut out.right, &previous.right, -1.0)] {
+            let Some(bound) = self.sprocket_rate_bound(speed(sign), h) else { return };
+            let change = track.sprocket_speed - before.sprocket_speed;
+            if change.abs() > bound {
+                track.sprocket_speed = before.sprocket_speed + bound.copysign(change);
+                track.speed_limited = true;
+            }
+        }
     }
 
     /// The ground's lateral friction learnt from the fed-back twist, once the turns have told it
     /// (`None` without `learn_friction`, or before).
     pub fn learnt_friction(&self) -> Option<f64> {
         self.options.learn_friction.then(|| self.state.friction.ground()).flatten()
+    }
+
+    /// The largest communication step the loop is designed for, s: [`largest_design_step`] for
+    /// the velocity gain `k_p` in use and the reference's peak lateral acceleration on the ground
+    /// the law takes (with pacing on, at most the share `friction_margin` of `mu_t g` the
+    /// followed reference may ask for).
+    pub fn largest_design_step(&self) -> f64 {
+        let (v_peak, omega_peak) = self.reference.peak_twist();
+        let grip = self.model.terrain.mu_t * self.model.terrain.g;
+        let mut lateral_accel = v_peak * omega_peak;
+        if let Some(p) = self.options.pacing.get() {
+            lateral_accel = lateral_accel.min(p.friction_margin * grip);
+        }
+        largest_design_step(self.effective_gains.k_p, lateral_accel, grip)
+    }
+
+    /// How far over a step of `h` seconds the fed-back twist is extrapolated at the rates the law
+    /// estimates or asks for (the predicted feedback, the track speeds of the slip inversion and
+    /// of the track-speed filter): `h`, but no further than the velocity loop's own time `1/k_p`
+    /// (beyond it an extrapolation at `k_p e_v` runs past the command it converges to) nor half
+    /// the filter time constants `tau_d`, `tau_v` (a rate filtered over `tau` says nothing of the
+    /// motion beyond it, and a filter fed its own extrapolation over `H` diverges once
+    /// `(1 - exp(-h/tau)) (1 + H/tau) > 2`; at `H <= tau/2` it never does). Within the design
+    /// steps (10 ms with the default gains and filters) this is `h` itself.
+    fn extrapolation_horizon(&self, h: f64) -> f64 {
+        let mut cap = 1.0 / self.effective_gains.k_p;
+        if let Some(tau) = self.options.derivative_filter.get() {
+            cap = cap.min(tau / 2.0);
+        }
+        if let Some(tau) = self.options.track_speed_filter.get() {
+            cap = cap.min(tau / 2.0);
+        }
+        h.min(cap)
     }
 
     /// Advances the memory over one sample of `h` seconds after `evaluate`
@@ -619,11 +737,12 @@ impl Controller {
                 ground_pace: p.ground_pace,
             }
         });
+        let ht = self.extrapolation_horizon(h);
         self.state.track_twist = self
             .options
             .track_speed_filter
             .get()
-            .map(|_| [out.track_twist[0] + h * out.track_accel[0], out.track_twist[1] + h * out.track_accel[1]]);
+            .map(|_| [out.track_twist[0] + ht * out.track_accel[0], out.track_twist[1] + ht * out.track_accel[1]]);
     }
 }
 
@@ -660,6 +779,60 @@ mod tests {
             pose: Pose { x: s[0], y: s[1], theta: s[2] },
             twist: Twist { v: tw.v + acc[0] * h, v_lat: tw.v_lat, omega: tw.omega + acc[1] * h },
         }
+    }
+
+    #[test]
+    fn the_design_step_is_the_latency_bound_of_the_velocity_loop_shrunk_by_the_grip_the_turn_uses() {
+        let k_p = Gains::default().k_p;
+        let grip = 0.8 * 9.81;
+        assert_eq!(largest_design_step(k_p, 0.0, grip), 1.0 / k_p, "no turn: h k_p < 1");
+        // the paper's turn, 8 m/s at 0.8 rad/s: 5.1 ms (5 ms tracks to 0.5 cm, 7 ms rings on the
+        // traction limit); tramming at 1 m/s on the same circle: 27 ms (20 ms tracks)
+        let paper = largest_design_step(k_p, 8.0 * 0.8, grip);
+        assert!((5.0e-3..5.2e-3).contains(&paper), "{paper}");
+        let tramming = largest_design_step(k_p, 1.0 * 0.1, grip);
+        assert!((2.7e-2..2.8e-2).contains(&tramming), "{tramming}");
+        assert_eq!(largest_design_step(k_p, -6.4, grip), paper, "either turn");
+        assert_eq!(largest_design_step(k_p, 1.1 * grip, grip), 0.0, "a turn the ground cannot carry");
+        // the controller's: its reference's peak twist on its ground, the turn capped by pacing
+        let c = controller();
+        assert!((c.largest_design_step() - paper).abs() < 1e-15);
+        let mut slippery = controller();
+        slippery.set_lateral_friction(0.6);
+        let capped = largest_design_step(k_p, 0.9 * 0.6 * 9.81, 0.6 * 9.81);
+        assert!((slippery.largest_design_step() - capped).abs() < 1e-15);
+        let mut unpaced = slippery.clone();
+        unpaced.options.pacing = unpaced.options.pacing.off();
+        assert_eq!(unpaced.largest_design_step(), 0.0);
+    }
+
+    #[test]
+    fn the_sprocket_rate_bound_admits_the_slip_swing_and_stops_a_flip_across_the_range() {
+        let c = controller();
+        let p = &c.model;
+        // at 1 m/s and 1 ms: the jump from slip_max to -slip_max (0.9 rad/s), and what the
+        // traction's acceleration adds in a millisecond
+        let swing = (1.0 / 0.8 - 0.8) / p.vehicle.r;
+        let b = c.sprocket_rate_bound(1.0, 1e-3).unwrap();
+        assert!(b > swing && b < swing + 0.3, "{b} against {swing}");
+        // at 8 m/s and 100 ms: less than half the 80 rad/s of a flip between the sprocket limits
+        let b = c.sprocket_rate_bound(8.0, 0.1).unwrap();
+        assert!(b > 8.0 * 0.45 / p.vehicle.r && b < 40.0, "{b}");
+        // and a step beyond the design step holds a command that would flip
+        let mut c = controller();
+        let fb = PlanarState { twist: Twist { v: 8.0, ..Twist::default() }, ..PlanarState::default() };
+        let mut out = c.evaluate(0.0, &fb);
+        out.left.sprocket_speed = 40.0;
+        out.right.sprocket_speed = -40.0;
+        let applied = Sample { t: 0.0, feedback: fb, out };
+        let next = c.step_with_latency(&applied, &fb, 0.1);
+        let bound = |tw: f64| c.sprocket_rate_bound(tw, 0.1).unwrap();
+        assert!((next.out.left.sprocket_speed - 40.0).abs() <= bound(20.0));
+        assert!((next.out.right.sprocket_speed + 40.0).abs() <= bound(20.0));
+        // without slip_max the slip range is unbounded: no bound
+        let mut paper = controller();
+        paper.options.slip_max = paper.options.slip_max.off();
+        assert_eq!(paper.sprocket_rate_bound(1.0, 1e-3), None);
     }
 
     #[test]

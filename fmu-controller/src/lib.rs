@@ -107,6 +107,11 @@ pub struct TrackedVehicleController {
     /// The gains in use (outputs `k_theta_eff`, `k_y_eff`): as set in initialization mode, then
     /// those of the running controller (after `limit_gains`).
     pub effective_gains: Gains,
+    /// Output `h_max`: the largest communication step the loop is designed for, s
+    /// ([`Controller::largest_design_step`]).
+    pub h_max: f64,
+    /// Output `step_beyond_design`: a step longer than `h_max` has been taken (and said, once).
+    pub step_beyond_design: bool,
 }
 
 /// The engine of a run (held by the FMI layer from `fmi2ExitInitializationMode` on): the law with
@@ -161,7 +166,7 @@ fn finite_commands(out: &control::controller::ControlOutput) -> Result<(), Strin
         ("F_r_cmd", out.right.force),
     ];
     if let Some((name, x)) = commands.iter().find(|(_, x)| !x.is_finite()) {
-        return Err(format!("the command {name} = {x} is not finite (check the fed-back state and the gains)"));
+        return Err(format!("the command {name} = {x} is not finite"));
     }
     let r = &out.reference;
     let outputs = [
@@ -185,10 +190,45 @@ fn finite_commands(out: &control::controller::ControlOutput) -> Result<(), Strin
         ("lyapunov_V", out.lyapunov),
     ];
     match outputs.iter().find(|(_, x)| !x.is_finite()) {
-        Some((name, x)) => Err(format!(
-            "the output {name} = {x} is not finite behind finite commands (check the fed-back state and the gains)"
-        )),
+        Some((name, x)) => Err(format!("the output {name} = {x} is not finite behind finite commands")),
         None => Ok(()),
+    }
+}
+
+/// Where a non-finite number of a step came from, for the message of the discarded step: the
+/// fed-back state, the controller's own prediction of it over the step or its memory (at a step
+/// beyond `h_max` the message says so), or else the law's arithmetic on large numbers.
+fn non_finite_cause(
+    feedback: &PlanarState,
+    applied: &Sample,
+    controller: &Controller,
+    step: f64,
+    h_max: f64,
+) -> String {
+    let beyond = if step > h_max {
+        format!(
+            " at a communication step of {} s, beyond the h_max = {} s this controller is designed for",
+            fmi2::logging::Num(step),
+            fmi2::logging::Num(h_max)
+        )
+    } else {
+        String::new()
+    };
+    let huge = |s: &PlanarState| {
+        fmi2::finite::all_finite("", s).is_err()
+            || [s.twist.v, s.twist.v_lat, s.twist.omega].iter().any(|x| x.abs() > 1e6)
+    };
+    if huge(feedback) {
+        format!(
+            "the fed-back state (v = {}, v_lat = {}, omega = {}) is beyond what the law's arithmetic carries{beyond}",
+            feedback.twist.v, feedback.twist.v_lat, feedback.twist.omega
+        )
+    } else if huge(&applied.feedback) {
+        format!("the controller's prediction of the feedback over the step diverged (v = {}, omega = {}) from a moderate fed-back state{beyond}", applied.feedback.twist.v, applied.feedback.twist.omega)
+    } else if fmi2::finite::all_finite("memory", &controller.state).is_err() {
+        format!("the controller's memory (integral, filters) overflowed{beyond}")
+    } else {
+        format!("the law overflowed at a moderate fed-back and predicted state (check the gains){beyond}")
     }
 }
 
@@ -338,6 +378,8 @@ impl Model for TrackedVehicleController {
             mu_t_used: PlantParams::default().terrain.mu_t,
             out: ControlOutput::default(),
             effective_gains: Gains::default(),
+            h_max: 0.0,
+            step_beyond_design: false,
         };
         fmu_common::HasPlantParams::sync_inertia(&mut s);
         s
@@ -409,6 +451,15 @@ impl Model for TrackedVehicleController {
             Variable::input("mu_t_est", "Lateral friction coefficient of the ground as an estimator has learnt it (the estimator's output of the same name): the law takes it in place of the parameter mu_t, in the reference turn's slip angle, the friction feed-forward and the gain limits. 0, the start value, which an unconnected input keeps: the parameter mu_t", None, |s: &Self| s.mu_t_est, |s, v| s.mu_t_est = v)
                 .range(Some(0.0), Some(MU_T_LARGEST)),
         );
+        // Appended last, so that the value references of every earlier variable stay.
+        vars.push(
+            Variable::output("h_max", "The largest communication step the loop is designed for: (1 - a_lat/(mu_t g))/k_p, a_lat the reference's peak lateral acceleration v_ref |omega_ref| (with pace_to_ground at most friction_margin mu_t g), mu_t the ground the law takes. A longer step is taken (the first one returns fmi2Warning once, and step_beyond_design turns true) with the sprocket commands rate-limited, but the tracking degrades", Some("s"), |s: &Self| s.h_max)
+                .depends_on(&[]),
+        );
+        vars.push(
+            Variable::boolean_output("step_beyond_design", "True once a communication step longer than h_max was taken (the call that took the first returned fmi2Warning)", |s: &Self| s.step_beyond_design)
+                .depends_on(&[]),
+        );
         vars
     }
 
@@ -423,6 +474,7 @@ impl Model for TrackedVehicleController {
         self.out = out;
         self.effective_gains = controller.effective_gains;
         self.mu_t_used = controller.model.terrain.mu_t;
+        self.h_max = controller.largest_design_step();
         Ok(ControllerRun { controller, applied: Sample { t, feedback: self.feedback, out } })
     }
 
@@ -437,26 +489,42 @@ impl Model for TrackedVehicleController {
     /// controller.
     fn initial_outputs(&mut self, preview: Option<&ControllerRun>, ctx: &Context) {
         self.mu_t_used = self.lateral_friction(None);
-        self.out = preview
+        (self.out, self.h_max) = preview
             .map(|r| {
                 let mut controller = r.controller.clone();
                 controller.set_lateral_friction(self.mu_t_used);
-                controller.evaluate(ctx.time(), &self.feedback)
+                (controller.evaluate(ctx.time(), &self.feedback), controller.largest_design_step())
             })
             .unwrap_or_default();
         self.effective_gains = self.gains;
     }
 
-    fn do_step(&mut self, run: &mut ControllerRun, _ctx: &Context, step: f64) -> Result<(), ModelError> {
+    fn do_step(&mut self, run: &mut ControllerRun, ctx: &Context, step: f64) -> Result<(), ModelError> {
         let memory = run.controller.clone();
         run.controller.set_lateral_friction(self.lateral_friction(Some(&run.controller)));
         let applied = run.controller.step_with_latency(&run.applied, &self.feedback, step);
-        // On a non-finite command the run keeps its state (the step is discarded).
+        let h_max = run.controller.largest_design_step();
+        // On a non-finite command the run keeps its state (the step is discarded), and the
+        // message says where the non-finite number came from.
         if let Err(e) = finite_commands(&applied.out) {
+            let cause = non_finite_cause(&self.feedback, &applied, &run.controller, step, h_max);
             run.controller = memory;
-            return Err(ModelError::Discard(e));
+            return Err(ModelError::Discard(format!("{e}: {cause}")));
         }
         run.applied = applied;
+        if step > h_max && !self.step_beyond_design {
+            self.step_beyond_design = true;
+            ctx.warn(&format!(
+                "communicationStepSize {} s is beyond the steps this controller is designed for, up to \
+                 h_max = {} s for this reference and ground ((1 - a_lat/(mu_t g))/k_p). The step is taken, \
+                 with the sprocket commands rate-limited to what the traction can follow, so the commands \
+                 stay bounded, but expect the tracking to degrade (centimetres to metres off the path, \
+                 ringing on the traction limit); use a step of at most h_max s. Said once per instance: \
+                 the output step_beyond_design stays true",
+                fmi2::logging::Num(step),
+                fmi2::logging::Num(h_max)
+            ));
+        }
         Ok(())
     }
 
@@ -465,6 +533,7 @@ impl Model for TrackedVehicleController {
         self.out = run.applied.out;
         self.effective_gains = run.controller.effective_gains;
         self.mu_t_used = run.controller.model.terrain.mu_t;
+        self.h_max = run.controller.largest_design_step();
     }
 
     /// A restored state (`fmi2SetFMUstate`, `fmi2DeSerializeFMUstate`): every number of the
@@ -484,6 +553,7 @@ impl Model for TrackedVehicleController {
         fmi2::finite::all_finite("applied", applied)?;
         fmi2::finite::all_finite("out", &self.out)?;
         fmi2::finite::all_finite("effective_gains", &self.effective_gains)?;
+        fmi2::finite::all_finite("h_max", &self.h_max)?;
         let mut expected = self.build()?;
         expected.state = controller.state;
         // the ground the last step took (the input mu_t_est, or the parameter): in range, like it

@@ -1,0 +1,147 @@
+"""The controller at the communication step the host chooses: it knows the
+steps it is designed for (output `h_max`), says once when a step beyond them
+is taken (fmi2Warning, the output `step_beyond_design`), and beyond them its
+commands stay finite, within their limits and rate-limited: no NaN, no flip
+between the sprocket limits from one step to the next."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import scenarios as S
+from cosim import Fmu
+
+OK, WARNING = 0, 1
+PAPER, TRAMMING, WAYPOINTS = "B_engineered_real_plant", "C_tramming_circle", "C_tramming_waypoints"
+OMEGA_SPROCKET_MAX = 40.0
+#: The design steps `largest_design_step` gives: (1 - v|omega|/(mu_t g))/k_p
+#: with k_p = 36, mu_t = 0.8: the paper's turn (8 m/s at 0.8 rad/s) 5.1 ms,
+#: tramming (1 m/s at 0.1 rad/s) 27 ms.
+H_MAX = {PAPER: (5.0e-3, 5.2e-3), TRAMMING: (2.7e-2, 2.8e-2), WAYPOINTS: (2.6e-2, 2.7e-2)}
+
+
+def run(fmus, name, h, master="ordered", t_end=None):
+    """The scenario at communication step h: (data, statuses of the
+    controller's fmi2DoStep calls, the controller's log messages)."""
+    base = S.SCENARIOS[name]
+    sc = dataclasses.replace(base, h=h, t_end=t_end or base.t_end)
+    system, record = S.build(fmus, sc, master=master)
+    statuses = []
+
+    def replace(function, c_name, instance):
+        if c_name != "fmi2DoStep" or instance != "controller":
+            return function
+
+        def do_step(*args):
+            status = function(*args)
+            statuses.append(status)
+            return status
+
+        return do_step
+
+    try:
+        system.instrument(replace)
+        system.initialize()
+        record["controller"] = record["controller"] + ["h_max", "step_beyond_design", "speed_limited"]
+        data = system.run(sc.t_end, sc.h, record)
+        data["failure"] = system.failure
+        return data, statuses, list(system.fmus["controller"].messages)
+    finally:
+        system.free()
+
+
+def warnings_of(messages):
+    return [m.message for m in messages if m.status == WARNING]
+
+
+@pytest.mark.parametrize("name", [PAPER, TRAMMING, WAYPOINTS])
+def test_at_the_design_step_no_warning_and_h_max_as_derived(fmus, name):
+    data, statuses, messages = run(fmus, name, 1e-3, t_end=2.0)
+    assert data["failure"] is None
+    assert set(statuses) == {OK}
+    assert warnings_of(messages) == []
+    lo, hi = H_MAX[name]
+    h_max = data["controller.h_max"]
+    assert np.all((h_max >= lo) & (h_max <= hi)), (h_max.min(), h_max.max())
+    assert not data["controller.step_beyond_design"].any()
+
+
+@pytest.mark.parametrize("master", ["ordered", "jacobi"])
+def test_a_step_beyond_the_design_warns_exactly_once_naming_the_step(fmus, master):
+    data, statuses, messages = run(fmus, PAPER, 1e-2, master=master, t_end=1.0)
+    assert data["failure"] is None
+    assert statuses[0] == WARNING and set(statuses[1:]) == {OK}, statuses[:5]
+    (warning,) = warnings_of(messages)
+    assert "communicationStepSize 0.01 s" in warning and "h_max = 0.00512" in warning, warning
+    assert "degrade" in warning
+    flag = data["controller.step_beyond_design"]
+    assert flag[0] == 0 and np.all(flag[1:] == 1)
+
+
+def beyond(c: Fmu) -> bool:
+    return bool(c.slave.getBoolean([c.vr("step_beyond_design")])[0])
+
+
+def test_the_warning_is_said_once_per_instance_across_fmu_states(controller_fmu):
+    """A state saved before the warning and restored after it brings back
+    the flag as it was then: the restored run warns again (as the original
+    did at that point), a state saved after it does not."""
+    c = Fmu(controller_fmu, instance_name="controller")
+    try:
+        c.initialize()
+        before = c.slave.getFMUState()
+        c.step(1e-3)
+        assert warnings_of(c.messages) == []
+        c.step(0.05)
+        assert len(warnings_of(c.messages)) == 1
+        after = c.slave.getFMUState()
+        c.step(0.05)
+        assert len(warnings_of(c.messages)) == 1
+        c.slave.setFMUState(after)
+        c.time = 1e-3 + 0.05
+        c.step(0.05)
+        assert len(warnings_of(c.messages)) == 1
+        assert beyond(c)
+        c.slave.setFMUState(before)
+        c.time = 0.0
+        assert not beyond(c)
+        c.step(0.05)
+        assert len(warnings_of(c.messages)) == 2
+        c.slave.freeFMUState(before)
+        c.slave.freeFMUState(after)
+    finally:
+        c.free()
+
+
+def sign_flips(w):
+    """Steps from one sprocket limit's neighbourhood to the other's: a change
+    of more than the sprocket limit (40 rad/s) from one step to the next."""
+    return int(np.sum(np.abs(np.diff(w)) > OMEGA_SPROCKET_MAX))
+
+
+@pytest.mark.parametrize("name, h", [(PAPER, 0.1), (TRAMMING, 0.05), (WAYPOINTS, 0.05)])
+@pytest.mark.parametrize("master", ["ordered", "jacobi"])
+def test_beyond_the_design_the_commands_stay_finite_bounded_and_do_not_chatter(fmus, name, h, master):
+    """Over each scenario's own run (the paper's turn 10 s, tramming 20 s and 90 s). Criterion:
+    no step changes a sprocket command by more than half the sprocket limit (20 rad/s; the
+    flip this guards against went from +40 to -40 rad/s at every step)."""
+    data, statuses, messages = run(fmus, name, h, master=master)
+    assert data["failure"] is None, data["failure"]
+    assert statuses.count(WARNING) == 1 and statuses[0] == WARNING and set(statuses) == {OK, WARNING}
+    for side in "lr":
+        w, f = data[f"controller.omega_{side}_cmd"], data[f"controller.F_{side}_cmd"]
+        assert np.all(np.isfinite(w)) and np.all(np.isfinite(f))
+        assert np.abs(w).max() <= OMEGA_SPROCKET_MAX
+        # no flip across the range: every step's change within half the sprocket limit
+        assert sign_flips(w) == 0
+        assert np.abs(np.diff(w)).max() < OMEGA_SPROCKET_MAX / 2, np.abs(np.diff(w)).max()
+    if name != PAPER:
+        # tramming beyond its design step still follows its path (the paper's turn does not:
+        # metres off at 100 ms, which is what the warning says to expect)
+        sc = dataclasses.replace(S.SCENARIOS[name], h=h)
+        idx = S.path_points(sc, data["time"], 10.0)
+        distance, _ = S.path_errors(sc, data, idx)
+        assert distance.max() < 0.05, distance.max()
