@@ -145,10 +145,11 @@ def test_an_estimator_told_the_ground_learns_nothing(fmus):
 WAYPOINTS = S.SCENARIOS["D_estimated_waypoints_noisy"]
 
 
-@pytest.mark.parametrize("master", MASTERS)
-@pytest.mark.parametrize("seed", range(1000, 1004))
+@pytest.mark.parametrize("seed, master", [(1000, "jacobi")] + [(seed, "ordered") for seed in range(1000, 1004)])
 @pytest.mark.parametrize("mu_t", [0.7, 0.8, 1.0])
 def test_the_waypoint_path_holds_on_ground_the_loop_was_not_told(fmus, mu_t, seed, master):
+    # (90 s runs: four seeds under the ordered master, one under Jacobi; the
+    # two masters give the bit-identical three-unit loop, tests/test_estimator.py)
     # The goal is 2 cm from t = 10 s; the loop misses it on matched
     # ground already (the many-seed study's worst is 2.9 cm). Held here at
     # matched ground's worst, so that ground the loop was not told costs
