@@ -62,12 +62,24 @@ def test_the_papers_turn_holds_on_ground_the_loop_was_not_told(fmus, mu_t, seed,
     assert data["estimator.health"].max() < 1.0
 
 
-@pytest.mark.parametrize("master", MASTERS)
-@pytest.mark.parametrize("seed", SEEDS)
-@pytest.mark.parametrize("mu_t", [0.6, 0.8, 1.0])
-def test_tramming_holds_on_ground_the_loop_was_not_told(fmus, mu_t, seed, master):
-    scenario, data = run(fmus, TRAMMING, mu_t, seed, master)
-    assert distance_from(scenario, data, 10.0) < 0.02
+WAYPOINTS = S.SCENARIOS["D_estimated_waypoints_noisy"]
+
+#: (loop, plant mu_t, seed, master, distance goal from t = 10 s, m). Tramming:
+#: its 2 cm, 8 seeds, both masters. The waypoint path: the issue's goal is
+#: 2 cm, which the loop misses on matched ground already (the many-seed
+#: study's worst is 2.9 cm); held at matched ground's worst, so that ground
+#: the loop was not told costs nothing beyond it; 90 s runs, so four seeds
+#: under the ordered master and one under Jacobi (the masters give the
+#: bit-identical three-unit loop, tests/test_estimator.py).
+TRACKING = ([("tramming", mu_t, seed, master, 0.02) for mu_t in (0.6, 0.8, 1.0) for seed in SEEDS for master in MASTERS]
+            + [("waypoints", mu_t, seed, master, 0.03) for mu_t in (0.7, 0.8, 1.0)
+               for seed, master in [(1000, "jacobi")] + [(seed, "ordered") for seed in range(1000, 1004)]])
+
+
+@pytest.mark.parametrize("loop, mu_t, seed, master, goal", TRACKING)
+def test_tramming_and_the_waypoint_path_hold_on_ground_the_loop_was_not_told(fmus, loop, mu_t, seed, master, goal):
+    scenario, data = run(fmus, {"tramming": TRAMMING, "waypoints": WAYPOINTS}[loop], mu_t, seed, master)
+    assert distance_from(scenario, data, 10.0) < goal
     pos, head = estimate_errors(data)
     assert pos < 0.02 and np.degrees(head) < 0.5
 
@@ -140,24 +152,6 @@ def test_an_estimator_told_the_ground_learns_nothing(fmus):
     # mu_t_prior_std = 0: mu_t is known, its state never moves
     data = S.simulate(fmus, PAPER, plant_overrides={"mu_t": 0.7}, estimator_overrides={"mu_t_prior_std": 0.0})
     assert (data["estimator.mu_t_est"] == 0.8).all() and (data["estimator.mu_t_std"] == 0.0).all()
-
-
-WAYPOINTS = S.SCENARIOS["D_estimated_waypoints_noisy"]
-
-
-@pytest.mark.parametrize("seed, master", [(1000, "jacobi")] + [(seed, "ordered") for seed in range(1000, 1004)])
-@pytest.mark.parametrize("mu_t", [0.7, 0.8, 1.0])
-def test_the_waypoint_path_holds_on_ground_the_loop_was_not_told(fmus, mu_t, seed, master):
-    # (90 s runs: four seeds under the ordered master, one under Jacobi; the
-    # two masters give the bit-identical three-unit loop, tests/test_estimator.py)
-    # The goal is 2 cm from t = 10 s; the loop misses it on matched
-    # ground already (the many-seed study's worst is 2.9 cm). Held here at
-    # matched ground's worst, so that ground the loop was not told costs
-    # nothing beyond it.
-    scenario, data = run(fmus, WAYPOINTS, mu_t, seed, master)
-    assert distance_from(scenario, data, 10.0) < 0.03
-    pos, head = estimate_errors(data)
-    assert pos < 0.02 and np.degrees(head) < 0.5
 
 
 @pytest.mark.parametrize("seed", range(1000, 1004))
