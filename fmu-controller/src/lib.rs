@@ -500,7 +500,9 @@ impl Model for TrackedVehicleController {
     }
 
     fn do_step(&mut self, run: &mut ControllerRun, ctx: &Context, step: f64) -> Result<(), ModelError> {
-        let memory = run.controller.clone();
+        // What a discarded step puts back: the memory and the ground (the gains follow the ground,
+        // so setting it back restores them; no copy of the whole controller at every step).
+        let (memory, ground) = (run.controller.state, run.controller.model.terrain.mu_t);
         run.controller.set_lateral_friction(self.lateral_friction(Some(&run.controller)));
         let applied = run.controller.step_with_latency(&run.applied, &self.feedback, step);
         let h_max = run.controller.largest_design_step();
@@ -508,7 +510,8 @@ impl Model for TrackedVehicleController {
         // message says where the non-finite number came from.
         if let Err(e) = finite_commands(&applied.out) {
             let cause = non_finite_cause(&self.feedback, &applied, &run.controller, step, h_max);
-            run.controller = memory;
+            run.controller.state = memory;
+            run.controller.set_lateral_friction(ground);
             return Err(ModelError::Discard(format!("{e}: {cause}")));
         }
         run.applied = applied;
