@@ -5,7 +5,7 @@
 # On Linux x86_64 the shipped linux64 binaries are linked against glibc 2.17
 # with cargo-zigbuild, so that they load on every distribution since 2014
 # whatever glibc this machine has. cargo-zigbuild and zig (the ziglang wheel)
-# are installed into .venv by scripts/venv.sh (tests/requirements.txt). If
+# are installed into .venv by scripts/venv.sh (pyproject.toml, extra `build`). If
 # they cannot be installed the build fails; FMU_NATIVE_BUILD=1 builds with
 # the host's own toolchain instead, and the binaries then need a glibc at
 # least as new as this machine's.
@@ -32,7 +32,7 @@ if [ "$(uname -s)" = Linux ] && [ "$(uname -m)" = x86_64 ] && [ "${FMU_NATIVE_BU
         rustup target add "$PORTABLE_TARGET" >&2
     fi
     if ! python=$(scripts/venv.sh) || [ ! -x .venv/bin/cargo-zigbuild ] || ! "$python" -m ziglang version >/dev/null 2>&1; then
-        echo "build.sh: cannot set up cargo-zigbuild and zig in .venv (tests/requirements.txt) for the" \
+        echo "build.sh: cannot set up cargo-zigbuild and zig in .venv (pyproject.toml, extra 'build') for the" \
             "glibc $PORTABLE_GLIBC build of the linux64 binaries. FMU_NATIVE_BUILD=1 scripts/build.sh builds" \
             "with this machine's glibc instead (the FMUs then need a glibc at least that new)." >&2
         exit 1

@@ -31,8 +31,7 @@ import pathlib
 import random
 import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from cosim.fmu import Fmu  # noqa: E402
+from tracked_fmus.cosim.fmu import Fmu
 
 MODELS = ["TrackedVehiclePlant", "TrackedVehicleController", "TrackedVehicleEstimator"]
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)

@@ -3,12 +3,10 @@ the folder named by the environment variable FMU_DIST)."""
 
 import os
 import pathlib
-import sys
 
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests"))
 
 DIST = pathlib.Path(os.environ.get("FMU_DIST", ROOT / "dist"))
 

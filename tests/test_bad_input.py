@@ -11,7 +11,7 @@ import textwrap
 import pytest
 
 from conftest import ROOT
-from cosim import Fmu, status_of
+from tracked_fmus.cosim import Fmu, status_of
 
 ERROR, DISCARD = 3, 2
 
@@ -234,7 +234,7 @@ def test_the_importer_survives_a_barrage_of_null_calls(plant_fmu):
     there shows as a signal, not as a dead test run."""
     script = textwrap.dedent(f"""
         import ctypes, sys
-        from cosim import Fmu
+        from tracked_fmus.cosim import Fmu
         fmu = Fmu({str(plant_fmu)!r})
         dll = ctypes.CDLL(fmu.slave.dll._name)  # fresh function objects, no argtypes
         calls = ["fmi2SetupExperiment", "fmi2EnterInitializationMode", "fmi2ExitInitializationMode",
@@ -266,7 +266,7 @@ def test_an_instance_of_another_fmu_is_refused_and_keeps_working(plant_fmu, cont
     goes on (in a separate process: a crash shows as a signal)."""
     script = textwrap.dedent(f"""
         import ctypes
-        from cosim import Fmu
+        from tracked_fmus.cosim import Fmu
         plant = Fmu({str(plant_fmu)!r}, instance_name="the plant")
         plant.initialize()
         controller = Fmu({str(controller_fmu)!r}, instance_name="the controller")

@@ -1,4 +1,4 @@
-"""Regression tests of the Monte Carlo campaigns (tests/campaign): a few short
+"""Regression tests of the Monte Carlo campaigns (tracked_fmus.campaign): a few short
 runs of the tramming loop with the estimator on local dask clusters of 1 and
 2 workers, and on a scheduler and workers started as on other machines.
 
@@ -20,10 +20,10 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from campaign import runner, storage
-from campaign.spec import SpecError, parse
+import tracked_fmus
+from tracked_fmus.campaign import runner, storage
+from tracked_fmus.campaign.spec import SpecError, parse
 
-TESTS = pathlib.Path(__file__).resolve().parent
 
 #: 6 s runs (metrics from 5 s) keep a run at ~0.25 s.
 SPEC = """
@@ -135,7 +135,7 @@ def test_one_worker_gives_the_same_values(reference, fmus, spec_file, tmp_path):
 
 
 def test_a_run_reruns_alone_to_the_same_figures(reference, fmus, spec_file):
-    from campaign.spec import load
+    from tracked_fmus.campaign.spec import load
 
     row = reference.frame.iloc[4]
     record = runner.rerun(load(spec_file, fmus), 4, fmus)
@@ -159,8 +159,8 @@ def test_resume_after_an_interruption_runs_only_the_missing_runs(reference, fmus
     spec12 = tmp_path / "twelve.toml"
     spec12.write_text(SPEC.replace("runs = 6", "runs = 12"))
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": str(TESTS)}
-    proc = subprocess.Popen([sys.executable, "-m", "campaign", str(spec12), "--workers", "1", "--out", str(out),
+    env = dict(os.environ)
+    proc = subprocess.Popen([sys.executable, "-m", "tracked_fmus", "campaign", str(spec12), "--workers", "1", "--out", str(out),
                              "--fmus", str(fmus), "--no-progress", "--dashboard", "none"],
                             env=env, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, preexec_fn=default_sigint)
@@ -325,8 +325,8 @@ value = 50000.0
 def test_a_change_is_drawn_per_run_and_made_during_it(fmus, two_workers, tmp_path):
     import dataclasses
 
-    import scenarios as S
-    from campaign import metrics as M
+    from tracked_fmus import scenarios as S
+    from tracked_fmus.campaign import metrics as M
 
     spec = parse(CHANGING, fmus)
     assert [(c.unit, c.name) for c in spec.changes] == [("plant", "mu_l"), ("plant", "c")]
@@ -375,7 +375,7 @@ def test_a_bad_spec_is_refused_before_any_run_naming_the_key(fmus, tmp_path, key
 def test_a_loop_the_fmus_cannot_make_is_refused_before_any_run(fmus, tmp_path, monkeypatch):
     # FMUs older than the driver code (an output it records that they do
     # not have) would fail every run the same way: refused up front instead.
-    import scenarios as S
+    from tracked_fmus import scenarios as S
 
     monkeypatch.setattr(S, "ESTIMATOR_RECORD", S.ESTIMATOR_RECORD + ["no_such_output"])
     with pytest.raises(SpecError, match=r"^scenario: .*the estimator FMU has no no_such_output"):
@@ -386,8 +386,8 @@ def test_a_loop_the_fmus_cannot_make_is_refused_before_any_run(fmus, tmp_path, m
 def test_the_command_line_refuses_a_bad_spec_with_status_2(fmus, tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('scenario = "C_tramming_circle"\nruns = 2\n[controller]\nfoo = 1.0\n')
-    proc = subprocess.run([sys.executable, "-m", "campaign", str(bad), "--out", str(tmp_path / "out"), "--fmus",
-                           str(fmus)], env={**os.environ, "PYTHONPATH": str(TESTS)}, capture_output=True, text=True,
+    proc = subprocess.run([sys.executable, "-m", "tracked_fmus", "campaign", str(bad), "--out", str(tmp_path / "out"), "--fmus",
+                           str(fmus)], capture_output=True, text=True,
                           timeout=60)
     assert proc.returncode == 2
     assert "refused: controller.foo:" in proc.stderr
@@ -396,8 +396,9 @@ def test_the_command_line_refuses_a_bad_spec_with_status_2(fmus, tmp_path):
 @pytest.fixture(scope="module")
 def external_cluster(tmp_path_factory):
     """`dask scheduler` and `dask worker ADDRESS` started as on other
-    machines: from another folder, without the project's code on their path
-    (the campaign ships it, and the FMUs)."""
+    machines: from another folder, with the package installed in their
+    environment but not on their path otherwise (the campaign ships the
+    FMUs)."""
     folder = tmp_path_factory.mktemp("cluster")
     dask = pathlib.Path(sys.executable).parent / "dask"
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
@@ -428,3 +429,26 @@ def test_an_existing_cluster_by_its_scheduler_address_gives_the_same_values(refe
                                  log=logged.append)
     assert result.executed == 6 and any("dask: scheduler tcp://127.0.0.1:" in line for line in logged)
     assert same_table(tmp_path / "runs.parquet", reference.out / "runs.parquet")
+
+
+class _Workers:
+    """A stand-in dask client whose workers report the given package versions."""
+
+    def __init__(self, versions):
+        self.versions = versions
+
+    def run(self, function):
+        return self.versions
+
+
+@pytest.mark.parametrize("versions, refused", [
+    ({"tcp://a:1": tracked_fmus.__version__, "tcp://b:1": tracked_fmus.__version__}, None),
+    ({"tcp://a:1": tracked_fmus.__version__, "tcp://b:1": None}, "worker tcp://b:1 does not have tracked_fmus"),
+    ({"tcp://a:1": "0.0.1"}, "worker tcp://a:1 has tracked_fmus 0.0.1"),
+])
+def test_workers_without_this_package_version_are_refused_before_any_run(versions, refused):
+    if refused is None:
+        runner.check_workers(_Workers(versions))
+        return
+    with pytest.raises(SpecError, match=refused):
+        runner.check_workers(_Workers(versions))

@@ -9,11 +9,11 @@ import math
 import pandas as pd
 import pytest
 
-import estimation_table as E
-import robustness as R
-from campaign import metrics as M
-from campaign import runner, tables
-from campaign.spec import parse
+from tracked_fmus.jobs import estimation_table as E
+from tracked_fmus.jobs import robustness as R
+from tracked_fmus.campaign import metrics as M
+from tracked_fmus.campaign import runner, tables
+from tracked_fmus.campaign.spec import parse
 
 QUIET = dict(log=lambda *a: None)
 LEVELS = [(0.005, 0.005), (0.05, 0.05)]

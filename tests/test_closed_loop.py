@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-import scenarios as S
+from tracked_fmus import scenarios as S
 
 
 @pytest.fixture(scope="module")

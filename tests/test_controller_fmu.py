@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from cosim import Fmu, status_of
+from tracked_fmus.cosim import Fmu, status_of
 
 ERROR = 3
 

@@ -10,8 +10,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-import scenarios as S
-from cosim import FMICallException, Fmu, System
+from tracked_fmus import scenarios as S
+from tracked_fmus.cosim import FMICallException, Fmu, System
 
 T_END = 0.5
 #: plant -> controller first: the controller's commands answer the state just set

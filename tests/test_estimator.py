@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-import scenarios as S
-from cosim import Fmu, System, status_of
+from tracked_fmus import scenarios as S
+from tracked_fmus.cosim import Fmu, System, status_of
 
 OK, DISCARD, ERROR = 0, 2, 3
 SEEDS = list(range(2, 10))

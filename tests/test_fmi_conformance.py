@@ -9,7 +9,7 @@ from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
 import paper
-import scenarios as S
+from tracked_fmus import scenarios as S
 
 INTERFACE_PLANT = {
     "input": ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"],

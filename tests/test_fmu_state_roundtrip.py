@@ -28,9 +28,9 @@ import functools
 import numpy as np
 import pytest
 
-import scenarios as S
+from tracked_fmus import scenarios as S
 from conftest import DIST
-from cosim import MASTERS
+from tracked_fmus.cosim import MASTERS
 
 #: The loops with all three units and noisy sensors (GPS at 10 Hz).
 SCENARIOS = ["D_estimated_tramming_noisy", "D_estimated_waypoints_noisy"]

@@ -11,7 +11,7 @@ import copy
 import numpy as np
 import pytest
 
-import scenarios as S
+from tracked_fmus import scenarios as S
 
 GLITCH_AT = 3.0
 LOOPS = ["B_engineered_real_plant", "C_tramming_circle", "D_estimated_paper_noisy"]

@@ -11,8 +11,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-import scenarios as S
-from cosim import Fmu
+from tracked_fmus import scenarios as S
+from tracked_fmus.cosim import Fmu
 
 OK, WARNING = 0, 1
 PAPER, TRAMMING, WAYPOINTS = "B_engineered_real_plant", "C_tramming_circle", "C_tramming_waypoints"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import paper
-from cosim import Fmu, run
+from tracked_fmus.cosim import Fmu, run
 
 STATE = ["x", "y", "theta", "v", "v_lat", "omega"]
 TURN = {"omega_l_cmd": 16.88, "omega_r_cmd": 15.12}  # about 8 m/s on a 10 m circle

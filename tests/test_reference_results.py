@@ -13,8 +13,8 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.util import read_csv, read_ref_opt_file
 
-import reference_results as R
-import scenarios as S
+from tracked_fmus.jobs import reference_results as R
+from tracked_fmus import scenarios as S
 import test_ssp
 
 

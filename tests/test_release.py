@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
-import scenarios as S
+from tracked_fmus import scenarios as S
 from conftest import DIST, ROOT, fmu_path
 
 #: model identifier -> the crate that builds it

@@ -3,8 +3,8 @@ in mu_t, c, phi and m (tests/robustness.py prints the full table)."""
 
 import pytest
 
-import robustness as R
-import scenarios as S
+from tracked_fmus.jobs import robustness as R
+from tracked_fmus import scenarios as S
 
 VARIANTS = dict(R.variants())
 

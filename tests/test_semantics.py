@@ -13,7 +13,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from conftest import fmu_path
-from cosim import Fmu, status_of
+from tracked_fmus.cosim import Fmu, status_of
 
 OK, DISCARD, ERROR = 0, 2, 3
 I32_MIN, I32_MAX = -2**31, 2**31 - 1

@@ -22,8 +22,8 @@ from fmpy import read_model_description
 from fmpy.ssp.ssd import Parameter, ParameterSet, validate_tree
 from lxml import etree
 
-import cosim
-import scenarios as S
+from tracked_fmus import cosim
+from tracked_fmus import scenarios as S
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

@@ -11,7 +11,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-import scenarios as S
+from tracked_fmus import scenarios as S
 
 SEEDS = range(1000, 1008)
 MASTERS = ["ordered", "jacobi"]

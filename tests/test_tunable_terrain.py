@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 import paper
-import scenarios as S
-from cosim import MASTERS, FMICallException, Fmu, System
+from tracked_fmus import scenarios as S
+from tracked_fmus.cosim import MASTERS, FMICallException, Fmu, System
 
 TERRAIN = {"mu_t", "mu_l", "c", "phi", "K"}
 #: A coast on a straight line: no tractive force, both tracks sliding forward

@@ -8,9 +8,9 @@ scheduler balances the runs over the workers as they finish. The client
 keeps each record as its run finishes (`storage.PartWriter`), so an
 interrupted campaign resumes where it stopped.
 
-On a cluster the workers need only the project's Python environment
-(scripts/venv.sh): the campaign ships the project's driver code
-(`scenarios`, `cosim`, this package) with `Client.upload_file` and the FMU
+On a cluster every worker needs this package installed (`pip install` of
+the same version as the client, with its dependencies): the campaign checks
+the workers' version before it starts (`check_workers`), and ships the FMU
 archives with a worker plugin (`execute.FmuArchives`), to the workers present
 and to those that join later.
 """
@@ -25,17 +25,17 @@ import os
 import pathlib
 import signal
 import sys
-import tempfile
 import time
-import zipfile
 from dataclasses import dataclass, field
 
+from .. import __version__, default_fmus
 from . import execute, storage
 from .spec import Spec, SpecError, load, parse
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-TESTS = ROOT / "tests"
-DIST = ROOT / "dist"
+#: The folder of the FMU archives when none is given: dist/ under the
+#: current folder (where scripts/build.sh writes them), or the folder named
+#: by the environment variable TRACKED_FMUS_DIST.
+DIST = default_fmus()
 
 
 @dataclass
@@ -71,22 +71,25 @@ def archives(fmus: pathlib.Path, spec: Spec) -> dict[str, bytes]:
     return out
 
 
-def code_archive() -> pathlib.Path:
-    """A zip of the driver code the workers import (`scenarios`, `cosim`,
-    `campaign`), named by its content, for `Client.upload_file`."""
-    files = [TESTS / "scenarios.py", *sorted((TESTS / "cosim").glob("*.py")),
-             *sorted((TESTS / "campaign").glob("*.py"))]
-    h = hashlib.sha256()
-    for f in files:
-        h.update(str(f.relative_to(TESTS)).encode() + b"\0" + f.read_bytes())
-    path = pathlib.Path(tempfile.gettempdir()) / f"campaign_code_{h.hexdigest()[:16]}.zip"
-    if not path.exists():
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-            for f in files:
-                z.write(f, str(f.relative_to(TESTS)))
-        tmp.replace(path)
-    return path
+def check_workers(client):
+    """Refuses (SpecError) a cluster whose workers lack this package or run
+    another version of it: their runs would fail, or differ."""
+
+    def worker_version():
+        try:
+            import tracked_fmus
+        except ImportError:
+            return None
+        return tracked_fmus.__version__
+
+    versions = client.run(worker_version)
+    wrong = {w: v for w, v in versions.items() if v != __version__}
+    if wrong:
+        w, v = next(iter(wrong.items()))
+        found = "does not have tracked_fmus" if v is None else f"has tracked_fmus {v}"
+        raise SpecError(f"{len(wrong)} of {len(versions)} workers cannot run the campaign: worker {w} {found}, "
+                        f"the client {__version__}; install this version on every worker "
+                        "(pip install <the checkout or its wheel>)")
 
 
 @contextlib.contextmanager
@@ -144,7 +147,7 @@ def _restore_sigint(previous):
 def _prepare_workers(client, blobs: dict[str, bytes], key: str):
     """Ships the code (to a cluster not started here) and the FMUs."""
     if client.cluster is None:
-        client.upload_file(str(code_archive()))
+        check_workers(client)
     client.register_plugin(execute.FmuArchives(blobs, key))
 
 
@@ -174,6 +177,13 @@ def _lost_record(task: dict, error: BaseException) -> dict:
             "failure": f"the worker running it died ({type(error).__name__}: {error})", "wall_s": 0.0, "worker": ""}
 
 
+def relative_label(path) -> str:
+    """`path` relative to the current folder if it lies below it, else as given."""
+    path = pathlib.Path(path)
+    cwd = pathlib.Path.cwd()
+    return str(path.resolve().relative_to(cwd)) if path.resolve().is_relative_to(cwd) else str(path)
+
+
 def run_campaign(spec, out=None, fmus: pathlib.Path = DIST, workers: int | None = None,
                  scheduler: str | None = None, client=None, start_over: bool = False, progress: bool = True,
                  dashboard: str | None = ":8787", stop_after: int | None = None, log=print) -> Result:
@@ -199,11 +209,11 @@ def run_campaign(spec, out=None, fmus: pathlib.Path = DIST, workers: int | None 
         spec = parse(spec, fmus)
     else:
         path = pathlib.Path(spec)
-        label = str(path.resolve().relative_to(ROOT)) if path.resolve().is_relative_to(ROOT) else str(path)
+        label = relative_label(path)
         spec = load(path, fmus)
     if out is None:
         stem = pathlib.Path(label).stem if label != "spec" else spec.scenario
-        out = ROOT / "results" / "campaigns" / stem
+        out = pathlib.Path("results") / "campaigns" / stem
     out = pathlib.Path(out)
     draws = spec.draw_all()  # refuses a bad draw before anything runs
     blobs = archives(fmus, spec)
@@ -211,7 +221,7 @@ def run_campaign(spec, out=None, fmus: pathlib.Path = DIST, workers: int | None 
         execute.check_loop(fmus, spec.scenario_object(), spec.master)
     except Exception as e:  # noqa: BLE001 - every run would fail so
         raise SpecError(f"scenario: {spec.scenario} cannot be set up with the FMUs in {fmus} "
-                        f"({type(e).__name__}: {e}); are they older than tests/scenarios.py? "
+                        f"({type(e).__name__}: {e}); are they older than this package's scenarios? "
                         "rebuild them: scripts/build.sh") from None
     key = execute.digest(blobs)
     identity = {**spec.identity(), "fmus": key}

@@ -1,21 +1,19 @@
-"""The main job: runs the scenarios through fmpy and writes one CSV per
-scenario, its plots, and a summary of the metrics into the output folder,
-the README's tables (robustness.md, terrain.md and estimation.md from one
-campaign per cell, in robustness_campaigns/, terrain_campaigns/ and
-estimation_campaigns/; estimation_study.md), plus a small Monte Carlo campaign (campaign.md,
-campaign/).
+"""The main job: runs every scenario through fmpy and writes one CSV per
+scenario, its plots and a summary of the metrics (metrics.json) into the
+output folder, plus a small Monte Carlo campaign on a local dask cluster
+(campaign.md, campaign/), then the reference results of the FMUs and the
+SSP archives (the FMI cross-check layout). The many-seed studies are
+`tracked-fmus study`.
 
-    python tests/main_job.py --fmus dist --out results [JOB ...]
+    tracked-fmus main [--fmus dist] [--out results] [JOB ...]
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
 import pathlib
-import sys
 import time
 
 import matplotlib
@@ -24,13 +22,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import estimation_study  # noqa: E402
-import estimation_table  # noqa: E402
-import robustness  # noqa: E402
-import scenarios as S  # noqa: E402
-import terrain_study  # noqa: E402
-from cosim import Fmu, run  # noqa: E402
+from tracked_fmus import campaign_spec  # noqa: E402
+from tracked_fmus import scenarios as S  # noqa: E402
+from tracked_fmus.cosim import Fmu, run  # noqa: E402
 
 PLANT_OUTPUTS = ["x", "y", "theta", "v", "v_lat", "omega", "alpha", "u_icr",
                  "sigma_l", "sigma_r", "F_l", "F_r"]
@@ -178,9 +172,9 @@ def plot_estimation(scenario: S.Scenario, data, path: pathlib.Path):
 
 
 def closed_loop(name: str):
-    def job(fmus: pathlib.Path, out: pathlib.Path):
+    def job(fmus: pathlib.Path, out: pathlib.Path, master: str = "ordered"):
         scenario = S.SCENARIOS[name]
-        data = S.simulate(fmus, scenario, progress=Progress(name))
+        data = S.simulate(fmus, scenario, progress=Progress(name), master=master)
         print()
         m = S.metrics(scenario, data)
         write_csv(out / f"{name}.csv", data)
@@ -192,64 +186,14 @@ def closed_loop(name: str):
     return job
 
 
-def study_job(module, filename: str):
-    """A main-job entry that runs a study module and writes its table."""
-    def job(fmus: pathlib.Path, out: pathlib.Path):
-        text = module.table(module.study(fmus))
-        (out / filename).write_text(text + "\n")
-        print(text)
-        return {"table": str(out / filename)}
-    job.__doc__ = module.__doc__
-    return job
-
-
-def _cells_summary(results) -> dict:
-    """What metrics.json keeps of a table of campaigns."""
-    executed = sum(r.execution.get("executed", 0) for r in results)
-    in_runs = sum(r.execution.get("wall_s", 0.0) for r in results)
-    return {"cells": len(results), "runs": sum(r.runs for r in results), "passed": sum(r.passed for r in results),
-            "failed": sum(r.failed for r in results),
-            "runs_per_s": executed / in_runs if in_runs > 0 else math.nan}
-
-
-def robustness_job(fmus: pathlib.Path, out: pathlib.Path, seeds: int = robustness.SEEDS):
-    """Robustness to a plant that differs from the controller's model
-    (tests/robustness.py): the deterministic perfect-feedback table and the
-    campaign table (estimator in the loop, noisy sensors, one campaign per
-    cell into robustness_campaigns/), both in robustness.md."""
-    text, results = robustness.write(fmus, out / "robustness.md", out / "robustness_campaigns", seeds)
-    print(text)
-    return {"table": str(out / "robustness.md"), **_cells_summary(results)}
-
-
-def estimation_job(fmus: pathlib.Path, out: pathlib.Path, seeds: int = estimation_table.SEEDS):
-    """Estimation errors against the noise levels (tests/estimation_table.py):
-    one campaign per cell into estimation_campaigns/, the table in
-    estimation.md."""
-    results = estimation_table.study(fmus, out / "estimation_campaigns", seeds)
-    text = estimation_table.table(results)
-    (out / "estimation.md").write_text(text + "\n")
-    print(text)
-    return {"table": str(out / "estimation.md"), **_cells_summary(results)}
-
-
-def terrain_job(fmus: pathlib.Path, out: pathlib.Path, seeds: int = terrain_study.SEEDS):
-    """Ground the loop was not told about (tests/terrain_study.py): one
-    campaign per plant mu_t and loop, and one that draws the ground and the
-    load, into terrain_campaigns/; the table in terrain.md."""
-    text, results = terrain_study.write(fmus, out / "terrain.md", out / "terrain_campaigns", seeds)
-    print(text)
-    return {"table": str(out / "terrain.md"), **_cells_summary(results)}
-
-
 def campaign_job(fmus: pathlib.Path, out: pathlib.Path):
     """A small Monte Carlo campaign on a local dask cluster
-    (tests/campaigns/main_job.toml: 40 runs of the tramming loop with the
+    (campaigns/main_job.toml: 40 runs of the tramming loop with the
     estimator, plant friction and mass drawn): runs, plots and summary in
     campaign/, the summary also as campaign.md."""
-    from campaign.runner import run_campaign
+    from tracked_fmus.campaign.runner import run_campaign
 
-    spec = pathlib.Path(__file__).resolve().parent / "campaigns" / "main_job.toml"
+    spec = campaign_spec("main_job")
     result = run_campaign(spec, out / "campaign", fmus, start_over=True, dashboard=None)
     text = (out / "campaign" / "summary.md").read_text()
     (out / "campaign.md").write_text(text.replace("](plots/", "](campaign/plots/"))
@@ -264,43 +208,36 @@ def campaign_job(fmus: pathlib.Path, out: pathlib.Path):
 JOBS = {
     "plant_open_loop": plant_open_loop,
     **{name: closed_loop(name) for name in S.SCENARIOS},
-    "robustness": robustness_job,
-    "terrain": terrain_job,
-    "estimation": estimation_job,
-    "estimation_study": study_job(estimation_study, "estimation_study.md"),
     "campaign": campaign_job,
 }
 
 
-def main():
-    p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--fmus", default="dist", type=pathlib.Path)
-    p.add_argument("--out", default="results", type=pathlib.Path)
-    p.add_argument("--robustness-seeds", type=int, default=robustness.SEEDS,
-                   help=f"runs per cell of the robustness campaigns (default {robustness.SEEDS})")
-    p.add_argument("--estimation-seeds", type=int, default=estimation_table.SEEDS,
-                   help=f"runs per cell of the estimation campaigns (default {estimation_table.SEEDS})")
-    p.add_argument("--terrain-seeds", type=int, default=terrain_study.SEEDS,
-                   help=f"runs per cell of the terrain campaigns (default {terrain_study.SEEDS})")
-    p.add_argument("jobs", nargs="*", default=list(JOBS), help=f"which (default: all): {', '.join(JOBS)}")
-    args = p.parse_args()
+def add_arguments(p):
+    p.add_argument("--out", default="results", type=pathlib.Path, help="output folder (default results)")
+    p.add_argument("--reference-out", type=pathlib.Path,
+                   help="folder of the reference results (default: reference-results/ in the FMUs' folder)")
+    p.add_argument("--no-reference-results", action="store_true", help="skip the reference results")
+    p.add_argument("jobs", nargs="*", default=list(JOBS), metavar="JOB", help=f"which (default: all): {', '.join(JOBS)}")
+
+
+def run_jobs(args) -> int:
     unknown = [name for name in args.jobs if name not in JOBS]
     if unknown:
-        p.error(f"unknown job {', '.join(unknown)} (jobs: {', '.join(JOBS)})")
-    options = {"robustness": {"seeds": args.robustness_seeds}, "estimation": {"seeds": args.estimation_seeds},
-               "terrain": {"seeds": args.terrain_seeds}}
+        print(f"tracked-fmus main: unknown job {', '.join(unknown)} (jobs: {', '.join(JOBS)})")
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
     summary = {}
     for name in args.jobs:
         start = time.perf_counter()
-        summary[name] = JOBS[name](args.fmus, args.out, **options.get(name, {}))
+        summary[name] = JOBS[name](args.fmus, args.out)
         wall = time.perf_counter() - start
         print(f"  {name}: {wall:.1f} s wall time -> {args.out}/{name}.csv, {name}.png")
         for k, v in summary[name].items():
             print(f"      {k}: {v:.4g}" if isinstance(v, float) and math.isfinite(v) else f"      {k}: {v}")
     (args.out / "metrics.json").write_text(json.dumps(summary, indent=2, default=str))
     print(f"metrics of every job: {args.out}/metrics.json")
+    if not args.no_reference_results:
+        from tracked_fmus.jobs import reference_results
 
-
-if __name__ == "__main__":
-    main()
+        reference_results.write_all(args.fmus, args.reference_out or args.fmus / "reference-results")
+    return 0

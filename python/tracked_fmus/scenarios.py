@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cosim import Fmu, System
+from tracked_fmus.cosim import Fmu, System
 
 STATE = ["x", "y", "theta", "v", "v_lat", "omega"]
 SENSORS = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"]
@@ -324,19 +324,3 @@ def chi2_band(dof: int, runs: int, coverage=0.95) -> tuple[float, float]:
     z = NormalDist().inv_cdf(0.5 + coverage / 2.0)
     q = lambda zz: k * (1.0 - 2.0 / (9.0 * k) + zz * math.sqrt(2.0 / (9.0 * k))) ** 3  # noqa: E731
     return q(-z) / runs, q(z) / runs
-
-
-def study_main(doc: str, study, table):
-    """Command line of a study script: `--fmus DIR [--out FILE]`, prints the
-    Markdown table of `table(study(fmus))` and writes it to FILE."""
-    import argparse
-
-    p = argparse.ArgumentParser(description=doc)
-    p.add_argument("--fmus", default="dist", type=pathlib.Path)
-    p.add_argument("--out", type=pathlib.Path)
-    args = p.parse_args()
-    text = table(study(args.fmus))
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")

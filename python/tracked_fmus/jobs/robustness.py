@@ -8,20 +8,18 @@ Two tables (`write` puts both into one Markdown file):
   one run per cell, which is exact there (nothing in it is random);
 - campaigns (`campaign_study`, `campaign_table`): the estimator in the loop
   and noisy sensors (D_estimated_paper_noisy, D_estimated_tramming_noisy),
-  one campaign per cell (tests/campaign, `campaign.tables`) over SEEDS noise
+  one campaign per cell (`tracked_fmus.campaign.tables`) over SEEDS noise
   seeds (run i: seed 1000 + i): median, 95th percentile and worst of the
   distance to the path, and the pass rate against the scenario's goals.
 
-    python tests/robustness.py --fmus dist [--out results/robustness.md] [--seeds 20] [--workers 2]
+    tracked-fmus study robustness [--fmus dist] [--seeds 20] [--workers 2]
 """
 
 from __future__ import annotations
 
 import pathlib
-import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import scenarios as S  # noqa: E402
+from tracked_fmus import scenarios as S
 
 NOMINAL = {"mu_t": 0.8, "c": 70000.0, "phi": 0.67, "m": 3700.0}
 SCENARIOS = ["B_engineered_real_plant", "C_tramming_circle"]
@@ -106,7 +104,7 @@ def campaign_cells(seeds: int = SEEDS, first_seed: int = FIRST_SEED, labels=None
     all) and noisy scenario (`scenarios`: default both): the plant's (and
     the estimator's) parameters fixed to the row's, the controller nominal,
     `seeds` runs."""
-    from campaign import tables
+    from tracked_fmus.campaign import tables
 
     chosen = {label: (plant, estimator) for label, plant, estimator in campaign_variants()}
     labels = list(chosen) if labels is None else list(labels)
@@ -127,7 +125,7 @@ def campaign_study(fmus: pathlib.Path, out: pathlib.Path, seeds: int = SEEDS, wo
                    client=None, cells=None, log=print):
     """The cells' campaigns (into `out`/<scenario>/<variant>/); their
     `campaign.tables.CellResult`s."""
-    from campaign import tables
+    from tracked_fmus.campaign import tables
 
     cells = campaign_cells(seeds) if cells is None else cells
     return tables.run_cells(cells, out, fmus, workers=workers, client=client, log=log)
@@ -136,7 +134,7 @@ def campaign_study(fmus: pathlib.Path, out: pathlib.Path, seeds: int = SEEDS, wo
 def campaign_table(results) -> str:
     """Rows: plant variants; per scenario: distance to the path max [cm]
     median / p95 / worst, and passed / runs."""
-    from campaign import tables
+    from tracked_fmus.campaign import tables
 
     by = {r.cell.labels: r for r in results}
     labels = list(dict.fromkeys(r.cell.labels[0] for r in results))
@@ -190,15 +188,3 @@ def write(fmus: pathlib.Path, out_md: pathlib.Path | None, campaigns: pathlib.Pa
         out_md.parent.mkdir(parents=True, exist_ok=True)
         out_md.write_text(md)
     return md, results
-
-
-def main():
-    from campaign import tables
-
-    args, folder = tables.table_arguments(__doc__, "robustness_campaigns", SEEDS, what="tables")
-    md, _ = write(args.fmus, args.out, folder, args.seeds, args.workers)
-    print(md)
-
-
-if __name__ == "__main__":
-    main()

@@ -8,7 +8,7 @@ itself costs per run (figures, not assertions):
 - a no-op task: its round trip (submit, then wait for the result, one at a
   time) and its cost in a batch (2000 tasks mapped at once).
 
-    scripts/campaign.sh bench [SPEC] [--runs N]
+    tracked-fmus campaign-bench [SPEC] [--runs N]
 """
 
 from __future__ import annotations
@@ -20,10 +20,11 @@ import tempfile
 import time
 
 from . import execute
-from .runner import ROOT, DIST, connect, run_campaign
+from .. import campaign_spec
+from .runner import DIST, connect, run_campaign
 from .spec import load
 
-DEFAULT_SPEC = ROOT / "tests" / "campaigns" / "bench.toml"
+DEFAULT_SPEC = campaign_spec("bench")
 
 
 def baseline(spec, fmus: pathlib.Path) -> float:
@@ -69,11 +70,11 @@ def _busy_cores(before, after) -> str:
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(prog="tracked-fmus campaign-bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("spec", nargs="?", type=pathlib.Path, default=DEFAULT_SPEC)
     p.add_argument("--runs", type=int, help="override the spec's number of runs")
     p.add_argument("--repeat", type=int, default=1, help="measure each configuration this many times (interleaved)")
-    p.add_argument("--fmus", type=pathlib.Path, default=DIST)
+    p.add_argument("--fmus", type=pathlib.Path, default=DIST, help="folder of the FMU archives (default: dist)")
     p.add_argument("--no-baseline", action="store_true", help="skip the in-process baseline")
     args = p.parse_args(argv)
     spec = load(args.spec, args.fmus)

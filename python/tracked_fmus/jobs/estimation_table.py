@@ -2,20 +2,18 @@
 plant -> estimator -> controller -> plant of the paper's scenario
 (D_estimated_paper_noisy: engineered controller, GPS at 10 Hz, encoders
 0.01 rad/s, ordered master): one campaign per (acc, GPS) noise cell
-(tests/campaign, `campaign.tables`), the noise figures set in the plant and
+(`tracked_fmus.campaign.tables`), the noise figures set in the plant and
 in the estimator alike, over SEEDS noise seeds (run i: seed 1000 + i):
 median, 95th percentile and worst of each error, and the pass rate against
 the scenario's goals. Prints a Markdown table (and writes it with --out).
 
-    python tests/estimation_table.py --fmus dist [--out results/estimation.md] [--seeds 50] [--workers 2]
+    tracked-fmus study estimation [--fmus dist] [--seeds 50] [--workers 2]
 """
 
 from __future__ import annotations
 
 import pathlib
-import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 ACC_LEVELS = [0.005, 0.02, 0.05]   # m/s^2
 GPS_LEVELS = [0.005, 0.02, 0.05]   # m
@@ -33,7 +31,7 @@ def campaign_cells(seeds: int = SEEDS, first_seed: int = FIRST_SEED, levels=None
           name: str = SCENARIO):
     """One cell per (acc_noise_std, gps_noise_std) of `levels` (default: every
     pair of ACC_LEVELS x GPS_LEVELS), `seeds` runs each."""
-    from campaign import tables
+    from tracked_fmus.campaign import tables
 
     levels = [(a, g) for a in ACC_LEVELS for g in GPS_LEVELS] if levels is None else list(levels)
     out = []
@@ -50,7 +48,7 @@ def study(fmus: pathlib.Path, out: pathlib.Path | None = None, seeds: int = SEED
     folder); their `campaign.tables.CellResult`s."""
     import tempfile
 
-    from campaign import tables
+    from tracked_fmus.campaign import tables
 
     chosen = campaign_cells(seeds) if cells is None else cells
     if out is None:
@@ -60,7 +58,7 @@ def study(fmus: pathlib.Path, out: pathlib.Path | None = None, seeds: int = SEED
 
 
 def table(results) -> str:
-    from campaign import tables
+    from tracked_fmus.campaign import tables
 
     first = results[0]
     runs = sorted({r.runs for r in results})
@@ -76,18 +74,3 @@ def table(results) -> str:
         lines.append(f"| {acc:g} | {gps:g} | " + " | ".join(tables.triple(r, m, s, d) for m, _, s, d in COLUMNS)
                      + f" | {tables.pass_rate(r)} |")
     return "\n".join(lines)
-
-
-def main():
-    from campaign import tables
-
-    args, folder = tables.table_arguments(__doc__, "estimation_campaigns", SEEDS)
-    text = table(study(args.fmus, folder, args.seeds, args.workers))
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
-
-
-if __name__ == "__main__":
-    main()

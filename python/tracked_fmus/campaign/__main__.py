@@ -1,7 +1,7 @@
-"""Command line of a campaign (scripts/campaign.sh calls it):
+"""Command line of a campaign (`tracked-fmus campaign`):
 
-    python -m campaign SPEC [--workers N] [--scheduler ADDRESS] [--out DIR] [--fmus DIR] [--force]
-    python -m campaign SPEC --rerun RUN      # one run again, alone, in this process
+    tracked-fmus campaign SPEC [--workers N] [--scheduler ADDRESS] [--out DIR] [--fmus DIR] [--force]
+    tracked-fmus campaign SPEC --rerun RUN      # one run again, alone, in this process
 
 Exit status: 0 done, 2 refused (bad spec, or a folder of another campaign),
 130 interrupted (rerun the same command to resume).
@@ -19,8 +19,8 @@ from .spec import SpecError, load
 from .storage import MismatchError
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="campaign", description="Monte Carlo campaign of the closed loop on dask.",
+def main(argv=None, prog="python -m tracked_fmus.campaign") -> int:
+    p = argparse.ArgumentParser(prog=prog, description="Monte Carlo campaign of the closed loop on dask.",
                                 epilog=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("spec", type=pathlib.Path, help="the campaign's TOML file")
     p.add_argument("--workers", type=int, help="worker processes of the local cluster (default: one per core)")

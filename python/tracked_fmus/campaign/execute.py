@@ -66,7 +66,7 @@ class FmuArchives(WorkerPlugin):
 def install(archives: dict[str, bytes], key: str, folder: pathlib.Path) -> pathlib.Path:
     """Writes the archives into `folder` (once) and unpacks them in this
     process; `run` then finds them by `key`."""
-    from cosim import unpacked
+    from tracked_fmus.cosim import unpacked
 
     folder.mkdir(parents=True, exist_ok=True)
     for name, data in archives.items():
@@ -90,7 +90,7 @@ def check_loop(fmus: pathlib.Path, scenario, master: str):
     (ValueError, with what is missing) where the driver code and the FMUs do
     not fit together, e.g. a recorded output or a parameter the FMUs do not
     have, which would fail every run the same way."""
-    import scenarios as S
+    from tracked_fmus import scenarios as S
 
     system, record = S.build(fmus, scenario, master=master)
     try:
@@ -105,7 +105,7 @@ def check_loop(fmus: pathlib.Path, scenario, master: str):
 def simulate(fmus: pathlib.Path, scenario, overrides: dict, master: str):
     """`scenarios.simulate`, keeping the FMUs' own messages when a call
     fails: (data or None, failure message or "")."""
-    import scenarios as S
+    from tracked_fmus import scenarios as S
 
     system, record = S.build(fmus, scenario, overrides.get("plant"), overrides.get("controller"),
                              overrides.get("estimator"), master)
@@ -131,7 +131,7 @@ def run(task: dict) -> dict:
     failing run: a Python exception in the run is its failure too (only a
     worker without the FMUs raises)."""
     from . import metrics as M
-    import scenarios as S
+    from tracked_fmus import scenarios as S
 
     start = time.perf_counter()
     scenario = task["scenario"]

@@ -2,7 +2,7 @@
 for each scenario of the SSP archives, so that a user's regression suite can
 compare its own runs of the packaged FMUs against them.
 
-    python tests/reference_results.py --fmus dist --out dist/reference-results
+    tracked-fmus reference-results [--fmus dist] [--out dist/reference-results]
 
 writes `fmi2/cs/<platform>/TrackedVehicleFMUs/<version>/<Model>/` with
 
@@ -25,12 +25,11 @@ it gave in the loop; the `_ref.csv` is that replay (the path a user takes),
 and the script refuses to write references whose replay leaves the loop's
 outputs by more than `LOOP_AGREEMENT`. The SSP references are the project's
 driver running each system structure's scenario (OSP libcosim reproduces
-them to 1e-11 m, see tests/test_ssp.py), sampled every 10 ms.
+them to 1e-11 m, see the tests), sampled every 10 ms.
 """
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 import platform
 import shutil
@@ -40,8 +39,8 @@ import numpy as np
 from fmpy import read_model_description, simulate_fmu
 from fmpy.util import write_csv
 
-import scenarios as S
-from cosim import Fmu, System
+from tracked_fmus import scenarios as S
+from tracked_fmus.cosim import Fmu, System
 
 MODELS = {"plant": "TrackedVehiclePlant", "estimator": "TrackedVehicleEstimator",
           "controller": "TrackedVehicleController"}
@@ -66,7 +65,7 @@ REL_TOL = 1e-6
 LOOP_AGREEMENT = 1e-8
 
 #: The SSP references: the driver's scenario of each system structure (the
-#: table tests/test_ssp.py checks the archives against) and what is recorded.
+#: table the tests checks the archives against) and what is recorded.
 SSP_EVERY = 10
 SSP_RECORD = {"plant": S.STATE + ["F_l", "F_r"], "controller": ["omega_l_cmd", "omega_r_cmd", "e1", "e2", "e3"]}
 
@@ -240,18 +239,21 @@ importer should match the positions to 1e-6 m (OSP libcosim agrees to 1e-11 m).
 """)
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--fmus", type=pathlib.Path, default=pathlib.Path("dist"))
-    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("dist/reference-results"))
-    args = parser.parse_args(argv)
-    version = read_model_description(str(args.fmus / "TrackedVehiclePlant.fmu")).version or "unversioned"
-    agreement = write_fmu_references(args.fmus, args.out, version)
-    write_ssp_references(args.fmus, args.out)
+def write_all(fmus: pathlib.Path, out: pathlib.Path) -> None:
+    """The FMU and the SSP references of the FMUs in `fmus` into `out`."""
+    version = read_model_description(str(fmus / "TrackedVehiclePlant.fmu")).version or "unversioned"
+    agreement = write_fmu_references(fmus, out, version)
+    write_ssp_references(fmus, out)
     for model, worst in agreement.items():
         print(f"{model}: alone reproduces the loop to {worst:.1e}")
-    print(f"wrote {args.out}")
+    print(f"wrote {out}")
 
 
-if __name__ == "__main__":
-    main()
+def add_arguments(p):
+    p.add_argument("--out", type=pathlib.Path,
+                   help="output folder (default: reference-results/ in the FMUs' folder)")
+
+
+def run(args) -> int:
+    write_all(args.fmus, args.out or args.fmus / "reference-results")
+    return 0

@@ -1,7 +1,7 @@
 """Ground the loop was not told about, over many seeds: the three-FMU loop
 with noisy sensors, the estimator and the controller at the default ground
 (mu_t 0.8), the plant's lateral friction mu_t one of CELLS. One campaign per
-cell (tests/campaign, `campaign.tables`) of the paper's turn
+cell (`tracked_fmus.campaign.tables`) of the paper's turn
 (E_unknown_ground_paper, distance from t = 8 s) and the tramming circle
 (E_unknown_ground_tramming, from t = 10 s), SEEDS noise seeds each (run i:
 seed 1000 + i), then one campaign of DRAWN_RUNS runs of the paper's turn that
@@ -12,15 +12,13 @@ turn 5 cm on mu_t >= 0.72 and 10 cm below, tramming 2 cm; the estimate's
 position RMS 2 cm and heading RMS 0.5 deg over [2 s, T] (the campaigns'
 estimate metrics; the goal's [5 s, T] is the easier window).
 
-    python tests/terrain_study.py --fmus dist [--out results/terrain.md] [--seeds 50] [--workers 2]
+    tracked-fmus study terrain [--fmus dist] [--seeds 50] [--workers 2]
 """
 
 from __future__ import annotations
 
 import pathlib
-import sys
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 CELLS = [0.66, 0.72, 0.80, 0.88, 0.96, 1.0]
 SCENARIOS = {"E_unknown_ground_paper": "paper's turn, 8 m/s (from t = 8 s)",
@@ -43,7 +41,7 @@ def path_goal(scenario: str, mu_t: float) -> float:
 
 
 def cells(seeds: int = SEEDS, first_seed: int = FIRST_SEED):
-    from campaign import tables
+    from tracked_fmus.campaign import tables
 
     out = []
     for name in SCENARIOS:
@@ -58,7 +56,7 @@ def drawn_cell(runs: int = DRAWN_RUNS, first_seed: int = FIRST_SEED):
     """The campaign that draws the ground and the load (criteria: the 10 cm
     goal of the least friction; each run is judged by its own mu_t's goal in
     `drawn_passes`)."""
-    from campaign import tables
+    from tracked_fmus.campaign import tables
 
     spec = tables.cell_spec("E_unknown_ground_paper", runs, first_seed, plant=DRAWN,
                             criteria=tables.goals(True, 0.10))
@@ -77,13 +75,13 @@ def drawn_passes(result) -> tuple[int, int]:
 
 def study(fmus: pathlib.Path, out: pathlib.Path, seeds: int = SEEDS, workers: int | None = None,
           drawn_runs: int = DRAWN_RUNS, log=print):
-    from campaign import tables
+    from tracked_fmus.campaign import tables
 
     return tables.run_cells(cells(seeds) + [drawn_cell(drawn_runs)], out, fmus, workers=workers, log=log)
 
 
 def table(results) -> str:
-    from campaign import tables
+    from tracked_fmus.campaign import tables
 
     by = {r.cell.labels: r for r in results}
     first = results[0]
@@ -93,7 +91,7 @@ def table(results) -> str:
              f"per cell, {first.spec.runs} runs (noise seeds {seeds}); median / 95th percentile / worst over the "
              "seeds. Passed: distance (paper's turn 5 cm on mu_t >= 0.72, 10 cm below; tramming 2 cm), the "
              "estimate's position RMS 2 cm and heading RMS 0.5 deg over [2 s, T], no failure, no spin-out "
-             "(tests/terrain_study.py).", "",
+             "(tracked_fmus.jobs.terrain_study).", "",
              "| plant mu_t | " + " | ".join(f"{title}: distance max [cm] | est. position RMS [cm] | passed"
                                           for title in SCENARIOS.values()) + " |",
              "|---|" + "---|---|---|" * len(SCENARIOS)]
@@ -132,15 +130,3 @@ def write(fmus: pathlib.Path, out_md: pathlib.Path | None, campaigns: pathlib.Pa
         out_md.parent.mkdir(parents=True, exist_ok=True)
         out_md.write_text(md)
     return md, results
-
-
-def main():
-    from campaign import tables
-
-    args, folder = tables.table_arguments(__doc__, "terrain_campaigns", SEEDS)
-    md, _ = write(args.fmus, args.out, folder, args.seeds, args.workers)
-    print(md)
-
-
-if __name__ == "__main__":
-    main()

@@ -4,7 +4,7 @@ noise seeds), all run through `runner.run_campaign` on one dask client, and
 each cell reported by the median, 95th percentile and worst over its seeds
 (`report.stats`, the figures of its `summary.md`).
 
-    from campaign import tables
+    from tracked_fmus.campaign import tables
     cells = [tables.Cell(("mu_t -20 %",), "mu_t-20",
                          tables.cell_spec("D_estimated_tramming_noisy", runs=20, plant={"mu_t": 0.64}))]
     results = tables.run_cells(cells, out="results/x", fmus="dist", workers=2)
@@ -23,7 +23,6 @@ TOML file would parse to, written out as TOML (`toml_text`) and checked by
 
 from __future__ import annotations
 
-import argparse
 import math
 import pathlib
 import time
@@ -123,11 +122,9 @@ def toml_text(spec: dict, comment: str = "") -> str:
 
 
 def _label(path: pathlib.Path) -> str:
-    """How a cell's summary names its spec file: relative to the project
-    where it lies inside it."""
-    path = pathlib.Path(path)
-    resolved = path.resolve()
-    return str(resolved.relative_to(runner.ROOT)) if resolved.is_relative_to(runner.ROOT) else str(path)
+    """How a cell's summary names its spec file: relative to the current
+    folder where it lies below it."""
+    return runner.relative_label(path)
 
 
 def run_cells(cells: list[Cell], out, fmus=runner.DIST, workers: int | None = None, scheduler: str | None = None,
@@ -220,19 +217,3 @@ def goals(has_estimator: bool, path_max_m: float | None = None) -> dict:
     if path_max_m is not None:
         out["path_max_m"] = float(path_max_m)
     return out
-
-
-def table_arguments(doc: str, campaigns: str, seeds: int, what: str = "table"):
-    """The command line of a table script (`--fmus`, `--out`, `--campaigns`, `--seeds`,
-    `--workers`): the parsed arguments and the folder of the cells' campaigns (`--campaigns`, or
-    `campaigns` beside `--out`, or None for a temporary folder)."""
-    p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--fmus", default="dist", type=pathlib.Path)
-    p.add_argument("--out", type=pathlib.Path, help=f"write the {what} to this file too")
-    p.add_argument("--campaigns", type=pathlib.Path, help="folder of the cells' campaigns "
-                                                           f"(default: {campaigns}/ beside --out, "
-                                                           "without --out a temporary folder)")
-    p.add_argument("--seeds", type=int, default=seeds, help=f"runs per cell (default {seeds})")
-    p.add_argument("--workers", type=int, help="local dask workers (default: one per core)")
-    args = p.parse_args()
-    return args, args.campaigns or (args.out.parent / campaigns if args.out else None)

@@ -85,7 +85,7 @@ def stats(frame: pd.DataFrame, spec: Spec) -> list[dict]:
 def summary(frame: pd.DataFrame, spec: Spec, spec_label: str, execution: dict | None = None,
             plots: list[pathlib.Path] = (), out: pathlib.Path | None = None) -> str:
     """The Markdown text of summary.md."""
-    import scenarios as S
+    from tracked_fmus import scenarios as S
 
     scenario = S.SCENARIOS[spec.scenario]
     n = len(frame)

@@ -8,20 +8,17 @@ error after 6 s and the distance to the path from 6 s (paper) or 10 s
 (tramming). Prints Markdown tables and writes them with --out; the README's
 tables come from them.
 
-    python tests/estimation_study.py --fmus dist [--out results/estimation_study.md] [--seeds 50]
+    tracked-fmus study estimation_study [--fmus dist] [--seeds 50]
 """
 
 from __future__ import annotations
 
-import argparse
 import copy
 import pathlib
-import sys
 
 import numpy as np
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import scenarios as S  # noqa: E402
+from tracked_fmus import scenarios as S
 
 LOOPS = [("paper turn, 8 m/s", "D_estimated_paper_noisy"), ("tramming circle, 1 m/s", "D_estimated_tramming_noisy"),
          ("waypoint bench path, 1 m/s", "D_estimated_waypoints_noisy")]
@@ -104,16 +101,3 @@ def loop_table(rows) -> str:
         nees = np.mean([m["est_nees_pose"] for m in ok])
         lines.append(f"| {label} | {master} | " + " | ".join(cells) + f" | {nees:.2f} ({lo:.2f}-{hi:.2f}) | {len(ms) - len(ok)} |")
     return "\n".join(lines)
-
-
-if __name__ == "__main__":
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--fmus", default="dist", type=pathlib.Path)
-    p.add_argument("--out", type=pathlib.Path)
-    p.add_argument("--seeds", type=int, default=50)
-    args = p.parse_args()
-    text = table(study(args.fmus, args.seeds))
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")

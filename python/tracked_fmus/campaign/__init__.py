@@ -8,12 +8,12 @@ that an interrupted campaign resumes (`storage`), and reports the
 distribution of the metrics (`report`): `runs.parquet`, `summary.md` and
 plots in the output folder.
 
-    scripts/campaign.sh tests/campaigns/tramming_terrain.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
+    scripts/campaign.sh campaigns/tramming_terrain.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
 
 or from Python:
 
-    from campaign import run_campaign
-    result = run_campaign("tests/campaigns/tramming_terrain.toml", out="results/campaigns/x", workers=2)
+    from tracked_fmus.campaign import run_campaign
+    result = run_campaign("campaigns/tramming_terrain.toml", out="results/campaigns/x", workers=2)
     result.frame  # runs.parquet as a pandas DataFrame
 
 The package's `__init__` imports nothing heavy: the workers import

@@ -1,7 +1,7 @@
 """Times runs driven from Python through fmpy, and how much of that is spent
 inside the FMUs (figures, not assertions).
 
-    python tests/bench_fmpy.py dist
+    tracked-fmus bench [--fmus dist] [--quick]
 
 - the plant alone, 10 s at 1 ms, through fmpy's wrappers (setReal, doStep,
   getReal per step);
@@ -26,20 +26,19 @@ benchmark that calls the C ABI without Python).
 """
 
 import ctypes
+import dataclasses
 import pathlib
 import statistics
-import sys
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import scenarios as S  # noqa: E402
-from cosim import FMICallException, Fmu  # noqa: E402
-from cosim.capi import c_function  # noqa: E402
+from tracked_fmus import scenarios as S
+from tracked_fmus.cosim import FMICallException, Fmu
+from tracked_fmus.cosim.capi import c_function
 
 RUNS = 5
 
 
-def plant_alone(dist):
+def plant_alone(dist, steps=10_000):
     fmu = Fmu(dist / "TrackedVehiclePlant.fmu", instance_name="bench")
     fmu.initialize()
     slave = fmu.slave
@@ -47,7 +46,7 @@ def plant_alone(dist):
     vr_out = [fmu.vr(n) for n in S.STATE]
     h, t, in_step = 1e-3, 0.0, 0.0
     start = time.perf_counter()
-    for k in range(10_000):
+    for k in range(steps):
         slave.setReal(vr_in, [16.88, 15.12])
         s = time.perf_counter()
         slave.doStep(t, h)
@@ -64,14 +63,18 @@ def former_run(system, t_end, h, record):
     fmpy getReal and one setReal, fmpy's doStep, rows in Python lists."""
     import numpy as np
 
-    conns = [(system.fmus[c.source].slave, system.fmus[c.source].vr(c.output),
-              system.fmus[c.target].slave, system.fmus[c.target].vr(c.input)) for c in system.connections]
+    def accessors(slave, kind):  # fmpy's typed getter and setter of a connection's base type
+        return getattr(slave, f"get{kind}"), getattr(slave, f"set{kind}")
+
+    conns = [(accessors(system.fmus[c.source].slave, c.type)[0], system.fmus[c.source].vr(c.output),
+              accessors(system.fmus[c.target].slave, c.type)[1], system.fmus[c.target].vr(c.input))
+             for c in system.connections]
     vrs = {name: [system.fmus[name].vr(v) for v in names] for name, names in record.items()}
     rows, t0 = [], system.time
     n = int(round((t_end - t0) / h))
     for k in range(n + 1):
-        for s, vr_out, d, vr_in in conns:
-            d.setReal([vr_in], s.getReal([vr_out]))
+        for get, vr_out, set_, vr_in in conns:
+            set_([vr_in], get([vr_out]))
         row = [system.time]
         for name, vr in vrs.items():
             row.extend(system.fmus[name].slave.getReal(vr))
@@ -150,8 +153,10 @@ def median_run(dist, sc, driver, master="ordered"):
     return wall, loop, totals
 
 
-def scenario(dist, name, title):
+def scenario(dist, name, title, t_end=None):
     sc = S.SCENARIOS[name]
+    if t_end is not None:
+        sc = dataclasses.replace(sc, t_end=t_end)
     steps = int(round(sc.t_end / sc.h))
     us = lambda seconds: seconds / steps * 1e6  # noqa: E731
     print(f"{name} ({title}), {sc.t_end:g} s at h = {sc.h * 1e3:g} ms = {steps} steps, median of {RUNS} runs")
@@ -179,16 +184,23 @@ def scenario(dist, name, title):
           f"(of the instrumented loop's {us(timed_loop):.1f})")
 
 
-def main():
-    dist = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else "dist")
-    print(f"plant alone through fmpy's wrappers, 10 s at h = 1 ms, median of {RUNS} runs")
-    runs = [plant_alone(dist) for _ in range(RUNS)]
+def add_arguments(p):
+    p.add_argument("--quick", action="store_true",
+                   help="a smoke run: one run of each, 1 s of simulated time (the figures are then rough)")
+
+
+def run(args) -> int:
+    global RUNS
+    dist = args.fmus
+    t_end = None
+    if args.quick:
+        RUNS, t_end = 1, 1.0
+    steps = int(round((t_end or 10.0) / 1e-3))
+    print(f"plant alone through fmpy's wrappers, {steps * 1e-3:g} s at h = 1 ms, median of {RUNS} runs")
+    runs = [plant_alone(dist, steps) for _ in range(RUNS)]
     total, in_step = statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
-    print(f"  setReal, doStep, getReal: wall {total * 1e3:.0f} ms, {total / 10_000 * 1e6:.1f} us/step; "
+    print(f"  setReal, doStep, getReal: wall {total * 1e3:.0f} ms, {total / steps * 1e6:.1f} us/step; "
           f"doStep {in_step * 1e3:.0f} ms ({100 * in_step / total:.0f} %)")
-    scenario(dist, "D_estimated_paper_exact", "plant + estimator + controller")
-    scenario(dist, "B_engineered_real_plant", "plant + controller")
-
-
-if __name__ == "__main__":
-    main()
+    scenario(dist, "D_estimated_paper_exact", "plant + estimator + controller", t_end)
+    scenario(dist, "B_engineered_real_plant", "plant + controller", t_end)
+    return 0

@@ -1,7 +1,7 @@
 """A campaign's specification: TOML in, a validated `Spec` out, and the
 parameters of every run drawn from it.
 
-    scenario = "D_estimated_tramming_noisy"   # a scenario of tests/scenarios.py
+    scenario = "D_estimated_tramming_noisy"   # a scenario of tracked_fmus.scenarios
     runs = 200                                 # runs 0 .. runs - 1
     seed = 1000                                # run i uses noise seed seed + i
     t_end = 20.0                               # optional: shorter (or longer) runs
@@ -322,7 +322,7 @@ class Spec:
 
     def scenario_object(self):
         """The `scenarios.Scenario` the runs use (with `t_end` applied)."""
-        import scenarios as S
+        from tracked_fmus import scenarios as S
 
         scenario = S.SCENARIOS[self.scenario]
         return dataclasses.replace(scenario, t_end=self.t_end) if self.t_end is not None else scenario
@@ -482,7 +482,7 @@ def _changes(tables, fmus: pathlib.Path, has_estimator: bool, t_end: float) -> l
 def parse(spec: str | dict, fmus: pathlib.Path, source: str = "spec") -> Spec:
     """A validated `Spec` from TOML text or an already parsed dict, against
     the model descriptions of the FMUs in `fmus`. Raises `SpecError`."""
-    import scenarios as S
+    from tracked_fmus import scenarios as S
 
     text = spec if isinstance(spec, str) else ""
     if isinstance(spec, str):

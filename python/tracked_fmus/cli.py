@@ -1,0 +1,142 @@
+"""The console command `tracked-fmus`: the jobs of the project, each a
+subcommand with its own `--help`.
+
+    tracked-fmus main                    the scenarios, their plots, a campaign, the reference results
+    tracked-fmus run SCENARIO            one scenario: its CSV, plots and metrics
+    tracked-fmus scenarios               the scenarios, one line each
+    tracked-fmus campaign SPEC           a Monte Carlo campaign on dask
+    tracked-fmus campaign-bench [SPEC]   a campaign's throughput on 1 and 2 local workers
+    tracked-fmus study [STUDY ...]       the many-seed studies behind docs/results.md
+    tracked-fmus bench                   time spent in the FMUs and in Python, per step
+    tracked-fmus reference-results       reference results in the FMI cross-check layout
+
+Every subcommand takes `--fmus DIR`, the folder of the three FMU archives
+(default: $TRACKED_FMUS_DIST, else dist/ in the current folder, where
+scripts/build.sh writes them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import sys
+
+from tracked_fmus import __version__, default_fmus
+
+
+def _fmus_argument(p):
+    p.add_argument("--fmus", type=pathlib.Path, default=default_fmus(),
+                   help="folder of the FMU archives (default: $TRACKED_FMUS_DIST, else dist/)")
+
+
+def _main(args) -> int:
+    from tracked_fmus.jobs import main
+
+    return main.run_jobs(args)
+
+
+def _run(args) -> int:
+    import json
+    import math
+
+    from tracked_fmus import scenarios as S
+    from tracked_fmus.jobs import main
+
+    if args.scenario not in S.SCENARIOS:
+        print(f"tracked-fmus run: no scenario {args.scenario!r} (`tracked-fmus scenarios` lists them)",
+              file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    metrics = main.closed_loop(args.scenario)(args.fmus, args.out, master=args.master)
+    clean = {k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in metrics.items()}
+    print(json.dumps(clean, indent=1, default=str))
+    print(f"-> {args.out}/{args.scenario}.csv, {args.scenario}.png")
+    return 0
+
+
+def _scenarios(args) -> int:
+    from tracked_fmus import scenarios as S
+
+    for name, sc in S.SCENARIOS.items():
+        print(f"{name:34s} {sc.title}")
+    return 0
+
+
+def _campaign(args) -> int:
+    from tracked_fmus.campaign import __main__ as campaign
+
+    return campaign.main(args.rest, prog="tracked-fmus campaign")
+
+
+def _campaign_bench(args) -> int:
+    from tracked_fmus.campaign import bench
+
+    bench.main(args.rest)
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="tracked-fmus", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"tracked-fmus {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    from tracked_fmus.jobs import bench, reference_results, study
+
+    q = sub.add_parser("main", help="the main job: scenarios, plots, a campaign, the reference results",
+                       description="The main job: every scenario through fmpy (CSV, plots, metrics.json), a small "
+                                   "campaign on a local dask cluster, the reference results.")
+    _fmus_argument(q)
+    from tracked_fmus.jobs import main as main_job
+
+    main_job.add_arguments(q)
+    q.set_defaults(func=_main)
+
+    q = sub.add_parser("run", help="one scenario: its CSV, plots and metrics",
+                       description="Runs one scenario through fmpy; writes its CSV and plots, prints its metrics.")
+    q.add_argument("scenario", metavar="SCENARIO", help="a scenario's name (`tracked-fmus scenarios` lists them)")
+    _fmus_argument(q)
+    q.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results"), help="output folder (default results)")
+    q.add_argument("--master", choices=["ordered", "jacobi"], default="ordered",
+                   help="ordered (Gauss-Seidel) or Jacobi stepping (default ordered)")
+    q.set_defaults(func=_run)
+
+    q = sub.add_parser("scenarios", help="the scenarios, one line each")
+    q.set_defaults(func=_scenarios)
+
+    q = sub.add_parser("campaign", help="a Monte Carlo campaign on dask (SPEC: a TOML file)", add_help=False,
+                       description="A Monte Carlo campaign; `tracked-fmus campaign --help` for its options.")
+    q.add_argument("rest", nargs=argparse.REMAINDER)
+    q.set_defaults(func=_campaign)
+
+    q = sub.add_parser("campaign-bench", help="a campaign's throughput on 1 and 2 local workers", add_help=False)
+    q.add_argument("rest", nargs=argparse.REMAINDER)
+    q.set_defaults(func=_campaign_bench)
+
+    q = sub.add_parser("study", help="the many-seed studies behind docs/results.md", description=study.__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    _fmus_argument(q)
+    study.add_arguments(q)
+    q.set_defaults(func=study.run)
+
+    q = sub.add_parser("bench", help="time in the FMUs and in Python per step (figures, not assertions)",
+                       description=bench.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _fmus_argument(q)
+    bench.add_arguments(q)
+    q.set_defaults(func=bench.run)
+
+    q = sub.add_parser("reference-results", help="reference results in the FMI cross-check layout",
+                       description=reference_results.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _fmus_argument(q)
+    reference_results.add_arguments(q)
+    q.set_defaults(func=reference_results.run)
+    return p
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
