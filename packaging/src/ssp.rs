@@ -49,6 +49,17 @@ pub fn ssd_name(system: &System, index: usize) -> String {
     }
 }
 
+/// The `name` of the `index`-th SSD: the system's for the default, the set's for a variant (as its
+/// file is named), so that each variant of an archive has its own name (OMSimulator keys the
+/// variants of an SSP by it).
+pub fn ssd_system_name(system: &System, index: usize) -> &'static str {
+    if index == 0 {
+        system.name
+    } else {
+        system.parameter_sets[index].name
+    }
+}
+
 /// Where a set's parameters of one instance are stored, relative to the SSD.
 pub fn ssv_name(set: &ParameterSet, instance: &str) -> String {
     format!("resources/{}_{instance}.ssv", set.name)
@@ -249,7 +260,7 @@ pub fn render_ssd(system: &System, models: &Models, index: usize) -> Result<Stri
   </ssd:DefaultExperiment>
 </ssd:SystemStructureDescription>
 "#,
-        name = escape(system.name),
+        name = escape(ssd_system_name(system, index)),
         description = escape(system.description),
         set_name = escape(set.name),
         set_description = escape(set.description),
@@ -547,6 +558,20 @@ mod tests {
         assert_eq!(&names[..3], ["SystemStructure.ssd", "tramming.ssd", "noisy.ssd"]);
         assert!(names.contains(&"resources/noisy_estimator.ssv"));
         assert!(!names.contains(&"resources/paper_controller.ssv"));
+    }
+
+    #[test]
+    fn each_variant_of_an_archive_has_its_own_name() {
+        let descriptions = stand_ins();
+        for system in systems::all() {
+            let names: Vec<String> = (0..system.parameter_sets.len())
+                .map(|i| {
+                    let ssd = render_ssd(&system, &models(&descriptions), i).unwrap();
+                    named(&elements(&ssd), "ssd:SystemStructureDescription").next().unwrap()["name"].clone()
+                })
+                .collect();
+            assert_eq!(names, [system.name, "tramming", "noisy"], "{}", system.name);
+        }
     }
 
     #[test]

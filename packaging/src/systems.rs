@@ -1,8 +1,8 @@
 //! The co-simulation systems shipped as SSP archives, declared once: their
 //! instances, their connections and their parameter sets.
 //!
-//! The connection lists are those of the Python driver's scenarios (the
-//! tests compare the two): the plant's state straight into the controller
+//! The Python package reads its wiring from here too ([`wiring_json`], generated into
+//! `python/tracked_fmus/wiring.json` and checked by a test). The connections: the plant's state straight into the controller
 //! (`TrackedVehicleLoop`, perfect state feedback), or the plant's sensors and
 //! its count of GPS fixes into the estimator and the estimate, with what it
 //! has learnt of the ground, into the controller (`TrackedVehicleSystem`); the
@@ -249,6 +249,43 @@ fn scenario(
     ParameterSet { name, description, stop_time, parameters }
 }
 
+/// The wiring as the Python package reads it (`python/tracked_fmus/wiring.json`, generated from
+/// this table and checked by the test `the_python_packages_wiring_is_this_table`): the signal
+/// groups by name, and each system's connections as `[from, output, to, input]`.
+pub fn wiring_json() -> String {
+    fn strings(items: &[&str]) -> String {
+        let quoted: Vec<String> = items.iter().map(|s| format!("\"{s}\"")).collect();
+        format!("[{}]", quoted.join(", "))
+    }
+    let groups = [
+        ("STATE", &STATE[..]),
+        ("SENSORS", &SENSORS[..]),
+        ("GPS_FIXES", &GPS_FIXES[..]),
+        ("TERRAIN", &TERRAIN[..]),
+        ("COMMANDS", &COMMANDS[..]),
+    ];
+    let groups: Vec<String> =
+        groups.iter().map(|(name, items)| format!("    \"{name}\": {}", strings(items))).collect();
+    let systems: Vec<String> = all()
+        .iter()
+        .map(|system| {
+            let links: Vec<String> = system
+                .connections
+                .iter()
+                .map(|c| {
+                    format!("      {}", strings(&[c.start_element, c.start_connector, c.end_element, c.end_connector]))
+                })
+                .collect();
+            format!("    \"{}\": [\n{}\n    ]", system.name, links.join(",\n"))
+        })
+        .collect();
+    format!(
+        "{{\n  \"generated_by\": \"packaging/src/systems.rs (wiring_json)\",\n  \"groups\": {{\n{}\n  }},\n  \"systems\": {{\n{}\n  }}\n}}\n",
+        groups.join(",\n"),
+        systems.join(",\n")
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -260,6 +297,23 @@ mod tests {
             .iter()
             .map(|c| (c.start_element, c.start_connector, c.end_element, c.end_connector))
             .collect()
+    }
+
+    /// The Python package's copy of the wiring, generated from this table: set
+    /// TRACKED_FMUS_WRITE_WIRING=1 to write it after a change.
+    #[test]
+    fn the_python_packages_wiring_is_this_table() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../python/tracked_fmus/wiring.json");
+        if std::env::var_os("TRACKED_FMUS_WRITE_WIRING").is_some() {
+            std::fs::write(&path, wiring_json()).unwrap();
+        }
+        let committed = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(
+            committed == wiring_json(),
+            "{} is not the wiring of packaging/src/systems.rs: regenerate it with \
+             TRACKED_FMUS_WRITE_WIRING=1 cargo test -p packaging the_python_packages_wiring",
+            path.display()
+        );
     }
 
     #[test]

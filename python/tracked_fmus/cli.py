@@ -62,17 +62,22 @@ def _scenarios(args) -> int:
     return 0
 
 
-def _campaign(args) -> int:
+def _campaign(rest) -> int:
     from tracked_fmus.campaign import __main__ as campaign
 
-    return campaign.main(args.rest, prog="tracked-fmus campaign")
+    return campaign.main(rest, prog="tracked-fmus campaign")
 
 
-def _campaign_bench(args) -> int:
+def _campaign_bench(rest) -> int:
     from tracked_fmus.campaign import bench
 
-    bench.main(args.rest)
+    bench.main(rest)
     return 0
+
+
+#: Subcommands with a command line of their own: everything after the name
+#: goes to it (its own --help included).
+PASSED_ON = {"campaign": _campaign, "campaign-bench": _campaign_bench}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -104,14 +109,9 @@ def parser() -> argparse.ArgumentParser:
     q = sub.add_parser("scenarios", help="the scenarios, one line each")
     q.set_defaults(func=_scenarios)
 
-    q = sub.add_parser("campaign", help="a Monte Carlo campaign on dask (SPEC: a TOML file)", add_help=False,
-                       description="A Monte Carlo campaign; `tracked-fmus campaign --help` for its options.")
-    q.add_argument("rest", nargs=argparse.REMAINDER)
-    q.set_defaults(func=_campaign)
-
-    q = sub.add_parser("campaign-bench", help="a campaign's throughput on 1 and 2 local workers", add_help=False)
-    q.add_argument("rest", nargs=argparse.REMAINDER)
-    q.set_defaults(func=_campaign_bench)
+    # (listed here for the help; main() hands their arguments on before parsing)
+    sub.add_parser("campaign", help="a Monte Carlo campaign on dask (SPEC: a TOML file)", add_help=False)
+    sub.add_parser("campaign-bench", help="a campaign's throughput on 1 and 2 local workers", add_help=False)
 
     q = sub.add_parser("study", help="the many-seed studies behind docs/results.md", description=study.__doc__,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -134,6 +134,9 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] in PASSED_ON:
+        return PASSED_ON[argv[0]](argv[1:])
     args = parser().parse_args(argv)
     return args.func(args)
 

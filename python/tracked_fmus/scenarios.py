@@ -10,30 +10,39 @@ returns every recorded output.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import pathlib
+from importlib import resources
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from tracked_fmus.cosim import Fmu, System
 
-STATE = ["x", "y", "theta", "v", "v_lat", "omega"]
-SENSORS = ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "gps_x", "gps_y", "enc_l", "enc_r"]
+#: The wiring of the shipped systems, declared once in the Rust system table
+#: (packaging/src/systems.rs) and generated from it into wiring.json: the
+#: signal groups, and each system's connections [from, output, to, input].
+WIRING = json.loads(resources.files("tracked_fmus").joinpath("wiring.json").read_text())
+#: The state the plant outputs and the estimator estimates: the controller's inputs.
+STATE = WIRING["groups"]["STATE"]
+#: The plant's sensor readings: the estimator's measurement inputs.
+SENSORS = WIRING["groups"]["SENSORS"]
 #: The plant's count of GPS fixes (an Integer), wired into the estimator's
 #: input of the same name after the sensors: how the estimator tells a fresh
 #: fix from one held (unwired, it rebuilds the plant's GPS clock).
-GPS_FIXES = ["gps_fix_count"]
+GPS_FIXES = WIRING["groups"]["GPS_FIXES"]
 #: What the estimator learns of the ground, wired into the controller's input
 #: of the same name (unwired, the controller takes its own mu_t parameter).
-TERRAIN = ["mu_t_est"]
+TERRAIN = WIRING["groups"]["TERRAIN"]
 ESTIMATOR_RECORD = STATE + ["theta_ddot", "std_x", "std_y", "std_theta", "std_v", "std_omega", "cov_x_y",
                             "cov_x_theta", "cov_y_theta", "slip_l", "slip_r", "nis_gps", "nis_enc", "acc_nis", "health",
                     "mu_t_est", "mu_t_std", "nis_aid"]
 
 #: The noise figures of the estimator issue's test (also set in the estimator).
 NOISY = {"acc_noise_std": 0.02, "gps_noise_std": 0.02, "gps_period": 0.1, "enc_noise_std": 0.01, "seed": 1}
-COMMANDS = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"]
+#: The controller's commands: the plant's inputs.
+COMMANDS = WIRING["groups"]["COMMANDS"]
 PLANT_RECORD = STATE + ["alpha", "beta", "u_icr", "sigma_l", "sigma_r", "F_l", "F_r"]
 CONTROLLER_RECORD = COMMANDS + ["x_ref", "y_ref", "theta_ref", "v_ref_t", "omega_ref_t", "e1", "e2", "e3", "v_c", "omega_c",
                                 "e_v1", "e_v2", "lyapunov_V", "F_l_demand", "F_r_demand",
@@ -141,6 +150,15 @@ SSP_VARIANTS = {
 }
 
 
+def connections(system: str, gps_fix_count: bool = True) -> list[tuple[str, str, str, str]]:
+    """The connections of a shipped system, `TrackedVehicleLoop` (perfect
+    state feedback) or `TrackedVehicleSystem` (with the estimator), as
+    (from, output, to, input); `gps_fix_count=False` leaves the estimator's
+    input of that name unwired."""
+    links = [tuple(c) for c in WIRING["systems"][system]]
+    return links if gps_fix_count else [c for c in links if c[3] not in GPS_FIXES]
+
+
 def build(fmus: pathlib.Path, scenario: Scenario, plant_overrides=None, controller_overrides=None,
           estimator_overrides=None, master="ordered", gps_fix_count=True):
     """The scenario's instances with their parameters set (not initialised)
@@ -156,17 +174,15 @@ def build(fmus: pathlib.Path, scenario: Scenario, plant_overrides=None, controll
         controller.setup(**{**scenario.controller, **(controller_overrides or {})})
         record = {"plant": PLANT_RECORD, "controller": CONTROLLER_RECORD}
         if scenario.estimator is None:
-            feedback = [("plant", s, "controller", s) for s in STATE]
+            links = connections("TrackedVehicleLoop")
         else:
             estimator = fmus_by_name["estimator"] = Fmu(fmus / "TrackedVehicleEstimator.fmu", instance_name="estimator")
             noise = {k: v for k, v in scenario.sensors.items() if k != "seed"}
             estimator.setup(**{"theta0": scenario.plant.get("theta0", 0.0), **noise, **scenario.estimator,
                                **(estimator_overrides or {})})
             record["estimator"] = ESTIMATOR_RECORD
-            measured = SENSORS + (GPS_FIXES if gps_fix_count else [])
-            feedback = ([("plant", s, "estimator", s) for s in measured]
-                        + [("estimator", s, "controller", s) for s in STATE + TERRAIN])
-        return System(fmus_by_name, feedback + [("controller", c, "plant", c) for c in COMMANDS], master=master), record
+            links = connections("TrackedVehicleSystem", gps_fix_count)
+        return System(fmus_by_name, links, master=master), record
     except BaseException:
         for fmu in fmus_by_name.values():
             fmu.free()

@@ -70,7 +70,8 @@ def _busy_cores(before, after) -> str:
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="tracked-fmus campaign-bench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(prog="tracked-fmus campaign-bench", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("spec", nargs="?", type=pathlib.Path, default=DEFAULT_SPEC)
     p.add_argument("--runs", type=int, help="override the spec's number of runs")
     p.add_argument("--repeat", type=int, default=1, help="measure each configuration this many times (interleaved)")

@@ -87,9 +87,7 @@ def loop_signals(fmus: pathlib.Path):
     try:
         for fmu in units.values():
             fmu.setup()
-        feedback = ([("plant", s, "estimator", s) for s in S.SENSORS + S.GPS_FIXES]
-                    + [("estimator", s, "controller", s) for s in S.STATE + S.TERRAIN])
-        system = System(units, feedback + [("controller", c, "plant", c) for c in S.COMMANDS])
+        system = System(units, S.connections("TrackedVehicleSystem"))
         names = {u: (variables(fmus / f"{m}.fmu", "input"), variables(fmus / f"{m}.fmu", "output"))
                  for u, m in MODELS.items()}
         system.initialize()

@@ -1,0 +1,89 @@
+"""The Python package as a user installs it: a wheel built from the
+checkout, installed into a folder of its own outside the checkout, imports
+and runs from another folder (its dependencies from this environment), and
+carries its data (the wiring generated from the Rust system table, the
+campaign specs). Also: no Python file of the project patches `sys.path`, and
+tests/ holds only tests and their fixtures."""
+
+import os
+import pathlib
+import re
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+from conftest import ROOT
+
+#: What tests/ may hold besides test_*.py: the shared fixtures, the
+#: independent oracles of the paper's numbers and of FMI call sequences, and
+#: the Rust test crate.
+FIXTURES = {"conftest.py", "paper.py", "call_sequences.py", "Cargo.toml", "src"}
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """(site folder, wheel) of the package installed from a wheel of the checkout."""
+    tmp = tmp_path_factory.mktemp("package")
+    wheels = tmp / "wheels"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--wheel-dir", str(wheels),
+                    str(ROOT)], check=True, cwd=tmp, capture_output=True)
+    (wheel,) = wheels.glob("tracked_vehicle_fmus-*.whl")
+    site = tmp / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", str(site),
+                    str(wheel)], check=True, cwd=tmp, capture_output=True)
+    return site, wheel
+
+
+def run_outside(site, *command):
+    env = {**os.environ, "PYTHONPATH": str(site)}
+    return subprocess.run(command, cwd=site.parent, env=env, capture_output=True, text=True, timeout=120)
+
+
+def test_the_installed_package_imports_from_outside_the_checkout(installed):
+    site, _ = installed
+    out = run_outside(site, sys.executable, "-c",
+                      "import tracked_fmus, tracked_fmus.campaign, tracked_fmus.cosim, tracked_fmus.scenarios as S\n"
+                      "print(tracked_fmus.__file__)\n"
+                      "print(tracked_fmus.campaign_spec('main_job'))\n"
+                      "print(len(S.connections('TrackedVehicleSystem')))")
+    assert out.returncode == 0, out.stderr
+    module, spec, links = out.stdout.split()
+    assert pathlib.Path(module).is_relative_to(site) and pathlib.Path(spec).is_relative_to(site)
+    assert int(links) == 10 + 1 + 6 + 1 + 4  # sensors, GPS fixes, state, terrain, commands
+
+
+def test_the_console_command_answers_help_for_every_subcommand(installed):
+    site, _ = installed
+    command = site / "bin" / "tracked-fmus"
+    out = run_outside(site, str(command), "--help")
+    assert out.returncode == 0, out.stderr
+    subcommands = ["main", "run", "scenarios", "campaign", "campaign-bench", "study", "bench", "reference-results"]
+    listed = re.search(r"\{([a-z,-]+)\}", out.stdout.replace("\n", ""))
+    assert listed is None or set(listed.group(1).split(",")) == set(subcommands), out.stdout
+    for sub in subcommands:
+        assert re.search(rf"^    {sub}(?: |$)", out.stdout, flags=re.M), (sub, out.stdout)
+        help_ = run_outside(site, str(command), sub, "--help")
+        assert help_.returncode == 0 and "usage:" in help_.stdout, (sub, help_.stderr)
+
+
+def test_the_wheel_carries_the_wiring_and_the_campaign_specs(installed):
+    _, wheel = installed
+    names = set(zipfile.ZipFile(wheel).namelist())
+    assert "tracked_fmus/wiring.json" in names
+    specs = {p.name for p in (ROOT / "campaigns").glob("*.toml")}
+    assert specs and {f"tracked_fmus/campaigns/{s}" for s in specs} <= names
+
+
+def test_no_python_file_patches_sys_path():
+    files = [p for folder in ("python", "tests", "examples") for p in (ROOT / folder).rglob("*.py")]
+    patched = [str(p.relative_to(ROOT)) for p in files if re.search(r"sys\.path\.(insert|append)", p.read_text())]
+    assert not patched
+
+
+def test_tests_holds_only_tests_and_their_fixtures():
+    others = sorted(p.name for p in (ROOT / "tests").iterdir()
+                    if p.name not in FIXTURES and not re.fullmatch(r"test_\w+\.py", p.name)
+                    and p.name not in ("__pycache__", ".pytest_cache"))
+    assert not others
