@@ -1,31 +1,63 @@
 """A plant that differs from the controller's model: 20 % heavier and on
-softer ground (cohesion and friction angle lower), set in the plant only;
-the controller keeps Table 1. The paper's turn from [-1, -2].
+softer ground (cohesion c and friction angle phi lower), set in the plant
+only; the controller keeps Table 1. Perfect state feedback, the paper's turn
+(8 m/s on a 10 m circle, clockwise) from [-1, -2]. The same loop runs twice,
+on the Table 1 plant and on the changed one, and prints both distances to
+the circle: what the mismatch costs.
 
-    python examples/heavier_softer.py [--fmus dist]
+    python heavier_softer.py [--fmus DIR]
+
+FMUs: --fmus DIR, else ../dist beside this file's folder, else $TRACKED_FMUS_DIST.
 """
 
 import argparse
-import math
+import os
 import pathlib
+import sys
 
-from _loop import Unit, feedback_loop, run
+import numpy as np
 
-p = argparse.ArgumentParser()
-p.add_argument("--fmus", default="dist", type=pathlib.Path)
-p.add_argument("--t-end", default=10.0, type=float)
-args = p.parse_args()
+from tracked_fmus.cosim import Fmu, System
 
-m = 3700.0 * 1.2
-inertia = m * (5.0**2 + 1.1**2) / 12.0  # the same box shape: a heavier vehicle turns harder
-plant = {"x0": -1.0, "y0": -2.0, "m": m, "I": inertia, "c": 56000.0, "phi": 0.6}
-units = {
-    "plant": Unit(args.fmus / "TrackedVehiclePlant.fmu", "plant", plant),
-    "controller": Unit(args.fmus / "TrackedVehicleController.fmu", "controller", {}),
-}
-data = run(units, feedback_loop(estimator=False), args.t_end, 1e-3, {"plant": ["x", "y"]})
-for u in units.values():
-    u.free()
-late = [k for k, t in enumerate(data["time"]) if t >= 5.0]
-worst = max(abs(math.hypot(data["plant.x"][k], data["plant.y"][k] + 10.0) - 10.0) for k in late) if late else math.nan
-print(f"distance to the paper's circle after 5 s at most {100 * worst:.2f} cm (Table 1 plant: 2.1 cm)")
+
+def fmu_folder(given):
+    """--fmus DIR, else dist/ beside this example's folder, else $TRACKED_FMUS_DIST."""
+    if given is None:
+        beside = pathlib.Path(__file__).resolve().parent.parent / "dist"
+        there = (beside / "TrackedVehiclePlant.fmu").is_file()
+        given = beside if there else os.environ.get("TRACKED_FMUS_DIST", beside)
+    if not (pathlib.Path(given) / "TrackedVehiclePlant.fmu").is_file():
+        sys.exit(f"{given}: no TrackedVehiclePlant.fmu there (pass --fmus DIR or set TRACKED_FMUS_DIST)")
+    return pathlib.Path(given)
+
+
+def distance_after_5s(fmus, **plant_parameters):
+    """The paper's turn with the controller at Table 1: the largest distance
+    of C to the reference circle (centre (0, -10), radius 10 m) for t >= 5 s."""
+    plant = Fmu(fmus / "TrackedVehiclePlant.fmu", "plant")
+    controller = Fmu(fmus / "TrackedVehicleController.fmu", "controller")
+    plant.setup(x0=-1.0, y0=-2.0, **plant_parameters)
+    controller.setup()
+    state = ["x", "y", "theta", "v", "v_lat", "omega"]
+    loop = System({"plant": plant, "controller": controller},
+                  [("plant", s, "controller", s) for s in state]
+                  + [("controller", c, "plant", c) for c in ("omega_l_cmd", "omega_r_cmd")])
+    loop.initialize()
+    data = loop.run(10.0, 1e-3, {"plant": ["x", "y"]})
+    loop.free()
+    late = data["time"] >= 5.0 - 1e-9
+    return np.abs(np.hypot(data["plant.x"], data["plant.y"] + 10.0) - 10.0)[late].max()
+
+
+p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+p.add_argument("--fmus", help="folder of the FMUs")
+fmus = fmu_folder(p.parse_args().fmus)
+
+# Table 1: m = 3700 kg, c = 70000 Pa, phi = 0.67 rad. The plant's yaw inertia I follows m (its default
+# I = 0 takes the uniform box m (l^2 + b^2) / 12): the same shape, heavier.
+changed = {"m": 3700.0 * 1.2, "c": 70000.0 * 0.8, "phi": 0.6}  # m +20 %, c -20 %, phi -10 %
+table1 = distance_after_5s(fmus)
+mismatched = distance_after_5s(fmus, **changed)
+print("plant: " + ", ".join(f"{k} = {v:g}" for k, v in changed.items()) + "; the controller at Table 1")
+print(f"figure: distance to the path after 5 s, Table 1 plant = {100 * table1:.2f} cm")
+print(f"figure: distance to the path after 5 s, heavier softer plant = {100 * mismatched:.2f} cm")
