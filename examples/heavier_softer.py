@@ -50,7 +50,7 @@ def distance_after_5s(fmus, **plant_parameters):
 
 
 p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-p.add_argument("--fmus", help="folder of the FMUs")
+p.add_argument("--fmus", metavar="DIR", help="folder of the FMUs")
 fmus = fmu_folder(p.parse_args().fmus)
 
 # Table 1: m = 3700 kg, c = 70000 Pa, phi = 0.67 rad. The plant's yaw inertia I follows m (its default

@@ -36,7 +36,7 @@ def fmu_folder(given):
 
 
 p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-p.add_argument("--fmus", help="folder of the FMUs")
+p.add_argument("--fmus", metavar="DIR", help="folder of the FMUs")
 p.add_argument("--t-end", default=20.0, type=float, help="simulated time, s (the figure is taken from 10 s)")
 args = p.parse_args()
 if args.t_end <= 10.0:

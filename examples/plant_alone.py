@@ -36,7 +36,7 @@ def fmu_folder(given):
 
 
 p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-p.add_argument("--fmus", help="folder of the FMUs")
+p.add_argument("--fmus", metavar="DIR", help="folder of the FMUs")
 p.add_argument("--t-end", default=10.0, type=float, help="simulated time, s (more than 4 s: the turn starts then)")
 args = p.parse_args()
 plant_fmu = fmu_folder(args.fmus) / "TrackedVehiclePlant.fmu"

@@ -38,7 +38,7 @@ def fmu_folder(given):
 
 
 p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-p.add_argument("--fmus", help="folder of the three FMUs")
+p.add_argument("--fmus", metavar="DIR", help="folder of the three FMUs")
 fmus = fmu_folder(p.parse_args().fmus)
 
 # --- the loop (the README quotes this block) ---

@@ -33,7 +33,7 @@ def fmu_folder(given):
 
 
 p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-p.add_argument("--fmus", help="folder of the three FMUs")
+p.add_argument("--fmus", metavar="DIR", help="folder of the three FMUs")
 p.add_argument("--mu-t", default=0.70, type=float,
                help="the plant's lateral friction (the estimator and the controller keep their default)")
 args = p.parse_args()

@@ -32,7 +32,7 @@ def fmu_folder(given):
 
 
 p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-p.add_argument("--fmus", help="folder of the FMUs")
+p.add_argument("--fmus", metavar="DIR", help="folder of the FMUs")
 p.add_argument("--t-end", default=30.0, type=float, help="simulated time, s (enough to end the path)")
 args = p.parse_args()
 fmus = fmu_folder(args.fmus)

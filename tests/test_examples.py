@@ -220,3 +220,12 @@ def test_without_fmus_an_example_says_how_to_name_them(tmp_path):
     assert out.returncode != 0
     assert "--fmus" in out.stderr and "TRACKED_FMUS_DIST" in out.stderr, out.stderr
     assert "Traceback" not in out.stderr, out.stderr
+
+
+def test_the_loop_the_readme_quotes_is_marked_and_short():
+    # The README quotes three_unit_loop.py between these two lines, as is.
+    lines = (EXAMPLES / "three_unit_loop.py").read_text().splitlines()
+    begin = lines.index("# --- the loop (the README quotes this block) ---")
+    end = lines.index("# --- end of the loop ---")
+    assert 0 < end - begin - 1 <= 20
+    assert "from tracked_fmus.cosim import Fmu, System" in lines[:begin]
