@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import pathlib
 import time
 
@@ -172,10 +173,11 @@ def plot_estimation(scenario: S.Scenario, data, path: pathlib.Path):
 
 
 def closed_loop(name: str):
-    def job(fmus: pathlib.Path, out: pathlib.Path, master: str = "ordered"):
+    def job(fmus: pathlib.Path, out: pathlib.Path, master: str = "ordered", progress: bool = True):
         scenario = S.SCENARIOS[name]
-        data = S.simulate(fmus, scenario, progress=Progress(name), master=master)
-        print()
+        data = S.simulate(fmus, scenario, progress=Progress(name) if progress else None, master=master)
+        if progress:
+            print()
         m = S.metrics(scenario, data)
         write_csv(out / f"{name}.csv", data)
         plot_scenario(scenario, data, m, out / f"{name}.png")
@@ -217,7 +219,17 @@ def add_arguments(p):
     p.add_argument("--reference-out", type=pathlib.Path,
                    help="folder of the reference results (default: reference-results/ in the FMUs' folder)")
     p.add_argument("--no-reference-results", action="store_true", help="skip the reference results")
+    p.add_argument("--workers", type=int, help="processes running the scenarios side by side (default: one per "
+                                               "core; 1: one after the other, with progress)")
     p.add_argument("jobs", nargs="*", default=list(JOBS), metavar="JOB", help=f"which (default: all): {', '.join(JOBS)}")
+
+
+def _timed(name: str, fmus: pathlib.Path, out: pathlib.Path, progress: bool):
+    """(metrics, wall time) of one job."""
+    start = time.perf_counter()
+    job = JOBS[name]
+    metrics = job(fmus, out, progress=progress) if name in S.SCENARIOS else job(fmus, out)
+    return metrics, time.perf_counter() - start
 
 
 def run_jobs(args) -> int:
@@ -226,11 +238,24 @@ def run_jobs(args) -> int:
         print(f"tracked-fmus main: unknown job {', '.join(unknown)} (jobs: {', '.join(JOBS)})")
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
+    workers = args.workers or os.cpu_count() or 1
+    # The scenarios are independent runs: side by side in worker processes
+    # (each run is deterministic, so the files are the same either way); the
+    # campaign has a cluster of its own and runs after them.
+    alone = [name for name in args.jobs if name == "campaign"]
+    side_by_side = [name for name in args.jobs if name not in alone]
+    results = {}
+    if workers > 1 and len(side_by_side) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        print(f"  {len(side_by_side)} jobs on {workers} processes ...", flush=True)
+        with ProcessPoolExecutor(workers) as pool:
+            longest_first = sorted(side_by_side, key=lambda n: -S.SCENARIOS[n].t_end if n in S.SCENARIOS else 0.0)
+            futures = {name: pool.submit(_timed, name, args.fmus, args.out, False) for name in longest_first}
+            results = {name: f.result() for name, f in futures.items()}
     summary = {}
     for name in args.jobs:
-        start = time.perf_counter()
-        summary[name] = JOBS[name](args.fmus, args.out)
-        wall = time.perf_counter() - start
+        summary[name], wall = results[name] if name in results else _timed(name, args.fmus, args.out, True)
         print(f"  {name}: {wall:.1f} s wall time -> {args.out}/{name}.csv, {name}.png")
         for k, v in summary[name].items():
             print(f"      {k}: {v:.4g}" if isinstance(v, float) and math.isfinite(v) else f"      {k}: {v}")
