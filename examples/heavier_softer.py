@@ -11,24 +11,11 @@ FMUs: --fmus DIR, else ../dist beside this file's folder, else $TRACKED_FMUS_DIS
 """
 
 import argparse
-import os
-import pathlib
-import sys
 
 import numpy as np
 
+from tracked_fmus import find_fmus
 from tracked_fmus.cosim import Fmu, System
-
-
-def fmu_folder(given):
-    """--fmus DIR, else dist/ beside this example's folder, else $TRACKED_FMUS_DIST."""
-    if given is None:
-        beside = pathlib.Path(__file__).resolve().parent.parent / "dist"
-        there = (beside / "TrackedVehiclePlant.fmu").is_file()
-        given = beside if there else os.environ.get("TRACKED_FMUS_DIST", beside)
-    if not (pathlib.Path(given) / "TrackedVehiclePlant.fmu").is_file():
-        sys.exit(f"{given}: no TrackedVehiclePlant.fmu there (pass --fmus DIR or set TRACKED_FMUS_DIST)")
-    return pathlib.Path(given)
 
 
 def distance_after_5s(fmus, **plant_parameters):
@@ -51,7 +38,7 @@ def distance_after_5s(fmus, **plant_parameters):
 
 p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 p.add_argument("--fmus", metavar="DIR", help="folder of the FMUs")
-fmus = fmu_folder(p.parse_args().fmus)
+fmus = find_fmus(p.parse_args().fmus, near=__file__)
 
 # Table 1: m = 3700 kg, c = 70000 Pa, phi = 0.67 rad. The plant's yaw inertia I follows m (its default
 # I = 0 takes the uniform box m (l^2 + b^2) / 12): the same shape, heavier.

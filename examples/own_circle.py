@@ -15,24 +15,11 @@ FMUs: --fmus DIR, else ../dist beside this file's folder, else $TRACKED_FMUS_DIS
 
 import argparse
 import math
-import os
-import pathlib
-import sys
 
 import numpy as np
 
+from tracked_fmus import find_fmus
 from tracked_fmus.cosim import Fmu, System
-
-
-def fmu_folder(given):
-    """--fmus DIR, else dist/ beside this example's folder, else $TRACKED_FMUS_DIST."""
-    if given is None:
-        beside = pathlib.Path(__file__).resolve().parent.parent / "dist"
-        there = (beside / "TrackedVehiclePlant.fmu").is_file()
-        given = beside if there else os.environ.get("TRACKED_FMUS_DIST", beside)
-    if not (pathlib.Path(given) / "TrackedVehiclePlant.fmu").is_file():
-        sys.exit(f"{given}: no TrackedVehiclePlant.fmu there (pass --fmus DIR or set TRACKED_FMUS_DIST)")
-    return pathlib.Path(given)
 
 
 p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -41,7 +28,7 @@ p.add_argument("--t-end", default=20.0, type=float, help="simulated time, s (the
 args = p.parse_args()
 if args.t_end <= 10.0:
     p.error("--t-end: the figure is taken from 10 s on")
-fmus = fmu_folder(args.fmus)
+fmus = find_fmus(args.fmus, near=__file__)
 
 v_ref, omega_ref, x_ref0, y_ref0, theta_ref0 = 4.0, 0.4, 0.0, 0.0, math.pi / 2
 plant = Fmu(fmus / "TrackedVehiclePlant.fmu", "plant")

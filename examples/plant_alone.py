@@ -16,30 +16,19 @@ FMUs: --fmus DIR, else ../dist beside this file's folder, else $TRACKED_FMUS_DIS
 """
 
 import argparse
-import os
-import pathlib
-import sys
 
 import numpy as np
+
 from fmpy import read_model_description, simulate_fmu
 
-
-def fmu_folder(given):
-    """--fmus DIR, else dist/ beside this example's folder, else $TRACKED_FMUS_DIST."""
-    if given is None:
-        beside = pathlib.Path(__file__).resolve().parent.parent / "dist"
-        there = (beside / "TrackedVehiclePlant.fmu").is_file()
-        given = beside if there else os.environ.get("TRACKED_FMUS_DIST", beside)
-    if not (pathlib.Path(given) / "TrackedVehiclePlant.fmu").is_file():
-        sys.exit(f"{given}: no TrackedVehiclePlant.fmu there (pass --fmus DIR or set TRACKED_FMUS_DIST)")
-    return pathlib.Path(given)
+from tracked_fmus import find_fmus
 
 
 p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
 p.add_argument("--fmus", metavar="DIR", help="folder of the FMUs")
 p.add_argument("--t-end", default=10.0, type=float, help="simulated time, s (more than 4 s: the turn starts then)")
 args = p.parse_args()
-plant_fmu = fmu_folder(args.fmus) / "TrackedVehiclePlant.fmu"
+plant_fmu = find_fmus(args.fmus, near=__file__) / "TrackedVehiclePlant.fmu"
 
 t = np.arange(0.0, args.t_end + 1e-9, 0.01)
 spin_up = np.clip(t / 2.0, 0.0, 1.0) * 16.0  # rad/s

@@ -12,24 +12,11 @@ FMUs: --fmus DIR, else ../dist beside this file's folder, else $TRACKED_FMUS_DIS
 """
 
 import argparse
-import os
-import pathlib
-import sys
 
 import numpy as np
 
+from tracked_fmus import find_fmus
 from tracked_fmus.cosim import Fmu, System
-
-
-def fmu_folder(given):
-    """--fmus DIR, else dist/ beside this example's folder, else $TRACKED_FMUS_DIST."""
-    if given is None:
-        beside = pathlib.Path(__file__).resolve().parent.parent / "dist"
-        there = (beside / "TrackedVehiclePlant.fmu").is_file()
-        given = beside if there else os.environ.get("TRACKED_FMUS_DIST", beside)
-    if not (pathlib.Path(given) / "TrackedVehiclePlant.fmu").is_file():
-        sys.exit(f"{given}: no TrackedVehiclePlant.fmu there (pass --fmus DIR or set TRACKED_FMUS_DIST)")
-    return pathlib.Path(given)
 
 
 p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -37,7 +24,7 @@ p.add_argument("--fmus", metavar="DIR", help="folder of the three FMUs")
 p.add_argument("--mu-t", default=0.70, type=float,
                help="the plant's lateral friction (the estimator and the controller keep their default)")
 args = p.parse_args()
-fmus = fmu_folder(args.fmus)
+fmus = find_fmus(args.fmus, near=__file__)
 
 start = {"theta0": 0.0, "v0": 0.0, "omega0": 0.0}  # plant and estimator
 sensors = {"acc_noise_std": 0.02, "gps_noise_std": 0.02, "gps_period": 0.1, "enc_noise_std": 0.01}  # both

@@ -11,7 +11,7 @@
 # least as new as this machine's.
 # On other hosts (macOS, Windows with bash) it is the native build, packaged
 # for that host's platform (darwin64, win64); `package-fmus merge` joins the
-# FMUs of several hosts into one (see the README, "Supported platforms").
+# FMUs of several hosts into one (see docs/platforms.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-dist}

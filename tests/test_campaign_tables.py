@@ -1,4 +1,4 @@
-"""The README's robustness and estimation tables as campaigns (one campaign
+"""The robustness and estimation tables of docs/results.md as campaigns (one campaign
 per cell, `campaign.tables`): a tiny case of each (2 cells x 2 seeds, 6 s
 runs) on a local dask cluster; the table's rows and columns, median <= 95th
 percentile <= worst in every cell, and a cell that gives the same figures

@@ -4,8 +4,8 @@ plant -> estimator -> controller -> plant.
 Claims about noisy runs hold over many seeds: every loop goal below is
 asserted for each of eight noise seeds (2 to 9, consecutive, none chosen),
 under an ordered and under a Jacobi master. Thresholds are the estimator
-issue's goals, not measured values (the figures measured are in the README,
-from the many-seed study `tests/estimation_study.py`)."""
+issue's goals, not measured values (the figures measured are in docs/results.md,
+from the many-seed study `tracked-fmus study estimation_study`)."""
 
 import copy
 import dataclasses

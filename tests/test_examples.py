@@ -72,10 +72,13 @@ GOALS = {
 
 
 def checkout_files() -> dict:
-    """Every file of the checkout (but .git and .venv) with its size and time."""
+    """Every file of the checkout with its size and time, but git's, the
+    venv's, cargo's build folder (other builds may run beside the tests) and
+    Python's caches."""
     files = {}
     for folder, dirs, names in os.walk(ROOT):
-        dirs[:] = [d for d in dirs if not (folder == str(ROOT) and d in (".git", ".venv"))]
+        dirs[:] = [d for d in dirs if not (folder == str(ROOT) and d in (".git", ".venv", "target"))
+                   and d not in ("__pycache__", ".pytest_cache")]
         for name in names:
             path = pathlib.Path(folder, name)
             stat = path.lstat()
@@ -229,3 +232,16 @@ def test_the_loop_the_readme_quotes_is_marked_and_short():
     end = lines.index("# --- end of the loop ---")
     assert 0 < end - begin - 1 <= 20
     assert "from tracked_fmus.cosim import Fmu, System" in lines[:begin]
+    block = "\n".join(lines[begin + 1:end])
+    assert block in (ROOT / "README.md").read_text(), "the README's loop is not three_unit_loop.py's block"
+
+
+def test_the_readmes_loop_runs_from_a_folder_with_dist_and_prints_what_the_readme_says(tmp_path):
+    readme = (ROOT / "README.md").read_text()
+    code = re.search(r"```python\n(import pathlib\n.*?)```", readme, re.S).group(1)
+    printed = re.search(r"It prints `([^`]+)`", readme).group(1)
+    (tmp_path / "dist").symlink_to(DIST.resolve())
+    (tmp_path / "loop.py").write_text(code)
+    out = subprocess.run([sys.executable, "loop.py"], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == printed

@@ -8,6 +8,7 @@ tests/ holds only tests and their fixtures."""
 import os
 import pathlib
 import re
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -19,6 +20,9 @@ from conftest import ROOT
 #: What tests/ may hold besides test_*.py: the shared fixtures, the
 #: independent oracles of the paper's numbers and of FMI call sequences, and
 #: the Rust test crate.
+#: What the package is built from: pyproject.toml and the files it names.
+PACKAGE_SOURCES = ["pyproject.toml", "README.md", "LICENSE-MIT", "LICENSE-APACHE", "python", "campaigns"]
+
 FIXTURES = {"conftest.py", "paper.py", "call_sequences.py", "Cargo.toml", "src"}
 
 
@@ -26,9 +30,15 @@ FIXTURES = {"conftest.py", "paper.py", "call_sequences.py", "Cargo.toml", "src"}
 def installed(tmp_path_factory):
     """(site folder, wheel) of the package installed from a wheel of the checkout."""
     tmp = tmp_path_factory.mktemp("package")
+    # built from a copy of what pyproject.toml names (the build writes into its source folder)
+    source = tmp / "source"
+    for name in PACKAGE_SOURCES:
+        copy = shutil.copytree if (ROOT / name).is_dir() else shutil.copy
+        copy(ROOT / name, source / name, **({"ignore": shutil.ignore_patterns("*.egg-info", "__pycache__")}
+                                           if (ROOT / name).is_dir() else {}))
     wheels = tmp / "wheels"
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--wheel-dir", str(wheels),
-                    str(ROOT)], check=True, cwd=tmp, capture_output=True)
+                    str(source)], check=True, cwd=tmp, capture_output=True)
     (wheel,) = wheels.glob("tracked_vehicle_fmus-*.whl")
     site = tmp / "site"
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--target", str(site),

@@ -1,4 +1,4 @@
-"""The reference results (tests/reference_results.py) as a user's regression
+"""The reference results (`tracked-fmus reference-results`) as a user's regression
 suite uses them: the cross-check layout, each FMU reproducing its
 `_ref.csv` from its `_in.csv` through `fmpy.simulate_fmu` within the `.opt`
 file's RelTol, a tolerance that a 0.1 % heavier vehicle already breaks, the

@@ -1,5 +1,5 @@
 """The engineered controller on plants that differ from its model by +-20 %
-in mu_t, c, phi and m (tests/robustness.py prints the full table)."""
+in mu_t, c, phi and m (`tracked-fmus study robustness` writes the full table)."""
 
 import pytest
 

@@ -3,7 +3,7 @@ differs from the 0.8 the estimator and the controller start from. The
 estimator learns it (mu_t_est), the controller takes what it learns, a turn
 the ground cannot carry is slowed, and ground that changes during a run is
 followed. Every closed-loop goal over 8 seeds and under both masters, with
-the tolerances at the goals (tests/terrain_study.py measures the same over
+the tolerances at the goals (`tracked-fmus study terrain` measures the same over
 50 seeds per cell)."""
 
 import dataclasses

@@ -21,13 +21,29 @@ import pathlib
 
 __version__ = "0.6.0"
 
-__all__ = ["__version__", "default_fmus", "campaign_spec"]
+__all__ = ["__version__", "default_fmus", "find_fmus", "campaign_spec"]
 
 
 def default_fmus() -> pathlib.Path:
     """The folder of the FMU archives when none is given: the environment
     variable TRACKED_FMUS_DIST, else dist/ under the current folder."""
     return pathlib.Path(os.environ.get("TRACKED_FMUS_DIST", "dist"))
+
+
+def find_fmus(given=None, near=None) -> pathlib.Path:
+    """The folder of the FMU archives for a script: `given` (its --fmus) if
+    not None, else dist/ in the parent of the folder of `near` (the script's
+    `__file__`: a script in examples/ finds the checkout's dist/) if the FMUs
+    are there, else `default_fmus()`. Exits with a one-line message if the
+    folder has no plant FMU."""
+    import sys
+
+    if given is None:
+        beside = pathlib.Path(near).resolve().parent.parent / "dist" if near is not None else None
+        given = beside if beside is not None and (beside / "TrackedVehiclePlant.fmu").is_file() else default_fmus()
+    if not (pathlib.Path(given) / "TrackedVehiclePlant.fmu").is_file():
+        sys.exit(f"{given}: no TrackedVehiclePlant.fmu there (pass --fmus DIR or set TRACKED_FMUS_DIST)")
+    return pathlib.Path(given)
 
 
 def campaign_spec(name: str) -> pathlib.Path:

@@ -3,8 +3,10 @@ and the single-FMU helpers (`run`, `status_of`)."""
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import pathlib
+import shutil
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -46,12 +48,22 @@ STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
 
 def unpacked(fmu_path) -> tuple[object, str]:
-    """The model description and the extraction folder of an .fmu (cached)."""
+    """The model description and the extraction folder of an .fmu (cached
+    for the process; the folders are removed when it exits)."""
     key = str(pathlib.Path(fmu_path).resolve())
     if key not in _extracted:
+        if not _extracted:
+            atexit.register(_remove_extracted)
         _descriptions[key] = read_model_description(key)
         _extracted[key] = extract(key)
     return _descriptions[key], _extracted[key]
+
+
+def _remove_extracted():
+    """Removes the extraction folders (a loaded library's file may go on
+    Linux and macOS; where the system refuses, the folder stays)."""
+    for folder in _extracted.values():
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 @dataclass

@@ -5,7 +5,7 @@ estimation errors (RMS over [2, T] s) and of the distance to the path
 (t >= 5 s): median, 95th percentile and worst. Then the same seeds with the
 estimator's initial heading 20 deg off (theta0_std 0.6 rad): the heading
 error after 6 s and the distance to the path from 6 s (paper) or 10 s
-(tramming). Prints Markdown tables and writes them with --out; the README's
+(tramming). Markdown tables; docs/results.md's
 tables come from them.
 
     tracked-fmus study estimation_study [--fmus dist] [--seeds 50]

@@ -60,6 +60,8 @@ def assemble(campaigns: pathlib.Path, out: pathlib.Path) -> bool:
         text = table.read_text().strip()
         if text.startswith("# "):  # the study's own title: the section's heading says it
             text = text.split("\n", 1)[1].strip()
+        # the study's own headings one level below its section's
+        text = "\n".join("#" + line if line.startswith("#") else line for line in text.splitlines())
         parts.append(f"## {title}\n\n" + text + "\n")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(f"# Results of the many-seed studies\n\nWritten by `tracked-fmus study` (tracked_fmus "
