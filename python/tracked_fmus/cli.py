@@ -134,6 +134,9 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["campaign"]:  # argparse's REMAINDER would refuse an option first (`campaign --help`)
+        return _campaign(argparse.Namespace(rest=argv[1:]))
     args = parser().parse_args(argv)
     return args.func(args)
 
