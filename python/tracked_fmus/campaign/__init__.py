@@ -9,6 +9,7 @@ distribution of the metrics (`report`): `runs.parquet`, `summary.md` and
 plots in the output folder.
 
     scripts/campaign.sh campaigns/tramming_terrain.toml [--workers N] [--scheduler ADDRESS] [--out DIR]
+    scripts/campaign.sh SPEC --scheduler tls://HOST:8786 --tls-ca-file CA --tls-cert CERT --tls-key KEY
 
 or from Python:
 
@@ -16,11 +17,19 @@ or from Python:
     result = run_campaign("campaigns/tramming_terrain.toml", out="results/campaigns/x", workers=2)
     result.frame  # runs.parquet as a pandas DataFrame
 
+    # on a TLS scheduler's workers (`security`: its client's certificates)
+    security = client_security("tls://head:8786", "ca.pem", "client.pem", "client.key")
+    result = run_campaign(spec, scheduler="tls://head:8786", security=security)
+
+A cluster the client cannot use (no answer, a certificate missing or
+refused, workers without this package) raises `ClusterError`, a
+`SpecError`, with a one-line message.
+
 The package's `__init__` imports nothing heavy: the workers import
 `campaign.execute` only.
 """
 
-__all__ = ["SpecError", "MismatchError", "run_campaign", "load", "parse"]
+__all__ = ["SpecError", "ClusterError", "MismatchError", "run_campaign", "client_security", "load", "parse"]
 
 
 def __getattr__(name):
@@ -28,6 +37,10 @@ def __getattr__(name):
         from . import spec
 
         return getattr(spec, name)
+    if name in ("ClusterError", "client_security"):
+        from . import security
+
+        return getattr(security, name)
     if name == "MismatchError":
         from .storage import MismatchError
 

@@ -13,10 +13,19 @@ the same version as the client, with its dependencies): the campaign checks
 the workers' version before it starts (`check_workers`), and ships the FMU
 archives with a worker plugin (`execute.FmuArchives`), to the workers present
 and to those that join later.
+
+A scheduler on plain TCP lets anyone who reaches its port run code on every
+worker: on anything but a trusted network use a `tls://` scheduler; the
+client's certificates are the `security` argument (`client_security` makes
+it from certificate files) or those of dask's configuration.
+A cluster the client cannot use (no answer, a certificate missing or
+refused, workers without this package) is refused with one line
+(`ClusterError`, a `SpecError`) before any run starts.
 """
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import dataclasses
 import hashlib
@@ -30,7 +39,14 @@ from dataclasses import dataclass, field
 
 from .. import __version__, default_fmus
 from . import execute, storage
+from .security import ClusterError, check_security, client_security, is_loopback, refusal, scheduler_address, scheme
 from .spec import Spec, SpecError, load, parse
+
+#: How long the client tries to reach a scheduler; a refused certificate or
+#: a plain client at a TLS scheduler fails at once.
+CONNECT_TIMEOUT_S = 30
+#: How long it waits for the first worker to join the scheduler.
+WORKER_TIMEOUT_S = 120
 
 #: The folder of the FMU archives when none is given: dist/ under the
 #: current folder (where scripts/build.sh writes them), or the folder named
@@ -72,8 +88,9 @@ def archives(fmus: pathlib.Path, spec: Spec) -> dict[str, bytes]:
 
 
 def check_workers(client):
-    """Refuses (SpecError) a cluster whose workers lack this package or run
-    another version of it: their runs would fail, or differ."""
+    """Refuses (`ClusterError`, a `SpecError`) a cluster whose workers lack
+    this package or run another version of it: their runs would fail, or
+    differ."""
 
     def worker_version():
         try:
@@ -87,34 +104,59 @@ def check_workers(client):
     if wrong:
         w, v = next(iter(wrong.items()))
         found = "does not have tracked_fmus" if v is None else f"has tracked_fmus {v}"
-        raise SpecError(f"{len(wrong)} of {len(versions)} workers cannot run the campaign: worker {w} {found}, "
-                        f"the client {__version__}; install this version on every worker "
-                        "(pip install <the checkout or its wheel>)")
+        raise ClusterError(f"{len(wrong)} of {len(versions)} workers cannot run the campaign: worker {w} {found}, "
+                           f"the client {__version__}; install this version on every worker "
+                           "(pip install <the checkout or its wheel>)")
 
 
 @contextlib.contextmanager
 def connect(workers: int | None = None, scheduler: str | None = None, dashboard: str | None = ":8787",
-            log=print):
+            log=print, security=None):
     """A dask client: of the scheduler at `scheduler` (an address such as
-    tcp://host:8786, or a scheduler file), else of a new `LocalCluster` of
-    `workers` single-threaded worker processes (default: one per core) on
-    this machine's loopback interface, with its dashboard at `dashboard`
-    (None: none). Yields (client, description of the cluster)."""
+    tls://host:8786 or tcp://host:8786, or a scheduler file), else of a new
+    `LocalCluster` of `workers` single-threaded worker processes (default:
+    one per core) on this machine's loopback interface, with its dashboard
+    at `dashboard` (None: none). Yields (client, description of the cluster).
+
+    `security`: the client's `distributed.security.Security` for a tls://
+    scheduler (`client_security(scheduler, ca, cert, key)` makes one from
+    certificate files); None: for a tls:// scheduler, the certificates of
+    dask's configuration (`distributed.comm.tls.*`), else dask's defaults.
+    Raises `ClusterError` (one line) if the client cannot use the cluster:
+    no scheduler answering within `CONNECT_TIMEOUT_S`, a certificate missing
+    or refused by either side, a plain client at a TLS scheduler or the
+    reverse, no worker joining within `WORKER_TIMEOUT_S`."""
     from distributed import Client, LocalCluster
 
     if scheduler:
-        if os.path.isfile(scheduler):
-            client = Client(scheduler_file=scheduler, timeout="30s")
+        address = scheduler_address(scheduler)
+        if security is None:
+            security = client_security(address)
         else:
-            client = Client(scheduler, timeout="30s")
+            check_security(address, security)
+        if scheme(address) == "tcp" and not is_loopback(address):
+            log(f"  {address} is plain TCP: anyone who reaches it can run code on its workers; outside a trusted "
+                "network use a tls:// scheduler (docs/campaigns.md)")
+        try:
+            client = Client(address, security=security, timeout=f"{CONNECT_TIMEOUT_S}s")
+        except (OSError, RuntimeError, TypeError, ValueError) as e:
+            raise refusal(address, e, security, CONNECT_TIMEOUT_S) from None
         try:
             if not client.scheduler_info()["workers"]:
                 log("  waiting for a worker to join the scheduler ...")
-            client.wait_for_workers(1, timeout=120)
+            try:
+                client.wait_for_workers(1, timeout=WORKER_TIMEOUT_S)
+            except (TimeoutError, asyncio.TimeoutError):
+                hint = (" (workers of a tls:// scheduler need certificates signed by its CA: dask worker ADDRESS "
+                        "--tls-ca-file ... --tls-cert ... --tls-key ...)") if scheme(address) == "tls" else ""
+                raise ClusterError(f"{address}: no worker joined the scheduler within {WORKER_TIMEOUT_S} s"
+                                   + hint) from None
             yield client, f"scheduler {client.scheduler.address}"
         finally:
             client.close()
         return
+    if security is not None:
+        raise ClusterError(LOCAL_SECURITY)
     workers = workers or os.cpu_count() or 1
     # The worker processes ignore Ctrl-C (which a terminal sends to all of
     # them): this process stops the campaign and closes the cluster.
@@ -129,6 +171,10 @@ def connect(workers: int | None = None, scheduler: str | None = None, dashboard:
         _restore_sigint(previous)
     with cluster, Client(cluster) as client:
         yield client, f"local cluster, {workers} worker process{'es' if workers > 1 else ''}"
+
+
+LOCAL_SECURITY = ("security: is for the client of a scheduler (scheduler=...); the local cluster listens on this "
+                  "machine's loopback interface only")
 
 
 def _ignore_sigint():
@@ -186,20 +232,30 @@ def relative_label(path) -> str:
 
 def run_campaign(spec, out=None, fmus: pathlib.Path = DIST, workers: int | None = None,
                  scheduler: str | None = None, client=None, start_over: bool = False, progress: bool = True,
-                 dashboard: str | None = ":8787", stop_after: int | None = None, log=print) -> Result:
+                 dashboard: str | None = ":8787", stop_after: int | None = None, log=print,
+                 security=None) -> Result:
     """Runs the missing runs of a campaign and writes its results.
 
     `spec`: a path to a TOML file, TOML text, a dict or a `Spec`. `out`: the
     output folder (default results/campaigns/<spec name>). `fmus`: the
     folder of the FMU archives. The runs execute on `client` if given, else
-    on the scheduler at `scheduler`, else on a new local cluster of
-    `workers` processes. `start_over`: discard the runs of another (or this)
+    on the scheduler at `scheduler` (with the client's TLS certificates
+    `security`, see `connect`), else on a new local cluster of `workers`
+    processes. `start_over`: discard the runs of another (or this)
     campaign in `out` instead of refusing. `stop_after`: stop after that many
     runs of this invocation (as an interruption would). Raises `SpecError`
-    for a bad spec and `storage.MismatchError` for a folder of another
-    campaign, both before any run starts; KeyboardInterrupt stops cleanly
+    for a bad spec, `ClusterError` (a `SpecError`) for a cluster it cannot
+    use, and `storage.MismatchError` for a folder of another campaign, all
+    before any run starts; KeyboardInterrupt stops cleanly
     (the finished runs are kept) and is raised again."""
     fmus = pathlib.Path(fmus)
+    if client is None and scheduler:  # certificates missing or unusable: refused before the folder is touched
+        if security is None:
+            security = client_security(scheduler)
+        else:
+            check_security(scheduler_address(scheduler), security)
+    elif client is None and security is not None:
+        raise ClusterError(LOCAL_SECURITY)
     label = "spec"
     if isinstance(spec, Spec):
         label = spec.source
@@ -232,7 +288,7 @@ def run_campaign(spec, out=None, fmus: pathlib.Path = DIST, workers: int | None 
     execution = {"total": spec.runs, "executed": 0}
     if missing:
         result.interrupted = _execute(spec, draws, missing, key, blobs, folder, records, execution, result,
-                                      client, workers, scheduler, dashboard, progress, stop_after, log)
+                                      client, workers, scheduler, security, dashboard, progress, stop_after, log)
     result.executed, result.execution = execution["executed"], execution
     if result.interrupted:
         return result
@@ -241,14 +297,14 @@ def run_campaign(spec, out=None, fmus: pathlib.Path = DIST, workers: int | None 
 
 
 def _execute(spec, draws, missing, key, blobs, folder, records, execution, result, client, workers, scheduler,
-             dashboard, progress, stop_after, log) -> bool:
+             security, dashboard, progress, stop_after, log) -> bool:
     """Runs `missing` on dask; True if it stopped before the end."""
     start = time.perf_counter()
     stopped_by_user, previous = False, None
     try:
         with contextlib.ExitStack() as stack:
             if client is None:
-                client, description = stack.enter_context(connect(workers, scheduler, dashboard, log))
+                client, description = stack.enter_context(connect(workers, scheduler, dashboard, log, security))
             else:
                 description = "the caller's client"
             _prepare_workers(client, blobs, key)

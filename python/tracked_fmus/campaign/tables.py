@@ -128,10 +128,11 @@ def _label(path: pathlib.Path) -> str:
 
 
 def run_cells(cells: list[Cell], out, fmus=runner.DIST, workers: int | None = None, scheduler: str | None = None,
-              client=None, start_over: bool = True, log=print) -> list[CellResult]:
+              client=None, start_over: bool = True, log=print, security=None) -> list[CellResult]:
     """Runs the campaign of each cell into `out / cell.folder`, one after
     the other on one dask client (`client`, else the scheduler at
-    `scheduler`, else a new local cluster of `workers` processes), and
+    `scheduler` with the client's TLS certificates `security`, see
+    `runner.connect`, else a new local cluster of `workers` processes), and
     returns their results in the order of `cells`. `start_over`: run every
     run again (False: keep the runs a folder already holds for the same
     campaign, as `run_campaign` does). Every spec is checked before the
@@ -146,7 +147,7 @@ def run_cells(cells: list[Cell], out, fmus=runner.DIST, workers: int | None = No
         text = toml_text(cell.spec, comment=f"cell {' / '.join(map(str, cell.labels))}")
         specs.append(parse(text, fmus, source=_label(path)))
     if client is None:
-        with runner.connect(workers, scheduler, dashboard=None, log=log) as (own, description):
+        with runner.connect(workers, scheduler, dashboard=None, log=log, security=security) as (own, description):
             log(f"  {len(cells)} campaigns, {sum(s.runs for s in specs)} runs; dask: {description}")
             return _run(cells, specs, out, fmus, own, start_over, log)
     return _run(cells, specs, out, fmus, client, start_over, log)
