@@ -5,6 +5,7 @@ carries its data (the wiring generated from the Rust system table, the
 campaign specs). Also: no Python file of the project patches `sys.path`, and
 tests/ holds only tests and their fixtures."""
 
+import ast
 import os
 import pathlib
 import re
@@ -97,3 +98,50 @@ def test_tests_holds_only_tests_and_their_fixtures():
                     if p.name not in FIXTURES and not re.fullmatch(r"test_\w+\.py", p.name)
                     and p.name not in ("__pycache__", ".pytest_cache"))
     assert not others
+
+
+def imports_of(package: pathlib.Path) -> dict:
+    """{module: {modules of the package it imports}}, at module level or in a
+    function alike (an import of a name from a module counts as one of that
+    module; of the module's own ancestor packages not at all: importing a
+    submodule imports them first anyway)."""
+    root = package.parent
+    modules = {}
+    for path in package.rglob("*.py"):
+        name = ".".join(path.relative_to(root).with_suffix("").parts)
+        modules[name.removesuffix(".__init__")] = path
+    edges = {m: set() for m in modules}
+    for module, path in modules.items():
+        here = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                parts = here.split(".")
+                base = ".".join(parts[:len(parts) - node.level + 1] + ([node.module] if node.module else [])) \
+                    if node.level else node.module
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            else:
+                continue
+            edges[module] |= {t for t in targets if t in modules and t != module and not module.startswith(t + ".")}
+    return edges
+
+
+def test_no_import_cycle_between_the_packages_modules():
+    edges = imports_of(ROOT / "python" / "tracked_fmus")
+    done, active = set(), []
+
+    def visit(module):
+        if module in active:
+            raise AssertionError("import cycle: " + " -> ".join(active[active.index(module):] + [module]))
+        if module in done:
+            return
+        active.append(module)
+        for imported in sorted(edges[module]):
+            visit(imported)
+        active.pop()
+        done.add(module)
+
+    assert len(edges) > 20
+    for module in sorted(edges):
+        visit(module)
