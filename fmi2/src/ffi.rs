@@ -1,6 +1,5 @@
-//! The C side: FMI 2.0 types with the layout of the standard headers, and one
-//! generic function per FMI function that [`crate::export_fmi2!`] wraps in
-//! an `extern "C"` symbol.
+//! The C entry points: one generic function per FMI function, which the `export_fmi2!` macro
+//! wraps in an `extern "C"` symbol. The C types they take are those of [`crate::ctypes`].
 //!
 //! Each function here turns raw pointers into references and slices, refusing
 //! NULL where the standard does not allow it, and runs the body under
@@ -10,8 +9,9 @@
 //! through the instance's logger; the panic hook of [`crate::panics`] keeps it
 //! off the host's stderr.
 
-#![allow(non_camel_case_types, clippy::missing_safety_doc)]
+#![allow(clippy::missing_safety_doc)]
 
+use crate::ctypes::*;
 use crate::description;
 use crate::identity::{self, Header, INSTANCE_MAGIC, STATE_MAGIC};
 use crate::instance::{Instance, Value};
@@ -21,50 +21,10 @@ use crate::panics;
 use crate::snapshot::{self, Boxed};
 use crate::state::State;
 use crate::variables::{Access, BaseType};
-use std::ffi::{c_void, CStr};
-use std::os::raw::{c_char, c_int, c_uint};
+use std::ffi::CStr;
+use std::os::raw::{c_char, c_int};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::ptr;
-
-pub type fmi2Component = *mut c_void;
-pub type fmi2ComponentEnvironment = *mut c_void;
-pub type fmi2FMUstate = *mut c_void;
-pub type fmi2ValueReference = c_uint;
-pub type fmi2Boolean = c_int;
-pub type fmi2String = *const c_char;
-
-/// `fmi2Type`: the only type this layer instantiates.
-pub const FMI2_CO_SIMULATION: c_int = 1;
-/// `fmi2StatusKind` values.
-pub const FMI2_LAST_SUCCESSFUL_TIME: c_int = 2;
-pub const FMI2_TERMINATED: c_int = 3;
-
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum fmi2Status {
-    OK = 0,
-    Warning = 1,
-    Discard = 2,
-    Error = 3,
-    Fatal = 4,
-    Pending = 5,
-}
-
-pub type fmi2CallbackLogger =
-    unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
-pub type fmi2CallbackAllocateMemory = unsafe extern "C" fn(usize, usize) -> *mut c_void;
-pub type fmi2CallbackFreeMemory = unsafe extern "C" fn(*mut c_void);
-pub type fmi2StepFinished = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2Status);
-
-/// `fmi2CallbackFunctions`, field for field.
-#[repr(C)]
-pub struct fmi2CallbackFunctions {
-    pub logger: Option<fmi2CallbackLogger>,
-    pub allocate_memory: Option<fmi2CallbackAllocateMemory>,
-    pub free_memory: Option<fmi2CallbackFreeMemory>,
-    pub step_finished: Option<fmi2StepFinished>,
-    pub component_environment: fmi2ComponentEnvironment,
-}
 
 pub fn types_platform() -> *const c_char {
     c"default".as_ptr()

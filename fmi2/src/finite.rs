@@ -1,5 +1,5 @@
 //! Finding a non-finite number anywhere in a value, through its `Serialize`
-//! implementation: for [`crate::Model::validate_state`].
+//! implementation: for a model's `Model::validate_state` (this module is a leaf: it knows no model).
 
 use serde::ser::{self, Serialize};
 use std::fmt;

@@ -6,7 +6,7 @@
 //! `#[repr(C)]` [`Header`] holding a magic number, the tag of the library
 //! that made it, a hash of the model type and, as plain C values, the
 //! importer's logger callback, its environment and the instance name. An FMU
-//! state ([`crate::snapshot::Boxed`]) starts with the magic, the library tag
+//! state (the `Boxed` of the `snapshot` module, a layer above) starts with the magic, the library tag
 //! and the model hash too.
 //!
 //! What this can tell apart, and what not:
@@ -27,7 +27,7 @@
 //! crash the process. C cannot do better: only instances of this project's
 //! FMUs are recognised.
 
-use crate::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment};
+use crate::ctypes::{fmi2CallbackLogger, fmi2ComponentEnvironment};
 use crate::logging::Logger;
 use std::any::TypeId;
 use std::hash::{Hash, Hasher};

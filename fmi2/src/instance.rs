@@ -1,12 +1,12 @@
 //! One FMU instance: the state machine, argument checks, value-reference
-//! dispatch and FMU states, in safe Rust. [`crate::ffi`] turns C pointers
+//! dispatch and FMU states, in safe Rust. The `ffi` module above turns C pointers
 //! into the slices these methods take.
 //!
 //! Every method returns the FMI status and logs the reason for anything but
 //! `fmi2OK`. A rejected call changes nothing: arguments are checked in full
 //! before the first value is written.
 
-use crate::ffi::fmi2Status;
+use crate::ctypes::fmi2Status;
 use crate::identity::Header;
 use crate::logging::{to_c_string, Logger, Num};
 use crate::model::{Context, Model, ModelError};
@@ -39,7 +39,7 @@ impl Value<'_> {
 
 #[repr(C)]
 pub struct Instance<M: Model> {
-    /// First field, plain C, so that [`crate::ffi`] can check it before
+    /// First field, plain C, so that the `ffi` module above can check it before
     /// trusting the rest (see [`crate::identity`]).
     pub header: Header,
     pub guid: String,

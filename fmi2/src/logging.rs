@@ -8,7 +8,7 @@
 //! [`Num`]: the shortest form that reads back to the same value, in
 //! exponent notation when very large or very small (`1e300`, not 301 digits).
 
-use crate::ffi::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
+use crate::ctypes::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
 use std::borrow::Cow;
 use std::ffi::CString;
 use std::fmt;
@@ -20,7 +20,7 @@ pub const MAX_MESSAGE: usize = 4096;
 pub const MAX_TOKEN: usize = 200;
 
 /// The log categories every FMU of this layer declares, with their meaning. A model's own
-/// categories ([`crate::Model::log_categories`]) come between `logCalls` and `logAll`.
+/// categories (`Model::log_categories`, a layer above) come between `logCalls` and `logAll`.
 pub const CATEGORIES: &[(&str, &str)] = &[
     ("logStatusWarning", "Messages of calls that return fmi2Warning"),
     ("logStatusDiscard", "Messages of calls that return fmi2Discard"),
@@ -93,7 +93,7 @@ impl Logger {
     }
 
     /// The callback, its environment and the instance name as C values (for
-    /// [`crate::identity::Header`]; the name lives as long as this logger).
+    /// the `Header` of the `identity` module above; the name lives as long as this logger).
     pub fn raw_parts(&self) -> (Option<fmi2CallbackLogger>, fmi2ComponentEnvironment, *const c_char) {
         (self.callback, self.environment, self.instance_name.as_ptr())
     }

@@ -218,7 +218,7 @@ impl<'a> Context<'a> {
     /// it fails.
     pub fn warn(&self, message: &str) {
         self.warned.set(true);
-        self.logger.status(crate::ffi::fmi2Status::Warning, message);
+        self.logger.status(crate::ctypes::fmi2Status::Warning, message);
     }
 
     /// Whether [`Context::warn`] was called.
@@ -228,11 +228,11 @@ impl<'a> Context<'a> {
 
     /// The status of a call that succeeded with this context: `fmi2Warning` if the model warned,
     /// else `fmi2OK`.
-    pub(crate) fn success_status(&self) -> crate::ffi::fmi2Status {
+    pub(crate) fn success_status(&self) -> crate::ctypes::fmi2Status {
         if self.warned() {
-            crate::ffi::fmi2Status::Warning
+            crate::ctypes::fmi2Status::Warning
         } else {
-            crate::ffi::fmi2Status::OK
+            crate::ctypes::fmi2Status::OK
         }
     }
 }

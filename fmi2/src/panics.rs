@@ -1,7 +1,7 @@
 //! Panics inside FMI calls are reported through the instance's logger, not
 //! printed on the host's stderr.
 //!
-//! Every entry point of [`crate::ffi`] runs under `catch_unwind`, and the
+//! Every C entry point (the `ffi` module) runs under `catch_unwind`, and the
 //! message of a caught panic is logged through the importer's logger. Rust's
 //! default panic hook would also print it on the process's stderr, which
 //! belongs to the importer. So, once per library, [`install`] sets a panic

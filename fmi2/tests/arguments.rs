@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use fmi2::ffi::{fmi2Status, fmi2String};
+use fmi2::ctypes::{fmi2Status, fmi2String};
 use std::ffi::CStr;
 use std::os::raw::c_char;
 use std::ptr;

@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use fmi2::ffi::{fmi2Component, fmi2FMUstate};
+use fmi2::ctypes::{fmi2Component, fmi2FMUstate};
 use std::ffi::c_void;
 use std::ptr;
 

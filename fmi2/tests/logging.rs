@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use fmi2::ffi::fmi2String;
+use fmi2::ctypes::fmi2String;
 use std::os::raw::c_char;
 use std::ptr;
 

@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use fmi2::ffi::{fmi2FMUstate, fmi2Status, fmi2String};
+use fmi2::ctypes::{fmi2FMUstate, fmi2Status, fmi2String};
 use std::os::raw::c_int;
 use std::ptr;
 

@@ -317,18 +317,19 @@ static LOGGED: std::sync::Mutex<Vec<(String, String)>> = std::sync::Mutex::new(V
 /// A logger callback (see `fmi2/tests/common`: the layer never passes variadic arguments, so a
 /// five-argument function is called correctly).
 unsafe extern "C" fn collect(
-    _env: fmi2::ffi::fmi2ComponentEnvironment,
-    _instance: fmi2::ffi::fmi2String,
-    _status: fmi2::ffi::fmi2Status,
-    category: fmi2::ffi::fmi2String,
-    message: fmi2::ffi::fmi2String,
+    _env: fmi2::ctypes::fmi2ComponentEnvironment,
+    _instance: fmi2::ctypes::fmi2String,
+    _status: fmi2::ctypes::fmi2Status,
+    category: fmi2::ctypes::fmi2String,
+    message: fmi2::ctypes::fmi2String,
 ) {
-    let text = |p: fmi2::ffi::fmi2String| std::ffi::CStr::from_ptr(p).to_string_lossy().into_owned();
+    let text = |p: fmi2::ctypes::fmi2String| std::ffi::CStr::from_ptr(p).to_string_lossy().into_owned();
     LOGGED.lock().unwrap().push((text(category), text(message)));
 }
 
 #[test]
 fn the_integrator_work_is_logged_at_debug_level() {
+    use fmi2::ctypes::*;
     use fmi2::ffi::*;
     type Plain = unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String);
     // SAFETY: see `collect`.

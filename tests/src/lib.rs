@@ -2,7 +2,7 @@
 //! shared library is taken out of the `.fmu` archive and `dlopen`ed; the
 //! GUID comes from the archive's `modelDescription.xml`.
 
-use fmi2::ffi::{fmi2CallbackFunctions, fmi2Component, fmi2Status};
+use fmi2::ctypes::{fmi2CallbackFunctions, fmi2Component, fmi2Status};
 use std::ffi::{c_char, c_int, CString};
 use std::io::Read;
 use std::path::{Path, PathBuf};

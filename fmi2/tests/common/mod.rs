@@ -12,7 +12,7 @@
 
 #![allow(dead_code, non_snake_case, clippy::missing_safety_doc)]
 
-use fmi2::ffi::{
+use fmi2::ctypes::{
     fmi2CallbackFunctions, fmi2CallbackLogger, fmi2Component, fmi2ComponentEnvironment, fmi2FMUstate, fmi2Status,
     fmi2String, fmi2ValueReference,
 };
