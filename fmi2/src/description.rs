@@ -32,7 +32,7 @@ pub fn model_description<M: Model>() -> ModelDescription {
                     (TypeAttributes::Real { unit: *unit, min: *min, max: *max }, StartValue::Real(get(&fresh)))
                 }
                 Access::Integer { enumeration: Some(t), get, .. } => {
-                    (TypeAttributes::Enumeration { declared_type: *t }, StartValue::Integer(get(&fresh)))
+                    (TypeAttributes::Enumeration { declared_type: t.clone() }, StartValue::Integer(get(&fresh)))
                 }
                 Access::Integer { min, max, get, .. } => {
                     (TypeAttributes::Integer { min: *min, max: *max }, StartValue::Integer(get(&fresh)))
@@ -85,7 +85,11 @@ fn log_categories<M: Model>() -> Vec<LogCategory> {
             panic!("log category '{name}' of the model is declared twice (or by the layer)");
         }
     }
-    own.iter().chain(model).chain(all).map(|(name, description)| LogCategory { name, description }).collect()
+    own.iter()
+        .chain(model)
+        .chain(all)
+        .map(|(name, description)| LogCategory { name: name.to_string(), description: description.to_string() })
+        .collect()
 }
 
 /// The model's `modelDescription.xml` and GUID, written once per library and model type (hashing

@@ -24,7 +24,7 @@ fn terminated(fmu: &Fmu) -> (fmi2Status, bool) {
 #[test]
 fn the_models_categories_are_declared_between_the_layers_and_log_all() {
     let md = fmi2::description::model_description::<Toy>();
-    let names: Vec<&str> = md.log_categories.iter().map(|c| c.name).collect();
+    let names: Vec<&str> = md.log_categories.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(
         names,
         [

@@ -23,22 +23,20 @@ pub const TRAJECTORY_CIRCLE: i32 = 0;
 pub const TRAJECTORY_WAYPOINTS: i32 = 1;
 
 /// The declared type of `trajectory`: its items keep the values 0 and 1 the Integer had.
-pub const TRAJECTORY: SimpleType = SimpleType {
-    name: "Trajectory",
-    description: "The reference the controller tracks",
-    items: &[
-        EnumerationItem {
-            name: "circle",
-            value: TRAJECTORY_CIRCLE,
-            description: "eq. (35) with constant v_ref, omega_ref (a straight line for omega_ref = 0)",
-        },
-        EnumerationItem {
-            name: "waypoints",
-            value: TRAJECTORY_WAYPOINTS,
-            description: "straight edges between the waypoints joined by smooth turns (turn_radius), at v_ref",
-        },
-    ],
-};
+pub const TRAJECTORY: SimpleType =
+    SimpleType::new("Trajectory", "The reference the controller tracks", TRAJECTORY_ITEMS);
+const TRAJECTORY_ITEMS: &[EnumerationItem] = &[
+    EnumerationItem::new(
+        "circle",
+        TRAJECTORY_CIRCLE,
+        "eq. (35) with constant v_ref, omega_ref (a straight line for omega_ref = 0)",
+    ),
+    EnumerationItem::new(
+        "waypoints",
+        TRAJECTORY_WAYPOINTS,
+        "straight edges between the waypoints joined by smooth turns (turn_radius), at v_ref",
+    ),
+];
 
 /// A bench of blast holes: two rows 10 m apart, driven as a U.
 pub const DEFAULT_WAYPOINTS: &str = "0,0; 12,0; 24,0; 30,5; 24,10; 12,10; 0,10";
@@ -601,8 +599,8 @@ mod tests {
         let md = fmi2::description::model_description::<TrackedVehicleController>();
         let find = |name: &str| md.variables.iter().find(|v| v.name == name).unwrap();
         assert!(matches!(
-            find("trajectory").attributes,
-            fmi2::model_description::TypeAttributes::Enumeration { declared_type } if declared_type == TRAJECTORY
+            &find("trajectory").attributes,
+            fmi2::model_description::TypeAttributes::Enumeration { declared_type } if *declared_type == TRAJECTORY
         ));
         for gain in ["k_x", "k_y", "k_theta", "k_p", "k_i", "k_d"] {
             assert!(matches!(
@@ -613,6 +611,12 @@ mod tests {
         let xml = fmi2::model_description::to_xml(&md);
         assert!(xml.contains(r#"<Enumeration declaredType="Trajectory" start="0"/>"#));
         assert!(xml.contains(r#"<Item name="waypoints" value="1""#));
+    }
+
+    #[test]
+    fn description_reads_back_and_writes_the_same_bytes() {
+        let md = fmi2::description::model_description::<TrackedVehicleController>();
+        assert_eq!(fmi2::model_description::check_round_trip(&md), Ok(()));
     }
 
     #[test]

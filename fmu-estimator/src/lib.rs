@@ -416,6 +416,12 @@ mod tests {
     use fmi2::model_description::{rules, Causality};
 
     #[test]
+    fn description_reads_back_and_writes_the_same_bytes() {
+        let md = fmi2::description::model_description::<TrackedVehicleEstimator>();
+        assert_eq!(fmi2::model_description::check_round_trip(&md), Ok(()));
+    }
+
+    #[test]
     fn description_is_valid_and_has_the_interface_names() {
         let md = fmi2::description::model_description::<TrackedVehicleEstimator>();
         assert_eq!(rules::check(&md), Vec::<String>::new());

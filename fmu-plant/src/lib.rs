@@ -17,23 +17,15 @@ pub const ACTUATION_SPROCKET_SPEEDS: i32 = 0;
 pub const ACTUATION_TRACTIVE_FORCES: i32 = 1;
 
 /// The declared type of `actuation`: its items keep the values 0 and 1 the Integer had.
-pub const ACTUATION: SimpleType = SimpleType {
-    name: "Actuation",
-    description: "How the plant is driven",
-    items: &[
-        EnumerationItem {
-            name: "sprocket_speed",
-            value: ACTUATION_SPROCKET_SPEEDS,
-            description:
-                "sprocket angular velocities omega_l_cmd, omega_r_cmd (the tracks slip under the traction law)",
-        },
-        EnumerationItem {
-            name: "force",
-            value: ACTUATION_TRACTIVE_FORCES,
-            description: "tractive forces F_l_cmd, F_r_cmd",
-        },
-    ],
-};
+pub const ACTUATION: SimpleType = SimpleType::new("Actuation", "How the plant is driven", ACTUATION_ITEMS);
+const ACTUATION_ITEMS: &[EnumerationItem] = &[
+    EnumerationItem::new(
+        "sprocket_speed",
+        ACTUATION_SPROCKET_SPEEDS,
+        "sprocket angular velocities omega_l_cmd, omega_r_cmd (the tracks slip under the traction law)",
+    ),
+    EnumerationItem::new("force", ACTUATION_TRACTIVE_FORCES, "tractive forces F_l_cmd, F_r_cmd"),
+];
 
 /// Default sprocket commands, rad/s: the paper's steady turn (8 m/s, -0.8 rad/s, a clockwise
 /// circle of 10 m), so that the default experiment shows the vehicle turning. The right sprocket

@@ -181,8 +181,8 @@ fn check_simple_type(md: &ModelDescription, t: &SimpleType, errors: &mut Vec<Str
     }
     let mut names = HashSet::new();
     let mut values = HashSet::new();
-    for item in t.items {
-        if item.name.trim().is_empty() || !names.insert(item.name) {
+    for item in t.items.iter() {
+        if item.name.trim().is_empty() || !names.insert(&item.name) {
             err(format!("item name '{}' is empty or repeats", item.name));
         }
         if !values.insert(item.value) {

@@ -1,32 +1,66 @@
 //! The declaration of an FMI 2.0 Co-Simulation model.
 
-/// `causality` of a scalar variable (FMI 2.0, section 2.2.7).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Causality {
-    Parameter,
-    CalculatedParameter,
-    Input,
-    Output,
-    Local,
-    Independent,
+use std::borrow::Cow;
+
+/// An enumeration of the standard's, with the attribute text of each value: the writer and the
+/// reader take the text from here.
+macro_rules! attribute_enum {
+    ($(#[$doc:meta])* $name:ident { $($variant:ident = $text:literal),+ $(,)? }) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+        pub enum $name {
+            $($variant),+
+        }
+
+        impl $name {
+            /// Every value, in the standard's order.
+            pub const ALL: &'static [$name] = &[$($name::$variant),+];
+
+            /// The text of the value in `modelDescription.xml`.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($name::$variant => $text),+
+                }
+            }
+
+            /// The value written as `text`, if it is one.
+            pub fn from_name(text: &str) -> Option<Self> {
+                Self::ALL.iter().copied().find(|v| v.name() == text)
+            }
+        }
+    };
 }
 
-/// `variability` of a scalar variable.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Variability {
-    Constant,
-    Fixed,
-    Tunable,
-    Discrete,
-    Continuous,
+attribute_enum! {
+    /// `causality` of a scalar variable (FMI 2.0, section 2.2.7).
+    Causality {
+        Parameter = "parameter",
+        CalculatedParameter = "calculatedParameter",
+        Input = "input",
+        Output = "output",
+        Local = "local",
+        Independent = "independent",
+    }
 }
 
-/// `initial` of a scalar variable.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Initial {
-    Exact,
-    Approx,
-    Calculated,
+attribute_enum! {
+    /// `variability` of a scalar variable.
+    Variability {
+        Constant = "constant",
+        Fixed = "fixed",
+        Tunable = "tunable",
+        Discrete = "discrete",
+        Continuous = "continuous",
+    }
+}
+
+attribute_enum! {
+    /// `initial` of a scalar variable.
+    Initial {
+        Exact = "exact",
+        Approx = "approx",
+        Calculated = "calculated",
+    }
 }
 
 /// The base type of a variable, with its type-specific attributes.
@@ -51,23 +85,37 @@ pub enum TypeAttributes {
     },
 }
 
-/// One `Item` of an enumeration type.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// One `Item` of an enumeration type. Declared as a constant ([`EnumerationItem::new`]) or read
+/// from XML (owned text).
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct EnumerationItem {
-    pub name: &'static str,
+    pub name: Cow<'static, str>,
     pub value: i32,
-    pub description: &'static str,
+    pub description: Cow<'static, str>,
+}
+
+impl EnumerationItem {
+    /// An item declared in the source.
+    pub const fn new(name: &'static str, value: i32, description: &'static str) -> Self {
+        EnumerationItem { name: Cow::Borrowed(name), value, description: Cow::Borrowed(description) }
+    }
 }
 
 /// A `SimpleType` of `TypeDefinitions` with an `Enumeration` element (FMI 2.0, section 2.2.3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SimpleType {
-    pub name: &'static str,
-    pub description: &'static str,
-    pub items: &'static [EnumerationItem],
+    pub name: Cow<'static, str>,
+    pub description: Cow<'static, str>,
+    pub items: Cow<'static, [EnumerationItem]>,
 }
 
 impl SimpleType {
+    /// A type declared in the source; `items` is a constant of its own
+    /// (`const ITEMS: &[EnumerationItem] = &[...]`), which a constant can borrow.
+    pub const fn new(name: &'static str, description: &'static str, items: &'static [EnumerationItem]) -> Self {
+        SimpleType { name: Cow::Borrowed(name), description: Cow::Borrowed(description), items: Cow::Borrowed(items) }
+    }
+
     /// The item with this value, if any.
     pub fn item(&self, value: i32) -> Option<&EnumerationItem> {
         self.items.iter().find(|i| i.value == value)
@@ -148,8 +196,8 @@ pub struct DefaultExperiment {
 /// A log category the FMU understands in `fmi2SetDebugLogging`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LogCategory {
-    pub name: &'static str,
-    pub description: &'static str,
+    pub name: String,
+    pub description: String,
 }
 
 /// A whole model description, minus the GUID (which is derived from it).
@@ -203,7 +251,7 @@ impl ModelDescription {
         for v in &self.variables {
             if let TypeAttributes::Enumeration { declared_type } = &v.attributes {
                 if !types.iter().any(|t| t.name == declared_type.name) {
-                    types.push(*declared_type);
+                    types.push(declared_type.clone());
                 }
             }
         }

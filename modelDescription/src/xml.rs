@@ -1,15 +1,15 @@
 //! `modelDescription.xml` written with quick-xml's serde serializer, and the
 //! GUID as a hash of the written content.
 //!
-//! The structs below mirror the XML schema one to one (`@name` fields are
-//! attributes); they are private so that the only way in is the typed
-//! declaration of [`crate::types`].
+//! The writer fills the schema mirror of [`crate::schema`] from the typed
+//! declaration of [`crate::types`]; the reader ([`crate::read`]) builds the
+//! sections that follow from the variables with the same functions, to check them.
 
+use crate::schema::*;
 use crate::types::*;
 use crate::units::si_unit;
 use serde::Serialize;
 use sha2::{Digest, Sha256};
-
 /// The complete `modelDescription.xml` for `md`, GUID included.
 ///
 /// Panics only if `md` breaks the rules of [`crate::rules::check`], which is a
@@ -41,311 +41,19 @@ fn render(md: &ModelDescription, guid: &str) -> String {
 }
 
 /// Shortest text that parses back to exactly `x` (Rust's `Display` for f64).
-fn real(x: f64) -> String {
+/// Shortest text that parses back to exactly `x` (Rust's `Display` for f64).
+pub(crate) fn real(x: f64) -> String {
     format!("{x}")
 }
 
-fn flag(b: bool) -> &'static str {
-    if b {
-        "true"
-    } else {
-        "false"
-    }
-}
-
-#[derive(Serialize)]
-struct Document {
-    #[serde(rename = "@fmiVersion")]
-    fmi_version: &'static str,
-    #[serde(rename = "@modelName")]
-    model_name: String,
-    #[serde(rename = "@guid")]
-    guid: String,
-    #[serde(rename = "@description")]
-    description: String,
-    #[serde(rename = "@author")]
-    author: String,
-    #[serde(rename = "@version")]
-    version: String,
-    #[serde(rename = "@copyright", skip_serializing_if = "String::is_empty")]
-    copyright: String,
-    #[serde(rename = "@license", skip_serializing_if = "String::is_empty")]
-    license: String,
-    #[serde(rename = "@generationTool")]
-    generation_tool: String,
-    #[serde(rename = "@variableNamingConvention")]
-    variable_naming_convention: &'static str,
-    #[serde(rename = "@numberOfEventIndicators")]
-    number_of_event_indicators: u32,
-    #[serde(rename = "CoSimulation")]
-    co_simulation: CoSimulation,
-    #[serde(rename = "UnitDefinitions", skip_serializing_if = "UnitDefinitions::is_empty")]
-    unit_definitions: UnitDefinitions,
-    #[serde(rename = "TypeDefinitions", skip_serializing_if = "TypeDefinitions::is_empty")]
-    type_definitions: TypeDefinitions,
-    #[serde(rename = "LogCategories")]
-    log_categories: LogCategories,
-    #[serde(rename = "DefaultExperiment")]
-    default_experiment: Experiment,
-    #[serde(rename = "ModelVariables")]
-    model_variables: ModelVariables,
-    #[serde(rename = "ModelStructure")]
-    model_structure: ModelStructure,
-}
-
-#[derive(Serialize)]
-struct CoSimulation {
-    #[serde(rename = "@modelIdentifier")]
-    model_identifier: String,
-    #[serde(rename = "@needsExecutionTool")]
-    needs_execution_tool: &'static str,
-    #[serde(rename = "@canHandleVariableCommunicationStepSize")]
-    can_handle_variable_communication_step_size: &'static str,
-    #[serde(rename = "@canInterpolateInputs")]
-    can_interpolate_inputs: &'static str,
-    #[serde(rename = "@maxOutputDerivativeOrder")]
-    max_output_derivative_order: u32,
-    #[serde(rename = "@canRunAsynchronuously")]
-    can_run_asynchronuously: &'static str,
-    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
-    can_be_instantiated_only_once_per_process: &'static str,
-    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
-    can_not_use_memory_management_functions: &'static str,
-    #[serde(rename = "@canGetAndSetFMUstate")]
-    can_get_and_set_fmu_state: &'static str,
-    #[serde(rename = "@canSerializeFMUstate")]
-    can_serialize_fmu_state: &'static str,
-    #[serde(rename = "@providesDirectionalDerivative")]
-    provides_directional_derivative: &'static str,
-}
-
-#[derive(Serialize)]
-struct UnitDefinitions {
-    #[serde(rename = "Unit")]
-    units: Vec<UnitXml>,
-}
-
-impl UnitDefinitions {
-    fn is_empty(&self) -> bool {
-        self.units.is_empty()
-    }
-}
-
-#[derive(Serialize)]
-struct TypeDefinitions {
-    #[serde(rename = "SimpleType")]
-    types: Vec<SimpleTypeXml>,
-}
-
-impl TypeDefinitions {
-    fn is_empty(&self) -> bool {
-        self.types.is_empty()
-    }
-}
-
-#[derive(Serialize)]
-struct SimpleTypeXml {
-    #[serde(rename = "@name")]
-    name: &'static str,
-    #[serde(rename = "@description", skip_serializing_if = "str::is_empty")]
-    description: &'static str,
-    #[serde(rename = "Enumeration")]
-    enumeration: EnumerationXml,
-}
-
-#[derive(Serialize)]
-struct EnumerationXml {
-    #[serde(rename = "Item")]
-    items: Vec<ItemXml>,
-}
-
-#[derive(Serialize)]
-struct ItemXml {
-    #[serde(rename = "@name")]
-    name: &'static str,
-    #[serde(rename = "@value")]
-    value: i32,
-    #[serde(rename = "@description", skip_serializing_if = "str::is_empty")]
-    description: &'static str,
-}
-
-#[derive(Serialize)]
-struct UnitXml {
-    #[serde(rename = "@name")]
-    name: &'static str,
-    #[serde(rename = "BaseUnit")]
-    base: BaseUnitXml,
-}
-
-#[derive(Serialize)]
-struct BaseUnitXml {
-    #[serde(rename = "@kg", skip_serializing_if = "is_zero")]
-    kg: i32,
-    #[serde(rename = "@m", skip_serializing_if = "is_zero")]
-    m: i32,
-    #[serde(rename = "@s", skip_serializing_if = "is_zero")]
-    s: i32,
-    #[serde(rename = "@A", skip_serializing_if = "is_zero")]
-    a: i32,
-    #[serde(rename = "@K", skip_serializing_if = "is_zero")]
-    k: i32,
-    #[serde(rename = "@mol", skip_serializing_if = "is_zero")]
-    mol: i32,
-    #[serde(rename = "@cd", skip_serializing_if = "is_zero")]
-    cd: i32,
-    #[serde(rename = "@rad", skip_serializing_if = "is_zero")]
-    rad: i32,
-}
-
-fn is_zero(x: &i32) -> bool {
-    *x == 0
-}
-
-#[derive(Serialize)]
-struct LogCategories {
-    #[serde(rename = "Category")]
-    categories: Vec<CategoryXml>,
-}
-
-#[derive(Serialize)]
-struct CategoryXml {
-    #[serde(rename = "@name")]
-    name: &'static str,
-    #[serde(rename = "@description")]
-    description: &'static str,
-}
-
-#[derive(Serialize)]
-struct Experiment {
-    #[serde(rename = "@startTime")]
-    start_time: String,
-    #[serde(rename = "@stopTime")]
-    stop_time: String,
-    #[serde(rename = "@stepSize")]
-    step_size: String,
-}
-
-#[derive(Serialize)]
-struct ModelVariables {
-    #[serde(rename = "ScalarVariable")]
-    variables: Vec<ScalarVariableXml>,
-}
-
-#[derive(Serialize)]
-struct ScalarVariableXml {
-    #[serde(rename = "@name")]
-    name: String,
-    #[serde(rename = "@valueReference")]
-    value_reference: u32,
-    #[serde(rename = "@description")]
-    description: String,
-    #[serde(rename = "@causality")]
-    causality: &'static str,
-    #[serde(rename = "@variability")]
-    variability: &'static str,
-    #[serde(rename = "@initial", skip_serializing_if = "Option::is_none")]
-    initial: Option<&'static str>,
-    #[serde(rename = "$value")]
-    kind: TypeXml,
-}
-
-#[derive(Serialize)]
-enum TypeXml {
-    Real {
-        #[serde(rename = "@unit", skip_serializing_if = "Option::is_none")]
-        unit: Option<&'static str>,
-        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
-        start: Option<String>,
-        #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
-        min: Option<String>,
-        #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
-        max: Option<String>,
-    },
-    Integer {
-        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
-        start: Option<i32>,
-        #[serde(rename = "@min", skip_serializing_if = "Option::is_none")]
-        min: Option<i32>,
-        #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
-        max: Option<i32>,
-    },
-    Boolean {
-        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
-        start: Option<&'static str>,
-    },
-    Enumeration {
-        #[serde(rename = "@declaredType")]
-        declared_type: &'static str,
-        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
-        start: Option<i32>,
-    },
-    String {
-        #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
-        start: Option<String>,
-    },
-}
-
-#[derive(Serialize)]
-struct ModelStructure {
-    #[serde(rename = "Outputs", skip_serializing_if = "Unknowns::is_empty")]
-    outputs: Unknowns,
-    #[serde(rename = "InitialUnknowns", skip_serializing_if = "Unknowns::is_empty")]
-    initial_unknowns: Unknowns,
-}
-
-#[derive(Serialize)]
-struct Unknowns {
-    #[serde(rename = "Unknown")]
-    unknowns: Vec<UnknownXml>,
-}
-
-impl Unknowns {
-    fn is_empty(&self) -> bool {
-        self.unknowns.is_empty()
-    }
-}
-
-#[derive(Serialize)]
-struct UnknownXml {
-    #[serde(rename = "@index")]
-    index: usize,
-    #[serde(rename = "@dependencies", skip_serializing_if = "Option::is_none")]
-    dependencies: Option<String>,
-}
-
-fn causality_name(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::CalculatedParameter => "calculatedParameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Local => "local",
-        Causality::Independent => "independent",
-    }
-}
-
-fn variability_name(v: Variability) -> &'static str {
-    match v {
-        Variability::Constant => "constant",
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Discrete => "discrete",
-        Variability::Continuous => "continuous",
-    }
-}
-
-fn initial_name(i: Initial) -> &'static str {
-    match i {
-        Initial::Exact => "exact",
-        Initial::Approx => "approx",
-        Initial::Calculated => "calculated",
-    }
+pub(crate) fn flag(b: bool) -> String {
+    if b { "true" } else { "false" }.to_string()
 }
 
 impl Document {
-    fn from_description(md: &ModelDescription, guid: &str) -> Self {
+    pub(crate) fn from_description(md: &ModelDescription, guid: &str) -> Self {
         Document {
-            fmi_version: "2.0",
+            fmi_version: "2.0".into(),
             model_name: md.model_name.clone(),
             guid: guid.to_string(),
             description: md.description.clone(),
@@ -354,7 +62,7 @@ impl Document {
             copyright: md.copyright.clone(),
             license: md.license.clone(),
             generation_tool: md.generation_tool.clone(),
-            variable_naming_convention: "flat",
+            variable_naming_convention: "flat".into(),
             number_of_event_indicators: 0,
             co_simulation: CoSimulation::from_capabilities(&md.co_simulation),
             unit_definitions: UnitDefinitions::from_description(md),
@@ -363,7 +71,7 @@ impl Document {
                 categories: md
                     .log_categories
                     .iter()
-                    .map(|c| CategoryXml { name: c.name, description: c.description })
+                    .map(|c| CategoryXml { name: c.name.clone(), description: c.description.clone() })
                     .collect(),
             },
             default_experiment: Experiment {
@@ -380,26 +88,26 @@ impl Document {
 impl CoSimulation {
     /// The `CoSimulation` element of an FMU with the capabilities `cs`; every capability the
     /// declaration does not choose has the layer's fixed value.
-    fn from_capabilities(cs: &CoSimulationCapabilities) -> Self {
+    pub(crate) fn from_capabilities(cs: &CoSimulationCapabilities) -> Self {
         CoSimulation {
             model_identifier: cs.model_identifier.clone(),
-            needs_execution_tool: "false",
+            needs_execution_tool: flag(false),
             can_handle_variable_communication_step_size: flag(cs.can_handle_variable_communication_step_size),
-            can_interpolate_inputs: "false",
+            can_interpolate_inputs: flag(false),
             max_output_derivative_order: 0,
-            can_run_asynchronuously: "false",
-            can_be_instantiated_only_once_per_process: "false",
-            can_not_use_memory_management_functions: "true",
+            can_run_asynchronuously: flag(false),
+            can_be_instantiated_only_once_per_process: flag(false),
+            can_not_use_memory_management_functions: flag(true),
             can_get_and_set_fmu_state: flag(cs.can_get_and_set_fmu_state),
             can_serialize_fmu_state: flag(cs.can_serialize_fmu_state),
-            provides_directional_derivative: "false",
+            provides_directional_derivative: flag(false),
         }
     }
 }
 
 impl UnitDefinitions {
     /// The definitions of the units the Real variables of `md` use, each once, sorted by name.
-    fn from_description(md: &ModelDescription) -> Self {
+    pub(crate) fn from_description(md: &ModelDescription) -> Self {
         let mut unit_names: Vec<&'static str> = md
             .variables
             .iter()
@@ -414,7 +122,7 @@ impl UnitDefinitions {
             .into_iter()
             .filter_map(si_unit)
             .map(|u| UnitXml {
-                name: u.name,
+                name: u.name.to_string(),
                 base: BaseUnitXml {
                     kg: u.base.kg,
                     m: u.base.m,
@@ -433,19 +141,23 @@ impl UnitDefinitions {
 
 impl TypeDefinitions {
     /// The enumeration types the variables of `md` declare.
-    fn from_description(md: &ModelDescription) -> Self {
+    pub(crate) fn from_description(md: &ModelDescription) -> Self {
         TypeDefinitions {
             types: md
                 .type_definitions()
                 .into_iter()
                 .map(|t| SimpleTypeXml {
-                    name: t.name,
-                    description: t.description,
+                    name: t.name.to_string(),
+                    description: t.description.to_string(),
                     enumeration: EnumerationXml {
                         items: t
                             .items
                             .iter()
-                            .map(|i| ItemXml { name: i.name, value: i.value, description: i.description })
+                            .map(|i| ItemXml {
+                                name: i.name.to_string(),
+                                value: i.value,
+                                description: i.description.to_string(),
+                            })
                             .collect(),
                     },
                 })
@@ -456,7 +168,7 @@ impl TypeDefinitions {
 
 impl ModelStructure {
     /// The outputs and initial unknowns of `md`, with their dependencies.
-    fn from_description(md: &ModelDescription) -> Self {
+    pub(crate) fn from_description(md: &ModelDescription) -> Self {
         let outputs =
             unknowns(md, md.output_indices(), |v| v.output_dependencies.as_ref().map(|d| dependency_list(md, d)));
         let initial_unknowns = unknowns(md, md.initial_unknown_indices(), |v| {
@@ -506,7 +218,7 @@ fn initial_dependency_list(md: &ModelDescription, deps: &[u32]) -> String {
 fn variable_xml(v: &ScalarVariable) -> ScalarVariableXml {
     let kind = match (&v.attributes, &v.start) {
         (TypeAttributes::Real { unit, min, max }, start) => TypeXml::Real {
-            unit: *unit,
+            unit: unit.map(str::to_string),
             start: match start {
                 Some(StartValue::Real(x)) => Some(real(*x)),
                 _ => None,
@@ -523,7 +235,7 @@ fn variable_xml(v: &ScalarVariable) -> ScalarVariableXml {
             max: *max,
         },
         (TypeAttributes::Enumeration { declared_type }, start) => TypeXml::Enumeration {
-            declared_type: declared_type.name,
+            declared_type: declared_type.name.to_string(),
             start: match start {
                 Some(StartValue::Integer(x)) => Some(*x),
                 _ => None,
@@ -546,15 +258,15 @@ fn variable_xml(v: &ScalarVariable) -> ScalarVariableXml {
         name: v.name.clone(),
         value_reference: v.value_reference,
         description: v.description.clone(),
-        causality: causality_name(v.causality),
-        variability: variability_name(v.variability),
-        initial: v.initial.map(initial_name),
+        causality: v.causality.name().to_string(),
+        variability: v.variability.name().to_string(),
+        initial: v.initial.map(|i| i.name().to_string()),
         kind,
     }
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     fn real_var(
@@ -578,7 +290,7 @@ mod tests {
         }
     }
 
-    fn sample() -> ModelDescription {
+    pub(crate) fn sample() -> ModelDescription {
         let mut out = real_var("y", 2, Causality::Output, Variability::Continuous, None);
         out.output_dependencies = Some(vec![]);
         out.initial_dependencies = Some(vec![]);
@@ -599,7 +311,7 @@ mod tests {
                 can_get_and_set_fmu_state: true,
                 can_serialize_fmu_state: true,
             },
-            log_categories: vec![LogCategory { name: "logAll", description: "everything" }],
+            log_categories: vec![LogCategory { name: "logAll".into(), description: "everything".into() }],
             default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
             variables: vec![
                 real_var("p", 0, Causality::Parameter, Variability::Fixed, Some(0.1)),
@@ -632,16 +344,11 @@ mod tests {
         }
     }
 
-    const MODE: SimpleType = SimpleType {
-        name: "Mode",
-        description: "how it runs",
-        items: &[
-            EnumerationItem { name: "slow", value: 0, description: "the slow way" },
-            EnumerationItem { name: "fast", value: 1, description: "the fast way" },
-        ],
-    };
+    const MODE_ITEMS: &[EnumerationItem] =
+        &[EnumerationItem::new("slow", 0, "the slow way"), EnumerationItem::new("fast", 1, "the fast way")];
+    const MODE: SimpleType = SimpleType::new("Mode", "how it runs", MODE_ITEMS);
 
-    fn with_mode(start: i32) -> ModelDescription {
+    pub(crate) fn with_mode(start: i32) -> ModelDescription {
         let mut md = sample();
         md.variables.push(ScalarVariable {
             name: "mode".into(),
@@ -689,19 +396,14 @@ mod tests {
         let mut other = md.variables[4].clone();
         other.name = "mode2".into();
         other.value_reference = 5;
-        other.attributes =
-            TypeAttributes::Enumeration { declared_type: SimpleType { items: &MODE.items[..1], ..MODE } };
+        other.attributes = TypeAttributes::Enumeration {
+            declared_type: SimpleType { items: MODE_ITEMS[..1].to_vec().into(), ..MODE },
+        };
         md.variables.push(other);
         let errors = crate::rules::check(&md);
         assert!(errors.iter().any(|e| e.contains("declared twice with different items")), "{errors:?}");
-        const BROKEN: SimpleType = SimpleType {
-            name: "Broken",
-            description: "",
-            items: &[
-                EnumerationItem { name: "a", value: 0, description: "" },
-                EnumerationItem { name: "a", value: 0, description: "" },
-            ],
-        };
+        const BROKEN_ITEMS: &[EnumerationItem] = &[EnumerationItem::new("a", 0, ""), EnumerationItem::new("a", 0, "")];
+        const BROKEN: SimpleType = SimpleType::new("Broken", "", BROKEN_ITEMS);
         let mut md = with_mode(0);
         md.variables[4].attributes = TypeAttributes::Enumeration { declared_type: BROKEN };
         let errors = crate::rules::check(&md);
