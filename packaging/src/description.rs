@@ -1,10 +1,9 @@
-//! The model description, taken from the built library and read back.
+//! The model description, taken from the built library and read back with the reader of the
+//! `model-description` crate, as the text the documentation and the SSP files show.
 
-use quick_xml::events::{BytesStart, Event};
-use quick_xml::Reader;
+use model_description::{ReadDescription, StartValue, TypeAttributes};
 use std::os::raw::c_char;
 use std::path::Path;
-
 /// What the documentation and the archive need from a description.
 pub struct Description {
     pub model_name: String,
@@ -58,70 +57,63 @@ pub fn from_library(lib: &Path) -> Result<String, String> {
     }
 }
 
-fn attr(e: &BytesStart, name: &str) -> Result<String, String> {
-    match e.try_get_attribute(name).map_err(|e| e.to_string())? {
-        Some(a) => a.unescape_value().map(|v| v.into_owned()).map_err(|e| e.to_string()),
-        None => Ok(String::new()),
+/// Reads the parts of `xml` the packaging needs.
+pub fn parse(xml: &str) -> Result<Description, String> {
+    let ReadDescription { description: md, guid } = model_description::from_xml(xml)?;
+    let e = md.default_experiment;
+    Ok(Description {
+        model_name: md.model_name,
+        model_identifier: md.co_simulation.model_identifier,
+        description: md.description,
+        guid,
+        generation_tool: md.generation_tool,
+        default_experiment: [("startTime", e.start_time), ("stopTime", e.stop_time), ("stepSize", e.step_size)]
+            .into_iter()
+            .map(|(name, x)| (name.to_string(), real(x)))
+            .collect(),
+        variables: md.variables.into_iter().map(variable).collect(),
+    })
+}
+
+/// The text of `v`'s attributes, as `modelDescription.xml` writes them (empty where it has none).
+///
+/// An Enumeration variable shows no type and no start: the documentation and the SSP files have
+/// always been made so, and this keeps them byte for byte as they were (showing the type and
+/// the start value there is a change of its own).
+fn variable(v: model_description::ScalarVariable) -> Variable {
+    let number = |x: Option<String>| x.unwrap_or_default();
+    let (type_name, unit, min, max) = match &v.attributes {
+        TypeAttributes::Real { unit, min, max } => {
+            ("Real", unit.unwrap_or_default(), number(min.map(real)), number(max.map(real)))
+        }
+        TypeAttributes::Integer { min, max } => {
+            ("Integer", "", number(min.map(|x| x.to_string())), number(max.map(|x| x.to_string())))
+        }
+        TypeAttributes::Boolean => ("Boolean", "", String::new(), String::new()),
+        TypeAttributes::String => ("String", "", String::new(), String::new()),
+        TypeAttributes::Enumeration { .. } => ("", "", String::new(), String::new()),
+    };
+    let start = match (&v.attributes, v.start) {
+        (TypeAttributes::Enumeration { .. }, _) | (_, None) => String::new(),
+        (_, Some(StartValue::Real(x))) => real(x),
+        (_, Some(StartValue::Integer(x))) => x.to_string(),
+        (_, Some(StartValue::Boolean(b))) => b.to_string(),
+        (_, Some(StartValue::String(s))) => s,
+    };
+    Variable {
+        name: v.name,
+        causality: v.causality.name().to_string(),
+        variability: v.variability.name().to_string(),
+        description: v.description,
+        type_name: type_name.to_string(),
+        unit: unit.to_string(),
+        start,
+        min,
+        max,
     }
 }
 
-/// Reads the parts of `xml` the packaging needs.
-pub fn parse(xml: &str) -> Result<Description, String> {
-    let mut reader = Reader::from_str(xml);
-    let mut md = Description {
-        model_name: String::new(),
-        model_identifier: String::new(),
-        description: String::new(),
-        guid: String::new(),
-        generation_tool: String::new(),
-        default_experiment: Vec::new(),
-        variables: Vec::new(),
-    };
-    loop {
-        let event = reader.read_event().map_err(|e| format!("model description XML: {e}"))?;
-        let e = match &event {
-            Event::Start(e) | Event::Empty(e) => e,
-            Event::Eof => break,
-            _ => continue,
-        };
-        match e.name().as_ref() {
-            b"fmiModelDescription" => {
-                md.model_name = attr(e, "modelName")?;
-                md.description = attr(e, "description")?;
-                md.guid = attr(e, "guid")?;
-                md.generation_tool = attr(e, "generationTool")?;
-            }
-            b"CoSimulation" => md.model_identifier = attr(e, "modelIdentifier")?,
-            b"DefaultExperiment" => {
-                for a in ["startTime", "stopTime", "stepSize"] {
-                    md.default_experiment.push((a.to_string(), attr(e, a)?));
-                }
-            }
-            b"ScalarVariable" => md.variables.push(Variable {
-                name: attr(e, "name")?,
-                causality: attr(e, "causality")?,
-                variability: attr(e, "variability")?,
-                description: attr(e, "description")?,
-                type_name: String::new(),
-                unit: String::new(),
-                start: String::new(),
-                min: String::new(),
-                max: String::new(),
-            }),
-            kind @ (b"Real" | b"Integer" | b"Boolean" | b"String") => {
-                if let Some(v) = md.variables.last_mut() {
-                    v.type_name = String::from_utf8_lossy(kind).into_owned();
-                    v.unit = attr(e, "unit")?;
-                    v.start = attr(e, "start")?;
-                    v.min = attr(e, "min")?;
-                    v.max = attr(e, "max")?;
-                }
-            }
-            _ => {}
-        }
-    }
-    if md.model_identifier.is_empty() {
-        return Err("model description has no CoSimulation modelIdentifier".into());
-    }
-    Ok(md)
+/// A Real as `modelDescription.xml` writes it: the shortest text that reads back to `x`.
+fn real(x: f64) -> String {
+    format!("{x}")
 }

@@ -237,7 +237,29 @@ fn shared_files<'a>(archives: &'a [(&'a Path, Vec<File>)]) -> Result<Shared<'a>,
 mod tests {
     use super::*;
 
-    const XML: &str = r#"<fmiModelDescription guid="{1}"><CoSimulation modelIdentifier="M"/></fmiModelDescription>"#;
+    /// The description of a model M without variables, with the GUID {1}.
+    fn xml() -> String {
+        use model_description::*;
+        let md = ModelDescription {
+            model_name: "M".into(),
+            description: "a model".into(),
+            author: String::new(),
+            version: "1".into(),
+            copyright: String::new(),
+            license: String::new(),
+            generation_tool: "a test".into(),
+            co_simulation: CoSimulationCapabilities {
+                model_identifier: "M".into(),
+                can_handle_variable_communication_step_size: true,
+                can_get_and_set_fmu_state: true,
+                can_serialize_fmu_state: true,
+            },
+            log_categories: Vec::new(),
+            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 0.1 },
+            variables: Vec::new(),
+        };
+        to_xml(&md).replace(&content_guid(&md), "{1}")
+    }
 
     fn scratch(name: &str) -> PathBuf {
         std::env::temp_dir().join(format!("packaging-merge-{}-{name}", std::process::id()))
@@ -264,9 +286,10 @@ mod tests {
 
     #[test]
     fn binaries_of_several_hosts_are_joined_with_their_notices() {
-        let linux = fmu("l.fmu", XML, &[("binaries/linux64/M.so", b"elf")], "<p/>\n", &notice("linux64"));
-        let windows = fmu("w.fmu", XML, &[("binaries/win64/M.dll", b"pe")], "<p/>\r\n", &notice("win64"));
-        let again = fmu("l2.fmu", XML, &[("binaries/linux64/M.so", b"elf")], "<p/>\n", &notice("linux64"));
+        let xml = xml();
+        let linux = fmu("l.fmu", &xml, &[("binaries/linux64/M.so", b"elf")], "<p/>\n", &notice("linux64"));
+        let windows = fmu("w.fmu", &xml, &[("binaries/win64/M.dll", b"pe")], "<p/>\r\n", &notice("win64"));
+        let again = fmu("l2.fmu", &xml, &[("binaries/linux64/M.so", b"elf")], "<p/>\n", &notice("linux64"));
         let out = scratch("merged.fmu");
         let platforms = merge(&out, &[linux.clone(), windows.clone(), again.clone()]).unwrap();
         assert_eq!(platforms, ["linux64", "win64"]);
@@ -294,18 +317,19 @@ mod tests {
 
     #[test]
     fn different_models_or_clashing_binaries_are_refused() {
-        let linux = fmu("a.fmu", XML, &[("binaries/linux64/M.so", b"elf")], "<p/>", &notice("linux64"));
-        let other_xml = XML.replace("{1}", "{2}");
+        let xml = xml();
+        let linux = fmu("a.fmu", &xml, &[("binaries/linux64/M.so", b"elf")], "<p/>", &notice("linux64"));
+        let other_xml = xml.replace("{1}", "{2}");
         let other = fmu("b.fmu", &other_xml, &[("binaries/win64/M.dll", b"pe")], "<p/>", &notice("win64"));
-        let clash = fmu("c.fmu", XML, &[("binaries/linux64/M.so", b"elf2")], "<p/>", &notice("linux64"));
+        let clash = fmu("c.fmu", &xml, &[("binaries/linux64/M.so", b"elf2")], "<p/>", &notice("linux64"));
         let extra = fmu(
             "d.fmu",
-            XML,
+            &xml,
             &[("binaries/linux64/M.so", b"elf"), ("binaries/linux64/x.so", b"")],
             "<p/>",
             &notice("linux64"),
         );
-        let doc = fmu("e.fmu", XML, &[("binaries/win64/M.dll", b"pe")], "<h1/>", &notice("win64"));
+        let doc = fmu("e.fmu", &xml, &[("binaries/win64/M.dll", b"pe")], "<h1/>", &notice("win64"));
         let out = scratch("refused.fmu");
         let e = merge(&out, &[linux.clone(), other.clone()]).unwrap_err();
         assert!(e.contains("GUID {1}") && e.contains("GUID {2}"), "{e}");

@@ -34,10 +34,6 @@ pub struct PackagedFmu {
     pub variables: Vec<(String, u32)>,
 }
 
-fn attribute(tag: &quick_xml::events::BytesStart, name: &str) -> Option<String> {
-    tag.try_get_attribute(name).ok().flatten().and_then(|a| a.unescape_value().ok()).map(|v| v.into_owned())
-}
-
 impl PackagedFmu {
     /// Extracts `fmu` into a private temporary folder and loads its binary.
     pub fn load(fmu: &Path) -> Result<Self, String> {
@@ -48,23 +44,9 @@ impl PackagedFmu {
             .map_err(|e| e.to_string())?
             .read_to_string(&mut xml)
             .map_err(|e| e.to_string())?;
-        let mut reader = quick_xml::Reader::from_str(&xml);
-        let (mut guid, mut identifier, mut variables) = (String::new(), String::new(), Vec::new());
-        loop {
-            match reader.read_event().map_err(|e| e.to_string())? {
-                quick_xml::events::Event::Start(t) | quick_xml::events::Event::Empty(t) => match t.name().as_ref() {
-                    b"fmiModelDescription" => guid = attribute(&t, "guid").unwrap_or_default(),
-                    b"CoSimulation" => identifier = attribute(&t, "modelIdentifier").unwrap_or_default(),
-                    b"ScalarVariable" => variables.push((
-                        attribute(&t, "name").unwrap_or_default(),
-                        attribute(&t, "valueReference").and_then(|v| v.parse().ok()).unwrap_or(u32::MAX),
-                    )),
-                    _ => {}
-                },
-                quick_xml::events::Event::Eof => break,
-                _ => {}
-            }
-        }
+        let md = fmi2::model_description::from_xml(&xml)?;
+        let (guid, identifier) = (md.guid, md.description.co_simulation.model_identifier);
+        let variables = md.description.variables.into_iter().map(|v| (v.name, v.value_reference)).collect();
         let dir = std::env::temp_dir().join(format!("fmu-{}-{}", identifier, std::process::id()));
         std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
         let so = dir.join(format!("{identifier}.so"));
