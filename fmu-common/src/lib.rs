@@ -11,8 +11,10 @@
 //! ranges `PlantParams::validate` checks, so the declaration and the validation cannot drift apart
 //! (the controller and the estimator accept a narrower `mu_t`, see [`MU_T_DIVISOR`]).
 
+mod binding;
 mod sensors;
 
+pub use binding::{model_info, AUTHOR, DEFAULT_EXPERIMENT};
 pub use sensors::{acc_point_sample, sensor_figures, sensor_geometry, HasSensors};
 
 use fmi2::Variable;

@@ -13,8 +13,9 @@
 use control::controller::{ControlOutput, Controller, Options, Reference, Sample};
 use control::law::Gains;
 use control::reference::{Circle, WaypointPath};
-use fmi2::model_description::{DefaultExperiment, EnumerationItem, SimpleType};
+use fmi2::model_description::{EnumerationItem, SimpleType};
 use fmi2::{Context, Model, ModelError, ModelInfo, Variable};
+use fmu_common::bind;
 use serde::{Deserialize, Serialize};
 use vehicle::{PlanarState, PlantParams};
 
@@ -230,36 +231,10 @@ fn non_finite_cause(
     }
 }
 
-/// A Real parameter bound to a field.
-macro_rules! parameter {
-    ($name:literal, $unit:expr, $lo:expr, $hi:expr, $desc:literal, $($field:ident).+) => {
-        Variable::parameter($name, $desc, $unit, |s: &TrackedVehicleController| s.$($field).+, |s: &mut TrackedVehicleController, v| s.$($field).+ = v)
-            .range($lo, $hi)
-    };
-}
-
-/// A Boolean parameter bound to a switch of the law's options (`settings.options.<place>`).
-macro_rules! switch {
-    ($name:literal, $desc:literal, $($place:ident).+) => {
-        Variable::boolean_parameter(
-            $name,
-            $desc,
-            |s: &TrackedVehicleController| s.settings.options.$($place).+,
-            |s: &mut TrackedVehicleController, v| s.settings.options.$($place).+ = v,
-        )
-    };
-}
-
-/// A Real output computed from the last evaluation of the law.
-macro_rules! output {
-    ($name:literal, $unit:expr, $desc:literal, |$o:ident| $e:expr) => {
-        Variable::output($name, $desc, $unit, |s: &TrackedVehicleController| {
-            let $o = &s.out;
-            $e
-        })
-        .depends_on(&[])
-        .initially_depends_on(INPUTS)
-    };
+/// An output computed from the last evaluation of the law: it depends on no input in step mode
+/// (the one-step latency), and in initialization mode on the fed-back state ([`INPUTS`]).
+fn law(output: Variable<TrackedVehicleController>) -> Variable<TrackedVehicleController> {
+    output.depends_on(&[]).initially_depends_on(INPUTS)
 }
 
 /// What the outputs depend on in initialization mode (the law at the state set then).
@@ -288,44 +263,40 @@ impl TrackedVehicleController {
         let n = Some("N");
         vec![
             // Inputs: the fed-back state.
-            Variable::input("x", "Fed-back inertial x of C", m, |s: &Self| s.feedback.pose.x, |s, v| s.feedback.pose.x = v),
-            Variable::input("y", "Fed-back inertial y of C", m, |s: &Self| s.feedback.pose.y, |s, v| s.feedback.pose.y = v),
-            Variable::input("theta", "Fed-back heading", rad, |s: &Self| s.feedback.pose.theta, |s, v| s.feedback.pose.theta = v),
-            Variable::input("v", "Fed-back body-frame forward velocity of C", ms, |s: &Self| s.feedback.twist.v, |s, v| s.feedback.twist.v = v),
-            Variable::input("v_lat", "Fed-back body-frame lateral velocity of C", ms, |s: &Self| s.feedback.twist.v_lat, |s, v| s.feedback.twist.v_lat = v),
-            Variable::input("omega", "Fed-back yaw rate", rads, |s: &Self| s.feedback.twist.omega, |s, v| s.feedback.twist.omega = v),
+            bind!(Variable::input("x", "Fed-back inertial x of C", m), |s: Self| &mut s.feedback.pose.x),
+            bind!(Variable::input("y", "Fed-back inertial y of C", m), |s: Self| &mut s.feedback.pose.y),
+            bind!(Variable::input("theta", "Fed-back heading", rad), |s: Self| &mut s.feedback.pose.theta),
+            bind!(Variable::input("v", "Fed-back body-frame forward velocity of C", ms), |s: Self| &mut s.feedback.twist.v),
+            bind!(Variable::input("v_lat", "Fed-back body-frame lateral velocity of C", ms), |s: Self| &mut s.feedback.twist.v_lat),
+            bind!(Variable::input("omega", "Fed-back yaw rate", rads), |s: Self| &mut s.feedback.twist.omega),
             // Outputs: commands.
-            output!("omega_l_cmd", rads, "Left sprocket angular velocity command (traction law and slip inverted, eqs. 23, 2a)", |o| o.left.sprocket_speed),
-            output!("omega_r_cmd", rads, "Right sprocket angular velocity command (eqs. 23, 2b)", |o| o.right.sprocket_speed),
-            output!("F_l_cmd", n, "Left tractive force of eq. (42), after the traction limit when it is on", |o| o.left.force),
-            output!("F_r_cmd", n, "Right tractive force of eq. (42), after the traction limit when it is on", |o| o.right.force),
+            law(bind!(Variable::output("omega_l_cmd", "Left sprocket angular velocity command (traction law and slip inverted, eqs. 23, 2a)", rads), |s: Self| s.out.left.sprocket_speed)),
+            law(bind!(Variable::output("omega_r_cmd", "Right sprocket angular velocity command (eqs. 23, 2b)", rads), |s: Self| s.out.right.sprocket_speed)),
+            law(bind!(Variable::output("F_l_cmd", "Left tractive force of eq. (42), after the traction limit when it is on", n), |s: Self| s.out.left.force)),
+            law(bind!(Variable::output("F_r_cmd", "Right tractive force of eq. (42), after the traction limit when it is on", n), |s: Self| s.out.right.force)),
             // Outputs: reference and errors.
-            output!("x_ref", m, "Reference x (eq. 35)", |o| o.reference.x),
-            output!("y_ref", m, "Reference y (eq. 35)", |o| o.reference.y),
-            output!("theta_ref", rad, "Reference heading (eq. 35)", |o| o.reference.theta),
-            output!("v_ref_t", ms, "Reference speed at this instant", |o| o.reference.v),
-            output!("omega_ref_t", rads, "Reference yaw rate at this instant", |o| o.reference.omega),
-            output!("e1", m, "Forward pose error in the body frame (eq. 36)", |o| o.e[0]),
-            output!("e2", m, "Lateral pose error in the body frame (eq. 36)", |o| o.e[1]),
-            Variable::output("e3", "Heading error theta_ref - beta, beta = theta + alpha (eq. 36 divided by L)", rad, |s: &Self| {
-                s.out.e[2] / s.model.gyration_length()
-            })
-            .depends_on(&[])
-            .initially_depends_on(INPUTS),
-            output!("v_c", ms, "Auxiliary forward velocity command (eq. 38)", |o| o.v_c),
-            output!("omega_c", rads, "Auxiliary yaw-rate command (eq. 38)", |o| o.omega_c),
+            law(bind!(Variable::output("x_ref", "Reference x (eq. 35)", m), |s: Self| s.out.reference.x)),
+            law(bind!(Variable::output("y_ref", "Reference y (eq. 35)", m), |s: Self| s.out.reference.y)),
+            law(bind!(Variable::output("theta_ref", "Reference heading (eq. 35)", rad), |s: Self| s.out.reference.theta)),
+            law(bind!(Variable::output("v_ref_t", "Reference speed at this instant", ms), |s: Self| s.out.reference.v)),
+            law(bind!(Variable::output("omega_ref_t", "Reference yaw rate at this instant", rads), |s: Self| s.out.reference.omega)),
+            law(bind!(Variable::output("e1", "Forward pose error in the body frame (eq. 36)", m), |s: Self| s.out.e[0])),
+            law(bind!(Variable::output("e2", "Lateral pose error in the body frame (eq. 36)", m), |s: Self| s.out.e[1])),
+            law(bind!(Variable::output("e3", "Heading error theta_ref - beta, beta = theta + alpha (eq. 36 divided by L)", rad), |s: Self| s.out.e[2] / s.model.gyration_length())),
+            law(bind!(Variable::output("v_c", "Auxiliary forward velocity command (eq. 38)", ms), |s: Self| s.out.v_c)),
+            law(bind!(Variable::output("omega_c", "Auxiliary yaw-rate command (eq. 38)", rads), |s: Self| s.out.omega_c)),
             // Outputs: what a user tuning it wants to see.
-            output!("e_v1", ms, "Twist error v_c - v (eq. 41)", |o| o.e_v[0]),
-            output!("e_v2", ms, "Homogeneous twist error L (omega_c - omega) (eq. 41)", |o| o.e_v[1]),
-            output!("u_model", m, "Instantaneous-centre offset used in the reduced model, limited to |u| <= l/2", |o| o.u),
-            output!("F_l_demand", n, "Left tractive force demanded by eq. (42) before any limit", |o| o.f_l_demand),
-            output!("F_r_demand", n, "Right tractive force demanded by eq. (42) before any limit", |o| o.f_r_demand),
-            output!("sigma_l_cmd", None, "Slip ratio the left command asks for", |o| o.left.slip),
-            output!("sigma_r_cmd", None, "Slip ratio the right command asks for", |o| o.right.slip),
-            output!("lyapunov_V", Some("J"), "Lyapunov function of eq. (44)", |o| o.lyapunov),
-            output!("traction_limited", None, "1 while a demanded force exceeds the traction limit, else 0", |o| flag(o.left.traction_limited || o.right.traction_limited)),
-            output!("sprocket_limited", None, "1 while a sprocket command is clipped to omega_sprocket_max, else 0", |o| flag(o.left.speed_limited || o.right.speed_limited)),
-            output!("twist_limited", None, "1 while the kinematic command (38) is clipped by the twist limits, else 0", |o| flag(o.twist_limited)),
+            law(bind!(Variable::output("e_v1", "Twist error v_c - v (eq. 41)", ms), |s: Self| s.out.e_v[0])),
+            law(bind!(Variable::output("e_v2", "Homogeneous twist error L (omega_c - omega) (eq. 41)", ms), |s: Self| s.out.e_v[1])),
+            law(bind!(Variable::output("u_model", "Instantaneous-centre offset used in the reduced model, limited to |u| <= l/2", m), |s: Self| s.out.u)),
+            law(bind!(Variable::output("F_l_demand", "Left tractive force demanded by eq. (42) before any limit", n), |s: Self| s.out.f_l_demand)),
+            law(bind!(Variable::output("F_r_demand", "Right tractive force demanded by eq. (42) before any limit", n), |s: Self| s.out.f_r_demand)),
+            law(bind!(Variable::output("sigma_l_cmd", "Slip ratio the left command asks for", None), |s: Self| s.out.left.slip)),
+            law(bind!(Variable::output("sigma_r_cmd", "Slip ratio the right command asks for", None), |s: Self| s.out.right.slip)),
+            law(bind!(Variable::output("lyapunov_V", "Lyapunov function of eq. (44)", Some("J")), |s: Self| s.out.lyapunov)),
+            law(bind!(Variable::output("traction_limited", "1 while a demanded force exceeds the traction limit, else 0", None), |s: Self| flag(s.out.left.traction_limited || s.out.right.traction_limited))),
+            law(bind!(Variable::output("sprocket_limited", "1 while a sprocket command is clipped to omega_sprocket_max, else 0", None), |s: Self| flag(s.out.left.speed_limited || s.out.right.speed_limited))),
+            law(bind!(Variable::output("twist_limited", "1 while the kinematic command (38) is clipped by the twist limits, else 0", None), |s: Self| flag(s.out.twist_limited))),
         ]
     }
 }
@@ -336,15 +307,14 @@ impl TrackedVehicleController {
     #[rustfmt::skip]
     fn pacing_variables() -> Vec<Variable<Self>> {
         vec![
-            switch!("pace_to_ground", "Where the ground cannot carry the turn the reference asks for (more lateral acceleration than friction_margin mu_t g, mu_t the input mu_t_est or the parameter), follow the path at the speed the ground carries: the reference's timing yields, the path does not; the lag is made up where the ground allows (off: the reference's own timing always)", pacing.on),
-            parameter!("friction_margin", None, Some(1e-3), Some(1.0), "pace_to_ground: the fraction of mu_t g a turn may ask for as lateral acceleration", settings.options.pacing.value.friction_margin),
-            switch!("learn_mu_t", "With the input mu_t_est unconnected (0), learn the ground's lateral friction from the fed-back twist: the least-squares slope of the lateral specific force v_lat' + omega v on the footprint friction per unit mu_t, forgetting over about 1 s, used once a turn has informed it (for perfect state feedback; off: the parameter mu_t)", learn_friction),
-            parameter!("pace_accel", Some("m/s2"), Some(1e-3), Some(100.0), "pace_to_ground: the along-path acceleration with which the speed yields and comes back", settings.options.pacing.value.accel),
-            Variable::boolean_output("speed_limited", "pace_to_ground: true while the reference is followed slower than its own timing, because the ground cannot carry its turn (or could not, and the lag is not yet made up)", |s: &Self| s.out.speed_limited)
-                .depends_on(&[]).initially_depends_on(INPUTS),
-            output!("v_allowed", Some("m/s"), "The speed the ground carries on the reference ahead, at most the reference's own speed (pace_to_ground; else the reference's speed)", |o| o.pace.ground_pace.min(1.0) * (o.reference.v / o.pace.pace.max(1e-12)).abs()),
-            Variable::output("mu_t_used", "The ground's lateral friction the law takes: the input mu_t_est, or what learn_mu_t has learnt, or the parameter mu_t", None, |s: &Self| s.mu_t_used).depends_on(&[]),
-            output!("t_ref", Some("s"), "The reference time followed: the time itself, or behind it by the lag that slowing for the ground left (pace_to_ground)", |o| o.pace.ref_time),
+            bind!(Variable::boolean_parameter("pace_to_ground", "Where the ground cannot carry the turn the reference asks for (more lateral acceleration than friction_margin mu_t g, mu_t the input mu_t_est or the parameter), follow the path at the speed the ground carries: the reference's timing yields, the path does not; the lag is made up where the ground allows (off: the reference's own timing always)"), |s: Self| &mut s.settings.options.pacing.on),
+            bind!(Variable::parameter("friction_margin", "pace_to_ground: the fraction of mu_t g a turn may ask for as lateral acceleration", None), |s: Self| &mut s.settings.options.pacing.value.friction_margin).range(Some(1e-3), Some(1.0)),
+            bind!(Variable::boolean_parameter("learn_mu_t", "With the input mu_t_est unconnected (0), learn the ground's lateral friction from the fed-back twist: the least-squares slope of the lateral specific force v_lat' + omega v on the footprint friction per unit mu_t, forgetting over about 1 s, used once a turn has informed it (for perfect state feedback; off: the parameter mu_t)"), |s: Self| &mut s.settings.options.learn_friction),
+            bind!(Variable::parameter("pace_accel", "pace_to_ground: the along-path acceleration with which the speed yields and comes back", Some("m/s2")), |s: Self| &mut s.settings.options.pacing.value.accel).range(Some(1e-3), Some(100.0)),
+            law(bind!(Variable::boolean_output("speed_limited", "pace_to_ground: true while the reference is followed slower than its own timing, because the ground cannot carry its turn (or could not, and the lag is not yet made up)"), |s: Self| s.out.speed_limited)),
+            law(bind!(Variable::output("v_allowed", "The speed the ground carries on the reference ahead, at most the reference's own speed (pace_to_ground; else the reference's speed)", Some("m/s")), |s: Self| s.out.pace.ground_pace.min(1.0) * (s.out.reference.v / s.out.pace.pace.max(1e-12)).abs())),
+            bind!(Variable::output("mu_t_used", "The ground's lateral friction the law takes: the input mu_t_est, or what learn_mu_t has learnt, or the parameter mu_t", None), |s: Self| s.mu_t_used).depends_on(&[]),
+            law(bind!(Variable::output("t_ref", "The reference time followed: the time itself, or behind it by the lag that slowing for the ground left (pace_to_ground)", Some("s")), |s: Self| s.out.pace.ref_time)),
         ]
     }
 }
@@ -353,16 +323,10 @@ impl Model for TrackedVehicleController {
     type Running = ControllerRun;
 
     fn info() -> ModelInfo {
-        ModelInfo {
-            model_name: "TrackedVehicleController",
-            model_identifier: "TrackedVehicleController",
-            description: "Trajectory tracking of a tracked vehicle: Kanayama kinematic law backstepped into a modified PID computed-torque controller, with slip (Zou, Angeles & Hassani 2018)",
-            author: "tracked-fmus developers",
-            version: env!("CARGO_PKG_VERSION"),
-            copyright: fmi2::COPYRIGHT,
-            license: fmi2::LICENSE,
-            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
-        }
+        fmu_common::model_info(
+            "TrackedVehicleController",
+            "Trajectory tracking of a tracked vehicle: Kanayama kinematic law backstepped into a modified PID computed-torque controller, with slip (Zou, Angeles & Hassani 2018)",
+        )
     }
 
     fn new() -> Self {
@@ -391,54 +355,54 @@ impl Model for TrackedVehicleController {
         let mut vars = Self::io_variables();
         vars.extend([
             // Parameters: gains (section 4).
-            parameter!("k_x", Some("1/s"), Some(0.0), GAIN_MAX, "Kinematic gain on the forward error (eq. 38)", gains.k_x),
-            parameter!("k_y", None, GAIN_MIN, GAIN_MAX, "Kinematic gain on the lateral error, 1/m^2 (eq. 38)", gains.k_y),
-            parameter!("k_theta", None, GAIN_MIN, GAIN_MAX, "Kinematic gain on the heading error, 1/m (eq. 38)", gains.k_theta),
-            parameter!("k_p", Some("1/s"), Some(0.0), GAIN_MAX, "Proportional gain of the computed-torque law (eq. 42)", gains.k_p),
-            parameter!("k_i", None, Some(0.0), GAIN_MAX, "Integral gain of the computed-torque law (eq. 42), N/m", gains.k_i),
-            parameter!("k_d", Some("kg"), Some(0.0), GAIN_MAX, "Derivative gain of the computed-torque law (eq. 42)", gains.k_d),
+            bind!(Variable::parameter("k_x", "Kinematic gain on the forward error (eq. 38)", Some("1/s")), |s: Self| &mut s.gains.k_x).range(Some(0.0), GAIN_MAX),
+            bind!(Variable::parameter("k_y", "Kinematic gain on the lateral error, 1/m^2 (eq. 38)", None), |s: Self| &mut s.gains.k_y).range(GAIN_MIN, GAIN_MAX),
+            bind!(Variable::parameter("k_theta", "Kinematic gain on the heading error, 1/m (eq. 38)", None), |s: Self| &mut s.gains.k_theta).range(GAIN_MIN, GAIN_MAX),
+            bind!(Variable::parameter("k_p", "Proportional gain of the computed-torque law (eq. 42)", Some("1/s")), |s: Self| &mut s.gains.k_p).range(Some(0.0), GAIN_MAX),
+            bind!(Variable::parameter("k_i", "Integral gain of the computed-torque law (eq. 42), N/m", None), |s: Self| &mut s.gains.k_i).range(Some(0.0), GAIN_MAX),
+            bind!(Variable::parameter("k_d", "Derivative gain of the computed-torque law (eq. 42)", Some("kg")), |s: Self| &mut s.gains.k_d).range(Some(0.0), GAIN_MAX),
             // Parameters: reference.
-            Variable::enumeration_parameter("trajectory", "circle (0, default): eq. (35) with constant v_ref, omega_ref (a circle; a straight line for omega_ref = 0); waypoints (1): straight edges between the waypoints joined by smooth turns of radius turn_radius, at v_ref", TRAJECTORY, |s: &Self| s.settings.trajectory, |s, v| s.settings.trajectory = v),
-            parameter!("v_ref", ms, Some(-50.0), Some(50.0), "Reference speed v_r (eq. 35); cruise speed on a waypoint path", settings.circle.v),
-            parameter!("omega_ref", rads, Some(-10.0), Some(10.0), "Reference yaw rate omega_r (eq. 35)", settings.circle.omega),
-            parameter!("x_ref0", m, Some(-1e7), Some(1e7), "Reference x at t = 0 (eq. 35)", settings.circle.x0),
-            parameter!("y_ref0", m, Some(-1e7), Some(1e7), "Reference y at t = 0 (eq. 35)", settings.circle.y0),
-            parameter!("theta_ref0", rad, Some(-1e3), Some(1e3), "Reference heading at t = 0 (eq. 35)", settings.circle.theta0),
+            bind!(Variable::enumeration_parameter("trajectory", "circle (0, default): eq. (35) with constant v_ref, omega_ref (a circle; a straight line for omega_ref = 0); waypoints (1): straight edges between the waypoints joined by smooth turns of radius turn_radius, at v_ref", TRAJECTORY), |s: Self| &mut s.settings.trajectory),
+            bind!(Variable::parameter("v_ref", "Reference speed v_r (eq. 35); cruise speed on a waypoint path", ms), |s: Self| &mut s.settings.circle.v).range(Some(-50.0), Some(50.0)),
+            bind!(Variable::parameter("omega_ref", "Reference yaw rate omega_r (eq. 35)", rads), |s: Self| &mut s.settings.circle.omega).range(Some(-10.0), Some(10.0)),
+            bind!(Variable::parameter("x_ref0", "Reference x at t = 0 (eq. 35)", m), |s: Self| &mut s.settings.circle.x0).range(Some(-1e7), Some(1e7)),
+            bind!(Variable::parameter("y_ref0", "Reference y at t = 0 (eq. 35)", m), |s: Self| &mut s.settings.circle.y0).range(Some(-1e7), Some(1e7)),
+            bind!(Variable::parameter("theta_ref0", "Reference heading at t = 0 (eq. 35)", rad), |s: Self| &mut s.settings.circle.theta0).range(Some(-1e3), Some(1e3)),
             Variable::string_parameter("waypoints", "Waypoints of the path (trajectory = 1): 'x1,y1; x2,y2; ...' in m", |s: &Self| s.settings.waypoints.clone(), |s, text| {
                 WaypointPath::parse(text, 1.0, 1.0, 1e-3)?;
                 s.settings.waypoints = text.to_string();
                 Ok(())
             }),
-            parameter!("path_accel", Some("m/s2"), Some(1e-3), Some(100.0), "Acceleration and deceleration of the speed profile along a waypoint path", settings.path_accel),
-            parameter!("turn_radius", Some("m"), Some(1e-3), Some(1e4), "Smallest radius of curvature of the waypoint path (trajectory = waypoints): straight edges between the waypoints, joined at each by a turn whose curvature rises smoothly to 1/turn_radius and falls back; a waypoint path whose edges are too short for its turns is refused", settings.turn_radius),
+            bind!(Variable::parameter("path_accel", "Acceleration and deceleration of the speed profile along a waypoint path", Some("m/s2")), |s: Self| &mut s.settings.path_accel).range(Some(1e-3), Some(100.0)),
+            bind!(Variable::parameter("turn_radius", "Smallest radius of curvature of the waypoint path (trajectory = waypoints): straight edges between the waypoints, joined at each by a turn whose curvature rises smoothly to 1/turn_radius and falls back; a waypoint path whose edges are too short for its turns is refused", Some("m")), |s: Self| &mut s.settings.turn_radius).range(Some(1e-3), Some(1e4)),
             // Parameters: engineering beyond the paper (each can be switched off).
-            switch!("limit_traction", "Clip demanded forces to the traction at slip_max (off: the paper's law verbatim)", slip_max.on),
-            parameter!("slip_max", None, Some(1e-6), Some(1.0), "Largest slip ratio commanded when limit_traction is on", settings.options.slip_max.value),
-            switch!("limit_sprocket_speed", "Clip sprocket commands to omega_sprocket_max", sprocket_speed_max.on),
-            parameter!("omega_sprocket_max", rads, Some(1e-6), Some(1e4), "Sprocket speed limit when limit_sprocket_speed is on", settings.options.sprocket_speed_max.value),
-            switch!("anti_windup", "Freeze the integral term while an actuator limit is active", anti_windup),
-            switch!("filter_derivative", "Derivative term from the analytic v_c' and a filtered derivative of the measured twist (off: backward difference of e_v)", derivative_filter.on),
-            parameter!("tau_d", Some("s"), Some(1e-6), Some(1e3), "Time constant of the derivative filter", settings.options.derivative_filter.value),
-            switch!("limit_twist", "Clip the kinematic command (38) to v_c_max, omega_c_max and a_lat_max", twist_limits.on),
-            parameter!("v_c_max", ms, Some(0.0), Some(100.0), "Limit of |v_c|", settings.options.twist_limits.value.v_max),
-            parameter!("omega_c_max", rads, Some(0.0), Some(100.0), "Limit of |omega_c|", settings.options.twist_limits.value.omega_max),
-            switch!("predict_track_speed", "Invert the slip law (eq. 2) at the track speeds predicted for the end of the sample, not the measured ones", predict_track_speed),
-            switch!("course_speed", "Feed the reference speed forward along the course, v_c = v_r cos(alpha) cos(e3/L) + k_x e1 (off: eq. 38's v_r cos(e3/L) + k_x e1, which drives a vehicle sliding at the slip angle alpha 1/cos(alpha) too fast along its course and leaves a steady along-track lag and lateral offset on a curve)", course_speed),
-            switch!("filter_track_speed", "Invert the slip law at the fed-back twist through a complementary filter driven by the acceleration the law asks for (time constant tau_v), not at the fed-back twist itself: the slip is so stiff that the track follows the sprocket within a sample, so latency or noise in the fed-back speed would return as a speed error one sample later", track_speed_filter.on),
-            parameter!("tau_v", Some("s"), Some(1e-6), Some(1e3), "Time constant of the track-speed filter", settings.options.track_speed_filter.value),
-            switch!("friction_at_command", "Evaluate the Coulomb terms f~1, f~2 of eq. (42) at the commanded twist (v_c, omega_c) instead of the measured one", friction_at_command),
-            switch!("limit_gains", "Limit k_theta and k_y so that the course loops stay below the right-half-plane zero a = 2 mu_t g / (l |omega_ref|) of the sliding vehicle (off: the gains as set)", gain_limit.on),
-            parameter!("heading_margin", None, Some(1.0), Some(1e3), "limit_gains: v_ref k_theta <= a / heading_margin", settings.options.gain_limit.value.heading),
-            parameter!("lateral_margin", None, Some(1.0), Some(1e3), "limit_gains: v_ref sqrt(k_y) <= a / lateral_margin", settings.options.gain_limit.value.lateral),
-            parameter!("yaw_margin", None, Some(1.0), Some(1e3), "limit_gains: |omega_c| capped so that a(omega_c) >= yaw_margin v_ref k_theta", settings.options.gain_limit.value.yaw),
-            switch!("weigh_slip", "Correct the heading in the heading error (36) by slip_weight alpha + (1 - slip_weight) alpha_r, the measured slip angle weighted and the rest the steady slip angle alpha_r of the reference turn on the footprint friction of the controller's model (off: by the measured alpha alone, as eq. 36). The course theta + alpha answers a yaw-rate change through a right-half-plane zero, theta + alpha/2 through none; the default margins of limit_gains are chosen for slip_weight = 0.5 (with weigh_slip off, use heading_margin 2.5 and lateral_margin 3.5)", slip_weight.on),
-            parameter!("slip_weight", None, Some(0.0), Some(1.0), "weigh_slip: weight of the measured slip angle in the heading error", settings.options.slip_weight.value),
-            Variable::output("k_theta_eff", "Heading gain in use (k_theta after limit_gains)", None, |s: &Self| s.effective_gains.k_theta).depends_on(&[]),
-            Variable::output("k_y_eff", "Lateral gain in use (k_y after limit_gains)", None, |s: &Self| s.effective_gains.k_y).depends_on(&[]),
-            parameter!("v_alpha", ms, Some(1e-6), Some(100.0), "Speed below which the slip angle fades out of the heading error: alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))", settings.options.v_alpha),
-            parameter!("a_lat_max", Some("m/s2"), Some(0.0), Some(1e3), "Limit of |v_c omega_c|, the commanded lateral acceleration", settings.options.twist_limits.value.lateral_accel_max),
-            parameter!("catch_up_speed", ms, Some(0.0), Some(100.0), "limit_twist: |v_c| <= |v_ref| + catch_up_speed while making up an along-track lag", settings.options.twist_limits.value.catch_up_speed),
-            parameter!("approach_angle_max", rad, Some(1e-3), Some(std::f64::consts::FRAC_PI_2), "limit_twist: largest angle at which the law steers back to the path (the lateral error enters eq. 38 through e2_max tanh(e2/e2_max))", settings.options.twist_limits.value.approach_angle_max),
+            bind!(Variable::boolean_parameter("limit_traction", "Clip demanded forces to the traction at slip_max (off: the paper's law verbatim)"), |s: Self| &mut s.settings.options.slip_max.on),
+            bind!(Variable::parameter("slip_max", "Largest slip ratio commanded when limit_traction is on", None), |s: Self| &mut s.settings.options.slip_max.value).range(Some(1e-6), Some(1.0)),
+            bind!(Variable::boolean_parameter("limit_sprocket_speed", "Clip sprocket commands to omega_sprocket_max"), |s: Self| &mut s.settings.options.sprocket_speed_max.on),
+            bind!(Variable::parameter("omega_sprocket_max", "Sprocket speed limit when limit_sprocket_speed is on", rads), |s: Self| &mut s.settings.options.sprocket_speed_max.value).range(Some(1e-6), Some(1e4)),
+            bind!(Variable::boolean_parameter("anti_windup", "Freeze the integral term while an actuator limit is active"), |s: Self| &mut s.settings.options.anti_windup),
+            bind!(Variable::boolean_parameter("filter_derivative", "Derivative term from the analytic v_c' and a filtered derivative of the measured twist (off: backward difference of e_v)"), |s: Self| &mut s.settings.options.derivative_filter.on),
+            bind!(Variable::parameter("tau_d", "Time constant of the derivative filter", Some("s")), |s: Self| &mut s.settings.options.derivative_filter.value).range(Some(1e-6), Some(1e3)),
+            bind!(Variable::boolean_parameter("limit_twist", "Clip the kinematic command (38) to v_c_max, omega_c_max and a_lat_max"), |s: Self| &mut s.settings.options.twist_limits.on),
+            bind!(Variable::parameter("v_c_max", "Limit of |v_c|", ms), |s: Self| &mut s.settings.options.twist_limits.value.v_max).range(Some(0.0), Some(100.0)),
+            bind!(Variable::parameter("omega_c_max", "Limit of |omega_c|", rads), |s: Self| &mut s.settings.options.twist_limits.value.omega_max).range(Some(0.0), Some(100.0)),
+            bind!(Variable::boolean_parameter("predict_track_speed", "Invert the slip law (eq. 2) at the track speeds predicted for the end of the sample, not the measured ones"), |s: Self| &mut s.settings.options.predict_track_speed),
+            bind!(Variable::boolean_parameter("course_speed", "Feed the reference speed forward along the course, v_c = v_r cos(alpha) cos(e3/L) + k_x e1 (off: eq. 38's v_r cos(e3/L) + k_x e1, which drives a vehicle sliding at the slip angle alpha 1/cos(alpha) too fast along its course and leaves a steady along-track lag and lateral offset on a curve)"), |s: Self| &mut s.settings.options.course_speed),
+            bind!(Variable::boolean_parameter("filter_track_speed", "Invert the slip law at the fed-back twist through a complementary filter driven by the acceleration the law asks for (time constant tau_v), not at the fed-back twist itself: the slip is so stiff that the track follows the sprocket within a sample, so latency or noise in the fed-back speed would return as a speed error one sample later"), |s: Self| &mut s.settings.options.track_speed_filter.on),
+            bind!(Variable::parameter("tau_v", "Time constant of the track-speed filter", Some("s")), |s: Self| &mut s.settings.options.track_speed_filter.value).range(Some(1e-6), Some(1e3)),
+            bind!(Variable::boolean_parameter("friction_at_command", "Evaluate the Coulomb terms f~1, f~2 of eq. (42) at the commanded twist (v_c, omega_c) instead of the measured one"), |s: Self| &mut s.settings.options.friction_at_command),
+            bind!(Variable::boolean_parameter("limit_gains", "Limit k_theta and k_y so that the course loops stay below the right-half-plane zero a = 2 mu_t g / (l |omega_ref|) of the sliding vehicle (off: the gains as set)"), |s: Self| &mut s.settings.options.gain_limit.on),
+            bind!(Variable::parameter("heading_margin", "limit_gains: v_ref k_theta <= a / heading_margin", None), |s: Self| &mut s.settings.options.gain_limit.value.heading).range(Some(1.0), Some(1e3)),
+            bind!(Variable::parameter("lateral_margin", "limit_gains: v_ref sqrt(k_y) <= a / lateral_margin", None), |s: Self| &mut s.settings.options.gain_limit.value.lateral).range(Some(1.0), Some(1e3)),
+            bind!(Variable::parameter("yaw_margin", "limit_gains: |omega_c| capped so that a(omega_c) >= yaw_margin v_ref k_theta", None), |s: Self| &mut s.settings.options.gain_limit.value.yaw).range(Some(1.0), Some(1e3)),
+            bind!(Variable::boolean_parameter("weigh_slip", "Correct the heading in the heading error (36) by slip_weight alpha + (1 - slip_weight) alpha_r, the measured slip angle weighted and the rest the steady slip angle alpha_r of the reference turn on the footprint friction of the controller's model (off: by the measured alpha alone, as eq. 36). The course theta + alpha answers a yaw-rate change through a right-half-plane zero, theta + alpha/2 through none; the default margins of limit_gains are chosen for slip_weight = 0.5 (with weigh_slip off, use heading_margin 2.5 and lateral_margin 3.5)"), |s: Self| &mut s.settings.options.slip_weight.on),
+            bind!(Variable::parameter("slip_weight", "weigh_slip: weight of the measured slip angle in the heading error", None), |s: Self| &mut s.settings.options.slip_weight.value).range(Some(0.0), Some(1.0)),
+            bind!(Variable::output("k_theta_eff", "Heading gain in use (k_theta after limit_gains)", None), |s: Self| s.effective_gains.k_theta).depends_on(&[]),
+            bind!(Variable::output("k_y_eff", "Lateral gain in use (k_y after limit_gains)", None), |s: Self| s.effective_gains.k_y).depends_on(&[]),
+            bind!(Variable::parameter("v_alpha", "Speed below which the slip angle fades out of the heading error: alpha = atan(v_lat / sqrt(v^2 + v_alpha^2))", ms), |s: Self| &mut s.settings.options.v_alpha).range(Some(1e-6), Some(100.0)),
+            bind!(Variable::parameter("a_lat_max", "Limit of |v_c omega_c|, the commanded lateral acceleration", Some("m/s2")), |s: Self| &mut s.settings.options.twist_limits.value.lateral_accel_max).range(Some(0.0), Some(1e3)),
+            bind!(Variable::parameter("catch_up_speed", "limit_twist: |v_c| <= |v_ref| + catch_up_speed while making up an along-track lag", ms), |s: Self| &mut s.settings.options.twist_limits.value.catch_up_speed).range(Some(0.0), Some(100.0)),
+            bind!(Variable::parameter("approach_angle_max", "limit_twist: largest angle at which the law steers back to the path (the lateral error enters eq. 38 through e2_max tanh(e2/e2_max))", rad), |s: Self| &mut s.settings.options.twist_limits.value.approach_angle_max).range(Some(1e-3), Some(std::f64::consts::FRAC_PI_2)),
         ]);
         vars.extend(fmu_common::plant_parameters());
         // The law divides by mu_t (the zero of the sliding vehicle, a = 2 mu_t g / (l |omega|)).
@@ -446,16 +410,16 @@ impl Model for TrackedVehicleController {
         // Appended after the variables of earlier versions, so that their value references stay.
         vars.extend(Self::pacing_variables());
         vars.push(
-            Variable::input("mu_t_est", "Lateral friction coefficient of the ground as an estimator has learnt it (the estimator's output of the same name): the law takes it in place of the parameter mu_t, in the reference turn's slip angle, the friction feed-forward and the gain limits. 0, the start value, which an unconnected input keeps: the parameter mu_t", None, |s: &Self| s.mu_t_est, |s, v| s.mu_t_est = v)
+            bind!(Variable::input("mu_t_est", "Lateral friction coefficient of the ground as an estimator has learnt it (the estimator's output of the same name): the law takes it in place of the parameter mu_t, in the reference turn's slip angle, the friction feed-forward and the gain limits. 0, the start value, which an unconnected input keeps: the parameter mu_t", None), |s: Self| &mut s.mu_t_est)
                 .range(Some(0.0), Some(MU_T_LARGEST)),
         );
         // Appended last, so that the value references of every earlier variable stay.
         vars.push(
-            Variable::output("h_max", "The largest communication step the loop is designed for: (1 - a_lat/(mu_t g))/k_p, a_lat the reference's peak lateral acceleration v_ref |omega_ref| (with pace_to_ground at most friction_margin mu_t g), mu_t the ground the law takes. A longer step is taken (the first one returns fmi2Warning once, and step_beyond_design turns true) with the sprocket commands rate-limited, but the tracking degrades", Some("s"), |s: &Self| s.h_max)
+            bind!(Variable::output("h_max", "The largest communication step the loop is designed for: (1 - a_lat/(mu_t g))/k_p, a_lat the reference's peak lateral acceleration v_ref |omega_ref| (with pace_to_ground at most friction_margin mu_t g), mu_t the ground the law takes. A longer step is taken (the first one returns fmi2Warning once, and step_beyond_design turns true) with the sprocket commands rate-limited, but the tracking degrades", Some("s")), |s: Self| s.h_max)
                 .depends_on(&[]),
         );
         vars.push(
-            Variable::boolean_output("step_beyond_design", "True once a communication step longer than h_max was taken (the call that took the first returned fmi2Warning)", |s: &Self| s.step_beyond_design)
+            bind!(Variable::boolean_output("step_beyond_design", "True once a communication step longer than h_max was taken (the call that took the first returned fmi2Warning)"), |s: Self| s.step_beyond_design)
                 .depends_on(&[]),
         );
         vars

@@ -16,8 +16,8 @@
 use estimation::{
     AccModel, Estimate, Estimator, FilterSettings, GpsFix, InitialState, LateralAid, Readings, SensorGeometry,
 };
-use fmi2::model_description::DefaultExperiment;
 use fmi2::{Context, Model, ModelError, ModelInfo, Variable};
+use fmu_common::bind;
 use serde::{Deserialize, Serialize};
 use vehicle::sensors::{gps_sample_at, gps_sample_time, GpsSample};
 use vehicle::{PlantParams, SensorParams};
@@ -141,41 +141,10 @@ impl TrackedVehicleEstimator {
     }
 }
 
-/// A Real parameter bound to a place in the model: `name, unit, min, max, description, s => s.place`.
-macro_rules! parameter {
-    ($name:literal, $unit:expr, $lo:expr, $hi:expr, $desc:literal, $s:ident => $place:expr) => {
-        Variable::parameter(
-            $name,
-            $desc,
-            $unit,
-            |$s: &TrackedVehicleEstimator| $place,
-            |$s: &mut TrackedVehicleEstimator, v| $place = v,
-        )
-        .range($lo, $hi)
-    };
-}
-
-/// A Real input bound to a place in the raw inputs.
-macro_rules! reading {
-    ($name:literal, $unit:expr, $desc:literal, $s:ident => $place:expr) => {
-        Variable::input(
-            $name,
-            $desc,
-            $unit,
-            |$s: &TrackedVehicleEstimator| $place,
-            |$s: &mut TrackedVehicleEstimator, v| $place = v,
-        )
-    };
-}
-
-/// A Real output of the estimate, without direct feedthrough; in initialization mode it is the
-/// prior placed at the GPS inputs.
-macro_rules! output {
-    ($name:literal, $unit:expr, $desc:literal, $s:ident => $value:expr) => {
-        Variable::output($name, $desc, $unit, |$s: &TrackedVehicleEstimator| $value)
-            .depends_on(&[])
-            .initially_depends_on(&["gps_x", "gps_y"])
-    };
+/// An output of the estimate, without direct feedthrough; in initialization mode it is the prior
+/// placed at the GPS inputs.
+fn estimate(output: Variable<TrackedVehicleEstimator>) -> Variable<TrackedVehicleEstimator> {
+    output.depends_on(&[]).initially_depends_on(&["gps_x", "gps_y"])
 }
 
 /// The inputs: the plant's sensor outputs, the GPS validity flag and the plant's count of GPS fixes.
@@ -200,16 +169,10 @@ impl Model for TrackedVehicleEstimator {
     type Running = EstimatorRun;
 
     fn info() -> ModelInfo {
-        ModelInfo {
-            model_name: "TrackedVehicleEstimator",
-            model_identifier: "TrackedVehicleEstimator",
-            description: "Pose and twist of a tracked vehicle from a gyroscope-free IMU (three biaxial accelerometers, least-squares strapdown), GPS and track encoders, fused by an extended Kalman filter",
-            author: "tracked-fmus developers",
-            version: env!("CARGO_PKG_VERSION"),
-            copyright: fmi2::COPYRIGHT,
-            license: fmi2::LICENSE,
-            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
-        }
+        fmu_common::model_info(
+            "TrackedVehicleEstimator",
+            "Pose and twist of a tracked vehicle from a gyroscope-free IMU (three biaxial accelerometers, least-squares strapdown), GPS and track encoders, fused by an extended Kalman filter",
+        )
     }
 
     fn new() -> Self {
@@ -247,70 +210,70 @@ impl Model for TrackedVehicleEstimator {
         let rads = Some("rad/s");
         let mut vars = vec![
             // Inputs: the plant's sensor outputs.
-            reading!("acc1_x", ms2, "Accelerometer 1 reading, body x (specific force; see acc_point_sample)", s => s.inputs.acc[0][0]),
-            reading!("acc1_y", ms2, "Accelerometer 1 reading, body y", s => s.inputs.acc[0][1]),
-            reading!("acc2_x", ms2, "Accelerometer 2 reading, body x", s => s.inputs.acc[1][0]),
-            reading!("acc2_y", ms2, "Accelerometer 2 reading, body y", s => s.inputs.acc[1][1]),
-            reading!("acc3_x", ms2, "Accelerometer 3 reading, body x", s => s.inputs.acc[2][0]),
-            reading!("acc3_y", ms2, "Accelerometer 3 reading, body y", s => s.inputs.acc[2][1]),
-            reading!("gps_x", m, "GPS antenna position, inertial x (held between samples)", s => s.inputs.gps[0]),
-            reading!("gps_y", m, "GPS antenna position, inertial y (held between samples)", s => s.inputs.gps[1]),
-            reading!("enc_l", rads, "Left track encoder: sprocket angular velocity", s => s.inputs.enc[0]),
-            reading!("enc_r", rads, "Right track encoder: sprocket angular velocity", s => s.inputs.enc[1]),
-            Variable::input("gps_valid", "1 while the GPS has a fix, 0 during a dropout (the GPS inputs are then ignored and the filter dead-reckons)", None, |s: &Self| s.inputs.gps_valid, |s, v| s.inputs.gps_valid = v)
+            bind!(Variable::input("acc1_x", "Accelerometer 1 reading, body x (specific force; see acc_point_sample)", ms2), |s: Self| &mut s.inputs.acc[0][0]),
+            bind!(Variable::input("acc1_y", "Accelerometer 1 reading, body y", ms2), |s: Self| &mut s.inputs.acc[0][1]),
+            bind!(Variable::input("acc2_x", "Accelerometer 2 reading, body x", ms2), |s: Self| &mut s.inputs.acc[1][0]),
+            bind!(Variable::input("acc2_y", "Accelerometer 2 reading, body y", ms2), |s: Self| &mut s.inputs.acc[1][1]),
+            bind!(Variable::input("acc3_x", "Accelerometer 3 reading, body x", ms2), |s: Self| &mut s.inputs.acc[2][0]),
+            bind!(Variable::input("acc3_y", "Accelerometer 3 reading, body y", ms2), |s: Self| &mut s.inputs.acc[2][1]),
+            bind!(Variable::input("gps_x", "GPS antenna position, inertial x (held between samples)", m), |s: Self| &mut s.inputs.gps[0]),
+            bind!(Variable::input("gps_y", "GPS antenna position, inertial y (held between samples)", m), |s: Self| &mut s.inputs.gps[1]),
+            bind!(Variable::input("enc_l", "Left track encoder: sprocket angular velocity", rads), |s: Self| &mut s.inputs.enc[0]),
+            bind!(Variable::input("enc_r", "Right track encoder: sprocket angular velocity", rads), |s: Self| &mut s.inputs.enc[1]),
+            bind!(Variable::input("gps_valid", "1 while the GPS has a fix, 0 during a dropout (the GPS inputs are then ignored and the filter dead-reckons)", None), |s: Self| &mut s.inputs.gps_valid)
                 .range(Some(0.0), Some(1.0)),
             // Outputs: the estimate at the end of the last step (same meaning as the plant's outputs).
-            output!("x", m, "Estimated inertial x of the centre of mass C", s => s.out.planar.pose.x),
-            output!("y", m, "Estimated inertial y of C", s => s.out.planar.pose.y),
-            output!("theta", rad, "Estimated heading (continuous, not wrapped)", s => s.out.planar.pose.theta),
-            output!("v", ms, "Estimated body-frame forward velocity of C", s => s.out.planar.twist.v),
-            output!("v_lat", ms, "Estimated body-frame lateral velocity of C", s => s.out.planar.twist.v_lat),
-            output!("omega", rads, "Estimated yaw rate", s => s.out.planar.twist.omega),
-            output!("theta_ddot", Some("rad/s2"), "Yaw acceleration of the last readings (strapdown least squares)", s => s.out.theta_ddot),
-            output!("alpha", rad, "Estimated slip angle atan(v_lat / v)", s => s.out.alpha),
-            output!("slip_l", None, "Estimated slip ratio of the left track (the plant's sigma_l)", s => s.out.slip[0]),
-            output!("slip_r", None, "Estimated slip ratio of the right track (the plant's sigma_r)", s => s.out.slip[1]),
-            output!("std_x", m, "Standard deviation of the x estimate", s => s.out.std_x),
-            output!("std_y", m, "Standard deviation of the y estimate", s => s.out.std_y),
-            output!("std_theta", rad, "Standard deviation of the heading estimate", s => s.out.std_theta),
-            output!("std_v", ms, "Standard deviation of the v estimate", s => s.out.std_v),
-            output!("std_omega", rads, "Standard deviation of the yaw-rate estimate", s => s.out.std_omega),
-            output!("cov_x_y", Some("m2"), "Covariance of the x and y estimates (with std_x, std_y, std_theta and the two below: the pose covariance)", s => s.out.cov_x_y),
-            output!("cov_x_theta", Some("m.rad"), "Covariance of the x and heading estimates", s => s.out.cov_x_theta),
-            output!("cov_y_theta", Some("m.rad"), "Covariance of the y and heading estimates", s => s.out.cov_y_theta),
-            output!("nis_gps", None, "Running mean of the normalised innovation squared of the GPS fixes over about 20 fixes (2 when the filter's model matches the sensors)", s => s.out.consistency.gps_nis_mean),
-            output!("nis_enc", None, "Running mean of the normalised innovation squared of the encoders over about 20 s (1 when the filter's model matches the sensors; slip jumps raise it)", s => s.out.consistency.enc_nis_mean),
-            output!("health", None, "Consistency of the readings with the filter's model: the largest of the running mean of the GPS innovations (nis_gps) and of the strapdown residual (acc_nis), each over the bound it exceeds with probability 1e-6 in a matched run. Below 1: the std_* outputs describe the error. Above 1: a parameter that must equal the plant's does not (sensor mounting, noise figures, mu_t, l, g), or a sensor is faulty; the estimate is then not to be trusted", s => s.out.consistency.health()),
-            output!("acc_nis", None, "Running mean over about 0.1 s of the normalised strapdown residual |a - A z|^2 / acc_noise_std^2 (2 when the three accelerometers agree with their mounting and noise figure)", s => s.out.consistency.acc_nis_mean),
-            output!("acc_residual", ms2, "Residual norm of the strapdown least-squares fit of the last readings (consistency of the three accelerometers)", s => s.out.acc_residual),
+            estimate(bind!(Variable::output("x", "Estimated inertial x of the centre of mass C", m), |s: Self| s.out.planar.pose.x)),
+            estimate(bind!(Variable::output("y", "Estimated inertial y of C", m), |s: Self| s.out.planar.pose.y)),
+            estimate(bind!(Variable::output("theta", "Estimated heading (continuous, not wrapped)", rad), |s: Self| s.out.planar.pose.theta)),
+            estimate(bind!(Variable::output("v", "Estimated body-frame forward velocity of C", ms), |s: Self| s.out.planar.twist.v)),
+            estimate(bind!(Variable::output("v_lat", "Estimated body-frame lateral velocity of C", ms), |s: Self| s.out.planar.twist.v_lat)),
+            estimate(bind!(Variable::output("omega", "Estimated yaw rate", rads), |s: Self| s.out.planar.twist.omega)),
+            estimate(bind!(Variable::output("theta_ddot", "Yaw acceleration of the last readings (strapdown least squares)", Some("rad/s2")), |s: Self| s.out.theta_ddot)),
+            estimate(bind!(Variable::output("alpha", "Estimated slip angle atan(v_lat / v)", rad), |s: Self| s.out.alpha)),
+            estimate(bind!(Variable::output("slip_l", "Estimated slip ratio of the left track (the plant's sigma_l)", None), |s: Self| s.out.slip[0])),
+            estimate(bind!(Variable::output("slip_r", "Estimated slip ratio of the right track (the plant's sigma_r)", None), |s: Self| s.out.slip[1])),
+            estimate(bind!(Variable::output("std_x", "Standard deviation of the x estimate", m), |s: Self| s.out.std_x)),
+            estimate(bind!(Variable::output("std_y", "Standard deviation of the y estimate", m), |s: Self| s.out.std_y)),
+            estimate(bind!(Variable::output("std_theta", "Standard deviation of the heading estimate", rad), |s: Self| s.out.std_theta)),
+            estimate(bind!(Variable::output("std_v", "Standard deviation of the v estimate", ms), |s: Self| s.out.std_v)),
+            estimate(bind!(Variable::output("std_omega", "Standard deviation of the yaw-rate estimate", rads), |s: Self| s.out.std_omega)),
+            estimate(bind!(Variable::output("cov_x_y", "Covariance of the x and y estimates (with std_x, std_y, std_theta and the two below: the pose covariance)", Some("m2")), |s: Self| s.out.cov_x_y)),
+            estimate(bind!(Variable::output("cov_x_theta", "Covariance of the x and heading estimates", Some("m.rad")), |s: Self| s.out.cov_x_theta)),
+            estimate(bind!(Variable::output("cov_y_theta", "Covariance of the y and heading estimates", Some("m.rad")), |s: Self| s.out.cov_y_theta)),
+            estimate(bind!(Variable::output("nis_gps", "Running mean of the normalised innovation squared of the GPS fixes over about 20 fixes (2 when the filter's model matches the sensors)", None), |s: Self| s.out.consistency.gps_nis_mean)),
+            estimate(bind!(Variable::output("nis_enc", "Running mean of the normalised innovation squared of the encoders over about 20 s (1 when the filter's model matches the sensors; slip jumps raise it)", None), |s: Self| s.out.consistency.enc_nis_mean)),
+            estimate(bind!(Variable::output("health", "Consistency of the readings with the filter's model: the largest of the running mean of the GPS innovations (nis_gps) and of the strapdown residual (acc_nis), each over the bound it exceeds with probability 1e-6 in a matched run. Below 1: the std_* outputs describe the error. Above 1: a parameter that must equal the plant's does not (sensor mounting, noise figures, mu_t, l, g), or a sensor is faulty; the estimate is then not to be trusted", None), |s: Self| s.out.consistency.health())),
+            estimate(bind!(Variable::output("acc_nis", "Running mean over about 0.1 s of the normalised strapdown residual |a - A z|^2 / acc_noise_std^2 (2 when the three accelerometers agree with their mounting and noise figure)", None), |s: Self| s.out.consistency.acc_nis_mean)),
+            estimate(bind!(Variable::output("acc_residual", "Residual norm of the strapdown least-squares fit of the last readings (consistency of the three accelerometers)", ms2), |s: Self| s.out.acc_residual)),
             // Parameters: the sensor group, r and b (declared with the plant's: same names, defaults and ranges).
         ];
         vars.extend(fmu_common::sensor_geometry());
         vars.extend([
-            fmu_common::R.bind(|s: &Self| s.sprocket_radius, |s, v| s.sprocket_radius = v),
-            fmu_common::B.bind(|s: &Self| s.tread, |s, v| s.tread = v),
+            bind!(fmu_common::R.bind(), |s: Self| &mut s.sprocket_radius),
+            bind!(fmu_common::B.bind(), |s: Self| &mut s.tread),
             fmu_common::acc_point_sample(),
-            Variable::boolean_parameter("hold_end_readings", "With acc_point_sample: true holds each reading over the step that ends at it (the plant's samples are taken under the drive that acted up to the communication point); false interpolates linearly between consecutive readings", |s: &Self| s.hold_end_readings, |s, v| s.hold_end_readings = v),
+            bind!(Variable::boolean_parameter("hold_end_readings", "With acc_point_sample: true holds each reading over the step that ends at it (the plant's samples are taken under the drive that acted up to the communication point); false interpolates linearly between consecutive readings"), |s: Self| &mut s.hold_end_readings),
         ]);
         vars.extend(fmu_common::sensor_figures());
         vars.extend([
             // Parameters: the filter's models.
-            parameter!("accel_psd", None, NONNEG, NONE, "Process noise: PSD of unmodelled body acceleration, m^2/s^3", s => s.accel_psd),
-            parameter!("yaw_accel_psd", None, NONNEG, NONE, "Process noise: PSD of unmodelled yaw acceleration, rad^2/s^3", s => s.yaw_accel_psd),
-            Variable::boolean_parameter("use_encoders", "Fuse the track encoders (each track's slip ratio is a Gauss-Markov state of the filter). Off by default: a zero-mean slip model biases the yaw rate in a steady turn, where the inner track brakes", |s: &Self| s.use_encoders, |s, v| s.use_encoders = v),
-            parameter!("slip_std", None, NONNEG, NONE, "Encoders: stationary standard deviation of each track's slip ratio (a first-order Gauss-Markov state)", s => s.slip_std),
-            parameter!("slip_corr_time", Some("s"), NONNEG, NONE, "Encoders: correlation time of the slip ratio (0: white)", s => s.slip_corr_time),
-            Variable::boolean_parameter("use_lateral_aid", "Aid the lateral velocity with the footprint friction read backwards: v_lat = -a_Cy l |omega| / (2 mu_t g) while the instantaneous centre lies on the footprint (eq. 25); on by default: it makes the heading observable at tramming speed (a heading error and a lateral-velocity error of v dtheta give the same track over the ground); it assumes the terrain's mu_t, g and l, so a terrain mismatch biases it within lateral_aid_std", |s: &Self| s.use_lateral_aid, |s, v| s.use_lateral_aid = v),
-            fmu_common::MU_T_DIVISOR.bind(|s: &Self| s.lateral_aid.mu_t, |s, v| s.lateral_aid.mu_t = v),
-            fmu_common::G.bind(|s: &Self| s.lateral_aid.g, |s, v| s.lateral_aid.g = v),
-            fmu_common::L.bind(|s: &Self| s.lateral_aid.l, |s, v| s.lateral_aid.l = v),
-            parameter!("lateral_aid_std", ms, Some(1e-9), NONE, "Uncertainty of the lateral aid independent of its size (unmodelled lateral forces)", s => s.lateral_aid.std),
-            parameter!("lateral_aid_rel_std", None, Some(0.0), NONE, "Uncertainty of the lateral aid relative to the lateral velocity it predicts (mismatch of mu_t or l)", s => s.lateral_aid.rel_std),
+            bind!(Variable::parameter("accel_psd", "Process noise: PSD of unmodelled body acceleration, m^2/s^3", None), |s: Self| &mut s.accel_psd).range(NONNEG, NONE),
+            bind!(Variable::parameter("yaw_accel_psd", "Process noise: PSD of unmodelled yaw acceleration, rad^2/s^3", None), |s: Self| &mut s.yaw_accel_psd).range(NONNEG, NONE),
+            bind!(Variable::boolean_parameter("use_encoders", "Fuse the track encoders (each track's slip ratio is a Gauss-Markov state of the filter). Off by default: a zero-mean slip model biases the yaw rate in a steady turn, where the inner track brakes"), |s: Self| &mut s.use_encoders),
+            bind!(Variable::parameter("slip_std", "Encoders: stationary standard deviation of each track's slip ratio (a first-order Gauss-Markov state)", None), |s: Self| &mut s.slip_std).range(NONNEG, NONE),
+            bind!(Variable::parameter("slip_corr_time", "Encoders: correlation time of the slip ratio (0: white)", Some("s")), |s: Self| &mut s.slip_corr_time).range(NONNEG, NONE),
+            bind!(Variable::boolean_parameter("use_lateral_aid", "Aid the lateral velocity with the footprint friction read backwards: v_lat = -a_Cy l |omega| / (2 mu_t g) while the instantaneous centre lies on the footprint (eq. 25); on by default: it makes the heading observable at tramming speed (a heading error and a lateral-velocity error of v dtheta give the same track over the ground); it assumes the terrain's mu_t, g and l, so a terrain mismatch biases it within lateral_aid_std"), |s: Self| &mut s.use_lateral_aid),
+            bind!(fmu_common::MU_T_DIVISOR.bind(), |s: Self| &mut s.lateral_aid.mu_t),
+            bind!(fmu_common::G.bind(), |s: Self| &mut s.lateral_aid.g),
+            bind!(fmu_common::L.bind(), |s: Self| &mut s.lateral_aid.l),
+            bind!(Variable::parameter("lateral_aid_std", "Uncertainty of the lateral aid independent of its size (unmodelled lateral forces)", ms), |s: Self| &mut s.lateral_aid.std).range(Some(1e-9), NONE),
+            bind!(Variable::parameter("lateral_aid_rel_std", "Uncertainty of the lateral aid relative to the lateral velocity it predicts (mismatch of mu_t or l)", None), |s: Self| &mut s.lateral_aid.rel_std).range(Some(0.0), NONE),
             // Parameters: initialisation (the position comes from the first GPS fix).
-            fmu_common::THETA0.bind(|s: &Self| s.init.theta, |s, v| s.init.theta = v),
-            parameter!("theta0_std", rad, Some(1e-9), Some(1e3), "Standard deviation of the initial heading", s => s.init.theta_std),
-            fmu_common::V0.bind(|s: &Self| s.init.twist[0], |s, v| s.init.twist[0] = v),
-            fmu_common::OMEGA0.bind(|s: &Self| s.init.twist[2], |s, v| s.init.twist[2] = v),
+            bind!(fmu_common::THETA0.bind(), |s: Self| &mut s.init.theta),
+            bind!(Variable::parameter("theta0_std", "Standard deviation of the initial heading", rad), |s: Self| &mut s.init.theta_std).range(Some(1e-9), Some(1e3)),
+            bind!(fmu_common::V0.bind(), |s: Self| &mut s.init.twist[0]),
+            bind!(fmu_common::OMEGA0.bind(), |s: Self| &mut s.init.twist[2]),
         ]);
         vars.extend(gps_protocol());
         vars.extend(friction_learning());
@@ -359,9 +322,10 @@ impl Model for TrackedVehicleEstimator {
 /// their values).
 fn gps_protocol() -> Vec<Variable<TrackedVehicleEstimator>> {
     vec![
-        Variable::integer_input(
-            "gps_fix_count",
-            "The plant's gps_fix_count: GPS fixes taken since initialization, the one in gps_x, gps_y the \
+        bind!(
+            Variable::integer_input(
+                "gps_fix_count",
+                "The plant's gps_fix_count: GPS fixes taken since initialization, the one in gps_x, gps_y the \
              last. The inputs are a fresh fix when the count differs from the one last used (and gps_valid \
              is 1); fix n was taken at startTime + (n - 1) gps_period (at the communication point when \
              gps_period = 0), which gives its age; 0: no fix yet. -1 (the start value): not connected, and \
@@ -370,8 +334,8 @@ fn gps_protocol() -> Vec<Variable<TrackedVehicleEstimator>> {
              communication point short of an instant by at most 1e-6 gps_period having reached it; with \
              gps_period = 0 a fresh fix at every communication point at least a microsecond after the \
              last), the same fixes when both units start together with the same gps_period",
-            |s: &TrackedVehicleEstimator| s.inputs.gps_fix_count,
-            |s: &mut TrackedVehicleEstimator, v| s.inputs.gps_fix_count = v,
+            ),
+            |s: TrackedVehicleEstimator| &mut s.inputs.gps_fix_count
         )
         .range(Some(f64::from(GPS_FIX_COUNT_UNCONNECTED)), None),
         Variable::integer_local(
@@ -387,14 +351,14 @@ fn gps_protocol() -> Vec<Variable<TrackedVehicleEstimator>> {
 /// the variables of earlier versions so that their value references stay) and how it may move.
 fn friction_learning() -> Vec<Variable<TrackedVehicleEstimator>> {
     vec![
-        output!("mu_t_est", None, "Lateral friction coefficient of the ground as the filter has learnt it from the turns (the footprint friction against the GPS course and the accelerometers): wire it into the controller's input of the same name. It stays at mu_t on straight runs, where nothing informs it, and its std then grows towards mu_t_prior_std", s => s.out.mu_t),
-        output!("mu_t_std", None, "Standard deviation of mu_t_est", s => s.out.std_mu_t),
-        parameter!("mu_t_prior_std", None, NONNEG, Some(1.0), "Prior standard deviation of the ground's mu_t about the parameter mu_t, and the largest it may grow to where nothing informs it (0: mu_t is known exactly and not learnt)", s => s.lateral_aid.mu_t_std),
-        parameter!("mu_t_rate_std", None, NONNEG, Some(1.0), "Random walk of the ground's mu_t: the standard deviation it may change by over one second, 1/sqrt(s) (how fast the ground may change; over T seconds it is mu_t_rate_std sqrt(T))", s => s.lateral_aid.mu_t_rate_std),
-        parameter!("mu_t_change_std", None, NONNEG, Some(1.0), "The random walk of mu_t while the lateral aid disagrees with the filter's mu_t (nis_aid above the bound a matched run exceeds with probability 1e-9, about 1.5 at a 1 ms step): how fast the filter lets mu_t follow a change of the ground, 1/sqrt(s)", s => s.lateral_aid.mu_t_change_std),
-        output!("nis_aid", None, "Running mean over about 0.2 s of the normalised innovation squared of the lateral aid (at most 1 in a matched run, far below where the aid's model-error terms dominate; above its 1e-9 bound, about 1.5 at a 1 ms step, the filter takes the ground to have changed and lets mu_t_est move at mu_t_change_std)", s => s.out.consistency.aid_nis_mean),
-        parameter!("mu_t_min", None, Some(1e-3), NONE, "Smallest mu_t the filter may learn (the physical range of the ground; the range always holds the prior mu_t)", s => s.lateral_aid.mu_t_range[0]),
-        parameter!("mu_t_max", None, Some(1e-3), NONE, "Largest mu_t the filter may learn", s => s.lateral_aid.mu_t_range[1]),
+        estimate(bind!(Variable::output("mu_t_est", "Lateral friction coefficient of the ground as the filter has learnt it from the turns (the footprint friction against the GPS course and the accelerometers): wire it into the controller's input of the same name. It stays at mu_t on straight runs, where nothing informs it, and its std then grows towards mu_t_prior_std", None), |s: TrackedVehicleEstimator| s.out.mu_t)),
+        estimate(bind!(Variable::output("mu_t_std", "Standard deviation of mu_t_est", None), |s: TrackedVehicleEstimator| s.out.std_mu_t)),
+        bind!(Variable::parameter("mu_t_prior_std", "Prior standard deviation of the ground's mu_t about the parameter mu_t, and the largest it may grow to where nothing informs it (0: mu_t is known exactly and not learnt)", None), |s: TrackedVehicleEstimator| &mut s.lateral_aid.mu_t_std).range(NONNEG, Some(1.0)),
+        bind!(Variable::parameter("mu_t_rate_std", "Random walk of the ground's mu_t: the standard deviation it may change by over one second, 1/sqrt(s) (how fast the ground may change; over T seconds it is mu_t_rate_std sqrt(T))", None), |s: TrackedVehicleEstimator| &mut s.lateral_aid.mu_t_rate_std).range(NONNEG, Some(1.0)),
+        bind!(Variable::parameter("mu_t_change_std", "The random walk of mu_t while the lateral aid disagrees with the filter's mu_t (nis_aid above the bound a matched run exceeds with probability 1e-9, about 1.5 at a 1 ms step): how fast the filter lets mu_t follow a change of the ground, 1/sqrt(s)", None), |s: TrackedVehicleEstimator| &mut s.lateral_aid.mu_t_change_std).range(NONNEG, Some(1.0)),
+        estimate(bind!(Variable::output("nis_aid", "Running mean over about 0.2 s of the normalised innovation squared of the lateral aid (at most 1 in a matched run, far below where the aid's model-error terms dominate; above its 1e-9 bound, about 1.5 at a 1 ms step, the filter takes the ground to have changed and lets mu_t_est move at mu_t_change_std)", None), |s: TrackedVehicleEstimator| s.out.consistency.aid_nis_mean)),
+        bind!(Variable::parameter("mu_t_min", "Smallest mu_t the filter may learn (the physical range of the ground; the range always holds the prior mu_t)", None), |s: TrackedVehicleEstimator| &mut s.lateral_aid.mu_t_range[0]).range(Some(1e-3), NONE),
+        bind!(Variable::parameter("mu_t_max", "Largest mu_t the filter may learn", None), |s: TrackedVehicleEstimator| &mut s.lateral_aid.mu_t_range[1]).range(Some(1e-3), NONE),
     ]
 }
 

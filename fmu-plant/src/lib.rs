@@ -7,8 +7,9 @@
 //! parameter and state structs, and the step.
 
 use fmi2::logging::Num;
-use fmi2::model_description::{DefaultExperiment, EnumerationItem, SimpleType, Variability};
+use fmi2::model_description::{EnumerationItem, SimpleType, Variability};
 use fmi2::{Context, Model, ModelError, ModelInfo, Variable};
+use fmu_common::bind;
 use serde::{Deserialize, Serialize};
 use vehicle::{Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, StepStats, Tolerances, Twist};
 
@@ -126,40 +127,9 @@ impl TrackedVehiclePlant {
     }
 }
 
-/// A Real parameter bound to a field of the model.
-macro_rules! parameter {
-    ($name:literal, $unit:expr, $lo:expr, $hi:expr, $desc:literal, $($field:ident).+) => {
-        Variable::parameter($name, $desc, $unit, |s: &TrackedVehiclePlant| s.$($field).+, |s: &mut TrackedVehiclePlant, v| s.$($field).+ = v)
-            .range($lo, $hi)
-    };
-    ($name:literal, $unit:expr, $lo:expr, $hi:expr, $desc:literal, $($field:ident).+ $([$i:literal])+) => {
-        Variable::parameter($name, $desc, $unit, |s: &TrackedVehiclePlant| s.$($field).+$([$i])+, |s: &mut TrackedVehiclePlant, v| s.$($field).+$([$i])+ = v)
-            .range($lo, $hi)
-    };
-}
-
-/// A Real output bound to a field of the cached outputs.
-macro_rules! output {
-    ($name:literal, $unit:expr, $desc:literal, $($field:ident).+, [$($dep:literal),*]) => {
-        Variable::output($name, $desc, $unit, |s: &TrackedVehiclePlant| s.out.$($field).+).depends_on(&[$($dep),*])
-    };
-}
-
-/// A read-only Integer local variable reporting one counter of the integrator's work ([`StepStats`]),
-/// summed over the run (saturating at `i32::MAX`).
-macro_rules! diagnostic {
-    ($name:literal, $desc:literal, $field:ident) => {
-        Variable::integer_local($name, $desc, |s: &TrackedVehiclePlant| {
-            i32::try_from(s.work.$field).unwrap_or(i32::MAX)
-        })
-    };
-}
-
-/// A Real output bound to an element of the cached sensor outputs.
-macro_rules! sensor_output {
-    ($name:literal, $unit:expr, $desc:literal, $field:ident $([$i:literal])+, $deps:expr) => {
-        Variable::output($name, $desc, $unit, |s: &TrackedVehiclePlant| s.out.$field$([$i])+).depends_on($deps)
-    };
+/// A count (of the integrator's work, [`StepStats`], or of GPS fixes) as an Integer, saturating at `i32::MAX`.
+fn saturating(count: u64) -> i32 {
+    i32::try_from(count).unwrap_or(i32::MAX)
 }
 
 /// Range of the initial position, m (UTM coordinates fit).
@@ -203,15 +173,17 @@ fn seed() -> Variable<TrackedVehiclePlant> {
 /// Output `gps_fix_count`: the plant's side of the GPS protocol with the estimator (appended after
 /// every other variable, so that the value references declared before it keep their values).
 fn gps_fix_count() -> Variable<TrackedVehiclePlant> {
-    Variable::integer_output(
-        "gps_fix_count",
-        "Number of GPS fixes taken since initialization, the one in gps_x, gps_y the last: 1 from \
+    bind!(
+        Variable::integer_output(
+            "gps_fix_count",
+            "Number of GPS fixes taken since initialization, the one in gps_x, gps_y the last: 1 from \
          initialization (the fix taken at the start time), then with gps_period > 0 the index k + 1 of the \
          sample held (sample k is taken at startTime + k gps_period; a communication point short of an \
          instant by at most 1e-6 gps_period has reached it), with gps_period = 0 one more at the end of \
          every step of positive length (a fresh fix at every communication point). It changes exactly when \
          gps_x, gps_y become a new fix (connect it to the estimator's gps_fix_count); saturates at 2147483647",
-        |s: &TrackedVehiclePlant| i32::try_from(s.out.gps_fixes).unwrap_or(i32::MAX),
+        ),
+        |s: TrackedVehiclePlant| saturating(s.out.gps_fixes)
     )
     .depends_on(NO_DEPS)
 }
@@ -221,16 +193,16 @@ fn gps_fix_count() -> Variable<TrackedVehiclePlant> {
 fn numerics_and_diagnostics() -> Vec<Variable<TrackedVehiclePlant>> {
     vec![
         // Parameters: regularisation and numerics.
-        parameter!("rtol", None, Some(1e-14), Some(1e-2), "Relative tolerance of the internal SDIRK4 integrator", tolerances.rtol),
-        parameter!("atol", None, Some(1e-16), Some(1.0), "Absolute tolerance of the internal SDIRK4 integrator (units of each state)", tolerances.atol),
+        bind!(Variable::parameter("rtol", "Relative tolerance of the internal SDIRK4 integrator", None), |s: TrackedVehiclePlant| &mut s.tolerances.rtol).range(Some(1e-14), Some(1e-2)),
+        bind!(Variable::parameter("atol", "Absolute tolerance of the internal SDIRK4 integrator (units of each state)", None), |s: TrackedVehiclePlant| &mut s.tolerances.atol).range(Some(1e-16), Some(1.0)),
         // Locals: work of the internal integrator since initialisation (diagnostics, read-only).
-        diagnostic!("diag_steps", "Diagnostic: accepted internal SDIRK4 steps since initialisation", steps),
-        diagnostic!("diag_rejections", "Diagnostic: internal steps rejected by the error test since initialisation", rejections),
-        diagnostic!("diag_newton_failures", "Diagnostic: internal steps abandoned because Newton did not converge, since initialisation", newton_failures),
-        diagnostic!("diag_newton_iterations", "Diagnostic: Newton iterations (all stages of all attempted internal steps) since initialisation", newton_iterations),
-        diagnostic!("diag_jacobian_evals", "Diagnostic: Jacobian evaluations of the twist dynamics since initialisation", jacobian_evals),
-        diagnostic!("diag_factorisations", "Diagnostic: factorisations of the Newton iteration matrix I - h gamma J since initialisation", factorisations),
-        diagnostic!("diag_rhs_evals", "Diagnostic: evaluations of the twist dynamics since initialisation", rhs_evals),
+        bind!(Variable::integer_local("diag_steps", "Diagnostic: accepted internal SDIRK4 steps since initialisation"), |s: TrackedVehiclePlant| saturating(s.work.steps)),
+        bind!(Variable::integer_local("diag_rejections", "Diagnostic: internal steps rejected by the error test since initialisation"), |s: TrackedVehiclePlant| saturating(s.work.rejections)),
+        bind!(Variable::integer_local("diag_newton_failures", "Diagnostic: internal steps abandoned because Newton did not converge, since initialisation"), |s: TrackedVehiclePlant| saturating(s.work.newton_failures)),
+        bind!(Variable::integer_local("diag_newton_iterations", "Diagnostic: Newton iterations (all stages of all attempted internal steps) since initialisation"), |s: TrackedVehiclePlant| saturating(s.work.newton_iterations)),
+        bind!(Variable::integer_local("diag_jacobian_evals", "Diagnostic: Jacobian evaluations of the twist dynamics since initialisation"), |s: TrackedVehiclePlant| saturating(s.work.jacobian_evals)),
+        bind!(Variable::integer_local("diag_factorisations", "Diagnostic: factorisations of the Newton iteration matrix I - h gamma J since initialisation"), |s: TrackedVehiclePlant| saturating(s.work.factorisations)),
+        bind!(Variable::integer_local("diag_rhs_evals", "Diagnostic: evaluations of the twist dynamics since initialisation"), |s: TrackedVehiclePlant| saturating(s.work.rhs_evals)),
     ]
 }
 
@@ -248,16 +220,10 @@ impl Model for TrackedVehiclePlant {
     type Running = Plant;
 
     fn info() -> ModelInfo {
-        ModelInfo {
-            model_name: "TrackedVehiclePlant",
-            model_identifier: "TrackedVehiclePlant",
-            description: "Tracked vehicle skid-steering on hard ground with slip (Zou, Angeles & Hassani 2018): body-frame Newton-Euler, Janosi-Hanamoto traction, Coulomb resistance and lateral friction",
-            author: "tracked-fmus developers",
-            version: env!("CARGO_PKG_VERSION"),
-            copyright: fmi2::COPYRIGHT,
-            license: fmi2::LICENSE,
-            default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
-        }
+        fmu_common::model_info(
+            "TrackedVehiclePlant",
+            "Tracked vehicle skid-steering on hard ground with slip (Zou, Angeles & Hassani 2018): body-frame Newton-Euler, Janosi-Hanamoto traction, Coulomb resistance and lateral friction",
+        )
     }
 
     fn new() -> Self {
@@ -286,51 +252,51 @@ impl Model for TrackedVehiclePlant {
         let ms2 = Some("m/s2");
         let mut variables = vec![
             // Inputs.
-            Variable::input("omega_l_cmd", "Left sprocket angular velocity command (actuation = 0); the start value 15.12 rad/s with omega_r_cmd = 16.88 rad/s is the paper's steady turn (8 m/s, -0.8 rad/s)", rads, |s: &Self| s.cmd.omega_l, |s, v| s.cmd.omega_l = v),
-            Variable::input("omega_r_cmd", "Right sprocket angular velocity command (actuation = 0); start value: see omega_l_cmd", rads, |s: &Self| s.cmd.omega_r, |s, v| s.cmd.omega_r = v),
-            Variable::input("F_l_cmd", "Left tractive force command (actuation = 1)", n, |s: &Self| s.cmd.f_l, |s, v| s.cmd.f_l = v),
-            Variable::input("F_r_cmd", "Right tractive force command (actuation = 1)", n, |s: &Self| s.cmd.f_r, |s, v| s.cmd.f_r = v),
+            bind!(Variable::input("omega_l_cmd", "Left sprocket angular velocity command (actuation = 0); the start value 15.12 rad/s with omega_r_cmd = 16.88 rad/s is the paper's steady turn (8 m/s, -0.8 rad/s)", rads), |s: Self| &mut s.cmd.omega_l),
+            bind!(Variable::input("omega_r_cmd", "Right sprocket angular velocity command (actuation = 0); start value: see omega_l_cmd", rads), |s: Self| &mut s.cmd.omega_r),
+            bind!(Variable::input("F_l_cmd", "Left tractive force command (actuation = 1)", n), |s: Self| &mut s.cmd.f_l),
+            bind!(Variable::input("F_r_cmd", "Right tractive force command (actuation = 1)", n), |s: Self| &mut s.cmd.f_r),
             // Outputs: pose and twist of C.
-            output!("x", m, "Inertial x of the centre of mass C", planar.pose.x, []),
-            output!("y", m, "Inertial y of the centre of mass C", planar.pose.y, []),
-            output!("theta", rad, "Heading: angle from the inertial x axis to the body x axis (positive when the left track runs faster)", planar.pose.theta, []),
-            output!("v", ms, "Body-frame forward velocity of C", planar.twist.v, []),
-            output!("v_lat", ms, "Body-frame lateral velocity of C (positive towards body +y)", planar.twist.v_lat, []),
-            output!("omega", rads, "Yaw rate theta_dot", planar.twist.omega, []),
-            output!("alpha", rad, "Slip angle atan(v_lat / v) (eq. 1a)", alpha, []),
-            output!("beta", rad, "Direction of travel theta + alpha (eq. 36)", beta, []),
-            output!("u_icr", m, "Offset of the instantaneous centre ahead of C, -v_lat/omega (eq. 13), regularised at omega = 0", u_icr, []),
+            bind!(Variable::output("x", "Inertial x of the centre of mass C", m), |s: Self| s.out.planar.pose.x).depends_on(&[]),
+            bind!(Variable::output("y", "Inertial y of the centre of mass C", m), |s: Self| s.out.planar.pose.y).depends_on(&[]),
+            bind!(Variable::output("theta", "Heading: angle from the inertial x axis to the body x axis (positive when the left track runs faster)", rad), |s: Self| s.out.planar.pose.theta).depends_on(&[]),
+            bind!(Variable::output("v", "Body-frame forward velocity of C", ms), |s: Self| s.out.planar.twist.v).depends_on(&[]),
+            bind!(Variable::output("v_lat", "Body-frame lateral velocity of C (positive towards body +y)", ms), |s: Self| s.out.planar.twist.v_lat).depends_on(&[]),
+            bind!(Variable::output("omega", "Yaw rate theta_dot", rads), |s: Self| s.out.planar.twist.omega).depends_on(&[]),
+            bind!(Variable::output("alpha", "Slip angle atan(v_lat / v) (eq. 1a)", rad), |s: Self| s.out.alpha).depends_on(&[]),
+            bind!(Variable::output("beta", "Direction of travel theta + alpha (eq. 36)", rad), |s: Self| s.out.beta).depends_on(&[]),
+            bind!(Variable::output("u_icr", "Offset of the instantaneous centre ahead of C, -v_lat/omega (eq. 13), regularised at omega = 0", m), |s: Self| s.out.u_icr).depends_on(&[]),
             // Outputs: track-terrain interaction.
-            output!("sigma_l", None, "Left track slip ratio (eq. 2a; in [-1, 1], negative when braking)", forces.sigma_l, ["omega_l_cmd", "F_l_cmd"]),
-            output!("sigma_r", None, "Right track slip ratio (eq. 2b; in [-1, 1], negative when braking)", forces.sigma_r, ["omega_r_cmd", "F_r_cmd"]),
-            output!("F_l", n, "Tractive force developed by the left track (eq. 23)", forces.f_l, ["omega_l_cmd", "F_l_cmd"]),
-            output!("F_r", n, "Tractive force developed by the right track (eq. 23)", forces.f_r, ["omega_r_cmd", "F_r_cmd"]),
-            output!("R_l", n, "Longitudinal motion resistance of the left track (eq. 24), opposing its motion", forces.r_l, []),
-            output!("R_r", n, "Longitudinal motion resistance of the right track (eq. 24), opposing its motion", forces.r_r, []),
-            output!("F_y", n, "Lateral friction force on the vehicle (eq. 25)", forces.f_y, []),
-            output!("M_z", Some("N.m"), "Lateral friction moment on the vehicle about C (eq. 27, sign corrected: opposes rotation)", forces.m_z, []),
-            output!("V_l", ms, "Forward speed of the left track, v + (b/2) omega", v_l, []),
-            output!("V_r", ms, "Forward speed of the right track, v - (b/2) omega", v_r, []),
+            bind!(Variable::output("sigma_l", "Left track slip ratio (eq. 2a; in [-1, 1], negative when braking)", None), |s: Self| s.out.forces.sigma_l).depends_on(&["omega_l_cmd", "F_l_cmd"]),
+            bind!(Variable::output("sigma_r", "Right track slip ratio (eq. 2b; in [-1, 1], negative when braking)", None), |s: Self| s.out.forces.sigma_r).depends_on(&["omega_r_cmd", "F_r_cmd"]),
+            bind!(Variable::output("F_l", "Tractive force developed by the left track (eq. 23)", n), |s: Self| s.out.forces.f_l).depends_on(&["omega_l_cmd", "F_l_cmd"]),
+            bind!(Variable::output("F_r", "Tractive force developed by the right track (eq. 23)", n), |s: Self| s.out.forces.f_r).depends_on(&["omega_r_cmd", "F_r_cmd"]),
+            bind!(Variable::output("R_l", "Longitudinal motion resistance of the left track (eq. 24), opposing its motion", n), |s: Self| s.out.forces.r_l).depends_on(&[]),
+            bind!(Variable::output("R_r", "Longitudinal motion resistance of the right track (eq. 24), opposing its motion", n), |s: Self| s.out.forces.r_r).depends_on(&[]),
+            bind!(Variable::output("F_y", "Lateral friction force on the vehicle (eq. 25)", n), |s: Self| s.out.forces.f_y).depends_on(&[]),
+            bind!(Variable::output("M_z", "Lateral friction moment on the vehicle about C (eq. 27, sign corrected: opposes rotation)", Some("N.m")), |s: Self| s.out.forces.m_z).depends_on(&[]),
+            bind!(Variable::output("V_l", "Forward speed of the left track, v + (b/2) omega", ms), |s: Self| s.out.v_l).depends_on(&[]),
+            bind!(Variable::output("V_r", "Forward speed of the right track, v - (b/2) omega", ms), |s: Self| s.out.v_r).depends_on(&[]),
             // Outputs: sensors (exact unless the noise parameters are set).
-            sensor_output!("acc1_x", ms2, "Reading of accelerometer 1, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[0][0], NO_DEPS),
-            sensor_output!("acc1_y", ms2, "Reading of accelerometer 1, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[0][1], NO_DEPS),
-            sensor_output!("acc2_x", ms2, "Reading of accelerometer 2, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[1][0], NO_DEPS),
-            sensor_output!("acc2_y", ms2, "Reading of accelerometer 2, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[1][1], NO_DEPS),
-            sensor_output!("acc3_x", ms2, "Reading of accelerometer 3, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[2][0], NO_DEPS),
-            sensor_output!("acc3_y", ms2, "Reading of accelerometer 3, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", acc[2][1], NO_DEPS),
-            sensor_output!("gps_x", m, "GPS antenna inertial x: x + (R(theta) [gps_px, gps_py])_x, held over gps_period, with noise", gps[0], NO_DEPS),
-            sensor_output!("gps_y", m, "GPS antenna inertial y: y + (R(theta) [gps_px, gps_py])_y, held over gps_period, with noise", gps[1], NO_DEPS),
-            sensor_output!("enc_l", rads, "Left track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", enc[0], NO_DEPS),
-            sensor_output!("enc_r", rads, "Right track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", enc[1], NO_DEPS),
+            bind!(Variable::output("acc1_x", "Reading of accelerometer 1, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[0][0]).depends_on(NO_DEPS),
+            bind!(Variable::output("acc1_y", "Reading of accelerometer 1, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[0][1]).depends_on(NO_DEPS),
+            bind!(Variable::output("acc2_x", "Reading of accelerometer 2, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[1][0]).depends_on(NO_DEPS),
+            bind!(Variable::output("acc2_y", "Reading of accelerometer 2, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[1][1]).depends_on(NO_DEPS),
+            bind!(Variable::output("acc3_x", "Reading of accelerometer 3, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[2][0]).depends_on(NO_DEPS),
+            bind!(Variable::output("acc3_y", "Reading of accelerometer 3, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[2][1]).depends_on(NO_DEPS),
+            bind!(Variable::output("gps_x", "GPS antenna inertial x: x + (R(theta) [gps_px, gps_py])_x, held over gps_period, with noise", m), |s: Self| s.out.gps[0]).depends_on(NO_DEPS),
+            bind!(Variable::output("gps_y", "GPS antenna inertial y: y + (R(theta) [gps_px, gps_py])_y, held over gps_period, with noise", m), |s: Self| s.out.gps[1]).depends_on(NO_DEPS),
+            bind!(Variable::output("enc_l", "Left track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", rads), |s: Self| s.out.enc[0]).depends_on(NO_DEPS),
+            bind!(Variable::output("enc_r", "Right track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", rads), |s: Self| s.out.enc[1]).depends_on(NO_DEPS),
             // Parameters: actuation.
-            Variable::enumeration_parameter("actuation", "sprocket_speed (0, default): sprocket speeds drive the tracks through slip (Fig. 4); force (1): commanded tractive forces act directly (the paper's ideal loop)", ACTUATION, |s: &Self| s.actuation, |s, v| s.actuation = v),
-            Variable::boolean_parameter("lateral_slip", "true: the vehicle slides sideways under the footprint friction (eq. 20b, default); false: the nonholonomic constraint (13) with u = 0 holds exactly, v_lat = 0 (the reduced model 33 the paper's controller was designed on)", |s: &Self| s.lateral_slip, |s, v| s.lateral_slip = v),
+            bind!(Variable::enumeration_parameter("actuation", "sprocket_speed (0, default): sprocket speeds drive the tracks through slip (Fig. 4); force (1): commanded tractive forces act directly (the paper's ideal loop)", ACTUATION), |s: Self| &mut s.actuation),
+            bind!(Variable::boolean_parameter("lateral_slip", "true: the vehicle slides sideways under the footprint friction (eq. 20b, default); false: the nonholonomic constraint (13) with u = 0 holds exactly, v_lat = 0 (the reduced model 33 the paper's controller was designed on)"), |s: Self| &mut s.lateral_slip),
             // Parameters: initial state.
-            parameter!("x0", m, POS_MIN, POS_MAX, "Initial x of C", initial.x0),
-            parameter!("y0", m, POS_MIN, POS_MAX, "Initial y of C", initial.y0),
-            fmu_common::THETA0.bind(|s: &Self| s.initial.theta0, |s, v| s.initial.theta0 = v),
-            fmu_common::V0.bind(|s: &Self| s.initial.v0, |s, v| s.initial.v0 = v),
-            fmu_common::OMEGA0.bind(|s: &Self| s.initial.omega0, |s, v| s.initial.omega0 = v),
+            bind!(Variable::parameter("x0", "Initial x of C", m), |s: Self| &mut s.initial.x0).range(POS_MIN, POS_MAX),
+            bind!(Variable::parameter("y0", "Initial y of C", m), |s: Self| &mut s.initial.y0).range(POS_MIN, POS_MAX),
+            bind!(fmu_common::THETA0.bind(), |s: Self| &mut s.initial.theta0),
+            bind!(fmu_common::V0.bind(), |s: Self| &mut s.initial.v0),
+            bind!(fmu_common::OMEGA0.bind(), |s: Self| &mut s.initial.omega0),
             // Parameters: sensors (the group shared with the estimator, and the noise seed).
         ];
         variables.extend(fmu_common::sensor_figures());
