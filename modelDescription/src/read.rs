@@ -1,6 +1,6 @@
 //! Reading `modelDescription.xml` back into the typed declaration of [`crate::types`].
 //!
-//! quick-xml's serde deserializer fills the schema mirror of [`crate::schema`], the same structs
+//! quick-xml's serde deserializer fills the schema mirror of the private `schema` module, the same structs
 //! the writer serializes; [`from_xml`] then converts every value, naming the variable and the
 //! attribute of anything it cannot take. What the description holds besides the variables (unit
 //! and type definitions, the model structure, the capabilities this crate does not let a

@@ -1,7 +1,7 @@
 //! `modelDescription.xml` written with quick-xml's serde serializer, and the
 //! GUID as a hash of the written content.
 //!
-//! The writer fills the schema mirror of [`crate::schema`] from the typed
+//! The writer fills the schema mirror of the private `schema` module from the typed
 //! declaration of [`crate::types`]; the reader ([`crate::read`]) builds the
 //! sections that follow from the variables with the same functions, to check them.
 
