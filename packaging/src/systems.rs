@@ -253,37 +253,32 @@ fn scenario(
 /// this table and checked by the test `the_python_packages_wiring_is_this_table`): the signal
 /// groups by name, and each system's connections as `[from, output, to, input]`.
 pub fn wiring_json() -> String {
-    fn strings(items: &[&str]) -> String {
-        let quoted: Vec<String> = items.iter().map(|s| format!("\"{s}\"")).collect();
-        format!("[{}]", quoted.join(", "))
-    }
-    let groups = [
-        ("STATE", &STATE[..]),
-        ("SENSORS", &SENSORS[..]),
-        ("GPS_FIXES", &GPS_FIXES[..]),
-        ("TERRAIN", &TERRAIN[..]),
-        ("COMMANDS", &COMMANDS[..]),
+    let groups: [(&str, &[&str]); 5] = [
+        ("STATE", &STATE),
+        ("SENSORS", &SENSORS),
+        ("GPS_FIXES", &GPS_FIXES),
+        ("TERRAIN", &TERRAIN),
+        ("COMMANDS", &COMMANDS),
     ];
-    let groups: Vec<String> =
-        groups.iter().map(|(name, items)| format!("    \"{name}\": {}", strings(items))).collect();
-    let systems: Vec<String> = all()
+    let groups: serde_json::Map<String, serde_json::Value> =
+        groups.into_iter().map(|(name, signals)| (name.to_string(), serde_json::json!(signals))).collect();
+    let systems: serde_json::Map<String, serde_json::Value> = all()
         .iter()
         .map(|system| {
-            let links: Vec<String> = system
+            let links: Vec<[&str; 4]> = system
                 .connections
                 .iter()
-                .map(|c| {
-                    format!("      {}", strings(&[c.start_element, c.start_connector, c.end_element, c.end_connector]))
-                })
+                .map(|c| [c.start_element, c.start_connector, c.end_element, c.end_connector])
                 .collect();
-            format!("    \"{}\": [\n{}\n    ]", system.name, links.join(",\n"))
+            (system.name.to_string(), serde_json::json!(links))
         })
         .collect();
-    format!(
-        "{{\n  \"generated_by\": \"packaging/src/systems.rs (wiring_json)\",\n  \"groups\": {{\n{}\n  }},\n  \"systems\": {{\n{}\n  }}\n}}\n",
-        groups.join(",\n"),
-        systems.join(",\n")
-    )
+    let wiring = serde_json::json!({
+        "generated_by": "packaging/src/systems.rs (wiring_json)",
+        "groups": groups,
+        "systems": systems,
+    });
+    serde_json::to_string_pretty(&wiring).expect("the wiring is plain JSON") + "\n"
 }
 
 #[cfg(test)]
