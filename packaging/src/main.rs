@@ -4,7 +4,11 @@
 //! ```text
 //! package-fmus [--lib-dir target/release] [--out dist] [--platform P] [--target T] fmu-plant [fmu-controller ...]
 //! package-fmus merge --out Merged.fmu A.fmu B.fmu [...]
+//! package-fmus wiring > python/tracked_fmus/wiring.json
 //! ```
+//!
+//! `wiring` prints the shipped systems' wiring (`systems::wiring_json`), the
+//! file the Python package reads.
 //!
 //! For each FMU crate folder named on the command line it loads the crate's
 //! release library, asks the binary for its own `modelDescription.xml`
@@ -43,7 +47,7 @@ use platform::Platform;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: package-fmus [--lib-dir target/release] [--out dist] [--platform linux64|linux32|win64|win32|darwin64] [--target TRIPLE] CRATE_DIR...\n       package-fmus merge --out MERGED.fmu A.fmu B.fmu...";
+const USAGE: &str = "usage: package-fmus [--lib-dir target/release] [--out dist] [--platform linux64|linux32|win64|win32|darwin64] [--target TRIPLE] CRATE_DIR...\n       package-fmus merge --out MERGED.fmu A.fmu B.fmu...\n       package-fmus wiring";
 
 struct Args {
     lib_dir: PathBuf,
@@ -57,6 +61,7 @@ struct Args {
 enum Command {
     Package(Args),
     Merge { out: PathBuf, inputs: Vec<PathBuf> },
+    Wiring,
 }
 
 /// The platform and cargo target from `--platform` and `--target`, or the host's.
@@ -88,6 +93,9 @@ fn platform_and_target(platform: Option<String>, target: Option<String>) -> Resu
 
 fn parse_args() -> Result<Command, String> {
     let mut args = std::env::args().skip(1).peekable();
+    if args.peek().map(String::as_str) == Some("wiring") {
+        return Ok(Command::Wiring);
+    }
     if args.peek().map(String::as_str) == Some("merge") {
         args.next();
         let mut out = None;
@@ -226,6 +234,10 @@ fn package_systems(out: &Path, packaged: &[(PathBuf, description::Description)])
 fn main() -> ExitCode {
     let args = match parse_args() {
         Ok(Command::Package(a)) => a,
+        Ok(Command::Wiring) => {
+            print!("{}", systems::wiring_json());
+            return ExitCode::SUCCESS;
+        }
         Ok(Command::Merge { out, inputs }) => {
             return match merge::merge(&out, &inputs) {
                 Ok(platforms) => {

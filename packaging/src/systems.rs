@@ -294,8 +294,9 @@ mod tests {
             .collect()
     }
 
-    /// The Python package's copy of the wiring, generated from this table: set
-    /// TRACKED_FMUS_WRITE_WIRING=1 to write it after a change.
+    /// The Python package's copy of the wiring, generated from this table: after a change,
+    /// `package-fmus wiring > python/tracked_fmus/wiring.json` (or this test with
+    /// TRACKED_FMUS_WRITE_WIRING=1) writes it.
     #[test]
     fn the_python_packages_wiring_is_this_table() {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../python/tracked_fmus/wiring.json");
@@ -306,7 +307,7 @@ mod tests {
         assert!(
             committed == wiring_json(),
             "{} is not the wiring of packaging/src/systems.rs: regenerate it with \
-             TRACKED_FMUS_WRITE_WIRING=1 cargo test -p packaging the_python_packages_wiring",
+             `cargo run -p packaging -- wiring > python/tracked_fmus/wiring.json`",
             path.display()
         );
     }
