@@ -33,6 +33,7 @@ def installed(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("package")
     # built from a copy of what pyproject.toml names (the build writes into its source folder)
     source = tmp / "source"
+    source.mkdir()
     for name in PACKAGE_SOURCES:
         copy = shutil.copytree if (ROOT / name).is_dir() else shutil.copy
         copy(ROOT / name, source / name, **({"ignore": shutil.ignore_patterns("*.egg-info", "__pycache__")}
