@@ -146,3 +146,15 @@ def test_no_import_cycle_between_the_packages_modules():
     assert len(edges) > 20
     for module in sorted(edges):
         visit(module)
+
+
+@pytest.mark.parametrize("command, names, every", [
+    (["main"], "jobs", "campaign"), (["study"], "studies", "terrain")])
+def test_a_job_list_defaults_to_every_job_and_refuses_an_unknown_name(command, names, every, capsys):
+    from tracked_fmus.cli import parser
+
+    assert getattr(parser().parse_args(command), names) == []  # filled in with every name when run
+    assert getattr(parser().parse_args(command + [every]), names) == [every]
+    with pytest.raises(SystemExit) as refused:
+        parser().parse_args(command + ["no_such_job"])
+    assert refused.value.code == 2 and "'no_such_job'" in capsys.readouterr().err

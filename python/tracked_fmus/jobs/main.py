@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 from tracked_fmus import campaign_spec  # noqa: E402
 from tracked_fmus import scenarios as S  # noqa: E402
 from tracked_fmus.cosim import Fmu, run  # noqa: E402
+from tracked_fmus.jobs import one_of  # noqa: E402
 
 PLANT_OUTPUTS = ["x", "y", "theta", "v", "v_lat", "omega", "alpha", "u_icr",
                  "sigma_l", "sigma_r", "F_l", "F_r"]
@@ -221,7 +222,8 @@ def add_arguments(p):
     p.add_argument("--no-reference-results", action="store_true", help="skip the reference results")
     p.add_argument("--workers", type=int, help="processes running the scenarios side by side (default: one per "
                                                "core; 1: one after the other, with progress)")
-    p.add_argument("jobs", nargs="*", default=list(JOBS), metavar="JOB", help=f"which (default: all): {', '.join(JOBS)}")
+    p.add_argument("jobs", nargs="*", type=one_of(list(JOBS), "job"), metavar="JOB",
+                   help=f"which (default: all): {', '.join(JOBS)}")
 
 
 def _timed(name: str, fmus: pathlib.Path, out: pathlib.Path, progress: bool):
@@ -233,10 +235,7 @@ def _timed(name: str, fmus: pathlib.Path, out: pathlib.Path, progress: bool):
 
 
 def run_jobs(args) -> int:
-    unknown = [name for name in args.jobs if name not in JOBS]
-    if unknown:
-        print(f"tracked-fmus main: unknown job {', '.join(unknown)} (jobs: {', '.join(JOBS)})")
-        return 2
+    args.jobs = args.jobs or list(JOBS)
     args.out.mkdir(parents=True, exist_ok=True)
     workers = args.workers or os.cpu_count() or 1
     # The scenarios are independent runs: side by side in worker processes

@@ -22,7 +22,7 @@ import pathlib
 import time
 
 from tracked_fmus import __version__
-from tracked_fmus.jobs import estimation_study, estimation_table, robustness, terrain_study
+from tracked_fmus.jobs import estimation_study, estimation_table, one_of, robustness, terrain_study
 
 #: study -> (title, default seeds per cell)
 STUDIES = {
@@ -71,7 +71,7 @@ def assemble(campaigns: pathlib.Path, out: pathlib.Path) -> bool:
 
 
 def add_arguments(p):
-    p.add_argument("studies", nargs="*", default=list(STUDIES), metavar="STUDY",
+    p.add_argument("studies", nargs="*", type=one_of(list(STUDIES), "study"), metavar="STUDY",
                    help=f"which (default: all): {', '.join(STUDIES)}")
     p.add_argument("--out", type=pathlib.Path, default=pathlib.Path("docs/results.md"),
                    help="the tables of all studies (default docs/results.md), written once every study has one")
@@ -82,10 +82,7 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    unknown = [s for s in args.studies if s not in STUDIES]
-    if unknown:
-        print(f"tracked-fmus study: unknown study {', '.join(unknown)} (studies: {', '.join(STUDIES)})")
-        return 2
+    args.studies = args.studies or list(STUDIES)
     args.campaigns.mkdir(parents=True, exist_ok=True)
     for name in args.studies:
         start = time.perf_counter()
