@@ -4,7 +4,7 @@
 # stay in one process, so its fixtures are made once).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo test --release --locked --workspace
+cargo test --profile ci --locked --workspace
 scripts/build.sh
 python=$(scripts/venv.sh)
 "$python" -m pytest -q -n auto --dist loadfile tests

@@ -225,11 +225,15 @@ def test_the_linux64_binary_needs_glibc_2_17_at_most(model, tmp_path):
 
 @pytest.fixture(scope="module")
 def native(metadata, tmp_path_factory):
-    """The FMUs built natively (`cargo build --release`, this machine's glibc)
-    and packaged into a folder of their own; and the packaging tool."""
-    cargo("build", "--release", "--locked", "-q", *[a for c in FMUS.values() for a in ("-p", c)],
+    """The FMUs built natively (this machine's glibc) and packaged into a
+    folder of their own; and the packaging tool. Built with the tests'
+    profile `ci` (scripts/test.sh's `cargo test` has built everything it
+    needs): the release optimisation without link-time optimisation, which
+    changes no number (Rust does not reassociate or contract floating-point
+    arithmetic), only the build's time."""
+    cargo("build", "--profile", "ci", "--locked", "-q", *[a for c in FMUS.values() for a in ("-p", c)],
           "-p", "packaging", capture=False)
-    release = os.path.join(metadata["target_directory"], "release")
+    release = os.path.join(metadata["target_directory"], "ci")
     tool = os.path.join(release, "package-fmus")
     out = tmp_path_factory.mktemp("native")
     subprocess.run([tool, "--lib-dir", release, "--out", str(out), *FMUS.values()], cwd=ROOT, check=True,
