@@ -45,5 +45,7 @@ else
     cargo build --release --locked "${packages[@]}"
     lib_dir="$target_dir/release"
 fi
-cargo build --release --locked -p packaging
-"$target_dir/release/package-fmus" --lib-dir "$lib_dir" --out "$out" "${FMU_CRATES[@]}"
+# The packaging tool runs here and is not shipped: the tests' profile `ci`
+# builds it faster (scripts/test.sh's `cargo test` has built it already).
+cargo build --profile ci --locked -p packaging
+"$target_dir/ci/package-fmus" --lib-dir "$lib_dir" --out "$out" "${FMU_CRATES[@]}"

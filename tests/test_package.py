@@ -19,12 +19,12 @@ import pytest
 from conftest import ROOT
 
 #: What tests/ may hold besides test_*.py: the shared fixtures, the
-#: independent oracles of the paper's numbers and of FMI call sequences, and
-#: the Rust test crate.
+#: independent oracles of the paper's numbers and of FMI call sequences, the
+#: stored regression baselines, and the Rust test crate.
 #: What the package is built from: pyproject.toml and the files it names.
 PACKAGE_SOURCES = ["pyproject.toml", "README.md", "LICENSE-MIT", "LICENSE-APACHE", "python", "campaigns"]
 
-FIXTURES = {"conftest.py", "paper.py", "call_sequences.py", "Cargo.toml", "src"}
+FIXTURES = {"conftest.py", "paper.py", "call_sequences.py", "baselines", "Cargo.toml", "src"}
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,8 @@ def test_the_console_command_answers_help_for_every_subcommand(installed):
     command = site / "bin" / "tracked-fmus"
     out = run_outside(site, str(command), "--help")
     assert out.returncode == 0, out.stderr
-    subcommands = ["main", "run", "scenarios", "campaign", "campaign-bench", "study", "bench", "reference-results"]
+    subcommands = ["main", "run", "scenarios", "campaign", "campaign-bench", "study", "baselines", "bench",
+                   "reference-results"]
     listed = re.search(r"\{([a-z,-]+)\}", out.stdout.replace("\n", ""))
     assert listed is None or set(listed.group(1).split(",")) == set(subcommands), out.stdout
     for sub in subcommands:

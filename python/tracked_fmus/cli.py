@@ -7,6 +7,7 @@ subcommand with its own `--help`.
     tracked-fmus campaign SPEC           a Monte Carlo campaign on dask
     tracked-fmus campaign-bench [SPEC]   a campaign's throughput on 1 and 2 local workers
     tracked-fmus study [STUDY ...]       the many-seed studies behind docs/results.md
+    tracked-fmus baselines [SCENARIO ...]  compare the FMUs against the stored regression baselines
     tracked-fmus bench                   time spent in the FMUs and in Python, per step
     tracked-fmus reference-results       reference results in the FMI cross-check layout
 
@@ -86,7 +87,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"tracked-fmus {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    from tracked_fmus.jobs import bench, reference_results, study
+    from tracked_fmus.jobs import baselines, bench, reference_results, study
 
     q = sub.add_parser("main", help="the main job: scenarios, plots, a campaign, the reference results",
                        description="The main job: every scenario through fmpy (CSV, plots, metrics.json), a small "
@@ -118,6 +119,12 @@ def parser() -> argparse.ArgumentParser:
     _fmus_argument(q)
     study.add_arguments(q)
     q.set_defaults(func=study.run)
+
+    q = sub.add_parser("baselines", help="compare the FMUs against the stored regression baselines (or --write them)",
+                       description=baselines.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _fmus_argument(q)
+    baselines.add_arguments(q)
+    q.set_defaults(func=baselines.run)
 
     q = sub.add_parser("bench", help="time in the FMUs and in Python per step (figures, not assertions)",
                        description=bench.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
