@@ -1,7 +1,7 @@
 """The FMUs against the stored regression baselines (tests/baselines/, one
 JSON file per scenario: metrics and trajectory every 0.25 s, written by
 `tracked-fmus baselines --write` from the FMUs of the version each file
-names). The runs are deterministic, so the tolerance is none: a build that
+names). The runs are deterministic, under either master, so the tolerance is none: a build that
 computes what the baselines' build computed gives the same doubles, and any
 other number is a change of behaviour, to be made on purpose (rewrite the
 baselines and say why in the CHANGELOG).
@@ -30,9 +30,11 @@ def test_every_scenario_has_a_baseline_of_a_named_version():
             assert stored["trajectory"]["time"][-1] == pytest.approx(min(S.SCENARIOS[name].t_end, B.LONGEST_S))
 
 
+@pytest.mark.parametrize("master", ["ordered", "jacobi"])
 @pytest.mark.parametrize("name", list(S.SCENARIOS))
-def test_the_fmus_compute_what_the_baseline_holds(fmus, name):
-    differences = B.compare(B.load(BASELINES, name), B.record(fmus, name))
+def test_the_fmus_compute_what_the_baseline_holds_under_either_master(fmus, name, master):
+    # (written with the ordered master: no unit has direct feedthrough, so Jacobi gives the same loop)
+    differences = B.compare(B.load(BASELINES, name), B.record(fmus, name, master=master))
     assert differences == [], "\n".join(differences[:20])
 
 
