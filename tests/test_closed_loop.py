@@ -56,7 +56,8 @@ def test_B_paper_law_verbatim_spins_out_on_the_real_plant(runs):
 
 def test_B_engineered_controller_meets_the_goal_on_the_real_plant(runs):
     # Goal: no spin-out, distance < 5 cm and heading error < 1 degree for t >= 5 s.
-    # Measured: 2.2 cm, 0.22 degrees; speed within 1 % of 8 m/s from 3.0 s.
+    # Measured: 0.59 cm, 0.04 degrees; speed within 1 % of 8 m/s from 2.83 s (held exactly by
+    # tests/baselines/B_engineered_real_plant.json).
     _, data, m = runs("B_engineered_real_plant")
     assert not m["spin_out"]
     assert m["distance_max_m"] < 0.05

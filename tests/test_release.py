@@ -261,9 +261,9 @@ def test_the_portable_build_computes_what_the_native_build_computes(native):
         scale = max(float(np.max(np.abs(b), initial=0.0)), 1e-300)  # relative to the signal's size
         worst = max(worst, float(np.max(np.abs(a - b), initial=0.0)) / scale)
     print("largest relative difference portable/native:", worst)
-    # measured: 0.0, the runs are bit-identical (the two builds differ only in
-    # which symbol version of glibc's libm functions they bind)
-    assert worst <= 1e-12
+    # bit-identical: the two builds differ only in which symbol version of
+    # glibc's libm functions they bind, on one machine the same functions
+    assert worst == 0.0
 
 
 # --- merge ---------------------------------------------------------------------
