@@ -2,14 +2,14 @@
 subcommand with its own `--help`.
 
     tracked-fmus main                    the scenarios, their plots, a campaign, the reference results
-    tracked-fmus run SCENARIO            one scenario: its CSV, plots and metrics
-    tracked-fmus scenarios               the scenarios, one line each
-    tracked-fmus campaign SPEC           a Monte Carlo campaign on dask
-    tracked-fmus campaign-bench [SPEC]   a campaign's throughput on 1 and 2 local workers
     tracked-fmus study [STUDY ...]       the many-seed studies behind docs/results.md
     tracked-fmus baselines [SCENARIO ...]  compare the FMUs against the stored regression baselines
     tracked-fmus bench                   time spent in the FMUs and in Python, per step
     tracked-fmus reference-results       reference results in the FMI cross-check layout
+    tracked-fmus run SCENARIO            one scenario: its CSV, plots and metrics
+    tracked-fmus scenarios               the scenarios, one line each
+    tracked-fmus campaign SPEC           a Monte Carlo campaign on dask
+    tracked-fmus campaign-bench [SPEC]   a campaign's throughput on 1 and 2 local workers
 
 Every subcommand takes `--fmus DIR`, the folder of the three FMU archives
 (default: $TRACKED_FMUS_DIST, else dist/ in the current folder, where
@@ -19,6 +19,7 @@ scripts/build.sh writes them).
 from __future__ import annotations
 
 import argparse
+import importlib
 import pathlib
 import sys
 
@@ -30,23 +31,12 @@ def _fmus_argument(p):
                    help="folder of the FMU archives (default: $TRACKED_FMUS_DIST, else dist/)")
 
 
-def _main(args) -> int:
-    from tracked_fmus.jobs import main
-
-    return main.run_jobs(args)
-
-
 def _run(args) -> int:
     import json
     import math
 
-    from tracked_fmus import scenarios as S
     from tracked_fmus.jobs import main
 
-    if args.scenario not in S.SCENARIOS:
-        print(f"tracked-fmus run: no scenario {args.scenario!r} (`tracked-fmus scenarios` lists them)",
-              file=sys.stderr)
-        return 2
     args.out.mkdir(parents=True, exist_ok=True)
     metrics = main.closed_loop(args.scenario)(args.fmus, args.out, master=args.master)
     clean = {k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in metrics.items()}
@@ -76,6 +66,16 @@ def _campaign_bench(rest) -> int:
     return 0
 
 
+#: Subcommands that are a module of `tracked_fmus.jobs`: (name, module, help). Each module has
+#: `add_arguments(parser)` and `run(args)`, and its docstring is the subcommand's description.
+JOBS = [
+    ("main", "main", "the main job: scenarios, plots, a campaign, the reference results"),
+    ("study", "study", "the many-seed studies behind docs/results.md"),
+    ("baselines", "baselines", "compare the FMUs against the stored regression baselines (or --write them)"),
+    ("bench", "bench", "time in the FMUs and in Python per step (figures, not assertions)"),
+    ("reference-results", "reference_results", "reference results in the FMI cross-check layout"),
+]
+
 #: Subcommands with a command line of their own: everything after the name
 #: goes to it (its own --help included).
 PASSED_ON = {"campaign": _campaign, "campaign-bench": _campaign_bench}
@@ -87,20 +87,21 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"tracked-fmus {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
 
-    from tracked_fmus.jobs import baselines, bench, reference_results, study
+    from tracked_fmus import scenarios as S
+    from tracked_fmus.jobs import one_of
 
-    q = sub.add_parser("main", help="the main job: scenarios, plots, a campaign, the reference results",
-                       description="The main job: every scenario through fmpy (CSV, plots, metrics.json), a small "
-                                   "campaign on a local dask cluster, the reference results.")
-    _fmus_argument(q)
-    from tracked_fmus.jobs import main as main_job
-
-    main_job.add_arguments(q)
-    q.set_defaults(func=_main)
+    for name, module, help_ in JOBS:
+        job = importlib.import_module(f"tracked_fmus.jobs.{module}")
+        q = sub.add_parser(name, help=help_, description=job.__doc__,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        _fmus_argument(q)
+        job.add_arguments(q)
+        q.set_defaults(func=job.run)
 
     q = sub.add_parser("run", help="one scenario: its CSV, plots and metrics",
                        description="Runs one scenario through fmpy; writes its CSV and plots, prints its metrics.")
-    q.add_argument("scenario", metavar="SCENARIO", help="a scenario's name (`tracked-fmus scenarios` lists them)")
+    q.add_argument("scenario", metavar="SCENARIO", type=one_of(list(S.SCENARIOS), "scenario"),
+                   help="a scenario's name (`tracked-fmus scenarios` lists them)")
     _fmus_argument(q)
     q.add_argument("--out", type=pathlib.Path, default=pathlib.Path("results"), help="output folder (default results)")
     q.add_argument("--master", choices=["ordered", "jacobi"], default="ordered",
@@ -114,29 +115,6 @@ def parser() -> argparse.ArgumentParser:
     sub.add_parser("campaign", help="a Monte Carlo campaign on dask (SPEC: a TOML file)", add_help=False)
     sub.add_parser("campaign-bench", help="a campaign's throughput on 1 and 2 local workers", add_help=False)
 
-    q = sub.add_parser("study", help="the many-seed studies behind docs/results.md", description=study.__doc__,
-                       formatter_class=argparse.RawDescriptionHelpFormatter)
-    _fmus_argument(q)
-    study.add_arguments(q)
-    q.set_defaults(func=study.run)
-
-    q = sub.add_parser("baselines", help="compare the FMUs against the stored regression baselines (or --write them)",
-                       description=baselines.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    _fmus_argument(q)
-    baselines.add_arguments(q)
-    q.set_defaults(func=baselines.run)
-
-    q = sub.add_parser("bench", help="time in the FMUs and in Python per step (figures, not assertions)",
-                       description=bench.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    _fmus_argument(q)
-    bench.add_arguments(q)
-    q.set_defaults(func=bench.run)
-
-    q = sub.add_parser("reference-results", help="reference results in the FMI cross-check layout",
-                       description=reference_results.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    _fmus_argument(q)
-    reference_results.add_arguments(q)
-    q.set_defaults(func=reference_results.run)
     return p
 
 

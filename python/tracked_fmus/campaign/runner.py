@@ -191,7 +191,7 @@ def _restore_sigint(previous):
 
 
 def _prepare_workers(client, blobs: dict[str, bytes], key: str):
-    """Ships the code (to a cluster not started here) and the FMUs."""
+    """Checks a cluster not started here has this package (`check_workers`), and ships the FMUs."""
     if client.cluster is None:
         check_workers(client)
     client.register_plugin(execute.FmuArchives(blobs, key))

@@ -145,37 +145,37 @@ def one_run(dist, sc, driver, master="ordered"):
     return time.perf_counter() - start, loop, totals
 
 
-def median_run(dist, sc, driver, master="ordered"):
-    runs = [one_run(dist, sc, driver, master) for _ in range(RUNS)]
+def median_run(dist, sc, driver, master="ordered", repeats=RUNS):
+    runs = [one_run(dist, sc, driver, master) for _ in range(repeats)]
     wall = statistics.median(r[0] for r in runs)
     loop = statistics.median(r[1] for r in runs)
     totals = {k: [statistics.median(r[2][k][i] for r in runs) for i in range(2)] for k in runs[0][2]}
     return wall, loop, totals
 
 
-def scenario(dist, name, title, t_end=None):
+def scenario(dist, name, title, t_end=None, repeats=RUNS):
     sc = S.SCENARIOS[name]
     if t_end is not None:
         sc = dataclasses.replace(sc, t_end=t_end)
     steps = int(round(sc.t_end / sc.h))
     us = lambda seconds: seconds / steps * 1e6  # noqa: E731
-    print(f"{name} ({title}), {sc.t_end:g} s at h = {sc.h * 1e3:g} ms = {steps} steps, median of {RUNS} runs")
-    wall, loop, _ = median_run(dist, sc, "former")
+    print(f"{name} ({title}), {sc.t_end:g} s at h = {sc.h * 1e3:g} ms = {steps} steps, median of {repeats} runs")
+    wall, loop, _ = median_run(dist, sc, "former", repeats=repeats)
     print(f"  former driver (fmpy getReal/setReal per connection): wall {wall * 1e3:.0f} ms, {us(loop):.1f} us/step")
     fast = {}
     for master in ["ordered", "jacobi"]:
-        wall, loop, _ = fast[master] = median_run(dist, sc, "fast", master)
+        wall, loop, _ = fast[master] = median_run(dist, sc, "fast", master, repeats)
         print(f"  System(master={master!r}): wall {wall * 1e3:.0f} ms, {us(loop):.1f} us/step")
     _, real, _ = fast["ordered"]
     noop = noop_function()
     if noop is None:
         print("  (1) no-op substitution: no no-op C function in this C library, skipped")
     else:
-        _, python, _ = median_run(dist, sc, "noop")
+        _, python, _ = median_run(dist, sc, "noop", repeats=repeats)
         fmu = max(real - python, 0.0)
         print(f"  (1) no-op substitution, ordered: Python + ctypes {us(python):.1f} us/step "
               f"({100 * python / real:.0f} %), inside the FMUs {us(fmu):.1f} us/step ({100 * fmu / real:.0f} %)")
-    _, timed_loop, totals = median_run(dist, sc, "timed")
+    _, timed_loop, totals = median_run(dist, sc, "timed", repeats=repeats)
     in_c = sum(t[0] for t in totals.values()) * 1e-9
     calls = sum(t[1] for t in totals.values()) / steps
     per = ", ".join(f"{k} {t[0] * 1e-3 / steps:.1f}" for k, t in totals.items())
@@ -190,17 +190,15 @@ def add_arguments(p):
 
 
 def run(args) -> int:
-    global RUNS
     dist = args.fmus
-    t_end = None
-    if args.quick:
-        RUNS, t_end = 1, 1.0
+    # a smoke run: one run of each, 1 s; else the scenarios' own time, RUNS runs each
+    repeats, t_end = (1, 1.0) if args.quick else (RUNS, None)
     steps = int(round((t_end or 10.0) / 1e-3))
-    print(f"plant alone through fmpy's wrappers, {steps * 1e-3:g} s at h = 1 ms, median of {RUNS} runs")
-    runs = [plant_alone(dist, steps) for _ in range(RUNS)]
+    print(f"plant alone through fmpy's wrappers, {steps * 1e-3:g} s at h = 1 ms, median of {repeats} runs")
+    runs = [plant_alone(dist, steps) for _ in range(repeats)]
     total, in_step = statistics.median(r[0] for r in runs), statistics.median(r[1] for r in runs)
     print(f"  setReal, doStep, getReal: wall {total * 1e3:.0f} ms, {total / steps * 1e6:.1f} us/step; "
           f"doStep {in_step * 1e3:.0f} ms ({100 * in_step / total:.0f} %)")
-    scenario(dist, "D_estimated_paper_exact", "plant + estimator + controller", t_end)
-    scenario(dist, "B_engineered_real_plant", "plant + controller", t_end)
+    scenario(dist, "D_estimated_paper_exact", "plant + estimator + controller", t_end, repeats)
+    scenario(dist, "B_engineered_real_plant", "plant + controller", t_end, repeats)
     return 0

@@ -234,7 +234,7 @@ def _timed(name: str, fmus: pathlib.Path, out: pathlib.Path, progress: bool):
     return metrics, time.perf_counter() - start
 
 
-def run_jobs(args) -> int:
+def run(args) -> int:
     args.jobs = args.jobs or list(JOBS)
     args.out.mkdir(parents=True, exist_ok=True)
     workers = args.workers or os.cpu_count() or 1
