@@ -159,3 +159,11 @@ def test_a_job_list_defaults_to_every_job_and_refuses_an_unknown_name(command, n
     with pytest.raises(SystemExit) as refused:
         parser().parse_args(command + ["no_such_job"])
     assert refused.value.code == 2 and "'no_such_job'" in capsys.readouterr().err
+
+
+def test_the_main_job_runs_a_job_through_the_command(fmus, tmp_path):
+    out = subprocess.run([sys.executable, "-m", "tracked_fmus", "main", "--fmus", str(fmus), "--out", str(tmp_path),
+                          "--no-reference-results", "--workers", "1", "plant_open_loop"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "plant_open_loop.csv").is_file() and (tmp_path / "metrics.json").is_file()

@@ -25,7 +25,8 @@ import numpy as np  # noqa: E402
 
 from tracked_fmus import campaign_spec  # noqa: E402
 from tracked_fmus import scenarios as S  # noqa: E402
-from tracked_fmus.cosim import Fmu, run  # noqa: E402
+from tracked_fmus import cosim  # noqa: E402
+from tracked_fmus.cosim import Fmu  # noqa: E402
 from tracked_fmus.jobs import one_of  # noqa: E402
 
 PLANT_OUTPUTS = ["x", "y", "theta", "v", "v_lat", "omega", "alpha", "u_icr",
@@ -66,7 +67,7 @@ def plant_open_loop(fmus: pathlib.Path, out: pathlib.Path):
             return {"omega_l_cmd": 16.88, "omega_r_cmd": 15.12}
         return {"omega_l_cmd": 15.12, "omega_r_cmd": 16.88}
 
-    data = run(fmu, 10.0, 1e-3, PLANT_OUTPUTS, inputs=commands, record_every=10)
+    data = cosim.run(fmu, 10.0, 1e-3, PLANT_OUTPUTS, inputs=commands, record_every=10)
     fmu.free()
     write_csv(out / "plant_open_loop.csv", data)
     fig, ax = plt.subplots(2, 2, figsize=(11, 8))
