@@ -1,12 +1,13 @@
 //! A restored controller continues exactly, and only with all of its memory: the continuation
 //! after a restore that resets any one field of the law's memory (integral, derivative filter,
-//! previous sample, track-speed filter) or the evaluation acting over the coming step differs
-//! from that of the intact restore. What the FMU-state round trips of
+//! previous sample, track-speed filter, the pace of the reference, the friction it has learnt)
+//! or the evaluation acting over the coming step differs from that of the intact restore. What the FMU-state round trips of
 //! `tests/test_fmu_state_roundtrip.py` rely on to catch a restore that drops a field.
 //!
-//! Found on the way: `state.track_twist` is rebuilt at the start of every step from the
-//! evaluation acting over that step, so the track-speed filter's memory in an FMU state is that
-//! evaluation's filtered twist and acceleration (checked below).
+//! Found on the way: `state.track_twist` and `state.pace` are rebuilt at the start of every step
+//! from the evaluation acting over that step, so the track-speed filter's and the pacing's memory
+//! in an FMU state is that evaluation's filtered twist and acceleration, and its pace and
+//! reference time (checked below).
 
 use control::controller::ControlOutput;
 use fmi2::harness::Harness;
@@ -42,6 +43,21 @@ impl Loop {
         Loop { controller, plant, k: 0 }
     }
 
+    /// The paper's turn (8 m/s on the 10 m circle) on ground of `mu_t` 0.6, which cannot carry
+    /// it, with the controller told 0.8 and learning the ground from the fed-back twist
+    /// (`learn_mu_t`): the pace of the reference and the friction observer are both at work.
+    fn slippery_turn() -> Self {
+        let mut params = PlantParams::default();
+        params.terrain.mu_t = 0.6;
+        let plant = Plant::new(params, Tolerances::default(), Pose { x: -1.0, y: -2.0, theta: 0.0 }, Twist::default());
+        let mut controller = Harness::new(<TrackedVehicleController as Model>::new());
+        assert!(controller.settings.options.pacing.on, "pacing is on by default");
+        controller.settings.options.learn_friction = true;
+        controller.feedback = plant.outputs(&Drive::SprocketSpeeds { omega_l: 0.0, omega_r: 0.0 }).planar;
+        controller.exit_initialization(0.0).unwrap();
+        Loop { controller, plant, k: 0 }
+    }
+
     fn drive(out: &ControlOutput) -> Drive {
         Drive::SprocketSpeeds { omega_l: out.left.sprocket_speed, omega_r: out.right.sprocket_speed }
     }
@@ -66,6 +82,11 @@ impl Loop {
 /// Each part of the controller's memory, and the restore that resets it to its default.
 #[allow(clippy::type_complexity)]
 const FIELDS: &[(&str, fn(&mut ControllerRun))] = &[
+    // The pace of the reference between samples: like the track-speed filter's, the pace and the
+    // reference time of the evaluation acting over the coming step, from which each step's first
+    // act rebuilds `state.pace`.
+    ("pace of the reference", |r| r.applied.out.pace = Default::default()),
+    ("friction observer", |r| r.controller.state.friction = Default::default()),
     ("integral", |r| r.controller.state.integral = Default::default()),
     ("derivative filter state", |r| r.controller.state.filtered = Default::default()),
     ("previous sample", |r| r.controller.state.previous = None),
@@ -85,25 +106,39 @@ fn differences(a: &[ControlOutput], b: &[ControlOutput]) -> usize {
 
 #[test]
 fn a_restore_that_resets_any_one_field_of_the_memory_changes_the_continuation() {
-    let mut system = Loop::tramming();
-    system.run(2000); // mid-run: 2 s into the turn-in
-    let saved = system.clone();
-    let uninterrupted = system.run(300);
-    let mut intact = saved.clone();
-    assert_eq!(differences(&intact.run(300), &uninterrupted), 0, "the intact restore continues exactly");
-    let memory = saved.controller.running.as_ref().unwrap();
-    assert!(memory.controller.state.previous.is_some() && memory.controller.state.track_twist.is_some());
-    for (field, reset) in FIELDS {
+    for (name, mut system) in [("tramming", Loop::tramming()), ("slippery turn", Loop::slippery_turn())] {
+        system.run(2000); // mid-run: 2 s into the turn-in
+        let saved = system.clone();
+        let uninterrupted = system.run(300);
+        let mut intact = saved.clone();
+        assert_eq!(differences(&intact.run(300), &uninterrupted), 0, "{name}: the intact restore continues exactly");
+        let memory = saved.controller.running.as_ref().unwrap();
+        assert!(memory.controller.state.previous.is_some() && memory.controller.state.track_twist.is_some());
+        let learning = memory.controller.learnt_friction().is_some();
+        let slowed = memory.controller.state.pace.is_some_and(|p| p.pace < 0.99);
+        assert_eq!((learning, slowed), (name != "tramming", name != "tramming"), "{name}: pacing and learning at work");
+        for (field, reset) in FIELDS {
+            let mut restored = saved.clone();
+            let run = restored.controller.running.as_mut().unwrap();
+            reset(run);
+            if name == "tramming" && (field.starts_with("pace") || field.starts_with("friction")) {
+                // idle while tramming: the ground carries the reference's own timing (pace 1,
+                // reference time = time, which is also what a reset restarts from), and nothing
+                // is learnt
+                let p = memory.controller.state.pace.unwrap();
+                assert!(p.pace == 1.0 && p.ref_time == p.time && !learning, "{name}: {field} is idle: {p:?}");
+                continue;
+            }
+            assert!(run != memory, "{name}: {field}: the reset changes the memory");
+            let n = differences(&restored.run(300), &uninterrupted);
+            assert!(n > 0, "{name}: a restore without the {field} continues unchanged");
+        }
+        // `state.track_twist` and `state.pace` themselves are rebuilt from the evaluation acting
+        // over the coming step before they are read: the copies in an FMU state carry nothing the
+        // rows above do not.
         let mut restored = saved.clone();
-        let run = restored.controller.running.as_mut().unwrap();
-        reset(run);
-        assert!(run != memory, "{field}: the reset changes the memory");
-        let n = differences(&restored.run(300), &uninterrupted);
-        assert!(n > 0, "a restore without the {field} continues unchanged");
+        let state = &mut restored.controller.running.as_mut().unwrap().controller.state;
+        (state.track_twist, state.pace) = (None, None);
+        assert_eq!(differences(&restored.run(300), &uninterrupted), 0, "{name}");
     }
-    // `state.track_twist` itself is rebuilt from the evaluation acting over the coming step before
-    // it is read: the copy in an FMU state carries nothing the rows above do not.
-    let mut restored = saved.clone();
-    restored.controller.running.as_mut().unwrap().controller.state.track_twist = None;
-    assert_eq!(differences(&restored.run(300), &uninterrupted), 0);
 }
