@@ -1,7 +1,9 @@
 //! A restored estimator continues exactly, and only with all of its memory: the continuation
 //! after a restore that resets any one part of it (the filter's mean or covariance, the last
 //! strapdown solution, the consistency monitor, the count of GPS fixes and the last GPS sample
-//! used) differs from that of the intact restore. What the FMU-state round trips of
+//! used) differs from that of the intact restore; and so does one that resets or moves any single
+//! field of it, each found in the engine's serde form, apart from those each correction writes
+//! before it reads them. What the FMU-state round trips of
 //! `tests/test_fmu_state_roundtrip.py` rely on to catch a restore that drops a field.
 //!
 //! The filter's fields are private, so each is reset through the engine's serde form (JSON: each
@@ -73,14 +75,19 @@ impl Loop {
 
     /// `n` communication steps; the estimate and the count of fixes used at each new point.
     fn run(&mut self, n: usize) -> Vec<(Estimate, u64)> {
+        self.try_run(n).unwrap()
+    }
+
+    /// [`Loop::run`], or the first step the estimator refuses.
+    fn try_run(&mut self, n: usize) -> Result<Vec<(Estimate, u64)>, String> {
         (0..n)
             .map(|_| {
                 let t = self.k as f64 * H;
                 self.read_sensors();
-                self.estimator.do_step(t, H).unwrap();
+                self.estimator.do_step(t, H).map_err(|e| format!("{e:?}"))?;
                 self.plant.advance(&DRIVE, H).unwrap();
                 self.k += 1;
-                (self.estimator.out, self.estimator.gps_fixes_used)
+                Ok((self.estimator.out, self.estimator.gps_fixes_used))
             })
             .collect()
     }
@@ -160,4 +167,76 @@ fn a_restore_that_resets_any_one_field_of_the_memory_changes_the_continuation() 
     let mut restored = saved.clone();
     restored.estimator.gps_fixes_used = 0;
     assert!(differences(&restored.run(300), uninterrupted) > 0);
+}
+
+/// The parts of the engine its parameters build, which a restore checks against them (the
+/// parameters are in the FMU state too): not memory.
+const BUILT_FROM_PARAMETERS: &[&str] =
+    &["/estimator/settings", "/estimator/geometry", "/estimator/init", "/estimator/strapdown"];
+
+/// The engine with the field at `path` (JSON pointer) moved off its value: each number `x` to
+/// `2 x + 1`, each Boolean negated (a reset to zero would leave a field that is zero unchanged).
+fn perturbed(run: &EstimatorRun, path: &str) -> EstimatorRun {
+    fn moved(value: &Value) -> Value {
+        match value {
+            Value::Number(x) if x.is_u64() => Value::from(2 * x.as_u64().unwrap() + 1),
+            Value::Number(x) => Value::from(2.0 * x.as_f64().unwrap() + 1.0),
+            Value::Bool(b) => Value::Bool(!b),
+            Value::Array(items) => Value::Array(items.iter().map(moved).collect()),
+            Value::Object(fields) => Value::Object(fields.iter().map(|(k, v)| (k.clone(), moved(v))).collect()),
+            other => other.clone(),
+        }
+    }
+    let mut json = serde_json::to_value(run).unwrap();
+    let field = json.pointer_mut(path).unwrap_or_else(|| panic!("no field {path}"));
+    *field = moved(field);
+    serde_json::from_value(json).unwrap()
+}
+
+/// Every field of the engine's serde form down to `depth` levels, as JSON pointers.
+fn leaves(value: &Value, path: String, depth: usize, out: &mut Vec<String>) {
+    match value {
+        Value::Object(fields) if depth > 0 => {
+            fields.iter().for_each(|(k, v)| leaves(v, format!("{path}/{k}"), depth - 1, out));
+        }
+        _ => out.push(path),
+    }
+}
+
+/// Fields of the memory that each correction writes before it reads them (the last strapdown
+/// residual and its weight in the running mean; of the last strapdown solution, what the next
+/// readings' interpolation does not use): an FMU state carries them, and they carry nothing.
+const WRITTEN_BEFORE_READ: &[&str] = &[
+    "/estimator/consistency/acc_nis",
+    "/estimator/consistency/acc_nis_weight",
+    "/estimator/last/residual_norm",
+    "/estimator/last/theta_dot_sq",
+];
+
+#[test]
+fn every_field_of_the_memory_is_needed_by_the_continuation() {
+    // The table above names the parts; here each of their fields one by one, found in the serde
+    // form itself, so that a field added to the memory later is caught without a new row: reset
+    // to zero or moved off its value alone, it changes the continuation (or has the next step refused) in one of
+    // the two loops, or it belongs to what the parameters build, or it is written before it is
+    // read (and then moving it changes nothing, checked too).
+    let runs = [false, true].map(|point_linear| saved_and_continued(point_linear, 2050));
+    let memory = runs[0].0.estimator.running.as_ref().unwrap();
+    let mut fields = Vec::new();
+    leaves(&serde_json::to_value(memory).unwrap(), String::new(), 3, &mut fields);
+    let memory_fields: Vec<&String> =
+        fields.iter().filter(|f| !BUILT_FROM_PARAMETERS.iter().any(|p| f.starts_with(p))).collect();
+    assert!(memory_fields.len() >= 16, "{memory_fields:?}");
+    for path in memory_fields {
+        let changes = runs.iter().any(|(saved, uninterrupted)| {
+            let memory = saved.estimator.running.as_ref().unwrap();
+            [without(memory, path, false), perturbed(memory, path)].into_iter().any(|run| {
+                let mut restored = saved.clone();
+                restored.estimator.running = Some(run);
+                restored.try_run(300).map_or(true, |continued| differences(&continued, uninterrupted) > 0)
+            })
+        });
+        let scratch = WRITTEN_BEFORE_READ.contains(&path.as_str());
+        assert!(changes != scratch, "{path}: a restore that moves it alone changes the continuation: {changes}");
+    }
 }
