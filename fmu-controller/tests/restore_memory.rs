@@ -1,7 +1,9 @@
 //! A restored controller continues exactly, and only with all of its memory: the continuation
 //! after a restore that resets any one field of the law's memory (integral, derivative filter,
 //! previous sample, track-speed filter, the pace of the reference, the friction it has learnt)
-//! or the evaluation acting over the coming step differs from that of the intact restore. What the FMU-state round trips of
+//! or the evaluation acting over the coming step differs from that of the intact restore; and so
+//! does one that resets or moves any single field of the engine, each found in its serde form,
+//! apart from the listed fields that are not memory. What the FMU-state round trips of
 //! `tests/test_fmu_state_roundtrip.py` rely on to catch a restore that drops a field.
 //!
 //! Found on the way: `state.track_twist` and `state.pace` are rebuilt at the start of every step
@@ -12,6 +14,7 @@
 use control::controller::ControlOutput;
 use fmi2::harness::Harness;
 use fmi2::Model;
+use serde_json::Value;
 use tracked_vehicle_controller::{ControllerRun, TrackedVehicleController};
 use vehicle::{Drive, Plant, PlantParams, Pose, Tolerances, Twist};
 
@@ -140,5 +143,107 @@ fn a_restore_that_resets_any_one_field_of_the_memory_changes_the_continuation() 
         let state = &mut restored.controller.running.as_mut().unwrap().controller.state;
         (state.track_twist, state.pace) = (None, None);
         assert_eq!(differences(&restored.run(300), &uninterrupted), 0, "{name}");
+    }
+}
+
+/// Fields of the engine that are not memory: what the outputs show until the next step (the
+/// evaluation's diagnostics), rebuilt by each step's first act before they are read (see the test
+/// above), or not read at all by the next step (the evaluation's time and the fed-back pose: the
+/// pace carries the time, and the law reads the pose only at its own sample). An FMU state
+/// carries them, and moving any one of them alone leaves the continuation as it was (checked).
+const NOT_MEMORY: &[&str] = &[
+    "/applied/t",
+    "/applied/feedback/pose",
+    "/applied/out/e",
+    "/applied/out/f_l_demand",
+    "/applied/out/f_r_demand",
+    "/applied/out/left/force",
+    "/applied/out/left/slip",
+    "/applied/out/left/sprocket_speed",
+    "/applied/out/right/force",
+    "/applied/out/right/slip",
+    "/applied/out/right/sprocket_speed",
+    "/applied/out/lyapunov",
+    "/applied/out/omega_c",
+    "/applied/out/v_c",
+    "/applied/out/u",
+    "/applied/out/pace/pace_rate",
+    "/applied/out/reference",
+    "/applied/out/speed_limited",
+    "/applied/out/twist_limited",
+    "/controller/state/pace",
+    "/controller/state/track_twist",
+];
+
+/// Every field of a serde form down to `depth` levels, as JSON pointers.
+fn leaves(value: &Value, path: String, depth: usize, out: &mut Vec<String>) {
+    match value {
+        Value::Object(fields) if depth > 0 => {
+            fields.iter().for_each(|(k, v)| leaves(v, format!("{path}/{k}"), depth - 1, out));
+        }
+        _ => out.push(path),
+    }
+}
+
+/// `value` moved off itself: each number `x` to `2 x + 1`, each Boolean negated.
+fn moved(value: &Value) -> Value {
+    match value {
+        Value::Number(x) => Value::from(2.0 * x.as_f64().unwrap() + 1.0),
+        Value::Bool(b) => Value::Bool(!b),
+        Value::Array(items) => Value::Array(items.iter().map(moved).collect()),
+        Value::Object(fields) => Value::Object(fields.iter().map(|(k, v)| (k.clone(), moved(v))).collect()),
+        other => other.clone(),
+    }
+}
+
+/// `value` reset: each number 0, each Boolean false.
+fn zeroed(value: &Value) -> Value {
+    match value {
+        Value::Number(_) => Value::from(0),
+        Value::Bool(_) => Value::Bool(false),
+        Value::Array(items) => Value::Array(items.iter().map(zeroed).collect()),
+        Value::Object(fields) => Value::Object(fields.iter().map(|(k, v)| (k.clone(), zeroed(v))).collect()),
+        other => other.clone(),
+    }
+}
+
+#[test]
+fn every_field_of_the_memory_is_needed_by_the_continuation() {
+    // The table above names the parts of the memory; here each field of the engine one by one,
+    // found in its serde form, so that a field added later is caught without a new row: reset
+    // (zeros, or `None` for an option) or moved off its value alone, it changes the continuation
+    // in one of the two loops, or it is one of `NOT_MEMORY`, where it changes nothing.
+    let runs = [Loop::tramming(), Loop::slippery_turn()].map(|mut system| {
+        system.run(2000);
+        let saved = system.clone();
+        let uninterrupted = system.run(300);
+        (saved, uninterrupted)
+    });
+    let form = |saved: &Loop| serde_json::to_value(saved.controller.running.as_ref().unwrap()).unwrap();
+    let mut fields = Vec::new();
+    leaves(&form(&runs[1].0), String::new(), 4, &mut fields);
+    let memory_fields: Vec<&String> =
+        fields.iter().filter(|f| f.starts_with("/applied") || f.starts_with("/controller/state")).collect();
+    assert!(memory_fields.len() >= 40, "{memory_fields:?}");
+    for path in memory_fields {
+        let changes = runs.iter().any(|(saved, uninterrupted)| {
+            let json = form(saved);
+            let field = json.pointer(path).unwrap();
+            [zeroed(field), moved(field), Value::Null].into_iter().any(|value| {
+                let mut edited = json.clone();
+                *edited.pointer_mut(path).unwrap() = value;
+                // a form the engine does not read back (null where no option is) is no restore
+                serde_json::from_value::<ControllerRun>(edited).is_ok_and(|run| {
+                    let mut restored = saved.clone();
+                    restored.controller.running = Some(run);
+                    differences(&restored.run(300), uninterrupted) > 0
+                })
+            })
+        });
+        let not_memory = NOT_MEMORY.iter().any(|p| path == p || path.starts_with(&format!("{p}/")));
+        assert!(
+            changes != not_memory,
+            "{path}: a restore that resets or moves it alone changes the continuation: {changes}"
+        );
     }
 }
