@@ -15,10 +15,13 @@ loop run without any FMU-state call, under both masters.
 That a restore which drops one field of a unit's memory makes such a
 continuation differ is shown field by field on the engines themselves:
 fmu-controller/tests/restore_memory.rs (integral, derivative filter,
-previous sample, track-speed filter, the evaluation acting over the coming
-step) and fmu-estimator/tests/restore_memory.rs (filter mean and covariance,
-last strapdown solution, consistency monitor, GPS fix counts, last GPS
-sample used).
+previous sample, track-speed filter, pace of the reference, learnt friction,
+the evaluation acting over the coming step) and
+fmu-estimator/tests/restore_memory.rs (filter mean and covariance, last
+strapdown solution, consistency monitor, GPS fix counts, last GPS sample
+used); both also move every single field of the engine's serialized form
+and show that each one changes the continuation, apart from the listed
+fields that carry nothing.
 """
 
 from __future__ import annotations
