@@ -17,17 +17,24 @@ import os
 import pathlib
 import time
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from tracked_fmus import campaign_spec
+from tracked_fmus import scenarios as S
+from tracked_fmus import cosim
+from tracked_fmus.cosim import Fmu
+from tracked_fmus.jobs import one_of
 
-from tracked_fmus import campaign_spec  # noqa: E402
-from tracked_fmus import scenarios as S  # noqa: E402
-from tracked_fmus import cosim  # noqa: E402
-from tracked_fmus.cosim import Fmu  # noqa: E402
-from tracked_fmus.jobs import one_of  # noqa: E402
+
+def _pyplot():
+    """matplotlib's pyplot on the file backend, imported when a plot is drawn
+    (not when the command line is built: `tracked-fmus --help` stays fast)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
 
 PLANT_OUTPUTS = ["x", "y", "theta", "v", "v_lat", "omega", "alpha", "u_icr",
                  "sigma_l", "sigma_r", "F_l", "F_r"]
@@ -70,6 +77,7 @@ def plant_open_loop(fmus: pathlib.Path, out: pathlib.Path):
     data = cosim.run(fmu, 10.0, 1e-3, PLANT_OUTPUTS, inputs=commands, record_every=10)
     fmu.free()
     write_csv(out / "plant_open_loop.csv", data)
+    plt = _pyplot()
     fig, ax = plt.subplots(2, 2, figsize=(11, 8))
     ax[0, 0].plot(data["x"], data["y"])
     ax[0, 0].plot(data["x"][0], data["y"][0], "o", label="start")
@@ -101,6 +109,7 @@ def plot_scenario(scenario: S.Scenario, data, m, path: pathlib.Path):
     """The analogues of the paper's Figs. 5-10 plus the tracking errors."""
     t = data["time"]
     g = lambda name: data[name]  # noqa: E731
+    plt = _pyplot()
     fig, ax = plt.subplots(3, 3, figsize=(15, 12))
     speed = np.hypot(g("plant.v"), g("plant.v_lat"))
     ax[0, 0].plot(t, speed, label="|c'| (speed of C)")
@@ -157,6 +166,7 @@ def plot_scenario(scenario: S.Scenario, data, m, path: pathlib.Path):
 def plot_estimation(scenario: S.Scenario, data, path: pathlib.Path):
     """Estimated against true pose and twist, and the estimation errors."""
     t = data["time"]
+    plt = _pyplot()
     fig, ax = plt.subplots(2, 3, figsize=(15, 8))
     for k, (name, unit) in enumerate([("x", "m"), ("y", "m"), ("theta", "rad"), ("v", "m/s"), ("v_lat", "m/s"), ("omega", "rad/s")]):
         a = ax[k // 3, k % 3]
