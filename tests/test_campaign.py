@@ -452,3 +452,42 @@ def test_workers_without_this_package_version_are_refused_before_any_run(version
         return
     with pytest.raises(SpecError, match=refused):
         runner.check_workers(_Workers(versions))
+
+
+class _RefusedCluster:
+    """A stand-in client of a cluster not started here (no `cluster`), whose
+    workers lack this package."""
+
+    cluster = None
+
+    def run(self, function):
+        return {"tcp://a:1": None}
+
+
+@pytest.mark.parametrize("start_over", [False, True])
+def test_a_refused_cluster_leaves_the_output_folder_as_it_was(reference, fmus, tmp_path, start_over):
+    # The folder holds five of the six runs of this campaign (to resume), or
+    # the runs of another campaign (another seed) that `--force` discards: a
+    # cluster refused while connecting must leave them, and write nothing.
+    out = tmp_path / "out"
+    for path in reference.out.rglob("*"):
+        if path.is_file():
+            (out / path.relative_to(reference.out)).parent.mkdir(parents=True, exist_ok=True)
+            (out / path.relative_to(reference.out)).write_bytes(path.read_bytes())
+    if start_over:
+        spec = SPEC.replace("seed = 1000", "seed = 2000")
+    else:
+        spec = (reference.out / "spec.toml").read_text()
+        part = max((out / "parts").glob("*.jsonl"), key=lambda p: p.stat().st_size)
+        part.write_text("".join(part.read_text().splitlines(keepends=True)[:-1]))
+        assert len(storage.CampaignDir(out).records()) == 5
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    with pytest.raises(SpecError, match="worker tcp://a:1 does not have tracked_fmus"):
+        runner.run_campaign(spec, out, fmus, client=_RefusedCluster(), start_over=start_over, progress=False,
+                            log=lambda *a: None)
+    assert {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
+    # and a new folder is not created at all
+    with pytest.raises(SpecError):
+        runner.run_campaign(spec, tmp_path / "new", fmus, client=_RefusedCluster(), progress=False,
+                            log=lambda *a: None)
+    assert not (tmp_path / "new").exists()

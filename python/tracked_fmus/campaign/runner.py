@@ -28,6 +28,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import dataclasses
+import functools
 import hashlib
 import logging
 import os
@@ -282,13 +283,18 @@ def run_campaign(spec, out=None, fmus: pathlib.Path = DIST, workers: int | None 
     key = execute.digest(blobs)
     identity = {**spec.identity(), "fmus": key}
     folder = storage.CampaignDir(out)
-    records = folder.prepare(identity, spec.text, start_over)
+    # the folder is written only once the cluster has taken the FMUs: a refused cluster leaves it as it was
+    records = folder.check(identity, start_over)
     missing = [i for i in range(spec.runs) if i not in records]
     result = Result(out, spec, spec.runs, 0)
     execution = {"total": spec.runs, "executed": 0}
+    claim = functools.partial(folder.claim, identity, spec.text, start_over)
     if missing:
         result.interrupted = _execute(spec, draws, missing, key, blobs, folder, records, execution, result,
-                                      client, workers, scheduler, security, dashboard, progress, stop_after, log)
+                                      client, workers, scheduler, security, dashboard, progress, stop_after, log,
+                                      claim)
+    else:
+        claim()
     result.executed, result.execution = execution["executed"], execution
     if result.interrupted:
         return result
@@ -297,8 +303,9 @@ def run_campaign(spec, out=None, fmus: pathlib.Path = DIST, workers: int | None 
 
 
 def _execute(spec, draws, missing, key, blobs, folder, records, execution, result, client, workers, scheduler,
-             security, dashboard, progress, stop_after, log) -> bool:
-    """Runs `missing` on dask; True if it stopped before the end."""
+             security, dashboard, progress, stop_after, log, claim) -> bool:
+    """Runs `missing` on dask, calling `claim()` once the workers are ready
+    (before the first run); True if it stopped before the end."""
     start = time.perf_counter()
     stopped_by_user, previous = False, None
     try:
@@ -308,6 +315,7 @@ def _execute(spec, draws, missing, key, blobs, folder, records, execution, resul
             else:
                 description = "the caller's client"
             _prepare_workers(client, blobs, key)
+            claim()
             slots = _slots(client)
             # the link of a scheduler not started here: where it serves a
             # dashboard (`dask scheduler` does unless --no-dashboard)

@@ -63,16 +63,15 @@ class CampaignDir:
         self.path = pathlib.Path(path)
         self.parts = self.path / "parts"
 
-    def prepare(self, identity: dict, spec_text: str, start_over: bool = False) -> dict[int, dict]:
-        """Makes the folder ready for `identity` and returns the records of
-        the runs already done ({run: record}). Raises `MismatchError` if it
-        holds another campaign's runs, unless `start_over`, which removes
-        them first."""
+    def check(self, identity: dict, start_over: bool = False) -> dict[int, dict]:
+        """The records of the runs of `identity` already done ({run: record};
+        none with `start_over`), writing nothing. Raises `MismatchError` if
+        the folder holds another campaign's runs, unless `start_over`."""
         identity = _normal(identity)
         marker = self.path / "campaign.json"
         if start_over:
-            self.clear()
-        elif marker.exists():
+            return {}
+        if marker.exists():
             old = json.loads(marker.read_text())
             if old.get("format") != FORMAT or old.get("identity") != identity:
                 diff = _differences(old.get("identity", {}), identity) if old.get("format") == FORMAT else ["format"]
@@ -82,11 +81,26 @@ class CampaignDir:
         elif self.parts.exists() and any(self.parts.iterdir()):
             raise MismatchError(f"{self.path}/parts holds runs of an unknown campaign (no campaign.json): "
                                 "rerun with --force to discard them, or choose another --out")
+        return self.records()
+
+    def claim(self, identity: dict, spec_text: str, start_over: bool = False):
+        """Makes the folder `identity`'s, after `check`: removes another
+        campaign's runs first with `start_over`, and writes campaign.json and
+        the spec of this invocation."""
+        if start_over:
+            self.clear()
         self.parts.mkdir(parents=True, exist_ok=True)
-        _write_atomic(marker, json.dumps({"format": FORMAT, "identity": identity}, indent=1) + "\n")
+        _write_atomic(self.path / "campaign.json",
+                      json.dumps({"format": FORMAT, "identity": _normal(identity)}, indent=1) + "\n")
         if spec_text:
             _write_atomic(self.path / "spec.toml", spec_text)
-        return self.records()
+
+    def prepare(self, identity: dict, spec_text: str, start_over: bool = False) -> dict[int, dict]:
+        """`check`, then `claim`: makes the folder ready for `identity` and
+        returns the records of the runs already done."""
+        records = self.check(identity, start_over)
+        self.claim(identity, spec_text, start_over)
+        return records
 
     def clear(self):
         """Removes this package's files from the folder (nothing else)."""
