@@ -14,7 +14,7 @@
 //!    rate and period that §11 compares with the linear model's.
 
 use control::controller::{Controller, Options, Reference, Sample};
-use control::law::{course_response_zero, slip_limited_gains, GainMargins, Gains};
+use control::law::{course_response_zero, reference_slip_angle, slip_angle, slip_limited_gains, GainMargins, Gains};
 use control::reference::Circle;
 use nalgebra::{Complex, Matrix3, Vector3};
 use vehicle::{Drive, Plant, PlantParams, Pose, Tolerances, Twist};
@@ -112,6 +112,29 @@ fn with_the_measured_slip_angle_alone_no_gains_decay_faster_than_one_per_second(
         span = span.map(|s| s * 0.1);
     }
     assert!((best.0 - 1.02).abs() < 0.005, "best decay with w = 1: {} 1/s at V_t, sqrt(V_y) = {:?}", best.0, best.1);
+}
+
+#[test]
+fn the_reference_slip_angle_and_the_steady_offset_its_shortfall_leaves() {
+    // §11: alpha_r is 0.201 rad in the paper's turn; the controller's slip angle, faded at
+    // standstill by v_alpha, falls short of atan(v_lat / v) at 8 m/s, and the kinematic law's
+    // steady state (k_y e2 + k_theta sin(e3 / L) = 0) turns that heading error into a lateral
+    // offset of k_theta / k_y times it.
+    let p = PlantParams::default();
+    let circle = Circle { x0: 0.0, y0: 0.0, theta0: 0.0, v: V_R, omega: OMEGA_R };
+    let v_alpha = Options::engineered().v_alpha;
+    let (alpha_r, _) = reference_slip_angle(&p, &circle.sample(0.0), v_alpha);
+    assert!((alpha_r - 0.201).abs() < 0.0005, "alpha_r {alpha_r}");
+    // the footprint balance's slip angle, C at 8 m/s along its course
+    let exact = (OMEGA_R * OMEGA_R * p.vehicle.l / (2.0 * p.terrain.mu_t * p.terrain.g)).atan();
+    let (v, v_lat) = (V_R * exact.cos(), V_R * exact.sin());
+    let shortfall = exact - slip_angle(v, v_lat, v_alpha);
+    assert!((shortfall - 1.4e-4).abs() < 0.05e-4, "slip-angle shortfall {shortfall} rad");
+    let g = slip_limited_gains(&Gains::default(), &p, V_R, OMEGA_R, &GainMargins::default());
+    let lever = g.k_theta / g.k_y;
+    assert!((lever - 10.7).abs() < 0.05, "k_theta / k_y = {lever} m");
+    // 1.5 mm of the 1.8 mm the paper's turn ends with (`tracked-fmus study design`)
+    assert!((lever * shortfall - 1.5e-3).abs() < 0.05e-3, "offset {} m", lever * shortfall);
 }
 
 /// The communication step, s.

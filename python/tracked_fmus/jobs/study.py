@@ -9,7 +9,12 @@ writes a Markdown table; together they make docs/results.md.
   ground and the load;
 - `estimation`: the estimate's errors against the sensors' noise levels;
 - `estimation_study`: the estimator in the loop over many seeds, both
-  masters, and the heading alignment from an unknown start.
+  masters, and the heading alignment from an unknown start;
+- `glitch`: one step of absurd feedback, how far the vehicle is from the
+  undisturbed run half a second later, both masters, the estimated loop over
+  many seeds;
+- `design`: the controller's and the estimator's design choices against
+  their alternatives (`course_speed`, the slip-angle weight, `use_encoders`).
 
 The campaigns go below `--campaigns` (one folder per study), each study's
 table into `<campaigns>/<study>.md`, and when every study has a table there,
@@ -22,7 +27,8 @@ import pathlib
 import time
 
 from tracked_fmus import __version__
-from tracked_fmus.jobs import estimation_study, estimation_table, one_of, robustness, terrain_study
+from tracked_fmus.jobs import (design_study, estimation_study, estimation_table, glitch_study, one_of, robustness,
+                               terrain_study)
 
 #: study -> (title, default seeds per cell)
 STUDIES = {
@@ -30,6 +36,8 @@ STUDIES = {
     "terrain": ("Ground the loop was not told about", terrain_study.SEEDS),
     "estimation": ("Estimation errors against the sensors' noise", estimation_table.SEEDS),
     "estimation_study": ("The estimator in the loop over many seeds", 50),
+    "glitch": ("One step of absurd feedback", glitch_study.SEEDS),
+    "design": ("Design choices against their alternatives", design_study.SEEDS),
 }
 
 
@@ -46,6 +54,10 @@ def run_study(name: str, fmus: pathlib.Path, campaigns: pathlib.Path, seeds: int
         return estimation_table.table(estimation_table.study(fmus, folder, seeds, workers)) + "\n"
     if name == "estimation_study":
         return estimation_study.table(estimation_study.study(fmus, seeds)) + "\n"
+    if name == "glitch":
+        return glitch_study.table(glitch_study.study(fmus, seeds)) + "\n"
+    if name == "design":
+        return design_study.table(design_study.study(fmus, seeds)) + "\n"
     raise KeyError(name)
 
 
