@@ -10,7 +10,7 @@
 //! 2. The simulated loop: the controller (engineered, perfect state feedback, one step of
 //!    latency at 1 ms) and the vehicle crate's plant in the paper's turn; at 5 s a copy of the
 //!    loop has the vehicle moved 5 cm outwards. The difference of the two runs' distances to
-//!    the circle is the loop's answer to the offset; a fit of damped modes to it gives the decay
+//!    the circle is the loop's answer to the offset (the same for 2 cm: linear); a fit of damped modes to it gives the decay
 //!    rate and period that §11 compares with the linear model's.
 
 use control::controller::{Controller, Options, Reference, Sample};
@@ -227,27 +227,31 @@ fn fit_modes(t: &[f64], d: &[f64]) -> (f64, f64, f64, f64) {
     (best.1[0], best.1[1], best.1[2], (best.0 / total).sqrt())
 }
 
-#[test]
-fn the_simulated_loop_answers_a_lateral_offset_as_the_linear_model_predicts() {
-    // The paper's run to 5 s (on its circle by then), then the same loop with the vehicle 5 cm outwards.
+/// The loop's answer to moving the vehicle `offset` metres outwards at 5 s of the paper's turn:
+/// the difference of the distances to the circle, from 0.3 s on (past the fast modes of the inner
+/// loops), every 10 ms; and the fitted `(sigma, w, rho, misfit)` of [`fit_modes`].
+fn answer_to_offset(offset: f64) -> (f64, f64, f64, f64) {
     let mut base = Loop::paper();
     base.run(5000);
     let mut moved = base.clone();
     let pose = &mut moved.plant.state.pose;
     let radial = (pose.y + V_R / OMEGA_R.abs()).atan2(pose.x);
-    let offset = 0.05;
     (pose.x, pose.y) = (pose.x + offset * radial.cos(), pose.y + offset * radial.sin());
     let steps = 6000;
     let d: Vec<f64> = base.run(steps).iter().zip(moved.run(steps)).map(|(b, m)| m - b).collect();
-    // Fit from 0.3 s on (past the fast modes of the inner loops), every 10 ms.
-    let samples: Vec<(f64, f64)> = d
+    let (t, d): (Vec<f64>, Vec<f64>) = d
         .iter()
         .enumerate()
         .filter(|(k, _)| (k + 1) % 10 == 0 && k + 1 >= 300)
         .map(|(k, &d)| ((k + 1) as f64 * H, d))
-        .collect();
-    let (t, d): (Vec<f64>, Vec<f64>) = samples.into_iter().unzip();
-    let (sigma, w, rho, misfit) = fit_modes(&t, &d);
+        .unzip();
+    fit_modes(&t, &d)
+}
+
+#[test]
+fn the_simulated_loop_answers_a_lateral_offset_as_the_linear_model_predicts() {
+    // The paper's run to 5 s (on its circle by then), then the same loop with the vehicle 5 cm outwards.
+    let (sigma, w, rho, misfit) = answer_to_offset(0.05);
     let period = 2.0 * std::f64::consts::PI / w;
     eprintln!("simulated loop: decay {sigma:.3} 1/s, period {period:.3} s, real mode {rho:.3} 1/s, relative misfit {misfit:.4}");
     assert!(misfit < 0.05, "three modes do not describe the answer (relative misfit {misfit})");
@@ -260,4 +264,13 @@ fn the_simulated_loop_answers_a_lateral_offset_as_the_linear_model_predicts() {
     assert!(sigma > 1.02, "decay {sigma} 1/s: no faster than the w = 1 design could be");
     assert!((period - 3.47).abs() < 0.15 * 3.47, "period {period} s against the linear model's 3.47");
     assert!((rho - 1.71).abs() < 0.3 * 1.71, "real mode {rho} 1/s against the linear model's 1.71");
+    // The answer is linear in the offset: 2 cm gives the same modes (to 2 %).
+    let (sigma_2, w_2, rho_2, _) = answer_to_offset(0.02);
+    eprintln!(
+        "2 cm: decay {sigma_2:.3} 1/s, period {:.3} s, real mode {rho_2:.3} 1/s",
+        2.0 * std::f64::consts::PI / w_2
+    );
+    for (a, b) in [(sigma, sigma_2), (w, w_2), (rho, rho_2)] {
+        assert!((a - b).abs() < 0.02 * a, "5 cm {a}, 2 cm {b}");
+    }
 }

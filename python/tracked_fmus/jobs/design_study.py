@@ -16,7 +16,7 @@ alternatives, the figures docs/model.md §11 and §14 and docs/fmus.md quote:
   estimator and noisy sensors over SEEDS noise seeds;
 - the estimator's `use_encoders` off (default) and on, the paper's turn and
   the tramming circle with noisy sensors over SEEDS noise seeds: the
-  estimate's heading RMS over [2 s, T] and the distance to the path,
+  estimate's heading and yaw-rate RMS over [2 s, T] and the distance to the path,
   median / p95 / worst.
 
 The perfect-feedback runs are deterministic (one run each). Markdown tables.
@@ -76,7 +76,8 @@ def perfect_run(fmus: pathlib.Path, overrides: dict) -> dict:
 
 
 def noisy_cells(fmus: pathlib.Path, name: str, seeds: int, controller=None, estimator=None):
-    """(estimate heading RMS deg, distance to the path m) of each seed, None where the run failed."""
+    """(estimate heading RMS deg, distance to the path m, yaw-rate RMS rad/s) of each seed, None where the run
+    failed."""
     cells = []
     for k in range(seeds):
         scenario = copy.deepcopy(S.SCENARIOS[name])
@@ -84,7 +85,7 @@ def noisy_cells(fmus: pathlib.Path, name: str, seeds: int, controller=None, esti
         m = S.metrics(scenario, S.simulate(fmus, scenario, controller_overrides=controller,
                                            estimator_overrides=estimator))
         cells.append(None if "est_heading_rms_deg" not in m or m["spin_out"]
-                     else (m["est_heading_rms_deg"], m["distance_max_m"]))
+                     else (m["est_heading_rms_deg"], m["distance_max_m"], m["est_yaw_rate_rms_rad_s"]))
     return cells
 
 
@@ -133,10 +134,11 @@ def table(result) -> str:
         lines.append(f"| {label} | {_spread(d, 2)} | {sum(x > 5.0 for x in d)} | {cells.count(None)} |")
     lines += ["", f"The estimator's `use_encoders`, noisy sensors (acc 0.02 m/s^2, GPS 0.02 m at 10 Hz, encoders 0.01 rad/s), "
               f"noise seeds {FIRST_SEED} to {FIRST_SEED + seeds - 1}; median / p95 / worst.", "",
-              "| loop | use_encoders | heading RMS [deg] | distance to the path [cm] | from [s] | failed |",
-              "|---|---|---|---|---|---|"]
+              "| loop | use_encoders | heading RMS [deg] | yaw-rate RMS [rad/s] | distance to the path [cm] | from [s] "
+              "| failed |", "|---|---|---|---|---|---|---|"]
     for label, use, t_from, cells in result["encoders"]:
         ok = [c for c in cells if c is not None]
         lines.append(f"| {label} | {'on' if use else 'off'} | {_spread([c[0] for c in ok], 3)} | "
+                     f"{_spread([c[2] for c in ok], 4)} | "
                      f"{_spread([100 * c[1] for c in ok], 2)} | {t_from:g} | {len(cells) - len(ok)} |")
     return "\n".join(lines)
