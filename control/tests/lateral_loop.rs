@@ -10,8 +10,9 @@
 //! 2. The simulated loop: the controller (engineered, perfect state feedback, one step of
 //!    latency at 1 ms) and the vehicle crate's plant in the paper's turn; at 5 s a copy of the
 //!    loop has the vehicle moved 5 cm outwards. The difference of the two runs' distances to
-//!    the circle is the loop's answer to the offset (the same for 2 cm: linear); a fit of damped modes to it gives the decay
-//!    rate and period that §11 compares with the linear model's.
+//!    the circle is the loop's answer to the offset (the same for 2 cm: linear); a fit of
+//!    damped modes to it gives the decay rate and period that §11 compares with the linear
+//!    model's.
 
 use control::controller::{Controller, Options, Reference, Sample};
 use control::law::{course_response_zero, reference_slip_angle, slip_angle, slip_limited_gains, GainMargins, Gains};
