@@ -14,6 +14,9 @@ alternatives, the figures docs/model.md §11 and §14 and docs/fmus.md quote:
   twist limit releases the approach (the last step `twist_limited`) with the
   distance to the path then; the 0.4.0 design and the default also with the
   estimator and noisy sensors over SEEDS noise seeds;
+- `learn_mu_t` off (default) and on, perfect feedback, the paper's turn on
+  plant `mu_t` of LEARN_GROUNDS (the controller at 0.8): the distance to the
+  path for t >= 5 s and t >= 8 s;
 - the estimator's `use_encoders` off (default) and on, the paper's turn and
   the tramming circle with noisy sensors over SEEDS noise seeds: the
   estimate's heading and yaw-rate RMS over [2 s, T] and the distance to the path,
@@ -50,6 +53,7 @@ NEAR_040 = [{**W_ONE, "heading_margin": 2.5 * f, "lateral_margin": 3.5 * g}
             for f, g in itertools.product((0.9, 1.0, 1.1), repeat=2)]
 #: (label, controller overrides) of the noisy estimated paper's turn
 NOISY_DESIGNS = [DESIGNS[0], DESIGNS[3]]
+LEARN_GROUNDS = [0.66, 0.70, 0.90, 0.96]
 ENCODER_LOOPS = [("paper's turn, 8 m/s", "D_estimated_paper_noisy"),
                  ("tramming circle, 1 m/s", "D_estimated_tramming_noisy")]
 
@@ -75,6 +79,17 @@ def perfect_run(fmus: pathlib.Path, overrides: dict) -> dict:
             "distance_at_release_m": float(abs(np.hypot(data["plant.x"][k] - cx, data["plant.y"][k] - cy) - radius))}
 
 
+def learn_run(fmus: pathlib.Path, mu_t: float, learn: bool):
+    """(distance for t >= 5 s, for t >= 8 s) in m, None if the run failed or spun out."""
+    scenario = copy.deepcopy(S.SCENARIOS[PERFECT])
+    data = S.simulate(fmus, scenario, plant_overrides={"mu_t": mu_t}, controller_overrides={"learn_mu_t": learn})
+    m = S.metrics(scenario, data)
+    if m.get("spin_out") or "distance_max_m" not in m:
+        return None
+    idx = S.path_points(scenario, data["time"], 8.0)
+    return m["distance_max_m"], float(S.path_errors(scenario, data, idx)[0].max())
+
+
 def noisy_cells(fmus: pathlib.Path, name: str, seeds: int, controller=None, estimator=None):
     """(estimate heading RMS deg, distance to the path m, yaw-rate RMS rad/s) of each seed, None where the run
     failed."""
@@ -94,6 +109,8 @@ def study(fmus: pathlib.Path, seeds: int = SEEDS, progress=print):
     progress("  perfect feedback: designs done")
     near = [perfect_run(fmus, o) for o in NEAR_040]
     progress("  perfect feedback: w = 1 near the 0.4.0 margins done")
+    learn = [(mu_t, learn_run(fmus, mu_t, False), learn_run(fmus, mu_t, True)) for mu_t in LEARN_GROUNDS]
+    progress("  perfect feedback: learn_mu_t done")
     noisy = []
     for label, overrides in NOISY_DESIGNS:
         noisy.append((label, noisy_cells(fmus, "D_estimated_paper_noisy", seeds, controller=overrides)))
@@ -104,7 +121,7 @@ def study(fmus: pathlib.Path, seeds: int = SEEDS, progress=print):
             cells = noisy_cells(fmus, name, seeds, estimator={"use_encoders": use})
             encoders.append((label, use, S.SCENARIOS[name].t_metrics, cells))
             progress(f"  {label}, use_encoders {use}: {seeds} seeds done")
-    return {"designs": designs, "near_040": near, "noisy": noisy, "encoders": encoders}
+    return {"designs": designs, "near_040": near, "learn": learn, "noisy": noisy, "encoders": encoders}
 
 
 def _spread(a, digits) -> str:
@@ -125,6 +142,15 @@ def table(result) -> str:
     d = [100 * r["distance_max_m"] for r in near]
     lines += ["", f"w = 1 at margins within 10 % of 2.5 / 3.5 (each x 0.9, 1, 1.1; {len(result['near_040'])} runs, "
               f"{len(result['near_040']) - len(near)} failed): distance for t >= 5 s {min(d):.2f} to {max(d):.2f} cm.", ""]
+    lines += ["Perfect state feedback, the paper's turn on the plant's mu_t as in the row, the controller's 0.8: "
+              "distance to the path [cm] for t >= 5 s / t >= 8 s.", "",
+              "| plant mu_t | learn_mu_t off | learn_mu_t on |", "|---|---|---|"]
+    for mu_t, off, on in result["learn"]:
+        cell = ["spun out or failed" if c is None else
+                (f"{100 * c[0]:.2f} / {100 * c[1]:.2f}" if c[0] < 1.0 else f"{c[0]:.2f} m / {c[1]:.2f} m")
+                for c in (off, on)]
+        lines.append(f"| {mu_t:.2f} | {cell[0]} | {cell[1]} |")
+    lines.append("")
     seeds = max(len(c) for *_, c in result["encoders"])
     lines += [f"The paper's turn with the estimator, noisy sensors (D_estimated_paper_noisy), noise seeds {FIRST_SEED} to "
               f"{FIRST_SEED + seeds - 1}; distance to the path for t >= 5 s, median / p95 / worst.", "",

@@ -14,7 +14,10 @@ writes a Markdown table; together they make docs/results.md.
   undisturbed run half a second later, both masters, the estimated loop over
   many seeds;
 - `design`: the controller's and the estimator's design choices against
-  their alternatives (`course_speed`, the slip-angle weight, `use_encoders`).
+  their alternatives (`course_speed`, the slip-angle weight, `use_encoders`);
+- `mismatch`: what `health` reads when the estimator is not told a parameter
+  of the plant's (the README's wiring section);
+- `host_step`: the tracking at communication steps from 1 ms to 100 ms.
 
 The campaigns go below `--campaigns` (one folder per study), each study's
 table into `<campaigns>/<study>.md`, and when every study has a table there,
@@ -27,8 +30,8 @@ import pathlib
 import time
 
 from tracked_fmus import __version__
-from tracked_fmus.jobs import (design_study, estimation_study, estimation_table, glitch_study, one_of, robustness,
-                               terrain_study)
+from tracked_fmus.jobs import (design_study, estimation_study, estimation_table, glitch_study, host_step_study,
+                               mismatch_study, one_of, robustness, terrain_study)
 
 #: study -> (title, default seeds per cell)
 STUDIES = {
@@ -38,6 +41,8 @@ STUDIES = {
     "estimation_study": ("The estimator in the loop over many seeds", 50),
     "glitch": ("One step of absurd feedback", glitch_study.SEEDS),
     "design": ("Design choices against their alternatives", design_study.SEEDS),
+    "mismatch": ("What the estimator is not told", mismatch_study.SEEDS),
+    "host_step": ("Communication steps other than 1 ms", host_step_study.SEEDS),
 }
 
 
@@ -58,6 +63,10 @@ def run_study(name: str, fmus: pathlib.Path, campaigns: pathlib.Path, seeds: int
         return glitch_study.table(glitch_study.study(fmus, seeds)) + "\n"
     if name == "design":
         return design_study.table(design_study.study(fmus, seeds)) + "\n"
+    if name == "mismatch":
+        return mismatch_study.table(mismatch_study.study(fmus, seeds)) + "\n"
+    if name == "host_step":
+        return host_step_study.table(host_step_study.study(fmus, seeds)) + "\n"
     raise KeyError(name)
 
 
