@@ -327,30 +327,65 @@ fn limited_gains(model: &PlantParams, gains: &Gains, options: &Options, referenc
     }
 }
 
-/// The largest communication step, s, at which the loop still tracks as designed, for the
-/// velocity-loop gain `k_p` (1/s) and a reference turn of lateral acceleration `lateral_accel`
-/// (m/s2, `v_ref |omega_ref|`) on ground of grip `mu_t g` (m/s2):
-/// `h_max = (1 - lateral_accel / (mu_t g)) / k_p`.
+/// The share of the ground's grip `mu_t g` (m/s2) a turn of lateral acceleration `lateral_accel`
+/// (m/s2, `v_ref |omega_ref|`) leaves for the loop's corrections, `1 - |lateral_accel| / (mu_t g)`,
+/// at least 0.
+pub fn grip_share(lateral_accel: f64, grip: f64) -> f64 {
+    if grip > 0.0 {
+        (1.0 - lateral_accel.abs() / grip).max(0.0)
+    } else {
+        0.0
+    }
+}
+
+/// The velocity-loop gain (1/s) the law uses at a communication step of `h` seconds, for the
+/// gain `k_p` set, the along-track gain `k_x` (1/s) and a reference turn of lateral acceleration
+/// `lateral_accel` on ground of grip `mu_t g` (m/s2), of share `S` ([`grip_share`]):
 ///
-/// - `1 / k_p`: the law asks the tracks for the acceleration `k_p e_v` and the stiff slip
-///   delivers it within the sample, so with the one step of computation latency the twist error
-///   runs `e[k+1] = e[k] - h k_p e[k-1]`, whose roots have `|z|^2 = h k_p`: stable, and
-///   without overshoot past the command, only for `h k_p < 1`.
-/// - `1 - lateral_accel / (mu_t g)`: in a turn the ground's friction carries the turn's lateral
-///   acceleration and only this share of it is left for the loop's corrections. The ringing a
-///   coarser step leaves in the demanded track forces then reaches the traction limit, and the
-///   loop falls into a limit cycle on it (the paper's turn at 8 m/s, 82 % of `mu_t g`: 0.5 cm off
-///   the path at a 6 ms step, 14 cm at 7 ms). That the bound shrinks in proportion to this share
-///   is measured, not derived: on 10 m to 20 m circles at 4 m/s to 8 m/s, 20 % to 82 % of
-///   `mu_t g`, every step up to the bound tracks as 1 ms does, and tracking breaks down at 1.0
-///   to 1.4 times it in the turns near the grip (61 % and 82 %), later in gentler ones (tramming
-///   at 1 m/s still tracks at a 100 ms step, 3.6 times its bound).
+/// - `k_p` itself while `h k_p <= S` (bit for bit: up to 5.1 ms in the paper's turn, 27 ms
+///   tramming);
+/// - beyond, `S / h`: the gain that keeps `h k_p` at the share. With one step of latency the law's
+///   correction of a twist error arrives a step late, and the loop rings at `|z|^2 = h k_p`
+///   (docs/model.md §14); in a turn only the share `S` of the traction is left for that ringing,
+///   and a ringing larger than it saturates the traction on alternate steps and locks into a
+///   limit cycle (the paper's turn at 10 ms: 16 cm off, the track forces demanded 3.5 times the
+///   traction limit). That the bound is `h k_p <= S` is measured (10 m to 20 m circles, 4 to
+///   8 m/s), not derived;
+/// - but not below the floor [`velocity_gain_floor`], `max(S k_p, k_x / 2)`: the gain falls at
+///   most in the share's proportion (a gentle turn keeps nearly all of it: tramming at 50 ms
+///   with `k_p` 36 holds its path to 0.01 cm, at `S / h` it would be slower than the kinematic
+///   loop it serves), and no lower than half the along-track gain (the velocity loop must stay
+///   faster than the kinematic loop it serves: the paper's turn at 50 ms with `k_p` 3.7 is lost).
 ///
-/// The paper's gains give 5.1 ms in the paper's turn (8 m/s, 10 m radius, `mu_t` 0.8) and
-/// 27 ms tramming at 1 m/s on the same circle. A turn at or beyond the grip gives 0.
-pub fn largest_design_step(k_p: f64, lateral_accel: f64, grip: f64) -> f64 {
-    let share = if grip > 0.0 { (1.0 - lateral_accel.abs() / grip).max(0.0) } else { 0.0 };
-    share / k_p.max(f64::MIN_POSITIVE)
+/// A turn at or beyond the grip (`S = 0`) has no design step and keeps `k_p`.
+pub fn scheduled_velocity_gain(k_p: f64, k_x: f64, h: f64, lateral_accel: f64, grip: f64) -> f64 {
+    let share = grip_share(lateral_accel, grip);
+    if share == 0.0 || h * k_p <= share {
+        k_p
+    } else {
+        (share / h).max(velocity_gain_floor(k_p, k_x, share))
+    }
+}
+
+/// The lowest gain [`scheduled_velocity_gain`] lowers `k_p` to, 1/s: `max(S k_p, k_x / 2)` for
+/// the grip share `S`, and never above `k_p`.
+pub fn velocity_gain_floor(k_p: f64, k_x: f64, share: f64) -> f64 {
+    (share * k_p).max(k_x / 2.0).min(k_p)
+}
+
+/// The largest communication step, s, at which the loop tracks as designed, for the velocity
+/// gain `k_p` and along-track gain `k_x` (1/s) and a reference turn of lateral acceleration
+/// `lateral_accel` (m/s2) on ground of grip `mu_t g` (m/s2): the step at which the scheduled gain
+/// ([`scheduled_velocity_gain`]) reaches its floor, `h_max = S / max(S k_p, k_x / 2)`, `S` the
+/// grip share. Within it `h k_p(h) <= S`; beyond it the floor holds and `h k_p(h)` exceeds the
+/// share.
+///
+/// The paper's gains give `1 / k_p` = 27.8 ms in the paper's turn (8 m/s, 10 m radius, `mu_t`
+/// 0.8: 20 ms tracks to 0.2 cm, 40 ms is lost) and tramming at 1 m/s on the same circle. Before the
+/// schedule it was `S / k_p`, 5.1 ms and 27 ms. A turn at or beyond the grip gives 0.
+pub fn largest_design_step(k_p: f64, k_x: f64, lateral_accel: f64, grip: f64) -> f64 {
+    let share = grip_share(lateral_accel, grip);
+    share / velocity_gain_floor(k_p, k_x, share).max(f64::MIN_POSITIVE)
 }
 
 fn twist_of(fb: &PlanarState) -> [f64; 3] {
@@ -502,7 +537,7 @@ impl Controller {
     /// forces, and the sprocket speeds that develop them (the inverted traction and slip laws).
     fn dynamic_stage(&self, fb: &PlanarState, rate: &TwistRate, k: &KinematicCommand) -> ControlOutput {
         let p = &self.model;
-        let g = &self.effective_gains;
+        let g = &self.sample_gains();
         let big_l = p.gyration_length();
         let tw = &fb.twist;
         let (u, u_dot) = icr_offset_and_rate(tw.v_lat, tw.omega, rate, p.vehicle.l / 2.0);
@@ -665,18 +700,41 @@ impl Controller {
         self.options.learn_friction.then(|| self.state.friction.ground()).flatten()
     }
 
-    /// The largest communication step the loop is designed for, s: [`largest_design_step`] for
-    /// the velocity gain `k_p` in use and the reference's peak lateral acceleration on the ground
-    /// the law takes (with pacing on, at most the share `friction_margin` of `mu_t g` the
-    /// followed reference may ask for).
-    pub fn largest_design_step(&self) -> f64 {
+    /// The reference's peak lateral acceleration on the ground the law takes (with pacing on, at
+    /// most the share `friction_margin` of `mu_t g` the followed reference may ask for) and that
+    /// grip `mu_t g`, m/s2.
+    fn peak_lateral_accel_and_grip(&self) -> (f64, f64) {
         let (v_peak, omega_peak) = self.reference.peak_twist();
         let grip = self.model.terrain.mu_t * self.model.terrain.g;
         let mut lateral_accel = v_peak * omega_peak;
         if let Some(p) = self.options.pacing.get() {
             lateral_accel = lateral_accel.min(p.friction_margin * grip);
         }
-        largest_design_step(self.effective_gains.k_p, lateral_accel, grip)
+        (lateral_accel, grip)
+    }
+
+    /// The largest communication step the loop is designed for, s: [`largest_design_step`] for
+    /// the gains in use and the reference's peak lateral acceleration on the ground the law takes.
+    pub fn largest_design_step(&self) -> f64 {
+        let (lateral_accel, grip) = self.peak_lateral_accel_and_grip();
+        largest_design_step(self.effective_gains.k_p, self.effective_gains.k_x, lateral_accel, grip)
+    }
+
+    /// The velocity gain the law uses at a communication step of `h` seconds
+    /// ([`scheduled_velocity_gain`] of `k_p` in use for the reference's turn on the ground the law
+    /// takes): `k_p` itself up to the step [`largest_design_step`] gives for it.
+    pub fn velocity_gain(&self, h: f64) -> f64 {
+        let (lateral_accel, grip) = self.peak_lateral_accel_and_grip();
+        scheduled_velocity_gain(self.effective_gains.k_p, self.effective_gains.k_x, h, lateral_accel, grip)
+    }
+
+    /// The gains the law uses at the coming sample: those in use, the velocity gain scheduled by
+    /// the step of the sample the memory was last advanced over (unscheduled before the first).
+    fn sample_gains(&self) -> Gains {
+        match self.state.previous {
+            Some((_, _, h)) => Gains { k_p: self.velocity_gain(h), ..self.effective_gains },
+            None => self.effective_gains,
+        }
     }
 
     /// How far over a step of `h` seconds the fed-back twist is extrapolated at the rates the law
@@ -688,7 +746,7 @@ impl Controller {
     /// `(1 - exp(-h/tau)) (1 + H/tau) > 2`; at `H <= tau/2` it never does). Within the design
     /// steps (10 ms with the default gains and filters) this is `h` itself.
     fn extrapolation_horizon(&self, h: f64) -> f64 {
-        let mut cap = 1.0 / self.effective_gains.k_p;
+        let mut cap = 1.0 / self.velocity_gain(h);
         if let Some(tau) = self.options.derivative_filter.get() {
             cap = cap.min(tau / 2.0);
         }
@@ -781,24 +839,58 @@ mod tests {
     }
 
     #[test]
-    fn the_design_step_is_the_latency_bound_of_the_velocity_loop_shrunk_by_the_grip_the_turn_uses() {
-        let k_p = Gains::default().k_p;
+    fn the_velocity_gain_is_the_one_set_up_to_the_old_design_step_and_then_keeps_h_k_p_at_the_grip_share() {
+        let Gains { k_p, k_x, .. } = Gains::default();
         let grip = 0.8 * 9.81;
-        assert_eq!(largest_design_step(k_p, 0.0, grip), 1.0 / k_p, "no turn: h k_p < 1");
-        // the paper's turn, 8 m/s at 0.8 rad/s: 5.1 ms (5 ms tracks to 0.5 cm, 7 ms rings on the
-        // traction limit); tramming at 1 m/s on the same circle: 27 ms (20 ms tracks)
-        let paper = largest_design_step(k_p, 8.0 * 0.8, grip);
-        assert!((5.0e-3..5.2e-3).contains(&paper), "{paper}");
-        let tramming = largest_design_step(k_p, 1.0 * 0.1, grip);
-        assert!((2.7e-2..2.8e-2).contains(&tramming), "{tramming}");
-        assert_eq!(largest_design_step(k_p, -6.4, grip), paper, "either turn");
-        assert_eq!(largest_design_step(k_p, 1.1 * grip, grip), 0.0, "a turn the ground cannot carry");
+        let paper = 8.0 * 0.8;
+        let share = 1.0 - paper / grip;
+        // up to S / k_p (5.1 ms in the paper's turn) the gain set, bit for bit
+        for h in [1e-3, 2e-3, 5e-3, share / k_p] {
+            assert_eq!(scheduled_velocity_gain(k_p, k_x, h, paper, grip).to_bits(), k_p.to_bits(), "{h}");
+        }
+        // beyond, h k_p(h) = S: 18.5 at 10 ms, 9.2 at 20 ms
+        for h in [1e-2, 2e-2, 2.7e-2] {
+            let g = scheduled_velocity_gain(k_p, k_x, h, paper, grip);
+            assert!((h * g - share).abs() < 1e-12, "{h}: {g}");
+        }
+        // down to the floor max(S k_p, k_x / 2), reached at h_max = 1 / k_p
+        assert_eq!(velocity_gain_floor(k_p, k_x, share), share * k_p);
+        assert_eq!(scheduled_velocity_gain(k_p, k_x, 0.1, paper, grip), share * k_p);
+        // tramming (1 m/s at 0.1 rad/s): nearly the whole grip is left, the gain hardly falls
+        let tramming = 1.0 * 0.1;
+        assert_eq!(scheduled_velocity_gain(k_p, k_x, 2e-2, tramming, grip), k_p);
+        assert!(scheduled_velocity_gain(k_p, k_x, 5e-2, tramming, grip) > 0.98 * k_p);
+        // a slippery turn: the floor is half the along-track gain
+        assert_eq!(velocity_gain_floor(k_p, k_x, 0.1), k_x / 2.0);
+        // a gain set below the floor is never raised; a turn beyond the grip keeps the gain
+        assert_eq!(scheduled_velocity_gain(4.0, k_x, 0.1, paper, grip), 4.0);
+        assert_eq!(scheduled_velocity_gain(k_p, k_x, 0.1, 1.1 * grip, grip), k_p);
+    }
+
+    #[test]
+    fn the_design_step_is_where_the_scheduled_gain_reaches_its_floor() {
+        let Gains { k_p, k_x, .. } = Gains::default();
+        let grip = 0.8 * 9.81;
+        assert_eq!(largest_design_step(k_p, k_x, 0.0, grip), 1.0 / k_p, "no turn: h k_p < 1");
+        // the paper's turn (8 m/s at 0.8 rad/s) and tramming (1 m/s at 0.1 rad/s): 1 / k_p, 27.8 ms
+        for lateral_accel in [8.0 * 0.8, -6.4, 1.0 * 0.1] {
+            let h_max = largest_design_step(k_p, k_x, lateral_accel, grip);
+            assert!((h_max - 1.0 / k_p).abs() < 1e-15, "{lateral_accel}: {h_max}");
+            let share = grip_share(lateral_accel, grip);
+            let at = scheduled_velocity_gain(k_p, k_x, h_max, lateral_accel, grip);
+            assert!((h_max * at - share).abs() < 1e-12, "h k_p(h) reaches the share at h_max");
+        }
+        assert_eq!(largest_design_step(k_p, k_x, 1.1 * grip, grip), 0.0, "a turn the ground cannot carry");
         // the controller's: its reference's peak twist on its ground, the turn capped by pacing
         let c = controller();
-        assert!((c.largest_design_step() - paper).abs() < 1e-15);
+        assert!((c.largest_design_step() - 1.0 / k_p).abs() < 1e-15);
+        assert_eq!(c.velocity_gain(1e-3), k_p);
+        assert!((c.velocity_gain(1e-2) * 1e-2 - grip_share(6.4, grip)).abs() < 1e-12);
         let mut slippery = controller();
         slippery.set_lateral_friction(0.6);
-        let capped = largest_design_step(k_p, 0.9 * 0.6 * 9.81, 0.6 * 9.81);
+        // pacing caps the turn at 0.9 mu_t g: a share of 0.1, the floor k_x / 2, h_max 16.7 ms
+        let capped = largest_design_step(k_p, k_x, 0.9 * 0.6 * 9.81, 0.6 * 9.81);
+        assert!((capped - 0.1 / (k_x / 2.0)).abs() < 1e-12, "{capped}");
         assert!((slippery.largest_design_step() - capped).abs() < 1e-15);
         let mut unpaced = slippery.clone();
         unpaced.options.pacing = unpaced.options.pacing.off();

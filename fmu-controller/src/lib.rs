@@ -415,7 +415,7 @@ impl Model for TrackedVehicleController {
         );
         // Appended last, so that the value references of every earlier variable stay.
         vars.push(
-            bind!(Variable::output("h_max", "The largest communication step the loop is designed for: (1 - a_lat/(mu_t g))/k_p, a_lat the reference's peak lateral acceleration v_ref |omega_ref| (with pace_to_ground at most friction_margin mu_t g), mu_t the ground the law takes. A longer step is taken (the first one returns fmi2Warning once, and step_beyond_design turns true) with the sprocket commands rate-limited, but the tracking degrades", Some("s")), |s: Self| s.h_max)
+            bind!(Variable::output("h_max", "The largest communication step the loop is designed for: S / max(S k_p, k_x/2), S = 1 - a_lat/(mu_t g) the share of the grip the reference's turn leaves (a_lat its peak lateral acceleration v_ref |omega_ref|, with pace_to_ground at most friction_margin mu_t g; mu_t the ground the law takes); 1/k_p = 27.8 ms with the paper's gains in any turn the ground carries with pacing. Beyond S/k_p the velocity gain is lowered to S/h, no lower than max(S k_p, k_x/2), and h_max is where it reaches that floor. A longer step is taken (the first one returns fmi2Warning once, and step_beyond_design turns true) with the sprocket commands rate-limited, but the tracking degrades", Some("s")), |s: Self| s.h_max)
                 .depends_on(&[]),
         );
         vars.push(
@@ -481,11 +481,12 @@ impl Model for TrackedVehicleController {
             self.step_beyond_design = true;
             ctx.warn(&format!(
                 "communicationStepSize {} s is beyond the steps this controller is designed for, up to \
-                 h_max = {} s for this reference and ground ((1 - a_lat/(mu_t g))/k_p). The step is taken, \
-                 with the sprocket commands rate-limited to what the traction can follow, so the commands \
-                 stay bounded, but expect the tracking to degrade (centimetres to metres off the path, \
-                 ringing on the traction limit); use a step of at most h_max s. Said once per instance: \
-                 the output step_beyond_design stays true",
+                 h_max = {} s for this reference and ground (S / max(S k_p, k_x/2), S = 1 - a_lat/(mu_t g): \
+                 the step at which the velocity gain, lowered with the step to k_p = S/h, reaches its floor). \
+                 The step is taken, with the sprocket commands rate-limited to what the traction can follow, \
+                 so the commands stay bounded, but expect the tracking to degrade (centimetres to metres off \
+                 the path, ringing on the traction limit); use a step of at most h_max s. Said once per \
+                 instance: the output step_beyond_design stays true",
                 fmi2::logging::Num(step),
                 fmi2::logging::Num(h_max)
             ));

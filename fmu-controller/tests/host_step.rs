@@ -1,5 +1,9 @@
 //! The controller at the communication step the host chooses, with perfect state feedback: the
-//! FMU (through the FMI layer's `Harness`) against `vehicle::Plant`, stepped as a master does.
+//! FMU (through the FMI layer's `Harness`) against `vehicle::Plant`, stepped as a master does
+//! (docs/host-step.md). Within the design step `h_max` the paper's turn holds its path to 5 cm
+//! from t = 5 s, and tramming (circle and waypoint path) to 2 cm from t = 10 s up to 50 ms; beyond
+//! `h_max` the step is taken, said, and the commands stay finite, within their limits and do not
+//! flip between them.
 
 use fmi2::harness::Harness;
 use fmi2::Model;
@@ -62,6 +66,8 @@ struct Run {
     step_beyond_design: bool,
     /// Largest change of a sprocket command from one step to the next, rad/s.
     largest_command_change: f64,
+    /// Largest sprocket command magnitude, rad/s.
+    largest_command: f64,
     all_finite: bool,
 }
 
@@ -97,8 +103,14 @@ fn run(scenario: Scenario, h: f64) -> Run {
         _ => vec![],
     };
     let n = (scenario.t_end() / h).round() as usize;
-    let mut result =
-        Run { distance: 0.0, h_max: 0.0, step_beyond_design: false, largest_command_change: 0.0, all_finite: true };
+    let mut result = Run {
+        distance: 0.0,
+        h_max: 0.0,
+        step_beyond_design: false,
+        largest_command_change: 0.0,
+        largest_command: 0.0,
+        all_finite: true,
+    };
     let mut before = (0.0, 0.0);
     for k in 0..n {
         let t = k as f64 * h;
@@ -111,6 +123,7 @@ fn run(scenario: Scenario, h: f64) -> Run {
         let out = controller.model.out;
         let now = (out.left.sprocket_speed, out.right.sprocket_speed);
         result.all_finite &= now.0.is_finite() && now.1.is_finite();
+        result.largest_command = result.largest_command.max(now.0.abs()).max(now.1.abs());
         if k > 0 {
             result.largest_command_change =
                 result.largest_command_change.max((now.0 - before.0).abs()).max((now.1 - before.1).abs());
@@ -155,5 +168,46 @@ fn table() {
                 r.all_finite
             );
         }
+    }
+}
+
+/// The goals of docs/host-step.md, m.
+const PAPER_GOAL: f64 = 0.05;
+const TRAMMING_GOAL: f64 = 0.02;
+/// The sprocket speed limit (`omega_sprocket_max`), rad/s.
+const SPROCKET_MAX: f64 = 40.0;
+
+#[test]
+fn the_papers_turn_holds_its_path_within_5_cm_at_steps_up_to_20_ms() {
+    for h in [1e-3, 2e-3, 5e-3, 1e-2, 2e-2] {
+        let r = run(Scenario::PaperTurn, h);
+        assert!(r.all_finite, "{h}");
+        assert!(r.distance < PAPER_GOAL, "h = {h}: {} m off the path", r.distance);
+        assert!(h <= r.h_max && !r.step_beyond_design, "h = {h} within h_max = {}", r.h_max);
+    }
+}
+
+#[test]
+fn tramming_holds_its_path_within_2_cm_at_steps_up_to_50_ms() {
+    for scenario in [Scenario::TrammingCircle, Scenario::Waypoints] {
+        for h in [1e-2, 2e-2, 5e-2] {
+            let r = run(scenario, h);
+            assert!(r.all_finite, "{scenario:?} {h}");
+            assert!(r.distance < TRAMMING_GOAL, "{scenario:?} at h = {h}: {} m off the path", r.distance);
+            // 50 ms is beyond the design step (27.8 ms): said, and tracked all the same
+            assert_eq!(r.step_beyond_design, h > r.h_max, "{scenario:?} {h}");
+        }
+    }
+}
+
+#[test]
+fn beyond_the_design_step_the_commands_stay_finite_within_their_limits_and_do_not_flip() {
+    for (scenario, h) in [(Scenario::PaperTurn, 5e-2), (Scenario::PaperTurn, 1e-1), (Scenario::TrammingCircle, 1e-1)] {
+        let r = run(scenario, h);
+        assert!(r.step_beyond_design && h > r.h_max, "{scenario:?} {h}");
+        assert!(r.all_finite && r.largest_command <= SPROCKET_MAX, "{scenario:?} {h}: {r:?}");
+        // a flip between the limits changes a command by 80 rad/s; the rate limit keeps every
+        // change below the sprocket limit itself
+        assert!(r.largest_command_change < SPROCKET_MAX, "{scenario:?} {h}: {r:?}");
     }
 }
