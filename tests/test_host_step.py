@@ -17,10 +17,13 @@ from tracked_fmus.cosim import Fmu
 OK, WARNING = 0, 1
 PAPER, TRAMMING, WAYPOINTS = "B_engineered_real_plant", "C_tramming_circle", "C_tramming_waypoints"
 OMEGA_SPROCKET_MAX = 40.0
-#: The design steps `largest_design_step` gives: (1 - v|omega|/(mu_t g))/k_p
-#: with k_p = 36, mu_t = 0.8: the paper's turn (8 m/s at 0.8 rad/s) 5.1 ms,
-#: tramming (1 m/s at 0.1 rad/s) 27 ms.
-H_MAX = {PAPER: (5.0e-3, 5.2e-3), TRAMMING: (2.7e-2, 2.8e-2), WAYPOINTS: (2.6e-2, 2.7e-2)}
+#: The design steps `largest_design_step` gives: S / max(S k_p, k_x/2), S = 1 - v|omega|/(mu_t g),
+#: with k_p = 36, k_x = 12, mu_t = 0.8: 1/k_p = 27.8 ms for the paper's turn (8 m/s at 0.8 rad/s),
+#: tramming (1 m/s at 0.1 rad/s) and the waypoint path alike (before the step schedule: S/k_p,
+#: 5.1 ms, 27 ms and 26 ms).
+H_MAX = {name: (2.77e-2, 2.78e-2) for name in (PAPER, TRAMMING, WAYPOINTS)}
+#: Perfect state feedback within the design step: the paper's turn from t = 5 s (docs/host-step.md), m.
+PAPER_GOAL = 0.05
 
 
 def run(fmus, name, h, master="ordered", t_end=None):
@@ -69,13 +72,25 @@ def test_at_the_design_step_no_warning_and_h_max_as_derived(fmus, name):
     assert not data["controller.step_beyond_design"].any()
 
 
+@pytest.mark.parametrize("h", [1e-2, 2e-2])
+def test_the_papers_turn_at_a_10_and_20_ms_step_holds_its_path_without_a_warning(fmus, h):
+    """The step schedule of the velocity gain (docs/host-step.md): 16 cm and 1.2 m off before it."""
+    data, statuses, messages = run(fmus, PAPER, h)
+    assert data["failure"] is None
+    assert set(statuses) == {OK} and warnings_of(messages) == []
+    assert not data["controller.step_beyond_design"].any()
+    sc = dataclasses.replace(S.SCENARIOS[PAPER], h=h)
+    distance, _ = S.path_errors(sc, data, S.path_points(sc, data["time"], 5.0))
+    assert distance.max() < PAPER_GOAL, distance.max()
+
+
 @pytest.mark.parametrize("master", ["ordered", "jacobi"])
 def test_a_step_beyond_the_design_warns_exactly_once_naming_the_step(fmus, master):
-    data, statuses, messages = run(fmus, PAPER, 1e-2, master=master, t_end=1.0)
+    data, statuses, messages = run(fmus, PAPER, 5e-2, master=master, t_end=1.0)
     assert data["failure"] is None
     assert statuses[0] == WARNING and set(statuses[1:]) == {OK}, statuses[:5]
     (warning,) = warnings_of(messages)
-    assert "communicationStepSize 0.01 s" in warning and "h_max = 0.00512" in warning, warning
+    assert "communicationStepSize 0.05 s" in warning and "h_max = 0.0277" in warning, warning
     assert "degrade" in warning
     flag = data["controller.step_beyond_design"]
     assert flag[0] == 0 and np.all(flag[1:] == 1)
@@ -122,10 +137,11 @@ def sign_flips(w):
     return int(np.sum(np.abs(np.diff(w)) > OMEGA_SPROCKET_MAX))
 
 
-@pytest.mark.parametrize("name, h", [(PAPER, 0.1), (TRAMMING, 0.05), (WAYPOINTS, 0.05)])
+@pytest.mark.parametrize("name, h", [(PAPER, 0.05), (TRAMMING, 0.05), (WAYPOINTS, 0.05)])
 @pytest.mark.parametrize("master", ["ordered", "jacobi"])
 def test_beyond_the_design_the_commands_stay_finite_bounded_and_do_not_chatter(fmus, name, h, master):
-    """Over each scenario's own run (the paper's turn 10 s, tramming 20 s and 90 s). Criterion:
+    """Over each scenario's own run (the paper's turn 10 s, tramming 20 s and 90 s; the paper's turn
+    at 100 ms is in fmu-controller/tests/host_step.rs, where its changes reach 33 rad/s). Criterion:
     no step changes a sprocket command by more than half the sprocket limit (20 rad/s; the
     flip this guards against went from +40 to -40 rad/s at every step)."""
     data, statuses, messages = run(fmus, name, h, master=master)
@@ -140,7 +156,7 @@ def test_beyond_the_design_the_commands_stay_finite_bounded_and_do_not_chatter(f
         assert np.abs(np.diff(w)).max() < OMEGA_SPROCKET_MAX / 2, np.abs(np.diff(w)).max()
     if name != PAPER:
         # tramming beyond its design step still follows its path (the paper's turn does not:
-        # metres off at 100 ms, which is what the warning says to expect)
+        # metres off at 50 ms, which is what the warning says to expect)
         sc = dataclasses.replace(S.SCENARIOS[name], h=h)
         idx = S.path_points(sc, data["time"], 10.0)
         distance, _ = S.path_errors(sc, data, idx)
