@@ -346,11 +346,12 @@ pub fn grip_share(lateral_accel: f64, grip: f64) -> f64 {
 ///   tramming);
 /// - beyond, `S / h`: the gain that keeps `h k_p` at the share. With one step of latency the law's
 ///   correction of a twist error arrives a step late, and the loop rings at `|z|^2 = h k_p`
-///   (docs/model.md §14); in a turn only the share `S` of the traction is left for that ringing,
-///   and a ringing larger than it saturates the traction on alternate steps and locks into a
-///   limit cycle (the paper's turn at 10 ms: 16 cm off, the track forces demanded 3.5 times the
-///   traction limit). That the bound is `h k_p <= S` is measured (10 m to 20 m circles, 4 to
-///   8 m/s), not derived;
+///   (docs/model.md §14.1); in a turn only the share `S` of the traction is left for that
+///   ringing, and a ringing larger than it saturates the traction on alternate steps and locks
+///   into a limit cycle (the paper's turn at 10 ms with `k_p` 36: 16 cm off, the track forces
+///   demanded 3.5 times the traction limit). That the bound is `h k_p <= S` is measured, not
+///   derived: the paper's turn (`S` = 0.185) holds at `h k_p` = 0.18 (10 and 20 ms) and is lost at
+///   0.24; the former design step `S / k_p` was found on 10 m to 20 m circles at 4 to 8 m/s;
 /// - but not below the floor [`velocity_gain_floor`], `max(S k_p, k_x / 2)`: the gain falls at
 ///   most in the share's proportion (a gentle turn keeps nearly all of it: tramming at 50 ms
 ///   with `k_p` 36 holds its path to 0.01 cm, at `S / h` it would be slower than the kinematic
@@ -722,7 +723,7 @@ impl Controller {
 
     /// The velocity gain the law uses at a communication step of `h` seconds
     /// ([`scheduled_velocity_gain`] of `k_p` in use for the reference's turn on the ground the law
-    /// takes): `k_p` itself up to the step [`largest_design_step`] gives for it.
+    /// takes): `k_p` itself while `h k_p` is within the grip share the turn leaves.
     pub fn velocity_gain(&self, h: f64) -> f64 {
         let (lateral_accel, grip) = self.peak_lateral_accel_and_grip();
         scheduled_velocity_gain(self.effective_gains.k_p, self.effective_gains.k_x, h, lateral_accel, grip)
@@ -739,12 +740,12 @@ impl Controller {
 
     /// How far over a step of `h` seconds the fed-back twist is extrapolated at the rates the law
     /// estimates or asks for (the predicted feedback, the track speeds of the slip inversion and
-    /// of the track-speed filter): `h`, but no further than the velocity loop's own time `1/k_p`
-    /// (beyond it an extrapolation at `k_p e_v` runs past the command it converges to) nor half
+    /// of the track-speed filter): `h`, but no further than the velocity loop's own time
+    /// `1/k_p(h)` ([`Controller::velocity_gain`] at the step; beyond it an extrapolation at `k_p e_v` runs past the command it converges to) nor half
     /// the filter time constants `tau_d`, `tau_v` (a rate filtered over `tau` says nothing of the
     /// motion beyond it, and a filter fed its own extrapolation over `H` diverges once
-    /// `(1 - exp(-h/tau)) (1 + H/tau) > 2`; at `H <= tau/2` it never does). Within the design
-    /// steps (10 ms with the default gains and filters) this is `h` itself.
+    /// `(1 - exp(-h/tau)) (1 + H/tau) > 2`; at `H <= tau/2` it never does). Up to 10 ms with the
+    /// default gains and filters this is `h` itself.
     fn extrapolation_horizon(&self, h: f64) -> f64 {
         let mut cap = 1.0 / self.velocity_gain(h);
         if let Some(tau) = self.options.derivative_filter.get() {
