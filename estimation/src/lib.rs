@@ -11,7 +11,11 @@
 //! * [`filter`]: an extended Kalman filter on `[x, y, theta, v, v_lat, omega, s_l, s_r]` (pose,
 //!   twist, track slips) driven by the strapdown accelerations and corrected by `theta_dot^2`,
 //!   the encoders and GPS.
+//! * [`consistency`]: the NEES test of a filter's covariance over independent runs (Bar-Shalom,
+//!   Li & Kirubarajan, section 5.4): the per-time band, the fraction of times inside it, the
+//!   time average with its batch-means interval, a verdict.
 
+pub mod consistency;
 pub mod filter;
 pub mod strapdown;
 

@@ -1,4 +1,5 @@
 use super::*;
+use crate::consistency::{nees, NeesTest, Verdict};
 use crate::testsim::{mean_acc, point_acc, readings, slip, trajectory, Noise, Paper, Profile, Rng, Slalom, Truth};
 use vehicle::SensorMounting;
 
@@ -19,6 +20,8 @@ struct Run {
     init: InitialState,
     acc_model: AccModel,
     tweak: fn(&mut FilterSettings),
+    /// Number of 1 ms steps.
+    steps: usize,
 }
 
 impl Default for Run {
@@ -32,6 +35,7 @@ impl Default for Run {
             init: InitialState::default(),
             acc_model: AccModel::StepMean,
             tweak: |_| {},
+            steps: N_STEPS,
         }
     }
 }
@@ -40,13 +44,13 @@ impl Default for Run {
 type Trace = Vec<(Truth, Estimate)>;
 
 fn run<P: Profile>(p: &P, cfg: &Run) -> Trace {
-    let truth = trajectory(p, H, N_STEPS);
+    let truth = trajectory(p, H, cfg.steps);
     let mut settings = FilterSettings::from_sensor_noise(cfg.noise.acc, cfg.noise.gps, cfg.noise.enc);
     settings.acc_model = cfg.acc_model;
     (cfg.tweak)(&mut settings);
     let mut est = Estimator::new(cfg.geometry.clone(), settings, cfg.init.clone()).unwrap();
     let mut rng = Rng::new(cfg.seed);
-    let mut out = Vec::with_capacity(N_STEPS + 1);
+    let mut out = Vec::with_capacity(cfg.steps + 1);
     for (k, tr) in truth.iter().enumerate() {
         let dropped = cfg.dropout.is_some_and(|(a, b)| tr.t >= a && tr.t < b);
         let acc = match cfg.acc_model {
@@ -79,26 +83,21 @@ fn rms(tr: &Trace, t0: f64, t1: f64, f: impl Fn(&(Truth, Estimate)) -> f64) -> f
     (sel.iter().sum::<f64>() / sel.len() as f64).sqrt()
 }
 
-/// NEES of [x, y, theta] at one sample, from the posterior's stds and covariances.
-fn nees(s: &(Truth, Estimate)) -> f64 {
+/// The error of [x, y, theta] at one sample, and its covariance from the posterior's stds and
+/// covariances.
+fn pose_error(s: &(Truth, Estimate)) -> ([f64; 3], [[f64; 3]; 3]) {
     let e = &s.1;
-    let p = nalgebra::Matrix3::new(
-        e.std_x.powi(2),
-        e.cov_x_y,
-        e.cov_x_theta,
-        e.cov_x_y,
-        e.std_y.powi(2),
-        e.cov_y_theta,
-        e.cov_x_theta,
-        e.cov_y_theta,
-        e.std_theta.powi(2),
-    );
-    let d = nalgebra::Vector3::new(
+    let p = [
+        [e.std_x.powi(2), e.cov_x_y, e.cov_x_theta],
+        [e.cov_x_y, e.std_y.powi(2), e.cov_y_theta],
+        [e.cov_x_theta, e.cov_y_theta, e.std_theta.powi(2)],
+    ];
+    let d = [
         e.planar.pose.x - s.0.planar.pose.x,
         e.planar.pose.y - s.0.planar.pose.y,
         e.planar.pose.theta - s.0.planar.pose.theta,
-    );
-    (d.transpose() * p.try_inverse().unwrap() * d)[(0, 0)]
+    ];
+    (d, p)
 }
 
 #[test]
@@ -162,19 +161,70 @@ fn noisy_rms_within_the_goals_on_every_seed() {
     }
 }
 
+/// Seeds of the NEES tests: 64 consecutive ones, none chosen.
+const NEES_SEEDS: std::ops::Range<u64> = 1000..1064;
+/// The NEES tests' runs last 42 s; they sample every 10 ms over [2, 42] s, in 10 batches of 4 s.
+/// The pose error's NEES is correlated over about a second (autocorrelation 0.4 at 1 s, 0.15 at
+/// 2 s on both profiles): batches of 0.5 s would leave the batch means correlated (lag-1 0.6) and
+/// the interval three times too narrow. 32 runs of 40 s put the time average's standard
+/// deviation near 0.1, so that 0.8 P (3.75) and 1.25 P (2.4) fall outside the 99 % interval.
+const NEES_STEPS: usize = 42_000;
+const NEES_EVERY: usize = 10;
+const NEES_BATCHES: usize = 10;
+
+/// The pose error and the pose covariance the filter reports, at each NEES sample of a run.
+type PoseSamples = Vec<([f64; 3], [[f64; 3]; 3])>;
+
+/// The pose errors and covariances of each seed's noisy run of `p` (every [`NEES_EVERY`] steps
+/// from t = 2 s), computed once per profile and shared by the NEES tests.
+fn pose_samples<P: Profile>(p: &P, cache: &'static std::sync::OnceLock<Vec<PoseSamples>>) -> &'static [PoseSamples] {
+    cache.get_or_init(|| {
+        NEES_SEEDS
+            .map(|seed| {
+                let tr = run(p, &Run { noise: NOISY, seed, steps: NEES_STEPS, ..Default::default() });
+                tr.iter().step_by(NEES_EVERY).filter(|s| s.0.t >= 2.0 - 1e-9).map(pose_error).collect()
+            })
+            .collect()
+    })
+}
+
+static PAPER_NEES: std::sync::OnceLock<Vec<PoseSamples>> = std::sync::OnceLock::new();
+static SLALOM_NEES: std::sync::OnceLock<Vec<PoseSamples>> = std::sync::OnceLock::new();
+
+/// The NEES series of the runs against the reported covariance multiplied by `scale`.
+fn pose_nees(runs: &[PoseSamples], scale: f64) -> Vec<Vec<f64>> {
+    runs.iter()
+        .map(|r| {
+            r.iter()
+                .map(|(e, p)| nees(*e, p.map(|row| row.map(|v| v * scale))).expect("a positive definite covariance"))
+                .collect()
+        })
+        .collect()
+}
+
 #[test]
-fn nees_of_the_pose_is_inside_its_95_percent_band() {
-    // 8 runs x 3 degrees of freedom, NEES averaged over the runs and over [2, 10] s (one sample per
-    // 0.1 s, after each GPS fix): E = 3; the band of the run average, chi2(24)/8, is [1.55, 4.93].
-    let mut per_run = Vec::new();
-    for seed in SEEDS {
-        let tr = run(&Paper, &Run { noise: NOISY, seed, ..Default::default() });
-        let sel: Vec<f64> = tr.iter().step_by(100).filter(|s| s.0.t >= 2.0).map(nees).collect();
-        per_run.push(sel.iter().sum::<f64>() / sel.len() as f64);
+fn nees_of_the_pose_passes_the_consistency_test() {
+    let test = NeesTest::new(3, NEES_BATCHES);
+    for (name, runs) in [("paper", pose_samples(&Paper, &PAPER_NEES)), ("slalom", pose_samples(&Slalom, &SLALOM_NEES))]
+    {
+        let r = test.evaluate(&pose_nees(runs, 1.0));
+        println!("{name}: {r}");
+        assert_eq!(r.verdict(), Verdict::Consistent, "{name}: {r}");
     }
-    let mean = per_run.iter().sum::<f64>() / per_run.len() as f64;
-    println!("NEES per run {per_run:.2?}, mean {mean:.2}");
-    assert!((1.55..=4.93).contains(&mean), "{mean}");
+}
+
+#[test]
+fn nees_test_rejects_the_pose_covariance_scaled_by_0_8_or_1_25() {
+    // the same runs, the covariance the test reads multiplied by 0.8 (optimistic) or 1.25
+    // (conservative): the test's verdict must be "fail", on the right side
+    let test = NeesTest::new(3, NEES_BATCHES);
+    for (name, runs) in [("paper", pose_samples(&Paper, &PAPER_NEES)), ("slalom", pose_samples(&Slalom, &SLALOM_NEES))]
+    {
+        let (small, large) = (test.evaluate(&pose_nees(runs, 0.8)), test.evaluate(&pose_nees(runs, 1.25)));
+        println!("{name} 0.8 P: {small}\n{name} 1.25 P: {large}");
+        assert_eq!(small.verdict(), Verdict::Optimistic, "{name} 0.8 P: {small}");
+        assert_eq!(large.verdict(), Verdict::Conservative, "{name} 1.25 P: {large}");
+    }
 }
 
 #[test]
