@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tracked_fmus import consistency
 from tracked_fmus.cosim import Fmu, System
 
 #: The wiring of the shipped systems, declared once in the Rust system table
@@ -301,23 +302,62 @@ def metrics(scenario: Scenario, data) -> dict:
     }
 
 
-def estimation_metrics(data, t_from=2.0) -> dict:
-    """Estimation errors against the plant's truth over [t_from, T]: RMS of
-    the position, heading and yaw-rate errors, their maxima over the whole
-    run, the mean NEES of the pose [x, y, theta] (3 for a consistent
-    filter) from the estimator's own covariance outputs, and the largest
-    value of its health output over the run (< 1 when consistent)."""
-    t = data["time"]
+def pose_errors(data):
+    """The estimate's pose error [x, y, theta] (heading wrapped) at every
+    sample, and the pose covariance the estimator reports (`std_*`, `cov_*`)."""
     dx, dy = data["estimator.x"] - data["plant.x"], data["estimator.y"] - data["plant.y"]
     dth = wrap(data["estimator.theta"] - data["plant.theta"])
-    ex, ew = np.hypot(dx, dy), np.abs(data["estimator.omega"] - data["plant.omega"])
-    window = t >= t_from - 1e-9
-    rms = lambda a: float(np.sqrt(np.mean(a[window] ** 2)))  # noqa: E731
     sxx, syy, stt = data["estimator.std_x"] ** 2, data["estimator.std_y"] ** 2, data["estimator.std_theta"] ** 2
     sxy, sxt, syt = data["estimator.cov_x_y"], data["estimator.cov_x_theta"], data["estimator.cov_y_theta"]
     cov = np.stack([np.stack([sxx, sxy, sxt], -1), np.stack([sxy, syy, syt], -1), np.stack([sxt, syt, stt], -1)], -2)
-    err = np.stack([dx, dy, dth], -1)[window]
-    nees = np.einsum("ki,ki->k", err, np.linalg.solve(cov[window], err[..., None])[..., 0])
+    return np.stack([dx, dy, dth], -1), cov
+
+
+#: The plant's lateral friction mu_t when a scenario does not set it (Table 1).
+TABLE1_MU_T = 0.8
+
+
+def plant_mu_t(scenario: Scenario, t):
+    """The plant's mu_t at the times `t`: the scenario's (else Table 1's),
+    with its `changes` of the plant's mu_t from the first point t >= their time."""
+    mu = np.full(np.shape(t), float(scenario.plant.get("mu_t", TABLE1_MU_T)))
+    for when, unit, name, value in sorted(scenario.changes):
+        if unit == "plant" and name == "mu_t":
+            mu[np.asarray(t) >= when - 1e-9] = value
+    return mu
+
+
+def nees_series(scenario: Scenario, data, t_from=2.0, t_to=math.inf, every=10):
+    """Per-time NEES of one run, every `every` samples over [t_from, t_to]:
+    {'time', 'pose' (3 dof, [x, y, theta]), 'mu_t' (1 dof, the terrain
+    state against the plant's mu_t; None where the estimator does not learn
+    it, mu_t_std 0)}. The series of several runs are the rows of the
+    consistency test (`tracked_fmus.consistency.evaluate`)."""
+    t = data["time"]
+    idx = np.nonzero((t >= t_from - 1e-9) & (t <= t_to + 1e-9))[0][::every]
+    err, cov = pose_errors({k: v[idx] for k, v in data.items() if isinstance(v, np.ndarray)})
+    std = data["estimator.mu_t_std"][idx]
+    mu_t = None
+    if np.all(std > 0):
+        mu_t = ((data["estimator.mu_t_est"][idx] - plant_mu_t(scenario, t[idx])) / std) ** 2
+    return {"time": t[idx], "pose": consistency.nees(err, cov), "mu_t": mu_t}
+
+
+def estimation_metrics(data, t_from=2.0) -> dict:
+    """Estimation errors against the plant's truth over [t_from, T]: RMS of
+    the position, heading and yaw-rate errors, their maxima over the whole
+    run, the run's time-average NEES of the pose [x, y, theta] from the
+    estimator's own covariance outputs (3 for a consistent filter; one
+    run's figure: the consistency test over runs is `nees_series` and
+    `tracked_fmus.consistency`), and the largest value of its health output
+    over the run (< 1 when consistent)."""
+    t = data["time"]
+    err, cov = pose_errors(data)
+    ex, dth = np.hypot(err[:, 0], err[:, 1]), err[:, 2]
+    ew = np.abs(data["estimator.omega"] - data["plant.omega"])
+    window = t >= t_from - 1e-9
+    rms = lambda a: float(np.sqrt(np.mean(a[window] ** 2)))  # noqa: E731
+    nees = consistency.nees(err[window], cov[window])
     return {
         "est_position_max_m": float(ex.max()),
         "est_heading_max_rad": float(np.abs(dth).max()),
@@ -331,12 +371,6 @@ def estimation_metrics(data, t_from=2.0) -> dict:
 
 def chi2_band(dof: int, runs: int, coverage=0.95) -> tuple[float, float]:
     """The two-sided `coverage` band of the mean of `runs` independent
-    chi-square samples of `dof` degrees of freedom (the average NEES over
-    runs), from the Wilson-Hilferty approximation of the chi-square
-    quantiles (relative error below 1e-3 for 3 * runs >= 20)."""
-    from statistics import NormalDist
-
-    k = dof * runs
-    z = NormalDist().inv_cdf(0.5 + coverage / 2.0)
-    q = lambda zz: k * (1.0 - 2.0 / (9.0 * k) + zz * math.sqrt(2.0 / (9.0 * k))) ** 3  # noqa: E731
-    return q(-z) / runs, q(z) / runs
+    chi-square samples of `dof` degrees of freedom (the per-time average NEES
+    over runs): exact quantiles, `tracked_fmus.consistency.chi2_band`."""
+    return consistency.chi2_band(dof, runs, coverage)

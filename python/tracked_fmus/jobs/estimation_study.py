@@ -5,8 +5,12 @@ estimation errors (RMS over [2, T] s) and of the distance to the path
 (t >= 5 s): median, 95th percentile and worst. Then the same seeds with the
 estimator's initial heading 20 deg off (theta0_std 0.6 rad): the heading
 error after 6 s and the distance to the path from 6 s (paper) or 10 s
-(tramming). Markdown tables; docs/results.md's
-tables come from them.
+(tramming). The consistency of the estimate over the seeds, Bar-Shalom's
+NEES test (`tracked_fmus.consistency`): for the pose [x, y, theta] and for
+the terrain state mu_t, the time average over [2, T] s of the NEES averaged
+over the seeds, its 99 % batch-means interval (NEES_BATCHES batches), the
+fraction of times inside the per-time 95 % band chi2(n N)/N, and the
+verdict. Markdown tables; docs/results.md's tables come from them.
 
     tracked-fmus study estimation_study [--fmus dist] [--seeds 50]
 """
@@ -18,6 +22,7 @@ import pathlib
 
 import numpy as np
 
+from tracked_fmus import consistency as C
 from tracked_fmus import scenarios as S
 
 LOOPS = [("paper turn, 8 m/s", "D_estimated_paper_noisy"), ("tramming circle, 1 m/s", "D_estimated_tramming_noisy"),
@@ -26,6 +31,9 @@ METRICS = [("est_position_rms_m", "position RMS [cm]", 100.0, 2), ("est_heading_
            ("est_yaw_rate_rms_rad_s", "yaw-rate RMS [rad/s]", 1.0, 4), ("distance_max_m", "distance to the path [cm]", 100.0, 2),
            ("est_health_max", "health max", 1.0, 3)]
 FIRST_SEED = 1000
+#: Batches of the NEES test's time average: 1 s on the paper's turn, 2.25 s tramming, 11 s on the
+#: waypoint path (the pose NEES's autocorrelation falls to 0.25 within 1 s, 2 s and 5 s there).
+NEES_BATCHES = 8
 
 
 #: The loops whose estimator starts 20 deg off the plant's heading, and the time from which its
@@ -53,7 +61,12 @@ def study(fmus: pathlib.Path, seeds: int = 50, masters=("ordered", "jacobi"), pr
     rows, alignment = [], []
     for label, name in LOOPS:
         for master in masters:
-            rows.append((label, master, [S.metrics(sc, d) for sc, d in runs(fmus, name, seeds, master)]))
+            ms, series = [], []
+            for sc, d in runs(fmus, name, seeds, master):
+                ms.append(S.metrics(sc, d))
+                if "est_position_rms_m" in ms[-1]:
+                    series.append(S.nees_series(sc, d))
+            rows.append((label, master, ms, nees_reports(series)))
             progress(f"  {label}, {master}: {seeds} seeds done")
     for label, name in ALIGNMENT_LOOPS:
         for master in masters:
@@ -65,6 +78,24 @@ def study(fmus: pathlib.Path, seeds: int = 50, masters=("ordered", "jacobi"), pr
             alignment.append((label, master, S.SCENARIOS[name].t_metrics, cells))
             progress(f"  {label}, heading unknown, {master}: {seeds} seeds done")
     return {"loops": rows, "alignment": alignment}
+
+
+def nees_reports(series) -> dict:
+    """The NEES test's reports over the runs' `S.nees_series`: {"pose": ..., "mu_t": ...} (mu_t None
+    when the estimator does not learn it, or with fewer than two runs)."""
+    if len(series) < 2:
+        return {"pose": None, "mu_t": None}
+    pose = C.evaluate(np.array([s["pose"] for s in series]), 3, NEES_BATCHES)
+    mu = None if any(s["mu_t"] is None for s in series) else C.evaluate(np.array([s["mu_t"] for s in series]), 1,
+                                                                        NEES_BATCHES)
+    return {"pose": pose, "mu_t": mu}
+
+
+def nees_cell(r) -> str:
+    if r is None:
+        return "-"
+    lo, hi = r.time_mean_ci
+    return f"{r.time_mean:.2f} [{lo:.2f}, {hi:.2f}] / {100 * r.fraction_inside:.0f} % ({r.verdict})"
 
 
 def table(result) -> str:
@@ -88,16 +119,18 @@ def alignment_table(rows) -> str:
 
 def loop_table(rows) -> str:
     seeds = len(rows[0][2])
-    head = "| loop | master | " + " | ".join(f"{t} median / p95 / worst" for _, t, _, _ in METRICS) + " | mean NEES (band) | failed |"
-    lines = [f"Noise: acc 0.02 m/s^2, GPS 0.02 m at 10 Hz, encoders 0.01 rad/s; seeds {FIRST_SEED} to {FIRST_SEED + seeds - 1}.", "",
-             head, "|" + "---|" * (len(METRICS) + 4)]
-    for label, master, ms in rows:
+    head = ("| loop | master | " + " | ".join(f"{t} median / p95 / worst" for _, t, _, _ in METRICS)
+            + " | NEES pose: time average [99 % CI] / inside band (verdict) | NEES mu_t: the same | failed |")
+    lines = [f"Noise: acc 0.02 m/s^2, GPS 0.02 m at 10 Hz, encoders 0.01 rad/s; seeds {FIRST_SEED} to {FIRST_SEED + seeds - 1}. "
+             f"NEES: Bar-Shalom's test over the seeds, t in [2, T] s every 10 ms, {NEES_BATCHES} batches; consistent: "
+             "3 (pose) or 1 (mu_t) inside the interval and at least 85 % of the times inside the 95 % band.", "",
+             head, "|" + "---|" * (len(METRICS) + 5)]
+    for label, master, ms, nees in rows:
         ok = [m for m in ms if "est_position_rms_m" in m]
         cells = []
         for key, _, scale, digits in METRICS:
             a = np.array([m[key] for m in ok]) * scale
             cells.append(f"{np.median(a):.{digits}f} / {np.percentile(a, 95):.{digits}f} / {a.max():.{digits}f}")
-        lo, hi = S.chi2_band(3, len(ok))
-        nees = np.mean([m["est_nees_pose"] for m in ok])
-        lines.append(f"| {label} | {master} | " + " | ".join(cells) + f" | {nees:.2f} ({lo:.2f}-{hi:.2f}) | {len(ms) - len(ok)} |")
+        lines.append(f"| {label} | {master} | " + " | ".join(cells)
+                     + f" | {nees_cell(nees['pose'])} | {nees_cell(nees['mu_t'])} | {len(ms) - len(ok)} |")
     return "\n".join(lines)
