@@ -24,6 +24,13 @@
 //! * the lateral aid, when enabled: the lateral velocity, or at full sliding mu_t, from the
 //!   footprint friction;
 //! * a GPS fix, with the antenna's lever arm and the fix's age.
+//!
+//! **Consistency.** The covariance it reports is tested with [`crate::consistency`] (Bar-Shalom's
+//! NEES test over independent runs): on the synthetic manoeuvres of its tests the pose passes (64
+//! runs of 42 s), and the test rejects the same runs' covariance multiplied by 0.8 or 1.25. The
+//! terrain state `mu_t` is conservative by design (its NEES about 0.26 for 1 on the paper's turn
+//! in the three-FMU loop): its random walk anticipates ground that changes, and the lateral aid's
+//! model-error terms cover mismatches the matched plant does not have.
 
 pub mod measure;
 pub mod model;

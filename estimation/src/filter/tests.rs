@@ -480,28 +480,3 @@ fn slip_angle_table() {
         assert!((slip_angle(v, vl) - a).abs() < 1e-15, "{v} {vl}");
     }
 }
-
-#[test]
-fn zz_diag_tuning() {
-    let tweaks: [(&str, fn(&mut FilterSettings)); 5] = [
-        ("as is", |_| {}),
-        ("slip_std 0.01", |s| s.slip_std = 0.01),
-        ("no yaw-rate magnitude", |s| s.use_yaw_rate_magnitude = false),
-        ("accel psd 1e-9", |s| { s.accel_psd = 1e-9; s.yaw_accel_psd = 1e-9 }),
-        ("no encoders (low speed on)", |s| s.use_encoders = false),
-    ];
-    for (tname, tweak) in tweaks {
-        for (name, prof) in [("paper", 0), ("slalom", 1)] {
-            let runs: Vec<PoseSamples> = (2000..2032u64).map(|seed| {
-                let cfg = Run { noise: NOISY, seed, steps: 22_000, tweak, ..Default::default() };
-                let tr = if prof == 0 { run(&Paper, &cfg) } else { run(&Slalom, &cfg) };
-                tr.iter().step_by(10).filter(|s| s.0.t >= 2.0 - 1e-9).map(pose_error).collect()
-            }).collect();
-            let r = NeesTest::new(3, 10).evaluate(&pose_nees(&runs, 1.0));
-            let nx: Vec<f64> = runs.iter().flat_map(|r| r.iter().map(|(e, p)| e[0]*e[0]/p[0][0])).collect();
-            let nth: Vec<f64> = runs.iter().flat_map(|r| r.iter().map(|(e, p)| e[2]*e[2]/p[2][2])).collect();
-            let m = |v: &Vec<f64>| v.iter().sum::<f64>() / v.len() as f64;
-            println!("DIAG {tname:28} {name:7} mean {:.3} [{:.3}, {:.3}]  x {:.3} theta {:.3}", r.time_mean, r.time_mean_ci[0], r.time_mean_ci[1], m(&nx), m(&nth));
-        }
-    }
-}
