@@ -218,9 +218,10 @@ def test_nees_of_the_pose_upper_bound_holds_over_the_seeds(runs, loop, master):
     # verdict is not "optimistic". On these eight seeds it is "conservative"
     # on all three loops (time averages 2.15, 1.99 and 2.25 for 3); over 50
     # seeds (tracked-fmus study estimation_study) the paper's turn is
-    # consistent (3.00, interval [2.75, 3.25]). Eight runs of 8-88 s do not
-    # tell a consistent filter from one 25 % conservative: a run's NEES level
-    # varies from run to run more than the batch means within runs show.
+    # consistent (3.00, interval [2.49, 3.52]) and tramming conservative by
+    # 13 % (2.62 [2.24, 3.00]). A run's NEES level varies much from run to run
+    # (1.3 to 7.8 over 50 seeds of the paper's turn, 1.1 to 2.9 on seeds
+    # 2-9), and eight runs do not pin it.
     report = C.evaluate(nees_runs(runs, loop, master, "pose"), 3, NEES_BATCHES)
     assert report.verdict != C.OPTIMISTIC, f"{loop} {master}: {report}"
 

@@ -16,10 +16,15 @@
 //!   (each long compared with the correlation time of the errors), and the interval is the
 //!   Student t interval of the `B` batch means (the method of batch means); the lag-1
 //!   correlation of the batch means is reported to check that they are close to independent;
+//! * the same time average's Student t interval from the `N` runs' own time averages, which are
+//!   independent whatever the correlation time. The test's interval is the wider of the two:
+//!   where a run's NEES stays high or low over longer than a batch (over 8 s runs of the
+//!   three-FMU loop the batch-means interval is half as wide as the runs show), the batch means
+//!   alone would reject a matched filter;
 //! * a [`Verdict`].
 //!
 //! **The pass rule** ([`NeesReport::verdict`]): the filter is consistent when the time average's
-//! batch-means interval (at `ci_level`, 99 % by default) holds `n` *and* at least
+//! interval ([`NeesReport::interval`], at `ci_level`, 99 % by default) holds `n` *and* at least
 //! `min_fraction_inside` (85 % by default) of the times lie inside the per-time band. An interval
 //! wholly above `n` is [`Verdict::Optimistic`] (the covariance too small), wholly below
 //! [`Verdict::Conservative`] (too large); an interval holding `n` with too few times inside the
@@ -29,7 +34,8 @@
 //! criteria's false-alarm rates are small (the 99 % interval; 85 % against an expected 95 %), so a
 //! matched filter passes, and the number of runs and the length of the series decide which
 //! scalings are rejected: the time average's interval has a half-width of about
-//! `t_(B-1) sqrt(2 n / (N T_eff))`, `T_eff` the number of independent times in a run.
+//! `t_(B-1) sqrt(2 n / (N T_eff))`, `T_eff` the number of independent times in a run (with at
+//! least two runs; one run has the batch-means interval only).
 //!
 //! Quantiles are exact (the inverse of the regularised incomplete gamma and beta functions, to a
 //! relative 1e-10), not Wilson-Hilferty: the band must hold for `n N` as small as 1.
@@ -312,7 +318,16 @@ impl NeesTest {
         } else {
             0.0
         };
-        let half = student_t_quantile(0.5 + self.ci_level / 2.0, b - 1.0) * (var / b).sqrt();
+        let p = 0.5 + self.ci_level / 2.0;
+        let half = student_t_quantile(p, b - 1.0) * (var / b).sqrt();
+        // the runs' own time averages over the same samples: independent
+        let run_half = if n_runs >= 2 {
+            let m: Vec<f64> = runs.iter().map(|r| r[skip..].iter().sum::<f64>() / (samples - skip) as f64).collect();
+            let v = m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n_runs as f64 - 1.0);
+            student_t_quantile(p, n_runs as f64 - 1.0) * (v / n_runs as f64).sqrt()
+        } else {
+            0.0
+        };
         NeesReport {
             dof: self.dof,
             runs: n_runs,
@@ -323,6 +338,7 @@ impl NeesTest {
             fraction_above: fraction(above),
             time_mean: mean,
             time_mean_ci: [mean - half, mean + half],
+            run_mean_ci: [mean - run_half, mean + run_half],
             batch_lag1_correlation: lag1,
             min_fraction_inside: self.min_fraction_inside,
         }
@@ -348,6 +364,9 @@ pub struct NeesReport {
     /// confidence interval.
     pub time_mean: f64,
     pub time_mean_ci: [f64; 2],
+    /// The same time average's interval from the runs' own time averages (`N - 1` degrees of
+    /// freedom; the mean itself with one run).
+    pub run_mean_ci: [f64; 2],
     /// Lag-1 correlation of the batch means (near 0 when the batches are long enough).
     pub batch_lag1_correlation: f64,
     /// The test's least fraction inside the band.
@@ -355,12 +374,18 @@ pub struct NeesReport {
 }
 
 impl NeesReport {
+    /// The interval of the pass rule: the wider of the batch-means and the runs' intervals.
+    pub fn interval(&self) -> [f64; 2] {
+        [self.time_mean_ci[0].min(self.run_mean_ci[0]), self.time_mean_ci[1].max(self.run_mean_ci[1])]
+    }
+
     /// The verdict of the pass rule (see the module's documentation).
     pub fn verdict(&self) -> Verdict {
         let n = self.dof as f64;
-        if self.time_mean_ci[0] > n {
+        let [lo, hi] = self.interval();
+        if lo > n {
             Verdict::Optimistic
-        } else if self.time_mean_ci[1] < n {
+        } else if hi < n {
             Verdict::Conservative
         } else if self.fraction_inside < self.min_fraction_inside {
             if self.fraction_above >= self.fraction_below {
@@ -383,15 +408,19 @@ impl std::fmt::Display for NeesReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "NEES (n = {}, N = {}, {} times): time average {:.3} [{:.3}, {:.3}] (batch means, lag-1 corr. {:.2}); \
-             band [{:.3}, {:.3}]: inside {:.1} %, below {:.1} %, above {:.1} %: {:?}",
+            "NEES (n = {}, N = {}, {} times): time average {:.3} [{:.3}, {:.3}] (batch means [{:.3}, {:.3}], lag-1 \
+             corr. {:.2}; runs [{:.3}, {:.3}]); band [{:.3}, {:.3}]: inside {:.1} %, below {:.1} %, above {:.1} %: {:?}",
             self.dof,
             self.runs,
             self.samples,
             self.time_mean,
+            self.interval()[0],
+            self.interval()[1],
             self.time_mean_ci[0],
             self.time_mean_ci[1],
             self.batch_lag1_correlation,
+            self.run_mean_ci[0],
+            self.run_mean_ci[1],
             self.band[0],
             self.band[1],
             100.0 * self.fraction_inside,

@@ -14,10 +14,15 @@ the fraction of times inside it (below, above), and the time average of the
 run average with a confidence interval from B batch means (consecutive
 batches, each long compared with the errors' correlation time; Student t
 with B - 1 degrees of freedom), and the lag-1 correlation of the batch means
-(near 0 when the batches are long enough).
+(near 0 when the batches are long enough), and the same time average's
+interval from the N runs' own time averages (independent whatever the
+correlation time). The test's interval is the wider of the two: where a run's
+NEES stays high or low over longer than a batch (over the 8 s runs of the
+paper's turn in the three-FMU loop the batch-means interval is half as wide
+as the runs show), the batch means alone would reject a matched filter.
 
 Pass rule (`Report.verdict`): consistent when the time average's interval
-(99 % by default) holds n and at least 85 % of the times lie inside the band;
+(`Report.interval`, 99 % by default) holds n and at least 85 % of the times lie inside the band;
 an interval wholly above n is "optimistic" (the covariance too small), wholly
 below "conservative" (too large); an interval holding n with too few times
 inside is optimistic or conservative by the side more times fall out of the
@@ -167,15 +172,22 @@ class Report:
     fraction_above: float
     time_mean: float
     time_mean_ci: tuple[float, float]
+    run_mean_ci: tuple[float, float]
     batch_lag1_correlation: float
     min_fraction_inside: float
 
     @property
+    def interval(self) -> tuple[float, float]:
+        """The pass rule's interval: the wider of the batch-means and the runs' intervals."""
+        return min(self.time_mean_ci[0], self.run_mean_ci[0]), max(self.time_mean_ci[1], self.run_mean_ci[1])
+
+    @property
     def verdict(self) -> str:
         n = self.dof
-        if self.time_mean_ci[0] > n:
+        lo, hi = self.interval
+        if lo > n:
             return OPTIMISTIC
-        if self.time_mean_ci[1] < n:
+        if hi < n:
             return CONSERVATIVE
         if self.fraction_inside < self.min_fraction_inside:
             return OPTIMISTIC if self.fraction_above >= self.fraction_below else CONSERVATIVE
@@ -186,9 +198,10 @@ class Report:
         return self.verdict == CONSISTENT
 
     def __str__(self) -> str:
-        lo, hi = self.time_mean_ci
+        (lo, hi), (blo, bhi), (rlo, rhi) = self.interval, self.time_mean_ci, self.run_mean_ci
         return (f"NEES (n = {self.dof}, N = {self.runs}, {self.samples} times): time average {self.time_mean:.3f} "
-                f"[{lo:.3f}, {hi:.3f}] (batch means, lag-1 corr. {self.batch_lag1_correlation:.2f}); band "
+                f"[{lo:.3f}, {hi:.3f}] (batch means [{blo:.3f}, {bhi:.3f}], lag-1 corr. "
+                f"{self.batch_lag1_correlation:.2f}; runs [{rlo:.3f}, {rhi:.3f}]); band "
                 f"[{self.band[0]:.3f}, {self.band[1]:.3f}]: inside {100 * self.fraction_inside:.1f} %, below "
                 f"{100 * self.fraction_below:.1f} %, above {100 * self.fraction_above:.1f} %: {self.verdict}")
 
@@ -207,6 +220,10 @@ def evaluate(runs, dof: int, batches: int, coverage: float = 0.95, ci_level: flo
     means = average[samples - length * batches:].reshape(batches, length).mean(axis=1)
     mean, var = float(means.mean()), float(means.var(ddof=1))
     lag1 = float(np.sum((means[:-1] - mean) * (means[1:] - mean)) / ((batches - 1) * var)) if var > 0 else 0.0
-    half = t_quantile(0.5 + ci_level / 2.0, batches - 1) * math.sqrt(var / batches)
+    p = 0.5 + ci_level / 2.0
+    half = t_quantile(p, batches - 1) * math.sqrt(var / batches)
+    # the runs' own time averages over the same samples: independent
+    run_means = runs[:, samples - length * batches:].mean(axis=1)
+    run_half = t_quantile(p, n_runs - 1) * float(run_means.std(ddof=1)) / math.sqrt(n_runs) if n_runs >= 2 else 0.0
     return Report(dof, n_runs, samples, band, (samples - below - above) / samples, below / samples, above / samples,
-                  mean, (mean - half, mean + half), lag1, min_fraction_inside)
+                  mean, (mean - half, mean + half), (mean - run_half, mean + run_half), lag1, min_fraction_inside)

@@ -109,3 +109,22 @@ fn too_few_times_inside_the_band_fail_even_with_the_mean_right() {
     assert!((r.time_mean - 3.0).abs() < 1e-12 && r.fraction_inside < 0.1, "{r}");
     assert_ne!(r.verdict(), Verdict::Consistent);
 }
+
+#[test]
+fn errors_correlated_over_longer_than_a_batch_widen_the_interval_to_the_runs() {
+    // correlation time 200 samples in runs of 1000, batches of 50: the batch means alone reject
+    // the matched covariance in far more than the 1 % of their level (17 of 100 experiments); with
+    // the runs' interval the false alarms stay near it (at most 5 of 100)
+    let mut rng = Rng::new(13);
+    let test = NeesTest::new(3, 20);
+    let (mut batch_only_rejects, mut rejects, trials) = (0, 0, 100);
+    for _ in 0..trials {
+        let r = test.evaluate(&synthetic(&mut rng, 20, 1000, 0.995, &[1.0])[0]);
+        let [lo, hi] = r.time_mean_ci;
+        batch_only_rejects += !(lo <= 3.0 && 3.0 <= hi) as usize;
+        let [lo, hi] = r.interval();
+        rejects += !(lo <= 3.0 && 3.0 <= hi) as usize;
+    }
+    println!("batch means alone reject {batch_only_rejects}/{trials}, with the runs' interval {rejects}/{trials}");
+    assert!(batch_only_rejects >= 10 && rejects <= 5, "{batch_only_rejects} {rejects}");
+}

@@ -8,7 +8,8 @@ error after 6 s and the distance to the path from 6 s (paper) or 10 s
 (tramming). The consistency of the estimate over the seeds, Bar-Shalom's
 NEES test (`tracked_fmus.consistency`): for the pose [x, y, theta] and for
 the terrain state mu_t, the time average over [2, T] s of the NEES averaged
-over the seeds, its 99 % batch-means interval (NEES_BATCHES batches), the
+over the seeds, its 99 % interval (the wider of the NEES_BATCHES batch means'
+and the seeds' own), the
 fraction of times inside the per-time 95 % band chi2(n N)/N, and the
 verdict. Markdown tables; docs/results.md's tables come from them.
 
@@ -94,7 +95,7 @@ def nees_reports(series) -> dict:
 def nees_cell(r) -> str:
     if r is None:
         return "-"
-    lo, hi = r.time_mean_ci
+    lo, hi = r.interval
     return f"{r.time_mean:.2f} [{lo:.2f}, {hi:.2f}] / {100 * r.fraction_inside:.0f} % ({r.verdict})"
 
 
@@ -122,7 +123,7 @@ def loop_table(rows) -> str:
     head = ("| loop | master | " + " | ".join(f"{t} median / p95 / worst" for _, t, _, _ in METRICS)
             + " | NEES pose: time average [99 % CI] / inside band (verdict) | NEES mu_t: the same | failed |")
     lines = [f"Noise: acc 0.02 m/s^2, GPS 0.02 m at 10 Hz, encoders 0.01 rad/s; seeds {FIRST_SEED} to {FIRST_SEED + seeds - 1}. "
-             f"NEES: Bar-Shalom's test over the seeds, t in [2, T] s every 10 ms, {NEES_BATCHES} batches; consistent: "
+             f"NEES: Bar-Shalom's test over the seeds, t in [2, T] s every 10 ms, 99 % interval the wider of {NEES_BATCHES} batch means' and the seeds'; consistent: "
              "3 (pose) or 1 (mu_t) inside the interval and at least 85 % of the times inside the 95 % band.", "",
              head, "|" + "---|" * (len(METRICS) + 5)]
     for label, master, ms, nees in rows:
