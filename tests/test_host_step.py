@@ -1,8 +1,10 @@
-"""The controller at the communication step the host chooses: it knows the
-steps it is designed for (output `h_max`), says once when a step beyond them
-is taken (fmi2Warning, the output `step_beyond_design`), and beyond them its
-commands stay finite, within their limits and rate-limited: no NaN, no flip
-between the sprocket limits from one step to the next."""
+"""The controller and the estimator at the communication step the host
+chooses. The controller knows the steps it is designed for (output `h_max`),
+says once when a step beyond them is taken (fmi2Warning, the output
+`step_beyond_design`), and beyond them its commands stay finite, within
+their limits and rate-limited: no NaN, no flip between the sprocket limits
+from one step to the next. The estimator is designed for steps up to its
+`h_design` (2 ms) in a closed loop and says once when a step is longer."""
 
 from __future__ import annotations
 
@@ -161,3 +163,72 @@ def test_beyond_the_design_the_commands_stay_finite_bounded_and_do_not_chatter(f
         idx = S.path_points(sc, data["time"], 10.0)
         distance, _ = S.path_errors(sc, data, idx)
         assert distance.max() < 0.05, distance.max()
+
+
+# The estimator in the loop: designed for steps up to h_design (2 ms), where the
+# paper's turn holds its goal; beyond, one fmi2Warning naming the step.
+
+ESTIMATED_PAPER = "D_estimated_paper_exact"
+
+
+def run_estimated(fmus, name, h, master="ordered", t_end=None):
+    """The three-unit loop at communication step h: (data, the estimator's
+    fmi2DoStep statuses, the estimator's log messages)."""
+    base = S.SCENARIOS[name]
+    sc = dataclasses.replace(base, h=h, t_end=t_end or base.t_end)
+    system, record = S.build(fmus, sc, master=master)
+    statuses = []
+
+    def replace(function, c_name, instance):
+        if c_name != "fmi2DoStep" or instance != "estimator":
+            return function
+
+        def do_step(*args):
+            status = function(*args)
+            statuses.append(status)
+            return status
+
+        return do_step
+
+    try:
+        system.instrument(replace)
+        system.initialize()
+        record["estimator"] = record["estimator"] + ["step_beyond_design"]
+        data = system.run(sc.t_end, sc.h, record)
+        data["failure"] = system.failure
+        return sc, data, statuses, list(system.fmus["estimator"].messages)
+    finally:
+        system.free()
+
+
+@pytest.mark.parametrize("master", ["ordered", "jacobi"])
+def test_the_estimated_papers_turn_holds_its_path_at_steps_up_to_h_design_without_a_warning(fmus, master):
+    sc, data, statuses, messages = run_estimated(fmus, ESTIMATED_PAPER, 2e-3, master=master)
+    assert data["failure"] is None and set(statuses) == {OK} and warnings_of(messages) == []
+    assert not data["estimator.step_beyond_design"].any()
+    distance, _ = S.path_errors(sc, data, S.path_points(sc, data["time"], 5.0))
+    assert distance.max() < PAPER_GOAL, distance.max()
+
+
+@pytest.mark.parametrize("master", ["ordered", "jacobi"])
+def test_the_estimator_beyond_h_design_warns_exactly_once_naming_the_step(fmus, master):
+    # 10 ms: the paper's turn with the estimator in the loop ends 1.4 m off its
+    # path (docs/host-step.md); the miss is said, not silent.
+    sc, data, statuses, messages = run_estimated(fmus, ESTIMATED_PAPER, 1e-2, master=master, t_end=1.0)
+    assert data["failure"] is None
+    assert statuses[0] == WARNING and set(statuses[1:]) == {OK}, statuses[:5]
+    (warning,) = warnings_of(messages)
+    assert "communicationStepSize 0.01 s" in warning and "h_design = 0.002 s" in warning, warning
+    flag = data["estimator.step_beyond_design"]
+    assert flag[0] == 0 and np.all(flag[1:] == 1)
+
+
+def test_h_design_raised_where_the_loop_holds_leaves_it_silent(fmus):
+    # Tramming at 1 m/s holds its path at 20 ms with the estimator in the loop:
+    # told so (h_design 20 ms), the estimator says nothing.
+    base = S.SCENARIOS["D_estimated_tramming_exact"]
+    sc = dataclasses.replace(base, h=2e-2, estimator={**base.estimator, "h_design": 2e-2})
+    data = S.simulate(fmus, sc, record_more={"estimator": ["step_beyond_design"]})
+    assert data["failure"] is None and not data["estimator.step_beyond_design"].any()
+    distance, _ = S.path_errors(sc, data, S.path_points(sc, data["time"], 10.0))
+    assert distance.max() < 0.02, distance.max()

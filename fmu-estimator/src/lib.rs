@@ -76,7 +76,20 @@ pub struct TrackedVehicleEstimator {
     pub out: Estimate,
     /// GPS fixes the filter has used since `fmi2ExitInitializationMode` (the local `gps_fixes_used`).
     pub gps_fixes_used: u64,
+    /// Parameter `h_design`: the longest communication step the estimator is designed for in a
+    /// closed loop, s ([`DESIGN_STEP`] by default).
+    pub h_design: f64,
+    /// Output `step_beyond_design`: a step longer than `h_design` has been taken (and said, once).
+    pub step_beyond_design: bool,
 }
+
+/// The default of `h_design`, s: the longest step at which the paper's turn (8 m/s on the 10 m
+/// circle, the turn the loop is designed for) holds its goal with the estimator in the loop. Its
+/// estimate at the end of each step is extrapolated over the step from readings that end at its
+/// start; in a closed loop that step is when the commands change what the readings show. With
+/// exact sensors the turn is 0.59 cm from its path at 1 and 2 ms, 11 cm at 4 ms and 1.45 m at
+/// 10 ms (`tracked-fmus study host_step`); tramming at 1 m/s holds its path at steps up to 20 ms.
+pub const DESIGN_STEP: f64 = 0.002;
 
 /// The engine of a run (held by the FMI layer from `fmi2ExitInitializationMode` on): the filter
 /// and the GPS samples it has used.
@@ -199,6 +212,8 @@ impl Model for TrackedVehicleEstimator {
             inputs: Inputs { gps_valid: 1.0, gps_fix_count: GPS_FIX_COUNT_UNCONNECTED, ..Inputs::default() },
             out: Estimate::default(),
             gps_fixes_used: 0,
+            h_design: DESIGN_STEP,
+            step_beyond_design: false,
         }
     }
 
@@ -277,6 +292,8 @@ impl Model for TrackedVehicleEstimator {
         ]);
         vars.extend(gps_protocol());
         vars.extend(friction_learning());
+        // Appended last, so that the value references of every earlier variable stay.
+        vars.extend(design_step());
         vars
     }
 
@@ -311,10 +328,32 @@ impl Model for TrackedVehicleEstimator {
             run.last_gps_sample = sample;
             self.gps_fixes_used = self.gps_fixes_used.saturating_add(1);
         }
+        if step > self.h_design && !self.step_beyond_design {
+            self.step_beyond_design = true;
+            ctx.warn(&format!(
+                "communicationStepSize {} s is beyond the steps this estimator is designed for in a closed loop, \
+                 up to h_design = {} s. The step is taken: its estimate at the step's end is extrapolated over the \
+                 step from readings that end at its start, so a controller fed with it answers a change of its \
+                 commands a step late (the paper's turn at 8 m/s: 11 cm off its path at 4 ms, 1.4 m at 10 ms; \
+                 tramming at 1 m/s holds at 20 ms). Use a step of at most h_design s, or raise h_design where the \
+                 loop is shown to hold. Said once per instance: the output step_beyond_design stays true",
+                fmi2::logging::Num(step),
+                fmi2::logging::Num(self.h_design)
+            ));
+        }
         Ok(())
     }
     // Outputs change only in initialization mode (the prior at the GPS inputs) and at steps:
     // `update_outputs` has nothing to do.
+}
+
+/// The communication steps the estimator is designed for, and what it says beyond them.
+#[rustfmt::skip]
+fn design_step() -> Vec<Variable<TrackedVehicleEstimator>> {
+    vec![
+        bind!(Variable::parameter("h_design", "The longest communication step the estimator is designed for in a closed loop: 2 ms, the longest at which the paper's turn (8 m/s on 10 m) holds its goal with the estimator feeding the controller (11 cm off at 4 ms, 1.4 m at 10 ms). The estimate at a step's end is extrapolated over the step from readings that end at its start, so a controller fed with it answers a change of its commands a step late. A longer step is taken; the first returns fmi2Warning once, and step_beyond_design turns true. Raise it where the loop is shown to hold (tramming at 1 m/s holds at 20 ms)", Some("s")), |s: TrackedVehicleEstimator| &mut s.h_design).range(Some(1e-6), Some(estimation::max_interval())),
+        bind!(Variable::boolean_output("step_beyond_design", "True once a communication step longer than h_design was taken (the call that took the first returned fmi2Warning)"), |s: TrackedVehicleEstimator| s.step_beyond_design).depends_on(&[]),
+    ]
 }
 
 /// The GPS protocol with the plant: the input `gps_fix_count` and the local `gps_fixes_used`

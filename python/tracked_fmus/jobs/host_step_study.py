@@ -1,8 +1,9 @@
 """The loop at communication steps other than 1 ms, the figures
-docs/host-step.md quotes: perfect state feedback, exact sensors (every run
-deterministic, one per cell), the paper's turn (B_engineered_real_plant),
-the tramming circle (C_tramming_circle) and the waypoint bench path
-(C_tramming_waypoints) at each step of STEPS: the distance of C to the path
+docs/host-step.md quotes: exact sensors (every run deterministic, one per
+cell), the paper's turn, the tramming circle and the waypoint bench path,
+with perfect state feedback (B_engineered_real_plant, C_tramming_circle,
+C_tramming_waypoints) and with the estimator in the loop
+(D_estimated_*_exact), at each step of STEPS: the distance of C to the path
 for t >= 5 s and for t >= 10 s, and whether the run failed.
 tests/test_host_step.py asserts the warnings, the bounded commands and
 tramming's path beyond the design step; this job measures the tracking.
@@ -17,9 +18,12 @@ import pathlib
 
 from tracked_fmus import scenarios as S
 
-STEPS = [1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 1e-1]
+STEPS = [1e-3, 2e-3, 4e-3, 5e-3, 1e-2, 2e-2, 5e-2, 1e-1]
 LOOPS = [("paper's turn, 8 m/s", "B_engineered_real_plant"), ("tramming circle, 1 m/s", "C_tramming_circle"),
-         ("waypoint bench path, 1 m/s", "C_tramming_waypoints")]
+         ("waypoint bench path, 1 m/s", "C_tramming_waypoints"),
+         ("paper's turn, estimator in the loop", "D_estimated_paper_exact"),
+         ("tramming circle, estimator in the loop", "D_estimated_tramming_exact"),
+         ("waypoint bench path, estimator in the loop", "D_estimated_waypoints_exact")]
 #: deterministic: the seeds argument of `tracked-fmus study` is ignored
 SEEDS = 1
 
@@ -50,7 +54,8 @@ def _cm(d: float) -> str:
 
 
 def table(rows) -> str:
-    lines = ["Perfect state feedback, exact sensors, the communication step as in the column; distance of C to the "
+    lines = ["Perfect state feedback, or the estimator in the loop where the row says so (its h_design, 2 ms, "
+             "lets it warn beyond); exact sensors, the communication step as in the column; distance of C to the "
              "path [cm] for t >= 5 s / t >= 10 s (tracked_fmus.jobs.host_step_study).", "",
              "| loop | " + " | ".join(f"{1000 * h:g} ms" for h in STEPS) + " |", "|---|" + "---|" * len(STEPS)]
     for label, cells in rows:
