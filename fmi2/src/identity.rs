@@ -29,6 +29,7 @@
 
 use crate::ctypes::{fmi2CallbackLogger, fmi2ComponentEnvironment};
 use crate::logging::Logger;
+use crate::state::Api;
 use std::any::TypeId;
 use std::hash::{Hash, Hasher};
 use std::os::raw::c_char;
@@ -54,6 +55,18 @@ pub fn model_tag<M: 'static>() -> u64 {
     h.finish()
 }
 
+/// The model tag of instances and FMU states of `M` made through `api`: an FMI 3.0 instance of a
+/// model has another tag than its FMI 2.0 instances, so that neither API accepts the other's
+/// instances or states (the two APIs of one library share its tag).
+pub fn api_model_tag<M: 'static>(api: Api) -> u64 {
+    /// Tags FMI 3.0 instances of `M`.
+    struct Fmi3;
+    match api {
+        Api::Fmi2 => model_tag::<M>(),
+        Api::Fmi3 => model_tag::<(M, Fmi3)>(),
+    }
+}
+
 /// The plain-C head of every instance: checked before anything else is trusted.
 #[repr(C)]
 pub struct Header {
@@ -75,11 +88,16 @@ pub struct Header {
 impl Header {
     /// The header of a new instance of `M` made by this library, logging through `logger`.
     pub fn new<M: 'static>(model_identifier: &'static str, logger: &Logger) -> Self {
+        Self::new_for::<M>(Api::Fmi2, model_identifier, logger)
+    }
+
+    /// The header of a new instance of `M` made by this library through `api`.
+    pub fn new_for<M: 'static>(api: Api, model_identifier: &'static str, logger: &Logger) -> Self {
         let (callback, environment, instance_name) = logger.raw_parts();
         Header {
             magic: INSTANCE_MAGIC,
             library: library(),
-            model: model_tag::<M>(),
+            model: api_model_tag::<M>(api),
             model_identifier: model_identifier.as_ptr(),
             model_identifier_len: model_identifier.len(),
             logger: callback,
@@ -90,7 +108,12 @@ impl Header {
 
     /// Whether this header is that of a live instance of `M` made by this library.
     pub fn is_ours<M: 'static>(&self) -> bool {
-        self.magic == INSTANCE_MAGIC && self.library == library() && self.model == model_tag::<M>()
+        self.is_ours_for::<M>(Api::Fmi2)
+    }
+
+    /// Whether this header is that of a live instance of `M` made by this library through `api`.
+    pub fn is_ours_for<M: 'static>(&self, api: Api) -> bool {
+        self.magic == INSTANCE_MAGIC && self.library == library() && self.model == api_model_tag::<M>(api)
     }
 
     /// The model identifier the header names (capped, lossy: it may come from another library).

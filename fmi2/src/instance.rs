@@ -11,7 +11,7 @@ use crate::identity::Header;
 use crate::logging::{to_c_string, Logger, Num};
 use crate::model::{Context, Model, ModelError};
 use crate::snapshot::{self, Snapshot};
-use crate::state::{Call, State};
+use crate::state::{Api, Call, State};
 use crate::variables::{Access, BaseType, Variable};
 use std::ffi::CString;
 
@@ -42,6 +42,8 @@ pub struct Instance<M: Model> {
     /// First field, plain C, so that the `ffi` module above can check it before
     /// trusting the rest (see [`crate::identity`]).
     pub header: Header,
+    /// The C API this instance serves (its functions' names in messages, its identity tag).
+    pub api: Api,
     pub guid: String,
     pub logger: Logger,
     logging_on: bool,
@@ -71,6 +73,12 @@ pub struct Instance<M: Model> {
 
 impl<M: Model> Instance<M> {
     pub fn new(guid: String, logger: Logger, logging_on: bool) -> Self {
+        Self::new_for(Api::Fmi2, guid, logger, logging_on)
+    }
+
+    /// A new instance serving `api` (FMI 3.0: the `fmi3` crate, which checks its own call
+    /// sequence before it calls the methods below).
+    pub fn new_for(api: Api, guid: String, logger: Logger, logging_on: bool) -> Self {
         let logger = logger.with_model_categories(M::log_categories(), logging_on);
         let variables = M::variables();
         let real_outputs = (0..variables.len())
@@ -80,7 +88,8 @@ impl<M: Model> Instance<M> {
             })
             .collect();
         Instance {
-            header: Header::new::<M>(M::info().model_identifier, &logger),
+            header: Header::new_for::<M>(api, M::info().model_identifier, &logger),
+            api,
             guid,
             logger,
             logging_on,
@@ -98,6 +107,11 @@ impl<M: Model> Instance<M> {
             strings: Vec::new(),
             real_outputs,
         }
+    }
+
+    /// The variables, in the order of their value references.
+    pub fn variables(&self) -> &[Variable<M>] {
+        &self.variables
     }
 
     /// Logs `message` for a call that returns `status`, and returns it.
@@ -120,29 +134,29 @@ impl<M: Model> Instance<M> {
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> fmi2Status {
         match self.logger.set_categories(on, categories) {
             Ok(()) => fmi2Status::OK,
-            Err(e) => self.fail(fmi2Status::Error, &format!("fmi2SetDebugLogging: {e}")),
+            Err(e) => self.fail(fmi2Status::Error, &format!("{}: {e}", self.api.name(Call::SetDebugLogging))),
         }
     }
 
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> fmi2Status {
-        if let Err(s) = self.check_sequence(Call::SetupExperiment, "fmi2SetupExperiment") {
+        let f = self.api.name(Call::SetupExperiment);
+        if let Err(s) = self.check_sequence(Call::SetupExperiment, f) {
             return s;
         }
         if !start.is_finite() {
-            return self
-                .fail(fmi2Status::Error, &format!("fmi2SetupExperiment: startTime {} is not finite", Num(start)));
+            return self.fail(fmi2Status::Error, &format!("{f}: startTime {} is not finite", Num(start)));
         }
         if let Some(stop) = stop {
             if !(stop >= start) {
                 return self.fail(
                     fmi2Status::Error,
-                    &format!("fmi2SetupExperiment: stopTime {} is before startTime {}", Num(stop), Num(start)),
+                    &format!("{f}: stopTime {} is before startTime {}", Num(stop), Num(start)),
                 );
             }
         }
         if let Some(tol) = tolerance {
             self.logger.call(&format!(
-                "fmi2SetupExperiment: tolerance {} noted; the integrator's tolerances are the parameters of this FMU",
+                "{f}: tolerance {} noted; the integrator's tolerances are the parameters of this FMU",
                 Num(tol)
             ));
         }
@@ -156,7 +170,8 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn enter_initialization_mode(&mut self) -> fmi2Status {
-        if let Err(s) = self.check_sequence(Call::EnterInitializationMode, "fmi2EnterInitializationMode") {
+        if let Err(s) = self.check_sequence(Call::EnterInitializationMode, self.api.name(Call::EnterInitializationMode))
+        {
             return s;
         }
         self.state = State::InitializationMode;
@@ -165,7 +180,8 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn exit_initialization_mode(&mut self) -> fmi2Status {
-        if let Err(s) = self.check_sequence(Call::ExitInitializationMode, "fmi2ExitInitializationMode") {
+        let f = self.api.name(Call::ExitInitializationMode);
+        if let Err(s) = self.check_sequence(Call::ExitInitializationMode, f) {
             return s;
         }
         let before = self.model.clone();
@@ -176,7 +192,7 @@ impl<M: Model> Instance<M> {
             Ok(running) => self.running = Some(running),
             Err(e) => {
                 self.model = before;
-                return self.fail(fmi2Status::Error, &format!("fmi2ExitInitializationMode: {}", e.message()));
+                return self.fail(fmi2Status::Error, &format!("{f}: {}", e.message()));
             }
         }
         self.preview = None;
@@ -187,7 +203,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn terminate(&mut self) -> fmi2Status {
-        if let Err(s) = self.check_sequence(Call::Terminate, "fmi2Terminate") {
+        if let Err(s) = self.check_sequence(Call::Terminate, self.api.name(Call::Terminate)) {
             return s;
         }
         self.state = State::Terminated;
@@ -198,7 +214,7 @@ impl<M: Model> Instance<M> {
     pub fn reset(&mut self) -> fmi2Status {
         let mut logger = self.logger.clone();
         logger.restore_defaults(self.logging_on);
-        *self = Instance::new(std::mem::take(&mut self.guid), logger, self.logging_on);
+        *self = Instance::new_for(self.api, std::mem::take(&mut self.guid), logger, self.logging_on);
         fmi2Status::OK
     }
 
@@ -283,7 +299,10 @@ impl<M: Model> Instance<M> {
                         Num(x),
                         self.state,
                         if self.running.is_none() {
-                            " (fmi2ExitInitializationMode checks the values set as a whole)"
+                            match self.api {
+                                Api::Fmi2 => " (fmi2ExitInitializationMode checks the values set as a whole)",
+                                Api::Fmi3 => " (fmi3ExitInitializationMode checks the values set as a whole)",
+                            }
                         } else {
                             ""
                         }
@@ -415,24 +434,21 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn do_step(&mut self, t: f64, h: f64) -> fmi2Status {
-        if let Err(s) = self.check_sequence(Call::DoStep, "fmi2DoStep") {
+        let f = self.api.name(Call::DoStep);
+        if let Err(s) = self.check_sequence(Call::DoStep, f) {
             return s;
         }
         if !(h > 0.0 && h.is_finite()) {
             return self.fail(
                 fmi2Status::Error,
-                &format!("fmi2DoStep: communicationStepSize {} must be positive and finite", Num(h)),
+                &format!("{f}: communicationStepSize {} must be positive and finite", Num(h)),
             );
         }
         let tolerance = TIME_TOLERANCE * self.time.abs().max(h).max(1.0);
         if !t.is_finite() || (t - self.time).abs() > tolerance {
             return self.fail(
                 fmi2Status::Error,
-                &format!(
-                    "fmi2DoStep: currentCommunicationPoint {} does not match the FMU's time {}",
-                    Num(t),
-                    Num(self.time)
-                ),
+                &format!("{f}: currentCommunicationPoint {} does not match the FMU's time {}", Num(t), Num(self.time)),
             );
         }
         if let Some(stop) = self.stop_time {
@@ -440,17 +456,18 @@ impl<M: Model> Instance<M> {
                 return self.fail(
                     fmi2Status::Error,
                     &format!(
-                        "fmi2DoStep: the step from {} by {} s ends after stopTime {} set by fmi2SetupExperiment",
+                        "{f}: the step from {} by {} s ends after stopTime {} set by {}",
                         Num(t),
                         Num(h),
-                        Num(stop)
+                        Num(stop),
+                        self.api.name(Call::SetupExperiment)
                     ),
                 );
             }
         }
         let Some(running) = self.running.as_mut() else {
             // Unreachable: the engine exists in every state that allows a step (see `validate`).
-            return self.fail(fmi2Status::Error, "fmi2DoStep: internal error: the run has no engine");
+            return self.fail(fmi2Status::Error, "{f}: internal error: the run has no engine");
         };
         // A model's own failures leave it as it was (see `Model::do_step`); a step whose outputs
         // come out non-finite is discarded as it stands (no copy of the model is made at every
@@ -472,31 +489,29 @@ impl<M: Model> Instance<M> {
             }
             Err(ModelError::Discard(e)) => {
                 self.state = State::StepFailed;
-                self.fail(
-                    fmi2Status::Discard,
-                    &format!("fmi2DoStep: step from t = {} by {} s discarded: {e}", Num(t), Num(h)),
-                )
+                self.fail(fmi2Status::Discard, &format!("{f}: step from t = {} by {} s discarded: {e}", Num(t), Num(h)))
             }
             Err(ModelError::Terminate(e)) => {
                 self.state = State::StepFailed;
                 self.terminated = true;
-                self.fail(
-                    fmi2Status::Discard,
-                    &format!("fmi2DoStep: the model ends the simulation at t = {}: {e}", Num(t)),
-                )
+                self.fail(fmi2Status::Discard, &format!("{f}: the model ends the simulation at t = {}: {e}", Num(t)))
             }
-            Err(ModelError::Error(e)) => self
-                .fail(fmi2Status::Error, &format!("fmi2DoStep: step from t = {} by {} s refused: {e}", Num(t), Num(h))),
+            Err(ModelError::Error(e)) => {
+                self.fail(fmi2Status::Error, &format!("{f}: step from t = {} by {} s refused: {e}", Num(t), Num(h)))
+            }
         }
     }
 
     pub fn last_successful_time(&self) -> Result<f64, fmi2Status> {
-        self.check_sequence(Call::GetStatus, "fmi2GetRealStatus")?;
+        self.check_sequence(Call::GetStatus, if self.api == Api::Fmi2 { "fmi2GetRealStatus" } else { "fmi3DoStep" })?;
         Ok(self.last_successful_time)
     }
 
     pub fn terminated(&self) -> Result<bool, fmi2Status> {
-        self.check_sequence(Call::GetStatus, "fmi2GetBooleanStatus")?;
+        self.check_sequence(
+            Call::GetStatus,
+            if self.api == Api::Fmi2 { "fmi2GetBooleanStatus" } else { "fmi3DoStep" },
+        )?;
         Ok(self.terminated)
     }
 

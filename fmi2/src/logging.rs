@@ -10,9 +10,21 @@
 
 use crate::ctypes::{fmi2CallbackLogger, fmi2ComponentEnvironment, fmi2Status};
 use std::borrow::Cow;
-use std::ffi::CString;
+use std::ffi::{c_void, CString};
 use std::fmt;
-use std::os::raw::c_char;
+use std::os::raw::{c_char, c_int};
+
+/// The FMI 3.0 logger (`fmi3LogMessageCallback` of `fmi3FunctionTypes.h`): the importer's
+/// environment, the status, the category and the message, which is plain text (no printf
+/// formatting, no instance name).
+pub type Fmi3LogMessage = unsafe extern "C" fn(*mut c_void, c_int, *const c_char, *const c_char);
+
+/// The importer's callback, by the API the instance was made through.
+#[derive(Clone, Copy)]
+enum Sink {
+    Fmi2(fmi2CallbackLogger),
+    Fmi3(Fmi3LogMessage),
+}
 
 /// Longest message passed to the importer, bytes (the cut included).
 pub const MAX_MESSAGE: usize = 4096;
@@ -39,7 +51,7 @@ pub const ALL: &str = "logAll";
 /// Which categories are on, and how to reach the importer.
 #[derive(Clone)]
 pub struct Logger {
-    callback: Option<fmi2CallbackLogger>,
+    callback: Option<Sink>,
     environment: fmi2ComponentEnvironment,
     instance_name: CString,
     /// The model's own categories (after the layer's in `enabled`).
@@ -56,6 +68,22 @@ impl Logger {
         instance_name: &str,
         logging_on: bool,
     ) -> Self {
+        Self::with_sink(callback.map(Sink::Fmi2), environment, instance_name, logging_on)
+    }
+
+    /// A logger of an FMI 3.0 instance, which reaches the importer through its
+    /// `fmi3LogMessageCallback` (`environment` is its `instanceEnvironment`); otherwise as
+    /// [`Logger::new`].
+    pub fn new_fmi3(
+        callback: Option<Fmi3LogMessage>,
+        environment: *mut c_void,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Self {
+        Self::with_sink(callback.map(Sink::Fmi3), environment, instance_name, logging_on)
+    }
+
+    fn with_sink(callback: Option<Sink>, environment: *mut c_void, instance_name: &str, logging_on: bool) -> Self {
         let mut enabled = vec![true; OWN];
         enabled[CALLS] = logging_on;
         Logger {
@@ -93,9 +121,15 @@ impl Logger {
     }
 
     /// The callback, its environment and the instance name as C values (for
-    /// the `Header` of the `identity` module above; the name lives as long as this logger).
+    /// the `Header` of the `identity` module above; the name lives as long as this logger). The
+    /// callback is an FMI 2.0 one: a logger of an FMI 3.0 instance gives `None` (the header's
+    /// logger reports calls of FMI 2.0 functions on instances of another library).
     pub fn raw_parts(&self) -> (Option<fmi2CallbackLogger>, fmi2ComponentEnvironment, *const c_char) {
-        (self.callback, self.environment, self.instance_name.as_ptr())
+        let callback = match self.callback {
+            Some(Sink::Fmi2(f)) => Some(f),
+            _ => None,
+        };
+        (callback, self.environment, self.instance_name.as_ptr())
     }
 
     pub fn instance_name(&self) -> &str {
@@ -168,9 +202,23 @@ impl Logger {
     }
 
     fn emit(&self, status: fmi2Status, category: &str, message: &str) {
-        // SAFETY: the importer gave us this callback and environment for this
-        // instance; the name is a valid C string owned by `self`.
-        unsafe { emit_raw(self.callback, self.environment, self.instance_name.as_ptr(), status, category, message) }
+        match self.callback {
+            // SAFETY: the importer gave us this callback and environment for this
+            // instance; the name is a valid C string owned by `self`.
+            Some(Sink::Fmi2(f)) => unsafe {
+                emit_raw(Some(f), self.environment, self.instance_name.as_ptr(), status, category, message)
+            },
+            Some(Sink::Fmi3(f)) => {
+                // FMI 3.0 passes the message as it is (no printf), so no `%` is escaped.
+                let message = to_c_string(&capped(message));
+                let category = to_c_string(category);
+                // SAFETY: the importer gave this callback and environment for this instance; both
+                // strings are valid C strings that live across the call. fmi3Status has the
+                // values of fmi2Status (OK to Fatal).
+                unsafe { f(self.environment, status as c_int, category.as_ptr(), message.as_ptr()) }
+            }
+            None => {}
+        }
     }
 }
 

@@ -30,6 +30,36 @@ pub enum Call {
     GetStatus,
 }
 
+/// The C API an instance serves: FMI 2.0 (`export_fmi2!`) or FMI 3.0 (the `fmi3` crate, which
+/// drives the same instance through its own state machine and names its functions in messages).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Api {
+    Fmi2,
+    Fmi3,
+}
+
+impl Api {
+    /// The C name of `call` in this API, for messages (FMI 3.0 has no `fmi3SetupExperiment`: its
+    /// arguments are those of `fmi3EnterInitializationMode`).
+    pub fn name(self, call: Call) -> &'static str {
+        match self {
+            Api::Fmi2 => call.c_name(),
+            Api::Fmi3 => match call {
+                Call::SetDebugLogging => "fmi3SetDebugLogging",
+                Call::SetupExperiment | Call::EnterInitializationMode => "fmi3EnterInitializationMode",
+                Call::ExitInitializationMode => "fmi3ExitInitializationMode",
+                Call::Terminate => "fmi3Terminate",
+                Call::Reset => "fmi3Reset",
+                Call::GetValues => "fmi3Get*",
+                Call::SetValues => "fmi3Set*",
+                Call::FmuState => "fmi3*FMUState",
+                Call::DoStep => "fmi3DoStep",
+                Call::GetStatus => "fmi3DoStep",
+            },
+        }
+    }
+}
+
 impl Call {
     /// The C name, for messages.
     pub fn c_name(self) -> &'static str {

@@ -535,6 +535,7 @@ impl Model for TrackedVehicleController {
 }
 
 fmi2::export_fmi2!(TrackedVehicleController);
+fmi3::export_fmi3!(TrackedVehicleController);
 
 #[cfg(test)]
 mod tests {

@@ -372,6 +372,7 @@ impl fmu_common::HasSensors for TrackedVehicleEstimator {
 }
 
 fmi2::export_fmi2!(TrackedVehicleEstimator);
+fmi3::export_fmi3!(TrackedVehicleEstimator);
 
 #[cfg(test)]
 mod tests {

@@ -429,6 +429,7 @@ fn step_report(t: f64, h: f64, stats: &StepStats) -> String {
 }
 
 fmi2::export_fmi2!(TrackedVehiclePlant);
+fmi3::export_fmi3!(TrackedVehiclePlant);
 
 #[cfg(test)]
 mod tests;

@@ -14,7 +14,9 @@
 //! - `schema` (private): the XML schema as serde structs, shared by the writer and the reader.
 //! - [`xml`]: serialization with quick-xml and serde, and the content GUID.
 //! - [`read`]: parsing `modelDescription.xml` back, with errors that name what is malformed.
+//! - [`fmi3`]: the FMI 3.0 `modelDescription.xml` of the same declaration (written only).
 
+pub mod fmi3;
 pub mod read;
 pub mod rules;
 mod schema;

@@ -53,10 +53,21 @@ pub fn write(
     binary: &[u8],
     documentation: &[(String, Vec<u8>)],
 ) -> Result<(), String> {
-    let binary_name = platform.fmu_binary(model_identifier);
+    write_with_binary(fmu, xml, &platform.fmu_binary(model_identifier), binary, documentation)
+}
+
+/// Writes a `.fmu` whose binary is at `binary_name` inside the archive (the FMI 3.0 archive:
+/// `binaries/<arch>-<sys>/<modelIdentifier>.<suffix>`); otherwise as [`write`].
+pub fn write_with_binary(
+    fmu: &Path,
+    xml: &str,
+    binary_name: &str,
+    binary: &[u8],
+    documentation: &[(String, Vec<u8>)],
+) -> Result<(), String> {
     let mut entries = vec![
         Entry::text("modelDescription.xml", xml.as_bytes()),
-        Entry { mode: 0o755, ..Entry::text(&binary_name, binary) },
+        Entry { mode: 0o755, ..Entry::text(binary_name, binary) },
     ];
     entries.extend(documentation.iter().map(|(name, bytes)| Entry::text(name, bytes)));
     write_zip(fmu, &entries)

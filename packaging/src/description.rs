@@ -39,13 +39,23 @@ type DescribeFn = unsafe extern "C" fn(*mut c_char, usize) -> usize;
 
 /// Loads `lib` and asks it for its `modelDescription.xml`.
 pub fn from_library(lib: &Path) -> Result<String, String> {
+    from_library_symbol(lib, "fmi2rsModelDescription")
+}
+
+/// Loads `lib` and asks it for its FMI 3.0 `modelDescription.xml` (`fmi3rsModelDescription`,
+/// exported by `fmi3::export_fmi3!`).
+pub fn fmi3_from_library(lib: &Path) -> Result<String, String> {
+    from_library_symbol(lib, "fmi3rsModelDescription")
+}
+
+fn from_library_symbol(lib: &Path, symbol: &str) -> Result<String, String> {
     // SAFETY: loading our own FMU library runs no initialisers with side
     // effects; the symbol has the signature the fmi2 layer exports.
     unsafe {
         let library = libloading::Library::new(lib).map_err(|e| format!("cannot load {}: {e}", lib.display()))?;
         let describe: libloading::Symbol<DescribeFn> = library
-            .get(b"fmi2rsModelDescription\0")
-            .map_err(|e| format!("{} exports no fmi2rsModelDescription: {e}", lib.display()))?;
+            .get(format!("{symbol}\0").as_bytes())
+            .map_err(|e| format!("{} exports no {symbol}: {e}", lib.display()))?;
         let len = describe(std::ptr::null_mut(), 0);
         if len == 0 {
             return Err(format!("{} returned an empty model description", lib.display()));

@@ -26,6 +26,12 @@
 //! lists; default: the host's). The library is loaded to read its
 //! description, so it must be one this host can load.
 //!
+//! Each library exports the FMI 3.0 functions too (`fmi3::export_fmi3!`): beside each 2.0
+//! archive it writes `fmi3/<modelIdentifier>.fmu`, with the same binary under
+//! `binaries/<arch>-<sys>/` (FMI 3.0's platform tuple, `x86_64-linux`), the 3.0
+//! `modelDescription.xml` the binary writes (`fmi3rsModelDescription`) and the same
+//! documentation.
+//!
 //! Then it writes `<system>.ssp` (SSP 1.0, see `ssp`) for every system of
 //! `systems` whose FMUs were all packaged in this run, with those very FMUs
 //! inside; a system whose FMUs were not all named is skipped with a note.
@@ -202,7 +208,33 @@ fn package(args: &Args, crate_dir: &Path) -> Result<(PathBuf, description::Descr
     let fmu = args.out.join(format!("{}.fmu", md.model_identifier));
     let binary = std::fs::read(&lib).map_err(|e| format!("{}: {e}", lib.display()))?;
     archive::write(&fmu, &md.model_identifier, &xml, args.platform, &binary, &documentation)?;
+    package_fmi3(args, &lib, &md.model_identifier, &binary, &documentation)?;
     Ok((fmu, md))
+}
+
+/// Writes `fmi3/<modelIdentifier>.fmu` beside the 2.0 archive: the same library (which exports
+/// the FMI 3.0 functions too) under `binaries/<arch>-<sys>/`, the 3.0 `modelDescription.xml` it
+/// writes, and the same documentation.
+fn package_fmi3(
+    args: &Args,
+    lib: &Path,
+    model_identifier: &str,
+    binary: &[u8],
+    documentation: &[(String, Vec<u8>)],
+) -> Result<(), String> {
+    let xml = description::fmi3_from_library(lib)?;
+    if !xml.contains(&format!("<CoSimulation modelIdentifier=\"{model_identifier}\"")) {
+        return Err(format!("the FMI 3.0 description of {} names another model identifier", lib.display()));
+    }
+    let tuple = platform::fmi3_tuple(&args.triple)
+        .ok_or(format!("no FMI 3.0 platform tuple for the target {}", args.triple))?;
+    let dir = args.out.join("fmi3");
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let fmu = dir.join(format!("{model_identifier}.fmu"));
+    let binary_name = format!("binaries/{tuple}/{model_identifier}.{}", args.platform.suffix());
+    archive::write_with_binary(&fmu, &xml, &binary_name, binary, documentation)?;
+    println!("wrote {} (binaries/{tuple})", fmu.display());
+    Ok(())
 }
 
 /// Writes the SSP archive of every system whose FMUs are all in `packaged`;

@@ -92,6 +92,28 @@ impl Platform {
     }
 }
 
+/// The FMI 3.0 platform tuple (`<arch>-<sys>`, standard section 2.5.1.1: `x86_64-linux`,
+/// `aarch64-darwin`, `x86-windows`, ...) of binaries built for the cargo target `triple`, if
+/// FMI 3.0 names it. Unlike FMI 2.0's `darwin64`, it tells the architectures apart.
+pub fn fmi3_tuple(triple: &str) -> Option<String> {
+    let arch = match triple.split('-').next().unwrap_or("") {
+        "x86_64" => "x86_64",
+        "aarch64" | "arm64" => "aarch64",
+        "i686" | "i586" | "i386" | "x86" => "x86",
+        _ => return None,
+    };
+    let sys = if triple.contains("-linux") {
+        "linux"
+    } else if triple.contains("-windows") {
+        "windows"
+    } else if triple.contains("-apple-darwin") {
+        "darwin"
+    } else {
+        return None;
+    };
+    Some(format!("{arch}-{sys}"))
+}
+
 impl fmt::Display for Platform {
     fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
         f.write_str(self.folder())
@@ -140,6 +162,21 @@ pub fn cargo_triple(triple: &str) -> &str {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fmi3_tuples() {
+        for (triple, tuple) in [
+            ("x86_64-unknown-linux-gnu", Some("x86_64-linux")),
+            ("x86_64-unknown-linux-gnu.2.17", Some("x86_64-linux")),
+            ("aarch64-apple-darwin", Some("aarch64-darwin")),
+            ("x86_64-apple-darwin", Some("x86_64-darwin")),
+            ("x86_64-pc-windows-msvc", Some("x86_64-windows")),
+            ("i686-pc-windows-gnu", Some("x86-windows")),
+            ("riscv64gc-unknown-linux-gnu", None),
+        ] {
+            assert_eq!(fmi3_tuple(triple).as_deref(), tuple, "{triple}");
+        }
+    }
 
     #[test]
     fn folders_and_library_names_follow_the_standard_and_cargo() {

@@ -27,6 +27,11 @@ _PROTOTYPE = ctypes.CFUNCTYPE(ctypes.c_int)
 #: Base type -> numpy dtype of its C type (fmi2Real = double, fmi2Integer =
 #: int, fmi2Boolean = int).
 DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.int32}
+#: The same for FMI 3.0 (fmi3Float64 = double, fmi3Int32 = int32_t, fmi3Boolean =
+#: bool, one byte), by the base type's 2.0 name.
+DTYPES3 = {"Real": np.float64, "Integer": np.int32, "Boolean": np.uint8}
+#: The FMI 3.0 C name of each base type (fmi3GetFloat64, ...).
+NAMES3 = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}
 
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
 
@@ -61,15 +66,24 @@ class Unit:
         if isinstance(component, ctypes.c_void_p):
             component = component.value
         self.component = ctypes.c_void_p(component)
-        self.get = {t: c_function(slave, f"fmi2Get{t}") for t in DTYPES}
-        self.set = {t: c_function(slave, f"fmi2Set{t}") for t in DTYPES}
-        self.do_step = c_function(slave, "fmi2DoStep")
+        self.version = fmu.version
+        self.dtypes = DTYPES3 if self.version == 3 else DTYPES
+        self.c_names = {t: f"fmi3{{}}{NAMES3[t]}" if self.version == 3 else f"fmi2{{}}{t}" for t in DTYPES}
+        self.get = {t: c_function(slave, self.c_names[t].format("Get")) for t in DTYPES}
+        self.set = {t: c_function(slave, self.c_names[t].format("Set")) for t in DTYPES}
+        self.do_step_name = "fmi3DoStep" if self.version == 3 else "fmi2DoStep"
+        self.do_step = c_function(slave, self.do_step_name)
+        if self.version == 3:  # the outputs of fmi3DoStep, written at every step, never read
+            self._step_flags = [ctypes.c_bool() for _ in range(3)] + [ctypes.c_double()]
         #: Arrays that pointers in prepared calls point into.
         self.keep: list[np.ndarray] = []
 
     def base_type(self, variable: str) -> str:
+        """The variable's base type by its FMI 2.0 name (Real, Integer, Boolean)."""
         t = self.fmu.variables[variable].type
-        if t == "Enumeration":  # read and written as an fmi2Integer
+        if self.version == 3:
+            t = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean"}.get(t, t)
+        elif t == "Enumeration":  # read and written as an fmi2Integer
             t = "Integer"
         if t not in DTYPES:
             raise ValueError(f"{self.name}.{variable}: {t} variables cannot be connected or recorded")
@@ -83,7 +97,17 @@ class Unit:
         self.keep.append(vr)
         function = (self.get if kind == "get" else self.set)[base]
         args = (self.component, pointer(vr), ctypes.c_size_t(len(vr)), values)
-        return function, args, f"fmi2{kind.capitalize()}{base}", self.name
+        if self.version == 3:  # nValues: every variable is a scalar
+            args += (ctypes.c_size_t(len(vr)),)
+        return function, args, self.c_names[base].format(kind.capitalize()), self.name
+
+    def step_args(self, now: ctypes.c_double, step: ctypes.c_double, no_set_prior: bool) -> tuple:
+        """The arguments of a prepared fmi2DoStep / fmi3DoStep (`now` and `step` are read at each
+        call)."""
+        if self.version == 3:
+            return (self.component, now, step, ctypes.c_bool(no_set_prior),
+                    *(ctypes.byref(flag) for flag in self._step_flags))
+        return self.component, now, step, ctypes.c_int(int(no_set_prior))
 
 
 def run_calls(calls):

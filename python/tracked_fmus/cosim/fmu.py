@@ -1,5 +1,6 @@
-"""One FMU instance driven through fmpy's `FMU2Slave`, with a logger of its own,
-and the single-FMU helpers (`run`, `status_of`)."""
+"""One FMU instance driven through fmpy's `FMU2Slave` (an FMI 2.0 archive) or
+`FMU3Slave` (an FMI 3.0 archive, `dist/fmi3/`), with a logger of its own, and the
+single-FMU helpers (`run`, `status_of`)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
+from fmpy.fmi3 import FMU3Slave
 from fmpy.fmi2 import (
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
@@ -78,7 +80,10 @@ class LogMessage:
 
 
 class Fmu:
-    """One instance of an FMU, stepped by the caller."""
+    """One instance of an FMU, stepped by the caller. The FMI version is the
+    archive's (`version`: 2 or 3); the methods are the same for both (FMI 3.0 has
+    no fmi3SetupExperiment: `setup` keeps the experiment for
+    fmi3EnterInitializationMode)."""
 
     def __init__(self, fmu_path, instance_name="instance", logging_on=False, guid=None, messages=None):
         """`messages`: a list to collect this instance's log into (default: a
@@ -88,6 +93,22 @@ class Fmu:
         md = self.description
         self.variables = {v.name: v for v in md.modelVariables}
         self.messages: list[LogMessage] = [] if messages is None else messages
+        self.version = 3 if md.fmiVersion.startswith("3") else 2
+        self._experiment = (None, 0.0, None)
+        if self.version == 3:
+            # fmi3LogMessageCallback carries no instance name and no printf format: each
+            # instance gets its own callback (fmpy keeps it alive on the slave).
+            self._id = None
+            self.slave = FMU3Slave(
+                guid=md.guid if guid is None else guid,
+                unzipDirectory=self.unzipdir,
+                modelIdentifier=md.coSimulation.modelIdentifier,
+                instanceName=instance_name,
+            )
+            self.slave.instantiate(loggingOn=logging_on, logMessage=self._log3)
+            self.time = 0.0
+            self.state = "instantiated"
+            return
         self._callbacks = fmi2CallbackFunctions()
         # fmpy's native printf proxy keeps one Python logger for the whole
         # process, so every instance logs through the same function, which
@@ -113,6 +134,9 @@ class Fmu:
         self.slave.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
         self.time = 0.0
         self.state = "instantiated"
+
+    def _log3(self, env, status, category, message):
+        self._log(env, self.instance_name.encode(), status, category, message)
 
     def _log(self, env, instance, status, category, message):
         self.messages.append(
@@ -145,6 +169,18 @@ class Fmu:
 
     def _set_one(self, name, value):
         v = self.variables[name]
+        if self.version == 3:
+            if v.type == "Float64":
+                self.slave.setFloat64([v.valueReference], [float(value)])
+            elif v.type == "Int32":
+                self.slave.setInt32([v.valueReference], [int(value)])
+            elif v.type == "Enumeration":  # set with fmi3SetInt64, by item value or item name
+                self.slave.setInt64([v.valueReference], [enumeration_value(v, value)])
+            elif v.type == "Boolean":
+                self.slave.setBoolean([v.valueReference], [bool(value)])
+            else:
+                self.slave.setString([v.valueReference], [str(value)])
+            return
         if v.type == "Real":
             self.slave.setReal([v.valueReference], [float(value)])
         elif v.type == "Integer":
@@ -158,8 +194,12 @@ class Fmu:
 
     def get(self, *names):
         """Real values by name: one float for one name, else a list."""
-        values = self.slave.getReal([self.vr(n) for n in names])
+        values = self.get_reals([self.vr(n) for n in names])
         return values[0] if len(names) == 1 else values
+
+    def get_reals(self, vrs):
+        """Real (FMI 3.0: Float64) values by value reference."""
+        return self.slave.getFloat64(vrs) if self.version == 3 else self.slave.getReal(vrs)
 
     # -- life cycle --------------------------------------------------------
 
@@ -170,13 +210,20 @@ class Fmu:
     def setup(self, start_time=0.0, stop_time=None, tolerance=None, **parameters):
         """Everything before initialization mode: fmi2SetupExperiment, then
         the parameters (and any start values) by name."""
-        self.slave.setupExperiment(tolerance=tolerance, startTime=start_time, stopTime=stop_time)
+        if self.version == 3:  # the experiment goes to fmi3EnterInitializationMode
+            self._experiment = (tolerance, start_time, stop_time)
+        else:
+            self.slave.setupExperiment(tolerance=tolerance, startTime=start_time, stopTime=stop_time)
         self.set(**parameters)
         self.time = start_time
         self.state = "setup"
 
     def enter_initialization(self):
-        self.slave.enterInitializationMode()
+        if self.version == 3:
+            tolerance, start_time, stop_time = self._experiment
+            self.slave.enterInitializationMode(tolerance=tolerance, startTime=start_time, stopTime=stop_time)
+        else:
+            self.slave.enterInitializationMode()
         self.state = "initialization"
 
     def exit_initialization(self):
@@ -203,7 +250,8 @@ class Fmu:
                 pass  # e.g. after an fmi2Error: freeing is still allowed
             self.slave.freeInstance()
             self.slave = None
-        _by_id.pop(self._id, None)
+        if self._id is not None:
+            _by_id.pop(self._id, None)
 
     def errors(self) -> list[str]:
         return [m.message for m in self.messages if m.status >= 2]
@@ -234,7 +282,7 @@ def run(fmu: Fmu, t_end: float, h: float, outputs, inputs=None, record_every=1):
     each step. Returns a dict of numpy arrays: 'time' and each output."""
     n = int(round((t_end - fmu.time) / h))
     vrs = [fmu.vr(o) for o in outputs]
-    rows = [[fmu.time] + list(fmu.slave.getReal(vrs))]
+    rows = [[fmu.time] + list(fmu.get_reals(vrs))]
     t0 = fmu.time
     for k in range(n):
         if inputs is not None:
@@ -242,7 +290,7 @@ def run(fmu: Fmu, t_end: float, h: float, outputs, inputs=None, record_every=1):
         fmu.slave.doStep(currentCommunicationPoint=fmu.time, communicationStepSize=h)
         fmu.time = t0 + (k + 1) * h
         if (k + 1) % record_every == 0 or k == n - 1:
-            rows.append([fmu.time] + list(fmu.slave.getReal(vrs)))
+            rows.append([fmu.time] + list(fmu.get_reals(vrs)))
     data = np.array(rows)
     result = {"time": data[:, 0]}
     for i, o in enumerate(outputs):

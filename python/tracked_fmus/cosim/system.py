@@ -9,7 +9,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .capi import DISCARD, DTYPES, WARNING, FMICallException, Unit, failed, pointer, run_calls
+from .capi import DISCARD, WARNING, FMICallException, Unit, failed, pointer, run_calls
 
 MASTERS = ("ordered", "jacobi")
 #: A communication point short of a scheduled change's time by at most this
@@ -104,6 +104,11 @@ class System:
         self.fmus = instances
         self.master = master
         self._units = {name: Unit(name, fmu) for name, fmu in instances.items()}
+        versions = {unit.version for unit in self._units.values()}
+        if len(versions) > 1:  # the buffers between them would hold other C types
+            raise ValueError("the instances mix FMI 2.0 and FMI 3.0 archives: connect FMUs of one version")
+        #: Base type -> numpy dtype of its C type in the instances' FMI version.
+        self._dtypes = next(iter(self._units.values())).dtypes if self._units else {}
         self.connections: list[Connection] = []
         for src, out, dst, inp in connections:
             s, d = self._units[src], self._units[dst]
@@ -139,7 +144,7 @@ class System:
                 # each source's get fills a contiguous slice and the target's
                 # set reads the whole buffer.
                 by_source = _grouped(conns, lambda c: c.source)
-                buffer = np.zeros(len(conns), dtype=DTYPES[base])
+                buffer = np.zeros(len(conns), dtype=self._dtypes[base])
                 self._units[target].keep.append(buffer)
                 offset, inputs = 0, []
                 for source, cs in by_source.items():
@@ -157,7 +162,7 @@ class System:
             # Each connected output read once (one get per source), then
             # copied into the targets' layout if the two differ.
             read = _grouped(dict.fromkeys((c.source, c.output) for c in conns), lambda so: so[0])
-            outputs = np.zeros(sum(len(so) for so in read.values()), dtype=DTYPES[base])
+            outputs = np.zeros(sum(len(so) for so in read.values()), dtype=self._dtypes[base])
             slot_of_output, slot = {}, 0
             for source, so in read.items():
                 gets.append(self._units[source].call("get", base, self._vrs(source, [o for _, o in so]),
@@ -171,7 +176,7 @@ class System:
             if np.array_equal(perm, np.arange(len(perm))):
                 inputs = outputs  # sources and targets line up: no copy
             else:
-                inputs = np.zeros(len(perm), dtype=DTYPES[base])
+                inputs = np.zeros(len(perm), dtype=self._dtypes[base])
 
                 def copy(outputs=outputs, perm=perm, inputs=inputs):
                     np.take(outputs, perm, out=inputs)
@@ -196,9 +201,9 @@ class System:
         returning a status, in `propagate`, `initialize` and `run` from now
         on (to time the calls, or to stand no-op calls in for them)."""
         for unit in self._units.values():
-            unit.get = {t: replace(f, f"fmi2Get{t}", unit.name) for t, f in unit.get.items()}
-            unit.set = {t: replace(f, f"fmi2Set{t}", unit.name) for t, f in unit.set.items()}
-            unit.do_step = replace(unit.do_step, "fmi2DoStep", unit.name)
+            unit.get = {t: replace(f, unit.c_names[t].format("Get"), unit.name) for t, f in unit.get.items()}
+            unit.set = {t: replace(f, unit.c_names[t].format("Set"), unit.name) for t, f in unit.set.items()}
+            unit.do_step = replace(unit.do_step, unit.do_step_name, unit.name)
         self._prepare()
 
     # -- life cycle ----------------------------------------------------------
@@ -258,7 +263,7 @@ class System:
             else:
                 for base in dict.fromkeys(types):
                     idx = [i for i, t in enumerate(types) if t == base]
-                    buffer = np.zeros(len(idx), dtype=DTYPES[base])
+                    buffer = np.zeros(len(idx), dtype=self._dtypes[base])
                     unit.keep.append(buffer)
                     call = unit.call("get", base, [vrs[i] for i in idx], pointer(buffer))
                     calls.append((*call, None, 0, (buffer, [col + i for i in idx])))
@@ -310,9 +315,9 @@ class System:
         columns, data, recording = self._recorder(record, n_rows)
         row_address, row_bytes = data.ctypes.data, data.strides[0]
         propagation = self._propagation
-        steps = [(u.do_step, u.component, u.name) for u in self._units.values()]
+        now, step = ctypes.c_double(), ctypes.c_double(h)
+        steps = [(u.do_step, u.step_args(now, step, True), u.name, u.do_step_name) for u in self._units.values()]
         fmus = list(self.fmus.values())
-        now, step, no_set_prior = ctypes.c_double(), ctypes.c_double(h), ctypes.c_int(1)
         r = 0
         for k in range(n + 1):
             while pending and self.time >= pending[-1].time - CHANGE_TIME_TOL * h:
@@ -339,12 +344,12 @@ class System:
                 break
             now.value = self.time
             discarded = None
-            for do_step, component, instance in steps:
-                status = do_step(component, now, step, no_set_prior)
+            for do_step, step_args, instance, step_name in steps:
+                status = do_step(*step_args)
                 if status > WARNING:
-                    if status != DISCARD:  # only fmi2Discard ends a run gracefully
-                        raise failed("fmi2DoStep", status, instance)
-                    discarded = failed("fmi2DoStep", status, instance)
+                    if status != DISCARD:  # only a discarded step ends a run gracefully
+                        raise failed(step_name, status, instance)
+                    discarded = failed(step_name, status, instance)
                     break
             if discarded is not None:
                 messages = [f"{name}: {m}" for name, f in self.fmus.items() for m in f.errors()]
