@@ -57,7 +57,7 @@ pub fn write(
 }
 
 /// Writes a `.fmu` whose binary is at `binary_name` inside the archive (the FMI 3.0 archive:
-/// `binaries/<arch>-<sys>/<modelIdentifier>.<suffix>`); otherwise as [`write`].
+/// `binaries/<arch>-<sys>/<modelIdentifier>.<suffix>`); otherwise as [`write()`].
 pub fn write_with_binary(
     fmu: &Path,
     xml: &str,

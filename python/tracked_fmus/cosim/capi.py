@@ -66,7 +66,7 @@ class Unit:
         if isinstance(component, ctypes.c_void_p):
             component = component.value
         self.component = ctypes.c_void_p(component)
-        self.version = fmu.version
+        self.version = getattr(fmu, "version", 2)  # anything without one drives FMI 2.0 functions
         self.dtypes = DTYPES3 if self.version == 3 else DTYPES
         self.c_names = {t: f"fmi3{{}}{NAMES3[t]}" if self.version == 3 else f"fmi2{{}}{t}" for t in DTYPES}
         self.get = {t: c_function(slave, self.c_names[t].format("Get")) for t in DTYPES}
