@@ -19,6 +19,13 @@ state. A violation is:
     python tests/call_sequences.py --fmus dist [--seeds 0-99] [--calls 400]
 
 prints one JSON line per FMU: sequences, calls, statuses seen, violations.
+An FMI 3.0 archive (`--fmus dist/fmi3`) gets the same sequences through the 3.0
+functions (`Sequence3`): the experiment goes to fmi3EnterInitializationMode,
+values to fmi3Get/Set{Float64,Int32,Int64,Boolean,String} (with nValues, now
+and then a wrong one), fmi3DoStep reports lastSuccessfulTime, and `time` is read
+and checked against the shadow's time where 2.0 asks fmi2GetRealStatus. The
+shadow's state names are the 2.0 ones (3.0's StepMode is StepComplete, its
+StepDiscarded is StepFailed: the same table).
 """
 
 from __future__ import annotations
@@ -30,6 +37,8 @@ import math
 import pathlib
 import random
 import sys
+
+from fmpy import read_model_description
 
 from tracked_fmus.cosim.fmu import Fmu
 
@@ -103,7 +112,7 @@ class Sequence:
     def check(self, call: str, kind: str, status: int, allowed: bool):
         self.statuses[str(status)] = self.statuses.get(str(status), 0) + 1
         self.visited[self.state] = self.visited.get(self.state, 0) + 1
-        if call == "fmi2DoStep" and status == OK:
+        if call.endswith("DoStep") and status == OK:
             self.steps += 1
         if status not in (OK, WARNING, DISCARD, ERROR, PENDING):
             self.violations.append(f"{call} in {self.state}: status {status}")
@@ -206,35 +215,41 @@ class Sequence:
         status = self.f["fmi2GetRealStatus"](self.c, 2, ctypes.byref(value))  # fmi2LastSuccessfulTime
         self.check("fmi2GetRealStatus", "status", status, allowed)
 
+    #: The FMU state functions' names (FMI 3.0: `Sequence3.STATE_FUNCTIONS`).
+    STATE_FUNCTIONS = {"get": "fmi2GetFMUstate", "set": "fmi2SetFMUstate", "free": "fmi2FreeFMUstate",
+                       "size": "fmi2SerializedFMUstateSize", "serialize": "fmi2SerializeFMUstate",
+                       "deserialize": "fmi2DeSerializeFMUstate"}
+
     def fmu_state(self):
+        n = self.STATE_FUNCTIONS
         r = self.rng.random()
         if r < 0.35 or not self.saved:
             s = ctypes.c_void_p()
-            status = self.f["fmi2GetFMUstate"](self.c, ctypes.byref(s))
-            self.check("fmi2GetFMUstate", "fmu_state", status, True)
+            status = self.f[n["get"]](self.c, ctypes.byref(s))
+            self.check(n["get"], "fmu_state", status, True)
             if status <= WARNING:
                 self.saved.append((s, self.state, self.time))
         elif r < 0.6:
             s, state, time = self.rng.choice(self.saved)
-            status = self.f["fmi2SetFMUstate"](self.c, s)
-            self.check("fmi2SetFMUstate", "fmu_state", status, True)
+            status = self.f[n["set"]](self.c, s)
+            self.check(n["set"], "fmu_state", status, True)
             if status <= WARNING:
                 self.state, self.time = state, time
         elif r < 0.7:
             k = self.rng.randrange(len(self.saved))
             s, _, _ = self.saved.pop(k)
-            status = self.f["fmi2FreeFMUstate"](self.c, ctypes.byref(s))
-            self.check("fmi2FreeFMUstate", "fmu_state", status, True)
+            status = self.f[n["free"]](self.c, ctypes.byref(s))
+            self.check(n["free"], "fmu_state", status, True)
         else:
             s, state, time = self.rng.choice(self.saved)
             size = ctypes.c_size_t()
-            status = self.f["fmi2SerializedFMUstateSize"](self.c, s, ctypes.byref(size))
-            self.check("fmi2SerializedFMUstateSize", "fmu_state", status, True)
+            status = self.f[n["size"]](self.c, s, ctypes.byref(size))
+            self.check(n["size"], "fmu_state", status, True)
             if status > WARNING:
                 return
             buffer = (ctypes.c_char * size.value)()
-            status = self.f["fmi2SerializeFMUstate"](self.c, s, buffer, size.value)
-            self.check("fmi2SerializeFMUstate", "fmu_state", status, True)
+            status = self.f[n["serialize"]](self.c, s, buffer, size.value)
+            self.check(n["serialize"], "fmu_state", status, True)
             data = bytearray(buffer.raw)
             corrupt = self.rng.random() < 0.5 and len(data) > 0
             if corrupt:
@@ -245,15 +260,16 @@ class Sequence:
                 corrupt = True
             raw = (ctypes.c_char * max(len(data), 1)).from_buffer_copy(bytes(data) or b"\0")
             out = ctypes.c_void_p()
-            status = self.f["fmi2DeSerializeFMUstate"](self.c, raw, len(data), ctypes.byref(out))
-            self.check("fmi2DeSerializeFMUstate", "fmu_state", status, True)
+            status = self.f[n["deserialize"]](self.c, raw, len(data), ctypes.byref(out))
+            self.check(n["deserialize"], "fmu_state", status, True)
             if corrupt and status != ERROR:
                 self.violations.append(f"a corrupted serialized state was accepted ({status})")
             if status <= WARNING:
                 self.saved.append((out, state, time))
 
-    def run(self, calls: int):
-        actions = [
+    def actions(self):
+        """(weight, call) of every kind of call a sequence makes."""
+        return [
             (0.06, self.setup),
             (0.06, lambda: self.lifecycle("enter", "fmi2EnterInitializationMode", "InitializationMode")),
             (0.06, lambda: self.lifecycle("exit", "fmi2ExitInitializationMode", "StepComplete")),
@@ -267,22 +283,172 @@ class Sequence:
             (0.03, self.status),
             (0.15, self.fmu_state),
         ]
+
+    def run(self, calls: int):
+        actions = self.actions()
         weights = [w for w, _ in actions]
         for _ in range(calls):
             self.rng.choices(actions, weights)[0][1]()
         for s, _, _ in self.saved:
-            self.f["fmi2FreeFMUstate"](self.c, ctypes.byref(s))
+            self.f[self.STATE_FUNCTIONS["free"]](self.c, ctypes.byref(s))
         panics = [m.message for m in self.fmu.messages if "internal error" in m.message]
         self.violations += [f"caught panic: {m[:300]}" for m in panics]
         self.fmu.slave.freeInstance()
         self.fmu.slave = None
 
 
+class Sequence3(Sequence):
+    """The same sequences through the FMI 3.0 functions of a 3.0 archive (see the module)."""
+
+    STATE_FUNCTIONS = {"get": "fmi3GetFMUState", "set": "fmi3SetFMUState", "free": "fmi3FreeFMUState",
+                       "size": "fmi3SerializedFMUStateSize", "serialize": "fmi3SerializeFMUState",
+                       "deserialize": "fmi3DeserializeFMUState"}
+    #: 3.0 type -> (C type of its values, pool of values to set)
+    TYPES = {"Float64": (ctypes.c_double, REALS), "Int32": (ctypes.c_int32, INTEGERS),
+             "Int64": (ctypes.c_int64, INTEGERS + [2**40, -(2**63)]), "Boolean": (ctypes.c_uint8, [0, 1, 2, 255]),
+             "String": (ctypes.c_char_p, STRINGS)}
+
+    def __init__(self, fmu_path: pathlib.Path, rng: random.Random):
+        self.rng = rng
+        self.fmu = Fmu(fmu_path, instance_name="fuzz3", logging_on=rng.random() < 0.5)
+        self.c = ctypes.c_void_p(self.fmu.slave.component)
+        dll = self.fmu.slave.dll
+        self.f = {}
+        vp, d, b, sz = ctypes.c_void_p, ctypes.c_double, ctypes.c_bool, ctypes.c_size_t
+        for name, args in {
+            "fmi3EnterInitializationMode": [vp, b, d, d, b, d], "fmi3ExitInitializationMode": [vp],
+            "fmi3Terminate": [vp], "fmi3Reset": [vp],
+            "fmi3DoStep": [vp, d, d, b, vp, vp, vp, vp],
+            **{f"fmi3{kind}{t}": [vp, vp, sz, vp, sz] for kind in ("Get", "Set") for t in self.TYPES},
+            "fmi3GetFMUState": [vp, vp], "fmi3SetFMUState": [vp, vp], "fmi3FreeFMUState": [vp, vp],
+            "fmi3SerializedFMUStateSize": [vp, vp, vp], "fmi3SerializeFMUState": [vp, vp, vp, sz],
+            "fmi3DeserializeFMUState": [vp, vp, sz, vp],
+        }.items():
+            fn = getattr(dll, name)
+            fn.argtypes, fn.restype = args, ctypes.c_int
+            self.f[name] = fn
+        md = self.fmu.description
+        kind = {"Float64": "Float64", "Int32": "Int32", "Enumeration": "Int64", "Boolean": "Boolean", "String": "String"}
+        self.by_type = {t: [v.valueReference for v in md.modelVariables if kind.get(v.type) == t] for t in self.TYPES}
+        self.time_vr = self.fmu.vr("time")
+        self.outputs = {v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Float64"}
+        self.inputs = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Float64"]
+        self.state, self.time = "Instantiated", 0.0
+        self.saved = []
+        self.violations = []
+        self.statuses = {}
+        self.visited = {}
+        self.steps = 0
+
+    def enter(self):
+        """fmi3EnterInitializationMode with an experiment, good or bad."""
+        allowed = self.allowed("enter")
+        start = self.rng.choice([0.0, 0.0, 1.5, -2.0, math.nan])
+        stop_defined = self.rng.random() < 0.3
+        stop = start + self.rng.choice([10.0, 0.5, -1.0])
+        status = self.f["fmi3EnterInitializationMode"](self.c, self.rng.random() < 0.3, 1e-6, start, stop_defined, stop)
+        self.check("fmi3EnterInitializationMode", "enter", status, allowed)
+        bad = not math.isfinite(start) or (stop_defined and not stop >= start)
+        if allowed and bad and status != ERROR:
+            self.violations.append(f"fmi3EnterInitializationMode(start={start}, stop={stop}) returned {status}")
+        if allowed and status <= WARNING:
+            self.state, self.time = "InitializationMode", start
+
+    def step(self):
+        allowed = self.allowed("step")
+        h = self.rng.choice(STEPS)
+        t = self.time if self.rng.random() < 0.85 else self.time + self.rng.choice([1.0, -0.5, math.nan])
+        flags = [ctypes.c_bool(True) for _ in range(3)]
+        last = ctypes.c_double(math.nan)
+        status = self.f["fmi3DoStep"](self.c, t, h, True, *(ctypes.byref(f) for f in flags), ctypes.byref(last))
+        bad = not (math.isfinite(h) and h > 0.0 and math.isfinite(t) and abs(t - self.time) <= 1e-9 * (1 + abs(t)))
+        self.check("fmi3DoStep", "step", status, allowed)
+        if allowed and bad and status != ERROR:
+            self.violations.append(f"fmi3DoStep(t={t}, h={h}) at time {self.time} returned {status}, not fmi3Error")
+        if allowed and status <= WARNING:
+            if last.value != t + h or flags[0].value or flags[2].value:
+                self.violations.append(f"fmi3DoStep(t={t}, h={h}) OK with lastSuccessfulTime {last.value}, "
+                                       f"eventHandlingNeeded {flags[0].value}, earlyReturn {flags[2].value}")
+            self.time = t + h
+        elif allowed and status == DISCARD:
+            self.state = "StepFailed"
+
+    def values(self, base: str, n: int, setting: bool):
+        ctype, pool = self.TYPES[base]
+        if setting:
+            return (ctype * max(n, 1))(*[self.rng.choice(pool) for _ in range(n)])
+        return (ctype * max(n, 1))()
+
+    def call_values(self, kind: str, base: str, vrs: list[int]):
+        n = len(vrs)
+        vr = (ctypes.c_uint32 * max(n, 1))(*vrs)
+        values = self.values(base, n, kind == "Set")
+        n_values = n if self.rng.random() < 0.95 else n + 1  # a wrong nValues must be refused
+        name = f"fmi3{kind}{base}"
+        status = self.f[name](self.c, ctypes.cast(vr, ctypes.c_void_p), n, ctypes.cast(values, ctypes.c_void_p), n_values)
+        self.check(name, kind.lower(), status, self.allowed(kind.lower()))
+        if n_values != n and status != ERROR:
+            self.violations.append(f"{name} with nValues {n_values} for {n} value references returned {status}")
+        return status, values
+
+    def get(self, base: str):
+        base = {"Real": "Float64", "Integer": self.rng.choice(["Int32", "Int64"])}.get(base, base)
+        vrs = self.vrs(base)
+        if base == "Float64" and self.rng.random() < 0.2:
+            vrs.append(self.time_vr)
+        status, values = self.call_values("Get", base, vrs)
+        if base == "Float64" and status == OK:
+            for r, v in zip(vrs, values[: len(vrs)]):
+                if r in self.outputs and self.state == "StepComplete" and not math.isfinite(v):
+                    self.violations.append(f"fmi3GetFloat64: output vr {r} = {v} with fmi3OK")
+                if r == self.time_vr and v != self.time:
+                    self.violations.append(f"fmi3GetFloat64(time) = {v} in {self.state}, the shadow's time {self.time}")
+
+    def set(self, base: str):
+        base = {"Real": "Float64", "Integer": self.rng.choice(["Int32", "Int64"])}.get(base, base)
+        vrs = self.vrs(base)
+        if base == "Float64" and self.rng.random() < 0.05:
+            vrs.append(self.time_vr)  # never settable
+        status, values = self.call_values("Set", base, vrs)
+        if status != ERROR and base == "Float64" and any(not math.isfinite(v) for v in values[: len(vrs)]):
+            self.violations.append(f"fmi3SetFloat64 of a non-finite value returned {status}, not fmi3Error")
+        if status != ERROR and self.time_vr in vrs:
+            self.violations.append(f"fmi3SetFloat64 of time returned {status}, not fmi3Error")
+
+    def poison(self):
+        if not self.inputs:
+            return self.set("Real")
+        vr = (ctypes.c_uint32 * 1)(self.rng.choice(self.inputs))
+        value = (ctypes.c_double * 1)(self.rng.choice([1e308, -1e308, 1e300, -1e300, 1e30]))
+        status = self.f["fmi3SetFloat64"](self.c, ctypes.cast(vr, ctypes.c_void_p), 1, ctypes.cast(value, ctypes.c_void_p), 1)
+        self.check("fmi3SetFloat64", "set", status, self.allowed("set"))
+
+    def status(self):
+        """FMI 3.0 has no status functions: `time`, read, must be the shadow's time."""
+        self.get("Float64")
+
+    def actions(self):
+        return [
+            (0.12, self.enter),
+            (0.06, lambda: self.lifecycle("exit", "fmi3ExitInitializationMode", "StepComplete")),
+            (0.22, self.step),
+            (0.02, lambda: self.lifecycle("terminate", "fmi3Terminate", "Terminated")),
+            (0.05, lambda: self.lifecycle("reset", "fmi3Reset", "Instantiated")),
+            (0.10, lambda: self.get("Real")), (0.03, lambda: self.get("Integer")),
+            (0.02, lambda: self.get("Boolean")), (0.02, lambda: self.get("String")),
+            (0.08, lambda: self.set("Real")), (0.02, self.poison), (0.04, lambda: self.set("Integer")),
+            (0.03, lambda: self.set("Boolean")), (0.03, lambda: self.set("String")),
+            (0.03, self.status),
+            (0.15, self.fmu_state),
+        ]
+
+
 def fuzz(fmu_path: pathlib.Path, seeds, calls: int) -> dict:
     summary = {"fmu": fmu_path.name, "sequences": 0, "calls": 0, "statuses": {}, "states": {}, "steps": 0,
                "violations": []}
     for seed in seeds:
-        sequence = Sequence(fmu_path, random.Random(seed))
+        three = read_model_description(str(fmu_path)).fmiVersion.startswith("3")
+        sequence = (Sequence3 if three else Sequence)(fmu_path, random.Random(seed))
         sequence.run(calls)
         summary["sequences"] += 1
         summary["calls"] += calls
