@@ -12,7 +12,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from fmpy import fmi3, read_model_description
+from fmpy import fmi3, read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from conftest import DIST, fmu_path
@@ -85,6 +85,15 @@ def test_the_3_0_loop_computes_what_the_2_0_loop_computes(fmus, fmus3, scenario,
         a, b = np.asarray(two[column]), np.asarray(three[column])
         scale = np.maximum(np.abs(a), np.finfo(float).tiny)
         assert np.all(np.abs(a - b) <= 1e-12 * scale), column  # the goal; the runs are bit-identical
+
+
+def test_fmpys_own_master_runs_the_3_0_plant_as_the_2_0_one():
+    runs = [simulate_fmu(str(path), stop_time=1.0, step_size=1e-3, output_interval=1e-3, output=["x", "y", "theta"],
+                         start_values={"omega_l_cmd": 8.0, "omega_r_cmd": 7.0})
+            for path in (fmu_path("TrackedVehiclePlant"), fmi3_path("TrackedVehiclePlant"))]
+    assert len(runs[1]) == 1001 and runs[1]["x"][-1] > 1.0
+    for name in ("x", "y", "theta"):
+        assert np.array_equal(runs[0][name], runs[1][name]), name
 
 
 def plant3(initialized=True):
@@ -181,6 +190,8 @@ def test_states_restore_the_run_and_serialize_and_2_0_instances_are_not_3_0_ones
     two = Fmu(fmu_path("TrackedVehiclePlant"), instance_name="two")
     dll = fmu.slave.dll  # fmpy declared the argument types of the fmi3 functions, not of the fmi2 ones
     assert dll.fmi3Terminate(two.slave.component) == ERROR
+    assert any("fmi3Terminate: this instance of TrackedVehiclePlant is not an FMI 3.0 instance" in m
+               for m in two.errors()), two.errors()
     assert dll.fmi2Terminate(ctypes.c_void_p(fmu.slave.component)) == ERROR
     two.free()
     fmu.free()

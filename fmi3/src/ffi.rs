@@ -12,9 +12,9 @@
 use crate::ctypes::*;
 use crate::description;
 use crate::instance::{self, Kind};
-use fmi2::identity::{self, api_model_tag, Header, STATE_MAGIC};
+use fmi2::identity::{self, api_model_tag, Header, INSTANCE_MAGIC, STATE_MAGIC};
 use fmi2::instance::{Instance, Value};
-use fmi2::logging::{Logger, Num};
+use fmi2::logging::{self, Logger, Num};
 use fmi2::panics;
 use fmi2::snapshot::{self, Boxed};
 use fmi2::state::{Api, State};
@@ -34,16 +34,37 @@ fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// The instance behind `c`, if it is a live FMI 3.0 instance of this library and model (see
-/// `fmi2::identity` for what can be told apart; an instance of another library is refused without
-/// a message, since its header carries no 3.0 logger).
-unsafe fn instance<'a, M: Model>(c: fmi3Instance) -> Option<&'a mut Instance<M>> {
+/// `fmi2::identity` for what can be told apart). A live FMI 2.0 instance of this project (this
+/// library's or another's) is refused with a message through the FMI 2.0 logger it was given;
+/// an FMI 3.0 instance of another library is refused without one (its header carries no 3.0
+/// logger), as is anything else.
+unsafe fn instance<'a, M: Model>(c: fmi3Instance, function: &str) -> Option<&'a mut Instance<M>> {
     if c.is_null() {
         return None;
     }
     // SAFETY: every instance of this project starts with a repr(C) `Header`; the rest is
     // trusted only when the header says the instance is an FMI 3.0 one of this library and model.
     let header = &*(c as *const Header);
-    header.is_ours_for::<M>(Api::Fmi3).then(|| &mut *(c as *mut Instance<M>))
+    if header.is_ours_for::<M>(Api::Fmi3) {
+        return Some(&mut *(c as *mut Instance<M>));
+    }
+    if header.magic == INSTANCE_MAGIC && header.logger.is_some() {
+        let message = format!(
+            "{function}: this instance of {} is not an FMI 3.0 instance of {}: refused (an FMI 2.0 instance is \
+             called with the fmi2 functions only)",
+            header.model_identifier(),
+            M::info().model_identifier
+        );
+        logging::emit_raw(
+            header.logger,
+            header.environment,
+            header.instance_name,
+            fmi2::ctypes::fmi2Status::Error,
+            "logStatusError",
+            &message,
+        );
+    }
+    None
 }
 
 /// Runs `body` on the instance behind `c`, catching panics.
@@ -53,7 +74,7 @@ unsafe fn with_instance<M: Model>(
     body: impl FnOnce(&mut Instance<M>) -> fmi3Status,
 ) -> fmi3Status {
     let _in_call = panics::InCall::enter();
-    let Some(inst) = instance::<M>(c) else {
+    let Some(inst) = instance::<M>(c, function) else {
         return fmi3Status::Error;
     };
     let raw: *mut Instance<M> = inst;
@@ -193,7 +214,7 @@ pub unsafe fn instantiate_other<M: Model>(
 
 pub unsafe fn free_instance<M: Model>(c: fmi3Instance) {
     let _in_call = panics::InCall::enter();
-    if let Some(inst) = instance::<M>(c) {
+    if let Some(inst) = instance::<M>(c, "fmi3FreeInstance") {
         let _ = catch_unwind(AssertUnwindSafe(|| {
             inst.logger.call("fmi3FreeInstance");
             inst.header.magic = 0;
