@@ -540,9 +540,12 @@ pub unsafe fn do_step<M: Model>(
                 return instance::fail(inst, fmi3Status::Error, &format!("fmi3DoStep: argument '{what}' is NULL"));
             }
         }
-        let outcome = instance::do_step(inst, t, h);
+        // Written first, so that they hold defined values whatever happens (a caught panic too).
         *event_handling_needed = 0;
         *early_return = 0;
+        *terminate_simulation = 0;
+        *last_successful_time = inst.time;
+        let outcome = instance::do_step(inst, t, h);
         *terminate_simulation = outcome.terminate as fmi3Boolean;
         *last_successful_time = outcome.last_successful_time;
         outcome.status
