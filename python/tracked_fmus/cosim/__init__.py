@@ -1,8 +1,9 @@
-"""Drive the packaged FMUs through fmpy, as an FMI 2.0 co-simulation importer.
+"""Drive the packaged FMUs through fmpy, as an FMI 2.0 co-simulation importer
+(or FMI 3.0, for the archives of dist/fmi3/: `Fmu` follows the archive's version).
 
 Used by the main job, the studies, the tests and the benchmarks.
 
-- `fmu`: one `Fmu` is one FMU instance (fmpy's `FMU2Slave`) with a logger
+- `fmu`: one `Fmu` is one FMU instance (fmpy's `FMU2Slave` or `FMU3Slave`) with a logger
   of its own (every message it logs is kept in `Fmu.messages`, already
   formatted by fmpy's native printf proxy, as an importer would show it),
   its life cycle (`setup`, `enter_initialization`, `exit_initialization`,
