@@ -28,16 +28,18 @@ H_MAX = {name: (2.77e-2, 2.78e-2) for name in (PAPER, TRAMMING, WAYPOINTS)}
 PAPER_GOAL = 0.05
 
 
-def run(fmus, name, h, master="ordered", t_end=None):
-    """The scenario at communication step h: (data, statuses of the
-    controller's fmi2DoStep calls, the controller's log messages)."""
+def run(fmus, name, h, master="ordered", t_end=None, unit="controller", more=None):
+    """The scenario at communication step h: (data, statuses of `unit`'s
+    fmi2DoStep calls, `unit`'s log messages); `more`: the variables of that
+    unit recorded besides the scenario's (default: the controller's design
+    step outputs)."""
     base = S.SCENARIOS[name]
     sc = dataclasses.replace(base, h=h, t_end=t_end or base.t_end)
     system, record = S.build(fmus, sc, master=master)
     statuses = []
 
     def replace(function, c_name, instance):
-        if c_name != "fmi2DoStep" or instance != "controller":
+        if c_name != "fmi2DoStep" or instance != unit:
             return function
 
         def do_step(*args):
@@ -50,10 +52,10 @@ def run(fmus, name, h, master="ordered", t_end=None):
     try:
         system.instrument(replace)
         system.initialize()
-        record["controller"] = record["controller"] + ["h_max", "step_beyond_design", "speed_limited"]
+        record[unit] = record[unit] + (more or ["h_max", "step_beyond_design", "speed_limited"])
         data = system.run(sc.t_end, sc.h, record)
         data["failure"] = system.failure
-        return data, statuses, list(system.fmus["controller"].messages)
+        return data, statuses, list(system.fmus[unit].messages)
     finally:
         system.free()
 
@@ -172,33 +174,11 @@ ESTIMATED_PAPER = "D_estimated_paper_exact"
 
 
 def run_estimated(fmus, name, h, master="ordered", t_end=None):
-    """The three-unit loop at communication step h: (data, the estimator's
-    fmi2DoStep statuses, the estimator's log messages)."""
+    """The three-unit loop at communication step h: (scenario, data, the
+    estimator's fmi2DoStep statuses, the estimator's log messages)."""
     base = S.SCENARIOS[name]
     sc = dataclasses.replace(base, h=h, t_end=t_end or base.t_end)
-    system, record = S.build(fmus, sc, master=master)
-    statuses = []
-
-    def replace(function, c_name, instance):
-        if c_name != "fmi2DoStep" or instance != "estimator":
-            return function
-
-        def do_step(*args):
-            status = function(*args)
-            statuses.append(status)
-            return status
-
-        return do_step
-
-    try:
-        system.instrument(replace)
-        system.initialize()
-        record["estimator"] = record["estimator"] + ["step_beyond_design"]
-        data = system.run(sc.t_end, sc.h, record)
-        data["failure"] = system.failure
-        return sc, data, statuses, list(system.fmus["estimator"].messages)
-    finally:
-        system.free()
+    return (sc, *run(fmus, name, h, master, t_end, unit="estimator", more=["step_beyond_design"]))
 
 
 @pytest.mark.parametrize("master", ["ordered", "jacobi"])
