@@ -3,8 +3,9 @@ position 10 m off) does not derail the loop: the controller answers it with a
 single bounded command (traction, sprocket-speed and twist limits, the
 bounded approach angle, the slip law inverted at a filtered track speed), so
 the vehicle is back within 5 cm of the undisturbed run 0.5 s after the glitch
-(measured: 0.2-0.3 cm on the paper's turn, with and without the estimator;
-0.02-0.2 cm tramming)."""
+(one seed here; over 20 seeds and both masters `tracked-fmus study glitch`
+measures at most 0.09 cm on the paper's turn, with and without the
+estimator, and 0.03 cm tramming). The glitch is the study's own hook."""
 
 import copy
 
@@ -12,20 +13,9 @@ import numpy as np
 import pytest
 
 from tracked_fmus import scenarios as S
+from tracked_fmus.jobs.glitch_study import GLITCH_AT, glitch
 
-GLITCH_AT = 3.0
 LOOPS = ["B_engineered_real_plant", "C_tramming_circle", "D_estimated_paper_noisy"]
-
-
-def glitch(kind):
-    def hook(system):
-        if abs(system.time - GLITCH_AT) < 1e-9:
-            controller = system.fmus["controller"]
-            if kind == "zero":
-                controller.set(**{name: 0.0 for name in S.STATE})
-            else:
-                controller.set(x=controller.get("x") + 10.0)
-    return hook
 
 
 @pytest.fixture(scope="module")

@@ -181,31 +181,24 @@ pub fn regularised_beta(a: f64, b: f64, x: f64) -> f64 {
         }
         d = 1.0 / d;
         let mut h = d;
+        // one term of the modified Lentz recursion: the factor it multiplies `h` by
+        let mut term = |aa: f64| {
+            d = 1.0 + aa * d;
+            if d.abs() < tiny {
+                d = tiny;
+            }
+            c = 1.0 + aa / c;
+            if c.abs() < tiny {
+                c = tiny;
+            }
+            d = 1.0 / d;
+            d * c
+        };
         for m in 1..10_000 {
             let m = m as f64;
             let m2 = 2.0 * m;
-            let aa = m * (b - m) * x / ((qam + m2) * (a + m2));
-            d = 1.0 + aa * d;
-            if d.abs() < tiny {
-                d = tiny;
-            }
-            c = 1.0 + aa / c;
-            if c.abs() < tiny {
-                c = tiny;
-            }
-            d = 1.0 / d;
-            h *= d * c;
-            let aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
-            d = 1.0 + aa * d;
-            if d.abs() < tiny {
-                d = tiny;
-            }
-            c = 1.0 + aa / c;
-            if c.abs() < tiny {
-                c = tiny;
-            }
-            d = 1.0 / d;
-            let delta = d * c;
+            h *= term(m * (b - m) * x / ((qam + m2) * (a + m2)));
+            let delta = term(-(a + m) * (qab + m) * x / ((a + m2) * (qap + m2)));
             h *= delta;
             if (delta - 1.0).abs() < 1e-16 {
                 break;
