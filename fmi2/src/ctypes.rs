@@ -13,8 +13,23 @@ pub type fmi2ValueReference = c_uint;
 pub type fmi2Boolean = c_int;
 pub type fmi2String = *const c_char;
 
-/// `fmi2Type`: the only type this layer instantiates.
+/// `fmi2Type` Co-Simulation: what every model of this layer offers.
 pub const FMI2_CO_SIMULATION: c_int = 1;
+/// `fmi2Type` Model Exchange: offered by a model that declares continuous states
+/// (`Model::continuous_states`).
+pub const FMI2_MODEL_EXCHANGE: c_int = 0;
+
+/// `fmi2EventInfo` of `fmi2NewDiscreteStates` (Model Exchange).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct fmi2EventInfo {
+    pub new_discrete_states_needed: fmi2Boolean,
+    pub terminate_simulation: fmi2Boolean,
+    pub nominals_of_continuous_states_changed: fmi2Boolean,
+    pub values_of_continuous_states_changed: fmi2Boolean,
+    pub next_event_time_defined: fmi2Boolean,
+    pub next_event_time: f64,
+}
 /// `fmi2StatusKind` values.
 pub const FMI2_LAST_SUCCESSFUL_TIME: c_int = 2;
 pub const FMI2_TERMINATED: c_int = 3;

@@ -4,7 +4,8 @@ use crate::logging::CATEGORIES;
 use crate::model::Model;
 use crate::variables::Access;
 use model_description::{
-    CoSimulationCapabilities, LogCategory, ModelDescription, ScalarVariable, StartValue, TypeAttributes,
+    CoSimulationCapabilities, LogCategory, ModelDescription, ModelExchangeCapabilities, ScalarVariable, StartValue,
+    TypeAttributes,
 };
 
 /// The description of `M`: value reference = position in `M::variables()`;
@@ -68,6 +69,12 @@ pub fn model_description<M: Model>() -> ModelDescription {
             can_get_and_set_fmu_state: true,
             can_serialize_fmu_state: true,
         },
+        model_exchange: (!M::continuous_states().is_empty()).then(|| ModelExchangeCapabilities {
+            model_identifier: info.model_identifier.to_string(),
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+            states: M::continuous_states().iter().map(|s| (vr_of(s.state), vr_of(s.derivative))).collect(),
+        }),
         log_categories: log_categories::<M>(),
         default_experiment: info.default_experiment,
         variables,

@@ -8,8 +8,75 @@
 /// the standard functions it exports `fmi2rsModelDescription`, which writes the
 /// generated `modelDescription.xml` into a caller's buffer (snprintf-style),
 /// so that the packaging tool takes the description from the binary itself.
+///
+/// `fmi2::export_fmi2!(MyModel, ModelExchange);` exports, besides, the functions of FMI 2.0 Model
+/// Exchange (for a model that declares its continuous states, [`Model::continuous_states`]); the
+/// model description then has a `ModelExchange` element beside the `CoSimulation` one, with the
+/// same `modelIdentifier`.
+///
+/// [`Model::continuous_states`]: crate::model::Model::continuous_states
 #[macro_export]
 macro_rules! export_fmi2 {
+    ($model:ty, ModelExchange) => {
+        $crate::export_fmi2!($model);
+        mod __fmi2_model_exchange_exports {
+            #![allow(non_snake_case, clippy::missing_safety_doc)]
+            use super::*;
+            use $crate::ctypes::*;
+            use $crate::ffi::*;
+            type M = $model;
+
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+                enter_event_mode::<M>(c)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, info: *mut fmi2EventInfo) -> fmi2Status {
+                new_discrete_states::<M>(c, info)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+                enter_continuous_time_mode::<M>(c)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+                c: fmi2Component,
+                no_set_prior: fmi2Boolean,
+                enter_event_mode: *mut fmi2Boolean,
+                terminate_simulation: *mut fmi2Boolean,
+            ) -> fmi2Status {
+                completed_integrator_step::<M>(c, no_set_prior, enter_event_mode, terminate_simulation)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, t: f64) -> fmi2Status {
+                set_time::<M>(c, t)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, x: *const f64, nx: usize) -> fmi2Status {
+                set_continuous_states::<M>(c, x, nx)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, dx: *mut f64, nx: usize) -> fmi2Status {
+                get_continuous::<M>(c, dx, nx, true)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetEventIndicators(c: fmi2Component, z: *mut f64, ni: usize) -> fmi2Status {
+                get_event_indicators::<M>(c, z, ni)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, x: *mut f64, nx: usize) -> fmi2Status {
+                get_continuous::<M>(c, x, nx, false)
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
+                c: fmi2Component,
+                x: *mut f64,
+                nx: usize,
+            ) -> fmi2Status {
+                get_nominals::<M>(c, x, nx)
+            }
+        }
+    };
     ($model:ty) => {
         mod __fmi2_exports {
             #![allow(non_snake_case, clippy::missing_safety_doc)]

@@ -164,8 +164,15 @@ pub unsafe fn instantiate<M: Model>(
             Some("") => return refuse("instanceName is empty".into()),
             Some(_) => {}
         }
-        if kind != FMI2_CO_SIMULATION {
+        let offers_me = !M::continuous_states().is_empty();
+        if kind == FMI2_MODEL_EXCHANGE && !offers_me {
             return refuse(format!("fmuType {kind} requested, but this FMU implements Co-Simulation (fmuType 1) only"));
+        }
+        if kind != FMI2_CO_SIMULATION && kind != FMI2_MODEL_EXCHANGE {
+            return refuse(format!(
+                "fmuType {kind} requested, but this FMU implements Co-Simulation (fmuType 1){}",
+                if offers_me { " and Model Exchange (fmuType 0)" } else { " only" }
+            ));
         }
         let written = description::written::<M>();
         let expected = match written.as_ref() {
@@ -179,7 +186,8 @@ pub unsafe fn instantiate<M: Model>(
         if given != expected {
             return refuse(format!("GUID mismatch: the importer expects {given}, this binary is {expected} (modelDescription.xml and binary are from different builds)"));
         }
-        let inst = Box::new(Instance::<M>::new(expected, logger.clone(), logging_on != 0));
+        let mut inst = Box::new(Instance::<M>::new(expected, logger.clone(), logging_on != 0));
+        inst.model_exchange = kind == FMI2_MODEL_EXCHANGE;
         inst.logger.call(&format!(
             "fmi2Instantiate: instance '{}' of {}",
             inst.logger.instance_name(),
@@ -418,6 +426,112 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_set_prior:
             inst.logger.call(&format!("fmi2DoStep(t={}, h={}) -> {status:?}", Num(t), Num(h)));
         }
         status
+    })
+}
+
+// --- Model Exchange ------------------------------------------------------------------------------
+
+/// Runs `body` on the Model Exchange instance behind `c`; a Co-Simulation instance is refused
+/// (`fmi2Error`, logged), as is a NULL or foreign pointer.
+unsafe fn with_me_instance<M: Model>(
+    c: fmi2Component,
+    function: &str,
+    body: impl FnOnce(&mut Instance<M>) -> fmi2Status,
+) -> fmi2Status {
+    with_instance::<M>(c, function, |inst| {
+        if !inst.model_exchange {
+            return inst.fail(
+                fmi2Status::Error,
+                &format!("{function}: this instance was instantiated for Co-Simulation, not Model Exchange"),
+            );
+        }
+        let status = body(inst);
+        if inst.logger.traces_calls() {
+            inst.logger.call(&format!("{function} -> {status:?}"));
+        }
+        status
+    })
+}
+
+pub unsafe fn enter_event_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    with_me_instance::<M>(c, "fmi2EnterEventMode", |inst| inst.enter_event_mode())
+}
+
+pub unsafe fn new_discrete_states<M: Model>(c: fmi2Component, info: *mut fmi2EventInfo) -> fmi2Status {
+    let f = "fmi2NewDiscreteStates";
+    with_me_instance::<M>(c, f, |inst| {
+        if info.is_null() {
+            return inst.fail(fmi2Status::Error, &format!("{f}: argument 'fmi2eventInfo' is NULL"));
+        }
+        match inst.new_discrete_states() {
+            Ok(i) => {
+                *info = i;
+                fmi2Status::OK
+            }
+            Err(s) => s,
+        }
+    })
+}
+
+pub unsafe fn enter_continuous_time_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    with_me_instance::<M>(c, "fmi2EnterContinuousTimeMode", |inst| inst.enter_continuous_time_mode())
+}
+
+pub unsafe fn completed_integrator_step<M: Model>(
+    c: fmi2Component,
+    _no_set_prior: fmi2Boolean,
+    enter_event_mode: *mut fmi2Boolean,
+    terminate_simulation: *mut fmi2Boolean,
+) -> fmi2Status {
+    let f = "fmi2CompletedIntegratorStep";
+    with_me_instance::<M>(c, f, |inst| {
+        if enter_event_mode.is_null() || terminate_simulation.is_null() {
+            return inst.fail(
+                fmi2Status::Error,
+                &format!("{f}: argument 'enterEventMode' or 'terminateSimulation' is NULL"),
+            );
+        }
+        match inst.completed_integrator_step() {
+            Ok((event, terminate)) => {
+                *enter_event_mode = event as fmi2Boolean;
+                *terminate_simulation = terminate as fmi2Boolean;
+                fmi2Status::OK
+            }
+            Err(s) => s,
+        }
+    })
+}
+
+pub unsafe fn set_time<M: Model>(c: fmi2Component, t: f64) -> fmi2Status {
+    with_me_instance::<M>(c, "fmi2SetTime", |inst| inst.set_time(t))
+}
+
+pub unsafe fn set_continuous_states<M: Model>(c: fmi2Component, x: *const f64, nx: usize) -> fmi2Status {
+    let f = "fmi2SetContinuousStates";
+    with_me_instance::<M>(c, f, |inst| match slice(x, nx, "x", f) {
+        Ok(x) => inst.set_continuous_states(x),
+        Err(e) => inst.fail(fmi2Status::Error, &e.replace("nvr", "nx")),
+    })
+}
+
+/// `fmi2GetDerivatives` (`derivatives`) or `fmi2GetContinuousStates`.
+pub unsafe fn get_continuous<M: Model>(c: fmi2Component, x: *mut f64, nx: usize, derivatives: bool) -> fmi2Status {
+    let f = if derivatives { "fmi2GetDerivatives" } else { "fmi2GetContinuousStates" };
+    with_me_instance::<M>(c, f, |inst| match slice_mut(x, nx, if derivatives { "derivatives" } else { "x" }, f) {
+        Ok(out) => inst.get_continuous(out, derivatives),
+        Err(e) => inst.fail(fmi2Status::Error, &e.replace("nvr", "nx")),
+    })
+}
+
+pub unsafe fn get_event_indicators<M: Model>(c: fmi2Component, _z: *mut f64, ni: usize) -> fmi2Status {
+    with_me_instance::<M>(c, "fmi2GetEventIndicators", |inst| inst.get_event_indicators(ni))
+}
+
+pub unsafe fn get_nominals<M: Model>(c: fmi2Component, x: *mut f64, nx: usize) -> fmi2Status {
+    let f = "fmi2GetNominalsOfContinuousStates";
+    with_me_instance::<M>(c, f, |inst| match slice_mut(x, nx, "x_nominal", f) {
+        Ok(out) => inst.get_nominals(out),
+        Err(e) => inst.fail(fmi2Status::Error, &e.replace("nvr", "nx")),
     })
 }
 

@@ -44,6 +44,9 @@ pub struct Instance<M: Model> {
     pub header: Header,
     /// The C API this instance serves (its functions' names in messages, its identity tag).
     pub api: Api,
+    /// FMI 2.0 Model Exchange (`fmi2Instantiate` with `fmi2ModelExchange`): the importer's solver
+    /// integrates the continuous states; `false`: Co-Simulation.
+    pub model_exchange: bool,
     pub guid: String,
     pub logger: Logger,
     logging_on: bool,
@@ -90,6 +93,7 @@ impl<M: Model> Instance<M> {
         Instance {
             header: Header::new_for::<M>(api, M::info().model_identifier, &logger),
             api,
+            model_exchange: false,
             guid,
             logger,
             logging_on,
@@ -196,7 +200,7 @@ impl<M: Model> Instance<M> {
             }
         }
         self.preview = None;
-        self.state = State::StepComplete;
+        self.state = if self.model_exchange { State::EventMode } else { State::StepComplete };
         self.last_successful_time = self.time;
         self.outputs_stale = true;
         success
@@ -214,7 +218,9 @@ impl<M: Model> Instance<M> {
     pub fn reset(&mut self) -> fmi2Status {
         let mut logger = self.logger.clone();
         logger.restore_defaults(self.logging_on);
+        let model_exchange = self.model_exchange;
         *self = Instance::new_for(self.api, std::mem::take(&mut self.guid), logger, self.logging_on);
+        self.model_exchange = model_exchange;
         fmi2Status::OK
     }
 
@@ -243,10 +249,15 @@ impl<M: Model> Instance<M> {
         }
         let ctx = Context::new(self.time, self.start_time, &self.logger);
         match &self.running {
+            Some(running) if self.model_exchange => self.model.update_exchange_outputs(running, &ctx),
             Some(running) => self.model.update_outputs(running, &ctx),
             None => {
                 let preview = self.preview.get_or_insert_with(|| self.model.preview(&ctx));
-                self.model.initial_outputs(preview.as_ref(), &ctx);
+                match preview.as_ref() {
+                    // Model Exchange: the outputs of its own kind from the start values on.
+                    Some(engine) if self.model_exchange => self.model.update_exchange_outputs(engine, &ctx),
+                    engine => self.model.initial_outputs(engine, &ctx),
+                }
             }
         }
         self.outputs_stale = false;
@@ -322,6 +333,8 @@ impl<M: Model> Instance<M> {
     fn check_value(&self, v: &Variable<M>, value: &Value, function: &str) -> Result<(), String> {
         let allowed = match self.state {
             State::Instantiated | State::InitializationMode => v.settable_before_init(),
+            // Model Exchange, Continuous-Time Mode: inputs only (tunable parameters in Event Mode).
+            State::ContinuousTimeMode => v.causality == model_description::Causality::Input,
             _ => v.settable_after_init(),
         };
         if !allowed {
@@ -502,6 +515,166 @@ impl<M: Model> Instance<M> {
         }
     }
 
+    // --- Model Exchange ----------------------------------------------------------------------
+
+    /// `fmi2EnterEventMode` (from Continuous-Time Mode).
+    pub fn enter_event_mode(&mut self) -> fmi2Status {
+        if let Err(s) = self.check_sequence(Call::EnterEventMode, "fmi2EnterEventMode") {
+            return s;
+        }
+        self.state = State::EventMode;
+        fmi2Status::OK
+    }
+
+    /// `fmi2NewDiscreteStates`: the model has no discrete states, event indicators or time events,
+    /// so the event iteration ends at once and asks for nothing.
+    pub fn new_discrete_states(&mut self) -> Result<crate::ctypes::fmi2EventInfo, fmi2Status> {
+        self.check_sequence(Call::NewDiscreteStates, "fmi2NewDiscreteStates")?;
+        Ok(crate::ctypes::fmi2EventInfo::default())
+    }
+
+    /// `fmi2EnterContinuousTimeMode` (from Event Mode).
+    pub fn enter_continuous_time_mode(&mut self) -> fmi2Status {
+        if let Err(s) = self.check_sequence(Call::EnterContinuousTimeMode, "fmi2EnterContinuousTimeMode") {
+            return s;
+        }
+        self.state = State::ContinuousTimeMode;
+        fmi2Status::OK
+    }
+
+    /// `fmi2CompletedIntegratorStep`: `(enterEventMode, terminateSimulation)`, both false (no step
+    /// events; the description says `completedIntegratorStepNotNeeded`).
+    pub fn completed_integrator_step(&mut self) -> Result<(bool, bool), fmi2Status> {
+        self.check_sequence(Call::CompletedIntegratorStep, "fmi2CompletedIntegratorStep")?;
+        self.last_successful_time = self.time;
+        Ok((false, false))
+    }
+
+    /// `fmi2SetTime`: a finite time, not before the start time.
+    pub fn set_time(&mut self, t: f64) -> fmi2Status {
+        let f = "fmi2SetTime";
+        if let Err(s) = self.check_sequence(Call::SetTime, f) {
+            return s;
+        }
+        if !t.is_finite() || t < self.start_time {
+            return self.fail(
+                fmi2Status::Error,
+                &format!("{f}: time {} must be finite and not before the start time {}", Num(t), Num(self.start_time)),
+            );
+        }
+        if let Some(stop) = self.stop_time {
+            if t > stop + TIME_TOLERANCE * stop.abs().max(1.0) {
+                return self.fail(
+                    fmi2Status::Error,
+                    &format!("{f}: time {} is after stopTime {} set by fmi2SetupExperiment", Num(t), Num(stop)),
+                );
+            }
+        }
+        let Some(running) = self.running.as_mut() else {
+            return self.fail(fmi2Status::Error, &format!("{f}: internal error: the run has no engine"));
+        };
+        self.model.set_time(running, t);
+        self.time = t;
+        self.outputs_stale = true;
+        fmi2Status::OK
+    }
+
+    /// The number of continuous states, or `fmi2Error` (logged) if `n` given by the importer for
+    /// `function` is another.
+    fn check_nx(&self, n: usize, what: &str, function: &str) -> Result<(), fmi2Status> {
+        let nx = M::continuous_states().len();
+        if n == nx {
+            Ok(())
+        } else {
+            Err(self.fail(fmi2Status::Error, &format!("{function}: {what} = {n}, but this model has {nx} continuous states")))
+        }
+    }
+
+    /// `fmi2SetContinuousStates`: `x.len()` must be the number of states, every value finite.
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> fmi2Status {
+        let f = "fmi2SetContinuousStates";
+        if let Err(s) = self.check_sequence(Call::SetContinuousStates, f) {
+            return s;
+        }
+        if let Err(s) = self.check_nx(x.len(), "nx", f) {
+            return s;
+        }
+        if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+            return self.fail(
+                fmi2Status::Error,
+                &format!("{f}: state {i} ('{}') = {} rejected: values must be finite", M::continuous_states()[i].state, Num(x[i])),
+            );
+        }
+        let Some(running) = self.running.as_mut() else {
+            return self.fail(fmi2Status::Error, &format!("{f}: internal error: the run has no engine"));
+        };
+        if let Err(e) = self.model.set_continuous_states(running, x) {
+            return self.fail(fmi2Status::Error, &format!("{f}: {e}"));
+        }
+        self.outputs_stale = true;
+        fmi2Status::OK
+    }
+
+    /// `fmi2GetContinuousStates` (`derivatives = false`) or `fmi2GetDerivatives` (`true`) into `out`.
+    pub fn get_continuous(&mut self, out: &mut [f64], derivatives: bool) -> fmi2Status {
+        let f = if derivatives { "fmi2GetDerivatives" } else { "fmi2GetContinuousStates" };
+        if let Err(s) = self.check_sequence(Call::GetContinuous, f) {
+            return s;
+        }
+        if let Err(s) = self.check_nx(out.len(), "nx", f) {
+            return s;
+        }
+        // The outputs first: a model's derivatives may read them ([`Model::derivatives`]).
+        self.refresh_outputs();
+        let Some(engine) = self.running.as_ref().or_else(|| self.preview.as_ref().and_then(|p| p.as_ref())) else {
+            return self.fail(
+                fmi2Status::Error,
+                &format!("{f}: the parameters set do not define the states (fmi2ExitInitializationMode checks them)"),
+            );
+        };
+        let mut values = vec![0.0; out.len()];
+        if derivatives {
+            self.model.derivatives(engine, &mut values);
+        } else {
+            self.model.get_continuous_states(engine, &mut values);
+        }
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            return self.fail(
+                fmi2Status::Error,
+                &format!("{f}: value {i} ('{}') came out {}, not finite", M::continuous_states()[i].state, Num(values[i])),
+            );
+        }
+        out.copy_from_slice(&values);
+        fmi2Status::OK
+    }
+
+    /// `fmi2GetEventIndicators`: the model has none, `ni` must be 0.
+    pub fn get_event_indicators(&mut self, ni: usize) -> fmi2Status {
+        let f = "fmi2GetEventIndicators";
+        if let Err(s) = self.check_sequence(Call::GetContinuous, f) {
+            return s;
+        }
+        if ni != 0 {
+            return self.fail(fmi2Status::Error, &format!("{f}: ni = {ni}, but this model has no event indicators"));
+        }
+        fmi2Status::OK
+    }
+
+    /// `fmi2GetNominalsOfContinuousStates` into `out`.
+    pub fn get_nominals(&mut self, out: &mut [f64]) -> fmi2Status {
+        let f = "fmi2GetNominalsOfContinuousStates";
+        if let Err(s) = self.check_sequence(Call::GetNominals, f) {
+            return s;
+        }
+        if let Err(s) = self.check_nx(out.len(), "nx", f) {
+            return s;
+        }
+        for (o, s) in out.iter_mut().zip(M::continuous_states()) {
+            *o = s.nominal;
+        }
+        fmi2Status::OK
+    }
+
     pub fn last_successful_time(&self) -> Result<f64, fmi2Status> {
         self.check_sequence(Call::GetStatus, if self.api == Api::Fmi2 { "fmi2GetRealStatus" } else { "fmi3DoStep" })?;
         Ok(self.last_successful_time)
@@ -571,7 +744,17 @@ impl<M: Model> Instance<M> {
             };
             checked.map_err(|e| e.trim_start_matches(": ").to_string())?;
         }
-        let started = matches!(s.state, State::StepComplete | State::StepFailed | State::Terminated);
+        let me_state = matches!(s.state, State::EventMode | State::ContinuousTimeMode);
+        let cs_state = matches!(s.state, State::StepComplete | State::StepFailed);
+        if me_state && !self.model_exchange || cs_state && self.model_exchange {
+            return Err(format!(
+                "it is a state of {} (state {:?}) and this instance is one of {}",
+                if me_state { "Model Exchange" } else { "Co-Simulation" },
+                s.state,
+                if self.model_exchange { "Model Exchange" } else { "Co-Simulation" }
+            ));
+        }
+        let started = me_state || matches!(s.state, State::StepComplete | State::StepFailed | State::Terminated);
         let before = matches!(s.state, State::Instantiated | State::InitializationMode);
         if started && s.running.is_none() || before && s.running.is_some() {
             return Err(format!(

@@ -60,6 +60,6 @@ pub mod snapshot;
 pub mod state;
 pub mod variables;
 
-pub use model::{Context, Model, ModelError, ModelInfo, COPYRIGHT, LICENSE};
+pub use model::{Context, ContinuousState, Model, ModelError, ModelInfo, COPYRIGHT, LICENSE};
 pub use model_description;
 pub use variables::Variable;

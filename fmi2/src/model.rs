@@ -72,6 +72,17 @@ pub struct ModelInfo {
     pub default_experiment: DefaultExperiment,
 }
 
+/// One continuous state of a model that also offers FMI 2.0 Model Exchange
+/// ([`Model::continuous_states`]): the Real variable that holds it, the Real variable of its time
+/// derivative (declared by the model, usually a local appended to its variables), and its nominal
+/// value (`fmi2GetNominalsOfContinuousStates`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContinuousState {
+    pub state: &'static str,
+    pub derivative: &'static str,
+    pub nominal: f64,
+}
+
 /// A co-simulation model, in safe Rust and without any C.
 ///
 /// The layer owns the call sequence, the argument checks, the value references, the time and the
@@ -174,6 +185,43 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// reaches through the FMI calls must pass. [`crate::finite::all_finite`] helps. Default: `Ok`.
     fn validate_state(&self, _running: Option<&Self::Running>) -> Result<(), String> {
         Ok(())
+    }
+
+    // --- Model Exchange (optional) ---------------------------------------------------------
+
+    /// The continuous states, in the order of the state vector of FMI 2.0 Model Exchange. Empty
+    /// (the default): the model offers Co-Simulation only, `fmi2Instantiate` refuses
+    /// `fmi2ModelExchange` and the description has no `ModelExchange` element. A model that
+    /// declares states implements the four methods below too; the same binary then offers both
+    /// interfaces (`export_fmi2!(Model, ModelExchange)`). Its engine ([`Model::Running`]) is the
+    /// one of Co-Simulation, created by [`Model::start`]; under Model Exchange it is never stepped:
+    /// the importer's solver sets its time and states.
+    fn continuous_states() -> &'static [ContinuousState] {
+        &[]
+    }
+
+    /// Writes the continuous states of `running` into `x` (`x.len()` is the number of states).
+    fn get_continuous_states(&self, _running: &Self::Running, _x: &mut [f64]) {}
+
+    /// Sets the continuous states of `running` to `x` (every value finite: the layer checked).
+    /// `Err`: the values are refused (the call returns `fmi2Error`, `running` as it was).
+    fn set_continuous_states(&mut self, _running: &mut Self::Running, _x: &[f64]) -> Result<(), String> {
+        Err("this model has no continuous states".into())
+    }
+
+    /// Sets the time of `running` (`fmi2SetTime`, finite).
+    fn set_time(&mut self, _running: &mut Self::Running, _time: f64) {}
+
+    /// The time derivatives of the continuous states at the current time, states and inputs, into
+    /// `dx` (`dx.len()` is the number of states). The layer calls
+    /// [`Model::update_exchange_outputs`] first, so the output values are up to date.
+    fn derivatives(&self, _running: &Self::Running, _dx: &mut [f64]) {}
+
+    /// Under Model Exchange, brings the output values up to date with `running` and the inputs, in
+    /// place of [`Model::update_outputs`] (whose values may belong to a communication step).
+    /// Default: [`Model::update_outputs`].
+    fn update_exchange_outputs(&mut self, running: &Self::Running, ctx: &Context) {
+        self.update_outputs(running, ctx)
     }
 }
 

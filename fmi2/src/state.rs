@@ -1,4 +1,6 @@
-//! The FMI 2.0 Co-Simulation state machine (standard, section 4.2.4).
+//! The FMI 2.0 state machines: Co-Simulation (standard, section 4.2.4) and Model Exchange
+//! (section 3.2.3, without event indicators or time events: Event Mode is entered after
+//! initialization and when the importer asks).
 
 use serde::{Deserialize, Serialize};
 
@@ -12,6 +14,10 @@ pub enum State {
     StepFailed,
     Terminated,
     Error,
+    /// Model Exchange: Event Mode (after `fmi2ExitInitializationMode`, `fmi2EnterEventMode`).
+    EventMode,
+    /// Model Exchange: Continuous-Time Mode (after `fmi2EnterContinuousTimeMode`).
+    ContinuousTimeMode,
 }
 
 /// The FMI functions whose legality depends on the state.
@@ -28,6 +34,22 @@ pub enum Call {
     FmuState,
     DoStep,
     GetStatus,
+    /// Model Exchange: `fmi2EnterEventMode`.
+    EnterEventMode,
+    /// Model Exchange: `fmi2NewDiscreteStates`.
+    NewDiscreteStates,
+    /// Model Exchange: `fmi2EnterContinuousTimeMode`.
+    EnterContinuousTimeMode,
+    /// Model Exchange: `fmi2CompletedIntegratorStep`.
+    CompletedIntegratorStep,
+    /// Model Exchange: `fmi2SetTime`.
+    SetTime,
+    /// Model Exchange: `fmi2SetContinuousStates`.
+    SetContinuousStates,
+    /// Model Exchange: `fmi2GetDerivatives`, `fmi2GetEventIndicators`, `fmi2GetContinuousStates`.
+    GetContinuous,
+    /// Model Exchange: `fmi2GetNominalsOfContinuousStates`.
+    GetNominals,
 }
 
 /// The C API an instance serves: FMI 2.0 (`export_fmi2!`) or FMI 3.0 (the `fmi3` crate, which
@@ -55,6 +77,7 @@ impl Api {
                 Call::FmuState => "fmi3*FMUState",
                 Call::DoStep => "fmi3DoStep",
                 Call::GetStatus => "fmi3DoStep",
+                me => me.c_name(),
             },
         }
     }
@@ -75,6 +98,14 @@ impl Call {
             Call::FmuState => "fmi2*FMUstate",
             Call::DoStep => "fmi2DoStep",
             Call::GetStatus => "fmi2Get*Status",
+            Call::EnterEventMode => "fmi2EnterEventMode",
+            Call::NewDiscreteStates => "fmi2NewDiscreteStates",
+            Call::EnterContinuousTimeMode => "fmi2EnterContinuousTimeMode",
+            Call::CompletedIntegratorStep => "fmi2CompletedIntegratorStep",
+            Call::SetTime => "fmi2SetTime",
+            Call::SetContinuousStates => "fmi2SetContinuousStates",
+            Call::GetContinuous => "fmi2GetDerivatives/EventIndicators/ContinuousStates",
+            Call::GetNominals => "fmi2GetNominalsOfContinuousStates",
         }
     }
 
@@ -85,11 +116,22 @@ impl Call {
             Call::SetDebugLogging | Call::Reset | Call::FmuState => true,
             Call::SetupExperiment | Call::EnterInitializationMode => state == Instantiated,
             Call::ExitInitializationMode => state == InitializationMode,
-            Call::Terminate => matches!(state, StepComplete | StepFailed),
+            Call::Terminate => matches!(state, StepComplete | StepFailed | EventMode | ContinuousTimeMode),
             Call::GetValues => state != Instantiated,
-            Call::SetValues => matches!(state, Instantiated | InitializationMode | StepComplete),
+            Call::SetValues => {
+                matches!(state, Instantiated | InitializationMode | StepComplete | EventMode | ContinuousTimeMode)
+            }
             Call::DoStep => state == StepComplete,
             Call::GetStatus => matches!(state, StepComplete | StepFailed | Terminated),
+            Call::EnterEventMode | Call::CompletedIntegratorStep | Call::SetContinuousStates => {
+                state == ContinuousTimeMode
+            }
+            Call::NewDiscreteStates | Call::EnterContinuousTimeMode => state == EventMode,
+            Call::SetTime => matches!(state, EventMode | ContinuousTimeMode),
+            Call::GetContinuous => {
+                matches!(state, InitializationMode | EventMode | ContinuousTimeMode | Terminated | Error)
+            }
+            Call::GetNominals => state != Error,
         }
     }
 }
@@ -102,14 +144,30 @@ mod tests {
     #[test]
     fn matches_the_standard_table() {
         use State::*;
-        let all = [Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error];
+        let all =
+            [Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode];
         let table: &[(Call, &[State])] = &[
             (Call::SetupExperiment, &[Instantiated]),
             (Call::EnterInitializationMode, &[Instantiated]),
             (Call::ExitInitializationMode, &[InitializationMode]),
-            (Call::Terminate, &[StepComplete, StepFailed]),
-            (Call::GetValues, &[InitializationMode, StepComplete, StepFailed, Terminated, Error]),
-            (Call::SetValues, &[Instantiated, InitializationMode, StepComplete]),
+            (Call::Terminate, &[StepComplete, StepFailed, EventMode, ContinuousTimeMode]),
+            (
+                Call::GetValues,
+                &[InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode],
+            ),
+            (Call::SetValues, &[Instantiated, InitializationMode, StepComplete, EventMode, ContinuousTimeMode]),
+            // Model Exchange (section 3.2.3), without event indicators or time events.
+            (Call::EnterEventMode, &[ContinuousTimeMode]),
+            (Call::CompletedIntegratorStep, &[ContinuousTimeMode]),
+            (Call::SetContinuousStates, &[ContinuousTimeMode]),
+            (Call::NewDiscreteStates, &[EventMode]),
+            (Call::EnterContinuousTimeMode, &[EventMode]),
+            (Call::SetTime, &[EventMode, ContinuousTimeMode]),
+            (Call::GetContinuous, &[InitializationMode, EventMode, ContinuousTimeMode, Terminated, Error]),
+            (
+                Call::GetNominals,
+                &[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, EventMode, ContinuousTimeMode],
+            ),
             (Call::DoStep, &[StepComplete]),
             (Call::GetStatus, &[StepComplete, StepFailed, Terminated]),
             (Call::Reset, &all),

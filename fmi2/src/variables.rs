@@ -253,6 +253,17 @@ impl<M> Variable<M> {
         )
     }
 
+    /// A continuous Real local variable, read-only (Model Exchange: a state derivative).
+    pub fn local(name: &'static str, description: &'static str, unit: Option<&'static str>, get: fn(&M) -> f64) -> Self {
+        Self::new(
+            name,
+            description,
+            Causality::Local,
+            Variability::Continuous,
+            Access::Real { unit, min: None, max: None, get, set: None },
+        )
+    }
+
     /// A continuous Real output.
     pub fn output(
         name: &'static str,

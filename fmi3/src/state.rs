@@ -33,6 +33,9 @@ impl State {
             Inner::StepFailed => State::StepDiscarded,
             Inner::Terminated => State::Terminated,
             Inner::Error => State::Error,
+            // Model Exchange states of the FMI 2.0 layer: a 3.0 instance (Co-Simulation) never
+            // reaches them (an FMU state in one of them is refused by a Co-Simulation instance).
+            Inner::EventMode | Inner::ContinuousTimeMode => State::Error,
         }
     }
 }

@@ -8,10 +8,12 @@
 
 use fmi2::logging::Num;
 use fmi2::model_description::{EnumerationItem, SimpleType, Variability};
-use fmi2::{Context, Model, ModelError, ModelInfo, Variable};
+use fmi2::{Context, ContinuousState, Model, ModelError, ModelInfo, Variable};
 use fmu_common::bind;
 use serde::{Deserialize, Serialize};
-use vehicle::{Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, StepStats, Tolerances, Twist};
+use vehicle::{
+    state_rate, Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, StepStats, Tolerances, Twist,
+};
 
 /// How the plant is actuated (parameter `actuation`, an Enumeration of type [`ACTUATION`]).
 pub const ACTUATION_SPROCKET_SPEEDS: i32 = 0;
@@ -188,6 +190,42 @@ fn gps_fix_count() -> Variable<TrackedVehiclePlant> {
     .depends_on(NO_DEPS)
 }
 
+/// The continuous states of Model Exchange, in the order of the state vector: the pose and twist
+/// outputs, each with its derivative variable (the locals of [`state_derivatives`]) and its nominal
+/// value (the magnitude of the paper's turn: positions of 10 m, speeds of 1 m/s, a lateral
+/// velocity of 0.1 m/s, angles and yaw rates of 1).
+pub const CONTINUOUS_STATES: [ContinuousState; 6] = [
+    ContinuousState { state: "x", derivative: "der_x", nominal: 10.0 },
+    ContinuousState { state: "y", derivative: "der_y", nominal: 10.0 },
+    ContinuousState { state: "theta", derivative: "der_theta", nominal: 1.0 },
+    ContinuousState { state: "v", derivative: "der_v", nominal: 1.0 },
+    ContinuousState { state: "v_lat", derivative: "der_v_lat", nominal: 0.1 },
+    ContinuousState { state: "omega", derivative: "der_omega", nominal: 1.0 },
+];
+
+/// The time derivative of the pose and twist in `s.out`, under the forces there (those of the
+/// drive acting): `[x', y', theta', v', v_lat', omega']`.
+fn rates(s: &TrackedVehiclePlant) -> [f64; 6] {
+    let (p, t) = state_rate(&s.params, s.lateral_slip, &s.out.planar, &s.out.forces);
+    [p.x, p.y, p.theta, t.v, t.v_lat, t.omega]
+}
+
+/// The state derivatives (Real locals, appended after every other variable so that the value
+/// references declared before keep their values): under Model Exchange the derivatives of the
+/// continuous states ([`CONTINUOUS_STATES`]); under Co-Simulation readable too, the rates at the
+/// communication point under the inputs set.
+#[rustfmt::skip]
+fn state_derivatives() -> Vec<Variable<TrackedVehiclePlant>> {
+    vec![
+        Variable::local("der_x", "Time derivative of x (Model Exchange: of the continuous state x): v cos theta - v_lat sin theta", Some("m/s"), |s| rates(s)[0]),
+        Variable::local("der_y", "Time derivative of y (Model Exchange: of the continuous state y): v sin theta + v_lat cos theta", Some("m/s"), |s| rates(s)[1]),
+        Variable::local("der_theta", "Time derivative of theta (Model Exchange: of the continuous state theta): omega", Some("rad/s"), |s| rates(s)[2]),
+        Variable::local("der_v", "Time derivative of v (Model Exchange: of the continuous state v), eq. 20 under the inputs set", Some("m/s2"), |s| rates(s)[3]),
+        Variable::local("der_v_lat", "Time derivative of v_lat (Model Exchange: of the continuous state v_lat), eq. 20 under the inputs set; 0 with lateral_slip = false", Some("m/s2"), |s| rates(s)[4]),
+        Variable::local("der_omega", "Time derivative of omega (Model Exchange: of the continuous state omega), eq. 20 under the inputs set", Some("rad/s2"), |s| rates(s)[5]),
+    ]
+}
+
 /// The integrator's tolerances and the diagnostics of its work (a declaration table, one line each).
 #[rustfmt::skip]
 fn numerics_and_diagnostics() -> Vec<Variable<TrackedVehiclePlant>> {
@@ -306,6 +344,7 @@ impl Model for TrackedVehiclePlant {
         variables.extend(numerics_and_diagnostics());
         variables.extend(fmu_common::plant_parameters());
         variables.push(gps_fix_count());
+        variables.extend(state_derivatives());
         for v in variables.iter_mut().filter(|v| TUNABLE_TERRAIN.contains(&v.name)) {
             v.variability = Variability::Tunable;
         }
@@ -409,6 +448,54 @@ impl Model for TrackedVehiclePlant {
         // forces and slips.
         self.out = plant.outputs(&self.drive());
     }
+
+    fn continuous_states() -> &'static [ContinuousState] {
+        &CONTINUOUS_STATES
+    }
+
+    fn get_continuous_states(&self, plant: &Plant, x: &mut [f64]) {
+        let (p, t) = (&plant.state.pose, &plant.state.twist);
+        x.copy_from_slice(&[p.x, p.y, p.theta, t.v, t.v_lat, t.omega]);
+    }
+
+    /// The importer's solver sets the pose and twist; the integrator's memory is not used under
+    /// Model Exchange.
+    fn set_continuous_states(&mut self, plant: &mut Plant, x: &[f64]) -> Result<(), String> {
+        plant.state.pose = Pose { x: x[0], y: x[1], theta: x[2] };
+        plant.state.twist = Twist { v: x[3], v_lat: x[4], omega: x[5] };
+        Ok(())
+    }
+
+    fn set_time(&mut self, plant: &mut Plant, time: f64) {
+        plant.state.time = time;
+    }
+
+    /// From the outputs, which the layer has just brought up to date ([`Model::derivatives`]).
+    fn derivatives(&self, _plant: &Plant, dx: &mut [f64]) {
+        dx.copy_from_slice(&rates(self));
+    }
+
+    /// Under Model Exchange the sensors read the state now, exact: the accelerometers the specific
+    /// force of the twist held steady (they depend on no input, as declared: the instantaneous
+    /// specific force follows from `der_v`, `der_v_lat`, `der_omega`), the GPS the antenna now (no
+    /// sample-and-hold), the encoders the track speeds over r (no slip); no noise. See
+    /// `doc/model.html`, "Model Exchange".
+    fn update_exchange_outputs(&mut self, plant: &Plant, _ctx: &Context) {
+        self.out = exchange_view(plant).outputs(&self.drive());
+    }
+}
+
+/// The plant as its sensors read it under Model Exchange: no noise, no GPS hold, no last
+/// communication step (the readings of the state alone, [`Plant::sensor_readings`]).
+fn exchange_view(plant: &Plant) -> Plant {
+    let mut view = plant.clone();
+    view.sensors.acc_noise_std = 0.0;
+    view.sensors.gps_noise_std = 0.0;
+    view.sensors.enc_noise_std = 0.0;
+    view.sensors.gps_period = 0.0;
+    view.state.last_step = None;
+    view.state.gps_fixes = 1;
+    view
 }
 
 /// The message of [`LOG_INTEGRATOR`] for the step from `t` by `h` s that took `stats`.
@@ -428,7 +515,7 @@ fn step_report(t: f64, h: f64, stats: &StepStats) -> String {
     )
 }
 
-fmi2::export_fmi2!(TrackedVehiclePlant);
+fmi2::export_fmi2!(TrackedVehiclePlant, ModelExchange);
 fmi3::export_fmi3!(TrackedVehiclePlant);
 
 #[cfg(test)]

@@ -412,14 +412,16 @@ fn steps_produce_sensor_outputs_and_state_round_trips() {
 }
 
 #[test]
-fn gps_fix_count_is_the_last_variable_and_counts_the_fixes() {
+fn gps_fix_count_is_the_last_variable_before_the_state_derivatives_and_counts_the_fixes() {
     let md = fmi2::description::model_description::<TrackedVehiclePlant>();
-    let last = md.variables.last().unwrap();
+    // (the six derivatives of Model Exchange were appended after it, so that its value reference stays)
+    let n_der = crate::CONTINUOUS_STATES.len();
+    let last = &md.variables[md.variables.len() - 1 - n_der];
     assert_eq!((last.name.as_str(), last.causality), ("gps_fix_count", Causality::Output));
     assert_eq!(last.variability, fmi2::model_description::Variability::Discrete);
     assert!(matches!(last.attributes, TypeAttributes::Integer { .. }));
     assert_eq!(last.output_dependencies, Some(vec![]));
-    let vr = (md.variables.len() - 1) as u32;
+    let vr = (md.variables.len() - 1 - n_der) as u32;
     let count = |s: &Harness<TrackedVehiclePlant>| match &TrackedVehiclePlant::variables()[vr as usize].access {
         fmi2::variables::Access::Integer { get, .. } => get(s),
         _ => unreachable!(),

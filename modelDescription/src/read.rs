@@ -131,6 +131,7 @@ fn description(doc: &Document) -> Result<ModelDescription, String> {
             can_get_and_set_fmu_state: capability(&cs.can_get_and_set_fmu_state, "canGetAndSetFMUstate")?,
             can_serialize_fmu_state: capability(&cs.can_serialize_fmu_state, "canSerializeFMUstate")?,
         },
+        model_exchange: model_exchange(doc)?,
         log_categories: doc
             .log_categories
             .categories
@@ -160,6 +161,42 @@ fn simple_type(t: &SimpleTypeXml) -> SimpleType {
     }
 }
 
+/// The `ModelExchange` element and the continuous states (the `derivative` attributes, in the order
+/// of `ModelStructure/Derivatives`), if the FMU offers Model Exchange.
+fn model_exchange(doc: &Document) -> Result<Option<ModelExchangeCapabilities>, String> {
+    let Some(me) = &doc.model_exchange else {
+        if !doc.model_structure.derivatives.unknowns.is_empty() {
+            return Err("ModelStructure has Derivatives but there is no ModelExchange element".into());
+        }
+        return Ok(None);
+    };
+    let capability = |text: &str, name: &'static str| boolean(text, &|| format!("ModelExchange {name}"));
+    let variables = &doc.model_variables.variables;
+    let states = doc
+        .model_structure
+        .derivatives
+        .unknowns
+        .iter()
+        .map(|u| {
+            let der = variables
+                .get(u.index.wrapping_sub(1))
+                .ok_or_else(|| format!("ModelStructure/Derivatives: index {} is not a variable", u.index))?;
+            let state = match &der.kind {
+                TypeXml::Real { derivative: Some(s), .. } => variables.get(s.wrapping_sub(1)),
+                _ => None,
+            }
+            .ok_or_else(|| format!("the derivative '{}' names no state (attribute derivative)", der.name))?;
+            Ok((state.value_reference, der.value_reference))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    Ok(Some(ModelExchangeCapabilities {
+        model_identifier: me.model_identifier.clone(),
+        can_get_and_set_fmu_state: capability(&me.can_get_and_set_fmu_state, "canGetAndSetFMUstate")?,
+        can_serialize_fmu_state: capability(&me.can_serialize_fmu_state, "canSerializeFMUstate")?,
+        states,
+    }))
+}
+
 /// The `index`-th (1-based) `ScalarVariable` `v`; `types` are the `TypeDefinitions`.
 fn variable(index: usize, v: &ScalarVariableXml, types: &[SimpleType]) -> Result<ScalarVariable, String> {
     let at = |attribute: &str| format!("ScalarVariable {index} '{}', {attribute}", v.name);
@@ -167,7 +204,7 @@ fn variable(index: usize, v: &ScalarVariableXml, types: &[SimpleType]) -> Result
         text.as_deref().map(|t| parse::<f64>(t, &|| at(attribute))).transpose()
     };
     let (attributes, start) = match &v.kind {
-        TypeXml::Real { unit, start, min, max } => {
+        TypeXml::Real { unit, start, min, max, .. } => {
             let unit = match unit {
                 None => None,
                 Some(name) => Some(
@@ -256,7 +293,8 @@ fn dependencies(u: &UnknownXml, initial: bool, variables: &mut [ScalarVariable])
 /// attributes and capabilities, the unit and type definitions, the model structure.
 fn check_derived(doc: &Document, md: &ModelDescription) -> Result<(), String> {
     let expected = Document::from_description(md, &doc.guid);
-    let sections: [(&str, bool); 6] = [
+    let sections: [(&str, bool); 7] = [
+        ("ModelExchange", expected.model_exchange == doc.model_exchange),
         ("variableNamingConvention", expected.variable_naming_convention == doc.variable_naming_convention),
         ("numberOfEventIndicators", expected.number_of_event_indicators == doc.number_of_event_indicators),
         ("CoSimulation", expected.co_simulation == doc.co_simulation),

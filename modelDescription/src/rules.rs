@@ -33,7 +33,31 @@ pub fn check(md: &ModelDescription) -> Vec<String> {
     {
         errors.push("modelIdentifier must be a non-empty C identifier".into());
     }
+    if let Some(me) = &md.model_exchange {
+        check_model_exchange(md, me, &mut errors);
+    }
     errors
+}
+
+/// Model Exchange: the same `modelIdentifier` as Co-Simulation (one binary), and every continuous
+/// state and its derivative a distinct continuous Real, each state once.
+fn check_model_exchange(md: &ModelDescription, me: &ModelExchangeCapabilities, errors: &mut Vec<String>) {
+    if me.model_identifier != md.co_simulation.model_identifier {
+        errors.push("ModelExchange and CoSimulation must have the same modelIdentifier (one binary)".into());
+    }
+    let real = TypeAttributes::Real { unit: None, min: None, max: None };
+    let mut seen = HashSet::new();
+    for &(state, der) in &me.states {
+        for (what, vr) in [("state", state), ("derivative", der)] {
+            match md.index_of_value_reference(vr, &real).map(|i| &md.variables[i - 1]) {
+                Some(v) if v.variability == Variability::Continuous => {}
+                _ => errors.push(format!("continuous {what} {vr} is not a continuous Real variable")),
+            }
+        }
+        if state == der || !seen.insert(state) {
+            errors.push(format!("continuous state {state} is listed twice or is its own derivative"));
+        }
+    }
 }
 
 /// The rules for one variable `v` of `md`, its violations pushed onto `errors` in the order:

@@ -31,6 +31,8 @@ pub(crate) struct Document {
     pub variable_naming_convention: String,
     #[serde(rename = "@numberOfEventIndicators")]
     pub number_of_event_indicators: u32,
+    #[serde(rename = "ModelExchange", default, skip_serializing_if = "Option::is_none")]
+    pub model_exchange: Option<ModelExchange>,
     #[serde(rename = "CoSimulation")]
     pub co_simulation: CoSimulation,
     #[serde(rename = "UnitDefinitions", default, skip_serializing_if = "UnitDefinitions::is_empty")]
@@ -61,6 +63,26 @@ pub(crate) struct CoSimulation {
     pub max_output_derivative_order: u32,
     #[serde(rename = "@canRunAsynchronuously")]
     pub can_run_asynchronuously: String,
+    #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
+    pub can_be_instantiated_only_once_per_process: String,
+    #[serde(rename = "@canNotUseMemoryManagementFunctions")]
+    pub can_not_use_memory_management_functions: String,
+    #[serde(rename = "@canGetAndSetFMUstate")]
+    pub can_get_and_set_fmu_state: String,
+    #[serde(rename = "@canSerializeFMUstate")]
+    pub can_serialize_fmu_state: String,
+    #[serde(rename = "@providesDirectionalDerivative")]
+    pub provides_directional_derivative: String,
+}
+
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
+pub(crate) struct ModelExchange {
+    #[serde(rename = "@modelIdentifier")]
+    pub model_identifier: String,
+    #[serde(rename = "@needsExecutionTool")]
+    pub needs_execution_tool: String,
+    #[serde(rename = "@completedIntegratorStepNotNeeded")]
+    pub completed_integrator_step_not_needed: String,
     #[serde(rename = "@canBeInstantiatedOnlyOncePerProcess")]
     pub can_be_instantiated_only_once_per_process: String,
     #[serde(rename = "@canNotUseMemoryManagementFunctions")]
@@ -214,6 +236,9 @@ pub(crate) enum TypeXml {
         min: Option<String>,
         #[serde(rename = "@max", skip_serializing_if = "Option::is_none")]
         max: Option<String>,
+        /// Model Exchange: the 1-based index of the state this variable is the derivative of.
+        #[serde(rename = "@derivative", default, skip_serializing_if = "Option::is_none")]
+        derivative: Option<usize>,
     },
     Integer {
         #[serde(rename = "@start", skip_serializing_if = "Option::is_none")]
@@ -243,6 +268,8 @@ pub(crate) enum TypeXml {
 pub(crate) struct ModelStructure {
     #[serde(rename = "Outputs", default, skip_serializing_if = "Unknowns::is_empty")]
     pub outputs: Unknowns,
+    #[serde(rename = "Derivatives", default, skip_serializing_if = "Unknowns::is_empty")]
+    pub derivatives: Unknowns,
     #[serde(rename = "InitialUnknowns", default, skip_serializing_if = "Unknowns::is_empty")]
     pub initial_unknowns: Unknowns,
 }

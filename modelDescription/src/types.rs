@@ -185,6 +185,21 @@ pub struct CoSimulationCapabilities {
     pub can_serialize_fmu_state: bool,
 }
 
+/// The `ModelExchange` element (FMI 2.0 Model Exchange, offered beside Co-Simulation by the same
+/// binary): its capability flags and the continuous states. Every other flag has the writer's fixed
+/// value (no execution tool, `completedIntegratorStepNotNeeded`, no directional derivative).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelExchangeCapabilities {
+    /// The same `modelIdentifier` as the `CoSimulation` element's: one binary serves both.
+    pub model_identifier: String,
+    pub can_get_and_set_fmu_state: bool,
+    pub can_serialize_fmu_state: bool,
+    /// The continuous states, in the order of the state vector: `(state, derivative)`, the value
+    /// references of the state's variable and of its derivative's (a Real whose `derivative`
+    /// attribute names the state, listed in `ModelStructure/Derivatives` in this order).
+    pub states: Vec<(u32, u32)>,
+}
+
 /// `DefaultExperiment`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DefaultExperiment {
@@ -213,6 +228,9 @@ pub struct ModelDescription {
     pub license: String,
     pub generation_tool: String,
     pub co_simulation: CoSimulationCapabilities,
+    /// `Some`: the FMU also offers Model Exchange (its `ModelExchange` element, the `derivative`
+    /// attributes and `ModelStructure/Derivatives`). `None`: Co-Simulation only.
+    pub model_exchange: Option<ModelExchangeCapabilities>,
     pub log_categories: Vec<LogCategory>,
     pub default_experiment: DefaultExperiment,
     pub variables: Vec<ScalarVariable>,
@@ -224,15 +242,35 @@ impl ModelDescription {
         self.indices_where(|v| v.causality == Causality::Output)
     }
 
-    /// 1-based indices of the required `InitialUnknowns` of a Co-Simulation
-    /// FMU: outputs with initial approx or calculated, and calculated
-    /// parameters (FMI 2.0, section 2.2.8), ascending.
+    /// 1-based indices of the required `InitialUnknowns`: outputs with initial approx or
+    /// calculated, and calculated parameters (FMI 2.0, section 2.2.8), and with Model Exchange the
+    /// continuous states and their derivatives with initial approx or calculated, ascending.
     pub fn initial_unknown_indices(&self) -> Vec<usize> {
-        self.indices_where(|v| match v.causality {
-            Causality::Output => matches!(v.effective_initial(), Some(Initial::Approx) | Some(Initial::Calculated)),
-            Causality::CalculatedParameter => true,
-            _ => false,
+        let me_vrs: Vec<u32> =
+            self.model_exchange.iter().flat_map(|me| me.states.iter().flat_map(|&(s, d)| [s, d])).collect();
+        self.indices_where(|v| {
+            let calculated = matches!(v.effective_initial(), Some(Initial::Approx) | Some(Initial::Calculated));
+            match v.causality {
+                Causality::Output => calculated,
+                Causality::CalculatedParameter => true,
+                _ => calculated && self.is_real_with_vr(v, &me_vrs),
+            }
         })
+    }
+
+    /// 1-based indices of the state derivatives, in the order of the state vector (empty without
+    /// Model Exchange).
+    pub fn derivative_indices(&self) -> Vec<usize> {
+        let real = TypeAttributes::Real { unit: None, min: None, max: None };
+        self.model_exchange
+            .iter()
+            .flat_map(|me| me.states.iter())
+            .filter_map(|&(_, d)| self.index_of_value_reference(d, &real))
+            .collect()
+    }
+
+    fn is_real_with_vr(&self, v: &ScalarVariable, vrs: &[u32]) -> bool {
+        matches!(v.attributes, TypeAttributes::Real { .. }) && vrs.contains(&v.value_reference)
     }
 
     /// The 1-based index of the variable with this value reference and base type.

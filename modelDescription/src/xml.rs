@@ -64,6 +64,7 @@ impl Document {
             generation_tool: md.generation_tool.clone(),
             variable_naming_convention: "flat".into(),
             number_of_event_indicators: 0,
+            model_exchange: md.model_exchange.as_ref().map(ModelExchange::from_capabilities),
             co_simulation: CoSimulation::from_capabilities(&md.co_simulation),
             unit_definitions: UnitDefinitions::from_description(md),
             type_definitions: TypeDefinitions::from_description(md),
@@ -79,10 +80,44 @@ impl Document {
                 stop_time: real(md.default_experiment.stop_time),
                 step_size: real(md.default_experiment.step_size),
             },
-            model_variables: ModelVariables { variables: md.variables.iter().map(variable_xml).collect() },
+            model_variables: ModelVariables { variables: variables_xml(md) },
             model_structure: ModelStructure::from_description(md),
         }
     }
+}
+
+impl ModelExchange {
+    /// The `ModelExchange` element of an FMU with the capabilities `me`; every other flag has the
+    /// layer's fixed value (no event indicators, so `fmi2CompletedIntegratorStep` is not needed).
+    pub(crate) fn from_capabilities(me: &ModelExchangeCapabilities) -> Self {
+        ModelExchange {
+            model_identifier: me.model_identifier.clone(),
+            needs_execution_tool: flag(false),
+            completed_integrator_step_not_needed: flag(true),
+            can_be_instantiated_only_once_per_process: flag(false),
+            can_not_use_memory_management_functions: flag(true),
+            can_get_and_set_fmu_state: flag(me.can_get_and_set_fmu_state),
+            can_serialize_fmu_state: flag(me.can_serialize_fmu_state),
+            provides_directional_derivative: flag(false),
+        }
+    }
+}
+
+/// The `ScalarVariable` elements of `md`, a state derivative's with its `derivative` attribute
+/// (the 1-based index of its state).
+fn variables_xml(md: &ModelDescription) -> Vec<ScalarVariableXml> {
+    let mut variables: Vec<ScalarVariableXml> = md.variables.iter().map(variable_xml).collect();
+    let real = TypeAttributes::Real { unit: None, min: None, max: None };
+    for &(state, der) in md.model_exchange.iter().flat_map(|me| me.states.iter()) {
+        if let (Some(si), Some(di)) =
+            (md.index_of_value_reference(state, &real), md.index_of_value_reference(der, &real))
+        {
+            if let TypeXml::Real { derivative, .. } = &mut variables[di - 1].kind {
+                *derivative = Some(si);
+            }
+        }
+    }
+    variables
 }
 
 impl CoSimulation {
@@ -174,8 +209,10 @@ impl ModelStructure {
         let initial_unknowns = unknowns(md, md.initial_unknown_indices(), |v| {
             v.initial_dependencies.as_ref().map(|d| initial_dependency_list(md, d))
         });
+        let derivatives = unknowns(md, md.derivative_indices(), |_| None);
         ModelStructure {
             outputs: Unknowns { unknowns: outputs },
+            derivatives: Unknowns { unknowns: derivatives },
             initial_unknowns: Unknowns { unknowns: initial_unknowns },
         }
     }
@@ -225,6 +262,7 @@ fn variable_xml(v: &ScalarVariable) -> ScalarVariableXml {
             },
             min: min.map(real),
             max: max.map(real),
+            derivative: None,
         },
         (TypeAttributes::Integer { min, max }, start) => TypeXml::Integer {
             start: match start {
@@ -311,6 +349,7 @@ pub(crate) mod tests {
                 can_get_and_set_fmu_state: true,
                 can_serialize_fmu_state: true,
             },
+            model_exchange: None,
             log_categories: vec![LogCategory { name: "logAll".into(), description: "everything".into() }],
             default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, step_size: 1e-3 },
             variables: vec![

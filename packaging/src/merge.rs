@@ -254,6 +254,7 @@ mod tests {
                 can_get_and_set_fmu_state: true,
                 can_serialize_fmu_state: true,
             },
+            model_exchange: None,
             log_categories: Vec::new(),
             default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, step_size: 0.1 },
             variables: Vec::new(),

@@ -19,5 +19,5 @@ pub use dynamics::{Drive, Forces};
 pub use integrator::{StepStats, Tolerances};
 pub use params::{PlantParams, Regularisation, TerrainParams, VehicleParams};
 pub use planar::{perp, rotate, PlanarState, Pose, Twist};
-pub use plant::{LastStep, Plant, PlantError, PlantOutputs, PlantState};
+pub use plant::{state_rate, LastStep, Plant, PlantError, PlantOutputs, PlantState};
 pub use sensors::{GpsHold, SensorMounting, SensorParams, StepMeans};

@@ -438,6 +438,21 @@ impl Plant {
     }
 }
 
+/// The time derivative of the plant's state `(pose, twist)` of `planar` under the forces `f` at
+/// that state (those of [`Plant::outputs`], for the drive acting): the pose rate of eq. (5) and the
+/// twist rate of eq. (20), with `v_lat' = 0` under the lateral constraint (`lateral_slip` false,
+/// where `f.f_y` is the constraint force). These are the equations the plant's integrator solves
+/// ([`PlantSystem`]), bit for bit: what an importer's own solver integrates under FMI Model
+/// Exchange.
+pub fn state_rate(p: &PlantParams, lateral_slip: bool, planar: &PlanarState, f: &Forces) -> (Pose, Twist) {
+    let pose = crate::dynamics::pose_rate(&planar.pose, &planar.twist);
+    let mut twist = twist_rate(p, &planar.twist, f);
+    if !lateral_slip {
+        twist.v_lat = 0.0;
+    }
+    (pose, twist)
+}
+
 /// The pose in the integrator's state.
 fn pose_of(y: &SplitState) -> Pose {
     Pose { x: y.pos[0], y: y.pos[1], theta: y.angle }
@@ -505,6 +520,38 @@ mod lateral_constraint_tests {
                 < 1e-9 * out.forces.f_y.abs()
         );
         assert_eq!(out.u_icr, 0.0);
+    }
+}
+
+#[cfg(test)]
+mod state_rate_tests {
+    use super::*;
+
+    /// [`state_rate`] at the outputs' forces is what the integrator integrates, bit for bit, under
+    /// either drive and with or without the lateral constraint.
+    #[test]
+    fn state_rate_is_the_integrated_system_bit_for_bit() {
+        let pose = Pose { x: 1.5, y: -2.0, theta: 0.7 };
+        let twist = Twist { v: 6.0, v_lat: 0.2, omega: -0.6 };
+        let drives = [
+            Drive::SprocketSpeeds { omega_l: 15.12, omega_r: 16.88 },
+            Drive::TractiveForces { f_l: 2000.0, f_r: 3500.0 },
+        ];
+        for lateral_slip in [true, false] {
+            for drive in drives {
+                let mut plant = Plant::new(PlantParams::default(), Tolerances::default(), pose, twist);
+                plant.lateral_slip = lateral_slip;
+                let out = plant.outputs(&drive);
+                let (p, t) = state_rate(&plant.params, lateral_slip, &out.planar, &out.forces);
+                let sys = PlantSystem::new(ForceModel::new(&plant.params), drive, lateral_slip);
+                let v = Vector3::new(twist.v, twist.v_lat, twist.omega);
+                let rate = sys.fast_rate(&v);
+                let pos = sys.position_rate(&v, pose.theta);
+                let got = [p.x, p.y, p.theta, t.v, t.v_lat, t.omega].map(f64::to_bits);
+                let want = [pos[0], pos[1], sys.angle_rate(&v), rate[0], rate[1], rate[2]].map(f64::to_bits);
+                assert_eq!(got, want, "lateral_slip {lateral_slip}, {drive:?}");
+            }
+        }
     }
 }
 
