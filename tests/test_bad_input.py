@@ -172,9 +172,10 @@ def test_wrong_fmu_type_is_refused_at_instantiation(plant_fmu):
     dll = fmu.slave.dll
     dll.fmi2Instantiate.restype = ctypes.c_void_p
     md = fmu.description
-    c = dll.fmi2Instantiate(b"me", 0, md.guid.encode(), b"file:///tmp", ctypes.byref(fmu._callbacks), 0, 0)
+    # (the plant offers Model Exchange too, fmuType 0: tests/test_model_exchange.py; 2 is no fmi2Type)
+    c = dll.fmi2Instantiate(b"me", 2, md.guid.encode(), b"file:///tmp", ctypes.byref(fmu._callbacks), 0, 0)
     assert c is None
-    assert any("fmuType 0 requested" in m for m in fmu.errors())
+    assert any("fmuType 2 requested" in m for m in fmu.errors())
     assert dll.fmi2Instantiate(b"me", 1, md.guid.encode(), None, None, 0, 0) is None  # NULL callbacks
     fmu.free()
 

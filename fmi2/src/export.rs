@@ -9,16 +9,16 @@
 /// generated `modelDescription.xml` into a caller's buffer (snprintf-style),
 /// so that the packaging tool takes the description from the binary itself.
 ///
-/// `fmi2::export_fmi2!(MyModel, ModelExchange);` exports, besides, the functions of FMI 2.0 Model
-/// Exchange (for a model that declares its continuous states, [`Model::continuous_states`]); the
-/// model description then has a `ModelExchange` element beside the `CoSimulation` one, with the
-/// same `modelIdentifier`.
+/// A model that declares its continuous states ([`Model::continuous_states`]: its description then
+/// has a `ModelExchange` element beside the `CoSimulation` one, with the same `modelIdentifier`)
+/// adds, in the same library, `fmi2::export_fmi2!(ModelExchange: MyModel);`: the functions of FMI
+/// 2.0 Model Exchange (`fmi2EnterEventMode` ... `fmi2GetNominalsOfContinuousStates`) over
+/// [`crate::ffi`], the same instance type and state machine.
 ///
 /// [`Model::continuous_states`]: crate::model::Model::continuous_states
 #[macro_export]
 macro_rules! export_fmi2 {
-    ($model:ty, ModelExchange) => {
-        $crate::export_fmi2!($model);
+    (ModelExchange: $model:ty) => {
         mod __fmi2_model_exchange_exports {
             #![allow(non_snake_case, clippy::missing_safety_doc)]
             use super::*;

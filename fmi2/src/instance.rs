@@ -550,25 +550,15 @@ impl<M: Model> Instance<M> {
         Ok((false, false))
     }
 
-    /// `fmi2SetTime`: a finite time, not before the start time.
+    /// `fmi2SetTime`: any finite time (a solver may evaluate the derivatives a little past
+    /// `stopTime` or behind its last step; the model has no time events).
     pub fn set_time(&mut self, t: f64) -> fmi2Status {
         let f = "fmi2SetTime";
         if let Err(s) = self.check_sequence(Call::SetTime, f) {
             return s;
         }
-        if !t.is_finite() || t < self.start_time {
-            return self.fail(
-                fmi2Status::Error,
-                &format!("{f}: time {} must be finite and not before the start time {}", Num(t), Num(self.start_time)),
-            );
-        }
-        if let Some(stop) = self.stop_time {
-            if t > stop + TIME_TOLERANCE * stop.abs().max(1.0) {
-                return self.fail(
-                    fmi2Status::Error,
-                    &format!("{f}: time {} is after stopTime {} set by fmi2SetupExperiment", Num(t), Num(stop)),
-                );
-            }
+        if !t.is_finite() {
+            return self.fail(fmi2Status::Error, &format!("{f}: time {} is not finite", Num(t)));
         }
         let Some(running) = self.running.as_mut() else {
             return self.fail(fmi2Status::Error, &format!("{f}: internal error: the run has no engine"));

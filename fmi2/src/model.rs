@@ -193,7 +193,7 @@ pub trait Model: Clone + Serialize + DeserializeOwned + 'static {
     /// (the default): the model offers Co-Simulation only, `fmi2Instantiate` refuses
     /// `fmi2ModelExchange` and the description has no `ModelExchange` element. A model that
     /// declares states implements the four methods below too; the same binary then offers both
-    /// interfaces (`export_fmi2!(Model, ModelExchange)`). Its engine ([`Model::Running`]) is the
+    /// interfaces (`export_fmi2!(ModelExchange: Model)` beside `export_fmi2!(Model)`). Its engine ([`Model::Running`]) is the
     /// one of Co-Simulation, created by [`Model::start`]; under Model Exchange it is never stepped:
     /// the importer's solver sets its time and states.
     fn continuous_states() -> &'static [ContinuousState] {

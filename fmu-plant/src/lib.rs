@@ -515,7 +515,8 @@ fn step_report(t: f64, h: f64, stats: &StepStats) -> String {
     )
 }
 
-fmi2::export_fmi2!(TrackedVehiclePlant, ModelExchange);
+fmi2::export_fmi2!(TrackedVehiclePlant);
+fmi2::export_fmi2!(ModelExchange: TrackedVehiclePlant);
 fmi3::export_fmi3!(TrackedVehiclePlant);
 
 #[cfg(test)]
