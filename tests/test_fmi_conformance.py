@@ -84,8 +84,11 @@ def test_model_structure_lists_every_output_and_the_initial_unknowns(plant_fmu):
     initial = [int(u.get("index")) for u in structure.find("InitialUnknowns")]
     calculated = [i + 1 for i, v in enumerate(variables) if v.get("causality") == "calculatedParameter"]
     assert [variables[i - 1].get("name") for i in calculated] == ["I_effective"]
-    # every output is initial="calculated", and so is the calculated parameter
-    assert initial == sorted(initial) == sorted(outputs + calculated)
+    # (Model Exchange: the state derivatives, appended locals, tests/test_model_exchange.py)
+    derivatives = [int(u.get("index")) for u in structure.find("Derivatives")]
+    assert [variables[i - 1].get("name") for i in derivatives] == [f"der_{s}" for s in S.STATE]
+    # every output is initial="calculated", and so are the calculated parameter and the derivatives
+    assert initial == sorted(initial) == sorted(outputs + calculated + derivatives)
 
 
 @pytest.mark.parametrize("model, initially", [
@@ -117,7 +120,10 @@ def test_no_output_answers_an_input_in_step_mode_and_initialization_has_no_loop(
             assert unknown.get("dependencies") == "", name(i)
     initial = structure.find("InitialUnknowns")
     calculated = sum(v.get("causality") == "calculatedParameter" for v in variables)
-    assert len(initial) == len(structure.find("Outputs")) + calculated
+    # (with Model Exchange, the plant's, also the state derivatives: docs/fmus.md)
+    derivatives = structure.find("Derivatives")
+    n_derivatives = 0 if derivatives is None else len(derivatives)
+    assert len(initial) == len(structure.find("Outputs")) + calculated + n_derivatives
     commands = {"omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd", "x", "y", "theta", "v", "v_lat", "omega"}
     for unknown in initial:
         i = int(unknown.get("index"))

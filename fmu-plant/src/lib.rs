@@ -213,18 +213,23 @@ fn rates(s: &TrackedVehiclePlant) -> [f64; 6] {
 /// The state derivatives (Real locals, appended after every other variable so that the value
 /// references declared before keep their values): under Model Exchange the derivatives of the
 /// continuous states ([`CONTINUOUS_STATES`]); under Co-Simulation readable too, the rates at the
-/// communication point under the inputs set.
+/// communication point under the inputs set. In initialization mode they depend on the commands
+/// and the parameters (`InitialUnknowns`).
 #[rustfmt::skip]
 fn state_derivatives() -> Vec<Variable<TrackedVehiclePlant>> {
-    vec![
+    let variables = vec![
         Variable::local("der_x", "Time derivative of x (Model Exchange: of the continuous state x): v cos theta - v_lat sin theta", Some("m/s"), |s| rates(s)[0]),
         Variable::local("der_y", "Time derivative of y (Model Exchange: of the continuous state y): v sin theta + v_lat cos theta", Some("m/s"), |s| rates(s)[1]),
         Variable::local("der_theta", "Time derivative of theta (Model Exchange: of the continuous state theta): omega", Some("rad/s"), |s| rates(s)[2]),
         Variable::local("der_v", "Time derivative of v (Model Exchange: of the continuous state v), eq. 20 under the inputs set", Some("m/s2"), |s| rates(s)[3]),
         Variable::local("der_v_lat", "Time derivative of v_lat (Model Exchange: of the continuous state v_lat), eq. 20 under the inputs set; 0 with lateral_slip = false", Some("m/s2"), |s| rates(s)[4]),
         Variable::local("der_omega", "Time derivative of omega (Model Exchange: of the continuous state omega), eq. 20 under the inputs set", Some("rad/s2"), |s| rates(s)[5]),
-    ]
+    ];
+    variables.into_iter().map(|v| v.initially_depends_on(COMMANDS)).collect()
 }
+
+/// The four command inputs.
+const COMMANDS: &[&str] = &["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"];
 
 /// The integrator's tolerances and the diagnostics of its work (a declaration table, one line each).
 #[rustfmt::skip]

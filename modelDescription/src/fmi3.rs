@@ -119,7 +119,10 @@ pub fn to_xml(md: &ModelDescription, instantiation_token: &str) -> String {
         let v = &md.variables[i - 1];
         unknown(&mut x, "Output", v, v.output_dependencies.as_ref().map(|d| inputs_among(md, d)));
     }
-    for i in md.initial_unknown_indices() {
+    // The 3.0 archive is Co-Simulation only: its initial unknowns are those of Co-Simulation (a
+    // 2.0 description's Model Exchange states and derivatives are not among them).
+    let co_simulation = ModelDescription { model_exchange: None, ..md.clone() };
+    for i in co_simulation.initial_unknown_indices() {
         let v = &md.variables[i - 1];
         unknown(&mut x, "InitialUnknown", v, v.initial_dependencies.as_ref().map(|d| initial_knowns(md, d)));
     }

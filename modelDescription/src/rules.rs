@@ -180,8 +180,19 @@ fn check_dependencies(md: &ModelDescription, v: &ScalarVariable, err: &mut impl 
     if v.output_dependencies.is_some() && v.causality != C::Output {
         err("only outputs declare dependencies".into());
     }
-    if v.initial_dependencies.is_some() && !matches!(v.causality, C::Output | C::CalculatedParameter) {
-        err("only outputs and calculated parameters declare initial dependencies".into());
+    let state_or_derivative = md
+        .model_exchange
+        .iter()
+        .flat_map(|me| me.states.iter())
+        .any(|&(s, d)| v.value_reference == s || v.value_reference == d)
+        && matches!(v.attributes, TypeAttributes::Real { .. });
+    if v.initial_dependencies.is_some()
+        && !matches!(v.causality, C::Output | C::CalculatedParameter)
+        && !state_or_derivative
+    {
+        err("only outputs, calculated parameters and (Model Exchange) continuous states and their derivatives \
+             declare initial dependencies"
+            .into());
     }
     for deps in [&v.output_dependencies, &v.initial_dependencies].into_iter().flatten() {
         for vr in deps {
