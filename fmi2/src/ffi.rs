@@ -486,10 +486,8 @@ pub unsafe fn completed_integrator_step<M: Model>(
     let f = "fmi2CompletedIntegratorStep";
     with_me_instance::<M>(c, f, |inst| {
         if enter_event_mode.is_null() || terminate_simulation.is_null() {
-            return inst.fail(
-                fmi2Status::Error,
-                &format!("{f}: argument 'enterEventMode' or 'terminateSimulation' is NULL"),
-            );
+            return inst
+                .fail(fmi2Status::Error, &format!("{f}: argument 'enterEventMode' or 'terminateSimulation' is NULL"));
         }
         match inst.completed_integrator_step() {
             Ok((event, terminate)) => {

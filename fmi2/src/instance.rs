@@ -576,7 +576,10 @@ impl<M: Model> Instance<M> {
         if n == nx {
             Ok(())
         } else {
-            Err(self.fail(fmi2Status::Error, &format!("{function}: {what} = {n}, but this model has {nx} continuous states")))
+            Err(self.fail(
+                fmi2Status::Error,
+                &format!("{function}: {what} = {n}, but this model has {nx} continuous states"),
+            ))
         }
     }
 
@@ -592,7 +595,11 @@ impl<M: Model> Instance<M> {
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
             return self.fail(
                 fmi2Status::Error,
-                &format!("{f}: state {i} ('{}') = {} rejected: values must be finite", M::continuous_states()[i].state, Num(x[i])),
+                &format!(
+                    "{f}: state {i} ('{}') = {} rejected: values must be finite",
+                    M::continuous_states()[i].state,
+                    Num(x[i])
+                ),
             );
         }
         let Some(running) = self.running.as_mut() else {
@@ -631,7 +638,11 @@ impl<M: Model> Instance<M> {
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
             return self.fail(
                 fmi2Status::Error,
-                &format!("{f}: value {i} ('{}') came out {}, not finite", M::continuous_states()[i].state, Num(values[i])),
+                &format!(
+                    "{f}: value {i} ('{}') came out {}, not finite",
+                    M::continuous_states()[i].state,
+                    Num(values[i])
+                ),
             );
         }
         out.copy_from_slice(&values);

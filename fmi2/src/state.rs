@@ -144,8 +144,16 @@ mod tests {
     #[test]
     fn matches_the_standard_table() {
         use State::*;
-        let all =
-            [Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, Error, EventMode, ContinuousTimeMode];
+        let all = [
+            Instantiated,
+            InitializationMode,
+            StepComplete,
+            StepFailed,
+            Terminated,
+            Error,
+            EventMode,
+            ContinuousTimeMode,
+        ];
         let table: &[(Call, &[State])] = &[
             (Call::SetupExperiment, &[Instantiated]),
             (Call::EnterInitializationMode, &[Instantiated]),
@@ -166,7 +174,15 @@ mod tests {
             (Call::GetContinuous, &[InitializationMode, EventMode, ContinuousTimeMode, Terminated, Error]),
             (
                 Call::GetNominals,
-                &[Instantiated, InitializationMode, StepComplete, StepFailed, Terminated, EventMode, ContinuousTimeMode],
+                &[
+                    Instantiated,
+                    InitializationMode,
+                    StepComplete,
+                    StepFailed,
+                    Terminated,
+                    EventMode,
+                    ContinuousTimeMode,
+                ],
             ),
             (Call::DoStep, &[StepComplete]),
             (Call::GetStatus, &[StepComplete, StepFailed, Terminated]),

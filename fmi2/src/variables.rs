@@ -254,7 +254,12 @@ impl<M> Variable<M> {
     }
 
     /// A continuous Real local variable, read-only (Model Exchange: a state derivative).
-    pub fn local(name: &'static str, description: &'static str, unit: Option<&'static str>, get: fn(&M) -> f64) -> Self {
+    pub fn local(
+        name: &'static str,
+        description: &'static str,
+        unit: Option<&'static str>,
+        get: fn(&M) -> f64,
+    ) -> Self {
         Self::new(
             name,
             description,

@@ -11,9 +11,7 @@ use fmi2::model_description::{EnumerationItem, SimpleType, Variability};
 use fmi2::{Context, ContinuousState, Model, ModelError, ModelInfo, Variable};
 use fmu_common::bind;
 use serde::{Deserialize, Serialize};
-use vehicle::{
-    state_rate, Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, StepStats, Tolerances, Twist,
-};
+use vehicle::{state_rate, Drive, Plant, PlantOutputs, PlantParams, Pose, SensorParams, StepStats, Tolerances, Twist};
 
 /// How the plant is actuated (parameter `actuation`, an Enumeration of type [`ACTUATION`]).
 pub const ACTUATION_SPROCKET_SPEEDS: i32 = 0;
@@ -191,7 +189,7 @@ fn gps_fix_count() -> Variable<TrackedVehiclePlant> {
 }
 
 /// The continuous states of Model Exchange, in the order of the state vector: the pose and twist
-/// outputs, each with its derivative variable (the locals of [`state_derivatives`]) and its nominal
+/// outputs, each with its derivative variable (the `der_*` locals) and its nominal
 /// value (the magnitude of the paper's turn: positions of 10 m, speeds of 1 m/s, a lateral
 /// velocity of 0.1 m/s, angles and yaw rates of 1).
 pub const CONTINUOUS_STATES: [ContinuousState; 6] = [
