@@ -235,3 +235,69 @@ def test_the_derivatives_are_the_rates_the_cs_plant_integrates(plant_fmu):
     finally:
         inst.free()
         cs.free()
+
+
+def test_under_me_the_sensors_read_the_state_alone_exact(plant_fmu):
+    """The accelerometers, GPS and encoders depend on no input (as the model structure declares) and
+    carry no noise or hold under Model Exchange; an FMU state taken in Continuous-Time Mode restores
+    the states."""
+    inst = MeInstance(plant_fmu)
+    try:
+        m, vr = inst.model, inst.vr
+        m.setupExperiment(startTime=0.0)
+        noisy = {"acc_noise_std": 0.5, "gps_noise_std": 0.5, "enc_noise_std": 0.5, "gps_period": 0.1}
+        for name, value in noisy.items():
+            m.setReal([vr[name]], [value])
+        m.enterInitializationMode()
+        m.exitInitializationMode()
+        m.newDiscreteStates()
+        m.enterContinuousTimeMode()
+        m.setTime(0.37)
+        state = (3.0, 4.0, 0.5, 6.0, 0.1, -0.6)
+        inst.call("fmi2SetContinuousStates", reals(*state), NX)
+        sensors = [vr[s] for s in S.SENSORS]
+        readings = m.getReal(sensors)
+        m.setReal([vr["omega_l_cmd"], vr["omega_r_cmd"]], [2.0, 30.0])
+        assert m.getReal(sensors) == readings, "no sensor output depends on an input"
+        x, y, theta, v, v_lat, omega = state
+        gx, gy = m.getReal([vr["gps_px"], vr["gps_py"]])
+        gps = m.getReal([vr["gps_x"], vr["gps_y"]])
+        assert gps[0] == pytest.approx(x + math.cos(theta) * gx - math.sin(theta) * gy, abs=1e-12)
+        assert gps[1] == pytest.approx(y + math.sin(theta) * gx + math.cos(theta) * gy, abs=1e-12)
+        r, b = m.getReal([vr["r"], vr["b"]])
+        enc = m.getReal([vr["enc_l"], vr["enc_r"]])
+        assert enc == pytest.approx([(v + b / 2 * omega) / r, (v - b / 2 * omega) / r], abs=1e-12)
+        assert m.getInteger([vr["gps_fix_count"]]) == [1]
+        saved = m.getFMUstate()
+        inst.call("fmi2SetContinuousStates", reals(*START), NX)
+        m.setFMUstate(saved)
+        back = reals(*[0.0] * NX)
+        inst.call("fmi2GetContinuousStates", back, NX)
+        assert list(back) == list(state)
+        m.freeFMUstate(saved)
+    finally:
+        inst.free()
+
+
+def test_a_state_of_one_interface_is_refused_by_an_instance_of_the_other(plant_fmu):
+    cs = Fmu(plant_fmu, instance_name="cs")
+    inst = MeInstance(plant_fmu)
+    try:
+        cs.initialize()
+        cs.step(1e-3)
+        state = cs.slave.getFMUstate()
+        cs_bytes = bytes(cs.slave.serializeFMUstate(state))
+        cs.slave.freeFMUstate(state)
+        inst.to("ct")
+        assert status(lambda i: i.model.deSerializeFMUstate(cs_bytes), inst) == ERROR
+        assert any("a state of Co-Simulation" in m for m in inst.errors()), inst.errors()
+        state = inst.model.getFMUstate()
+        me_bytes = bytes(inst.model.serializeFMUstate(state))
+        inst.model.freeFMUstate(state)
+        assert status(lambda f: f.slave.deSerializeFMUstate(me_bytes), cs) == ERROR
+        assert any("a state of Model Exchange" in m for m in cs.errors()), cs.errors()
+        cs.step(1e-3)  # both carry on
+        inst.call("fmi2SetContinuousStates", reals(*START), NX)
+    finally:
+        inst.free()
+        cs.free()
