@@ -7,6 +7,13 @@
 //! same declaration into `modelDescription.xml`, so binary and description
 //! cannot drift apart.
 //!
+//! A model that also declares its continuous states ([`Model::continuous_states`] and the methods
+//! after it) offers FMI 2.0 Model Exchange from the same binary: `export_fmi2!(ModelExchange: M)`
+//! adds its functions, the instance follows the Model Exchange state machine ([`state`]: Event
+//! Mode, Continuous-Time Mode) when instantiated with `fmi2ModelExchange`, and the description has
+//! a `ModelExchange` element beside `CoSimulation`, the `derivative` attributes and
+//! `ModelStructure/Derivatives`. Without states nothing of this appears: Co-Simulation only.
+//!
 //! # Layers
 //!
 //! The modules form layers, from the leaves up to the C boundary. A module refers
