@@ -149,6 +149,7 @@ BAD_CALLS = [
     ("wrong nx of the nominals", "init", lambda i: i.call("fmi2GetNominalsOfContinuousStates", reals(0.0), 1), "nx = 1, but this model has 6"),
     ("event indicators", "ct", lambda i: i.call("fmi2GetEventIndicators", reals(0.0), 1), "ni = 1, but this model has no event indicators"),
     ("a fixed parameter in Continuous-Time Mode", "ct", lambda i: i.model.setReal([i.vr["m"]], [4000.0]), "cannot set 'm'"),
+    ("a tunable parameter in Continuous-Time Mode", "ct", lambda i: i.model.setReal([i.vr["mu_t"]], [0.7]), "only inputs can be set (tunable parameters in Event Mode)"),
 ]
 
 

@@ -339,6 +339,9 @@ impl<M: Model> Instance<M> {
         };
         if !allowed {
             let why = match v.causality {
+                _ if self.state == State::ContinuousTimeMode && v.settable_after_init() => {
+                    "in Continuous-Time Mode only inputs can be set (tunable parameters in Event Mode)".to_string()
+                }
                 model_description::Causality::Output => "it is an output".to_string(),
                 model_description::Causality::Parameter => format!(
                     "it is a {} parameter and can be set only before fmi2ExitInitializationMode",

@@ -208,6 +208,7 @@ fn bad_calls_are_refused_with_a_reason() {
         assert_eq!(ffi::new_discrete_states::<M>(i.c, ptr::null_mut()), fmi2Status::Error);
         assert!(i.logged("'fmi2eventInfo' is NULL"));
         assert_eq!(ffi::enter_continuous_time_mode::<M>(i.c), fmi2Status::OK);
+        assert_eq!(ffi::set_real::<M>(i.c, [0].as_ptr(), 1, [2.0].as_ptr()), fmi2Status::OK, "an input");
         assert_eq!(ffi::set_continuous_states::<M>(i.c, [f64::NAN].as_ptr(), 1), fmi2Status::Error);
         assert!(i.logged("state 0 ('x') = NaN rejected"));
         assert_eq!(ffi::set_continuous_states::<M>(i.c, ptr::null(), 1), fmi2Status::Error);
@@ -225,7 +226,7 @@ fn bad_calls_are_refused_with_a_reason() {
         // still usable
         assert_eq!(ffi::set_continuous_states::<M>(i.c, [0.5].as_ptr(), 1), fmi2Status::OK);
         assert_eq!(ffi::get_continuous::<M>(i.c, dx.as_mut_ptr(), 1, true), fmi2Status::OK);
-        assert_eq!(dx, [1.0]);
+        assert_eq!(dx, [(2.0 - 0.5) / 0.5]);
     }
 }
 
