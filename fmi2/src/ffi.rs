@@ -108,27 +108,43 @@ unsafe fn with_instance<M: Model>(
     }
 }
 
-unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str, function: &str) -> Result<&'a [T], String> {
+/// The `n` elements at `p` (argument `what` of `function`): empty for `n = 0` whatever `p`;
+/// refused when `p` is NULL, the message giving the count as `count n` (`"nvr ="` for the
+/// value references of FMI 2.0, `"nx ="` for the continuous states). The `fmi3` layer checks its
+/// arguments with these too.
+pub unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str, function: &str, count: &str) -> Result<&'a [T], String> {
     if n == 0 {
         Ok(&[])
     } else if p.is_null() {
-        Err(format!("{function}: argument '{what}' is NULL but nvr = {n}"))
+        Err(null_but_sized(what, function, count, n))
     } else {
         Ok(std::slice::from_raw_parts(p, n))
     }
 }
 
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str, function: &str) -> Result<&'a mut [T], String> {
+/// [`slice`] for an argument the function writes.
+pub unsafe fn slice_mut<'a, T>(
+    p: *mut T,
+    n: usize,
+    what: &str,
+    function: &str,
+    count: &str,
+) -> Result<&'a mut [T], String> {
     if n == 0 {
         Ok(&mut [])
     } else if p.is_null() {
-        Err(format!("{function}: argument '{what}' is NULL but nvr = {n}"))
+        Err(null_but_sized(what, function, count, n))
     } else {
         Ok(std::slice::from_raw_parts_mut(p, n))
     }
 }
 
-unsafe fn c_str<'a>(p: *const c_char, what: &str, function: &str) -> Result<&'a str, String> {
+fn null_but_sized(what: &str, function: &str, count: &str, n: usize) -> String {
+    format!("{function}: argument '{what}' is NULL but {count} {n}")
+}
+
+/// The C string at `p` (argument `what` of `function`): refused when NULL or not UTF-8.
+pub unsafe fn c_str<'a>(p: *const c_char, what: &str, function: &str) -> Result<&'a str, String> {
     if p.is_null() {
         return Err(format!("{function}: {what} is NULL"));
     }
@@ -223,7 +239,7 @@ pub unsafe fn set_debug_logging<M: Model>(
         if n > 0 && categories.is_null() {
             return inst.fail(fmi2Status::Error, &format!("{f}: argument 'categories' is NULL but nCategories = {n}"));
         }
-        let names = match slice(categories, n, "categories", f).and_then(|cats| {
+        let names = match slice(categories, n, "categories", f, "nvr =").and_then(|cats| {
             cats.iter().map(|p| c_str(*p, "a category name", f).map(str::to_string)).collect::<Result<Vec<_>, _>>()
         }) {
             Ok(names) => names,
@@ -293,11 +309,12 @@ unsafe fn get_typed<M: Model, T>(
     read: impl Fn(&Access<M>, &M, &mut Vec<std::ffi::CString>) -> T,
 ) -> fmi2Status {
     with_instance::<M>(c, function, |inst| {
-        let (vrs, out) =
-            match slice(vr, n, "vr", function).and_then(|v| Ok((v, slice_mut(value, n, "value", function)?))) {
-                Ok(pair) => pair,
-                Err(e) => return inst.fail(fmi2Status::Error, &e),
-            };
+        let (vrs, out) = match slice(vr, n, "vr", function, "nvr =")
+            .and_then(|v| Ok((v, slice_mut(value, n, "value", function, "nvr =")?)))
+        {
+            Ok(pair) => pair,
+            Err(e) => return inst.fail(fmi2Status::Error, &e),
+        };
         let status =
             inst.get_values(base, function, vrs, |i, access, model, strings| out[i] = read(access, model, strings));
         if inst.logger.traces_calls() {
@@ -365,8 +382,8 @@ unsafe fn set_typed<'v, M: Model, T: Copy>(
     convert: impl Fn(T) -> Result<Value<'v>, String>,
 ) -> fmi2Status {
     with_instance::<M>(c, function, |inst| {
-        let converted = slice(vr, n, "vr", function).and_then(|vrs| {
-            let values = slice(value, n, "value", function)?;
+        let converted = slice(vr, n, "vr", function, "nvr =").and_then(|vrs| {
+            let values = slice(value, n, "value", function, "nvr =")?;
             let values = values.iter().map(|v| convert(*v)).collect::<Result<Vec<_>, _>>()?;
             Ok((vrs, values))
         });
@@ -506,18 +523,20 @@ pub unsafe fn set_time<M: Model>(c: fmi2Component, t: f64) -> fmi2Status {
 
 pub unsafe fn set_continuous_states<M: Model>(c: fmi2Component, x: *const f64, nx: usize) -> fmi2Status {
     let f = "fmi2SetContinuousStates";
-    with_me_instance::<M>(c, f, |inst| match slice(x, nx, "x", f) {
+    with_me_instance::<M>(c, f, |inst| match slice(x, nx, "x", f, "nx =") {
         Ok(x) => inst.set_continuous_states(x),
-        Err(e) => inst.fail(fmi2Status::Error, &e.replace("nvr", "nx")),
+        Err(e) => inst.fail(fmi2Status::Error, &e),
     })
 }
 
 /// `fmi2GetDerivatives` (`derivatives`) or `fmi2GetContinuousStates`.
 pub unsafe fn get_continuous<M: Model>(c: fmi2Component, x: *mut f64, nx: usize, derivatives: bool) -> fmi2Status {
     let f = if derivatives { "fmi2GetDerivatives" } else { "fmi2GetContinuousStates" };
-    with_me_instance::<M>(c, f, |inst| match slice_mut(x, nx, if derivatives { "derivatives" } else { "x" }, f) {
-        Ok(out) => inst.get_continuous(out, derivatives),
-        Err(e) => inst.fail(fmi2Status::Error, &e.replace("nvr", "nx")),
+    with_me_instance::<M>(c, f, |inst| {
+        match slice_mut(x, nx, if derivatives { "derivatives" } else { "x" }, f, "nx =") {
+            Ok(out) => inst.get_continuous(out, derivatives),
+            Err(e) => inst.fail(fmi2Status::Error, &e),
+        }
     })
 }
 
@@ -527,9 +546,9 @@ pub unsafe fn get_event_indicators<M: Model>(c: fmi2Component, _z: *mut f64, ni:
 
 pub unsafe fn get_nominals<M: Model>(c: fmi2Component, x: *mut f64, nx: usize) -> fmi2Status {
     let f = "fmi2GetNominalsOfContinuousStates";
-    with_me_instance::<M>(c, f, |inst| match slice_mut(x, nx, "x_nominal", f) {
+    with_me_instance::<M>(c, f, |inst| match slice_mut(x, nx, "x_nominal", f, "nx =") {
         Ok(out) => inst.get_nominals(out),
-        Err(e) => inst.fail(fmi2Status::Error, &e.replace("nvr", "nx")),
+        Err(e) => inst.fail(fmi2Status::Error, &e),
     })
 }
 

@@ -12,6 +12,7 @@
 use crate::ctypes::*;
 use crate::description;
 use crate::instance::{self, Kind};
+use fmi2::ffi::{c_str, slice, slice_mut};
 use fmi2::identity::{self, api_model_tag, Header, INSTANCE_MAGIC, STATE_MAGIC};
 use fmi2::instance::{Instance, Value};
 use fmi2::logging::{self, Logger, Num};
@@ -94,33 +95,6 @@ unsafe fn with_instance<M: Model>(
             fmi3Status::Error
         }
     }
-}
-
-unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str, function: &str) -> Result<&'a [T], String> {
-    if n == 0 {
-        Ok(&[])
-    } else if p.is_null() {
-        Err(format!("{function}: argument '{what}' is NULL but its size is {n}"))
-    } else {
-        Ok(std::slice::from_raw_parts(p, n))
-    }
-}
-
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str, function: &str) -> Result<&'a mut [T], String> {
-    if n == 0 {
-        Ok(&mut [])
-    } else if p.is_null() {
-        Err(format!("{function}: argument '{what}' is NULL but its size is {n}"))
-    } else {
-        Ok(std::slice::from_raw_parts_mut(p, n))
-    }
-}
-
-unsafe fn c_str<'a>(p: *const c_char, what: &str, function: &str) -> Result<&'a str, String> {
-    if p.is_null() {
-        return Err(format!("{function}: {what} is NULL"));
-    }
-    CStr::from_ptr(p).to_str().map_err(|_| format!("{function}: {what} is not valid UTF-8"))
 }
 
 /// `fmi3InstantiateCoSimulation`. Refused (NULL, with the reason logged through `log`): a NULL or
@@ -231,7 +205,7 @@ pub unsafe fn set_debug_logging<M: Model>(
 ) -> fmi3Status {
     with_instance::<M>(c, "fmi3SetDebugLogging", |inst| {
         let f = "fmi3SetDebugLogging";
-        let names = match slice(categories, n, "categories", f).and_then(|cats| {
+        let names = match slice(categories, n, "categories", f, "its size is").and_then(|cats| {
             cats.iter().map(|p| c_str(*p, "a category name", f).map(str::to_string)).collect::<Result<Vec<_>, _>>()
         }) {
             Ok(names) => names,
@@ -321,8 +295,8 @@ unsafe fn get_typed<M: Model, T>(
 ) -> fmi3Status {
     with_instance::<M>(c, function, |inst| {
         let pair = scalar_count(n, n_values, function)
-            .and_then(|()| slice(vr, n, "valueReferences", function))
-            .and_then(|v| Ok((v, slice_mut(value, n, "values", function)?)));
+            .and_then(|()| slice(vr, n, "valueReferences", function, "its size is"))
+            .and_then(|v| Ok((v, slice_mut(value, n, "values", function, "its size is")?)));
         let (vrs, out) = match pair {
             Ok(pair) => pair,
             Err(e) => return instance::fail(inst, fmi3Status::Error, &e),
@@ -416,9 +390,9 @@ unsafe fn set_typed<'v, M: Model, T: Copy>(
 ) -> fmi3Status {
     with_instance::<M>(c, function, |inst| {
         let converted = scalar_count(n, n_values, function)
-            .and_then(|()| slice(vr, n, "valueReferences", function))
+            .and_then(|()| slice(vr, n, "valueReferences", function, "its size is"))
             .and_then(|vrs| {
-                let values = slice(value, n, "values", function)?;
+                let values = slice(value, n, "values", function, "its size is")?;
                 let values = values.iter().map(|v| convert(*v)).collect::<Result<Vec<_>, _>>()?;
                 Ok((vrs, values))
             });
@@ -507,7 +481,7 @@ pub unsafe fn no_such_type<M: Model>(
         if let Err(s) = instance::check_sequence(inst, call, function) {
             return s;
         }
-        match slice(vr, n, "valueReferences", function) {
+        match slice(vr, n, "valueReferences", function, "its size is") {
             Err(e) => instance::fail(inst, fmi3Status::Error, &e),
             Ok([]) => fmi3Status::OK,
             Ok([first, ..]) => instance::fail(
