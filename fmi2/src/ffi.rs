@@ -122,7 +122,7 @@ pub unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str, function: &str, co
     }
 }
 
-/// [`slice`] for an argument the function writes.
+/// [`slice()`] for an argument the function writes.
 pub unsafe fn slice_mut<'a, T>(
     p: *mut T,
     n: usize,
