@@ -37,6 +37,14 @@ impl Reference {
         }
     }
 
+    /// The reference twist `(v, omega)` at time `t`, as [`Reference::sample`] gives it.
+    pub fn twist(&self, t: f64) -> (f64, f64) {
+        match self {
+            Reference::Circle(c) => c.twist(t),
+            Reference::Waypoints(w) => w.twist(t),
+        }
+    }
+
     /// The largest reference speed and yaw rate, m/s and rad/s.
     pub fn peak_twist(&self) -> (f64, f64) {
         match self {
@@ -524,14 +532,14 @@ impl Controller {
     fn ground_pace_ahead(&self, now: &RefSample, ref_time: f64, pace: f64, pacing: &Pacing) -> f64 {
         let (v_peak, _) = self.reference.peak_twist();
         let (mu_t, g) = (self.model.terrain.mu_t, self.model.terrain.g);
-        let carried = |r: &RefSample| ground_pace(r.v, r.omega, mu_t, g, pacing.friction_margin);
+        let carried = |(v, omega): (f64, f64)| ground_pace(v, omega, mu_t, g, pacing.friction_margin);
         // braking the along-path speed pace v_peak at `accel` takes pace v_peak / accel seconds,
         // in which the reference time advances by about pace times that
         let horizon = pace * pace * v_peak / pacing.accel.max(1e-9);
         let dt = horizon / (LOOK_AHEAD_SAMPLES - 1) as f64;
         (1..LOOK_AHEAD_SAMPLES)
-            .map(|k| carried(&self.reference.sample(ref_time + k as f64 * dt)))
-            .fold(carried(now), f64::min)
+            .map(|k| carried(self.reference.twist(ref_time + k as f64 * dt)))
+            .fold(carried((now.v, now.omega)), f64::min)
     }
 
     /// The computed-torque law (42) on the reduced model (31) for the command `k`, its track

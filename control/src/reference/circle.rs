@@ -54,6 +54,11 @@ impl Circle {
         }
     }
 
+    /// The reference twist `(v, omega)` at time `t`: [`Circle::sample`]'s (constant).
+    pub fn twist(&self, _t: f64) -> (f64, f64) {
+        (self.v, self.omega)
+    }
+
     /// Centre of the circle, `None` for a straight line (`omega = 0`).
     pub fn centre(&self) -> Option<(f64, f64)> {
         if self.omega == 0.0 {

@@ -320,6 +320,36 @@ impl WaypointPath {
         }
     }
 
+    /// The reference twist `(v, omega)` at time `t`: [`WaypointPath::sample`]'s, bit for bit,
+    /// without the pose (no quadrature: what a look-ahead over the turns ahead needs).
+    pub fn twist(&self, t: f64) -> (f64, f64) {
+        if t.is_nan() {
+            return (f64::NAN, f64::NAN);
+        }
+        let (s, v, _) = self.profile.eval(t);
+        (v, v * self.curvature_at(s))
+    }
+
+    /// Curvature at arc length `s`, 1/m: [`WaypointPath::geometry_at`]'s `kappa`.
+    fn curvature_at(&self, s: f64) -> f64 {
+        if s.is_nan() {
+            return f64::NAN;
+        }
+        if s >= self.profile.length {
+            return 0.0;
+        }
+        let s = s.max(0.0);
+        match &self.pieces[self.piece_index(s)] {
+            Piece::Line(_) => 0.0,
+            Piece::Corner(c) => c.curvature(s - c.s0).0,
+        }
+    }
+
+    /// The piece that holds arc length `s` (within `[0, length())`).
+    fn piece_index(&self, s: f64) -> usize {
+        self.pieces.partition_point(|p| p.s0() <= s).saturating_sub(1)
+    }
+
     /// Geometry at arc length `s` (clamped to `[0, length()]`; NaN gives NaN).
     pub fn geometry_at(&self, s: f64) -> PathPoint {
         if s.is_nan() {
@@ -330,8 +360,7 @@ impl WaypointPath {
             return PathPoint { x, y, theta: self.theta_end, kappa: 0.0, dkappa_ds: 0.0 };
         }
         let s = s.max(0.0);
-        let idx = self.pieces.partition_point(|p| p.s0() <= s).saturating_sub(1);
-        self.pieces[idx].point(s)
+        self.pieces[self.piece_index(s)].point(s)
     }
 
     /// Total arc length, m.
@@ -582,6 +611,20 @@ mod tests {
                     "{name} t={t}: omega'"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_twist_alone_is_the_sampled_twist_bit_for_bit() {
+        for (name, p) in test_paths() {
+            let n = 2000;
+            for k in 0..=n {
+                let t = -1.0 + (p.duration() + 2.0) * k as f64 / n as f64;
+                let s = p.sample(t);
+                assert_eq!(p.twist(t), (s.v, s.omega), "{name} t={t}");
+            }
+            let (v, w) = p.twist(f64::NAN);
+            assert!(v.is_nan() && w.is_nan(), "{name}: NaN time");
         }
     }
 
