@@ -3,7 +3,7 @@
 //! libraries are): a run, a model that ends the simulation, a panic caught at the boundary, the
 //! call sequence, refusals, and the 3.0 description.
 
-#[path = "../../fmi2/tests/common/mod.rs"]
+#[path = "../../fmi2/tests/abi/common.rs"]
 mod common;
 
 use common::*;

@@ -320,7 +320,7 @@ fn diagnostics_count_the_integrator_work_since_initialisation() {
 /// Category and message of every message the instances of `the_integrator_work_is_logged...` log.
 static LOGGED: std::sync::Mutex<Vec<(String, String)>> = std::sync::Mutex::new(Vec::new());
 
-/// A logger callback (see `fmi2/tests/common`: the layer never passes variadic arguments, so a
+/// A logger callback (see `fmi2/tests/abi/common.rs`: the layer never passes variadic arguments, so a
 /// five-argument function is called correctly).
 unsafe extern "C" fn collect(
     _env: fmi2::ctypes::fmi2ComponentEnvironment,

@@ -1,5 +1,5 @@
 //! Support shared by the ABI tests of the FMI layer, exercised the way an importer does: a toy
-//! model is exported with `export_fmi2!` into each test binary, and the tests call the exported
+//! model is exported with `export_fmi2!` into the test binary, and the tests call the exported
 //! `extern "C"` symbols (declared below in an `extern "C"` block, resolved by the linker against
 //! the `#[no_mangle]` definitions the macro generates) and, in a few places, the generic
 //! `fmi2::ffi::*::<Toy>` functions behind them.
@@ -7,8 +7,6 @@
 //! Every test owns its instances and its own log collector, reached through
 //! `componentEnvironment`, so tests running in parallel never see each
 //! other's messages.
-//!
-//! Each test binary uses only part of this module.
 
 #![allow(dead_code, non_snake_case, clippy::missing_safety_doc)]
 

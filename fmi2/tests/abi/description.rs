@@ -1,9 +1,7 @@
 //! The ABI's identity and self-description: version and platform strings, the model description
 //! the binary writes and the GUID it accepts, and a model whose declaration breaks the rules.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use fmi2::{Model, ModelInfo, Variable};
 use serde::{Deserialize, Serialize};
 use std::ffi::CStr;

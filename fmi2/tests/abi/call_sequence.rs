@@ -1,9 +1,7 @@
 //! The life cycle of an instance as an importer drives it: fmi2Instantiate, the state machine,
 //! fmi2DoStep and its status queries, fmi2Reset, many instances, and the unsupported functions.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use fmi2::ctypes::{fmi2FMUstate, fmi2Status, fmi2String};
 use fmi2::Model;
 use std::os::raw::c_int;

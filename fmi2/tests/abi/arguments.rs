@@ -1,9 +1,7 @@
 //! Arguments of fmi2Get*/fmi2Set*: bad value references and pointers, causality and variability
 //! rules, parameter ranges and setters that refuse, and the lifetime of strings handed out.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use fmi2::ctypes::{fmi2Status, fmi2String};
 use std::ffi::CStr;
 use std::os::raw::c_char;

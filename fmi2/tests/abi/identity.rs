@@ -1,9 +1,7 @@
 //! Identity tags: instances and states that are NULL, freed, or made by another FMU library or
 //! for another model are refused without being read.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use fmi2::ctypes::{fmi2Component, fmi2FMUstate};
 use std::ffi::c_void;
 use std::ptr;

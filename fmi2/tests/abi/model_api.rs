@@ -2,9 +2,7 @@
 //! through the context, a model that ends the simulation, the preview engine of initialization
 //! mode built once, and the running engine carried by FMU states.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use fmi2::ctypes::{fmi2FMUstate, fmi2Status, fmi2String};
 use std::os::raw::c_int;
 use std::ptr;

@@ -1,9 +1,7 @@
 //! Tunable parameters set between steps: handed to the running model ([`fmi2::Model::retune`]),
 //! refused with `fmi2Error` and nothing changed when the model's own checks refuse them.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use fmi2::ctypes::fmi2FMUstate;
 use std::os::raw::c_char;
 use std::ptr;

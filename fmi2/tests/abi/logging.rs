@@ -1,9 +1,7 @@
 //! Logging through the importer's callback: call traces and log categories, escaping, capped
 //! messages for huge arguments, and panics inside FMI calls reported as log messages.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use fmi2::ctypes::fmi2String;
 use std::os::raw::c_char;
 use std::ptr;
@@ -134,7 +132,7 @@ fn panic_child() {
     for k in 0..3 {
         assert_eq!(fmu.step(0.0, 0.5), Error);
         let m = fmu.one_message(Error);
-        assert_contains(&m, &["fmi2DoStep: internal error (toy panics on purpose at t = 0, at ", "mod.rs:"]);
+        assert_contains(&m, &["fmi2DoStep: internal error (toy panics on purpose at t = 0, at ", "common.rs:"]);
         println!("logged {k}: {m}");
         unsafe { assert_eq!(fmi2Reset(fmu.c), OK) };
         fmu.init_with(0.0, &[(VR_U, PANIC_INPUT)]);
@@ -151,7 +149,7 @@ fn a_panic_inside_an_fmi_call_is_logged_and_nothing_reaches_stderr() {
         return; // the hook is installed only where the library can be pinned
     }
     let out = std::process::Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "panic_child", "--nocapture", "--test-threads=1"])
+        .args(["--exact", "logging::panic_child", "--nocapture", "--test-threads=1"])
         .env(PANIC_CHILD, "1")
         .env("RUST_BACKTRACE", "0")
         .output()

@@ -1,9 +1,7 @@
 //! FMU states: fmi2GetFMUstate/fmi2SetFMUstate/fmi2FreeFMUstate, serialization into a fresh
 //! instance, and serialized or in-memory states that are refused.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use fmi2::ctypes::{fmi2FMUstate, fmi2Status};
 use fmi2::Model;
 use std::os::raw::c_char;
