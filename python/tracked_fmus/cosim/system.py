@@ -245,30 +245,50 @@ class System:
             fmu.exit_initialization()
 
     def _recorder(self, record: dict, n_rows: int):
-        """The record array (time, then each instance's outputs) and the
-        prepared calls that fill one row: (function, arguments, C name,
-        instance, destination, offset, copy). A Real-only instance's get
-        writes into the row itself (`destination` is moved to the row's
-        address + `offset`); other types go through a buffer (`copy`:
-        (buffer, columns)) and are converted to float."""
-        columns, col, calls = ["time"], 1, []
+        """Where the recorded outputs go, and the prepared calls that read
+        one record point: returns (columns, data, tables, calls).
+
+        `data` holds time and every Real output, one row per record point;
+        each other base type has a table of its own C type (`tables`:
+        (table, its columns in `data`)), converted into `data` after the
+        run. Every get writes straight into its row: a call is (function,
+        arguments, C name, instance, destination, table address, row bytes,
+        offset), and `destination` is moved to the row's address + `offset`
+        before the call, so a record point makes no Python copy. `columns`
+        maps each "instance.variable" (in the order of `record`) to its
+        column in `data`."""
+        reals, calls, typed = ["time"], [], []
         for name, variables in record.items():
             unit = self._units[name]
             types = [unit.base_type(v) for v in variables]
             vrs = self._vrs(name, variables)
-            columns += [f"{name}.{v}" for v in variables]
-            if variables and all(t == "Real" for t in types):
-                destination = ctypes.c_void_p()
-                calls.append((*unit.call("get", "Real", vrs, destination), destination, 8 * col, None))
-            else:
-                for base in dict.fromkeys(types):
-                    idx = [i for i, t in enumerate(types) if t == base]
-                    buffer = np.zeros(len(idx), dtype=self._dtypes[base])
-                    unit.keep.append(buffer)
-                    call = unit.call("get", base, [vrs[i] for i in idx], pointer(buffer))
-                    calls.append((*call, None, 0, (buffer, [col + i for i in idx])))
-            col += len(variables)
-        return columns, np.empty((n_rows, col)), calls
+            for base in dict.fromkeys(types):
+                idx = [i for i, t in enumerate(types) if t == base]
+                names = [f"{name}.{variables[i]}" for i in idx]
+                if base == "Real":
+                    calls.append((unit, base, [vrs[i] for i in idx], None, 8 * len(reals)))
+                    reals += names
+                else:
+                    table = np.zeros((n_rows, len(idx)), dtype=self._dtypes[base])
+                    unit.keep.append(table)
+                    calls.append((unit, base, [vrs[i] for i in idx], table, 0))
+                    typed.append((table, names))
+        # the other types' columns follow the Real ones, each table's together
+        columns = {n: i for i, n in enumerate(reals)}
+        tables = []
+        for table, names in typed:
+            tables.append((table, list(range(len(columns), len(columns) + len(names)))))
+            for n in names:
+                columns[n] = len(columns)
+        data = np.empty((n_rows, len(columns)))
+        prepared = []
+        for unit, base, vrs, table, offset in calls:
+            target = data if table is None else table
+            destination = ctypes.c_void_p()
+            prepared.append((*unit.call("get", base, vrs, destination), destination, target.ctypes.data,
+                             target.strides[0], offset))
+        ordered = {c: columns[c] for c in ["time"] + [f"{n}.{v}" for n, vs in record.items() for v in vs]}
+        return ordered, data, tables, prepared
 
     def _schedule(self, changes) -> list[Change]:
         """`changes` as `Change`s in the order they are made (by time, then
@@ -312,8 +332,7 @@ class System:
         t0 = self.time
         n = int(round((t_end - t0) / h))
         n_rows = n // record_every + 1 + (1 if n % record_every else 0)
-        columns, data, recording = self._recorder(record, n_rows)
-        row_address, row_bytes = data.ctypes.data, data.strides[0]
+        columns, data, tables, recording = self._recorder(record, n_rows)
         propagation = self._propagation
         now, step = ctypes.c_double(), ctypes.c_double(h)
         steps = [(u.do_step, u.step_args(now, step, True), u.name, u.do_step_name) for u in self._units.values()]
@@ -330,16 +349,12 @@ class System:
                 before_step(self)
             if k % record_every == 0 or k == n:
                 data[r, 0] = self.time
-                for function, args, name, instance, destination, offset, copy in recording:
-                    if destination is not None:
-                        destination.value = row_address + offset
+                for function, args, name, instance, destination, address, row_bytes, offset in recording:
+                    destination.value = address + r * row_bytes + offset
                     status = function(*args)
                     if status > WARNING:
                         raise failed(name, status, instance)
-                    if copy is not None:
-                        data[r, copy[1]] = copy[0]
                 r += 1
-                row_address += row_bytes
             if k == n:
                 break
             now.value = self.time
@@ -360,7 +375,9 @@ class System:
                 fmu.time = self.time
             if progress is not None and (k + 1) % 1000 == 0:
                 progress(self.time, t_end)
-        return {c: data[:r, i] for i, c in enumerate(columns)}
+        for table, cols in tables:
+            data[:r, cols] = table[:r]
+        return {c: data[:r, i] for c, i in columns.items()}
 
     def free(self):
         for fmu in self.fmus.values():
