@@ -280,14 +280,15 @@ class StandIn:
 
 
 def stand_ins(log):
-    """Counters a, b (Integer n = steps, Boolean odd, Real half = n/2, b's
-    offset by 100) into sinks s (echoes its three inputs, with feedthrough)
+    """Counters a, b (Integer n = steps and n2 = 2 n, Boolean odd, Real
+    half = n/2, b's offset by 100) into sinks s (echoes its three inputs, with feedthrough)
     and t (sum of two Real inputs, one from each counter)."""
     def counter(offset):
-        return lambda v, n: {"n": n, "odd": n % 2, "half": n / 2 + offset}
+        return lambda v, n: {"n": n, "n2": 2 * n, "odd": n % 2, "half": n / 2 + offset}
 
-    a = StandIn("a", {"n": "Integer", "odd": "Boolean", "half": "Real"}, counter(0), log)
-    b = StandIn("b", {"n": "Integer", "odd": "Boolean", "half": "Real"}, counter(100), log)
+    outputs = {"n": "Integer", "n2": "Integer", "odd": "Boolean", "half": "Real"}
+    a = StandIn("a", outputs, counter(0), log)
+    b = StandIn("b", outputs, counter(100), log)
     s = StandIn("s", {"n_in": "Integer", "odd_in": "Boolean", "half_in": "Real",
                       "n_out": "Integer", "odd_out": "Boolean", "twice": "Real"},
                 lambda v, n: {"n_out": v["n_in"], "odd_out": v["odd_in"], "twice": 2 * v["half_in"]}, log)
@@ -309,6 +310,23 @@ PROPAGATION = {
                ("b", "getReal", ["half"]), ("s", "setInteger", ["n_in"]), ("s", "setBoolean", ["odd_in"]),
                ("s", "setReal", ["half_in"]), ("t", "setReal", ["half_in", "half2_in"])],
 }
+
+
+def test_recorded_outputs_of_every_type_land_in_their_columns_once_each():
+    # every type of a unit mixed, two Integers in one table, and names given twice
+    log = []
+    instances, connections = stand_ins(log)
+    system = System(instances, connections)
+    system.initialize()
+    record = {"a": ["half", "n", "odd", "n2", "half", "n"], "b": ["n2", "odd", "n"], "t": ["sum", "sum"]}
+    data = system.run(0.4, 0.1, record)
+    assert list(data) == ["time", "a.half", "a.n", "a.odd", "a.n2", "b.n2", "b.odd", "b.n", "t.sum"]
+    k = np.arange(5)
+    expected = {"a.half": k / 2, "a.n": k, "a.odd": k % 2, "a.n2": 2 * k, "b.n2": 2 * k, "b.odd": k % 2, "b.n": k,
+                "t.sum": k + 100.0}
+    for name, want in expected.items():
+        assert data[name].dtype == np.float64, name
+        np.testing.assert_array_equal(data[name], want, err_msg=name)
 
 
 @pytest.mark.parametrize("master", ["ordered", "jacobi"])

@@ -259,6 +259,7 @@ class System:
         column in `data`."""
         reals, calls, typed = ["time"], [], []
         for name, variables in record.items():
+            variables = list(dict.fromkeys(variables))  # a variable named twice is one column
             unit = self._units[name]
             types = [unit.base_type(v) for v in variables]
             vrs = self._vrs(name, variables)
