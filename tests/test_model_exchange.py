@@ -1,10 +1,11 @@
-"""The plant's FMI 2.0 archive offers Model Exchange beside Co-Simulation: one
-`ModelExchange` and one `CoSimulation` element with the same modelIdentifier,
-one binary. The archive is valid; fmpy's CVode, integrating the ME plant with
-the sprocket commands a Co-Simulation run of the paper's turn recorded (held
-per 1 ms), follows the Co-Simulation plant within 1 mm; bad calls on the ME
-interface are refused with a logged reason, never a crash (docs/fmus.md,
-"Model Exchange")."""
+"""The plant's FMI 2.0 and FMI 3.0 archives offer Model Exchange beside
+Co-Simulation: one `ModelExchange` and one `CoSimulation` element with the same
+modelIdentifier, one binary. The archives are valid; fmpy's CVode, integrating
+the ME plant with the sprocket commands a Co-Simulation run of the paper's turn
+recorded (held per 1 ms), follows the Co-Simulation plant within 1 mm, the 3.0
+ME plant as the 2.0 one; bad calls on the ME interface are refused with a logged
+reason, never a crash; the outputs depend on no input their model structure does
+not list (docs/fmus.md, "Model Exchange"; docs/fmi3.md)."""
 
 import ctypes
 import math
@@ -13,8 +14,10 @@ import fmpy
 import numpy as np
 import pytest
 from fmpy.fmi2 import FMU2Model
+from fmpy.fmi3 import FMU3Model
 from fmpy.validation import validate_fmu
 
+from conftest import DIST
 from tracked_fmus import scenarios as S
 from tracked_fmus.cosim import Fmu
 from tracked_fmus.cosim.fmu import FMICallException
@@ -23,19 +26,32 @@ from tracked_fmus.cosim import fmu as F
 STATES = ["x", "y", "theta", "v", "v_lat", "omega"]
 NX = len(STATES)
 ERROR = 3
+VERSIONS = ["2.0", "3.0"]
 
 
-def test_the_archive_is_valid_and_offers_both_interfaces(plant_fmu):
+def plant_of(version):
+    """The plant's archive of FMI `version`."""
+    path = DIST / ("fmi3" if version == "3.0" else "") / "TrackedVehiclePlant.fmu"
+    if not path.exists():
+        pytest.fail(f"{path} is missing: run scripts/build.sh first (scripts/test.sh does)")
+    return path
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_the_archive_is_valid_and_offers_both_interfaces(version):
+    plant_fmu = plant_of(version)
     assert validate_fmu(str(plant_fmu)) == []
     md = fmpy.read_model_description(str(plant_fmu))
+    assert md.fmiVersion == version
     assert md.modelExchange is not None and md.coSimulation is not None
     assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == "TrackedVehiclePlant"
     assert md.numberOfEventIndicators == 0
     assert not md.modelExchange.providesDirectionalDerivative
     assert [d.variable.name for d in md.derivatives] == [f"der_{s}" for s in STATES]
     assert [d.variable.derivative.name for d in md.derivatives] == STATES
-    vrs = {v.name: v.valueReference for v in md.modelVariables}
+    vrs = {v.name: v.valueReference for v in md.modelVariables if v.causality != "independent"}
     # appended after every variable of the Co-Simulation interface, whose value references stay
+    # (3.0's `time` is one past them)
     assert vrs["der_x"] == vrs["gps_fix_count"] + 1 and max(vrs.values()) == vrs["der_omega"]
 
 
@@ -54,12 +70,30 @@ def commands_of_the_paper_turn(fmus):
     return signal, data
 
 
-def test_cvode_on_the_me_plant_follows_the_cs_plant_within_1_mm(fmus):
+@pytest.fixture(scope="module")
+def paper_turn(fmus):
+    """The commands and the Co-Simulation run of the paper's turn, and the CVode runs of the ME
+    plant under them, per version (made when a test first asks)."""
     signal, cs = commands_of_the_paper_turn(fmus)
+    runs = {}
+
+    def me(version):
+        if version not in runs:
+            scenario = S.SCENARIOS["B_engineered_real_plant"]
+            runs[version] = fmpy.simulate_fmu(
+                str(plant_of(version)), fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-8,
+                start_values=dict(scenario.plant), input=signal, stop_time=scenario.t_end, output_interval=0.01,
+                output=STATES)
+        return runs[version]
+
+    return cs, me
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_cvode_on_the_me_plant_follows_the_cs_plant_within_1_mm(paper_turn, version):
+    cs, run = paper_turn
     scenario = S.SCENARIOS["B_engineered_real_plant"]
-    me = fmpy.simulate_fmu(str(fmus / "TrackedVehiclePlant.fmu"), fmi_type="ModelExchange", solver="CVode",
-                           relative_tolerance=1e-8, start_values=dict(scenario.plant), input=signal,
-                           stop_time=scenario.t_end, output_interval=0.01, output=["x", "y", "theta"])
+    me = run(version)
     t = cs["time"]
     rows = np.searchsorted(t, me["time"] - 1e-9)
     assert np.all(np.abs(t[rows] - me["time"]) < 1e-9)
@@ -71,9 +105,33 @@ def test_cvode_on_the_me_plant_follows_the_cs_plant_within_1_mm(fmus):
     assert np.hypot(cs["plant.x"][-1] - cs["plant.x"][0], cs["plant.y"][-1] - cs["plant.y"][0]) > 5, "it drove"
 
 
+def test_cvode_on_the_3_0_me_plant_computes_what_it_computes_on_the_2_0_one(paper_turn):
+    """One binary, one right-hand side: the same solver on either API gives the same run (goal:
+    1e-12 relative in every state; fmpy drives both through the same CVode code path, so the
+    runs are bit-identical unless the two APIs' call sequences differ)."""
+    _, run = paper_turn
+    two, three = run("2.0"), run("3.0")
+    assert np.array_equal(two["time"], three["time"])
+    for s in STATES:
+        scale = max(1.0, float(np.max(np.abs(two[s]))))
+        assert np.max(np.abs(two[s] - three[s])) <= 1e-12 * scale, s
+
+
+#: The ME functions the tests call, by FMI version.
+ME_FUNCTIONS = {
+    "set_states": ("fmi2SetContinuousStates", "fmi3SetContinuousStates"),
+    "get_states": ("fmi2GetContinuousStates", "fmi3GetContinuousStates"),
+    "derivatives": ("fmi2GetDerivatives", "fmi3GetContinuousStateDerivatives"),
+    "nominals": ("fmi2GetNominalsOfContinuousStates", "fmi3GetNominalsOfContinuousStates"),
+    "event_indicators": ("fmi2GetEventIndicators", "fmi3GetEventIndicators"),
+    "enter_ct": ("fmi2EnterContinuousTimeMode", "fmi3EnterContinuousTimeMode"),
+    "set_time": ("fmi2SetTime", "fmi3SetTime"),
+}
+
+
 class MeInstance:
-    """One Model Exchange instance of an FMU through fmpy's `FMU2Model`, its log collected as
-    `tracked_fmus.cosim.Fmu` collects it (the package's logger routing)."""
+    """One Model Exchange instance of an FMU through fmpy's `FMU2Model` or `FMU3Model`, its log
+    collected as `tracked_fmus.cosim.Fmu` collects it (the package's logger routing)."""
 
     _log = F.Fmu._log
     errors = F.Fmu.errors
@@ -81,6 +139,16 @@ class MeInstance:
     def __init__(self, path, name="me"):
         md, unzipdir = F.unpacked(path)
         self.messages = []
+        self.version = 3 if md.fmiVersion.startswith("3") else 2
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self._id = None
+        args = dict(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.modelExchange.modelIdentifier,
+                    instanceName=name)
+        if self.version == 3:
+            self.model = FMU3Model(**args)
+            self.model.instantiate(logMessage=lambda env, status, category, message: self._log(
+                env, name.encode(), status, category, message))
+            return
         F._next_id += 1
         self._id = F._next_id
         F._by_id[self._id] = self
@@ -92,29 +160,62 @@ class MeInstance:
         cb.allocateMemory, cb.freeMemory = self._alloc, self._free
         if F.addLoggerProxy is not None:
             F.addLoggerProxy(ctypes.byref(cb))
-        self.model = FMU2Model(guid=md.guid, unzipDirectory=unzipdir,
-                               modelIdentifier=md.modelExchange.modelIdentifier, instanceName=name)
+        self.model = FMU2Model(**args)
         self.model.instantiate(callbacks=cb)
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
 
     def to(self, mode):
         """Into "init" (initialization mode), "event" (Event Mode) or "ct" (Continuous-Time Mode)."""
         m = self.model
-        m.setupExperiment(startTime=0.0)
-        m.enterInitializationMode()
-        if mode == "init":
-            return
-        m.exitInitializationMode()
-        m.newDiscreteStates()
+        if self.version == 2:
+            m.setupExperiment(startTime=0.0)
+            m.enterInitializationMode()
+        else:
+            m.enterInitializationMode(startTime=0.0)
+        if mode != "init":
+            self.on(mode)
+
+    def on(self, mode):
+        """From initialization mode on into "event" or "ct"."""
+        self.model.exitInitializationMode()
+        self.update()
         if mode == "ct":
-            m.enterContinuousTimeMode()
+            self.model.enterContinuousTimeMode()
+
+    def update(self):
+        """The event iteration: fmi2NewDiscreteStates or fmi3UpdateDiscreteStates."""
+        if self.version == 2:
+            self.model.newDiscreteStates()
+        else:
+            self.model.updateDiscreteStates()
 
     def call(self, name, *args):
+        """The C function `name` of this version (a key of `ME_FUNCTIONS`, or the C name)."""
+        name = ME_FUNCTIONS[name][self.version - 2] if name in ME_FUNCTIONS else name
         return getattr(self.model, name)(self.model.component, *args)
+
+    def set_real(self, names, values):
+        setter = self.model.setReal if self.version == 2 else self.model.setFloat64
+        return setter([self.vr[n] for n in names], values)
+
+    def get_real(self, names):
+        getter = self.model.getReal if self.version == 2 else self.model.getFloat64
+        return getter([self.vr[n] for n in names])
+
+    def do_step(self):
+        """fmi2DoStep or fmi3DoStep on this instance, raw: its status."""
+        c, t, h = ctypes.c_void_p(self.model.component), ctypes.c_double(0.0), ctypes.c_double(1e-3)
+        if self.version == 2:
+            return self.model.dll.fmi2DoStep(c, t, h, 1)
+        flags, last = (ctypes.c_bool * 3)(), ctypes.c_double()
+        f = self.model.dll.fmi3DoStep
+        f.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_bool] + [ctypes.c_void_p] * 4
+        return f(c, t, h, True, ctypes.byref(flags, 0), ctypes.byref(flags, 1), ctypes.byref(flags, 2),
+                 ctypes.byref(last))
 
     def free(self):
         self.model.freeInstance()
-        F._by_id.pop(self._id, None)
+        if self._id is not None:
+            F._by_id.pop(self._id, None)
 
 
 def status(call, inst):
@@ -132,30 +233,49 @@ def reals(*values):
 
 START = (-1.0, -2.0, 0.0, 1.0, 0.0, 0.1)
 
-# (case, mode the instance is brought to, the call, the message it must log)
+def null_update(i):
+    """The event iteration with a NULL result pointer."""
+    if i.version == 2:
+        return i.call("fmi2NewDiscreteStates", None)
+    return i.call("fmi3UpdateDiscreteStates", None, *[ctypes.byref(ctypes.c_bool()) for _ in range(4)],
+                  ctypes.byref(ctypes.c_double()))
+
+
+# (case, mode the instance is brought to, the call, the message it must log in 2.0 and in 3.0)
 BAD_CALLS = [
-    ("derivatives before initialization", None, lambda i: i.call("fmi2GetDerivatives", reals(*[0.0] * NX), NX), "fmi2GetDerivatives: illegal call sequence"),
-    ("states set in Event Mode", "event", lambda i: i.call("fmi2SetContinuousStates", reals(*START), NX), "fmi2SetContinuousStates: illegal call sequence"),
-    ("Continuous-Time Mode entered twice", "ct", lambda i: i.call("fmi2EnterContinuousTimeMode"), "fmi2EnterContinuousTimeMode: illegal call sequence"),
-    ("a step in Continuous-Time Mode", "ct", lambda i: i.model.dll.fmi2DoStep(ctypes.c_void_p(i.model.component), ctypes.c_double(0.0), ctypes.c_double(1e-3), 1), "fmi2DoStep: illegal call sequence"),
-    ("NULL states", "ct", lambda i: i.call("fmi2SetContinuousStates", None, NX), "argument 'x' is NULL"),
-    ("NULL derivatives", "ct", lambda i: i.call("fmi2GetDerivatives", None, NX), "argument 'derivatives' is NULL"),
-    ("NULL event info", "event", lambda i: i.call("fmi2NewDiscreteStates", None), "argument 'fmi2eventInfo' is NULL"),
-    ("NaN state", "ct", lambda i: i.call("fmi2SetContinuousStates", reals(-1.0, math.nan, 0.0, 1.0, 0.0, 0.1), NX), "state 1 ('y') = NaN rejected"),
-    ("infinite state", "ct", lambda i: i.call("fmi2SetContinuousStates", reals(-1.0, -2.0, 0.0, math.inf, 0.0, 0.1), NX), "state 3 ('v') = inf rejected"),
-    ("NaN time", "ct", lambda i: i.call("fmi2SetTime", math.nan), "fmi2SetTime: time NaN is not finite"),
-    ("too few states", "ct", lambda i: i.call("fmi2SetContinuousStates", reals(*START[:5]), 5), "nx = 5, but this model has 6 continuous states"),
-    ("too many derivatives", "ct", lambda i: i.call("fmi2GetDerivatives", reals(*[0.0] * 7), 7), "nx = 7, but this model has 6"),
-    ("wrong nx of the nominals", "init", lambda i: i.call("fmi2GetNominalsOfContinuousStates", reals(0.0), 1), "nx = 1, but this model has 6"),
-    ("event indicators", "ct", lambda i: i.call("fmi2GetEventIndicators", reals(0.0), 1), "ni = 1, but this model has no event indicators"),
-    ("a fixed parameter in Continuous-Time Mode", "ct", lambda i: i.model.setReal([i.vr["m"]], [4000.0]), "cannot set 'm'"),
-    ("a tunable parameter in Continuous-Time Mode", "ct", lambda i: i.model.setReal([i.vr["mu_t"]], [0.7]), "only inputs can be set (tunable parameters in Event Mode)"),
+    ("derivatives before initialization", None, lambda i: i.call("derivatives", reals(*[0.0] * NX), NX),
+     ("fmi2GetDerivatives: illegal call sequence", "fmi3GetContinuousStateDerivatives: not allowed in state Instantiated")),
+    ("states set in Event Mode", "event", lambda i: i.call("set_states", reals(*START), NX),
+     ("fmi2SetContinuousStates: illegal call sequence", "fmi3SetContinuousStates: not allowed in state EventMode")),
+    ("Continuous-Time Mode entered twice", "ct", lambda i: i.call("enter_ct"),
+     ("fmi2EnterContinuousTimeMode: illegal call sequence", "fmi3EnterContinuousTimeMode: not allowed in state ContinuousTimeMode")),
+    ("Event Mode entered in Event Mode", "event", lambda i: i.call("fmi2EnterEventMode" if i.version == 2 else "fmi3EnterEventMode"),
+     ("fmi2EnterEventMode: illegal call sequence", "fmi3EnterEventMode: not allowed in state EventMode")),
+    ("a step in Continuous-Time Mode", "ct", lambda i: i.do_step(),
+     ("fmi2DoStep: illegal call sequence", "fmi3DoStep: this instance was instantiated for Model Exchange")),
+    ("NULL states", "ct", lambda i: i.call("set_states", None, NX), ("argument 'x' is NULL", "argument 'continuousStates' is NULL")),
+    ("NULL derivatives", "ct", lambda i: i.call("derivatives", None, NX), ("argument 'derivatives' is NULL",) * 2),
+    ("NULL event info", "event", null_update, ("argument 'fmi2eventInfo' is NULL", "argument 'discreteStatesNeedUpdate' is NULL")),
+    ("NaN state", "ct", lambda i: i.call("set_states", reals(-1.0, math.nan, 0.0, 1.0, 0.0, 0.1), NX), ("state 1 ('y') = NaN rejected",) * 2),
+    ("infinite state", "ct", lambda i: i.call("set_states", reals(-1.0, -2.0, 0.0, math.inf, 0.0, 0.1), NX), ("state 3 ('v') = inf rejected",) * 2),
+    ("NaN time", "ct", lambda i: i.call("set_time", math.nan), ("fmi2SetTime: time NaN is not finite", "fmi3SetTime: time NaN is not finite")),
+    ("too few states", "ct", lambda i: i.call("set_states", reals(*START[:5]), 5),
+     ("nx = 5, but this model has 6 continuous states", "nContinuousStates = 5, but this model has 6 continuous states")),
+    ("too many derivatives", "ct", lambda i: i.call("derivatives", reals(*[0.0] * 7), 7), ("nx = 7, but this model has 6", "nContinuousStates = 7, but this model has 6")),
+    ("wrong nx of the nominals", "init", lambda i: i.call("nominals", reals(0.0), 1), ("nx = 1, but this model has 6", "nContinuousStates = 1, but this model has 6")),
+    ("event indicators", "ct", lambda i: i.call("event_indicators", reals(0.0), 1),
+     ("ni = 1, but this model has no event indicators", "nEventIndicators = 1, but this model has no event indicators")),
+    ("a fixed parameter in Continuous-Time Mode", "ct", lambda i: i.set_real(["m"], [4000.0]), ("cannot set 'm'",) * 2),
+    ("a tunable parameter in Continuous-Time Mode", "ct", lambda i: i.set_real(["mu_t"], [0.7]),
+     ("only inputs can be set (tunable parameters in Event Mode)", "it is a tunable parameter, set in Event Mode only")),
 ]
 
 
+@pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize("case, mode, call, message", BAD_CALLS, ids=[c[0] for c in BAD_CALLS])
-def test_a_bad_me_call_is_refused_with_a_reason_and_the_instance_carries_on(plant_fmu, case, mode, call, message):
-    inst = MeInstance(plant_fmu)
+def test_a_bad_me_call_is_refused_with_a_reason_and_the_instance_carries_on(version, case, mode, call, message):
+    inst = MeInstance(plant_of(version))
+    message = message[inst.version - 2]
     try:
         if mode is not None:
             inst.to(mode)
@@ -163,32 +283,44 @@ def test_a_bad_me_call_is_refused_with_a_reason_and_the_instance_carries_on(plan
         assert any(message in m for m in inst.errors()), f"{message!r} not in {inst.errors()}"
         if mode is None:
             inst.to("ct")
-        elif mode in ("init", "event"):
-            if mode == "init":
-                inst.model.exitInitializationMode()
-                inst.model.newDiscreteStates()
+        elif mode == "init":
+            inst.on("ct")
+        elif mode == "event":
             inst.model.enterContinuousTimeMode()
         # still usable: states set and read back, finite derivatives
         inst.model.setTime(0.5)
-        inst.call("fmi2SetContinuousStates", reals(*START), NX)
+        inst.call("set_states", reals(*START), NX)
         x, dx = reals(*[0.0] * NX), reals(*[0.0] * NX)
-        inst.call("fmi2GetContinuousStates", x, NX)
-        inst.call("fmi2GetDerivatives", dx, NX)
+        inst.call("get_states", x, NX)
+        inst.call("derivatives", dx, NX)
         assert list(x) == list(START)
         assert all(math.isfinite(d) for d in dx) and dx[2] == START[5]  # theta' = omega
     finally:
         inst.free()
 
 
-def test_me_calls_on_a_co_simulation_instance_and_on_null_are_refused(plant_fmu):
-    cs = Fmu(plant_fmu, instance_name="cs")
+@pytest.mark.parametrize("version", VERSIONS)
+def test_me_calls_on_a_co_simulation_instance_and_on_null_are_refused(version):
+    cs = Fmu(plant_of(version), instance_name="cs")
     try:
         cs.initialize()
         dll, c = cs.slave.dll, ctypes.c_void_p(cs.slave.component)
-        dll.fmi2GetDerivatives.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double), ctypes.c_size_t]
-        assert dll.fmi2GetDerivatives(c, reals(*[0.0] * NX), NX) == ERROR
-        assert any("instantiated for Co-Simulation, not Model Exchange" in m for m in cs.errors()), cs.errors()
-        assert dll.fmi2GetDerivatives(None, reals(*[0.0] * NX), NX) == ERROR  # no instance to log through
+        calls = [ME_FUNCTIONS[f][cs.version - 2] for f in ("derivatives", "set_states", "get_states", "nominals")]
+        for name in calls:
+            f = getattr(dll, name)
+            f.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_double), ctypes.c_size_t]
+            assert f(c, reals(*[0.0] * NX), NX) == ERROR, name
+            assert any(m.startswith(f"{name}: this instance was instantiated for Co-Simulation, not Model Exchange")
+                       for m in cs.errors()), (name, cs.errors())
+            assert f(None, reals(*[0.0] * NX), NX) == ERROR  # no instance to log through
+        set_time, enter_event_mode = (getattr(dll, f"fmi{cs.version}{f}") for f in ("SetTime", "EnterEventMode"))
+        set_time.argtypes = [ctypes.c_void_p, ctypes.c_double]
+        assert set_time(c, 0.0) == ERROR and enter_event_mode(c) == ERROR
+        assert any(m.startswith(f"fmi{cs.version}EnterEventMode: this instance was instantiated for Co-Simulation")
+                   for m in cs.errors()), cs.errors()
+        if cs.version == 3:
+            n = ctypes.c_size_t(99)
+            assert dll.fmi3GetNumberOfContinuousStates(c, ctypes.byref(n)) == ERROR and n.value == 99
         cs.step(1e-3)  # the Co-Simulation instance carries on
     finally:
         cs.free()

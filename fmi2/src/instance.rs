@@ -522,7 +522,7 @@ impl<M: Model> Instance<M> {
 
     /// `fmi2EnterEventMode` (from Continuous-Time Mode).
     pub fn enter_event_mode(&mut self) -> fmi2Status {
-        if let Err(s) = self.check_sequence(Call::EnterEventMode, "fmi2EnterEventMode") {
+        if let Err(s) = self.check_sequence(Call::EnterEventMode, self.api.name(Call::EnterEventMode)) {
             return s;
         }
         self.state = State::EventMode;
@@ -532,13 +532,14 @@ impl<M: Model> Instance<M> {
     /// `fmi2NewDiscreteStates`: the model has no discrete states, event indicators or time events,
     /// so the event iteration ends at once and asks for nothing.
     pub fn new_discrete_states(&mut self) -> Result<crate::ctypes::fmi2EventInfo, fmi2Status> {
-        self.check_sequence(Call::NewDiscreteStates, "fmi2NewDiscreteStates")?;
+        self.check_sequence(Call::NewDiscreteStates, self.api.name(Call::NewDiscreteStates))?;
         Ok(crate::ctypes::fmi2EventInfo::default())
     }
 
     /// `fmi2EnterContinuousTimeMode` (from Event Mode).
     pub fn enter_continuous_time_mode(&mut self) -> fmi2Status {
-        if let Err(s) = self.check_sequence(Call::EnterContinuousTimeMode, "fmi2EnterContinuousTimeMode") {
+        if let Err(s) = self.check_sequence(Call::EnterContinuousTimeMode, self.api.name(Call::EnterContinuousTimeMode))
+        {
             return s;
         }
         self.state = State::ContinuousTimeMode;
@@ -548,7 +549,7 @@ impl<M: Model> Instance<M> {
     /// `fmi2CompletedIntegratorStep`: `(enterEventMode, terminateSimulation)`, both false (no step
     /// events; the description says `completedIntegratorStepNotNeeded`).
     pub fn completed_integrator_step(&mut self) -> Result<(bool, bool), fmi2Status> {
-        self.check_sequence(Call::CompletedIntegratorStep, "fmi2CompletedIntegratorStep")?;
+        self.check_sequence(Call::CompletedIntegratorStep, self.api.name(Call::CompletedIntegratorStep))?;
         self.last_successful_time = self.time;
         Ok((false, false))
     }
@@ -556,7 +557,7 @@ impl<M: Model> Instance<M> {
     /// `fmi2SetTime`: any finite time (a solver may evaluate the derivatives a little past
     /// `stopTime` or behind its last step; the model has no time events).
     pub fn set_time(&mut self, t: f64) -> fmi2Status {
-        let f = "fmi2SetTime";
+        let f = self.api.name(Call::SetTime);
         if let Err(s) = self.check_sequence(Call::SetTime, f) {
             return s;
         }
@@ -574,7 +575,9 @@ impl<M: Model> Instance<M> {
 
     /// The number of continuous states, or `fmi2Error` (logged) if `n` given by the importer for
     /// `function` is another.
-    fn check_nx(&self, n: usize, what: &str, function: &str) -> Result<(), fmi2Status> {
+    fn check_nx(&self, n: usize, function: &str) -> Result<(), fmi2Status> {
+        // The argument's name in the API's header.
+        let what = if self.api == Api::Fmi2 { "nx" } else { "nContinuousStates" };
         let nx = M::continuous_states().len();
         if n == nx {
             Ok(())
@@ -588,11 +591,11 @@ impl<M: Model> Instance<M> {
 
     /// `fmi2SetContinuousStates`: `x.len()` must be the number of states, every value finite.
     pub fn set_continuous_states(&mut self, x: &[f64]) -> fmi2Status {
-        let f = "fmi2SetContinuousStates";
+        let f = self.api.name(Call::SetContinuousStates);
         if let Err(s) = self.check_sequence(Call::SetContinuousStates, f) {
             return s;
         }
-        if let Err(s) = self.check_nx(x.len(), "nx", f) {
+        if let Err(s) = self.check_nx(x.len(), f) {
             return s;
         }
         if let Some(i) = x.iter().position(|v| !v.is_finite()) {
@@ -617,11 +620,16 @@ impl<M: Model> Instance<M> {
 
     /// `fmi2GetContinuousStates` (`derivatives = false`) or `fmi2GetDerivatives` (`true`) into `out`.
     pub fn get_continuous(&mut self, out: &mut [f64], derivatives: bool) -> fmi2Status {
-        let f = if derivatives { "fmi2GetDerivatives" } else { "fmi2GetContinuousStates" };
+        let f = match (self.api, derivatives) {
+            (Api::Fmi2, true) => "fmi2GetDerivatives",
+            (Api::Fmi2, false) => "fmi2GetContinuousStates",
+            (Api::Fmi3, true) => "fmi3GetContinuousStateDerivatives",
+            (Api::Fmi3, false) => "fmi3GetContinuousStates",
+        };
         if let Err(s) = self.check_sequence(Call::GetContinuous, f) {
             return s;
         }
-        if let Err(s) = self.check_nx(out.len(), "nx", f) {
+        if let Err(s) = self.check_nx(out.len(), f) {
             return s;
         }
         // The outputs first: a model's derivatives may read them ([`Model::derivatives`]).
@@ -629,7 +637,10 @@ impl<M: Model> Instance<M> {
         let Some(engine) = self.running.as_ref().or_else(|| self.preview.as_ref().and_then(|p| p.as_ref())) else {
             return self.fail(
                 fmi2Status::Error,
-                &format!("{f}: the parameters set do not define the states (fmi2ExitInitializationMode checks them)"),
+                &format!(
+                    "{f}: the parameters set do not define the states ({} checks them)",
+                    self.api.name(Call::ExitInitializationMode)
+                ),
             );
         };
         let mut values = vec![0.0; out.len()];
@@ -654,23 +665,25 @@ impl<M: Model> Instance<M> {
 
     /// `fmi2GetEventIndicators`: the model has none, `ni` must be 0.
     pub fn get_event_indicators(&mut self, ni: usize) -> fmi2Status {
-        let f = "fmi2GetEventIndicators";
+        let f = if self.api == Api::Fmi2 { "fmi2GetEventIndicators" } else { "fmi3GetEventIndicators" };
         if let Err(s) = self.check_sequence(Call::GetContinuous, f) {
             return s;
         }
         if ni != 0 {
-            return self.fail(fmi2Status::Error, &format!("{f}: ni = {ni}, but this model has no event indicators"));
+            let what = if self.api == Api::Fmi2 { "ni" } else { "nEventIndicators" };
+            return self
+                .fail(fmi2Status::Error, &format!("{f}: {what} = {ni}, but this model has no event indicators"));
         }
         fmi2Status::OK
     }
 
     /// `fmi2GetNominalsOfContinuousStates` into `out`.
     pub fn get_nominals(&mut self, out: &mut [f64]) -> fmi2Status {
-        let f = "fmi2GetNominalsOfContinuousStates";
+        let f = self.api.name(Call::GetNominals);
         if let Err(s) = self.check_sequence(Call::GetNominals, f) {
             return s;
         }
-        if let Err(s) = self.check_nx(out.len(), "nx", f) {
+        if let Err(s) = self.check_nx(out.len(), f) {
             return s;
         }
         for (o, s) in out.iter_mut().zip(M::continuous_states()) {

@@ -77,7 +77,14 @@ impl Api {
                 Call::FmuState => "fmi3*FMUState",
                 Call::DoStep => "fmi3DoStep",
                 Call::GetStatus => "fmi3DoStep",
-                me => me.c_name(),
+                Call::EnterEventMode => "fmi3EnterEventMode",
+                Call::NewDiscreteStates => "fmi3UpdateDiscreteStates",
+                Call::EnterContinuousTimeMode => "fmi3EnterContinuousTimeMode",
+                Call::CompletedIntegratorStep => "fmi3CompletedIntegratorStep",
+                Call::SetTime => "fmi3SetTime",
+                Call::SetContinuousStates => "fmi3SetContinuousStates",
+                Call::GetContinuous => "fmi3GetContinuousStateDerivatives/EventIndicators/ContinuousStates",
+                Call::GetNominals => "fmi3GetNominalsOfContinuousStates",
             },
         }
     }

@@ -1,10 +1,12 @@
 //! `export_fmi3!`: the `extern "C"` symbols of `fmi3Functions.h` for a model type, each a thin
 //! wrapper of its generic function in [`crate::ffi`]. Every function of the header is exported
-//! (an importer may look any of them up); those of Model Exchange, Scheduled Execution, Event
-//! Mode, Configuration Mode, clocks, derivatives, dependencies and the types no variable has
-//! return `fmi3Error` (or NULL) with the reason logged. The top of the crate.
+//! (an importer may look any of them up); those of Scheduled Execution, Configuration Mode,
+//! clocks, derivatives, dependencies and the types no variable has return `fmi3Error` (or NULL)
+//! with the reason logged, and so do those of Model Exchange for a model without continuous
+//! states (and on a Co-Simulation instance). The top of the crate.
 
-/// Produces the C ABI of FMI 3.0 Co-Simulation for a [`Model`](fmi2::Model) type, beside the
+/// Produces the C ABI of FMI 3.0 Co-Simulation (and Model Exchange, for a model that declares
+/// continuous states) for a [`Model`](fmi2::Model) type, beside the
 /// FMI 2.0 one of `fmi2::export_fmi2!` in the same library: `fmi3::export_fmi3!(MyModel);`.
 /// Besides the standard functions it exports `fmi3rsModelDescription`, which writes the
 /// generated 3.0 `modelDescription.xml` into a caller's buffer (snprintf-style), for the
@@ -66,14 +68,14 @@ macro_rules! export_fmi3 {
             #[no_mangle]
             pub unsafe extern "C" fn fmi3InstantiateModelExchange(
                 name: fmi3String,
-                _token: fmi3String,
-                _resources: fmi3String,
-                _visible: fmi3Boolean,
+                token: fmi3String,
+                resources: fmi3String,
+                visible: fmi3Boolean,
                 logging_on: fmi3Boolean,
                 environment: fmi3InstanceEnvironment,
                 log: Option<fmi3LogMessageCallback>,
             ) -> fmi3Instance {
-                instantiate_other::<M>("fmi3InstantiateModelExchange", name, logging_on, environment, log)
+                instantiate_model_exchange::<M>(name, token, resources, visible, logging_on, environment, log)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
@@ -584,107 +586,79 @@ macro_rules! export_fmi3 {
             #[no_mangle]
             pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
                 c: fmi3Instance,
-                _discrete_states_need_update: *mut fmi3Boolean,
-                _terminate: *mut fmi3Boolean,
-                _nominals_changed: *mut fmi3Boolean,
-                _values_changed: *mut fmi3Boolean,
-                _next_event_time_defined: *mut fmi3Boolean,
-                _next_event_time: *mut f64,
+                discrete_states_need_update: *mut fmi3Boolean,
+                terminate: *mut fmi3Boolean,
+                nominals_changed: *mut fmi3Boolean,
+                values_changed: *mut fmi3Boolean,
+                next_event_time_defined: *mut fmi3Boolean,
+                next_event_time: *mut f64,
             ) -> fmi3Status {
-                unsupported::<M>(c, "fmi3UpdateDiscreteStates", "hasEventMode is false: this FMU has no Event Mode")
+                update_discrete_states::<M>(
+                    c,
+                    discrete_states_need_update,
+                    terminate,
+                    nominals_changed,
+                    values_changed,
+                    next_event_time_defined,
+                    next_event_time,
+                )
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EnterEventMode(c: fmi3Instance) -> fmi3Status {
-                unsupported::<M>(c, "fmi3EnterEventMode", "hasEventMode is false: this FMU has no Event Mode")
+                enter_event_mode::<M>(c)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: fmi3Instance) -> fmi3Status {
-                unsupported::<M>(
-                    c,
-                    "fmi3EnterContinuousTimeMode",
-                    "this FMU implements Co-Simulation only, not Model Exchange",
-                )
+                enter_continuous_time_mode::<M>(c)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
                 c: fmi3Instance,
-                _no_set_prior: fmi3Boolean,
-                _enter_event_mode: *mut fmi3Boolean,
-                _terminate: *mut fmi3Boolean,
+                no_set_prior: fmi3Boolean,
+                enter_event_mode: *mut fmi3Boolean,
+                terminate: *mut fmi3Boolean,
             ) -> fmi3Status {
-                unsupported::<M>(
-                    c,
-                    "fmi3CompletedIntegratorStep",
-                    "this FMU implements Co-Simulation only, not Model Exchange",
-                )
+                completed_integrator_step::<M>(c, no_set_prior, enter_event_mode, terminate)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetTime(c: fmi3Instance, _time: f64) -> fmi3Status {
-                unsupported::<M>(c, "fmi3SetTime", "this FMU implements Co-Simulation only, not Model Exchange")
+            pub unsafe extern "C" fn fmi3SetTime(c: fmi3Instance, time: f64) -> fmi3Status {
+                set_time::<M>(c, time)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, _x: *const f64, _n: usize) -> fmi3Status {
-                unsupported::<M>(
-                    c,
-                    "fmi3SetContinuousStates",
-                    "this FMU implements Co-Simulation only, not Model Exchange",
-                )
+            pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, x: *const f64, n: usize) -> fmi3Status {
+                set_continuous_states::<M>(c, x, n)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
                 c: fmi3Instance,
-                _dx: *mut f64,
-                _n: usize,
+                dx: *mut f64,
+                n: usize,
             ) -> fmi3Status {
-                unsupported::<M>(
-                    c,
-                    "fmi3GetContinuousStateDerivatives",
-                    "this FMU implements Co-Simulation only, not Model Exchange",
-                )
+                get_continuous::<M>(c, dx, n, true)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, _z: *mut f64, _n: usize) -> fmi3Status {
-                unsupported::<M>(
-                    c,
-                    "fmi3GetEventIndicators",
-                    "this FMU implements Co-Simulation only, not Model Exchange",
-                )
+            pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, z: *mut f64, n: usize) -> fmi3Status {
+                get_event_indicators::<M>(c, z, n)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetContinuousStates(c: fmi3Instance, _x: *mut f64, _n: usize) -> fmi3Status {
-                unsupported::<M>(
-                    c,
-                    "fmi3GetContinuousStates",
-                    "this FMU implements Co-Simulation only, not Model Exchange",
-                )
+            pub unsafe extern "C" fn fmi3GetContinuousStates(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
+                get_continuous::<M>(c, x, n, false)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
                 c: fmi3Instance,
-                _nominals: *mut f64,
-                _n: usize,
+                nominals: *mut f64,
+                n: usize,
             ) -> fmi3Status {
-                unsupported::<M>(
-                    c,
-                    "fmi3GetNominalsOfContinuousStates",
-                    "this FMU implements Co-Simulation only, not Model Exchange",
-                )
+                get_nominals::<M>(c, nominals, n)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: fmi3Instance, _n: *mut usize) -> fmi3Status {
-                unsupported::<M>(
-                    c,
-                    "fmi3GetNumberOfEventIndicators",
-                    "this FMU implements Co-Simulation only, not Model Exchange",
-                )
+            pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: fmi3Instance, n: *mut usize) -> fmi3Status {
+                get_number_of::<M>(c, n, false)
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(c: fmi3Instance, _n: *mut usize) -> fmi3Status {
-                unsupported::<M>(
-                    c,
-                    "fmi3GetNumberOfContinuousStates",
-                    "this FMU implements Co-Simulation only, not Model Exchange",
-                )
+            pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(c: fmi3Instance, n: *mut usize) -> fmi3Status {
+                get_number_of::<M>(c, n, true)
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> fmi3Status {

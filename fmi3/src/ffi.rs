@@ -114,10 +114,59 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
     log: Option<fmi3LogMessageCallback>,
     _intermediate_update: Option<fmi3IntermediateUpdateCallback>,
 ) -> fmi3Instance {
+    instantiate::<M>("fmi3InstantiateCoSimulation", false, name, token, logging_on, environment, log, || {
+        if event_mode_used != 0 {
+            return Some("eventModeUsed is true, but this FMU has no Event Mode (hasEventMode = false)".into());
+        }
+        if n_required_intermediate > 0 {
+            return Some(format!(
+                "{n_required_intermediate} requiredIntermediateVariables asked for, but this FMU provides no \
+                 intermediate update (providesIntermediateUpdate = false)"
+            ));
+        }
+        None
+    })
+}
+
+/// `fmi3InstantiateModelExchange`, for a model that declares continuous states. Refused (NULL,
+/// with the reason logged through `log`): a model without continuous states (Co-Simulation
+/// only), a NULL or empty name, another instantiation token.
+pub unsafe fn instantiate_model_exchange<M: Model>(
+    name: fmi3String,
+    token: fmi3String,
+    _resources: fmi3String,
+    _visible: fmi3Boolean,
+    logging_on: fmi3Boolean,
+    environment: fmi3InstanceEnvironment,
+    log: Option<fmi3LogMessageCallback>,
+) -> fmi3Instance {
+    instantiate::<M>("fmi3InstantiateModelExchange", true, name, token, logging_on, environment, log, || {
+        M::continuous_states().is_empty().then(|| {
+            format!(
+                "{} implements Co-Simulation only (fmi3InstantiateCoSimulation): it declares no continuous states",
+                M::info().model_identifier
+            )
+        })
+    })
+}
+
+/// The checks both instantiation functions make (`function`: its name), and the new instance
+/// (`model_exchange`: for Model Exchange); `refused` gives the reason the interface's own
+/// arguments are refused, if any.
+unsafe fn instantiate<M: Model>(
+    function: &str,
+    model_exchange: bool,
+    name: fmi3String,
+    token: fmi3String,
+    logging_on: fmi3Boolean,
+    environment: fmi3InstanceEnvironment,
+    log: Option<fmi3LogMessageCallback>,
+    refused: impl FnOnce() -> Option<String>,
+) -> fmi3Instance {
     panics::install();
     let _in_call = panics::InCall::enter();
     let made = catch_unwind(AssertUnwindSafe(|| {
-        let f = "fmi3InstantiateCoSimulation";
+        let f = function;
         let instance_name =
             if name.is_null() { None } else { Some(CStr::from_ptr(name).to_string_lossy().into_owned()) };
         let logger = Logger::new_fmi3(log, environment, instance_name.as_deref().unwrap_or("?"), logging_on != 0);
@@ -130,14 +179,8 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
             Some("") => return refuse("instanceName is empty".into()),
             Some(_) => {}
         }
-        if event_mode_used != 0 {
-            return refuse("eventModeUsed is true, but this FMU has no Event Mode (hasEventMode = false)".into());
-        }
-        if n_required_intermediate > 0 {
-            return refuse(format!(
-                "{n_required_intermediate} requiredIntermediateVariables asked for, but this FMU provides no \
-                 intermediate update (providesIntermediateUpdate = false)"
-            ));
+        if let Some(why) = refused() {
+            return refuse(why);
         }
         let written = description::written::<M>();
         let expected = match written.as_ref() {
@@ -146,12 +189,13 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
         };
         let given = match c_str(token, "instantiationToken", f) {
             Ok(g) => g,
-            Err(e) => return refuse(e.trim_start_matches("fmi3InstantiateCoSimulation: ").to_string()),
+            Err(e) => return refuse(e.trim_start_matches(&format!("{f}: ")).to_string()),
         };
         if given != expected {
             return refuse(format!("instantiationToken mismatch: the importer expects {given}, this binary is {expected} (modelDescription.xml and binary are from different builds)"));
         }
-        let inst = Box::new(Instance::<M>::new_for(Api::Fmi3, expected, logger.clone(), logging_on != 0));
+        let mut inst = Box::new(Instance::<M>::new_for(Api::Fmi3, expected, logger.clone(), logging_on != 0));
+        inst.model_exchange = model_exchange;
         inst.logger.call(&format!("{f}: instance '{}' of {}", inst.logger.instance_name(), M::info().model_identifier));
         Box::into_raw(inst) as fmi3Instance
     }));
@@ -161,8 +205,8 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
     })
 }
 
-/// `fmi3InstantiateModelExchange` and `fmi3InstantiateScheduledExecution`: this FMU implements
-/// Co-Simulation only; NULL, with the reason logged through `log`.
+/// `fmi3InstantiateScheduledExecution`: this FMU does not implement Scheduled Execution; NULL,
+/// with the reason logged through `log`.
 pub unsafe fn instantiate_other<M: Model>(
     function: &str,
     name: fmi3String,
@@ -175,12 +219,14 @@ pub unsafe fn instantiate_other<M: Model>(
     let _ = catch_unwind(AssertUnwindSafe(|| {
         let instance_name = if name.is_null() { "?".into() } else { CStr::from_ptr(name).to_string_lossy() };
         let logger = Logger::new_fmi3(log, environment, &instance_name, logging_on != 0);
+        let offers = if M::continuous_states().is_empty() {
+            "Co-Simulation only (fmi3InstantiateCoSimulation)"
+        } else {
+            "Co-Simulation and Model Exchange (fmi3InstantiateCoSimulation, fmi3InstantiateModelExchange)"
+        };
         logger.status(
             fmi2::ctypes::fmi2Status::Error,
-            &format!(
-                "{function}: {} implements Co-Simulation only (fmi3InstantiateCoSimulation)",
-                M::info().model_identifier
-            ),
+            &format!("{function}: {} implements {offers}", M::info().model_identifier),
         );
     }));
     ptr::null_mut()
@@ -503,7 +549,7 @@ pub unsafe fn do_step<M: Model>(
     early_return: *mut fmi3Boolean,
     last_successful_time: *mut f64,
 ) -> fmi3Status {
-    with_instance::<M>(c, "fmi3DoStep", |inst| {
+    with_cs_instance::<M>(c, "fmi3DoStep", |inst| {
         for (p, what) in [
             (event_handling_needed.is_null(), "eventHandlingNeeded"),
             (terminate_simulation.is_null(), "terminateSimulation"),
@@ -523,6 +569,181 @@ pub unsafe fn do_step<M: Model>(
         *terminate_simulation = outcome.terminate as fmi3Boolean;
         *last_successful_time = outcome.last_successful_time;
         outcome.status
+    })
+}
+
+/// Runs `body` on the Co-Simulation instance behind `c`; a Model Exchange instance is refused
+/// (`fmi3Error`, logged).
+unsafe fn with_cs_instance<M: Model>(
+    c: fmi3Instance,
+    function: &str,
+    body: impl FnOnce(&mut Instance<M>) -> fmi3Status,
+) -> fmi3Status {
+    with_instance::<M>(c, function, |inst| {
+        if inst.model_exchange {
+            return instance::fail(
+                inst,
+                fmi3Status::Error,
+                &format!("{function}: this instance was instantiated for Model Exchange, not Co-Simulation"),
+            );
+        }
+        body(inst)
+    })
+}
+
+// -- Model Exchange ---------------------------------------------------------------------------
+
+/// Runs `body` on the Model Exchange instance behind `c`; a Co-Simulation instance is refused
+/// (`fmi3Error`, logged, naming `cs_reason` when the function has a Co-Simulation meaning this
+/// FMU does not provide), as is a NULL or foreign pointer.
+unsafe fn with_me_instance<M: Model>(
+    c: fmi3Instance,
+    function: &str,
+    body: impl FnOnce(&mut Instance<M>) -> fmi3Status,
+) -> fmi3Status {
+    with_instance::<M>(c, function, |inst| {
+        if !inst.model_exchange {
+            let why = match function {
+                "fmi3EnterEventMode" | "fmi3UpdateDiscreteStates" => {
+                    "this instance was instantiated for Co-Simulation, which has no Event Mode (hasEventMode = false)"
+                }
+                _ => "this instance was instantiated for Co-Simulation, not Model Exchange",
+            };
+            return instance::fail(inst, fmi3Status::Error, &format!("{function}: {why}"));
+        }
+        let status = body(inst);
+        if inst.logger.traces_calls() {
+            inst.logger.call(&format!("{function} -> {status:?}"));
+        }
+        status
+    })
+}
+
+pub unsafe fn enter_event_mode<M: Model>(c: fmi3Instance) -> fmi3Status {
+    with_me_instance::<M>(c, "fmi3EnterEventMode", instance::enter_event_mode)
+}
+
+pub unsafe fn update_discrete_states<M: Model>(
+    c: fmi3Instance,
+    discrete_states_need_update: *mut fmi3Boolean,
+    terminate_simulation: *mut fmi3Boolean,
+    nominals_changed: *mut fmi3Boolean,
+    values_changed: *mut fmi3Boolean,
+    next_event_time_defined: *mut fmi3Boolean,
+    next_event_time: *mut f64,
+) -> fmi3Status {
+    let f = "fmi3UpdateDiscreteStates";
+    with_me_instance::<M>(c, f, |inst| {
+        for (null, what) in [
+            (discrete_states_need_update.is_null(), "discreteStatesNeedUpdate"),
+            (terminate_simulation.is_null(), "terminateSimulation"),
+            (nominals_changed.is_null(), "nominalsOfContinuousStatesChanged"),
+            (values_changed.is_null(), "valuesOfContinuousStatesChanged"),
+            (next_event_time_defined.is_null(), "nextEventTimeDefined"),
+            (next_event_time.is_null(), "nextEventTime"),
+        ] {
+            if null {
+                return instance::fail(inst, fmi3Status::Error, &format!("{f}: argument '{what}' is NULL"));
+            }
+        }
+        match instance::update_discrete_states(inst) {
+            Ok(u) => {
+                *discrete_states_need_update = u.discrete_states_need_update as fmi3Boolean;
+                *terminate_simulation = u.terminate_simulation as fmi3Boolean;
+                *nominals_changed = u.nominals_of_continuous_states_changed as fmi3Boolean;
+                *values_changed = u.values_of_continuous_states_changed as fmi3Boolean;
+                *next_event_time_defined = u.next_event_time.is_some() as fmi3Boolean;
+                *next_event_time = u.next_event_time.unwrap_or(0.0);
+                fmi3Status::OK
+            }
+            Err(s) => s,
+        }
+    })
+}
+
+pub unsafe fn enter_continuous_time_mode<M: Model>(c: fmi3Instance) -> fmi3Status {
+    with_me_instance::<M>(c, "fmi3EnterContinuousTimeMode", instance::enter_continuous_time_mode)
+}
+
+pub unsafe fn completed_integrator_step<M: Model>(
+    c: fmi3Instance,
+    _no_set_prior: fmi3Boolean,
+    enter_event_mode: *mut fmi3Boolean,
+    terminate_simulation: *mut fmi3Boolean,
+) -> fmi3Status {
+    let f = "fmi3CompletedIntegratorStep";
+    with_me_instance::<M>(c, f, |inst| {
+        for (null, what) in
+            [(enter_event_mode.is_null(), "enterEventMode"), (terminate_simulation.is_null(), "terminateSimulation")]
+        {
+            if null {
+                return instance::fail(inst, fmi3Status::Error, &format!("{f}: argument '{what}' is NULL"));
+            }
+        }
+        match instance::completed_integrator_step(inst) {
+            Ok((event, terminate)) => {
+                *enter_event_mode = event as fmi3Boolean;
+                *terminate_simulation = terminate as fmi3Boolean;
+                fmi3Status::OK
+            }
+            Err(s) => s,
+        }
+    })
+}
+
+pub unsafe fn set_time<M: Model>(c: fmi3Instance, t: f64) -> fmi3Status {
+    with_me_instance::<M>(c, "fmi3SetTime", |inst| {
+        if inst.logger.traces_calls() {
+            inst.logger.call(&format!("fmi3SetTime(time={})", Num(t)));
+        }
+        instance::set_time(inst, t)
+    })
+}
+
+pub unsafe fn set_continuous_states<M: Model>(c: fmi3Instance, x: *const f64, nx: usize) -> fmi3Status {
+    let f = "fmi3SetContinuousStates";
+    with_me_instance::<M>(c, f, |inst| match slice(x, nx, "continuousStates", f, "nContinuousStates =") {
+        Ok(x) => instance::set_continuous_states(inst, x),
+        Err(e) => instance::fail(inst, fmi3Status::Error, &e),
+    })
+}
+
+/// `fmi3GetContinuousStateDerivatives` (`derivatives`) or `fmi3GetContinuousStates`.
+pub unsafe fn get_continuous<M: Model>(c: fmi3Instance, x: *mut f64, nx: usize, derivatives: bool) -> fmi3Status {
+    let (f, what) = if derivatives {
+        ("fmi3GetContinuousStateDerivatives", "derivatives")
+    } else {
+        ("fmi3GetContinuousStates", "continuousStates")
+    };
+    with_me_instance::<M>(c, f, |inst| match slice_mut(x, nx, what, f, "nContinuousStates =") {
+        Ok(out) => instance::get_continuous(inst, out, derivatives),
+        Err(e) => instance::fail(inst, fmi3Status::Error, &e),
+    })
+}
+
+pub unsafe fn get_event_indicators<M: Model>(c: fmi3Instance, _z: *mut f64, ni: usize) -> fmi3Status {
+    with_me_instance::<M>(c, "fmi3GetEventIndicators", |inst| instance::get_event_indicators(inst, ni))
+}
+
+pub unsafe fn get_nominals<M: Model>(c: fmi3Instance, x: *mut f64, nx: usize) -> fmi3Status {
+    let f = "fmi3GetNominalsOfContinuousStates";
+    with_me_instance::<M>(c, f, |inst| match slice_mut(x, nx, "nominals", f, "nContinuousStates =") {
+        Ok(out) => instance::get_nominals(inst, out),
+        Err(e) => instance::fail(inst, fmi3Status::Error, &e),
+    })
+}
+
+/// `fmi3GetNumberOfContinuousStates` (`states`) or `fmi3GetNumberOfEventIndicators` (always 0):
+/// in every state of a Model Exchange instance.
+pub unsafe fn get_number_of<M: Model>(c: fmi3Instance, n: *mut usize, states: bool) -> fmi3Status {
+    let f = if states { "fmi3GetNumberOfContinuousStates" } else { "fmi3GetNumberOfEventIndicators" };
+    with_me_instance::<M>(c, f, |inst| {
+        if n.is_null() {
+            let what = if states { "nContinuousStates" } else { "nEventIndicators" };
+            return instance::fail(inst, fmi3Status::Error, &format!("{f}: argument '{what}' is NULL"));
+        }
+        *n = if states { M::continuous_states().len() } else { 0 };
+        fmi3Status::OK
     })
 }
 

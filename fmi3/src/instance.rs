@@ -188,11 +188,17 @@ fn check_settable<M: Model>(inst: &Instance<M>, vrs: &[u32], function: &str) -> 
         let v = &inst.variables()[vr as usize];
         let allowed = match s {
             State::Instantiated | State::InitializationMode => v.settable_before_init(),
+            // Model Exchange, Continuous-Time Mode: the inputs only (tunable parameters in Event
+            // Mode, FMI 3.0 section 3.2.1).
+            State::ContinuousTimeMode => v.causality == Causality::Input,
             _ => v.settable_after_init(),
         };
         if !allowed {
             let why = match v.causality {
                 Causality::Output => "it is an output".to_string(),
+                Causality::Parameter if s == State::ContinuousTimeMode && v.settable_after_init() => {
+                    "it is a tunable parameter, set in Event Mode only (fmi3EnterEventMode)".to_string()
+                }
                 Causality::Parameter => {
                     format!("it is a {} parameter, set only before fmi3ExitInitializationMode", v.variability.name())
                 }
@@ -259,4 +265,95 @@ pub fn do_step<M: Model>(inst: &mut Instance<M>, t: f64, h: f64) -> StepOutcome 
         ));
     }
     StepOutcome { status, terminate, last_successful_time }
+}
+
+// --- Model Exchange ------------------------------------------------------------------------------
+
+/// `fmi3EnterEventMode` (from Continuous-Time Mode).
+pub fn enter_event_mode<M: Model>(inst: &mut Instance<M>) -> fmi3Status {
+    if let Err(s) = check_sequence(inst, Call::EnterEventMode, "fmi3EnterEventMode") {
+        return s;
+    }
+    inst.enter_event_mode().into()
+}
+
+/// What `fmi3UpdateDiscreteStates` reports besides its status: the model has no discrete states,
+/// event indicators or time events, so the event iteration ends at once and asks for nothing.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DiscreteStatesUpdate {
+    pub discrete_states_need_update: bool,
+    pub terminate_simulation: bool,
+    pub nominals_of_continuous_states_changed: bool,
+    pub values_of_continuous_states_changed: bool,
+    /// `Some(t)`: `nextEventTimeDefined` with `nextEventTime = t`.
+    pub next_event_time: Option<f64>,
+}
+
+/// `fmi3UpdateDiscreteStates` (in Event Mode), through the layer's `fmi2NewDiscreteStates`.
+pub fn update_discrete_states<M: Model>(inst: &mut Instance<M>) -> Result<DiscreteStatesUpdate, fmi3Status> {
+    check_sequence(inst, Call::UpdateDiscreteStates, "fmi3UpdateDiscreteStates")?;
+    let info = inst.new_discrete_states().map_err(fmi3Status::from)?;
+    Ok(DiscreteStatesUpdate {
+        discrete_states_need_update: info.new_discrete_states_needed != 0,
+        terminate_simulation: info.terminate_simulation != 0,
+        nominals_of_continuous_states_changed: info.nominals_of_continuous_states_changed != 0,
+        values_of_continuous_states_changed: info.values_of_continuous_states_changed != 0,
+        next_event_time: (info.next_event_time_defined != 0).then_some(info.next_event_time),
+    })
+}
+
+/// `fmi3EnterContinuousTimeMode` (from Event Mode).
+pub fn enter_continuous_time_mode<M: Model>(inst: &mut Instance<M>) -> fmi3Status {
+    if let Err(s) = check_sequence(inst, Call::EnterContinuousTimeMode, "fmi3EnterContinuousTimeMode") {
+        return s;
+    }
+    inst.enter_continuous_time_mode().into()
+}
+
+/// `fmi3CompletedIntegratorStep`: `(enterEventMode, terminateSimulation)`, both false (no step
+/// events).
+pub fn completed_integrator_step<M: Model>(inst: &mut Instance<M>) -> Result<(bool, bool), fmi3Status> {
+    check_sequence(inst, Call::CompletedIntegratorStep, "fmi3CompletedIntegratorStep")?;
+    inst.completed_integrator_step().map_err(fmi3Status::from)
+}
+
+/// `fmi3SetTime`: any finite time.
+pub fn set_time<M: Model>(inst: &mut Instance<M>, t: f64) -> fmi3Status {
+    if let Err(s) = check_sequence(inst, Call::SetTime, "fmi3SetTime") {
+        return s;
+    }
+    inst.set_time(t).into()
+}
+
+/// `fmi3SetContinuousStates`: `x.len()` must be the number of states, every value finite.
+pub fn set_continuous_states<M: Model>(inst: &mut Instance<M>, x: &[f64]) -> fmi3Status {
+    if let Err(s) = check_sequence(inst, Call::SetContinuousStates, "fmi3SetContinuousStates") {
+        return s;
+    }
+    inst.set_continuous_states(x).into()
+}
+
+/// `fmi3GetContinuousStateDerivatives` (`derivatives`) or `fmi3GetContinuousStates` into `out`.
+pub fn get_continuous<M: Model>(inst: &mut Instance<M>, out: &mut [f64], derivatives: bool) -> fmi3Status {
+    let f = if derivatives { "fmi3GetContinuousStateDerivatives" } else { "fmi3GetContinuousStates" };
+    if let Err(s) = check_sequence(inst, Call::GetContinuous, f) {
+        return s;
+    }
+    inst.get_continuous(out, derivatives).into()
+}
+
+/// `fmi3GetEventIndicators`: the model has none, `n` must be 0.
+pub fn get_event_indicators<M: Model>(inst: &mut Instance<M>, n: usize) -> fmi3Status {
+    if let Err(s) = check_sequence(inst, Call::GetContinuous, "fmi3GetEventIndicators") {
+        return s;
+    }
+    inst.get_event_indicators(n).into()
+}
+
+/// `fmi3GetNominalsOfContinuousStates` into `out`.
+pub fn get_nominals<M: Model>(inst: &mut Instance<M>, out: &mut [f64]) -> fmi3Status {
+    if let Err(s) = check_sequence(inst, Call::GetNominals, "fmi3GetNominalsOfContinuousStates") {
+        return s;
+    }
+    inst.get_nominals(out).into()
 }

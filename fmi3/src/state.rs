@@ -1,6 +1,8 @@
-//! The FMI 3.0 Co-Simulation state machine (standard, section 4.2), without Event Mode,
+//! The FMI 3.0 state machines: Co-Simulation (standard, section 4.2) without Event Mode,
 //! Configuration Mode or intermediate updates (`hasEventMode`, `providesIntermediateUpdate` are
-//! false; there are no structural parameters).
+//! false; there are no structural parameters), and Model Exchange (section 3.2) for a model that
+//! declares continuous states: Event Mode after initialization and when the importer asks, and
+//! Continuous-Time Mode, without event indicators, time events or discrete states.
 //!
 //! The instance itself is an `fmi2::instance::Instance` (one implementation of values, checks and
 //! FMU states for both APIs); its state is read through [`State::of`], so that an FMU state
@@ -18,6 +20,10 @@ pub enum State {
     /// instance terminated or reset, but not stepped (the standard's `StepDiscarded`).
     StepDiscarded,
     Terminated,
+    /// Model Exchange: Event Mode (after `fmi3ExitInitializationMode`, `fmi3EnterEventMode`).
+    EventMode,
+    /// Model Exchange: Continuous-Time Mode (after `fmi3EnterContinuousTimeMode`).
+    ContinuousTimeMode,
     /// After an internal error (a panic caught at the C boundary): only `fmi3Reset`,
     /// `fmi3SetFMUState`, `fmi3FreeInstance` and reads for diagnosis.
     Error,
@@ -33,9 +39,10 @@ impl State {
             Inner::StepFailed => State::StepDiscarded,
             Inner::Terminated => State::Terminated,
             Inner::Error => State::Error,
-            // Model Exchange states of the FMI 2.0 layer: a 3.0 instance (Co-Simulation) never
-            // reaches them (an FMU state in one of them is refused by a Co-Simulation instance).
-            Inner::EventMode | Inner::ContinuousTimeMode => State::Error,
+            // Model Exchange (a Co-Simulation instance never reaches them: an FMU state in one of
+            // them is refused by a Co-Simulation instance).
+            Inner::EventMode => State::EventMode,
+            Inner::ContinuousTimeMode => State::ContinuousTimeMode,
         }
     }
 }
@@ -49,21 +56,53 @@ pub enum Call {
     GetValues,
     SetValues,
     DoStep,
+    /// Model Exchange: `fmi3EnterEventMode`.
+    EnterEventMode,
+    /// Model Exchange: `fmi3UpdateDiscreteStates`.
+    UpdateDiscreteStates,
+    /// Model Exchange: `fmi3EnterContinuousTimeMode`.
+    EnterContinuousTimeMode,
+    /// Model Exchange: `fmi3CompletedIntegratorStep`.
+    CompletedIntegratorStep,
+    /// Model Exchange: `fmi3SetTime`.
+    SetTime,
+    /// Model Exchange: `fmi3SetContinuousStates`.
+    SetContinuousStates,
+    /// Model Exchange: `fmi3GetContinuousStateDerivatives`, `fmi3GetEventIndicators`,
+    /// `fmi3GetContinuousStates`.
+    GetContinuous,
+    /// Model Exchange: `fmi3GetNominalsOfContinuousStates`.
+    GetNominals,
 }
 
 impl Call {
-    /// Whether the standard allows this call in `state` (for an FMU without Event Mode and
-    /// Configuration Mode). `fmi3SetDebugLogging`, `fmi3Reset`, `fmi3FreeInstance` and the FMU
-    /// state functions are allowed in every state.
+    /// Whether the standard allows this call in `state` (for an FMU without Configuration Mode,
+    /// and without Event Mode in Co-Simulation). `fmi3SetDebugLogging`, `fmi3Reset`,
+    /// `fmi3FreeInstance`, the FMU state functions and `fmi3GetNumberOf*` are allowed in every
+    /// state. Which interface the instance serves is checked before (an ME function on a
+    /// Co-Simulation instance is refused whatever its state).
     pub fn allowed_in(self, state: State) -> bool {
         use State::*;
         match self {
             Call::EnterInitializationMode => state == Instantiated,
             Call::ExitInitializationMode => state == InitializationMode,
-            Call::Terminate => matches!(state, StepMode | StepDiscarded),
+            Call::Terminate => matches!(state, StepMode | StepDiscarded | EventMode | ContinuousTimeMode),
             Call::GetValues => state != Instantiated,
-            Call::SetValues => matches!(state, Instantiated | InitializationMode | StepMode),
+            Call::SetValues => {
+                matches!(state, Instantiated | InitializationMode | StepMode | EventMode | ContinuousTimeMode)
+            }
             Call::DoStep => state == StepMode,
+            Call::EnterEventMode | Call::CompletedIntegratorStep | Call::SetContinuousStates => {
+                state == ContinuousTimeMode
+            }
+            Call::UpdateDiscreteStates | Call::EnterContinuousTimeMode => state == EventMode,
+            Call::SetTime => matches!(state, EventMode | ContinuousTimeMode),
+            Call::GetContinuous => {
+                matches!(state, InitializationMode | EventMode | ContinuousTimeMode | Terminated | Error)
+            }
+            Call::GetNominals => {
+                matches!(state, Instantiated | InitializationMode | EventMode | ContinuousTimeMode | Terminated)
+            }
         }
     }
 
@@ -74,11 +113,29 @@ impl Call {
                 "the previous step was discarded: set an earlier FMU state (fmi3SetFMUState), or terminate or reset"
             }
             (Call::DoStep, State::InitializationMode) => "call fmi3ExitInitializationMode first",
+            (Call::SetContinuousStates | Call::CompletedIntegratorStep | Call::EnterEventMode, State::EventMode) => {
+                "call fmi3EnterContinuousTimeMode first"
+            }
+            (Call::UpdateDiscreteStates | Call::EnterContinuousTimeMode, State::ContinuousTimeMode) => {
+                "call fmi3EnterEventMode first"
+            }
+            (
+                Call::SetTime
+                | Call::SetContinuousStates
+                | Call::CompletedIntegratorStep
+                | Call::EnterEventMode
+                | Call::UpdateDiscreteStates
+                | Call::EnterContinuousTimeMode,
+                State::InitializationMode,
+            ) => "call fmi3ExitInitializationMode first (it enters Event Mode)",
             (Call::DoStep | Call::ExitInitializationMode | Call::GetValues, State::Instantiated) => {
                 "call fmi3EnterInitializationMode first"
             }
             (_, State::Terminated) => "the instance is terminated: fmi3Reset or fmi3FreeInstance",
             (_, State::Error) => "the instance is in the error state: fmi3Reset or fmi3SetFMUState recover it",
+            (_, State::EventMode | State::ContinuousTimeMode) => {
+                "see the standard's Model Exchange state machine (section 3.2)"
+            }
             _ => "see the standard's state machine (section 4.2)",
         }
     }
@@ -92,14 +149,36 @@ mod tests {
     #[test]
     fn matches_the_standard_table() {
         use State::*;
-        let all = [Instantiated, InitializationMode, StepMode, StepDiscarded, Terminated, Error];
+        let all = [
+            Instantiated,
+            InitializationMode,
+            StepMode,
+            StepDiscarded,
+            Terminated,
+            EventMode,
+            ContinuousTimeMode,
+            Error,
+        ];
         let table: &[(Call, &[State])] = &[
             (Call::EnterInitializationMode, &[Instantiated]),
             (Call::ExitInitializationMode, &[InitializationMode]),
-            (Call::Terminate, &[StepMode, StepDiscarded]),
-            (Call::GetValues, &[InitializationMode, StepMode, StepDiscarded, Terminated, Error]),
-            (Call::SetValues, &[Instantiated, InitializationMode, StepMode]),
+            (Call::Terminate, &[StepMode, StepDiscarded, EventMode, ContinuousTimeMode]),
+            (
+                Call::GetValues,
+                &[InitializationMode, StepMode, StepDiscarded, Terminated, EventMode, ContinuousTimeMode, Error],
+            ),
+            (Call::SetValues, &[Instantiated, InitializationMode, StepMode, EventMode, ContinuousTimeMode]),
             (Call::DoStep, &[StepMode]),
+            // Model Exchange (section 3.2), without event indicators, time events or discrete
+            // states.
+            (Call::EnterEventMode, &[ContinuousTimeMode]),
+            (Call::UpdateDiscreteStates, &[EventMode]),
+            (Call::EnterContinuousTimeMode, &[EventMode]),
+            (Call::CompletedIntegratorStep, &[ContinuousTimeMode]),
+            (Call::SetTime, &[EventMode, ContinuousTimeMode]),
+            (Call::SetContinuousStates, &[ContinuousTimeMode]),
+            (Call::GetContinuous, &[InitializationMode, EventMode, ContinuousTimeMode, Terminated, Error]),
+            (Call::GetNominals, &[Instantiated, InitializationMode, EventMode, ContinuousTimeMode, Terminated]),
         ];
         for (call, allowed) in table {
             for s in all {
@@ -121,6 +200,8 @@ mod tests {
             Inner::StepFailed,
             Inner::Terminated,
             Inner::Error,
+            Inner::EventMode,
+            Inner::ContinuousTimeMode,
         ];
         let pairs = [
             (Call::EnterInitializationMode, C2::SetupExperiment),
@@ -131,6 +212,14 @@ mod tests {
             (Call::SetValues, C2::SetValues),
             (Call::DoStep, C2::DoStep),
             (Call::DoStep, C2::GetStatus),
+            (Call::EnterEventMode, C2::EnterEventMode),
+            (Call::UpdateDiscreteStates, C2::NewDiscreteStates),
+            (Call::EnterContinuousTimeMode, C2::EnterContinuousTimeMode),
+            (Call::CompletedIntegratorStep, C2::CompletedIntegratorStep),
+            (Call::SetTime, C2::SetTime),
+            (Call::SetContinuousStates, C2::SetContinuousStates),
+            (Call::GetContinuous, C2::GetContinuous),
+            (Call::GetNominals, C2::GetNominals),
         ];
         for s in inner {
             for (c3, c2) in pairs {

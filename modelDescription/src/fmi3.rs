@@ -10,6 +10,17 @@
 //! `Output` per output and an `InitialUnknown` per initial unknown, as 2.0 does, but 3.0 names
 //! variables and dependencies by value reference (2.0 by 1-based index).
 //!
+//! A description with Model Exchange capabilities (`model_exchange`, the continuous states and
+//! their derivatives) gets, as 2.0 does, a `ModelExchange` element beside `CoSimulation` (same
+//! `modelIdentifier`, no directional or adjoint derivatives, no `fmi3CompletedIntegratorStep`
+//! needed), the `derivative` attribute on each state derivative (the state's value reference),
+//! a `ContinuousStateDerivative` per state in the order of the state vector (no `dependencies`:
+//! on every known), and among the `InitialUnknown`s the states and derivatives with initial
+//! approx or calculated (FMI 3.0, section 2.4.8). 3.0 has one `Output` list for both interfaces;
+//! it keeps the Co-Simulation dependencies of 2.0 (inputs only), as the 2.0 description's
+//! `Outputs` do: under Model Exchange the outputs also depend on the continuous states, which the
+//! list does not name (listing them would change what a Co-Simulation importer reads).
+//!
 //! The instantiation token is the 2.0 GUID ([`crate::content_guid`]): both files are written from
 //! the one declaration, so the token changes exactly when the interface does.
 //!
@@ -71,6 +82,19 @@ pub fn to_xml(md: &ModelDescription, instantiation_token: &str) -> String {
         esc(&md.license),
         esc(&md.generation_tool)
     );
+    if let Some(me) = &md.model_exchange {
+        let _ = writeln!(
+            x,
+            "  <ModelExchange modelIdentifier=\"{}\" needsExecutionTool=\"false\" \
+             canBeInstantiatedOnlyOncePerProcess=\"false\" canGetAndSetFMUState=\"{}\" canSerializeFMUState=\"{}\" \
+             providesDirectionalDerivatives=\"false\" providesAdjointDerivatives=\"false\" \
+             providesPerElementDependencies=\"false\" needsCompletedIntegratorStep=\"false\" \
+             providesEvaluateDiscreteStates=\"false\"/>",
+            esc(&me.model_identifier),
+            flag(me.can_get_and_set_fmu_state),
+            flag(me.can_serialize_fmu_state)
+        );
+    }
     let cs = &md.co_simulation;
     let _ = writeln!(
         x,
@@ -111,7 +135,7 @@ pub fn to_xml(md: &ModelDescription, instantiation_token: &str) -> String {
         time_value_reference(md)
     );
     for v in &md.variables {
-        variable(&mut x, v);
+        variable(&mut x, v, state_of(md, v.value_reference));
     }
     let _ = writeln!(x, "  </ModelVariables>");
     let _ = writeln!(x, "  <ModelStructure>");
@@ -119,10 +143,12 @@ pub fn to_xml(md: &ModelDescription, instantiation_token: &str) -> String {
         let v = &md.variables[i - 1];
         unknown(&mut x, "Output", v, v.output_dependencies.as_ref().map(|d| inputs_among(md, d)));
     }
-    // The 3.0 archive is Co-Simulation only: its initial unknowns are those of Co-Simulation (a
-    // 2.0 description's Model Exchange states and derivatives are not among them).
-    let co_simulation = ModelDescription { model_exchange: None, ..md.clone() };
-    for i in co_simulation.initial_unknown_indices() {
+    for i in md.derivative_indices() {
+        unknown(&mut x, "ContinuousStateDerivative", &md.variables[i - 1], None);
+    }
+    // With Model Exchange the continuous states and their derivatives of initial approx or
+    // calculated are initial unknowns too, as in 2.0.
+    for i in md.initial_unknown_indices() {
         let v = &md.variables[i - 1];
         unknown(&mut x, "InitialUnknown", v, v.initial_dependencies.as_ref().map(|d| initial_knowns(md, d)));
     }
@@ -183,7 +209,15 @@ fn type_definitions(x: &mut String, md: &ModelDescription) {
     let _ = writeln!(x, "  </TypeDefinitions>");
 }
 
-fn variable(x: &mut String, v: &ScalarVariable) {
+/// The value reference of the continuous state whose derivative has value reference `vr`, if it
+/// is one (Model Exchange).
+fn state_of(md: &ModelDescription, vr: u32) -> Option<u32> {
+    md.model_exchange.as_ref()?.states.iter().find(|&&(_, d)| d == vr).map(|&(s, _)| s)
+}
+
+/// One variable's element; `derivative_of`: the value reference of the state it is the
+/// derivative of (its `derivative` attribute).
+fn variable(x: &mut String, v: &ScalarVariable, derivative_of: Option<u32>) {
     let mut head = format!(
         "name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{}\"",
         esc(&v.name),
@@ -200,6 +234,9 @@ fn variable(x: &mut String, v: &ScalarVariable) {
             let mut a = String::new();
             if let Some(u) = unit {
                 let _ = write!(a, " unit=\"{}\"", esc(u));
+            }
+            if let Some(state) = derivative_of {
+                let _ = write!(a, " derivative=\"{state}\"");
             }
             for (name, value) in [("min", min), ("max", max)] {
                 if let Some(value) = value {
@@ -367,5 +404,47 @@ mod tests {
             assert!(xml.contains(needle), "missing {needle} in\n{xml}");
         }
         assert!(!xml.contains("TypeDefinitions"), "no enumeration, no section");
+    }
+
+    #[test]
+    fn model_exchange_adds_its_element_derivatives_and_unknowns() {
+        let mut md = sample();
+        // z (vr 3) is the state, its derivative a local with initial calculated.
+        let mut der = md.variables[3].clone();
+        der.name = "der_z".into();
+        der.value_reference = 7;
+        der.causality = Causality::Local;
+        der.initial = Some(Initial::Calculated);
+        der.output_dependencies = None;
+        md.variables.push(der);
+        md.model_exchange = Some(ModelExchangeCapabilities {
+            model_identifier: "Sample".into(),
+            can_get_and_set_fmu_state: true,
+            can_serialize_fmu_state: true,
+            states: vec![(3, 7)],
+        });
+        let xml = to_xml(&md, "{t}");
+        for needle in [
+            "<ModelExchange modelIdentifier=\"Sample\" needsExecutionTool=\"false\"",
+            "providesDirectionalDerivatives=\"false\" providesAdjointDerivatives=\"false\"",
+            "needsCompletedIntegratorStep=\"false\"",
+            "<Float64 name=\"der_z\" valueReference=\"7\"",
+            "derivative=\"3\"",
+            // the outputs keep their Co-Simulation dependencies
+            "<Output valueReference=\"2\" dependencies=\"\"/>",
+            "<Output valueReference=\"3\" dependencies=\"1\"/>",
+            "<ContinuousStateDerivative valueReference=\"7\"/>",
+            "<InitialUnknown valueReference=\"7\"",
+        ] {
+            assert!(xml.contains(needle), "missing {needle} in\n{xml}");
+        }
+        let order = ["<ModelExchange", "<CoSimulation", "<Output ", "<ContinuousStateDerivative", "<InitialUnknown"];
+        let at: Vec<usize> = order.iter().map(|e| xml.find(e).unwrap()).collect();
+        assert!(at.windows(2).all(|w| w[0] < w[1]), "element order {at:?}");
+        // Without Model Exchange none of it.
+        let cs = to_xml(&sample(), "{t}");
+        for absent in ["<ModelExchange", "derivative=", "<ContinuousStateDerivative"] {
+            assert!(!cs.contains(absent), "{absent} in\n{cs}");
+        }
     }
 }

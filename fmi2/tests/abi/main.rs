@@ -9,6 +9,7 @@ mod call_sequence;
 mod description;
 mod fmu_state;
 mod identity;
+mod lag;
 mod logging;
 mod model_api;
 mod model_exchange;
