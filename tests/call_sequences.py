@@ -26,6 +26,18 @@ and then a wrong one), fmi3DoStep reports lastSuccessfulTime, and `time` is read
 and checked against the shadow's time where 2.0 asks fmi2GetRealStatus. The
 shadow's state names are the 2.0 ones (3.0's StepMode is StepComplete, its
 StepDiscarded is StepFailed: the same table).
+
+`--me` drives the Model Exchange interface of an FMU that offers it (the
+plant, 2.0 or 3.0: `SequenceME`, `SequenceME3`), against the ME table
+(`ALLOWED_ME`: Event Mode after initialization, Continuous-Time Mode): besides
+the life cycle, values and FMU states, fmi2/3SetTime, SetContinuousStates
+(plausible, non-finite or huge states, a wrong nx, NULL), the derivatives,
+states, nominals and event indicators (fmi3GetNumberOf* too), Event Mode and
+its iteration, CompletedIntegratorStep, and DoStep (a Co-Simulation function:
+always refused). A violation is then also: states set with a non-finite value
+or a wrong nx not refused; a derivative, state, nominal or output read with OK
+that is not finite; states read back other than the ones set; an event
+iteration or integrator step that asks for anything (the plant has no events).
 """
 
 from __future__ import annotations
@@ -58,6 +70,30 @@ ALLOWED = {
     "fmu_state": None,
 }
 
+#: The ME table (2.0 and 3.0 alike for this layer): the states an instance of Model Exchange goes
+#: through, and which of them allow each call.
+ALLOWED_ME = {
+    "setup": {"Instantiated"},
+    "enter": {"Instantiated"},
+    "exit": {"InitializationMode"},
+    "terminate": {"EventMode", "ContinuousTimeMode"},
+    "get": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated", "Error"},
+    "set": {"Instantiated", "InitializationMode", "EventMode", "ContinuousTimeMode"},
+    "step": set(),  # fmi2DoStep/fmi3DoStep: Co-Simulation only
+    "status": set(),  # fmi2Get*Status: Co-Simulation only
+    "event": {"ContinuousTimeMode"},  # fmi2/3EnterEventMode
+    "update": {"EventMode"},  # fmi2NewDiscreteStates, fmi3UpdateDiscreteStates
+    "ct": {"EventMode"},  # fmi2/3EnterContinuousTimeMode
+    "completed": {"ContinuousTimeMode"},
+    "time": {"EventMode", "ContinuousTimeMode"},
+    "set_states": {"ContinuousTimeMode"},
+    "continuous": {"InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated", "Error"},
+    "nominals": {"Instantiated", "InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"},
+    "count": None,  # fmi3GetNumberOf*
+    "reset": None,
+    "fmu_state": None,
+}
+
 REALS = [0.0, 1.0, -1.0, 1e-3, 8.0, -0.8, 0.5, 1e6, -1e6, 1e300, -1e308, 5e-324, math.nan, math.inf, -math.inf]
 STEPS = [1e-3, 1e-3, 1e-3, 2e-3, 0.01, 0.1, 1.0, 0.0, -1e-3, math.nan, math.inf, 5e-324]
 INTEGERS = [0, 1, 2, -1, 7, 2**31 - 1, -(2**31)]
@@ -67,6 +103,9 @@ STRINGS = [b"0,0; 10,0; 20,5", b"0,0; 12,0; 24,0; 30,5; 24,10; 12,10; 0,10", b""
 
 class Sequence:
     """One instance, its shadow state and the C functions with their argument types."""
+
+    #: The states in which every Real output read with OK must be finite.
+    RUNNING = {"StepComplete"}
 
     def __init__(self, fmu_path: pathlib.Path, rng: random.Random):
         self.rng = rng
@@ -175,7 +214,7 @@ class Sequence:
         values = (ctype * max(n, 1))()
         status = self.f[f"fmi2Get{base}"](self.c, ctypes.cast(vr, ctypes.c_void_p), n, ctypes.cast(values, ctypes.c_void_p))
         self.check(f"fmi2Get{base}", "get", status, allowed)
-        if base == "Real" and status == OK and self.state == "StepComplete":
+        if base == "Real" and status == OK and self.state in self.RUNNING:
             for r, v in zip(vrs, values[:n]):
                 if r in self.outputs and not math.isfinite(v):
                     self.violations.append(f"fmi2GetReal: output vr {r} = {v} with fmi2OK")
@@ -399,7 +438,7 @@ class Sequence3(Sequence):
         status, values = self.call_values("Get", base, vrs)
         if base == "Float64" and status == OK:
             for r, v in zip(vrs, values[: len(vrs)]):
-                if r in self.outputs and self.state == "StepComplete" and not math.isfinite(v):
+                if r in self.outputs and self.state in self.RUNNING and not math.isfinite(v):
                     self.violations.append(f"fmi3GetFloat64: output vr {r} = {v} with fmi3OK")
                 if r == self.time_vr and v != self.time:
                     self.violations.append(f"fmi3GetFloat64(time) = {v} in {self.state}, the shadow's time {self.time}")
@@ -443,13 +482,349 @@ class Sequence3(Sequence):
         ]
 
 
-def fuzz(fmu_path: pathlib.Path, seeds, calls: int) -> dict:
-    summary = {"fmu": fmu_path.name, "sequences": 0, "calls": 0, "statuses": {}, "states": {}, "steps": 0,
-               "violations": []}
+class MeFmu:
+    """A Model Exchange instance of a packaged FMU through fmpy's `FMU2Model` or `FMU3Model`, with
+    what the sequences use of `Fmu` (`description`, `slave`, `messages`, `vr`), its log collected
+    through the package's logger routing."""
+
+    def __init__(self, fmu_path: pathlib.Path, instance_name: str, logging_on: bool):
+        from fmpy.fmi2 import FMU2Model
+        from fmpy.fmi3 import FMU3Model
+
+        from tracked_fmus.cosim import fmu as F
+
+        md, unzipdir = F.unpacked(fmu_path)
+        self.description, self.messages, self._id = md, [], None
+        self.variables = {v.name: v for v in md.modelVariables}
+        args = dict(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.modelExchange.modelIdentifier,
+                    instanceName=instance_name)
+        if md.fmiVersion.startswith("3"):
+            self.slave = FMU3Model(**args)
+            self.slave.instantiate(loggingOn=logging_on, logMessage=lambda env, status, category, message: self._log(
+                env, instance_name.encode(), status, category, message))
+            return
+        F._next_id += 1
+        self._id = F._next_id
+        F._by_id[self._id] = self
+        cb = self._callbacks = F.fmi2CallbackFunctions()
+        cb.componentEnvironment = ctypes.c_void_p(self._id)
+        cb.logger = F._route
+        self._alloc = F.fmi2CallbackAllocateMemoryTYPE(lambda n, size: F._libc.calloc(n, size))
+        self._free = F.fmi2CallbackFreeMemoryTYPE(lambda p: F._libc.free(p))
+        cb.allocateMemory, cb.freeMemory = self._alloc, self._free
+        if F.addLoggerProxy is not None:
+            F.addLoggerProxy(ctypes.byref(cb))
+        self.slave = FMU2Model(**args)
+        self.slave.instantiate(callbacks=cb, loggingOn=logging_on)
+
+    _log = Fmu._log
+    vr = Fmu.vr
+
+
+#: Plausible continuous states of the plant (x, y, theta, v, v_lat, omega), and values that must
+#: be refused or that strain the right-hand side.
+PLAUSIBLE_STATES = [(-1.0, -2.0, 0.0, 1.0, 0.0, 0.1), (3.0, 4.0, 0.5, 6.0, 0.1, -0.6), (0.0,) * 6,
+                    (1e3, -1e3, 40.0, 15.0, -2.0, 3.0)]
+STRAINED = [1e300, -1e308, 1e6, -1e6, 5e-324]
+NON_FINITE = [math.nan, math.inf, -math.inf]
+
+
+class MeCalls:
+    """The Model Exchange calls of a sequence, for both versions (`NAMES`: the C names)."""
+
+    NAMES: dict[str, str] = {}
+    RUNNING = {"EventMode", "ContinuousTimeMode"}
+
+    def me_setup(self):
+        """What both ME sequences add to their instance after `Sequence.__init__`'s bookkeeping."""
+        md = self.fmu.description
+        self.states_of = [d.variable.derivative.valueReference for d in md.derivatives]
+        self.nx = len(self.states_of)
+        self.x = None  # the states last set, while the shadow knows them
+        self.me_checks = {"set_states": 0, "read_back": 0, "derivatives": 0}
+
+    def allowed(self, kind: str) -> bool:
+        states = ALLOWED_ME[kind]
+        return states is None or self.state in states
+
+    def plain(self, kind: str, to: str | None = None):
+        """A call with the instance as its only argument (Event Mode, Continuous-Time Mode)."""
+        name = self.NAMES[kind]
+        allowed = self.allowed(kind)
+        status = self.f[name](self.c)
+        self.check(name, kind, status, allowed)
+        if allowed and status <= WARNING and to is not None:
+            self.state = to
+
+    def set_time(self):
+        allowed = self.allowed("time")
+        t = self.rng.choice([self.time, self.time + 1e-3, self.time + 0.37, self.time - 0.1, 1e9, math.nan, math.inf])
+        name = self.NAMES["time"]
+        status = self.f[name](self.c, t)
+        self.check(name, "time", status, allowed)
+        if not math.isfinite(t) and status != ERROR:
+            self.violations.append(f"{name}({t}) returned {status}, not Error")
+        if allowed and status <= WARNING:
+            self.time = t
+
+    def set_states(self):
+        allowed = self.allowed("set_states")
+        x = list(self.rng.choice(PLAUSIBLE_STATES))
+        r = self.rng.random()
+        if r < 0.3:
+            x = [v + self.rng.gauss(0.0, 0.5) for v in x]
+        elif r < 0.45:
+            x[self.rng.randrange(self.nx)] = self.rng.choice(NON_FINITE)
+        elif r < 0.55:
+            x[self.rng.randrange(self.nx)] = self.rng.choice(STRAINED)
+        n = self.nx if self.rng.random() < 0.9 else self.rng.choice([0, 1, self.nx - 1, self.nx + 1])
+        null = self.rng.random() < 0.03 and n > 0
+        values = (ctypes.c_double * max(len(x), n, 1))(*x)
+        name = self.NAMES["set_states"]
+        status = self.f[name](self.c, None if null else ctypes.cast(values, ctypes.c_void_p), n)
+        self.check(name, "set_states", status, allowed)
+        bad = null or n != self.nx or not all(math.isfinite(v) for v in x)
+        if bad and status != ERROR:
+            self.violations.append(f"{name}(n={n}, null={null}, x={x}) returned {status}, not Error")
+        if allowed and not bad and status <= WARNING:
+            self.x = x
+            self.me_checks["set_states"] += 1
+
+    def continuous(self, what: str):
+        """The derivatives, the states or the nominals (`what`), with a right or wrong nx."""
+        kind = "nominals" if what == "nominals" else "continuous"
+        allowed = self.allowed(kind)
+        n = self.nx if self.rng.random() < 0.9 else self.rng.choice([0, 1, self.nx + 1])
+        null = self.rng.random() < 0.03 and n > 0
+        out = (ctypes.c_double * max(n, 1))(*[math.nan] * max(n, 1))
+        name = self.NAMES[what]
+        status = self.f[name](self.c, None if null else ctypes.cast(out, ctypes.c_void_p), n)
+        self.check(name, kind, status, allowed)
+        if (null or n != self.nx) and status != ERROR:
+            self.violations.append(f"{name}(n={n}, null={null}) returned {status}, not Error")
+        if status != OK or null or n != self.nx:
+            return
+        values = list(out[:n])
+        if not all(math.isfinite(v) for v in values):
+            self.violations.append(f"{name} returned {values} with OK in {self.state}")
+        if what == "nominals" and not all(v > 0 for v in values):
+            self.violations.append(f"{name} returned {values}: nominals must be positive")
+        if what == "states" and self.x is not None:
+            self.me_checks["read_back"] += 1
+            if values != self.x:
+                self.violations.append(f"{name} returned {values} after the states {self.x} were set")
+        if what == "derivatives":
+            self.me_checks["derivatives"] += 1
+
+    def event_indicators(self):
+        allowed = self.allowed("continuous")
+        n = self.rng.choice([0, 0, 0, 1, 3])
+        out = (ctypes.c_double * max(n, 1))()
+        name = self.NAMES["indicators"]
+        status = self.f[name](self.c, ctypes.cast(out, ctypes.c_void_p), n)
+        self.check(name, "continuous", status, allowed)
+        if n != 0 and status != ERROR:
+            self.violations.append(f"{name}(n={n}) returned {status}: the model has no event indicators")
+
+    def completed(self):
+        allowed = self.allowed("completed")
+        flags = [ctypes.c_int(7), ctypes.c_int(7)] if self.NAMES["completed"].startswith("fmi2") else \
+            [ctypes.c_bool(True), ctypes.c_bool(True)]
+        null = self.rng.random() < 0.05
+        name = self.NAMES["completed"]
+        status = self.f[name](self.c, True, None if null else ctypes.byref(flags[0]), ctypes.byref(flags[1]))
+        self.check(name, "completed", status, allowed)
+        if null and status != ERROR:
+            self.violations.append(f"{name} with a NULL enterEventMode returned {status}")
+        if status <= WARNING and not null and (flags[0].value or flags[1].value):
+            self.violations.append(f"{name} asks for an event or the end ({flags[0].value}, {flags[1].value})")
+
+    def me_actions(self, exit_name: str):
+        return [
+            (0.07, lambda: self.lifecycle("exit", exit_name, "EventMode")),
+            (0.01, lambda: self.lifecycle("terminate", self.NAMES["terminate"], "Terminated")),
+            (0.015, lambda: self.lifecycle("reset", self.NAMES["reset"], "Instantiated")),
+            (0.05, self.update),
+            (0.08, lambda: self.plain("ct", "ContinuousTimeMode")),
+            (0.03, lambda: self.plain("event", "EventMode")),
+            (0.08, self.set_time),
+            (0.12, self.set_states),
+            (0.10, lambda: self.continuous("derivatives")),
+            (0.05, lambda: self.continuous("states")),
+            (0.02, lambda: self.continuous("nominals")),
+            (0.02, self.event_indicators),
+            (0.04, self.completed),
+            (0.02, self.step),
+            (0.08, lambda: self.get("Real")), (0.02, lambda: self.get("Integer")),
+            (0.01, lambda: self.get("Boolean")), (0.01, lambda: self.get("String")),
+            (0.05, lambda: self.set("Real")), (0.01, self.poison), (0.02, lambda: self.set("Integer")),
+            (0.01, lambda: self.set("Boolean")), (0.01, lambda: self.set("String")),
+            (0.08, self.fmu_state),
+        ]
+
+    def fmu_state(self):
+        super().fmu_state()
+        self.x = None  # a state set may have brought other continuous states
+
+
+class SequenceME(MeCalls, Sequence):
+    """Model Exchange of a 2.0 archive through the fmi2 functions (see the module)."""
+
+    NAMES = {"ct": "fmi2EnterContinuousTimeMode", "event": "fmi2EnterEventMode", "time": "fmi2SetTime",
+             "set_states": "fmi2SetContinuousStates", "derivatives": "fmi2GetDerivatives",
+             "states": "fmi2GetContinuousStates", "nominals": "fmi2GetNominalsOfContinuousStates",
+             "indicators": "fmi2GetEventIndicators", "completed": "fmi2CompletedIntegratorStep",
+             "update": "fmi2NewDiscreteStates", "terminate": "fmi2Terminate", "reset": "fmi2Reset"}
+
+    def __init__(self, fmu_path: pathlib.Path, rng: random.Random):
+        self.rng = rng
+        self.fmu = MeFmu(fmu_path, "fuzzme", rng.random() < 0.5)
+        self.c = ctypes.c_void_p(self.fmu.slave.component)
+        dll = self.fmu.slave.dll
+        self.f = {}
+        vp, u, d, i, sz = ctypes.c_void_p, ctypes.c_uint, ctypes.c_double, ctypes.c_int, ctypes.c_size_t
+        for name, args in {
+            "fmi2SetupExperiment": [vp, i, d, d, i, d],
+            "fmi2EnterInitializationMode": [vp], "fmi2ExitInitializationMode": [vp],
+            "fmi2Terminate": [vp], "fmi2Reset": [vp], "fmi2DoStep": [vp, d, d, i],
+            **{f"fmi2{k}{t}": [vp, vp, sz, vp] for k in ("Get", "Set") for t in ("Real", "Integer", "Boolean", "String")},
+            "fmi2GetRealStatus": [vp, i, vp],
+            "fmi2GetFMUstate": [vp, vp], "fmi2SetFMUstate": [vp, vp], "fmi2FreeFMUstate": [vp, vp],
+            "fmi2SerializedFMUstateSize": [vp, vp, vp], "fmi2SerializeFMUstate": [vp, vp, vp, sz],
+            "fmi2DeSerializeFMUstate": [vp, vp, sz, vp],
+            "fmi2EnterEventMode": [vp], "fmi2NewDiscreteStates": [vp, vp], "fmi2EnterContinuousTimeMode": [vp],
+            "fmi2CompletedIntegratorStep": [vp, i, vp, vp], "fmi2SetTime": [vp, d],
+            "fmi2SetContinuousStates": [vp, vp, sz], "fmi2GetDerivatives": [vp, vp, sz],
+            "fmi2GetEventIndicators": [vp, vp, sz], "fmi2GetContinuousStates": [vp, vp, sz],
+            "fmi2GetNominalsOfContinuousStates": [vp, vp, sz],
+        }.items():
+            fn = getattr(dll, name)
+            fn.argtypes, fn.restype = args, ctypes.c_int
+            self.f[name] = fn
+        md = self.fmu.description
+        self.by_type = {t: [v.valueReference for v in md.modelVariables if v.type == t or
+                            (t == "Integer" and v.type == "Enumeration")]
+                        for t in ("Real", "Integer", "Boolean", "String")}
+        self.outputs = {v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"}
+        self.inputs = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+        self.state, self.time = "Instantiated", 0.0
+        self.saved, self.violations, self.statuses, self.visited, self.steps = [], [], {}, {}, 0
+        self.me_setup()
+
+    def update(self):
+        allowed = self.allowed("update")
+        info = (ctypes.c_int * 8)(*[7] * 8)  # fmi2EventInfo: five fmi2Booleans, then a double at byte 24
+        null = self.rng.random() < 0.05
+        status = self.f["fmi2NewDiscreteStates"](self.c, None if null else ctypes.cast(info, ctypes.c_void_p))
+        self.check("fmi2NewDiscreteStates", "update", status, allowed)
+        if null and status != ERROR:
+            self.violations.append(f"fmi2NewDiscreteStates(NULL) returned {status}")
+        if status <= WARNING and not null and any(info[:5]):
+            self.violations.append(f"fmi2NewDiscreteStates asks for {list(info[:5])}: the plant has no events")
+
+    def lifecycle(self, kind, name, to):
+        super().lifecycle(kind, name, to)
+        if kind in ("reset", "exit"):
+            self.x = None
+
+    def actions(self):
+        return [(0.04, self.setup),
+                (0.07, lambda: self.lifecycle("enter", "fmi2EnterInitializationMode", "InitializationMode")),
+                *self.me_actions("fmi2ExitInitializationMode")]
+class SequenceME3(MeCalls, Sequence3):
+    """Model Exchange of a 3.0 archive through the fmi3 functions (see the module)."""
+
+    NAMES = {"ct": "fmi3EnterContinuousTimeMode", "event": "fmi3EnterEventMode", "time": "fmi3SetTime",
+             "set_states": "fmi3SetContinuousStates", "derivatives": "fmi3GetContinuousStateDerivatives",
+             "states": "fmi3GetContinuousStates", "nominals": "fmi3GetNominalsOfContinuousStates",
+             "indicators": "fmi3GetEventIndicators", "completed": "fmi3CompletedIntegratorStep",
+             "update": "fmi3UpdateDiscreteStates", "terminate": "fmi3Terminate", "reset": "fmi3Reset"}
+
+    def __init__(self, fmu_path: pathlib.Path, rng: random.Random):
+        self.rng = rng
+        self.fmu = MeFmu(fmu_path, "fuzzme3", rng.random() < 0.5)
+        self.c = ctypes.c_void_p(self.fmu.slave.component)
+        dll = self.fmu.slave.dll
+        self.f = {}
+        vp, d, b, sz = ctypes.c_void_p, ctypes.c_double, ctypes.c_bool, ctypes.c_size_t
+        for name, args in {
+            "fmi3EnterInitializationMode": [vp, b, d, d, b, d], "fmi3ExitInitializationMode": [vp],
+            "fmi3Terminate": [vp], "fmi3Reset": [vp],
+            "fmi3DoStep": [vp, d, d, b, vp, vp, vp, vp],
+            **{f"fmi3{kind}{t}": [vp, vp, sz, vp, sz] for kind in ("Get", "Set") for t in self.TYPES},
+            "fmi3GetFMUState": [vp, vp], "fmi3SetFMUState": [vp, vp], "fmi3FreeFMUState": [vp, vp],
+            "fmi3SerializedFMUStateSize": [vp, vp, vp], "fmi3SerializeFMUState": [vp, vp, vp, sz],
+            "fmi3DeserializeFMUState": [vp, vp, sz, vp],
+            "fmi3EnterEventMode": [vp], "fmi3UpdateDiscreteStates": [vp] * 7, "fmi3EnterContinuousTimeMode": [vp],
+            "fmi3CompletedIntegratorStep": [vp, b, vp, vp], "fmi3SetTime": [vp, d],
+            "fmi3SetContinuousStates": [vp, vp, sz], "fmi3GetContinuousStateDerivatives": [vp, vp, sz],
+            "fmi3GetEventIndicators": [vp, vp, sz], "fmi3GetContinuousStates": [vp, vp, sz],
+            "fmi3GetNominalsOfContinuousStates": [vp, vp, sz],
+            "fmi3GetNumberOfContinuousStates": [vp, vp], "fmi3GetNumberOfEventIndicators": [vp, vp],
+        }.items():
+            fn = getattr(dll, name)
+            fn.argtypes, fn.restype = args, ctypes.c_int
+            self.f[name] = fn
+        md = self.fmu.description
+        kind = {"Float64": "Float64", "Int32": "Int32", "Enumeration": "Int64", "Boolean": "Boolean", "String": "String"}
+        self.by_type = {t: [v.valueReference for v in md.modelVariables if kind.get(v.type) == t] for t in self.TYPES}
+        self.time_vr = self.fmu.vr("time")
+        self.outputs = {v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Float64"}
+        self.inputs = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Float64"]
+        self.state, self.time = "Instantiated", 0.0
+        self.saved, self.violations, self.statuses, self.visited, self.steps = [], [], {}, {}, 0
+        self.me_setup()
+
+    def update(self):
+        allowed = self.allowed("update")
+        flags = [ctypes.c_bool(True) for _ in range(5)]
+        when = ctypes.c_double(math.nan)
+        pointers = [ctypes.byref(f) for f in flags] + [ctypes.byref(when)]
+        null = self.rng.random() < 0.05
+        if null:
+            pointers[self.rng.randrange(6)] = None
+        status = self.f["fmi3UpdateDiscreteStates"](self.c, *pointers)
+        self.check("fmi3UpdateDiscreteStates", "update", status, allowed)
+        if null and status != ERROR:
+            self.violations.append(f"fmi3UpdateDiscreteStates with a NULL argument returned {status}")
+        if status <= WARNING and not null and any(f.value for f in flags):
+            self.violations.append(f"fmi3UpdateDiscreteStates asks for {[f.value for f in flags]}: the plant has no events")
+
+    def count(self, states: bool):
+        name = "fmi3GetNumberOfContinuousStates" if states else "fmi3GetNumberOfEventIndicators"
+        n = ctypes.c_size_t(12345)
+        null = self.rng.random() < 0.1
+        status = self.f[name](self.c, None if null else ctypes.byref(n))
+        self.check(name, "count", status, True)
+        if null and status != ERROR:
+            self.violations.append(f"{name}(NULL) returned {status}")
+        if not null and (status != OK or n.value != (self.nx if states else 0)):
+            self.violations.append(f"{name} returned {status}, {n.value}")
+
+    def lifecycle(self, kind, name, to):
+        super().lifecycle(kind, name, to)
+        if kind in ("reset", "exit"):
+            self.x = None
+
+    def actions(self):
+        return [(0.09, self.enter), (0.01, lambda: self.count(True)), (0.01, lambda: self.count(False)),
+                *self.me_actions("fmi3ExitInitializationMode")]
+
+
+def fuzz(fmu_path: pathlib.Path, seeds, calls: int, me: bool = False) -> dict:
+    """The summary of `calls` random calls per seed on `fmu_path` (`me`: on its Model Exchange
+    interface)."""
+    summary = {"fmu": fmu_path.name, "interface": "ModelExchange" if me else "CoSimulation", "sequences": 0,
+               "calls": 0, "statuses": {}, "states": {}, "steps": 0, "violations": []}
+    if me:
+        summary["me_checks"] = {}
+    three = read_model_description(str(fmu_path)).fmiVersion.startswith("3")
+    kind = {(False, False): Sequence, (True, False): Sequence3, (False, True): SequenceME, (True, True): SequenceME3}
     for seed in seeds:
-        three = read_model_description(str(fmu_path)).fmiVersion.startswith("3")
-        sequence = (Sequence3 if three else Sequence)(fmu_path, random.Random(seed))
+        sequence = kind[three, me](fmu_path, random.Random(seed))
         sequence.run(calls)
+        for k, v in getattr(sequence, "me_checks", {}).items():
+            summary["me_checks"][k] = summary["me_checks"].get(k, 0) + v
         summary["sequences"] += 1
         summary["calls"] += calls
         for k, v in sequence.statuses.items():
@@ -471,10 +846,12 @@ def main(argv=None):
     p.add_argument("--fmus", type=pathlib.Path, default=pathlib.Path("dist"))
     p.add_argument("--seeds", type=seed_range, default=seed_range("0-19"))
     p.add_argument("--calls", type=int, default=400)
-    p.add_argument("--models", nargs="*", default=MODELS)
+    p.add_argument("--models", nargs="*", default=None,
+                   help="default: the three FMUs, or with --me the plant (the one that offers Model Exchange)")
+    p.add_argument("--me", action="store_true", help="the Model Exchange interface")
     args = p.parse_args(argv)
-    for model in args.models:
-        print(json.dumps(fuzz(args.fmus / f"{model}.fmu", args.seeds, args.calls)), flush=True)
+    for model in args.models or (["TrackedVehiclePlant"] if args.me else MODELS):
+        print(json.dumps(fuzz(args.fmus / f"{model}.fmu", args.seeds, args.calls, args.me)), flush=True)
 
 
 if __name__ == "__main__":

@@ -44,3 +44,38 @@ def test_the_shadow_catches_a_wrong_status(plant_fmu):
     finally:
         C.ALLOWED["get"] = allowed
     assert any("not allowed in InitializationMode" in v for v in s["violations"]), s["violations"][:3]
+
+
+def me_summary(folder):
+    """The Model Exchange sequences of the plant in `folder` (2.0 or 3.0), in a subprocess."""
+    here = os.path.dirname(os.path.abspath(__file__))
+    run = subprocess.run([sys.executable, os.path.join(here, "call_sequences.py"), "--fmus", str(folder), "--me",
+                          "--seeds", SEEDS, "--calls", str(CALLS)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, f"the ME call sequences crashed the process ({run.returncode}): {run.stderr[-2000:]}"
+    (summary,) = map(json.loads, run.stdout.splitlines())
+    return summary
+
+
+def check_me_summary(s):
+    """What the Model Exchange sequences of either version must show."""
+    assert s["interface"] == "ModelExchange" and s["sequences"] == 40 and s["calls"] == 40 * CALLS
+    assert s["violations"] == [], "\n".join(s["violations"][:20])
+    # every state of the ME machine reached, and the checks of the continuous states made often
+    assert set(s["states"]) >= {"Instantiated", "InitializationMode", "EventMode", "ContinuousTimeMode", "Terminated"}
+    assert s["me_checks"]["set_states"] > 100 and s["me_checks"]["read_back"] > 10, s["me_checks"]
+    assert s["me_checks"]["derivatives"] > 300 and s["statuses"].get(str(C.OK), 0) > 1000, s
+
+
+def test_random_model_exchange_sequences_of_the_plant(plant_fmu):
+    check_me_summary(me_summary(plant_fmu.parent))
+
+
+def test_the_me_shadow_catches_a_wrong_status(plant_fmu):
+    # A table that forbids the derivatives in Event Mode, which the standard allows: reported.
+    allowed = C.ALLOWED_ME["continuous"]
+    C.ALLOWED_ME["continuous"] = allowed - {"EventMode"}
+    try:
+        s = C.fuzz(plant_fmu, range(3), 300, me=True)
+    finally:
+        C.ALLOWED_ME["continuous"] = allowed
+    assert any("not allowed in EventMode" in v for v in s["violations"]), s["violations"][:3]

@@ -49,3 +49,19 @@ def test_the_shadow_catches_a_wrong_status_on_fmi3():
     finally:
         C.ALLOWED["get"] = allowed
     assert any("not allowed in InitializationMode" in v for v in s["violations"]), s["violations"][:3]
+
+
+def test_random_model_exchange_sequences_of_the_3_0_plant():
+    from test_call_sequences import check_me_summary, me_summary
+
+    check_me_summary(me_summary(DIST / "fmi3"))
+
+
+def test_the_me_shadow_catches_a_wrong_status_on_fmi3():
+    allowed = C.ALLOWED_ME["set_states"]
+    C.ALLOWED_ME["set_states"] = allowed - {"ContinuousTimeMode"}
+    try:
+        s = C.fuzz(DIST / "fmi3" / "TrackedVehiclePlant.fmu", range(3), 300, me=True)
+    finally:
+        C.ALLOWED_ME["set_states"] = allowed
+    assert any("not allowed in ContinuousTimeMode" in v for v in s["violations"]), s["violations"][:3]
