@@ -434,3 +434,79 @@ def test_a_state_of_one_interface_is_refused_by_an_instance_of_the_other(plant_f
     finally:
         inst.free()
         cs.free()
+
+
+#: The inputs of the plant, and a point of the state space where every law is active (moving,
+#: turning, sliding sideways: the slips, friction and sensors all depend on the state there).
+INPUTS = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"]
+PROBE_STATE = (3.0, 4.0, 0.5, 6.0, 0.1, -0.6)
+PROBE_INPUTS = (20.0, 25.0, 3000.0, 3500.0)
+
+
+def probed_dependencies(version, actuation):
+    """What each Real output of the ME plant in Continuous-Time Mode reads, by finite differences:
+    output name -> the inputs and states whose perturbation (1e-6 relative, at least 1e-6) changes
+    it at all (no tolerance: an output that does not read a variable is bit-for-bit unchanged)."""
+    inst = MeInstance(plant_of(version))
+    md = fmpy.read_model_description(str(plant_of(version)))
+    outputs = [v.name for v in md.modelVariables if v.causality == "output" and v.type in ("Real", "Float64")]
+    try:
+        if inst.version == 2:
+            inst.model.setupExperiment(startTime=0.0)
+        setter = inst.model.setInteger if inst.version == 2 else inst.model.setInt64
+        setter([inst.vr["actuation"]], [actuation])
+        inst.model.enterInitializationMode(**({} if inst.version == 2 else {"startTime": 0.0}))
+        inst.on("ct")
+        inst.model.setTime(0.37)
+
+        def read(states, inputs):
+            inst.call("set_states", reals(*states), NX)
+            inst.set_real(INPUTS, list(inputs))
+            return dict(zip(outputs, inst.get_real(outputs)))
+
+        base = read(PROBE_STATE, PROBE_INPUTS)
+        assert all(math.isfinite(v) for v in base.values()), base
+        found = {o: set() for o in outputs}
+        for k, name in enumerate(STATES + INPUTS):
+            states, inputs = list(PROBE_STATE), list(PROBE_INPUTS)
+            point = states if k < NX else inputs
+            j = k if k < NX else k - NX
+            point[j] += max(1e-6, 1e-6 * abs(point[j]))
+            for o, v in read(states, inputs).items():
+                if v != base[o]:
+                    found[o].add(name)
+        return found
+    finally:
+        inst.free()
+
+
+def declared_dependencies(version):
+    """Output name -> the names its ModelStructure lists (None: every known)."""
+    md = fmpy.read_model_description(str(plant_of(version)))
+    return {u.variable.name: None if u.dependencies is None else {d.name for d in u.dependencies} for u in md.outputs}
+
+
+@pytest.mark.parametrize("actuation", [0, 1], ids=["sprocket_speed", "force"])
+@pytest.mark.parametrize("version", VERSIONS)
+def test_under_me_no_output_reads_an_input_its_model_structure_does_not_list(version, actuation):
+    """Every input an output of the ME plant changes with is among its declared dependencies (an
+    undeclared one would hide an algebraic loop from the importer)."""
+    declared = declared_dependencies(version)
+    found = probed_dependencies(version, actuation)
+    assert set(found) == {o for o in declared if o != "gps_fix_count"}  # the one Integer output: 1 under ME
+    undeclared = {o: sorted(found[o] & set(INPUTS) - declared[o]) for o in found if declared[o] is not None}
+    assert {o: d for o, d in undeclared.items() if d} == {}
+    # the probe sees the inputs it should: the slips and forces read the active commands
+    active = INPUTS[:2] if actuation == 0 else INPUTS[2:]
+    assert set().union(*found.values()) & set(INPUTS) == set(active), found
+
+
+@pytest.mark.xfail(strict=True, reason="known gap (docs/fmus.md, Model Exchange): the outputs' dependencies are "
+                   "those of Co-Simulation (inputs only) in 2.0 and 3.0; under Model Exchange they also read the "
+                   "continuous states, which the 2.0 description cannot list without changing the Co-Simulation one")
+@pytest.mark.parametrize("version", VERSIONS)
+def test_under_me_the_model_structure_lists_the_states_each_output_reads(version):
+    declared = declared_dependencies(version)
+    found = probed_dependencies(version, 0)
+    missing = {o: sorted(found[o] & set(STATES) - declared[o]) for o in found if declared[o] is not None}
+    assert {o: m for o, m in missing.items() if m} == {}
