@@ -211,11 +211,19 @@ def test_instantiation_refusals_are_logged():
     event_mode = dll.fmi3InstantiateCoSimulation(b"ev", token, None, ctypes.c_bool(False), ctypes.c_bool(False),
                                                  ctypes.c_bool(True), ctypes.c_bool(False), None, ctypes.c_size_t(0),
                                                  None, log, fmu.slave.intermediateUpdate)
-    me = dll.fmi3InstantiateModelExchange(b"me", token, None, ctypes.c_bool(False), ctypes.c_bool(False), None, log)
-    assert event_mode is None and me is None
+    assert event_mode is None
     assert any("eventModeUsed is true" in m for m in fmu.errors()), fmu.errors()
-    assert any("implements Co-Simulation only" in m for m in fmu.errors()), fmu.errors()
     fmu.free()
+    # The plant offers Model Exchange (tests/test_model_exchange.py); the controller, without
+    # continuous states, refuses it.
+    controller = Fmu(fmi3_path("TrackedVehicleController"), instance_name="c3")
+    dll = controller.slave.dll
+    dll.fmi3InstantiateModelExchange.restype = ctypes.c_void_p
+    me = dll.fmi3InstantiateModelExchange(b"me", controller.description.guid.encode(), None, ctypes.c_bool(False),
+                                          ctypes.c_bool(False), None, controller.slave.logMessage)
+    assert me is None
+    assert any("implements Co-Simulation only" in m for m in controller.errors()), controller.errors()
+    controller.free()
 
 
 def test_null_pointers_are_refused():

@@ -316,7 +316,7 @@ def test_me_calls_on_a_co_simulation_instance_and_on_null_are_refused(version):
         set_time, enter_event_mode = (getattr(dll, f"fmi{cs.version}{f}") for f in ("SetTime", "EnterEventMode"))
         set_time.argtypes = [ctypes.c_void_p, ctypes.c_double]
         assert set_time(c, 0.0) == ERROR and enter_event_mode(c) == ERROR
-        assert any(m.startswith(f"fmi{cs.version}EnterEventMode: this instance was instantiated for Co-Simulation")
+        assert any(f"fmi{cs.version}EnterEventMode" in m and "instantiated for Co-Simulation" in m
                    for m in cs.errors()), cs.errors()
         if cs.version == 3:
             n = ctypes.c_size_t(99)

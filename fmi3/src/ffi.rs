@@ -603,13 +603,14 @@ unsafe fn with_me_instance<M: Model>(
 ) -> fmi3Status {
     with_instance::<M>(c, function, |inst| {
         if !inst.model_exchange {
-            let why = match function {
-                "fmi3EnterEventMode" | "fmi3UpdateDiscreteStates" => {
-                    "this instance was instantiated for Co-Simulation, which has no Event Mode (hasEventMode = false)"
-                }
-                _ => "this instance was instantiated for Co-Simulation, not Model Exchange",
+            let message = match function {
+                "fmi3EnterEventMode" | "fmi3UpdateDiscreteStates" => format!(
+                    "{function} is not supported: hasEventMode is false: this FMU has no Event Mode in \
+                     Co-Simulation (this instance was instantiated for Co-Simulation)"
+                ),
+                _ => format!("{function}: this instance was instantiated for Co-Simulation, not Model Exchange"),
             };
-            return instance::fail(inst, fmi3Status::Error, &format!("{function}: {why}"));
+            return instance::fail(inst, fmi3Status::Error, &message);
         }
         let status = body(inst);
         if inst.logger.traces_calls() {

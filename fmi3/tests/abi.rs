@@ -387,7 +387,7 @@ fn model_exchange_refusals_name_their_reason() {
         let cs = lag_instance(&log, false);
         expect(
             ffi::enter_event_mode::<Lag>(cs),
-            "fmi3EnterEventMode: this instance was instantiated for Co-Simulation, which has no Event Mode",
+            "fmi3EnterEventMode is not supported: hasEventMode is false: this FMU has no Event Mode in Co-Simulation",
         );
         expect(
             ffi::get_nominals::<Lag>(cs, dx.as_mut_ptr(), 1),
