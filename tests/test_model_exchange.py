@@ -340,24 +340,22 @@ def test_the_controller_and_the_estimator_offer_co_simulation_only(controller_fm
             fmu.free()
 
 
-def test_the_derivatives_are_the_rates_the_cs_plant_integrates(plant_fmu):
+@pytest.mark.parametrize("version", VERSIONS)
+def test_the_derivatives_are_the_rates_the_cs_plant_integrates(version):
     """At the start of the paper's turn the ME derivatives match the CS plant's motion over 1 ms
     (a first-order difference: within the change of the rates over the step)."""
+    plant_fmu = plant_of(version)
     inst = MeInstance(plant_fmu)
     cs = Fmu(plant_fmu, instance_name="cs")
     try:
         start = {"x0": -1.0, "y0": -2.0, "v0": 2.0, "omega0": -0.2}
-        inst.model.setupExperiment(startTime=0.0)
-        for name, value in start.items():
-            inst.model.setReal([inst.vr[name]], [value])
-        inst.model.enterInitializationMode()
-        inst.model.exitInitializationMode()
-        inst.model.newDiscreteStates()
-        inst.model.enterContinuousTimeMode()
+        inst.to("init")
+        inst.set_real(list(start), list(start.values()))
+        inst.on("ct")
         dx = reals(*[0.0] * NX)
-        inst.call("fmi2GetDerivatives", dx, NX)
-        named = inst.model.getReal([inst.vr[f"der_{s}"] for s in STATES])
-        assert list(dx) == list(named), "fmi2GetDerivatives and the der_* variables agree"
+        inst.call("derivatives", dx, NX)
+        named = inst.get_real([f"der_{s}" for s in STATES])
+        assert list(dx) == list(named), "the derivatives function and the der_* variables agree"
         cs.setup(**start)
         cs.initialize()
         before = [cs.get(s) for s in STATES]
@@ -370,67 +368,75 @@ def test_the_derivatives_are_the_rates_the_cs_plant_integrates(plant_fmu):
         cs.free()
 
 
-def test_under_me_the_sensors_read_the_state_alone_exact(plant_fmu):
+@pytest.mark.parametrize("version", VERSIONS)
+def test_under_me_the_sensors_read_the_state_alone_exact(version):
     """The accelerometers, GPS and encoders depend on no input (as the model structure declares) and
     carry no noise or hold under Model Exchange; an FMU state taken in Continuous-Time Mode restores
     the states."""
-    inst = MeInstance(plant_fmu)
+    inst = MeInstance(plant_of(version))
     try:
         m, vr = inst.model, inst.vr
-        m.setupExperiment(startTime=0.0)
+        inst.to("init")
         noisy = {"acc_noise_std": 0.5, "gps_noise_std": 0.5, "enc_noise_std": 0.5, "gps_period": 0.1}
-        for name, value in noisy.items():
-            m.setReal([vr[name]], [value])
-        m.enterInitializationMode()
-        m.exitInitializationMode()
-        m.newDiscreteStates()
-        m.enterContinuousTimeMode()
+        inst.set_real(list(noisy), list(noisy.values()))
+        inst.on("ct")
         m.setTime(0.37)
         state = (3.0, 4.0, 0.5, 6.0, 0.1, -0.6)
-        inst.call("fmi2SetContinuousStates", reals(*state), NX)
-        sensors = [vr[s] for s in S.SENSORS]
-        readings = m.getReal(sensors)
-        m.setReal([vr["omega_l_cmd"], vr["omega_r_cmd"]], [2.0, 30.0])
-        assert m.getReal(sensors) == readings, "no sensor output depends on an input"
+        inst.call("set_states", reals(*state), NX)
+        readings = inst.get_real(S.SENSORS)
+        inst.set_real(["omega_l_cmd", "omega_r_cmd"], [2.0, 30.0])
+        assert inst.get_real(S.SENSORS) == readings, "no sensor output depends on an input"
         x, y, theta, v, v_lat, omega = state
-        gx, gy = m.getReal([vr["gps_px"], vr["gps_py"]])
-        gps = m.getReal([vr["gps_x"], vr["gps_y"]])
+        gx, gy = inst.get_real(["gps_px", "gps_py"])
+        gps = inst.get_real(["gps_x", "gps_y"])
         assert gps[0] == pytest.approx(x + math.cos(theta) * gx - math.sin(theta) * gy, abs=1e-12)
         assert gps[1] == pytest.approx(y + math.sin(theta) * gx + math.cos(theta) * gy, abs=1e-12)
-        r, b = m.getReal([vr["r"], vr["b"]])
-        enc = m.getReal([vr["enc_l"], vr["enc_r"]])
+        r, b = inst.get_real(["r", "b"])
+        enc = inst.get_real(["enc_l", "enc_r"])
         assert enc == pytest.approx([(v + b / 2 * omega) / r, (v - b / 2 * omega) / r], abs=1e-12)
-        assert m.getInteger([vr["gps_fix_count"]]) == [1]
-        saved = m.getFMUstate()
-        inst.call("fmi2SetContinuousStates", reals(*START), NX)
-        m.setFMUstate(saved)
+        assert (m.getInteger if inst.version == 2 else m.getInt32)([vr["gps_fix_count"]]) == [1]
+        get, put, free = ((m.getFMUstate, m.setFMUstate, m.freeFMUstate) if inst.version == 2
+                          else (m.getFMUState, m.setFMUState, m.freeFMUState))
+        saved = get()
+        inst.call("set_states", reals(*START), NX)
+        put(saved)
         back = reals(*[0.0] * NX)
-        inst.call("fmi2GetContinuousStates", back, NX)
+        inst.call("get_states", back, NX)
         assert list(back) == list(state)
-        m.freeFMUstate(saved)
+        free(saved)
     finally:
         inst.free()
 
 
-def test_a_state_of_one_interface_is_refused_by_an_instance_of_the_other(plant_fmu):
-    cs = Fmu(plant_fmu, instance_name="cs")
-    inst = MeInstance(plant_fmu)
+def state_functions(fmpy_fmu, version):
+    """get, serialize, free, deserialize of fmpy's FMU object of FMI `version` (2 or 3)."""
+    names = (("getFMUstate", "serializeFMUstate", "freeFMUstate", "deSerializeFMUstate") if version == 2
+             else ("getFMUState", "serializeFMUState", "freeFMUState", "deserializeFMUState"))
+    return [getattr(fmpy_fmu, n) for n in names]
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+def test_a_state_of_one_interface_is_refused_by_an_instance_of_the_other(version):
+    cs = Fmu(plant_of(version), instance_name="cs")
+    inst = MeInstance(plant_of(version))
     try:
         cs.initialize()
         cs.step(1e-3)
-        state = cs.slave.getFMUstate()
-        cs_bytes = bytes(cs.slave.serializeFMUstate(state))
-        cs.slave.freeFMUstate(state)
+        get, serialize, free, deserialize = state_functions(cs.slave, cs.version)
+        state = get()
+        cs_bytes = bytes(serialize(state))
+        free(state)
         inst.to("ct")
-        assert status(lambda i: i.model.deSerializeFMUstate(cs_bytes), inst) == ERROR
+        me_get, me_serialize, me_free, me_deserialize = state_functions(inst.model, inst.version)
+        assert status(lambda i: me_deserialize(cs_bytes), inst) == ERROR
         assert any("a state of Co-Simulation" in m for m in inst.errors()), inst.errors()
-        state = inst.model.getFMUstate()
-        me_bytes = bytes(inst.model.serializeFMUstate(state))
-        inst.model.freeFMUstate(state)
-        assert status(lambda f: f.slave.deSerializeFMUstate(me_bytes), cs) == ERROR
+        state = me_get()
+        me_bytes = bytes(me_serialize(state))
+        me_free(state)
+        assert status(lambda f: deserialize(me_bytes), cs) == ERROR
         assert any("a state of Model Exchange" in m for m in cs.errors()), cs.errors()
         cs.step(1e-3)  # both carry on
-        inst.call("fmi2SetContinuousStates", reals(*START), NX)
+        inst.call("set_states", reals(*START), NX)
     finally:
         inst.free()
         cs.free()
