@@ -117,7 +117,10 @@ def test_no_output_answers_an_input_in_step_mode_and_initialization_has_no_loop(
         i = int(unknown.get("index"))
         assert unknown.get("dependencies") is not None, name(i)
         if looped is None or name(i) in looped:
-            assert unknown.get("dependencies") == "", name(i)
+            # no input; the plant's also list the continuous states they read (Model Exchange)
+            listed = [int(k) for k in unknown.get("dependencies").split()]
+            assert not any(causality(k) == "input" for k in listed), name(i)
+            assert model == "TrackedVehiclePlant" or listed == [], name(i)
     initial = structure.find("InitialUnknowns")
     calculated = sum(v.get("causality") == "calculatedParameter" for v in variables)
     # (with Model Exchange, the plant's, also the state derivatives: docs/fmus.md)

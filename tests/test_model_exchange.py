@@ -449,10 +449,17 @@ PROBE_STATE = (3.0, 4.0, 0.5, 6.0, 0.1, -0.6)
 PROBE_INPUTS = (20.0, 25.0, 3000.0, 3500.0)
 
 
-def probed_dependencies(version, actuation):
-    """What each Real output of the ME plant in Continuous-Time Mode reads, by finite differences:
-    output name -> the inputs and states whose perturbation (1e-6 relative, at least 1e-6) changes
-    it at all (no tolerance: an output that does not read a variable is bit-for-bit unchanged)."""
+#: A point near rest (track speeds inside the regularisation of the motion resistance's sign, the
+#: footprint's slip velocities inside that of the lateral friction), with the GPS antenna off C:
+#: the resistances then read the track speeds, and the GPS the heading through the lever arm.
+NEAR_REST = ((3.0, 4.0, 0.5, 1e-4, 2e-5, -1e-4), {"gps_px": 0.6, "gps_py": -0.3})
+
+
+def probed_dependencies(version, actuation, state=PROBE_STATE, parameters=None):
+    """What each Real output of the ME plant in Continuous-Time Mode reads, by finite differences
+    at `state` (with the Real `parameters` set): output name -> the inputs and states whose
+    perturbation (1e-6 relative, at least 1e-6) changes it at all (no tolerance: an output that
+    does not read a variable is bit-for-bit unchanged)."""
     inst = MeInstance(plant_of(version))
     md = fmpy.read_model_description(str(plant_of(version)))
     outputs = [v.name for v in md.modelVariables if v.causality == "output" and v.type in ("Real", "Float64")]
@@ -461,6 +468,8 @@ def probed_dependencies(version, actuation):
             inst.model.setupExperiment(startTime=0.0)
         setter = inst.model.setInteger if inst.version == 2 else inst.model.setInt64
         setter([inst.vr["actuation"]], [actuation])
+        if parameters:
+            inst.set_real(list(parameters), list(parameters.values()))
         inst.model.enterInitializationMode(**({} if inst.version == 2 else {"startTime": 0.0}))
         inst.on("ct")
         inst.model.setTime(0.37)
@@ -470,11 +479,11 @@ def probed_dependencies(version, actuation):
             inst.set_real(INPUTS, list(inputs))
             return dict(zip(outputs, inst.get_real(outputs)))
 
-        base = read(PROBE_STATE, PROBE_INPUTS)
+        base = read(state, PROBE_INPUTS)
         assert all(math.isfinite(v) for v in base.values()), base
         found = {o: set() for o in outputs}
         for k, name in enumerate(STATES + INPUTS):
-            states, inputs = list(PROBE_STATE), list(PROBE_INPUTS)
+            states, inputs = list(state), list(PROBE_INPUTS)
             point = states if k < NX else inputs
             j = k if k < NX else k - NX
             point[j] += max(1e-6, 1e-6 * abs(point[j]))
@@ -507,12 +516,15 @@ def test_under_me_no_output_reads_an_input_its_model_structure_does_not_list(ver
     assert set().union(*found.values()) & set(INPUTS) == set(active), found
 
 
-@pytest.mark.xfail(strict=True, reason="known gap (docs/fmus.md, Model Exchange): the outputs' dependencies are "
-                   "those of Co-Simulation (inputs only) in 2.0 and 3.0; under Model Exchange they also read the "
-                   "continuous states, which the 2.0 description cannot list without changing the Co-Simulation one")
 @pytest.mark.parametrize("version", VERSIONS)
 def test_under_me_the_model_structure_lists_the_states_each_output_reads(version):
+    """The continuous states each output's ModelStructure entry lists are those a perturbation
+    changes it with, at the moving point or near rest, under either actuation: none missing (an
+    importer sorting its equations would read the output too early) and none too many."""
     declared = declared_dependencies(version)
-    found = probed_dependencies(version, 0)
-    missing = {o: sorted(found[o] & set(STATES) - declared[o]) for o in found if declared[o] is not None}
-    assert {o: m for o, m in missing.items() if m} == {}
+    found = {o: set() for o in declared if o != "gps_fix_count"}
+    for actuation in (0, 1):
+        for state, parameters in [(PROBE_STATE, None), NEAR_REST]:
+            for o, reads in probed_dependencies(version, actuation, state, parameters).items():
+                found[o] |= reads & set(STATES)
+    assert {o: sorted(found[o]) for o in found} == {o: sorted(declared[o] & set(STATES)) for o in found}

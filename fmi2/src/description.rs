@@ -19,6 +19,11 @@ pub fn model_description<M: Model>() -> ModelDescription {
         vars.iter().position(|v| v.name == name).unwrap_or_else(|| panic!("dependency on unknown variable '{name}'"))
             as u32
     };
+    for v in &vars {
+        if let Some(s) = v.reads_states.iter().find(|s| !M::continuous_states().iter().any(|c| c.state == **s)) {
+            panic!("output '{}' reads '{s}', which is not a continuous state", v.name);
+        }
+    }
     let variables = vars
         .iter()
         .enumerate()
@@ -50,7 +55,11 @@ pub fn model_description<M: Model>() -> ModelDescription {
                 initial: v.initial,
                 attributes,
                 start: has_start.then_some(start),
-                output_dependencies: v.depends_on.as_ref().map(|names| names.iter().map(|n| vr_of(n)).collect()),
+                output_dependencies: v.depends_on.as_ref().map(|inputs| {
+                    let mut vrs: Vec<u32> = inputs.iter().chain(&v.reads_states).map(|n| vr_of(n)).collect();
+                    vrs.sort_unstable();
+                    vrs
+                }),
                 initial_dependencies: v.initial_dependencies().map(|names| names.iter().map(|n| vr_of(n)).collect()),
             }
         })

@@ -69,6 +69,9 @@ pub struct Variable<M> {
     /// For outputs: names of the inputs it depends on in initialization mode, when they differ
     /// from `depends_on` (`None`: the same as `depends_on`).
     pub initially_depends_on: Option<Vec<&'static str>>,
+    /// For outputs of a model with continuous states: names of the states it reads (Model
+    /// Exchange's other knowns), listed with `depends_on` among its `Outputs` dependencies.
+    pub reads_states: Vec<&'static str>,
     /// For Real parameters and inputs: a check beyond `min` and `max` that a value must pass where
     /// it is set ([`Variable::accepting`]); `Err` says why it is refused.
     pub accepts: Option<RealCheck>,
@@ -94,6 +97,7 @@ impl<M> Variable<M> {
             access,
             depends_on: None,
             initially_depends_on: None,
+            reads_states: Vec::new(),
             accepts: None,
         }
     }
@@ -332,6 +336,15 @@ impl<M> Variable<M> {
     /// Declares the inputs this output depends on directly (empty: none).
     pub fn depends_on(mut self, inputs: &[&'static str]) -> Self {
         self.depends_on = Some(inputs.to_vec());
+        self
+    }
+
+    /// Declares the continuous states (`Model::continuous_states`) this output reads: with
+    /// the inputs of [`Variable::depends_on`], what its value is a function of under Model Exchange
+    /// (the standard's knowns: inputs and continuous states). Not a dependency in initialization
+    /// mode, where the states are unknowns themselves.
+    pub fn reads_states(mut self, states: &[&'static str]) -> Self {
+        self.reads_states = states.to_vec();
         self
     }
 

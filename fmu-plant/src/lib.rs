@@ -291,6 +291,12 @@ impl Model for TrackedVehiclePlant {
         let rads = Some("rad/s");
         let n = Some("N");
         let ms2 = Some("m/s2");
+        // `reads_states`: the continuous states each output is a function of (with its inputs)
+        // under Model Exchange, whatever the parameters: the track speeds `v -+ (b/2) omega` behind
+        // the slips, tractive forces, resistances (their regularised sign) and encoders; the
+        // footprint's slip velocities `v_lat -+ omega l/2` behind F_y and M_z; the accelerometers'
+        // specific force of the twist held, `-omega v_lat - omega^2 r_x`, `omega v - omega^2 r_y`;
+        // the GPS antenna through its lever arm, `[x, y] + R(theta) p`.
         let mut variables = vec![
             // Inputs.
             bind!(Variable::input("omega_l_cmd", "Left sprocket angular velocity command (actuation = 0); the start value 15.12 rad/s with omega_r_cmd = 16.88 rad/s is the paper's steady turn (8 m/s, -0.8 rad/s)", rads), |s: Self| &mut s.cmd.omega_l),
@@ -298,37 +304,37 @@ impl Model for TrackedVehiclePlant {
             bind!(Variable::input("F_l_cmd", "Left tractive force command (actuation = 1)", n), |s: Self| &mut s.cmd.f_l),
             bind!(Variable::input("F_r_cmd", "Right tractive force command (actuation = 1)", n), |s: Self| &mut s.cmd.f_r),
             // Outputs: pose and twist of C.
-            bind!(Variable::output("x", "Inertial x of the centre of mass C", m), |s: Self| s.out.planar.pose.x).depends_on(&[]),
-            bind!(Variable::output("y", "Inertial y of the centre of mass C", m), |s: Self| s.out.planar.pose.y).depends_on(&[]),
-            bind!(Variable::output("theta", "Heading: angle from the inertial x axis to the body x axis (positive when the left track runs faster)", rad), |s: Self| s.out.planar.pose.theta).depends_on(&[]),
-            bind!(Variable::output("v", "Body-frame forward velocity of C", ms), |s: Self| s.out.planar.twist.v).depends_on(&[]),
-            bind!(Variable::output("v_lat", "Body-frame lateral velocity of C (positive towards body +y)", ms), |s: Self| s.out.planar.twist.v_lat).depends_on(&[]),
-            bind!(Variable::output("omega", "Yaw rate theta_dot", rads), |s: Self| s.out.planar.twist.omega).depends_on(&[]),
-            bind!(Variable::output("alpha", "Slip angle atan(v_lat / v) (eq. 1a)", rad), |s: Self| s.out.alpha).depends_on(&[]),
-            bind!(Variable::output("beta", "Direction of travel theta + alpha (eq. 36)", rad), |s: Self| s.out.beta).depends_on(&[]),
-            bind!(Variable::output("u_icr", "Offset of the instantaneous centre ahead of C, -v_lat/omega (eq. 13), regularised at omega = 0", m), |s: Self| s.out.u_icr).depends_on(&[]),
+            bind!(Variable::output("x", "Inertial x of the centre of mass C", m), |s: Self| s.out.planar.pose.x).depends_on(&[]).reads_states(&["x"]),
+            bind!(Variable::output("y", "Inertial y of the centre of mass C", m), |s: Self| s.out.planar.pose.y).depends_on(&[]).reads_states(&["y"]),
+            bind!(Variable::output("theta", "Heading: angle from the inertial x axis to the body x axis (positive when the left track runs faster)", rad), |s: Self| s.out.planar.pose.theta).depends_on(&[]).reads_states(&["theta"]),
+            bind!(Variable::output("v", "Body-frame forward velocity of C", ms), |s: Self| s.out.planar.twist.v).depends_on(&[]).reads_states(&["v"]),
+            bind!(Variable::output("v_lat", "Body-frame lateral velocity of C (positive towards body +y)", ms), |s: Self| s.out.planar.twist.v_lat).depends_on(&[]).reads_states(&["v_lat"]),
+            bind!(Variable::output("omega", "Yaw rate theta_dot", rads), |s: Self| s.out.planar.twist.omega).depends_on(&[]).reads_states(&["omega"]),
+            bind!(Variable::output("alpha", "Slip angle atan(v_lat / v) (eq. 1a)", rad), |s: Self| s.out.alpha).depends_on(&[]).reads_states(&["v", "v_lat"]),
+            bind!(Variable::output("beta", "Direction of travel theta + alpha (eq. 36)", rad), |s: Self| s.out.beta).depends_on(&[]).reads_states(&["theta", "v", "v_lat"]),
+            bind!(Variable::output("u_icr", "Offset of the instantaneous centre ahead of C, -v_lat/omega (eq. 13), regularised at omega = 0", m), |s: Self| s.out.u_icr).depends_on(&[]).reads_states(&["v_lat", "omega"]),
             // Outputs: track-terrain interaction.
-            bind!(Variable::output("sigma_l", "Left track slip ratio (eq. 2a; in [-1, 1], negative when braking)", None), |s: Self| s.out.forces.sigma_l).depends_on(&["omega_l_cmd", "F_l_cmd"]),
-            bind!(Variable::output("sigma_r", "Right track slip ratio (eq. 2b; in [-1, 1], negative when braking)", None), |s: Self| s.out.forces.sigma_r).depends_on(&["omega_r_cmd", "F_r_cmd"]),
-            bind!(Variable::output("F_l", "Tractive force developed by the left track (eq. 23)", n), |s: Self| s.out.forces.f_l).depends_on(&["omega_l_cmd", "F_l_cmd"]),
-            bind!(Variable::output("F_r", "Tractive force developed by the right track (eq. 23)", n), |s: Self| s.out.forces.f_r).depends_on(&["omega_r_cmd", "F_r_cmd"]),
-            bind!(Variable::output("R_l", "Longitudinal motion resistance of the left track (eq. 24), opposing its motion", n), |s: Self| s.out.forces.r_l).depends_on(&[]),
-            bind!(Variable::output("R_r", "Longitudinal motion resistance of the right track (eq. 24), opposing its motion", n), |s: Self| s.out.forces.r_r).depends_on(&[]),
-            bind!(Variable::output("F_y", "Lateral friction force on the vehicle (eq. 25)", n), |s: Self| s.out.forces.f_y).depends_on(&[]),
-            bind!(Variable::output("M_z", "Lateral friction moment on the vehicle about C (eq. 27, sign corrected: opposes rotation)", Some("N.m")), |s: Self| s.out.forces.m_z).depends_on(&[]),
-            bind!(Variable::output("V_l", "Forward speed of the left track, v + (b/2) omega", ms), |s: Self| s.out.v_l).depends_on(&[]),
-            bind!(Variable::output("V_r", "Forward speed of the right track, v - (b/2) omega", ms), |s: Self| s.out.v_r).depends_on(&[]),
+            bind!(Variable::output("sigma_l", "Left track slip ratio (eq. 2a; in [-1, 1], negative when braking)", None), |s: Self| s.out.forces.sigma_l).depends_on(&["omega_l_cmd", "F_l_cmd"]).reads_states(&["v", "omega"]),
+            bind!(Variable::output("sigma_r", "Right track slip ratio (eq. 2b; in [-1, 1], negative when braking)", None), |s: Self| s.out.forces.sigma_r).depends_on(&["omega_r_cmd", "F_r_cmd"]).reads_states(&["v", "omega"]),
+            bind!(Variable::output("F_l", "Tractive force developed by the left track (eq. 23)", n), |s: Self| s.out.forces.f_l).depends_on(&["omega_l_cmd", "F_l_cmd"]).reads_states(&["v", "omega"]),
+            bind!(Variable::output("F_r", "Tractive force developed by the right track (eq. 23)", n), |s: Self| s.out.forces.f_r).depends_on(&["omega_r_cmd", "F_r_cmd"]).reads_states(&["v", "omega"]),
+            bind!(Variable::output("R_l", "Longitudinal motion resistance of the left track (eq. 24), opposing its motion", n), |s: Self| s.out.forces.r_l).depends_on(&[]).reads_states(&["v", "omega"]),
+            bind!(Variable::output("R_r", "Longitudinal motion resistance of the right track (eq. 24), opposing its motion", n), |s: Self| s.out.forces.r_r).depends_on(&[]).reads_states(&["v", "omega"]),
+            bind!(Variable::output("F_y", "Lateral friction force on the vehicle (eq. 25)", n), |s: Self| s.out.forces.f_y).depends_on(&[]).reads_states(&["v_lat", "omega"]),
+            bind!(Variable::output("M_z", "Lateral friction moment on the vehicle about C (eq. 27, sign corrected: opposes rotation)", Some("N.m")), |s: Self| s.out.forces.m_z).depends_on(&[]).reads_states(&["v_lat", "omega"]),
+            bind!(Variable::output("V_l", "Forward speed of the left track, v + (b/2) omega", ms), |s: Self| s.out.v_l).depends_on(&[]).reads_states(&["v", "omega"]),
+            bind!(Variable::output("V_r", "Forward speed of the right track, v - (b/2) omega", ms), |s: Self| s.out.v_r).depends_on(&[]).reads_states(&["v", "omega"]),
             // Outputs: sensors (exact unless the noise parameters are set).
-            bind!(Variable::output("acc1_x", "Reading of accelerometer 1, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[0][0]).depends_on(NO_DEPS),
-            bind!(Variable::output("acc1_y", "Reading of accelerometer 1, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[0][1]).depends_on(NO_DEPS),
-            bind!(Variable::output("acc2_x", "Reading of accelerometer 2, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[1][0]).depends_on(NO_DEPS),
-            bind!(Variable::output("acc2_y", "Reading of accelerometer 2, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[1][1]).depends_on(NO_DEPS),
-            bind!(Variable::output("acc3_x", "Reading of accelerometer 3, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[2][0]).depends_on(NO_DEPS),
-            bind!(Variable::output("acc3_y", "Reading of accelerometer 3, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[2][1]).depends_on(NO_DEPS),
-            bind!(Variable::output("gps_x", "GPS antenna inertial x: x + (R(theta) [gps_px, gps_py])_x, held over gps_period, with noise", m), |s: Self| s.out.gps[0]).depends_on(NO_DEPS),
-            bind!(Variable::output("gps_y", "GPS antenna inertial y: y + (R(theta) [gps_px, gps_py])_y, held over gps_period, with noise", m), |s: Self| s.out.gps[1]).depends_on(NO_DEPS),
-            bind!(Variable::output("enc_l", "Left track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", rads), |s: Self| s.out.enc[0]).depends_on(NO_DEPS),
-            bind!(Variable::output("enc_r", "Right track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", rads), |s: Self| s.out.enc[1]).depends_on(NO_DEPS),
+            bind!(Variable::output("acc1_x", "Reading of accelerometer 1, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[0][0]).depends_on(NO_DEPS).reads_states(&["v_lat", "omega"]),
+            bind!(Variable::output("acc1_y", "Reading of accelerometer 1, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[0][1]).depends_on(NO_DEPS).reads_states(&["v", "omega"]),
+            bind!(Variable::output("acc2_x", "Reading of accelerometer 2, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[1][0]).depends_on(NO_DEPS).reads_states(&["v_lat", "omega"]),
+            bind!(Variable::output("acc2_y", "Reading of accelerometer 2, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[1][1]).depends_on(NO_DEPS).reads_states(&["v", "omega"]),
+            bind!(Variable::output("acc3_x", "Reading of accelerometer 3, body-frame x axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[2][0]).depends_on(NO_DEPS).reads_states(&["v_lat", "omega"]),
+            bind!(Variable::output("acc3_y", "Reading of accelerometer 3, body-frame y axis: specific force on level ground, mean over the last communication step (acc_point_sample = true: value at the communication point); before the first step, that of the initial twist held steady", ms2), |s: Self| s.out.acc[2][1]).depends_on(NO_DEPS).reads_states(&["v", "omega"]),
+            bind!(Variable::output("gps_x", "GPS antenna inertial x: x + (R(theta) [gps_px, gps_py])_x, held over gps_period, with noise", m), |s: Self| s.out.gps[0]).depends_on(NO_DEPS).reads_states(&["x", "theta"]),
+            bind!(Variable::output("gps_y", "GPS antenna inertial y: y + (R(theta) [gps_px, gps_py])_y, held over gps_period, with noise", m), |s: Self| s.out.gps[1]).depends_on(NO_DEPS).reads_states(&["y", "theta"]),
+            bind!(Variable::output("enc_l", "Left track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", rads), |s: Self| s.out.enc[0]).depends_on(NO_DEPS).reads_states(&["v", "omega"]),
+            bind!(Variable::output("enc_r", "Right track encoder: sprocket angular velocity over the last communication step (actuation = 1: the speed that produces the developed slip); before the first step, the initial track speed / r (no slip)", rads), |s: Self| s.out.enc[1]).depends_on(NO_DEPS).reads_states(&["v", "omega"]),
             // Parameters: actuation.
             bind!(Variable::enumeration_parameter("actuation", "sprocket_speed (0, default): sprocket speeds drive the tracks through slip (Fig. 4); force (1): commanded tractive forces act directly (the paper's ideal loop)", ACTUATION), |s: Self| &mut s.actuation),
             bind!(Variable::boolean_parameter("lateral_slip", "true: the vehicle slides sideways under the footprint friction (eq. 20b, default); false: the nonholonomic constraint (13) with u = 0 holds exactly, v_lat = 0 (the reduced model 33 the paper's controller was designed on)"), |s: Self| &mut s.lateral_slip),

@@ -159,16 +159,15 @@ fn sensor_variables_are_declared_with_their_dependencies() {
     let find = |name: &str| md.variables.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("{name} missing"));
     let cmds: Vec<u32> =
         ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"].iter().map(|n| find(n).value_reference).collect();
-    for name in ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "enc_l", "enc_r"] {
+    let states: Vec<u32> = crate::CONTINUOUS_STATES.iter().map(|c| find(c.state).value_reference).collect();
+    assert_eq!(cmds.len(), 4);
+    for name in ["acc1_x", "acc1_y", "acc2_x", "acc2_y", "acc3_x", "acc3_y", "enc_l", "enc_r", "gps_x", "gps_y"] {
         let v = find(name);
         assert_eq!(v.causality, Causality::Output, "{name}");
-        // Read under the drive of the last step: no direct feedthrough.
-        assert_eq!(v.output_dependencies, Some(vec![]), "{name}");
-        assert!(!cmds.is_empty());
-    }
-    for name in ["gps_x", "gps_y"] {
-        assert_eq!(find(name).causality, Causality::Output);
-        assert_eq!(find(name).output_dependencies, Some(vec![]), "{name}");
+        // Read under the drive of the last step: no direct feedthrough; under Model Exchange a
+        // function of the continuous states (which ones: tests/test_model_exchange.py probes them)
+        let deps = v.output_dependencies.as_ref().unwrap_or_else(|| panic!("{name}: every known"));
+        assert!(!deps.is_empty() && deps.iter().all(|d| states.contains(d)), "{name}: {deps:?}");
     }
     // Mean over the step by default; the description says what each value means.
     let point = find("acc_point_sample");

@@ -141,7 +141,7 @@ pub fn to_xml(md: &ModelDescription, instantiation_token: &str) -> String {
     let _ = writeln!(x, "  <ModelStructure>");
     for i in md.output_indices() {
         let v = &md.variables[i - 1];
-        unknown(&mut x, "Output", v, v.output_dependencies.as_ref().map(|d| inputs_among(md, d)));
+        unknown(&mut x, "Output", v, v.output_dependencies.as_ref().map(|d| knowns_among(md, d)));
     }
     for i in md.derivative_indices() {
         unknown(&mut x, "ContinuousStateDerivative", &md.variables[i - 1], None);
@@ -305,11 +305,15 @@ fn unknown(x: &mut String, element: &str, v: &ScalarVariable, dependencies: Opti
     let _ = writeln!(x, "    <{element} valueReference=\"{}\"{deps}/>", v.value_reference);
 }
 
-/// The inputs among the value references `deps`, by value reference, in the variables' order.
-fn inputs_among(md: &ModelDescription, deps: &[u32]) -> Vec<u32> {
+/// The knowns of an output among the value references `deps`: the inputs and (Model Exchange)
+/// the continuous states, by value reference, in the variables' order.
+fn knowns_among(md: &ModelDescription, deps: &[u32]) -> Vec<u32> {
     md.variables
         .iter()
-        .filter(|v| v.causality == Causality::Input && deps.contains(&v.value_reference))
+        .filter(|v| {
+            (v.causality == Causality::Input || md.is_continuous_state(v.value_reference))
+                && deps.contains(&v.value_reference)
+        })
         .map(|v| v.value_reference)
         .collect()
 }

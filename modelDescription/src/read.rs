@@ -109,9 +109,11 @@ fn description(doc: &Document) -> Result<ModelDescription, String> {
         stop_time: time(&e.stop_time, "stopTime")?,
         step_size: time(&e.step_size, "stepSize")?,
     };
+    let model_exchange = model_exchange(doc)?;
+    let states: Vec<u32> = model_exchange.iter().flat_map(|me| me.states.iter().map(|&(s, _)| s)).collect();
     for (unknown, initial) in [(&doc.model_structure.outputs, false), (&doc.model_structure.initial_unknowns, true)] {
         for u in &unknown.unknowns {
-            dependencies(u, initial, &mut variables)?;
+            dependencies(u, initial, &states, &mut variables)?;
         }
     }
     Ok(ModelDescription {
@@ -131,7 +133,7 @@ fn description(doc: &Document) -> Result<ModelDescription, String> {
             can_get_and_set_fmu_state: capability(&cs.can_get_and_set_fmu_state, "canGetAndSetFMUstate")?,
             can_serialize_fmu_state: capability(&cs.can_serialize_fmu_state, "canSerializeFMUstate")?,
         },
-        model_exchange: model_exchange(doc)?,
+        model_exchange,
         log_categories: doc
             .log_categories
             .categories
@@ -252,9 +254,10 @@ fn variable(index: usize, v: &ScalarVariableXml, types: &[SimpleType]) -> Result
 }
 
 /// Records the dependencies of the unknown `u` (of `Outputs`, or of `InitialUnknowns` when
-/// `initial`) on its variable, as the value references of the inputs among them (the knowns of
-/// initialization mode besides the inputs follow from the variables).
-fn dependencies(u: &UnknownXml, initial: bool, variables: &mut [ScalarVariable]) -> Result<(), String> {
+/// `initial`) on its variable, as the value references of the inputs among them and, for an
+/// output, of the continuous `states` (the knowns of initialization mode besides the inputs follow
+/// from the variables).
+fn dependencies(u: &UnknownXml, initial: bool, states: &[u32], variables: &mut [ScalarVariable]) -> Result<(), String> {
     let section = if initial { "InitialUnknowns" } else { "Outputs" };
     let what = || format!("ModelStructure {section}, Unknown index {}", u.index);
     let in_range = |index: usize| (1..=variables.len()).contains(&index);
@@ -271,10 +274,14 @@ fn dependencies(u: &UnknownXml, initial: bool, variables: &mut [ScalarVariable])
                     return Err(format!("{}: dependency {index} is not a variable's index", what()));
                 }
                 let v = &variables[index - 1];
-                if v.causality == Causality::Input {
+                if v.causality == Causality::Input || (!initial && states.contains(&v.value_reference)) {
                     vrs.push(v.value_reference);
                 } else if !initial {
-                    return Err(format!("{}: dependency {index} ('{}') is not an input", what(), v.name));
+                    return Err(format!(
+                        "{}: dependency {index} ('{}') is neither an input nor a continuous state",
+                        what(),
+                        v.name
+                    ));
                 }
             }
             Some(vrs)
@@ -366,7 +373,7 @@ mod tests {
             (
                 "<Unknown index=\"4\" dependencies=\"2\"/>",
                 "<Unknown index=\"4\" dependencies=\"1\"/>",
-                "('p') is not an input",
+                "('p') is neither an input nor a continuous state",
             ),
             ("name=\"u\"", "name=\"p\"", "duplicate variable name"),
             ("canInterpolateInputs=\"false\"", "canInterpolateInputs=\"true\"", "CoSimulation is not what"),

@@ -174,7 +174,8 @@ fn check_attributes(v: &ScalarVariable, err: &mut impl FnMut(String)) {
 }
 
 /// Whether only outputs (and, for initial dependencies, calculated parameters) of `md` declare
-/// dependencies, and only on inputs.
+/// dependencies, and only on inputs (outputs also on the continuous states of Model Exchange,
+/// the standard's other knowns).
 fn check_dependencies(md: &ModelDescription, v: &ScalarVariable, err: &mut impl FnMut(String)) {
     use Causality as C;
     if v.output_dependencies.is_some() && v.causality != C::Output {
@@ -194,12 +195,15 @@ fn check_dependencies(md: &ModelDescription, v: &ScalarVariable, err: &mut impl 
              declare initial dependencies"
             .into());
     }
-    for deps in [&v.output_dependencies, &v.initial_dependencies].into_iter().flatten() {
-        for vr in deps {
-            let is_input = md.variables.iter().any(|w| w.value_reference == *vr && w.causality == C::Input);
-            if !is_input {
-                err(format!("depends on value reference {vr}, which is not an input"));
-            }
+    let is_input = |vr: u32| md.variables.iter().any(|w| w.value_reference == vr && w.causality == C::Input);
+    for vr in v.output_dependencies.iter().flatten() {
+        if !is_input(*vr) && !md.is_continuous_state(*vr) {
+            err(format!("depends on value reference {vr}, which is neither an input nor a continuous state"));
+        }
+    }
+    for vr in v.initial_dependencies.iter().flatten() {
+        if !is_input(*vr) {
+            err(format!("depends on value reference {vr}, which is not an input"));
         }
     }
 }

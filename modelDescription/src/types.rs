@@ -237,6 +237,12 @@ pub struct ModelDescription {
 }
 
 impl ModelDescription {
+    /// Whether value reference `vr` is a continuous state of Model Exchange (one of the knowns an
+    /// output may depend on, with the inputs).
+    pub fn is_continuous_state(&self, vr: u32) -> bool {
+        self.model_exchange.iter().flat_map(|me| me.states.iter()).any(|&(s, _)| s == vr)
+    }
+
     /// 1-based indices (into `variables`) of every output, ascending.
     pub fn output_indices(&self) -> Vec<usize> {
         self.indices_where(|v| v.causality == Causality::Output)

@@ -238,9 +238,13 @@ fn index_list(md: &ModelDescription, keep: impl Fn(&ScalarVariable) -> bool) -> 
     indices.join(" ")
 }
 
-/// The inputs among the value references `deps`, as a `dependencies` list.
+/// The knowns among the value references `deps` (the inputs and the continuous states of Model
+/// Exchange), as a `dependencies` list.
 fn dependency_list(md: &ModelDescription, deps: &[u32]) -> String {
-    index_list(md, |v| v.causality == Causality::Input && deps.contains(&v.value_reference))
+    index_list(md, |v| {
+        (v.causality == Causality::Input || md.is_continuous_state(v.value_reference))
+            && deps.contains(&v.value_reference)
+    })
 }
 
 /// The knowns of initialization mode an initial unknown depends on: the inputs `deps` (value
@@ -483,7 +487,11 @@ pub(crate) mod tests {
                     md.variables[0].attributes = TypeAttributes::Real { unit: Some("furlong"), min: None, max: None }
                 }),
             ),
-            ("not an input", Box::new(|md| md.variables[3].output_dependencies = Some(vec![0]))),
+            (
+                "neither an input nor a continuous state",
+                Box::new(|md| md.variables[3].output_dependencies = Some(vec![0])),
+            ),
+            ("which is not an input", Box::new(|md| md.variables[3].initial_dependencies = Some(vec![0]))),
             ("no description", Box::new(|md| md.variables[0].description.clear())),
         ];
         assert!(crate::rules::check(&sample()).is_empty());

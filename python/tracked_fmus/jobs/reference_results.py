@@ -124,8 +124,10 @@ def replay(fmu: pathlib.Path, inputs):
 
 
 def feedthrough(fmu: pathlib.Path) -> list[str]:
-    """Outputs the model structure says depend directly on inputs."""
-    return [u.variable.name for u in read_model_description(str(fmu)).outputs if u.dependencies]
+    """Outputs the model structure says depend directly on inputs (under Model Exchange the
+    plant's outputs also list the continuous states they read: those are no feedthrough)."""
+    return [u.variable.name for u in read_model_description(str(fmu)).outputs
+            if u.dependencies is None or any(d.causality == "input" for d in u.dependencies)]
 
 
 def scale(column) -> float:
