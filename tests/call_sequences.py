@@ -731,6 +731,8 @@ class SequenceME(MeCalls, Sequence):
         return [(0.04, self.setup),
                 (0.07, lambda: self.lifecycle("enter", "fmi2EnterInitializationMode", "InitializationMode")),
                 *self.me_actions("fmi2ExitInitializationMode")]
+
+
 class SequenceME3(MeCalls, Sequence3):
     """Model Exchange of a 3.0 archive through the fmi3 functions (see the module)."""
 
