@@ -5,6 +5,7 @@ logged reason, never a crash."""
 import ctypes
 import dataclasses
 import math
+import re
 import subprocess
 import sys
 import textwrap
@@ -37,6 +38,24 @@ def fmus3():
     for name in MODELS:
         fmi3_path(name)
     return DIST / "fmi3"
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_each_archives_documentation_names_its_own_version_and_types(name):
+    pages = {}
+    for version, path in (("2.0", fmu_path(name)), ("3.0", fmi3_path(name))):
+        with zipfile.ZipFile(path) as z:
+            pages[version] = z.read("documentation/index.html").decode()
+    interfaces = "Co-Simulation and Model Exchange" if name == "TrackedVehiclePlant" else "Co-Simulation,"
+    assert f"FMI 2.0 {interfaces}" in pages["2.0"] and "GUID" in pages["2.0"]
+    assert f"FMI 3.0 {interfaces}" in pages["3.0"] and "instantiation token" in pages["3.0"]
+    # the variable table's type column, in each version's names
+    for version, present, absent in (("2.0", ("Real",), ("Float64", "Int32")), ("3.0", ("Float64",), ("Real", "Integer"))):
+        cells = set(re.findall(r"</td><td>([A-Za-z0-9]*)</td><td>", pages[version]))
+        assert set(present) <= cells and not set(absent) & cells, (version, sorted(cells))
+    # the rest is the same page
+    strip = lambda page: re.sub(r"<td>(Float64|Real|Int32|Integer)</td>", "<td>T</td>", page.split("Default experiment")[1])  # noqa: E731
+    assert strip(pages["2.0"]) == strip(pages["3.0"])
 
 
 @pytest.mark.parametrize("name", MODELS)

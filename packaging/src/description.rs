@@ -10,6 +10,8 @@ pub struct Description {
     pub model_identifier: String,
     pub description: String,
     pub guid: String,
+    /// Whether the model offers Model Exchange besides Co-Simulation.
+    pub model_exchange: bool,
     pub generation_tool: String,
     pub default_experiment: Vec<(String, String)>,
     pub variables: Vec<Variable>,
@@ -76,6 +78,7 @@ pub fn parse(xml: &str) -> Result<Description, String> {
         model_identifier: md.co_simulation.model_identifier,
         description: md.description,
         guid,
+        model_exchange: md.model_exchange.is_some(),
         generation_tool: md.generation_tool,
         default_experiment: [("startTime", e.start_time), ("stopTime", e.stop_time), ("stepSize", e.step_size)]
             .into_iter()

@@ -201,20 +201,24 @@ fn package(args: &Args, crate_dir: &Path) -> Result<(PathBuf, description::Descr
     let md = description::parse(&xml)?;
     let prose_path = crate_dir.join("doc/model.html");
     let prose = std::fs::read_to_string(&prose_path).map_err(|e| format!("{}: {e}", prose_path.display()))?;
-    let html = docs::render(&md, &prose);
-    let mut documentation = vec![("documentation/index.html".to_string(), html.into_bytes())];
-    documentation.extend(licences(args, crate_dir, &crate_name, &md.model_identifier)?);
+    let licences = licences(args, crate_dir, &crate_name, &md.model_identifier)?;
+    let documentation = |standard| {
+        let html = docs::render(&md, &prose, standard);
+        let mut files = vec![("documentation/index.html".to_string(), html.into_bytes())];
+        files.extend(licences.iter().cloned());
+        files
+    };
     std::fs::create_dir_all(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let fmu = args.out.join(format!("{}.fmu", md.model_identifier));
     let binary = std::fs::read(&lib).map_err(|e| format!("{}: {e}", lib.display()))?;
-    archive::write(&fmu, &md.model_identifier, &xml, args.platform, &binary, &documentation)?;
-    package_fmi3(args, &lib, &md.model_identifier, &binary, &documentation)?;
+    archive::write(&fmu, &md.model_identifier, &xml, args.platform, &binary, &documentation(docs::Standard::Fmi2))?;
+    package_fmi3(args, &lib, &md.model_identifier, &binary, &documentation(docs::Standard::Fmi3))?;
     Ok((fmu, md))
 }
 
 /// Writes `fmi3/<modelIdentifier>.fmu` beside the 2.0 archive: the same library (which exports
 /// the FMI 3.0 functions too) under `binaries/<arch>-<sys>/`, the 3.0 `modelDescription.xml` it
-/// writes, and the same documentation.
+/// writes, and its documentation (the 2.0 archive's, in 3.0 terms).
 fn package_fmi3(
     args: &Args,
     lib: &Path,

@@ -371,6 +371,7 @@ mod tests {
             model_identifier: identifier.into(),
             description: String::new(),
             guid: String::new(),
+            model_exchange: false,
             generation_tool: String::new(),
             default_experiment: Vec::new(),
             variables,
