@@ -488,34 +488,12 @@ class MeFmu:
     through the package's logger routing."""
 
     def __init__(self, fmu_path: pathlib.Path, instance_name: str, logging_on: bool):
-        from fmpy.fmi2 import FMU2Model
-        from fmpy.fmi3 import FMU3Model
+        from tracked_fmus.cosim.fmu import model_exchange_model
 
-        from tracked_fmus.cosim import fmu as F
-
-        md, unzipdir = F.unpacked(fmu_path)
-        self.description, self.messages, self._id = md, [], None
+        self.messages = []
+        md, self.slave = model_exchange_model(self, fmu_path, instance_name, logging_on)
+        self.description = md
         self.variables = {v.name: v for v in md.modelVariables}
-        args = dict(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.modelExchange.modelIdentifier,
-                    instanceName=instance_name)
-        if md.fmiVersion.startswith("3"):
-            self.slave = FMU3Model(**args)
-            self.slave.instantiate(loggingOn=logging_on, logMessage=lambda env, status, category, message: self._log(
-                env, instance_name.encode(), status, category, message))
-            return
-        F._next_id += 1
-        self._id = F._next_id
-        F._by_id[self._id] = self
-        cb = self._callbacks = F.fmi2CallbackFunctions()
-        cb.componentEnvironment = ctypes.c_void_p(self._id)
-        cb.logger = F._route
-        self._alloc = F.fmi2CallbackAllocateMemoryTYPE(lambda n, size: F._libc.calloc(n, size))
-        self._free = F.fmi2CallbackFreeMemoryTYPE(lambda p: F._libc.free(p))
-        cb.allocateMemory, cb.freeMemory = self._alloc, self._free
-        if F.addLoggerProxy is not None:
-            F.addLoggerProxy(ctypes.byref(cb))
-        self.slave = FMU2Model(**args)
-        self.slave.instantiate(callbacks=cb, loggingOn=logging_on)
 
     _log = Fmu._log
     vr = Fmu.vr

@@ -13,8 +13,6 @@ import math
 import fmpy
 import numpy as np
 import pytest
-from fmpy.fmi2 import FMU2Model
-from fmpy.fmi3 import FMU3Model
 from fmpy.validation import validate_fmu
 
 from conftest import DIST
@@ -137,31 +135,10 @@ class MeInstance:
     errors = F.Fmu.errors
 
     def __init__(self, path, name="me"):
-        md, unzipdir = F.unpacked(path)
         self.messages = []
+        md, self.model = F.model_exchange_model(self, path, name)
         self.version = 3 if md.fmiVersion.startswith("3") else 2
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self._id = None
-        args = dict(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.modelExchange.modelIdentifier,
-                    instanceName=name)
-        if self.version == 3:
-            self.model = FMU3Model(**args)
-            self.model.instantiate(logMessage=lambda env, status, category, message: self._log(
-                env, name.encode(), status, category, message))
-            return
-        F._next_id += 1
-        self._id = F._next_id
-        F._by_id[self._id] = self
-        cb = self._callbacks = F.fmi2CallbackFunctions()
-        cb.componentEnvironment = ctypes.c_void_p(self._id)
-        cb.logger = F._route
-        self._alloc = F.fmi2CallbackAllocateMemoryTYPE(lambda n, size: F._libc.calloc(n, size))
-        self._free = F.fmi2CallbackFreeMemoryTYPE(lambda p: F._libc.free(p))
-        cb.allocateMemory, cb.freeMemory = self._alloc, self._free
-        if F.addLoggerProxy is not None:
-            F.addLoggerProxy(ctypes.byref(cb))
-        self.model = FMU2Model(**args)
-        self.model.instantiate(callbacks=cb)
 
     def to(self, mode):
         """Into "init" (initialization mode), "event" (Event Mode) or "ct" (Continuous-Time Mode)."""

@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi3 import FMU3Slave
+from fmpy.fmi3 import FMU3Model, FMU3Slave
 from fmpy.fmi2 import (
+    FMU2Model,
     FMU2Slave,
     fmi2CallbackAllocateMemoryTYPE,
     fmi2CallbackFreeMemoryTYPE,
@@ -47,6 +48,46 @@ _route = fmi2CallbackLoggerTYPE(_route_message)
 _descriptions: dict[str, object] = {}
 
 STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+
+def routed_callbacks(owner) -> fmi2CallbackFunctions:
+    """fmi2 callbacks whose logger hands each message to `owner._log(env, instance, status,
+    category, message)`: fmpy's native printf proxy keeps one Python logger for the whole
+    process, so every instance logs through the same function, which routes each message by the
+    componentEnvironment we hand the FMU. `owner` keeps the callbacks alive (`_callbacks`,
+    `_alloc`, `_free`) and its routing id in `_id` (removed from the routing by `_by_id.pop`)."""
+    global _next_id
+    _next_id += 1
+    owner._id = _next_id
+    _by_id[owner._id] = owner
+    cb = owner._callbacks = fmi2CallbackFunctions()
+    cb.componentEnvironment = ctypes.c_void_p(owner._id)
+    cb.logger = _route
+    owner._alloc = fmi2CallbackAllocateMemoryTYPE(lambda n, size: _libc.calloc(n, size))
+    owner._free = fmi2CallbackFreeMemoryTYPE(lambda p: _libc.free(p))
+    cb.allocateMemory, cb.freeMemory = owner._alloc, owner._free
+    if addLoggerProxy is not None:
+        addLoggerProxy(ctypes.byref(cb))
+    return cb
+
+
+def model_exchange_model(owner, fmu_path, instance_name: str, logging_on: bool = False):
+    """An instantiated Model Exchange model of the archive `fmu_path` (fmpy's `FMU2Model` or
+    `FMU3Model`, by the archive's version) whose log goes to `owner._log` as an `Fmu`'s does;
+    returns (its model description, the model)."""
+    md, unzipdir = unpacked(fmu_path)
+    args = dict(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.modelExchange.modelIdentifier,
+                instanceName=instance_name)
+    if md.fmiVersion.startswith("3"):
+        owner._id = None
+        model = FMU3Model(**args)
+        model.instantiate(loggingOn=logging_on, logMessage=lambda env, status, category, message: owner._log(
+            env, instance_name.encode(), status, category, message))
+    else:
+        callbacks = routed_callbacks(owner)
+        model = FMU2Model(**args)
+        model.instantiate(callbacks=callbacks, loggingOn=logging_on)
+    return md, model
 
 
 def unpacked(fmu_path) -> tuple[object, str]:
@@ -109,29 +150,14 @@ class Fmu:
             self.time = 0.0
             self.state = "instantiated"
             return
-        self._callbacks = fmi2CallbackFunctions()
-        # fmpy's native printf proxy keeps one Python logger for the whole
-        # process, so every instance logs through the same function, which
-        # routes each message by the componentEnvironment we hand the FMU.
-        global _next_id
-        _next_id += 1
-        self._id = _next_id
-        _by_id[self._id] = self
-        self._callbacks.componentEnvironment = ctypes.c_void_p(self._id)
-        self._callbacks.logger = _route
-        self._alloc = fmi2CallbackAllocateMemoryTYPE(lambda n, size: _libc.calloc(n, size))
-        self._free = fmi2CallbackFreeMemoryTYPE(lambda p: _libc.free(p))
-        self._callbacks.allocateMemory = self._alloc
-        self._callbacks.freeMemory = self._free
-        if addLoggerProxy is not None:
-            addLoggerProxy(ctypes.byref(self._callbacks))
+        callbacks = routed_callbacks(self)
         self.slave = FMU2Slave(
             guid=md.guid if guid is None else guid,
             unzipDirectory=self.unzipdir,
             modelIdentifier=md.coSimulation.modelIdentifier,
             instanceName=instance_name,
         )
-        self.slave.instantiate(callbacks=self._callbacks, loggingOn=logging_on)
+        self.slave.instantiate(callbacks=callbacks, loggingOn=logging_on)
         self.time = 0.0
         self.state = "instantiated"
 
