@@ -310,10 +310,7 @@ fn unknown(x: &mut String, element: &str, v: &ScalarVariable, dependencies: Opti
 fn knowns_among(md: &ModelDescription, deps: &[u32]) -> Vec<u32> {
     md.variables
         .iter()
-        .filter(|v| {
-            (v.causality == Causality::Input || md.is_continuous_state(v.value_reference))
-                && deps.contains(&v.value_reference)
-        })
+        .filter(|v| md.is_output_known(v) && deps.contains(&v.value_reference))
         .map(|v| v.value_reference)
         .collect()
 }

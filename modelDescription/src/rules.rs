@@ -197,7 +197,7 @@ fn check_dependencies(md: &ModelDescription, v: &ScalarVariable, err: &mut impl 
     }
     let is_input = |vr: u32| md.variables.iter().any(|w| w.value_reference == vr && w.causality == C::Input);
     for vr in v.output_dependencies.iter().flatten() {
-        if !is_input(*vr) && !md.is_continuous_state(*vr) {
+        if !md.variables.iter().any(|w| w.value_reference == *vr && md.is_output_known(w)) {
             err(format!("depends on value reference {vr}, which is neither an input nor a continuous state"));
         }
     }

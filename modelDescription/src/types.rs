@@ -237,10 +237,15 @@ pub struct ModelDescription {
 }
 
 impl ModelDescription {
-    /// Whether value reference `vr` is a continuous state of Model Exchange (one of the knowns an
-    /// output may depend on, with the inputs).
+    /// Whether value reference `vr` is a continuous state of Model Exchange.
     pub fn is_continuous_state(&self, vr: u32) -> bool {
         self.model_exchange.iter().flat_map(|me| me.states.iter()).any(|&(s, _)| s == vr)
+    }
+
+    /// Whether `v` is one of the knowns an output may depend on: an input, or a continuous state
+    /// of Model Exchange.
+    pub fn is_output_known(&self, v: &ScalarVariable) -> bool {
+        v.causality == Causality::Input || self.is_continuous_state(v.value_reference)
     }
 
     /// 1-based indices (into `variables`) of every output, ascending.

@@ -241,10 +241,7 @@ fn index_list(md: &ModelDescription, keep: impl Fn(&ScalarVariable) -> bool) -> 
 /// The knowns among the value references `deps` (the inputs and the continuous states of Model
 /// Exchange), as a `dependencies` list.
 fn dependency_list(md: &ModelDescription, deps: &[u32]) -> String {
-    index_list(md, |v| {
-        (v.causality == Causality::Input || md.is_continuous_state(v.value_reference))
-            && deps.contains(&v.value_reference)
-    })
+    index_list(md, |v| md.is_output_known(v) && deps.contains(&v.value_reference))
 }
 
 /// The knowns of initialization mode an initial unknown depends on: the inputs `deps` (value
