@@ -27,11 +27,6 @@ def run(fmus, scenario, mu_t, seed, master, **kw):
     return scenario, data
 
 
-def distance_from(scenario, data, t_from):
-    idx = S.path_points(scenario, data["time"], t_from)
-    return S.path_errors(scenario, data, idx)[0].max()
-
-
 def estimate_errors(data, t_from=5.0):
     """Position RMS (m) and heading RMS (rad) of the estimate over [t_from, T]."""
     w = data["time"] >= t_from - 1e-9
@@ -51,7 +46,7 @@ def test_the_papers_turn_holds_on_ground_the_loop_was_not_told(fmus, mu_t, seed,
     scenario, data = run(fmus, PAPER, mu_t, seed, master)
     # goals: < 5 cm from t = 8 s on mu_t 0.72-1.0, < 10 cm on 0.66-0.72
     goal = 0.05 if mu_t >= 0.72 else 0.10
-    assert distance_from(scenario, data, 8.0) < goal
+    assert S.distance_from(scenario, data, 8.0) < goal
     # the estimate: position RMS < 2 cm, heading RMS < 0.5 deg over [5 s, T]
     pos, head = estimate_errors(data)
     assert pos < 0.02 and np.degrees(head) < 0.5
@@ -79,7 +74,7 @@ TRACKING = ([("tramming", mu_t, seed, master, 0.02) for mu_t in (0.6, 0.8, 1.0) 
 @pytest.mark.parametrize("loop, mu_t, seed, master, goal", TRACKING)
 def test_tramming_and_the_waypoint_path_hold_on_ground_the_loop_was_not_told(fmus, loop, mu_t, seed, master, goal):
     scenario, data = run(fmus, {"tramming": TRAMMING, "waypoints": WAYPOINTS}[loop], mu_t, seed, master)
-    assert distance_from(scenario, data, 10.0) < goal
+    assert S.distance_from(scenario, data, 10.0) < goal
     pos, head = estimate_errors(data)
     assert pos < 0.02 and np.degrees(head) < 0.5
 
@@ -91,7 +86,7 @@ def test_the_loop_follows_ground_that_changes_mid_turn(fmus, mu_t_after, seed, m
     # the plant's mu_t steps from 0.80 at t = 8 s: back within 5 cm by 12 s
     changes = [(8.0, "plant", "mu_t", mu_t_after)]
     scenario, data = run(fmus, PAPER, 0.80, seed, master, t_end=14.0, changes=changes)
-    assert distance_from(scenario, data, 12.0) < 0.05
+    assert S.distance_from(scenario, data, 12.0) < 0.05
     assert abs(at(data, "estimator.mu_t_est", 7.9) / 0.80 - 1.0) < 0.03
     assert abs(data["estimator.mu_t_est"][-1] / mu_t_after - 1.0) < 0.03
 
@@ -103,7 +98,7 @@ def test_a_turn_the_ground_cannot_carry_is_slowed_not_lost(fmus, mu_t, seed, mas
     # v^2 / R = 6.4 m/s^2 > mu_t g: the reference's timing yields, its path does not
     scenario, data = run(fmus, PAPER, mu_t, seed, master)
     assert np.abs(data["plant.omega"]).max() < 2.0
-    assert distance_from(scenario, data, 8.0) < 0.10
+    assert S.distance_from(scenario, data, 8.0) < 0.10
     limited = data["controller.speed_limited"][data["time"] >= 2.0]
     assert limited.all(), "speed_limited while the turn is slowed"
     # slowed to what the ground carries with its margin: (8 pace)^2 / 10 <= 0.9 mu_t g
@@ -118,7 +113,7 @@ def test_perfect_state_feedback_learns_the_ground_from_the_fed_back_twist(fmus, 
     scenario = S.SCENARIOS["B_engineered_real_plant"]
     data = S.simulate(fmus, scenario, plant_overrides={"mu_t": mu_t}, controller_overrides={"learn_mu_t": True},
                       master=master, record_more=RECORD)
-    assert distance_from(scenario, data, 8.0) < 0.05
+    assert S.distance_from(scenario, data, 8.0) < 0.05
     assert abs(data["controller.mu_t_used"][-1] / mu_t - 1.0) < 0.03
 
 
@@ -164,6 +159,6 @@ def test_on_the_least_friction_the_waypoint_path_loses_nothing_to_not_being_told
                                    controller={**WAYPOINTS.controller, "mu_t": 0.6})
     told = S.simulate(fmus, scenario, plant_overrides={"mu_t": 0.6},
                       estimator_overrides={"mu_t": 0.6, "mu_t_prior_std": 0.0})
-    told_cm, unknown_cm = (distance_from(scenario, d, 10.0) for d in (told, unknown))
+    told_cm, unknown_cm = (S.distance_from(scenario, d, 10.0) for d in (told, unknown))
     assert unknown_cm < 1.1 * told_cm + 1e-3, f"not told {unknown_cm:.4f} m, told {told_cm:.4f} m"
     assert unknown_cm < 0.05

@@ -248,6 +248,13 @@ def path_points(scenario: Scenario, t, t_from=-math.inf):
     return idx if scenario.circle is not None else idx[::ten_ms(scenario)]
 
 
+def distance_from(scenario: Scenario, data, t_from: float) -> float:
+    """The largest distance of C to the reference path from t = `t_from` on, m
+    (at the samples `path_points` checks)."""
+    idx = path_points(scenario, data["time"], t_from)
+    return float(path_errors(scenario, data, idx)[0].max())
+
+
 def path_errors(scenario: Scenario, data, idx):
     """At the samples `idx`: distance of C to the reference path and the
     course error, the direction of C's velocity (beta = theta + alpha)

@@ -46,11 +46,7 @@ def distances(fmus: pathlib.Path, name: str, h: float):
     data = S.simulate(fmus, scenario)
     if data["failure"] is not None:
         return None
-    out = []
-    for t_from in (5.0, 10.0):
-        idx = S.path_points(scenario, data["time"], t_from)
-        out.append(float(S.path_errors(scenario, data, idx)[0].max()))
-    return tuple(out)
+    return tuple(S.distance_from(scenario, data, t_from) for t_from in (5.0, 10.0))
 
 
 def noisy_distance(fmus: pathlib.Path, name: str, h: float, seed: int, t_from: float):
@@ -58,10 +54,7 @@ def noisy_distance(fmus: pathlib.Path, name: str, h: float, seed: int, t_from: f
     base = S.SCENARIOS[name]
     scenario = dataclasses.replace(base, h=h, sensors={**base.sensors, "seed": seed})
     data = S.simulate(fmus, scenario)
-    if data["failure"] is not None:
-        return math.inf
-    idx = S.path_points(scenario, data["time"], t_from)
-    return float(S.path_errors(scenario, data, idx)[0].max())
+    return math.inf if data["failure"] is not None else S.distance_from(scenario, data, t_from)
 
 
 def study(fmus: pathlib.Path, seeds: int = SEEDS, progress=print):
