@@ -190,7 +190,9 @@ impl Estimator {
         let s = &self.settings;
         let uc = self.strapdown.unit_covariance();
         // the readings' white noise as a PSD: its variance times the interval it stands for
-        let mut q = SMatrix::<f64, 3, 3>::from_fn(|i, j| uc[i][j] * s.acc_var() * interval);
+        // (the readings held over an interval stand for one as long: at a constant step the same)
+        let var = s.acc_var_over(interval);
+        let mut q = SMatrix::<f64, 3, 3>::from_fn(|i, j| uc[i][j] * var * interval);
         q[(0, 0)] += s.accel_psd;
         q[(1, 1)] += s.accel_psd;
         q[(2, 2)] += s.yaw_accel_psd;
@@ -276,7 +278,8 @@ impl Estimator {
         let s = &self.settings;
         let uc = self.strapdown.unit_covariance();
         let mut c = self.consistency;
-        c.acc_nis = sol.residual_norm.powi(2) / s.acc_var();
+        let acc_var = s.acc_var_over(dt);
+        c.acc_nis = sol.residual_norm.powi(2) / acc_var;
         if self.updates == 0 {
             c.acc_nis_mean = 2.0; // the mean of a matched array: the running mean starts there
         } else {
@@ -285,7 +288,7 @@ impl Estimator {
         }
         if s.use_yaw_rate_magnitude {
             let d_omega = if s.acc_model == AccModel::StepMean { sol.theta_ddot * dt } else { 0.0 };
-            let var = s.acc_var() * uc[3][3];
+            let var = acc_var * uc[3][3];
             measure::yaw_rate_magnitude(b, sol.theta_dot_sq, d_omega, var, YAW_RATE_MAGNITUDE_MIN);
         }
         if s.use_encoders {
@@ -310,7 +313,7 @@ impl Estimator {
             }
         }
         if let Some(aid) = &s.lateral_aid {
-            let (_, nis) = measure::lateral_aid(b, sol.a_c[1], aid, s.acc_var() * uc[1][1]);
+            let (_, nis) = measure::lateral_aid(b, sol.a_c[1], aid, acc_var * uc[1][1]);
             measure::bound_friction(b, aid);
             let w = if self.updates == 0 { 1.0 } else { (dt / AID_NIS_WINDOW).clamp(0.0, 1.0) };
             if nis.is_finite() {

@@ -38,6 +38,12 @@ pub const ACC_NOISE_STD: RealParam = RealParam {
     bounds: Bounds { min: 0.0, max: 1e3 },
     description: "Accelerometer noise standard deviation, white, each axis (the estimator's filter floors it at 1e-3)",
 };
+pub const ACC_SAMPLE_PERIOD: RealParam = RealParam {
+    name: "acc_sample_period",
+    unit: Some("s"),
+    bounds: Bounds { min: 0.0, max: 1e3 },
+    description: "The accelerometers' own sample period (default 1e-3, 1 kHz). acc_noise_std is the noise of one sample: a reading over a communication step h longer than this period is the mean of h / acc_sample_period samples, with noise acc_noise_std sqrt(acc_sample_period / h); at steps up to it, and for a point sample (acc_point_sample), one sample's noise. 0: one sample's noise at every step",
+};
 pub const GPS_NOISE_STD: RealParam = RealParam {
     name: "gps_noise_std",
     unit: Some("m"),
@@ -79,11 +85,12 @@ pub fn sensor_geometry<M: HasSensors + 'static>() -> Vec<Variable<M>> {
     ]
 }
 
-/// `acc_noise_std`, `gps_noise_std`, `gps_period`, `enc_noise_std`: the noise figures and the GPS
-/// sample period.
+/// `acc_noise_std`, `acc_sample_period`, `gps_noise_std`, `gps_period`, `enc_noise_std`: the noise
+/// figures and the sample periods.
 pub fn sensor_figures<M: HasSensors + 'static>() -> Vec<Variable<M>> {
     vec![
         sensor!(ACC_NOISE_STD, acc_noise_std),
+        sensor!(ACC_SAMPLE_PERIOD, acc_sample_period),
         sensor!(GPS_NOISE_STD, gps_noise_std),
         sensor!(GPS_PERIOD, gps_period),
         sensor!(ENC_NOISE_STD, enc_noise_std),

@@ -105,6 +105,7 @@ impl TrackedVehicleEstimator {
         let noise = &self.sensors;
         let mut s = FilterSettings::from_sensor_noise(noise.acc_noise_std, noise.gps_noise_std, noise.enc_noise_std);
         s.acc_model = acc_model(noise.acc_point_sample, self.hold_end_readings);
+        s.acc_sample_period = noise.acc_sample_period;
         s.use_encoders = self.use_encoders;
         s.accel_psd = self.accel_psd;
         s.yaw_accel_psd = self.yaw_accel_psd;
@@ -431,7 +432,8 @@ mod tests {
         assert_eq!(rules::check(&md), Vec::<String>::new());
         let names: Vec<&str> = md.variables.iter().map(|v| v.name.as_str()).collect();
         let fixed = ["x", "y", "theta", "v", "v_lat", "omega", "theta_ddot", "acc1_px", "acc3_py", "gps_px", "gps_py"];
-        let shared = ["acc_noise_std", "gps_noise_std", "gps_period", "enc_noise_std", "acc_point_sample"];
+        let shared =
+            ["acc_noise_std", "acc_sample_period", "gps_noise_std", "gps_period", "enc_noise_std", "acc_point_sample"];
         for name in INPUTS.iter().chain(&fixed).chain(&shared).chain(&["theta0", "theta0_std"]) {
             assert!(names.contains(name), "{name} missing");
         }

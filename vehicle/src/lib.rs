@@ -20,4 +20,4 @@ pub use integrator::{StepStats, Tolerances};
 pub use params::{PlantParams, Regularisation, TerrainParams, VehicleParams};
 pub use planar::{perp, rotate, PlanarState, Pose, Twist};
 pub use plant::{state_rate, LastStep, Plant, PlantError, PlantOutputs, PlantState};
-pub use sensors::{GpsHold, SensorMounting, SensorParams, StepMeans};
+pub use sensors::{step_mean_noise_std, GpsHold, SensorMounting, SensorParams, StepMeans, ACC_SAMPLE_PERIOD};

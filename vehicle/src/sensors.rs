@@ -142,8 +142,13 @@ impl SensorMounting {
 pub struct SensorParams {
     /// Where the accelerometers and the GPS antenna are mounted.
     pub mounting: SensorMounting,
-    /// Accelerometer noise standard deviation per axis, m/s^2.
+    /// Accelerometer noise standard deviation per axis and sample, m/s^2.
     pub acc_noise_std: f64,
+    /// The accelerometers' own sample period, s. A mean reading over a communication step `h`
+    /// longer than it averages `h / acc_sample_period` samples, and its noise falls to
+    /// [`step_mean_noise_std`]; 0: one sample's noise whatever the step (the noise of a point sample
+    /// with `acc_point_sample`, always).
+    pub acc_sample_period: f64,
     /// GPS noise standard deviation per axis, m.
     pub gps_noise_std: f64,
     /// GPS sample period, s; 0 = a fresh sample at every communication point.
@@ -159,11 +164,31 @@ pub struct SensorParams {
     pub acc_point_sample: bool,
 }
 
+/// The default accelerometer sample period, s: 1 kHz, the design step of the loop.
+pub const ACC_SAMPLE_PERIOD: f64 = 1e-3;
+
+/// Relative tolerance of [`step_mean_noise_std`]'s comparison of an interval with the sample period.
+pub const SAMPLE_PERIOD_TOL: f64 = 1e-9;
+
+/// The noise std of the mean of white samples of std `sample_std` taken every `sample_period` over
+/// an interval `h` (all s): `sample_std sqrt(sample_period / h)` when `h` spans more than one
+/// sample, else one sample's `sample_std` (also for `sample_period` 0: no averaging). An interval
+/// within [`SAMPLE_PERIOD_TOL`] of one period is one sample: an interval taken as a difference of
+/// accumulated times reads the same as the step itself.
+pub fn step_mean_noise_std(sample_std: f64, sample_period: f64, h: f64) -> f64 {
+    if sample_period > 0.0 && h > sample_period * (1.0 + SAMPLE_PERIOD_TOL) {
+        sample_std * (sample_period / h).sqrt()
+    } else {
+        sample_std
+    }
+}
+
 impl Default for SensorParams {
     fn default() -> Self {
         Self {
             mounting: SensorMounting::default(),
             acc_noise_std: 0.0,
+            acc_sample_period: ACC_SAMPLE_PERIOD,
             gps_noise_std: 0.0,
             gps_period: 0.0,
             enc_noise_std: 0.0,
@@ -182,6 +207,7 @@ impl SensorParams {
         let nonneg = |x: f64| (0.0..=f64::MAX).contains(&x);
         if finite
             && nonneg(self.acc_noise_std)
+            && nonneg(self.acc_sample_period)
             && nonneg(self.gps_noise_std)
             && nonneg(self.gps_period)
             && nonneg(self.enc_noise_std)
@@ -191,6 +217,7 @@ impl SensorParams {
         self.mounting.check_finite()?;
         for (name, x) in [
             ("acc_noise_std (m/s^2)", self.acc_noise_std),
+            ("acc_sample_period (s)", self.acc_sample_period),
             ("gps_noise_std (m)", self.gps_noise_std),
             ("gps_period (s)", self.gps_period),
             ("enc_noise_std (rad/s)", self.enc_noise_std),
@@ -392,10 +419,34 @@ mod tests {
     }
 
     #[test]
+    fn the_noise_of_a_step_mean_falls_as_the_root_of_the_samples_it_averages() {
+        // (sample std, sample period, interval, std of the mean)
+        let ms = 1e-3;
+        let cases = [
+            (0.02, ms, ms, 0.02),
+            (0.02, ms, 10.0 * ms, 0.02 / 10f64.sqrt()),
+            (0.02, ms, 4.0 * ms, 0.01),
+            (0.02, 5.0 * ms, 20.0 * ms, 0.01),
+            // one sample at most: shorter steps, no period, the rounding of accumulated times
+            (0.02, ms, 0.5 * ms, 0.02),
+            (0.02, 0.0, 10.0 * ms, 0.02),
+            (0.02, ms, 0.003 - 0.002, 0.02),
+            (0.0, ms, 10.0 * ms, 0.0),
+        ];
+        for (std, period, h, want) in cases {
+            let got = step_mean_noise_std(std, period, h);
+            assert!((got - want).abs() <= 1e-15, "{std} {period} {h}: {got} vs {want}");
+        }
+        assert_eq!(step_mean_noise_std(0.02, ms, 1e-3).to_bits(), 0.02f64.to_bits());
+    }
+
+    #[test]
     fn validation_names_the_parameter() {
         type Case = (fn(&mut SensorParams), &'static str);
         let cases: Vec<Case> = vec![
             (|p| p.acc_noise_std = -1.0, "acc_noise_std"),
+            (|p| p.acc_sample_period = f64::NAN, "acc_sample_period"),
+            (|p| p.acc_sample_period = -1e-3, "acc_sample_period"),
             (|p| p.gps_noise_std = f64::NAN, "gps_noise_std"),
             (|p| p.gps_period = -0.1, "gps_period"),
             (|p| p.enc_noise_std = f64::INFINITY, "enc_noise_std"),

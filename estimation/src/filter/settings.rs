@@ -68,8 +68,12 @@ pub enum AccModel {
 /// Noise settings and models of the filter. Stds below their floor are raised to it (see `*_FLOOR`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FilterSettings {
-    /// Accelerometer white noise std per axis and reading, m/s^2 (floor [`ACC_STD_FLOOR`]).
+    /// Accelerometer white noise std per axis and sample, m/s^2 (floor [`ACC_STD_FLOOR`]).
     pub acc_std: f64,
+    /// The accelerometers' own sample period, s: a [`AccModel::StepMean`] reading over a longer
+    /// interval averages several samples ([`vehicle::step_mean_noise_std`]); 0: one sample's noise
+    /// at every interval.
+    pub acc_sample_period: f64,
     /// GPS white noise std per axis, m (floor [`GPS_STD_FLOOR`]).
     pub gps_std: f64,
     /// Encoder white noise std, rad/s (floor [`ENC_STD_FLOOR`]).
@@ -213,6 +217,7 @@ impl FilterSettings {
     pub fn from_sensor_noise(acc_std: f64, gps_std: f64, enc_std: f64) -> Self {
         Self {
             acc_std,
+            acc_sample_period: vehicle::ACC_SAMPLE_PERIOD,
             gps_std,
             enc_std,
             acc_model: AccModel::StepMean,
@@ -231,6 +236,7 @@ impl FilterSettings {
     pub fn validate(&self) -> Result<(), String> {
         for (name, v) in [
             ("acc_std", self.acc_std),
+            ("acc_sample_period", self.acc_sample_period),
             ("gps_std", self.gps_std),
             ("enc_std", self.enc_std),
             ("accel_psd", self.accel_psd),
@@ -248,8 +254,14 @@ impl FilterSettings {
         Ok(())
     }
 
-    pub(crate) fn acc_var(&self) -> f64 {
-        self.acc_std.max(ACC_STD_FLOOR).powi(2)
+    /// The variance of a reading over the interval `dt`, s, that it stands for (a step mean
+    /// averages the samples within it; 0 for the first reading, one sample).
+    pub(crate) fn acc_var_over(&self, dt: f64) -> f64 {
+        let sample_std = self.acc_std.max(ACC_STD_FLOOR);
+        match self.acc_model {
+            AccModel::StepMean => vehicle::step_mean_noise_std(sample_std, self.acc_sample_period, dt).powi(2),
+            AccModel::PointHold | AccModel::PointLinear => sample_std.powi(2),
+        }
     }
     pub(crate) fn gps_var(&self) -> f64 {
         self.gps_std.max(GPS_STD_FLOOR).powi(2)

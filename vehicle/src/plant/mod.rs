@@ -14,8 +14,8 @@ use crate::params::{PlantParams, TerrainParams};
 use crate::planar::{PlanarState, Pose, Twist};
 use crate::sensors::{
     accelerometer_integrands, accelerometer_readings, channel, gps_position, gps_sample_at,
-    mean_accelerometer_readings, steady_accelerometer_readings, step_means, time_tick, with_noise, GpsHold,
-    SensorParams, StepMeans, GPS_INSTANT_TOL,
+    mean_accelerometer_readings, steady_accelerometer_readings, step_mean_noise_std, step_means, time_tick, with_noise,
+    GpsHold, SensorParams, StepMeans, GPS_INSTANT_TOL,
 };
 use crate::terramechanics::sprocket_speed_for_slip;
 
@@ -418,9 +418,16 @@ impl Plant {
                 (acc, encoder_speeds(p, &s.twist, &last.drive, &f))
             }
         };
+        // a mean over a step of several of the accelerometers' samples averages their noise
+        let acc_std = match &s.last_step {
+            Some(last) if !sn.acc_point_sample => {
+                step_mean_noise_std(sn.acc_noise_std, sn.acc_sample_period, last.means.h)
+            }
+            _ => sn.acc_noise_std,
+        };
         for (a, ch) in acc.iter_mut().zip(channel::ACC.iter()) {
             for axis in 0..2 {
-                a[axis] = with_noise(a[axis], sn.acc_noise_std, sn.seed, ch[axis], tick);
+                a[axis] = with_noise(a[axis], acc_std, sn.seed, ch[axis], tick);
             }
         }
         let (gps_pose, gps_tick) =

@@ -258,14 +258,45 @@ fn s7_noise_reproducible_step_independent_and_exact_at_zero() {
 #[test]
 fn s8_output_noise_statistics_over_many_ticks() {
     let std = 0.3;
-    let mut p =
-        sensor_plant(SensorParams { acc_noise_std: std, enc_noise_std: std, seed: 99, ..SensorParams::default() });
+    // (step, s; accelerometer sample period, s; point samples; the accelerometers' expected std):
+    // a mean reading averages the samples within the step, a point sample is one
+    let cases = [
+        (1e-3, 1e-3, false, std),
+        (1e-2, 1e-3, false, std * 0.1f64.sqrt()),
+        (2e-2, 5e-3, false, std * 0.5),
+        (1e-2, 1e-3, true, std),
+        (1e-2, 0.0, false, std),
+        (5e-4, 1e-3, false, std),
+    ];
+    for (h, period, point, acc_std) in cases {
+        let sensors = SensorParams {
+            acc_noise_std: std,
+            acc_sample_period: period,
+            acc_point_sample: point,
+            enc_noise_std: std,
+            seed: 99,
+            ..SensorParams::default()
+        };
+        let [acc, enc] = noise_stds(sensors, h);
+        for (c, sd) in acc.iter().enumerate() {
+            assert!((sd - acc_std).abs() < 0.05 * acc_std, "h {h} period {period} point {point}: acc {c}: std {sd}");
+        }
+        for sd in enc.iter().take(2) {
+            assert!((sd - std).abs() < 0.05 * std, "h {h}: encoder std {sd}");
+        }
+    }
+}
+
+/// The sample stds of the six accelerometer axes and the two encoders over 20 000 steps of `h` at
+/// rest (where their exact readings are 0); the means are checked to be 0 within 5 standard errors.
+fn noise_stds(sensors: SensorParams, h: f64) -> [[f64; 6]; 2] {
+    let mut p = sensor_plant(sensors);
     let d = sprockets(0.0, 0.0); // at rest: exact readings are 0 (acc) and 0 (enc)
     let n = 20_000;
     let mut sums = [0.0f64; 8];
     let mut sq = [0.0f64; 8];
     for _ in 0..n {
-        p.advance(&d, 1e-3).unwrap();
+        p.advance(&d, h).unwrap();
         let o = p.outputs(&d);
         let v = [o.acc[0][0], o.acc[0][1], o.acc[1][0], o.acc[1][1], o.acc[2][0], o.acc[2][1], o.enc[0], o.enc[1]];
         for c in 0..8 {
@@ -273,12 +304,14 @@ fn s8_output_noise_statistics_over_many_ticks() {
             sq[c] += v[c] * v[c];
         }
     }
+    let mut out = [[0.0; 6]; 2];
     for c in 0..8 {
         let mean = sums[c] / n as f64;
         let sd = (sq[c] / n as f64 - mean * mean).sqrt();
-        assert!(mean.abs() < 5.0 * std / (n as f64).sqrt(), "channel {c}: mean {mean}");
-        assert!((sd - std).abs() < 0.05 * std, "channel {c}: std {sd}");
+        assert!(mean.abs() < 5.0 * sd / (n as f64).sqrt(), "channel {c}: mean {mean}");
+        out[c / 6][c % 6] = sd;
     }
+    out
 }
 
 #[test]
@@ -486,7 +519,8 @@ fn s13_steady_turn_mean_equals_point_sample_equals_closed_form_and_noise_is_the_
                 assert!((mean[i][ax] - point[i][ax]).abs() < 1e-6, "h {h}: {mean:?} vs {point:?}");
             }
         }
-        // noise: the same draw (channel, tick of t_k) in both modes, one per reading
+        // noise: the same draw (channel, tick of t_k) in both modes, one per reading; the mean of
+        // h / 1 ms samples has sqrt(1 ms / h) of a sample's noise, the point sample all of it
         let noisy = SensorParams { acc_noise_std: 0.1, seed: 21, ..m.sensors };
         let (mut mn, mut pn) = (m.clone(), pt.clone());
         mn.sensors = noisy;
@@ -495,7 +529,8 @@ fn s13_steady_turn_mean_equals_point_sample_equals_closed_form_and_noise_is_the_
         for i in 0..3 {
             for ax in 0..2 {
                 let draw = 0.1 * crate::sensors::standard_normal(21, channel::ACC[i][ax], time_tick(m.state.time));
-                assert!((mean_n[i][ax] - mean[i][ax] - draw).abs() < 1e-14);
+                let averaged = draw * (1e-3 / h).sqrt();
+                assert!((mean_n[i][ax] - mean[i][ax] - averaged).abs() < 1e-14);
                 assert!((point_n[i][ax] - point[i][ax] - draw).abs() < 1e-14);
             }
         }
