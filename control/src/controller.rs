@@ -245,6 +245,9 @@ pub struct ControllerState {
     pub pace: Option<Pace>,
     /// What the fed-back twist tells of the ground (with `learn_friction`).
     pub friction: FrictionObserver,
+    /// The output that acted over the sample before the one acting now (the `applied` of the
+    /// previous [`Controller::step_with_latency`]): what carries a fed-back state a sample old.
+    pub before: Option<ControlOutput>,
 }
 
 /// Everything the controller computes at one sample.
@@ -272,6 +275,9 @@ pub struct ControlOutput {
     /// the law asked for over the coming sample, m/s2 and rad/s2.
     pub track_twist: [f64; 2],
     pub track_accel: [f64; 2],
+    /// The `(v', omega')` the commanded track forces give on the reduced model once the traction
+    /// and speed limits have acted (`track_accel` while no limit acts), m/s2 and rad/s2.
+    pub limited_accel: [f64; 2],
     /// Where the reference was followed (pacing on; else the reference's own timing, pace 1).
     pub pace: Pace,
     /// The reference is followed slower than its own timing, because the ground cannot carry its
@@ -397,6 +403,30 @@ pub fn largest_design_step(k_p: f64, k_x: f64, lateral_accel: f64, grip: f64) ->
     share / velocity_gain_floor(k_p, k_x, share).max(f64::MIN_POSITIVE)
 }
 
+/// Samples a first-order filter of the controller spans at least, beyond its own time constant:
+/// a filtered rate of a sampled (and, from an estimator, noisy) twist averages over a few samples.
+pub const FILTER_SAMPLES: f64 = 8.0;
+/// Largest stretch of a filter's time constant at coarse samples: twice its own, well within the
+/// velocity loop's time `1/k_p(h)` (54 ms in the paper's turn at 10 ms, 108 ms at 20 ms).
+pub const FILTER_STRETCH_MAX: f64 = 2.0;
+
+/// The time constant, s, a first-order filter of time constant `tau` (s) has at samples of `h`
+/// seconds: `tau` while it spans [`FILTER_SAMPLES`] samples (up to 2.5 ms with the default 20 ms),
+/// beyond that `FILTER_SAMPLES h`, at most [`FILTER_STRETCH_MAX`] `tau`.
+pub fn sampled_time_constant(tau: f64, h: f64) -> f64 {
+    tau.max((FILTER_SAMPLES * h).min(FILTER_STRETCH_MAX * tau))
+}
+
+/// `out` with the twist rate its limited forces give in place of the one the law asked for
+/// ([`ControlOutput::limited_accel`]), so no traction limit sends a prediction to a measured rate.
+fn at_limited_accel(out: &ControlOutput) -> ControlOutput {
+    let mut o = *out;
+    o.track_accel = o.limited_accel;
+    o.left.traction_limited = false;
+    o.right.traction_limited = false;
+    o
+}
+
 fn twist_of(fb: &PlanarState) -> [f64; 3] {
     [fb.twist.v, fb.twist.v_lat, fb.twist.omega]
 }
@@ -425,7 +455,10 @@ impl Controller {
         let now = twist_of(fb);
         let rate: [f64; 3] = match (self.options.derivative_filter.get(), self.state.previous) {
             (_, None) => [0.0; 3],
-            (Some(tau), Some(_)) => std::array::from_fn(|k| (now[k] - self.state.filtered[k]) / tau),
+            (Some(tau), Some((_, _, h))) => {
+                let tau = sampled_time_constant(tau, h);
+                std::array::from_fn(|k| (now[k] - self.state.filtered[k]) / tau)
+            }
             (None, Some((prev, _, h))) => std::array::from_fn(|k| (now[k] - prev[k]) / h),
         };
         TwistRate { v_dot: rate[0], v_lat_dot: rate[1], omega_dot: rate[2] }
@@ -572,6 +605,7 @@ impl Controller {
         let actuator = self.options.actuator();
         let left = sprocket_command(p, f_l, v_track + half_b * w_track, &actuator);
         let right = sprocket_command(p, f_r, v_track - half_b * w_track, &actuator);
+        let limited_accel = limited_track_accel(&model, &track_accel, [left.force - f_l, right.force - f_r]);
         ControlOutput {
             reference: k.reference,
             pace: k.pace,
@@ -589,6 +623,7 @@ impl Controller {
             twist_limited: k.twist_limited,
             track_twist,
             track_accel,
+            limited_accel,
         }
     }
 
@@ -604,7 +639,7 @@ impl Controller {
         if let (Some(tau), Some(pred), Some((_, _, h))) =
             (self.options.track_speed_filter.get(), self.state.track_twist, self.state.previous)
         {
-            let a = -(-h / tau).exp_m1();
+            let a = -(-h / sampled_time_constant(tau, h)).exp_m1();
             v_track = pred[0] + a * (v - pred[0]);
             w_track = pred[1] + a * (omega - pred[1]);
         }
@@ -645,9 +680,26 @@ impl Controller {
     /// `applied.t + h` on and depends only on feedback measured before it. At a step beyond
     /// [`Controller::largest_design_step`] the sprocket commands are held within
     /// [`Controller::sprocket_rate_bound`] of those of `applied`.
-    pub fn step_with_latency(&mut self, applied: &Sample, fb: &PlanarState, h: f64) -> Sample {
+    ///
+    /// `age`, s: how long before now the state `fb` stands (0: it is the state now; an estimator
+    /// that does not extrapolate over the step gives a step). An older state is first carried over
+    /// `age` with the output that acted before `applied`, and both carries then take the rates
+    /// their limited forces give on the reduced model: a rate measured `age` ago says nothing of
+    /// the limits acting since.
+    pub fn step_with_latency(&mut self, applied: &Sample, fb: &PlanarState, h: f64, age: f64) -> Sample {
         self.advance(h, &applied.feedback, &applied.out);
-        let feedback = self.predict_feedback(fb, &applied.out, h);
+        let before = self.state.before.replace(applied.out);
+        let (now, acting) = if age > 0.0 {
+            let carried = match &before {
+                Some(b) => self.predict_feedback(fb, &at_limited_accel(b), age),
+                None => *fb,
+            };
+            (carried, at_limited_accel(&applied.out))
+        } else {
+            (*fb, applied.out)
+        };
+        let fb = &now;
+        let feedback = self.predict_feedback(fb, &acting, h);
         let t = applied.t + h;
         let mut out = self.evaluate(t, &feedback);
         // Beyond the design step only: at the design step the start from rest asks for a faster
@@ -757,10 +809,10 @@ impl Controller {
     fn extrapolation_horizon(&self, h: f64) -> f64 {
         let mut cap = 1.0 / self.velocity_gain(h);
         if let Some(tau) = self.options.derivative_filter.get() {
-            cap = cap.min(tau / 2.0);
+            cap = cap.min(sampled_time_constant(tau, h) / 2.0);
         }
         if let Some(tau) = self.options.track_speed_filter.get() {
-            cap = cap.min(tau / 2.0);
+            cap = cap.min(sampled_time_constant(tau, h) / 2.0);
         }
         h.min(cap)
     }
@@ -782,7 +834,7 @@ impl Controller {
         let now = twist_of(fb);
         match (self.options.derivative_filter.get(), self.state.previous) {
             (Some(tau), Some(_)) => {
-                let a = -(-h / tau).exp_m1();
+                let a = -(-h / sampled_time_constant(tau, h)).exp_m1();
                 for (filtered, now) in self.state.filtered.iter_mut().zip(now) {
                     *filtered += a * (now - *filtered);
                 }
@@ -925,7 +977,7 @@ mod tests {
         out.left.sprocket_speed = 40.0;
         out.right.sprocket_speed = -40.0;
         let applied = Sample { t: 0.0, feedback: fb, out };
-        let next = c.step_with_latency(&applied, &fb, 0.1);
+        let next = c.step_with_latency(&applied, &fb, 0.1, 0.0);
         let bound = |tw: f64| c.sprocket_rate_bound(tw, 0.1).unwrap();
         assert!((next.out.left.sprocket_speed - 40.0).abs() <= bound(20.0));
         assert!((next.out.right.sprocket_speed + 40.0).abs() <= bound(20.0));
@@ -969,7 +1021,7 @@ mod tests {
         let applied = Sample { t: 0.0, feedback: fb0, out: c.evaluate(0.0, &fb0) };
         let fb = PlanarState { twist: Twist { v: 0.01, ..fb0.twist }, ..fb0 };
         let mut reference = c.clone();
-        let next = c.step_with_latency(&applied, &fb, 1e-3);
+        let next = c.step_with_latency(&applied, &fb, 1e-3, 0.0);
         reference.advance(1e-3, &fb0, &applied.out);
         let predicted = reference.predict_feedback(&fb, &applied.out, 1e-3);
         assert_eq!(next.t, 1e-3);

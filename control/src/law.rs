@@ -289,6 +289,14 @@ pub fn track_forces(model: &ReducedModel, w: &Vector2<f64>) -> (f64, f64) {
     ((w[0] + lever * w[1]) / 2.0, (w[0] - lever * w[1]) / 2.0)
 }
 
+/// The twist rate `(v', omega')` of `demanded` (m/s2, rad/s2) changed by the track-force changes
+/// `delta_force` (N, left and right, what the limits took from the demanded forces) on the reduced
+/// model (31): `M~^-1 B delta_force`, its yaw part divided by `L` (the model is homogeneous).
+pub fn limited_track_accel(model: &ReducedModel, demanded: &[f64; 2], delta_force: [f64; 2]) -> [f64; 2] {
+    let dw = mat_vec(&model.input, &Vector2::from(delta_force));
+    [demanded[0] + dw[0] / model.mass[(0, 0)], demanded[1] + dw[1] / model.mass[(1, 1)] / model.gyration]
+}
+
 /// Lyapunov function of eq. (44):
 /// `V = 1/2 e_v^T (M~ + k_d 1) e_v + 1/2 k_i |int(e_v)|^2`, J.
 pub fn lyapunov(model: &ReducedModel, e_v: &Vector2<f64>, e_v_int: &Vector2<f64>, g: &Gains) -> f64 {
@@ -346,6 +354,30 @@ mod tests {
         // Positive generalized yaw force = left track pushes harder (sign convention).
         let (f_l, f_r) = track_forces(&model, &Vector2::new(0.0, 100.0));
         assert!(f_l > 0.0 && f_r < 0.0);
+    }
+
+    #[test]
+    fn limited_track_accel_is_newton_on_the_force_taken_away() {
+        // u = 0: the reduced model is the rigid body, m v' = F_l + F_r, I omega' = (F_l - F_r) b/2
+        let p = params();
+        let model = reduced_model(&p, 3.0, 0.4, 0.0, 0.0);
+        let (m, inertia, b) = (p.vehicle.m, p.vehicle.inertia, p.vehicle.b);
+        let demanded = [0.3, -0.2];
+        // (force changes left, right; the change of v' and omega' Newton gives)
+        let cases = [
+            ([0.0, 0.0], [0.0, 0.0]),
+            ([1000.0, 1000.0], [2000.0 / m, 0.0]),
+            ([1000.0, -1000.0], [0.0, 1000.0 * b / inertia]),
+            ([-500.0, 0.0], [-500.0 / m, -250.0 * b / inertia]),
+        ];
+        for (delta, want) in cases {
+            let got = limited_track_accel(&model, &demanded, delta);
+            for k in 0..2 {
+                let err = got[k] - demanded[k] - want[k];
+                assert!(err.abs() < 1e-12 * (1.0 + want[k].abs()), "{delta:?}: {got:?}, want change {want:?}");
+            }
+        }
+        assert_eq!(limited_track_accel(&model, &demanded, [0.0, 0.0]), demanded);
     }
 
     #[test]

@@ -313,6 +313,7 @@ impl Estimator {
             }
         }
         if let Some(aid) = &s.lateral_aid {
+            let aid = &s.aid_over(aid, dt);
             let (_, nis) = measure::lateral_aid(b, sol.a_c[1], aid, acc_var * uc[1][1]);
             measure::bound_friction(b, aid);
             let w = if self.updates == 0 { 1.0 } else { (dt / AID_NIS_WINDOW).clamp(0.0, 1.0) };

@@ -85,6 +85,9 @@ impl Settings {
 const MU_T_SMALLEST: f64 = fmu_common::MU_T_DIVISOR.bounds.min;
 const MU_T_LARGEST: f64 = fmu_common::MU_T_DIVISOR.bounds.max;
 
+/// The oldest fed-back state the controller takes (input `state_age`), s.
+pub const STATE_AGE_MAX: f64 = 1.0;
+
 /// One controller instance.
 #[derive(Clone, Serialize, Deserialize)]
 pub struct TrackedVehicleController {
@@ -98,6 +101,9 @@ pub struct TrackedVehicleController {
     /// Input `mu_t_est`: the ground's lateral friction as an estimator has learnt it; 0 (its start
     /// value, what an unconnected input keeps) leaves the parameter `mu_t` in force.
     pub mu_t_est: f64,
+    /// Input `state_age`: how long before the communication point the fed-back state stands, s
+    /// (0, the start value: the state at the communication point).
+    pub state_age: f64,
     /// The ground's lateral friction the running law takes (output `mu_t_used`).
     pub mu_t_used: f64,
     /// What the outputs show: the law at the feedback set (initialization
@@ -337,6 +343,7 @@ impl Model for TrackedVehicleController {
             settings: Settings::default(),
             feedback: PlanarState::default(),
             mu_t_est: 0.0,
+            state_age: 0.0,
             mu_t_used: PlantParams::default().terrain.mu_t,
             out: ControlOutput::default(),
             effective_gains: Gains::default(),
@@ -422,6 +429,10 @@ impl Model for TrackedVehicleController {
             bind!(Variable::boolean_output("step_beyond_design", "True once a communication step longer than h_max was taken (the call that took the first returned fmi2Warning)"), |s: Self| s.step_beyond_design)
                 .depends_on(&[]),
         );
+        vars.push(
+            bind!(Variable::input("state_age", "How long before the communication point the fed-back state stands (the estimator's output of the same name): the law first carries it over that time with the commands that acted then. 0, the start value, which an unconnected input keeps: the fed-back state is the state at the communication point (perfect state feedback, or the estimator at steps up to its h_design)", Some("s")), |s: Self| &mut s.state_age)
+                .range(Some(0.0), Some(STATE_AGE_MAX)),
+        );
         vars
     }
 
@@ -466,7 +477,7 @@ impl Model for TrackedVehicleController {
         // so setting it back restores them; no copy of the whole controller at every step).
         let (memory, ground) = (run.controller.state, run.controller.model.terrain.mu_t);
         run.controller.set_lateral_friction(self.lateral_friction(Some(&run.controller)));
-        let applied = run.controller.step_with_latency(&run.applied, &self.feedback, step);
+        let applied = run.controller.step_with_latency(&run.applied, &self.feedback, step, self.state_age);
         let h_max = run.controller.largest_design_step();
         // On a non-finite command the run keeps its state (the step is discarded), and the
         // message says where the non-finite number came from.

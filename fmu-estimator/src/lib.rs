@@ -76,19 +76,23 @@ pub struct TrackedVehicleEstimator {
     pub out: Estimate,
     /// GPS fixes the filter has used since `fmi2ExitInitializationMode` (the local `gps_fixes_used`).
     pub gps_fixes_used: u64,
-    /// Parameter `h_design`: the longest communication step the estimator is designed for in a
-    /// closed loop, s ([`DESIGN_STEP`] by default).
+    /// Parameter `h_design`: the longest communication step whose estimate is extrapolated to the
+    /// step's end, s ([`DESIGN_STEP`] by default).
     pub h_design: f64,
-    /// Output `step_beyond_design`: a step longer than `h_design` has been taken (and said, once).
+    /// Output `step_beyond_design`: a step longer than `h_design` has been taken.
     pub step_beyond_design: bool,
+    /// Output `state_age`: how long before the communication point the estimate stands, s (0 up to
+    /// `h_design`, the step beyond it).
+    pub state_age: f64,
 }
 
-/// The default of `h_design`, s: the longest step at which the paper's turn (8 m/s on the 10 m
-/// circle, the turn the loop is designed for) holds its goal with the estimator in the loop. Its
-/// estimate at the end of each step is extrapolated over the step from readings that end at its
-/// start; in a closed loop that step is when the commands change what the readings show. With
-/// exact sensors the turn is 0.59 cm from its path at 1 and 2 ms, 11 cm at 4 ms and 1.45 m at
-/// 10 ms (`tracked-fmus study host_step`); tramming at 1 m/s holds its path at steps up to 20 ms.
+/// The default of `h_design`, s: the longest step whose estimate is extrapolated over the step,
+/// from readings that end at its start, to the step's end. In a closed loop that step is when the
+/// commands change what the readings show, and the readings held cannot know it: extrapolated
+/// so, the paper's turn (8 m/s on the 10 m circle) is 0.59 cm from its path at 1 and 2 ms, 11 cm
+/// at 4 ms and 1.45 m at 10 ms with exact sensors. Beyond it the estimate is the posterior at the
+/// step's start (output `state_age` = the step), which the controller carries to the step's end
+/// with the commands it knows acted.
 pub const DESIGN_STEP: f64 = 0.002;
 
 /// The engine of a run (held by the FMI layer from `fmi2ExitInitializationMode` on): the filter
@@ -215,6 +219,7 @@ impl Model for TrackedVehicleEstimator {
             gps_fixes_used: 0,
             h_design: DESIGN_STEP,
             step_beyond_design: false,
+            state_age: 0.0,
         }
     }
 
@@ -295,6 +300,10 @@ impl Model for TrackedVehicleEstimator {
         vars.extend(friction_learning());
         // Appended last, so that the value references of every earlier variable stay.
         vars.extend(design_step());
+        vars.push(
+            bind!(Variable::output("state_age", "How long before the communication point the estimate stands: 0 after a step up to h_design (the estimate is extrapolated to the step's end), the step after a longer one (the posterior at its start). Wire it to the controller's input of the same name", Some("s")), |s: Self| s.state_age)
+                .depends_on(&[]),
+        );
         vars
     }
 
@@ -302,6 +311,7 @@ impl Model for TrackedVehicleEstimator {
         let estimator = self.build().map_err(ModelError::Error)?;
         self.out = estimator.initial_estimate(ctx.time(), self.inputs.gps);
         self.gps_fixes_used = 0;
+        self.state_age = 0.0;
         Ok(EstimatorRun { estimator, last_gps_sample: None })
     }
 
@@ -324,24 +334,20 @@ impl Model for TrackedVehicleEstimator {
         }
         let time = ctx.time();
         let (readings, sample) = self.readings(time, ctx.start_time(), run.last_gps_sample);
-        self.out = run.estimator.step(time, &readings, time + step)?;
+        let beyond = step > self.h_design;
+        self.out = if beyond {
+            // the posterior at the readings' time: the controller carries it over the step
+            run.estimator.update(time, &readings)?;
+            run.estimator.posterior()
+        } else {
+            run.estimator.step(time, &readings, time + step)?
+        };
+        self.state_age = if beyond { step } else { 0.0 };
         if sample.is_some() {
             run.last_gps_sample = sample;
             self.gps_fixes_used = self.gps_fixes_used.saturating_add(1);
         }
-        if step > self.h_design && !self.step_beyond_design {
-            self.step_beyond_design = true;
-            ctx.warn(&format!(
-                "communicationStepSize {} s is beyond the steps this estimator is designed for in a closed loop, \
-                 up to h_design = {} s. The step is taken: its estimate at the step's end is extrapolated over the \
-                 step from readings that end at its start, so a controller fed with it answers a change of its \
-                 commands a step late (the paper's turn at 8 m/s: 11 cm off its path at 4 ms, 1.4 m at 10 ms; \
-                 tramming at 1 m/s holds at 20 ms). Use a step of at most h_design s, or raise h_design where the \
-                 loop is shown to hold. Said once per instance: the output step_beyond_design stays true",
-                fmi2::logging::Num(step),
-                fmi2::logging::Num(self.h_design)
-            ));
-        }
+        self.step_beyond_design |= beyond;
         Ok(())
     }
     // Outputs change only in initialization mode (the prior at the GPS inputs) and at steps:
@@ -352,8 +358,8 @@ impl Model for TrackedVehicleEstimator {
 #[rustfmt::skip]
 fn design_step() -> Vec<Variable<TrackedVehicleEstimator>> {
     vec![
-        bind!(Variable::parameter("h_design", "The longest communication step the estimator is designed for in a closed loop: 2 ms, the longest at which the paper's turn (8 m/s on 10 m) holds its goal with the estimator feeding the controller (11 cm off at 4 ms, 1.4 m at 10 ms). The estimate at a step's end is extrapolated over the step from readings that end at its start, so a controller fed with it answers a change of its commands a step late. A longer step is taken; the first returns fmi2Warning once, and step_beyond_design turns true. Raise it where the loop is shown to hold (tramming at 1 m/s holds at 20 ms)", Some("s")), |s: TrackedVehicleEstimator| &mut s.h_design).range(Some(1e-6), Some(estimation::max_interval())),
-        bind!(Variable::boolean_output("step_beyond_design", "True once a communication step longer than h_design was taken (the call that took the first returned fmi2Warning)"), |s: TrackedVehicleEstimator| s.step_beyond_design).depends_on(&[]),
+        bind!(Variable::parameter("h_design", "The longest communication step whose estimate is extrapolated to the step's end, from readings that end at the step's start (2 ms: in a closed loop the commands change over the step, which the readings cannot know; so extrapolated, the paper's turn at 8 m/s is 11 cm off its path at 4 ms, 1.4 m at 10 ms). After a longer step the estimate is the posterior at the step's start, and the output state_age says how old it is: a controller carries it to the step's end with the commands it knows acted (this project's controller through its input state_age)", Some("s")), |s: TrackedVehicleEstimator| &mut s.h_design).range(Some(1e-6), Some(estimation::max_interval())),
+        bind!(Variable::boolean_output("step_beyond_design", "True once a communication step longer than h_design was taken (from then on the estimate of such a step is the posterior at its start; see state_age)"), |s: TrackedVehicleEstimator| s.step_beyond_design).depends_on(&[]),
     ]
 }
 

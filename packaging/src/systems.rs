@@ -25,6 +25,11 @@ pub const GPS_FIXES: [&str; 1] = ["gps_fix_count"];
 /// wired after the state.
 pub const TERRAIN: [&str; 1] = ["mu_t_est"];
 
+/// How long before the communication point the estimate stands: the controller's input that
+/// carries an estimate a step old (at steps beyond the estimator's `h_design`) to the step's end,
+/// wired last.
+pub const STATE_AGE: [&str; 1] = ["state_age"];
+
 /// The controller's commands: sprocket speeds and tractive forces, the plant's inputs.
 pub const COMMANDS: [&str; 4] = ["omega_l_cmd", "omega_r_cmd", "F_l_cmd", "F_r_cmd"];
 
@@ -161,6 +166,7 @@ pub fn estimated_loop() -> System {
             links("estimator", "controller", &STATE),
             links("estimator", "controller", &TERRAIN),
             links("controller", "plant", &COMMANDS),
+            links("estimator", "controller", &STATE_AGE),
         ]
         .concat(),
         observed: truth(),
@@ -253,12 +259,13 @@ fn scenario(
 /// this table and checked by the test `the_python_packages_wiring_is_this_table`): the signal
 /// groups by name, and each system's connections as `[from, output, to, input]`.
 pub fn wiring_json() -> String {
-    let groups: [(&str, &[&str]); 5] = [
+    let groups: [(&str, &[&str]); 6] = [
         ("STATE", &STATE),
         ("SENSORS", &SENSORS),
         ("GPS_FIXES", &GPS_FIXES),
         ("TERRAIN", &TERRAIN),
         ("COMMANDS", &COMMANDS),
+        ("STATE_AGE", &STATE_AGE),
     ];
     let groups: serde_json::Map<String, serde_json::Value> =
         groups.into_iter().map(|(name, signals)| (name.to_string(), serde_json::json!(signals))).collect();
@@ -324,12 +331,16 @@ mod tests {
     #[test]
     fn the_system_runs_sensors_through_the_estimator() {
         let c = pairs(&estimated_loop());
-        assert_eq!(c.len(), SENSORS.len() + GPS_FIXES.len() + STATE.len() + TERRAIN.len() + COMMANDS.len());
+        assert_eq!(
+            c.len(),
+            SENSORS.len() + GPS_FIXES.len() + STATE.len() + TERRAIN.len() + COMMANDS.len() + STATE_AGE.len()
+        );
         assert!(c.contains(&("plant", "gps_x", "estimator", "gps_x")));
         assert_eq!(c[SENSORS.len()], ("plant", "gps_fix_count", "estimator", "gps_fix_count"), "after the sensors");
         assert!(c.contains(&("estimator", "omega", "controller", "omega")));
         let after_state = SENSORS.len() + GPS_FIXES.len() + STATE.len();
         assert_eq!(c[after_state], ("estimator", "mu_t_est", "controller", "mu_t_est"), "after the state");
+        assert_eq!(c[c.len() - 1], ("estimator", "state_age", "controller", "state_age"), "last");
         assert!(!c.iter().any(|&(from, _, to, _)| from == "plant" && to == "controller"));
     }
 

@@ -36,6 +36,10 @@ GPS_FIXES = WIRING["groups"]["GPS_FIXES"]
 #: What the estimator learns of the ground, wired into the controller's input
 #: of the same name (unwired, the controller takes its own mu_t parameter).
 TERRAIN = WIRING["groups"]["TERRAIN"]
+#: How long before the communication point the estimate stands (0 up to the
+#: estimator's h_design, the step beyond it), wired into the controller's input
+#: of the same name, which then carries the estimate to the step's end.
+STATE_AGE = WIRING["groups"]["STATE_AGE"]
 ESTIMATOR_RECORD = STATE + ["theta_ddot", "std_x", "std_y", "std_theta", "std_v", "std_omega", "cov_x_y",
                             "cov_x_theta", "cov_y_theta", "slip_l", "slip_r", "nis_gps", "nis_enc", "acc_nis", "health",
                     "mu_t_est", "mu_t_std", "nis_aid"]

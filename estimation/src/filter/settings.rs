@@ -254,6 +254,18 @@ impl FilterSettings {
         Ok(())
     }
 
+    /// The lateral aid of a reading over the interval `dt`, s: its model uncertainties
+    /// (`std`, `rel_std`), stated for one accelerometer sample, are those of the mean of the samples
+    /// the reading averages, as the reading's own noise ([`FilterSettings::acc_var_over`]), so
+    /// that the aid weighs as much per second whatever the step.
+    pub(crate) fn aid_over(&self, aid: &LateralAid, dt: f64) -> LateralAid {
+        let f = match self.acc_model {
+            AccModel::StepMean => vehicle::step_mean_noise_std(1.0, self.acc_sample_period, dt),
+            AccModel::PointHold | AccModel::PointLinear => 1.0,
+        };
+        LateralAid { std: aid.std * f, rel_std: aid.rel_std * f, ..*aid }
+    }
+
     /// The variance of a reading over the interval `dt`, s, that it stands for (a step mean
     /// averages the samples within it; 0 for the first reading, one sample).
     pub(crate) fn acc_var_over(&self, dt: f64) -> f64 {
