@@ -366,11 +366,15 @@ pub fn grip_share(lateral_accel: f64, grip: f64) -> f64 {
 ///   demanded 3.5 times the traction limit). That the bound is `h k_p <= S` is measured, not
 ///   derived: the paper's turn (`S` = 0.185) holds at `h k_p` = 0.18 (10 and 20 ms) and is lost at
 ///   0.24; the former design step `S / k_p` was found on 10 m to 20 m circles at 4 to 8 m/s;
-/// - but not below the floor [`velocity_gain_floor`], `max(S k_p, k_x / 2)`: the gain falls at
-///   most in the share's proportion (a gentle turn keeps nearly all of it: tramming at 50 ms
-///   with `k_p` 36 holds its path to 0.01 cm, at `S / h` it would be slower than the kinematic
-///   loop it serves), and no lower than half the along-track gain (the velocity loop must stay
-///   faster than the kinematic loop it serves: the paper's turn at 50 ms with `k_p` 3.7 is lost).
+/// - but not below half the along-track gain, `k_x / 2` (the velocity loop must stay faster than
+///   the kinematic loop it serves: the paper's turn at 50 ms with `k_p` 3.7 is lost).
+///
+/// Up to the design step [`largest_design_step`], `S / max(S k_p, k_x / 2)`, this is `S / h` at
+/// least [`velocity_gain_floor`]. Beyond it the gain keeps falling as `S / h`: a floor of `S k_p`
+/// there would put `h k_p(h)` past 1, where the loop with one step of latency is unstable, held
+/// only by the rate limit of the sprocket commands (tramming at 50 ms with the estimator and
+/// noisy sensors at `k_p` 35.5: 1.65 cm median, 7.0 cm worst over 16 seeds; at `S / h` = 19.7:
+/// docs/host-step.md).
 ///
 /// A turn at or beyond the grip (`S = 0`) has no design step and keeps `k_p`.
 pub fn scheduled_velocity_gain(k_p: f64, k_x: f64, h: f64, lateral_accel: f64, grip: f64) -> f64 {
@@ -378,7 +382,7 @@ pub fn scheduled_velocity_gain(k_p: f64, k_x: f64, h: f64, lateral_accel: f64, g
     if share == 0.0 || h * k_p <= share {
         k_p
     } else {
-        (share / h).max(velocity_gain_floor(k_p, k_x, share))
+        (share / h).max((k_x / 2.0).min(k_p))
     }
 }
 
@@ -914,13 +918,21 @@ mod tests {
             let g = scheduled_velocity_gain(k_p, k_x, h, paper, grip);
             assert!((h * g - share).abs() < 1e-12, "{h}: {g}");
         }
-        // down to the floor max(S k_p, k_x / 2), reached at h_max = 1 / k_p
+        // the floor of the design step, max(S k_p, k_x / 2), is reached at h_max = 1 / k_p; beyond
+        // it S / h goes on down to k_x / 2 (6 from 30.7 ms on)
         assert_eq!(velocity_gain_floor(k_p, k_x, share), share * k_p);
-        assert_eq!(scheduled_velocity_gain(k_p, k_x, 0.1, paper, grip), share * k_p);
-        // tramming (1 m/s at 0.1 rad/s): nearly the whole grip is left, the gain hardly falls
+        for h in [2.8e-2, 3e-2] {
+            let g = scheduled_velocity_gain(k_p, k_x, h, paper, grip);
+            assert!((h * g - share).abs() < 1e-12 && g < share * k_p, "{h}: {g}");
+        }
+        assert_eq!(scheduled_velocity_gain(k_p, k_x, 0.1, paper, grip), k_x / 2.0);
+        // tramming (1 m/s at 0.1 rad/s): nearly the whole grip is left, the gain is the one set up
+        // to S / k_p = 27.4 ms, then S / h: h k_p(h) stays below 1
         let tramming = 1.0 * 0.1;
+        let s_tramming = grip_share(tramming, grip);
         assert_eq!(scheduled_velocity_gain(k_p, k_x, 2e-2, tramming, grip), k_p);
-        assert!(scheduled_velocity_gain(k_p, k_x, 5e-2, tramming, grip) > 0.98 * k_p);
+        let g = scheduled_velocity_gain(k_p, k_x, 5e-2, tramming, grip);
+        assert!((5e-2 * g - s_tramming).abs() < 1e-12, "{g}");
         // a slippery turn: the floor is half the along-track gain
         assert_eq!(velocity_gain_floor(k_p, k_x, 0.1), k_x / 2.0);
         // a gain set below the floor is never raised; a turn beyond the grip keeps the gain
@@ -1027,7 +1039,38 @@ mod tests {
         assert_eq!(next.t, 1e-3);
         assert_eq!(next.feedback, predicted);
         assert_eq!(next.out, reference.evaluate(1e-3, &predicted));
+        assert_eq!(c.state.before, Some(applied.out), "the output that acted is kept");
+        reference.state.before = Some(applied.out);
         assert_eq!(c.state, reference.state, "the memory advanced over the applied sample");
+    }
+
+    #[test]
+    fn a_state_older_than_the_sample_is_carried_over_its_age_with_the_output_that_acted_then() {
+        let h = 1e-2;
+        let fb0 = PlanarState { pose: Pose { x: -1.0, y: -2.0, theta: 0.0 }, ..PlanarState::default() };
+        let fb1 = PlanarState { twist: Twist { v: 0.05, omega: -0.01, ..fb0.twist }, ..fb0 };
+        let fb2 = PlanarState { twist: Twist { v: 0.12, omega: -0.03, ..fb0.twist }, ..fb0 };
+        // (age of fb2; how the state fb2 is carried before the sample's own prediction)
+        for age in [0.0, h, 0.5 * h] {
+            let mut c = controller();
+            let first = Sample { t: 0.0, feedback: fb0, out: c.evaluate(0.0, &fb0) };
+            let second = c.step_with_latency(&first, &fb1, h, age);
+            let mut reference = c.clone();
+            let third = c.step_with_latency(&second, &fb2, h, age);
+            reference.advance(h, &second.feedback, &second.out);
+            let (carried, acting) = if age > 0.0 {
+                let carried = reference.predict_feedback(&fb2, &at_limited_accel(&first.out), age);
+                (carried, at_limited_accel(&second.out))
+            } else {
+                (fb2, second.out)
+            };
+            let predicted = reference.predict_feedback(&carried, &acting, h);
+            assert_eq!(third.feedback, predicted, "age {age}");
+            if age > 0.0 {
+                // the older state is carried forward: the speed it reached under the first output
+                assert!(third.feedback.twist.v != reference.predict_feedback(&fb2, &second.out, h).twist.v);
+            }
+        }
     }
 
     #[test]

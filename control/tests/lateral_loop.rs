@@ -171,7 +171,7 @@ impl Loop {
                 let drive =
                     Drive::SprocketSpeeds { omega_l: out.left.sprocket_speed, omega_r: out.right.sprocket_speed };
                 let feedback = self.plant.outputs(&drive).planar;
-                self.applied = self.controller.step_with_latency(&self.applied, &feedback, H);
+                self.applied = self.controller.step_with_latency(&self.applied, &feedback, H, 0.0);
                 self.plant.advance(&drive, H).expect("plant step");
                 self.k += 1;
                 self.distance()

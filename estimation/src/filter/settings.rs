@@ -104,6 +104,14 @@ pub struct FilterSettings {
     pub low_speed_encoders: bool,
 }
 
+/// The longest interval, s, over which a step mean averages the lateral aid's error (see
+/// `FilterSettings::aid_over`). Measured, not derived: with the aid averaged over the whole step,
+/// tramming at 50 ms with noisy sensors is 0.91 cm from its path at the median and 2.52 cm at
+/// worst over 32 seeds, with it averaged over 10 ms at most 0.80 / 1.83 cm (20 ms: 0.96 /
+/// 1.88 cm), the paper's turn at 20 ms 4.12 and 4.13 cm at worst over 16 seeds (not averaged at
+/// all, 5.8 cm).
+pub const AID_AVERAGING_MAX: f64 = 0.01;
+
 /// Smallest `|omega|`, rad/s, at which the `theta_dot^2` update is applied (besides three of the
 /// filter's own standard deviations): below it the update's gradient `2 omega` carries almost no
 /// information and cannot tell the sign.
@@ -256,11 +264,12 @@ impl FilterSettings {
 
     /// The lateral aid of a reading over the interval `dt`, s: its model uncertainties
     /// (`std`, `rel_std`), stated for one accelerometer sample, are those of the mean of the samples
-    /// the reading averages, as the reading's own noise ([`FilterSettings::acc_var_over`]), so
-    /// that the aid weighs as much per second whatever the step.
+    /// the reading averages within [`AID_AVERAGING_MAX`], as the reading's own noise
+    /// ([`FilterSettings::acc_var_over`]): up to it the aid weighs as much per second whatever the
+    /// step; beyond it its error is the model's own, which a longer mean does not average away.
     pub(crate) fn aid_over(&self, aid: &LateralAid, dt: f64) -> LateralAid {
         let f = match self.acc_model {
-            AccModel::StepMean => vehicle::step_mean_noise_std(1.0, self.acc_sample_period, dt),
+            AccModel::StepMean => vehicle::step_mean_noise_std(1.0, self.acc_sample_period, dt.min(AID_AVERAGING_MAX)),
             AccModel::PointHold | AccModel::PointLinear => 1.0,
         };
         LateralAid { std: aid.std * f, rel_std: aid.rel_std * f, ..*aid }
