@@ -3,8 +3,11 @@ chooses. The controller knows the steps it is designed for (output `h_max`),
 says once when a step beyond them is taken (fmi2Warning, the output
 `step_beyond_design`), and beyond them its commands stay finite, within
 their limits and rate-limited: no NaN, no flip between the sprocket limits
-from one step to the next. The estimator is designed for steps up to its
-`h_design` (2 ms) in a closed loop and says once when a step is longer."""
+from one step to the next. The estimator extrapolates its estimate to the
+step's end at steps up to its `h_design` (2 ms); beyond, its estimate stands
+for the step's start (output `state_age`), and the controller carries it
+over that age: the noisy three-unit loop holds its goals at 5-20 ms (the
+paper's turn) and up to 50 ms (tramming)."""
 
 from __future__ import annotations
 
@@ -35,6 +38,11 @@ def run(fmus, name, h, master="ordered", t_end=None, unit="controller", more=Non
     step outputs)."""
     base = S.SCENARIOS[name]
     sc = dataclasses.replace(base, h=h, t_end=t_end or base.t_end)
+    return run_scenario(fmus, sc, master, unit, more)
+
+
+def run_scenario(fmus, sc, master="ordered", unit="controller", more=None):
+    """`run` of the scenario `sc` as given."""
     system, record = S.build(fmus, sc, master=master)
     statuses = []
 
@@ -167,18 +175,23 @@ def test_beyond_the_design_the_commands_stay_finite_bounded_and_do_not_chatter(f
         assert distance.max() < 0.05, distance.max()
 
 
-# The estimator in the loop: designed for steps up to h_design (2 ms), where the
-# paper's turn holds its goal; beyond, one fmi2Warning naming the step.
+# The estimator in the loop: up to its h_design (2 ms) its estimate is extrapolated to
+# the step's end; beyond, it is the posterior at the step's start, its output
+# state_age says so, and the controller carries it over that age (docs/host-step.md).
 
 ESTIMATED_PAPER = "D_estimated_paper_exact"
 
 
-def run_estimated(fmus, name, h, master="ordered", t_end=None):
-    """The three-unit loop at communication step h: (scenario, data, the
-    estimator's fmi2DoStep statuses, the estimator's log messages)."""
+def run_estimated(fmus, name, h, master="ordered", t_end=None, seed=None):
+    """The three-unit loop at communication step h (the plant's noise seed
+    `seed` if given): (scenario, data, the estimator's fmi2DoStep statuses,
+    the estimator's log messages)."""
     base = S.SCENARIOS[name]
-    sc = dataclasses.replace(base, h=h, t_end=t_end or base.t_end)
-    return (sc, *run(fmus, name, h, master, t_end, unit="estimator", more=["step_beyond_design"]))
+    sensors = base.sensors if seed is None else {**base.sensors, "seed": seed}
+    sc = dataclasses.replace(base, h=h, t_end=t_end or base.t_end, sensors=sensors)
+    data, statuses, messages = run_scenario(fmus, sc, master, unit="estimator",
+                                            more=["step_beyond_design", "state_age"])
+    return sc, data, statuses, messages
 
 
 @pytest.mark.parametrize("master", ["ordered", "jacobi"])
@@ -186,29 +199,68 @@ def test_the_estimated_papers_turn_holds_its_path_at_steps_up_to_h_design_withou
     sc, data, statuses, messages = run_estimated(fmus, ESTIMATED_PAPER, 2e-3, master=master)
     assert data["failure"] is None and set(statuses) == {OK} and warnings_of(messages) == []
     assert not data["estimator.step_beyond_design"].any()
+    assert np.all(data["estimator.state_age"] == 0.0)
     distance, _ = S.path_errors(sc, data, S.path_points(sc, data["time"], 5.0))
     assert distance.max() < PAPER_GOAL, distance.max()
 
 
 @pytest.mark.parametrize("master", ["ordered", "jacobi"])
-def test_the_estimator_beyond_h_design_warns_exactly_once_naming_the_step(fmus, master):
-    # 10 ms: the paper's turn with the estimator in the loop ends 1.4 m off its
-    # path (docs/host-step.md); the miss is said, not silent.
-    sc, data, statuses, messages = run_estimated(fmus, ESTIMATED_PAPER, 1e-2, master=master, t_end=1.0)
-    assert data["failure"] is None
-    assert statuses[0] == WARNING and set(statuses[1:]) == {OK}, statuses[:5]
-    (warning,) = warnings_of(messages)
-    assert "communicationStepSize 0.01 s" in warning and "h_design = 0.002 s" in warning, warning
+def test_beyond_h_design_the_estimate_stands_for_the_steps_start_and_says_so(fmus, master):
+    """At 10 ms with exact sensors: state_age is the step after every step (0 before the first),
+    and the estimate is the plant's state of the step's start (within 2 mm), not of its end
+    (8 m/s moves C 8 cm in a step). Nothing is wrong, so nothing is warned."""
+    h = 1e-2
+    sc, data, statuses, messages = run_estimated(fmus, ESTIMATED_PAPER, h, master=master, t_end=8.0)
+    assert data["failure"] is None and set(statuses) == {OK} and warnings_of(messages) == []
+    age = data["estimator.state_age"]
+    assert age[0] == 0.0 and np.all(age[1:] == h)
     flag = data["estimator.step_beyond_design"]
     assert flag[0] == 0 and np.all(flag[1:] == 1)
+    later = data["time"] >= 5.0
+    start = np.hypot(data["estimator.x"][1:] - data["plant.x"][:-1], data["estimator.y"][1:] - data["plant.y"][:-1])
+    end = np.hypot(data["estimator.x"] - data["plant.x"], data["estimator.y"] - data["plant.y"])
+    assert start[later[1:]].max() < 2e-3, start[later[1:]].max()
+    assert end[later].min() > 5e-2, end[later].min()
 
 
-def test_h_design_raised_where_the_loop_holds_leaves_it_silent(fmus):
-    # Tramming at 1 m/s holds its path at 20 ms with the estimator in the loop:
-    # told so (h_design 20 ms), the estimator says nothing.
+#: The noisy three-unit loop at the host's step: (scenario, step, distance from, goal), the goals
+#: of docs/host-step.md (the paper's turn within 5 cm from 5 s at 5-20 ms; tramming within 2 cm
+#: from 10 s at up to 50 ms).
+NOISY_STEPS = [
+    ("D_estimated_paper_noisy", 5e-3, 5.0, 0.05),
+    ("D_estimated_paper_noisy", 1e-2, 5.0, 0.05),
+    ("D_estimated_paper_noisy", 2e-2, 5.0, 0.05),
+    ("D_estimated_tramming_noisy", 2e-2, 10.0, 0.02),
+    ("D_estimated_tramming_noisy", 5e-2, 10.0, 0.02),
+]
+
+
+@pytest.mark.parametrize("seed", range(1, 9))
+@pytest.mark.parametrize("name, h, t_from, goal", NOISY_STEPS)
+@pytest.mark.parametrize("master", ["ordered", "jacobi"])
+def test_the_noisy_three_unit_loop_holds_its_path_at_the_hosts_step(fmus, name, h, t_from, goal, seed, master):
+    """Noisy sensors (accelerometers 0.02 m/s^2 per 1 ms sample, GPS 0.02 m at 10 Hz, encoders
+    0.01 rad/s), the plant's seeds 1-8; the many-seed figures are `tracked-fmus study host_step`
+    (docs/results.md)."""
+    sc, data, statuses, messages = run_estimated(fmus, name, h, master=master, seed=seed)
+    assert data["failure"] is None, data["failure"]
+    assert warnings_of(messages) == []
+    distance, _ = S.path_errors(sc, data, S.path_points(sc, data["time"], t_from))
+    assert distance.max() < goal, (name, h, seed, distance.max())
+
+
+def test_h_design_raised_extrapolates_the_estimate_to_the_steps_end(fmus):
+    """For an importer whose controller cannot take state_age: h_design raised to the step makes
+    the estimate the one extrapolated over the step with the readings held (state_age 0), which
+    is closer to the plant at the step's end than at its start (tramming at 20 ms, exact sensors,
+    0.5-3 s, at up to 2 m/s: the vehicle moves 2-4 cm in a step). In a closed loop that
+    extrapolation is what fails at coarse steps (docs/host-step.md)."""
     base = S.SCENARIOS["D_estimated_tramming_exact"]
-    sc = dataclasses.replace(base, h=2e-2, estimator={**base.estimator, "h_design": 2e-2})
-    data = S.simulate(fmus, sc, record_more={"estimator": ["step_beyond_design"]})
+    sc = dataclasses.replace(base, h=2e-2, t_end=3.0, estimator={**base.estimator, "h_design": 2e-2})
+    data = S.simulate(fmus, sc, record_more={"estimator": ["step_beyond_design", "state_age"]})
     assert data["failure"] is None and not data["estimator.step_beyond_design"].any()
-    distance, _ = S.path_errors(sc, data, S.path_points(sc, data["time"], 10.0))
-    assert distance.max() < 0.02, distance.max()
+    assert np.all(data["estimator.state_age"] == 0.0)
+    moving = data["time"][1:] >= 0.5
+    end = np.hypot(data["estimator.x"] - data["plant.x"], data["estimator.y"] - data["plant.y"])[1:]
+    start = np.hypot(data["estimator.x"][1:] - data["plant.x"][:-1], data["estimator.y"][1:] - data["plant.y"][:-1])
+    assert np.median(end[moving]) < 0.5 * np.median(start[moving]), (np.median(end[moving]), np.median(start[moving]))

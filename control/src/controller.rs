@@ -245,9 +245,10 @@ pub struct ControllerState {
     pub pace: Option<Pace>,
     /// What the fed-back twist tells of the ground (with `learn_friction`).
     pub friction: FrictionObserver,
-    /// The output that acted over the sample before the one acting now (the `applied` of the
-    /// previous [`Controller::step_with_latency`]): what carries a fed-back state a sample old.
-    pub before: Option<ControlOutput>,
+    /// The rate the output that acted over the sample before the one acting now gave (the
+    /// `applied` of the previous [`Controller::step_with_latency`]): what carries a fed-back
+    /// state a sample old.
+    pub before: Option<ActedRate>,
 }
 
 /// Everything the controller computes at one sample.
@@ -421,14 +422,35 @@ pub fn sampled_time_constant(tau: f64, h: f64) -> f64 {
     tau.max((FILTER_SAMPLES * h).min(FILTER_STRETCH_MAX * tau))
 }
 
-/// `out` with the twist rate its limited forces give in place of the one the law asked for
-/// ([`ControlOutput::limited_accel`]), so no traction limit sends a prediction to a measured rate.
-fn at_limited_accel(out: &ControlOutput) -> ControlOutput {
-    let mut o = *out;
-    o.track_accel = o.limited_accel;
-    o.left.traction_limited = false;
-    o.right.traction_limited = false;
-    o
+/// The `(v', omega')` an output gives the fed-back twist over the sample it acts, for carrying a
+/// state across that sample.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ActedRate {
+    /// This rate, m/s2 and rad/s2.
+    Model([f64; 2]),
+    /// The fed-back state's own measured rate: an actuator limit holds the output back.
+    Measured,
+}
+
+impl ActedRate {
+    /// The rate the law asked for, measured while any actuator limit acts.
+    pub fn commanded(out: &ControlOutput) -> Self {
+        if out.actuator_limited() {
+            ActedRate::Measured
+        } else {
+            ActedRate::Model(out.track_accel)
+        }
+    }
+
+    /// The rate its limited forces give on the reduced model ([`ControlOutput::limited_accel`]),
+    /// measured only while a sprocket speed limit acts (which the forces do not show).
+    pub fn limited(out: &ControlOutput) -> Self {
+        if out.left.speed_limited || out.right.speed_limited {
+            ActedRate::Measured
+        } else {
+            ActedRate::Model(out.limited_accel)
+        }
+    }
 }
 
 fn twist_of(fb: &PlanarState) -> [f64; 3] {
@@ -661,8 +683,17 @@ impl Controller {
     /// (at the measured rate while an actuator limit holds it back), the lateral velocity at its
     /// measured rate, the pose along the mean twist (midpoint rule).
     pub fn predict_feedback(&self, fb: &PlanarState, applied: &ControlOutput, h: f64) -> PlanarState {
+        self.carry(fb, ActedRate::commanded(applied), h)
+    }
+
+    /// The feedback `fb` carried `h` seconds ahead at the rate `acted` of the output acting:
+    /// [`Controller::predict_feedback`]'s carry.
+    pub fn carry(&self, fb: &PlanarState, acted: ActedRate, h: f64) -> PlanarState {
         let rate = self.twist_rate(fb);
-        let [a_v, a_w] = if applied.actuator_limited() { [rate.v_dot, rate.omega_dot] } else { applied.track_accel };
+        let [a_v, a_w] = match acted {
+            ActedRate::Model(accel) => accel,
+            ActedRate::Measured => [rate.v_dot, rate.omega_dot],
+        };
         let (tw, pose) = (&fb.twist, &fb.pose);
         let ht = self.extrapolation_horizon(h);
         let twist = Twist { v: tw.v + ht * a_v, v_lat: tw.v_lat + ht * rate.v_lat_dot, omega: tw.omega + ht * a_w };
@@ -692,18 +723,15 @@ impl Controller {
     /// the limits acting since.
     pub fn step_with_latency(&mut self, applied: &Sample, fb: &PlanarState, h: f64, age: f64) -> Sample {
         self.advance(h, &applied.feedback, &applied.out);
-        let before = self.state.before.replace(applied.out);
+        let before = self.state.before.replace(ActedRate::limited(&applied.out));
         let (now, acting) = if age > 0.0 {
-            let carried = match &before {
-                Some(b) => self.predict_feedback(fb, &at_limited_accel(b), age),
-                None => *fb,
-            };
-            (carried, at_limited_accel(&applied.out))
+            let carried = before.map_or(*fb, |b| self.carry(fb, b, age));
+            (carried, ActedRate::limited(&applied.out))
         } else {
-            (*fb, applied.out)
+            (*fb, ActedRate::commanded(&applied.out))
         };
         let fb = &now;
-        let feedback = self.predict_feedback(fb, &acting, h);
+        let feedback = self.carry(fb, acting, h);
         let t = applied.t + h;
         let mut out = self.evaluate(t, &feedback);
         // Beyond the design step only: at the design step the start from rest asks for a faster
@@ -1039,8 +1067,8 @@ mod tests {
         assert_eq!(next.t, 1e-3);
         assert_eq!(next.feedback, predicted);
         assert_eq!(next.out, reference.evaluate(1e-3, &predicted));
-        assert_eq!(c.state.before, Some(applied.out), "the output that acted is kept");
-        reference.state.before = Some(applied.out);
+        assert_eq!(c.state.before, Some(ActedRate::limited(&applied.out)), "the rate that acted is kept");
+        reference.state.before = c.state.before;
         assert_eq!(c.state, reference.state, "the memory advanced over the applied sample");
     }
 
@@ -1059,12 +1087,12 @@ mod tests {
             let third = c.step_with_latency(&second, &fb2, h, age);
             reference.advance(h, &second.feedback, &second.out);
             let (carried, acting) = if age > 0.0 {
-                let carried = reference.predict_feedback(&fb2, &at_limited_accel(&first.out), age);
-                (carried, at_limited_accel(&second.out))
+                let carried = reference.carry(&fb2, ActedRate::limited(&first.out), age);
+                (carried, ActedRate::limited(&second.out))
             } else {
-                (fb2, second.out)
+                (fb2, ActedRate::commanded(&second.out))
             };
-            let predicted = reference.predict_feedback(&carried, &acting, h);
+            let predicted = reference.carry(&carried, acting, h);
             assert_eq!(third.feedback, predicted, "age {age}");
             if age > 0.0 {
                 // the older state is carried forward: the speed it reached under the first output

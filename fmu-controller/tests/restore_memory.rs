@@ -27,6 +27,11 @@ struct Loop {
     controller: Harness<TrackedVehicleController>,
     plant: Plant,
     k: usize,
+    /// The communication step, s.
+    h: f64,
+    /// Feed the controller the state of the previous point, and tell it so (`state_age` = `h`),
+    /// as the estimator does beyond its `h_design`.
+    aged: bool,
 }
 
 impl Loop {
@@ -43,7 +48,23 @@ impl Loop {
         controller.settings.circle.omega = -0.1;
         controller.feedback = plant.outputs(&Drive::SprocketSpeeds { omega_l: 0.0, omega_r: 0.0 }).planar;
         controller.exit_initialization(0.0).unwrap();
-        Loop { controller, plant, k: 0 }
+        Loop { controller, plant, k: 0, h: H, aged: false }
+    }
+
+    /// The paper's turn at a 10 ms step, the controller fed the state a step old and told so: the
+    /// carry over the state's age is at work.
+    fn aged_turn() -> Self {
+        let plant = Plant::new(
+            PlantParams::default(),
+            Tolerances::default(),
+            Pose { x: -1.0, y: -2.0, theta: 0.0 },
+            Twist::default(),
+        );
+        let mut controller = Harness::new(<TrackedVehicleController as Model>::new());
+        controller.feedback = plant.outputs(&Drive::SprocketSpeeds { omega_l: 0.0, omega_r: 0.0 }).planar;
+        controller.exit_initialization(0.0).unwrap();
+        controller.state_age = 1e-2;
+        Loop { controller, plant, k: 0, h: 1e-2, aged: true }
     }
 
     /// The paper's turn (8 m/s on the 10 m circle) on ground of `mu_t` 0.6, which cannot carry
@@ -58,7 +79,7 @@ impl Loop {
         controller.settings.options.learn_friction = true;
         controller.feedback = plant.outputs(&Drive::SprocketSpeeds { omega_l: 0.0, omega_r: 0.0 }).planar;
         controller.exit_initialization(0.0).unwrap();
-        Loop { controller, plant, k: 0 }
+        Loop { controller, plant, k: 0, h: H, aged: false }
     }
 
     fn drive(out: &ControlOutput) -> Drive {
@@ -67,14 +88,22 @@ impl Loop {
 
     /// `n` communication steps; the controller's outputs at each new point.
     fn run(&mut self, n: usize) -> Vec<ControlOutput> {
+        let h = self.h;
         (0..n)
             .map(|_| {
-                let t = self.k as f64 * H;
+                let t = self.k as f64 * h;
                 let drive = Self::drive(&self.controller.out);
-                self.controller.feedback = self.plant.outputs(&drive).planar;
-                self.controller.do_step(t, H).unwrap();
-                self.controller.outputs_at(t + H);
-                self.plant.advance(&drive, H).unwrap();
+                let now = self.plant.outputs(&drive).planar;
+                if !self.aged || self.k == 0 {
+                    self.controller.feedback = now;
+                }
+                self.controller.do_step(t, h).unwrap();
+                self.controller.outputs_at(t + h);
+                self.plant.advance(&drive, h).unwrap();
+                if self.aged {
+                    // what the next point is given: this point's state
+                    self.controller.feedback = now;
+                }
                 self.k += 1;
                 self.controller.out
             })
@@ -212,8 +241,8 @@ fn every_field_of_the_memory_is_needed_by_the_continuation() {
     // The table above names the parts of the memory; here each field of the engine one by one,
     // found in its serde form, so that a field added later is caught without a new row: reset
     // (zeros, or `None` for an option) or moved off its value alone, it changes the continuation
-    // in one of the two loops, or it is one of `NOT_MEMORY`, where it changes nothing.
-    let runs = [Loop::tramming(), Loop::slippery_turn()].map(|mut system| {
+    // in one of the three loops, or it is one of `NOT_MEMORY`, where it changes nothing.
+    let runs = [Loop::tramming(), Loop::slippery_turn(), Loop::aged_turn()].map(|mut system| {
         system.run(2000);
         let saved = system.clone();
         let uninterrupted = system.run(300);

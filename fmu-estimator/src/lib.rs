@@ -492,9 +492,15 @@ mod tests {
             other => panic!("{other:?}"),
         }
         s.inputs.acc[2][1] = 1000.0;
+        // extrapolated over 10 s (h_design raised to it) the readings blow the estimate up
+        s.h_design = 10.0;
         assert!(matches!(s.do_step(1e-3, 10.0), Err(ModelError::Discard(_))));
         assert_eq!((s.out, s.running.clone()), before, "nothing changed");
         assert!(s.out.planar.pose.x.is_finite());
+        // beyond h_design the estimate is the posterior at the step's start, which they leave finite
+        s.h_design = DESIGN_STEP;
+        s.do_step(1e-3, 10.0).unwrap();
+        assert!(s.out.planar.pose.x.is_finite() && s.state_age == 10.0);
     }
 
     #[test]

@@ -340,7 +340,7 @@ pub fn write(out: &Path, system: &System, packaged: &[(PathBuf, Description)]) -
 mod tests {
     use super::*;
     use crate::description::Variable;
-    use crate::systems::{self, Parameter, COMMANDS, GPS_FIXES, SENSORS, STATE, TERRAIN};
+    use crate::systems::{self, Parameter, COMMANDS, GPS_FIXES, SENSORS, STATE, STATE_AGE, TERRAIN};
     use quick_xml::events::Event;
     use quick_xml::Reader;
 
@@ -391,13 +391,20 @@ mod tests {
         plant.push(variable("seed", "parameter", "Integer"));
         plant.push(variable("actuation", "parameter", "Enumeration"));
         plant.push(variable(GPS_FIXES[0], "output", "Integer"));
-        let mut estimator =
-            [of(&SENSORS, "input"), of(&["gps_valid"], "input"), of(&STATE, "output"), of(&TERRAIN, "output")].concat();
+        let mut estimator = [
+            of(&SENSORS, "input"),
+            of(&["gps_valid"], "input"),
+            of(&STATE, "output"),
+            of(&TERRAIN, "output"),
+            of(&STATE_AGE, "output"),
+        ]
+        .concat();
         estimator.push(variable(GPS_FIXES[0], "input", "Integer"));
         estimator.extend([of(&noise, "parameter"), of(&["theta0"], "parameter")].concat());
         let controller = [
             of(&STATE, "input"),
             of(&TERRAIN, "input"),
+            of(&STATE_AGE, "input"),
             of(&COMMANDS, "output"),
             of(&["e1"], "output"),
             of(&["v_ref", "omega_ref"], "parameter"),

@@ -6,12 +6,13 @@ C_tramming_waypoints) and with the estimator in the loop
 (D_estimated_*_exact), at each step of STEPS: the distance of C to the path
 for t >= 5 s and for t >= 10 s, and whether the run failed. Then the
 estimator in the loop with noisy sensors (D_estimated_*_noisy), the paper's
-turn and the tramming circle at each step of NOISY_STEPS, over `seeds`
-seeds (1 ... seeds, the ordered master; the three-unit loop is
-bit-identical under the Jacobi one): the median, 95th percentile and worst
-distance from t = 5 s (paper) or 10 s (tramming).
-tests/test_host_step.py asserts the warnings, the bounded commands and
-tramming's path beyond the design step; this job measures the tracking.
+turn, the tramming circle and the waypoint bench path at each step of
+NOISY_STEPS, over `seeds` seeds (1 ... seeds, the ordered master; the
+three-unit loop is bit-identical under the Jacobi one, which
+tests/test_host_step.py checks on 8 seeds): the median, 95th percentile and
+worst distance from t = 5 s (paper) or 10 s (tramming, waypoints).
+tests/test_host_step.py asserts the warnings, the bounded commands, the
+goals on 8 seeds under both masters; this job measures the tracking.
 
     tracked-fmus study host_step [--fmus dist]
 """
@@ -33,11 +34,12 @@ LOOPS = [("paper's turn, 8 m/s", "B_engineered_real_plant"), ("tramming circle, 
          ("tramming circle, estimator in the loop", "D_estimated_tramming_exact"),
          ("waypoint bench path, estimator in the loop", "D_estimated_waypoints_exact")]
 #: seeds of the noisy rows (the exact rows are deterministic: one run per cell)
-SEEDS = 16
+SEEDS = 32
 #: (label, scenario, distance from t, s): the estimator in the loop with noisy sensors
 NOISY = [("paper's turn, noisy sensors", "D_estimated_paper_noisy", 5.0),
-         ("tramming circle, noisy sensors", "D_estimated_tramming_noisy", 10.0)]
-NOISY_STEPS = [1e-3, 5e-3, 1e-2, 2e-2, 5e-2]
+         ("tramming circle, noisy sensors", "D_estimated_tramming_noisy", 10.0),
+         ("waypoint bench path, noisy sensors", "D_estimated_waypoints_noisy", 10.0)]
+NOISY_STEPS = [1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2]
 
 
 def distances(fmus: pathlib.Path, name: str, h: float):
@@ -85,17 +87,19 @@ def _spread(values) -> str:
 
 def table(result) -> str:
     rows, noisy = result
-    lines = ["Perfect state feedback, or the estimator in the loop where the row says so (its h_design, 2 ms, "
-             "lets it warn beyond); exact sensors, the communication step as in the column; distance of C to the "
+    lines = ["Perfect state feedback, or the estimator in the loop where the row says so (beyond its h_design, "
+             "2 ms, its estimate stands for the step's start, state_age, which the controller carries over); "
+             "exact sensors, the communication step as in the column; distance of C to the "
              "path [cm] for t >= 5 s / t >= 10 s (tracked_fmus.jobs.host_step_study).", "",
              "| loop | " + " | ".join(f"{1000 * h:g} ms" for h in STEPS) + " |", "|---|" + "---|" * len(STEPS)]
     for label, cells in rows:
         lines.append(f"| {label} | " + " | ".join("failed" if c is None else f"{_cm(c[0])} / {_cm(c[1])}"
                                                   for c in cells) + " |")
     n = len(noisy[0][1][0]) if noisy else 0
-    lines += ["", f"The estimator in the loop, noisy sensors (accelerometers 0.02 m/s^2 per reading, GPS 0.02 m at "
-              f"10 Hz, encoders 0.01 rad/s), {n} seeds: distance of C to the path [cm] from t = 5 s (paper's turn) "
-              "or 10 s (tramming), median / 95th percentile / worst.", "",
+    lines += ["", f"The estimator in the loop, noisy sensors (accelerometers 0.02 m/s^2 per 1 ms sample, a step's "
+              f"mean averaging its samples; GPS 0.02 m at 10 Hz; encoders 0.01 rad/s), {n} seeds: distance of C to "
+              "the path [cm] from t = 5 s (paper's turn) or 10 s (tramming, waypoints), median / 95th percentile / "
+              "worst.", "",
               "| loop | " + " | ".join(f"{1000 * h:g} ms" for h in NOISY_STEPS) + " |",
               "|---|" + "---|" * len(NOISY_STEPS)]
     for label, cells in noisy:
