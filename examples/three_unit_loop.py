@@ -40,7 +40,7 @@ plant.setup(x0=-1.0, y0=-2.0, **start, **sensors, **ground, seed=1)  # x0, y0, s
 estimator.setup(**start, **sensors, **ground)  # its x, y start at the plant's first GPS fix
 controller.setup(**ground)  # its reference by default: the paper's turn, 8 m/s at -0.8 rad/s from (0, 0)
 readings = "acc1_x acc1_y acc2_x acc2_y acc3_x acc3_y gps_x gps_y enc_l enc_r gps_fix_count".split()
-estimate = "x y theta v v_lat omega mu_t_est".split()
+estimate = "x y theta v v_lat omega mu_t_est state_age".split()
 loop = System({"plant": plant, "estimator": estimator, "controller": controller},
               [("plant", r, "estimator", r) for r in readings] + [("estimator", e, "controller", e) for e in estimate]
               + [("controller", c, "plant", c) for c in ("omega_l_cmd", "omega_r_cmd")])

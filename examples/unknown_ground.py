@@ -35,7 +35,7 @@ plant.setup(x0=-1.0, y0=-2.0, **start, **sensors, mu_t=args.mu_t, seed=1)
 estimator.setup(**start, **sensors)  # mu_t not told: its default (Table 1) is the prior of mu_t_est
 controller.setup()                   # its mu_t, the same default, gives way to the input mu_t_est
 readings = "acc1_x acc1_y acc2_x acc2_y acc3_x acc3_y gps_x gps_y enc_l enc_r gps_fix_count".split()
-estimate = "x y theta v v_lat omega mu_t_est".split()
+estimate = "x y theta v v_lat omega mu_t_est state_age".split()
 loop = System({"plant": plant, "estimator": estimator, "controller": controller},
               [("plant", r, "estimator", r) for r in readings] + [("estimator", e, "controller", e) for e in estimate]
               + [("controller", c, "plant", c) for c in ("omega_l_cmd", "omega_r_cmd")])

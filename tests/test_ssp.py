@@ -184,7 +184,7 @@ def test_connections_are_the_drivers_in_its_order(dist, name):
         assert [c for c in expected if c[2] == "estimator"] == [("plant", s, "estimator", s)
                                                                 for s in S.SENSORS + S.GPS_FIXES]
         assert [c for c in expected if c[2] == "controller"] == [("estimator", s, "controller", s)
-                                                                 for s in S.STATE + S.TERRAIN]
+                                                                 for s in S.STATE + S.TERRAIN + S.STATE_AGE]
 
 
 @pytest.mark.parametrize("name,ssd", list(VARIANTS))
