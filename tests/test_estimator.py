@@ -81,7 +81,9 @@ def test_a_step_beyond_the_budget_is_refused_at_once(estimator_fmu):
 
 
 def test_a_reading_far_out_of_range_is_discarded_by_the_step_that_sees_it(estimator_fmu):
+    # extrapolated over the 10 s step (h_design raised to it), the reading blows the estimate up
     fmu = Fmu(estimator_fmu, instance_name="estimator")
+    fmu.setup(h_design=10.0)
     fmu.initialize()
     assert status_of(fmu.slave.doStep, 0.0, 1e-3) == OK
     good = fmu.get("x", "y", "theta", "v", "v_lat", "omega")

@@ -272,6 +272,7 @@ def test_a_discarded_step_is_reported_and_the_instance_then_only_restores_or_ter
     test_estimator.py): fmi3Discard with lastSuccessfulTime at the step's start, the outputs as
     before; then the standard's StepDiscarded: no further step until an FMU state is set."""
     fmu = Fmu(fmi3_path("TrackedVehicleEstimator"), instance_name="discard")
+    fmu.setup(h_design=10.0)  # extrapolated over the 10 s step, the reading blows the estimate up
     fmu.initialize()
     fmu.step(1e-3)
     state = fmu.slave.getFMUState()

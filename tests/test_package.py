@@ -63,7 +63,7 @@ def test_the_installed_package_imports_from_outside_the_checkout(installed):
     assert out.returncode == 0, out.stderr
     module, spec, links = out.stdout.split()
     assert pathlib.Path(module).is_relative_to(site) and pathlib.Path(spec).is_relative_to(site)
-    assert int(links) == 10 + 1 + 6 + 1 + 4  # sensors, GPS fixes, state, terrain, commands
+    assert int(links) == 10 + 1 + 6 + 1 + 4 + 1  # sensors, GPS fixes, state, terrain, commands, state age
 
 
 def test_the_console_command_answers_help_for_every_subcommand(installed):

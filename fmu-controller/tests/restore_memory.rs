@@ -35,51 +35,44 @@ struct Loop {
 }
 
 impl Loop {
-    /// Tramming at 1 m/s on a 10 m circle from the paper's start (-1, -2, 0) at rest.
-    fn tramming() -> Self {
-        let plant = Plant::new(
-            PlantParams::default(),
-            Tolerances::default(),
-            Pose { x: -1.0, y: -2.0, theta: 0.0 },
-            Twist::default(),
-        );
+    /// From the paper's start (-1, -2, 0) at rest on ground of `mu_t`, at step `h`, the controller
+    /// as `setup` leaves it (then initialised).
+    fn new(mu_t: f64, h: f64, aged: bool, setup: impl FnOnce(&mut TrackedVehicleController)) -> Self {
+        let mut params = PlantParams::default();
+        params.terrain.mu_t = mu_t;
+        let plant = Plant::new(params, Tolerances::default(), Pose { x: -1.0, y: -2.0, theta: 0.0 }, Twist::default());
         let mut controller = Harness::new(<TrackedVehicleController as Model>::new());
-        controller.settings.circle.v = 1.0;
-        controller.settings.circle.omega = -0.1;
+        setup(&mut controller);
         controller.feedback = plant.outputs(&Drive::SprocketSpeeds { omega_l: 0.0, omega_r: 0.0 }).planar;
         controller.exit_initialization(0.0).unwrap();
-        Loop { controller, plant, k: 0, h: H, aged: false }
+        if aged {
+            controller.state_age = h;
+        }
+        Loop { controller, plant, k: 0, h, aged }
+    }
+
+    /// Tramming at 1 m/s on a 10 m circle.
+    fn tramming() -> Self {
+        Loop::new(0.8, H, false, |c| {
+            c.settings.circle.v = 1.0;
+            c.settings.circle.omega = -0.1;
+        })
     }
 
     /// The paper's turn at a 10 ms step, the controller fed the state a step old and told so: the
     /// carry over the state's age is at work.
     fn aged_turn() -> Self {
-        let plant = Plant::new(
-            PlantParams::default(),
-            Tolerances::default(),
-            Pose { x: -1.0, y: -2.0, theta: 0.0 },
-            Twist::default(),
-        );
-        let mut controller = Harness::new(<TrackedVehicleController as Model>::new());
-        controller.feedback = plant.outputs(&Drive::SprocketSpeeds { omega_l: 0.0, omega_r: 0.0 }).planar;
-        controller.exit_initialization(0.0).unwrap();
-        controller.state_age = 1e-2;
-        Loop { controller, plant, k: 0, h: 1e-2, aged: true }
+        Loop::new(0.8, 1e-2, true, |_| {})
     }
 
     /// The paper's turn (8 m/s on the 10 m circle) on ground of `mu_t` 0.6, which cannot carry
     /// it, with the controller told 0.8 and learning the ground from the fed-back twist
     /// (`learn_mu_t`): the pace of the reference and the friction observer are both at work.
     fn slippery_turn() -> Self {
-        let mut params = PlantParams::default();
-        params.terrain.mu_t = 0.6;
-        let plant = Plant::new(params, Tolerances::default(), Pose { x: -1.0, y: -2.0, theta: 0.0 }, Twist::default());
-        let mut controller = Harness::new(<TrackedVehicleController as Model>::new());
-        assert!(controller.settings.options.pacing.on, "pacing is on by default");
-        controller.settings.options.learn_friction = true;
-        controller.feedback = plant.outputs(&Drive::SprocketSpeeds { omega_l: 0.0, omega_r: 0.0 }).planar;
-        controller.exit_initialization(0.0).unwrap();
-        Loop { controller, plant, k: 0, h: H, aged: false }
+        Loop::new(0.6, H, false, |c| {
+            assert!(c.settings.options.pacing.on, "pacing is on by default");
+            c.settings.options.learn_friction = true;
+        })
     }
 
     fn drive(out: &ControlOutput) -> Drive {
