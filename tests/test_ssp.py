@@ -123,7 +123,7 @@ def driver_runs(dist):
     cache = {}
 
     def positions(scenario, master="ordered", times=TIMES):
-        key = (scenario.name, repr(scenario.sensors), master, times)
+        key = (scenario.name, scenario.h, repr(scenario.sensors), master, times)
         if key not in cache:
             run = dataclasses.replace(scenario, t_end=max(times))
             data = S.simulate(dist, run, master=master)
@@ -233,16 +233,16 @@ def test_every_ssd_carries_the_omsimulator_master(dist, name):
 
 # -- other importers -----------------------------------------------------------
 
-def libcosim_positions(ssd_path, times=TIMES):
+def libcosim_positions(ssd_path, times=TIMES, step=1e-3):
     """Plant positions [(x, y) at `times`] from OSP libcosim, which loads an
     .ssp (its SystemStructure.ssd) or an .ssd of an extracted archive, with
-    the step fixed at 1 ms."""
+    the step fixed at `step` s (1 ms, the systems' own)."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
 
     log_output_level(CosimLogLevel.ERROR)
-    step_ns = 1_000_000
+    step_ns = int(round(step * 1e9))
     execution = CosimExecution.from_ssp_file(str(ssd_path), step_size=step_ns)
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
@@ -274,6 +274,21 @@ def test_libcosim_runs_the_default_as_the_drivers_masters_do(dist, driver_runs, 
     # mode, reaching as far as the ordered pass): agreement to rounding.
     # Measured: 4e-12 m against either master.
     assert np.all(distance(libcosim, ordered) < 1e-6)
+
+
+@pytest.mark.parametrize("h", [1e-2, 2e-2])
+def test_libcosim_runs_the_noisy_system_at_a_coarse_step_as_the_driver_does(dist, driver_runs, tmp_path, h):
+    """libcosim (a Jacobi master) at 10 and 20 ms on the noisy variant: the estimator's state_age
+    wired to the controller by the archive, as by the driver, so the runs agree to rounding."""
+    with zipfile.ZipFile(archive(dist, "TrackedVehicleSystem")) as zf:
+        zf.extractall(tmp_path)
+    scenario = dataclasses.replace(VARIANTS[("TrackedVehicleSystem", "noisy.ssd")], h=h)
+    libcosim = libcosim_positions(tmp_path / "noisy.ssd", step=h)
+    for master in ("ordered", "jacobi"):
+        driver = driver_runs(scenario, master)
+        print(f"\nnoisy.ssd at {h} s, t = {TIMES} s: |libcosim - {master}| = {distance(libcosim, driver)} m")
+        # measured: 5e-10 m at most (libcosim's steps from integer nanoseconds differ in the last bits)
+        assert np.all(distance(libcosim, driver) < 1e-6)
 
 
 @pytest.mark.parametrize("name,ssd", [v for v in VARIANTS if v[1] != "SystemStructure.ssd"])
