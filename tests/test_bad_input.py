@@ -132,6 +132,22 @@ def test_a_positive_inertia_below_its_minimum_is_refused_where_it_is_set(plant_f
     fmu.free()
 
 
+@pytest.mark.parametrize("value, reason", [(math.nan, "must be finite"), (math.inf, "must be finite"),
+                                           (-1e-3, "range"), (1.5, "range")])
+def test_the_controllers_state_age_is_refused_outside_its_range(controller_fmu, value, reason):
+    """`state_age` (how old the fed-back state is, s) is in [0, 1]: a value outside is refused
+    where it is set, with the reason, and the controller steps on with the age it had."""
+    fmu = Fmu(controller_fmu, instance_name="controller")
+    fmu.initialize()
+    fmu.set(state_age=0.01)
+    assert status_of(lambda: fmu.set(state_age=value)) == ERROR
+    assert any("state_age" in m and reason in m for m in fmu.errors()), fmu.errors()
+    assert fmu.get("state_age") == 0.01
+    fmu.step(0.01)
+    assert all(math.isfinite(x) for x in fmu.get("omega_l_cmd", "omega_r_cmd"))
+    fmu.free()
+
+
 def test_an_output_the_values_set_do_not_define_is_refused_not_returned_as_nan(controller_fmu):
     """The layer's guard behind every such check: in initialization mode the controller's outputs
     are the law at the fed-back state set then, which a state far beyond anything physical makes
