@@ -52,7 +52,7 @@ import sys
 
 from fmpy import read_model_description
 
-from tracked_fmus.cosim.fmu import Fmu
+from tracked_fmus.cosim.fmu import Fmu, unroute
 
 MODELS = ["TrackedVehiclePlant", "TrackedVehicleController", "TrackedVehicleEstimator"]
 OK, WARNING, DISCARD, ERROR, FATAL, PENDING = range(6)
@@ -334,6 +334,7 @@ class Sequence:
         self.violations += [f"caught panic: {m[:300]}" for m in panics]
         self.fmu.slave.freeInstance()
         self.fmu.slave = None
+        unroute(self.fmu)
 
 
 class Sequence3(Sequence):

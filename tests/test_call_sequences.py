@@ -11,6 +11,7 @@ import sys
 import pytest
 
 import call_sequences as C
+from tracked_fmus.cosim import fmu as F
 
 SEEDS, CALLS = "0-39", 400
 
@@ -39,11 +40,13 @@ def test_the_shadow_catches_a_wrong_status(plant_fmu):
     # standard allows: every such call that succeeds is reported.
     allowed = C.ALLOWED["get"]
     C.ALLOWED["get"] = allowed - {"InitializationMode"}
+    routed = len(F._by_id)
     try:
         s = C.fuzz(plant_fmu, range(3), 300)
     finally:
         C.ALLOWED["get"] = allowed
     assert any("not allowed in InitializationMode" in v for v in s["violations"]), s["violations"][:3]
+    assert len(F._by_id) == routed, "every sequence's instance leaves the logger routing when freed"
 
 
 def me_summary(folder):

@@ -191,8 +191,7 @@ class MeInstance:
 
     def free(self):
         self.model.freeInstance()
-        if self._id is not None:
-            F._by_id.pop(self._id, None)
+        F.unroute(self)
 
 
 def status(call, inst):

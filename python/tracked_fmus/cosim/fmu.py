@@ -55,7 +55,8 @@ def routed_callbacks(owner) -> fmi2CallbackFunctions:
     category, message)`: fmpy's native printf proxy keeps one Python logger for the whole
     process, so every instance logs through the same function, which routes each message by the
     componentEnvironment we hand the FMU. `owner` keeps the callbacks alive (`_callbacks`,
-    `_alloc`, `_free`) and its routing id in `_id` (removed from the routing by `_by_id.pop`)."""
+    `_alloc`, `_free`) and its routing id in `_id`; `unroute(owner)` removes it once its instance
+    is freed."""
     global _next_id
     _next_id += 1
     owner._id = _next_id
@@ -69,6 +70,12 @@ def routed_callbacks(owner) -> fmi2CallbackFunctions:
     if addLoggerProxy is not None:
         addLoggerProxy(ctypes.byref(cb))
     return cb
+
+
+def unroute(owner) -> None:
+    """Removes `owner` from the logger routing of `routed_callbacks` (after its instance is
+    freed: the table would keep it alive, and nothing is left to log for it)."""
+    _by_id.pop(getattr(owner, "_id", None), None)
 
 
 def model_exchange_model(owner, fmu_path, instance_name: str, logging_on: bool = False):
@@ -276,8 +283,7 @@ class Fmu:
                 pass  # e.g. after an fmi2Error: freeing is still allowed
             self.slave.freeInstance()
             self.slave = None
-        if self._id is not None:
-            _by_id.pop(self._id, None)
+        unroute(self)
 
     def errors(self) -> list[str]:
         return [m.message for m in self.messages if m.status >= 2]
