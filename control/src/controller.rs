@@ -723,10 +723,10 @@ impl Controller {
     /// the limits acting since.
     pub fn step_with_latency(&mut self, applied: &Sample, fb: &PlanarState, h: f64, age: f64) -> Sample {
         self.advance(h, &applied.feedback, &applied.out);
-        let before = self.state.before.replace(ActedRate::limited(&applied.out));
+        let limited = ActedRate::limited(&applied.out);
+        let before = self.state.before.replace(limited);
         let (now, acting) = if age > 0.0 {
-            let carried = before.map_or(*fb, |b| self.carry(fb, b, age));
-            (carried, ActedRate::limited(&applied.out))
+            (before.map_or(*fb, |b| self.carry(fb, b, age)), limited)
         } else {
             (*fb, ActedRate::commanded(&applied.out))
         };

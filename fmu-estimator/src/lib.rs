@@ -334,14 +334,10 @@ impl Model for TrackedVehicleEstimator {
         }
         let time = ctx.time();
         let (readings, sample) = self.readings(time, ctx.start_time(), run.last_gps_sample);
+        // beyond h_design the posterior at the readings' time, which the controller carries over
+        // the step
         let beyond = step > self.h_design;
-        self.out = if beyond {
-            // the posterior at the readings' time: the controller carries it over the step
-            run.estimator.update(time, &readings)?;
-            run.estimator.posterior()
-        } else {
-            run.estimator.step(time, &readings, time + step)?
-        };
+        self.out = run.estimator.step(time, &readings, if beyond { time } else { time + step })?;
         self.state_age = if beyond { step } else { 0.0 };
         if sample.is_some() {
             run.last_gps_sample = sample;

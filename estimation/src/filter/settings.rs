@@ -268,22 +268,25 @@ impl FilterSettings {
     /// ([`FilterSettings::acc_var_over`]): up to it the aid weighs as much per second whatever the
     /// step; beyond it its error is the model's own, which a longer mean does not average away.
     pub(crate) fn aid_over(&self, aid: &LateralAid, dt: f64) -> LateralAid {
-        let f = match self.acc_model {
-            AccModel::StepMean => vehicle::step_mean_noise_std(1.0, self.acc_sample_period, dt.min(AID_AVERAGING_MAX)),
-            AccModel::PointHold | AccModel::PointLinear => 1.0,
-        };
+        let f = self.averaged_over(dt.min(AID_AVERAGING_MAX));
         LateralAid { std: aid.std * f, rel_std: aid.rel_std * f, ..*aid }
     }
 
     /// The variance of a reading over the interval `dt`, s, that it stands for (a step mean
     /// averages the samples within it; 0 for the first reading, one sample).
     pub(crate) fn acc_var_over(&self, dt: f64) -> f64 {
-        let sample_std = self.acc_std.max(ACC_STD_FLOOR);
+        (self.acc_std.max(ACC_STD_FLOOR) * self.averaged_over(dt)).powi(2)
+    }
+
+    /// The share of one accelerometer sample's noise std left in a reading over the interval `dt`,
+    /// s: [`vehicle::step_mean_noise_std`] of a unit std for a step mean, 1 for a point sample.
+    fn averaged_over(&self, dt: f64) -> f64 {
         match self.acc_model {
-            AccModel::StepMean => vehicle::step_mean_noise_std(sample_std, self.acc_sample_period, dt).powi(2),
-            AccModel::PointHold | AccModel::PointLinear => sample_std.powi(2),
+            AccModel::StepMean => vehicle::step_mean_noise_std(1.0, self.acc_sample_period, dt),
+            AccModel::PointHold | AccModel::PointLinear => 1.0,
         }
     }
+
     pub(crate) fn gps_var(&self) -> f64 {
         self.gps_std.max(GPS_STD_FLOOR).powi(2)
     }
