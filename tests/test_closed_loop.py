@@ -6,6 +6,7 @@ code) where it states them, and otherwise bounds with a wide margin around the
 measured figures that a sign error or a lost term would break by orders of
 magnitude (measured values in comments)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -70,8 +71,8 @@ def test_B_engineered_controller_meets_the_goal_on_the_real_plant(runs):
 
 @pytest.mark.parametrize("name", ["C_tramming_circle", "C_tramming_waypoints"])
 def test_C_tramming_stays_within_2_cm_of_the_path(runs, name):
-    # Goal: distance to the path < 2 cm for t >= 5 s. Measured: 1.0 cm (circle),
-    # 1.25 cm (waypoints, in the turn at the bench's third waypoint).
+    # Goal: distance to the path < 2 cm for t >= 5 s. Measured: 0.84 cm (circle,
+    # the approach), 0.05 cm (waypoints; 1.2 cm without slip_preview).
     scenario, data, m = runs(name)
     assert not m["spin_out"]
     assert m["distance_max_m"] < 0.02
@@ -80,6 +81,23 @@ def test_C_tramming_stays_within_2_cm_of_the_path(runs, name):
         end = (data["plant.x"][-1], data["plant.y"][-1])
         assert math.hypot(end[0] - 0.0, end[1] - 10.0) < 0.02
         assert abs(data["plant.v"][-1]) < 0.01
+
+
+@pytest.mark.parametrize("mu_t", [0.6, 0.8, 1.0])
+def test_the_waypoint_corners_are_driven_at_the_slip_they_need(fmus, mu_t):
+    # A corner's turn rate rises and falls, and the vehicle's slip angle with it; the
+    # heading must lead the course by that slip, and the yaw rate its rate. Perfect state
+    # feedback, the controller told the ground, distance to the path from 10 s. With
+    # slip_preview (the slip the course needs, looking ahead, fed forward) the corners cost at
+    # most a tenth of tramming's 2 cm goal: measured 0.09 / 0.05 / 0.04 cm on mu_t 0.6 / 0.8 /
+    # 1.0. Without it the law makes the slip's rate up through its errors: 2.06 / 1.22 / 0.89
+    # cm (a sign error in the term doubles that).
+    base = S.SCENARIOS["C_tramming_waypoints"]
+    told = dataclasses.replace(base, controller={**base.controller, "mu_t": mu_t})
+    off = dataclasses.replace(told, controller={**told.controller, "slip_preview": False})
+    on_m, off_m = (S.distance_from(s, S.simulate(fmus, s, plant_overrides={"mu_t": mu_t}), 10.0) for s in (told, off))
+    assert on_m < 0.002, f"{on_m * 100:.3f} cm"
+    assert off_m > 0.5 * 0.89e-2 and on_m < off_m / 5, f"{on_m * 100:.3f} cm against {off_m * 100:.3f} cm without"
 
 
 def test_lyapunov_function_falls_once_tracking(runs):

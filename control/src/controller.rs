@@ -17,6 +17,13 @@ use serde::{Deserialize, Serialize};
 use vehicle::terramechanics::{sprocket_speed_for_slip, traction_force};
 use vehicle::{rotate, PlanarState, PlantParams, Pose, Twist};
 
+/// How far [`Controller::reference_slip`] looks ahead, in the slip's longest lag `c |omega|`
+/// at the reference's peak yaw rate: what lies further ahead weighs less than `exp(-6)`.
+const SLIP_PREVIEW_LAGS: f64 = 6.0;
+
+/// Intervals of [`slip_angle_lead`]'s look-ahead.
+const SLIP_PREVIEW_NODES: usize = 16;
+
 /// Smallest `1 - slip_max` the rate bound divides by.
 const FULL_SLIP_MARGIN: f64 = 1e-3;
 
@@ -134,6 +141,18 @@ pub struct Options {
     /// lateral term balances with a steady lateral offset `e2 = -k_theta sin(e3/L) / k_y`
     /// (1.5 cm in the paper's turn with the limited gains).
     pub course_speed: bool,
+    /// On a path, the reference slip angle as the vehicle must slide to follow the reference's
+    /// turn while its rate changes: the course's steady slip
+    /// angle ([`reference_course_slip_angle`]) plus its look-ahead departure
+    /// ([`slip_angle_lead`]), in the heading error (36) (see [`Options::slip_weight`]); and on
+    /// any reference its rate fed forward into the yaw command, `omega_c = omega_r - alpha_r' +
+    /// ...` (eq. 38 has `omega_r`). The heading error holds the heading at `theta_r - alpha_r`,
+    /// whose rate is `omega_r - alpha_r'`: without the term the law makes `alpha_r'` up through
+    /// its lateral and heading errors wherever the turn rate changes (1.2 cm at each corner apex
+    /// of the waypoint path, docs/model.md §11.1). A reference of constant turn rate has
+    /// `alpha_r' = 0`, and a circle keeps [`reference_slip_angle`]: their runs are the same bit
+    /// for bit, unless pacing changes the turn rate.
+    pub slip_preview: bool,
     /// On: the track speeds at which the slip law is inverted are
     /// the fed-back twist through a complementary filter (time constant
     /// `value`, s) driven by the acceleration the law asked for, instead of
@@ -186,6 +205,7 @@ impl Options {
             gain_limit: e.gain_limit.off(),
             predict_track_speed: false,
             course_speed: false,
+            slip_preview: false,
             track_speed_filter: e.track_speed_filter.off(),
             friction_at_command: false,
             slip_weight: e.slip_weight.off(),
@@ -215,6 +235,7 @@ impl Options {
             gain_limit: Switch::on(GainMargins::default()),
             predict_track_speed: true,
             course_speed: true,
+            slip_preview: true,
             track_speed_filter: Switch::on(0.02),
             friction_at_command: true,
             slip_weight: Switch::on(0.5),
@@ -508,9 +529,10 @@ impl Controller {
         let (r, pace) = self.followed_reference(t);
         // The slip angle the heading error (36) corrects for: measured, or blended with the
         // reference turn's (see Options::slip_weight).
+        let reference_slip = self.reference_slip(&r, &pace);
         let (alpha_e, alpha_e_dot) = match self.options.slip_weight.get() {
             Some(w) => {
-                let (alpha_r, alpha_r_dot) = reference_slip_angle(&self.model, &r, self.options.v_alpha);
+                let (alpha_r, alpha_r_dot) = reference_slip;
                 (w * alpha + (1.0 - w) * alpha_r, w * alpha_dot + (1.0 - w) * alpha_r_dot)
             }
             None => (alpha, alpha_dot),
@@ -528,6 +550,9 @@ impl Controller {
         }
         let (mut v_c, mut omega_c) = kinematic_command(&r, &e_k, g, big_l);
         let (mut v_c_dot, mut omega_c_dot) = kinematic_command_rate(&r, &e_k, &e_k_dot, g, big_l);
+        if self.options.slip_preview {
+            omega_c -= reference_slip.1;
+        }
         if self.options.course_speed {
             let (dv, dv_dot) = course_speed_correction(&r, &e_k, &e_k_dot, alpha, alpha_dot, big_l);
             v_c += dv;
@@ -556,6 +581,29 @@ impl Controller {
             }
         }
         KinematicCommand { reference: r, pace, e, v_c, omega_c, v_c_dot, omega_c_dot, twist_limited }
+    }
+
+    /// The reference turn's slip angle and its rate, rad and rad/s, for the followed reference `r`
+    /// at `pace`: the steady one of [`reference_slip_angle`]; with [`Options::slip_preview`] on
+    /// a path, the course's own ([`reference_course_slip_angle`]: a path's yaw rate `v_r kappa`
+    /// vanishes with its speed, so the fade towards standstill is not needed, where a circle may
+    /// turn on the spot) plus its departure while the turn rate changes ([`slip_angle_lead`],
+    /// over the reference's yaw rate ahead as followed at the current pace).
+    fn reference_slip(&self, r: &RefSample, pace: &Pace) -> (f64, f64) {
+        let Reference::Waypoints(path) = &self.reference else {
+            return reference_slip_angle(&self.model, r, self.options.v_alpha);
+        };
+        if !self.options.slip_preview {
+            return reference_slip_angle(&self.model, r, self.options.v_alpha);
+        }
+        let (alpha_r, alpha_r_dot) = reference_course_slip_angle(&self.model, r);
+        let t = &self.model.terrain;
+        let c = self.model.vehicle.l / (2.0 * t.mu_t * t.g);
+        let (_, omega_peak) = self.reference.peak_twist();
+        let horizon = SLIP_PREVIEW_LAGS * c * omega_peak * pace.pace.max(1.0);
+        let ahead = |sigma: f64| pace.pace * path.twist(pace.ref_time + pace.pace * sigma).1;
+        let (delta, delta_dot) = slip_angle_lead(c, ahead, horizon, SLIP_PREVIEW_NODES);
+        (alpha_r + delta, alpha_r_dot + delta_dot)
     }
 
     /// The bound of the commanded turn's lateral acceleration `|v_c omega_c|`: the twist limit's,

@@ -109,6 +109,13 @@ pub fn course_response_zero(p: &PlantParams, omega: f64) -> f64 {
 /// whatever the speed; with `|u|` held within the footprint's half length.
 /// In the paper's turn (8 m/s, -0.8 rad/s) it is 0.201 rad.
 pub fn reference_slip_angle(p: &PlantParams, r: &RefSample, v_alpha: f64) -> (f64, f64) {
+    let (v, v_lat, rate) = steady_turn_split(p, r);
+    (slip_angle(v, v_lat, v_alpha), slip_angle_rate(v, v_lat, v_alpha, &rate))
+}
+
+/// The reference twist split as in a steady turn (see [`reference_slip_angle`]): `(v, v_lat)`
+/// and their rates.
+fn steady_turn_split(p: &PlantParams, r: &RefSample) -> (f64, f64, TwistRate) {
     let c = p.vehicle.l / (2.0 * p.terrain.mu_t * p.terrain.g);
     let tan = -r.omega * r.omega.abs() * c;
     let tan_dot = -2.0 * r.omega.abs() * r.omega_dot * c;
@@ -123,8 +130,71 @@ pub fn reference_slip_angle(p: &PlantParams, r: &RefSample, v_alpha: f64) -> (f6
         let u = u_max.copysign(v);
         (v_lat, v_lat_dot) = (-r.omega * u, -r.omega_dot * u);
     }
-    let rate = TwistRate { v_dot, v_lat_dot, omega_dot: r.omega_dot };
-    (slip_angle(v, v_lat, v_alpha), slip_angle_rate(v, v_lat, v_alpha, &rate))
+    (v, v_lat, TwistRate { v_dot, v_lat_dot, omega_dot: r.omega_dot })
+}
+
+/// Slip angle of the reference twist in a steady turn, and its rate, as the course sees it:
+/// `alpha = atan(v_lat / |v|)` of [`reference_slip_angle`]'s split, not faded towards
+/// standstill by `v_alpha` (the reference's speed is known; the fade is for a measured
+/// velocity), so `tan(alpha) = -omega |omega| l / (2 mu_t g)` at any speed (at zero speed its
+/// limit), but where `|u|` is held within the footprint's half length as there.
+pub fn reference_course_slip_angle(p: &PlantParams, r: &RefSample) -> (f64, f64) {
+    if r.v == 0.0 {
+        // the limit as the speed vanishes: the free turn's angle, tan(alpha) = -omega |omega| c
+        let c = p.vehicle.l / (2.0 * p.terrain.mu_t * p.terrain.g);
+        let tan = -r.omega * r.omega.abs() * c;
+        return (tan.atan(), -2.0 * r.omega.abs() * r.omega_dot * c / (1.0 + tan * tan));
+    }
+    let (v, v_lat, rate) = steady_turn_split(p, r);
+    (slip_angle(v, v_lat, 0.0), slip_angle_rate(v, v_lat, 0.0, &rate))
+}
+
+/// How far the slip angle of a vehicle whose course follows a turn of changing rate departs
+/// from the steady one, and the rate of that departure: `(delta, delta')`, rad and rad/s.
+///
+/// On the footprint friction's linear range (eq. 25 with `u = -v_lat / omega`, small slip
+/// angles, constant speed) the lateral balance `m (v_lat' + omega v) = F_y` of a vehicle whose
+/// course `theta + alpha` turns at the reference's rate `omega_r` is algebraic: `alpha =
+/// -c omega_r |omega|`, `c = l / (2 mu_t g)`, at the yaw rate `omega = omega_r - alpha'`. So
+/// `alpha' = omega_r + alpha / (c |omega_r|)`, and with `alpha = alpha_s + delta`, `alpha_s =
+/// -c omega_r |omega_r|` the steady slip of [`reference_slip_angle`],
+/// `delta' = delta / (c |omega_r|) - alpha_s'`. Forward in time that equation is unstable (it is
+/// the inverse of the course response, whose zero [`course_response_zero`] lies in the right
+/// half-plane); its one bounded solution looks ahead, and is integrated here backwards from
+/// `horizon` s ahead (where `delta` is taken at its quasi-steady value `c |omega_r| alpha_s'`;
+/// what it misses there weighs about `exp(-horizon / (c |omega_r|))`) over `nodes` intervals
+/// that widen quadratically (the rate at the start needs the finest), on each the rate
+/// `omega_ahead` at its ends (`omega_ahead(sigma)`, the reference's yaw rate `sigma` s ahead,
+/// rad/s) and the exact solution for a constant lag `c |omega_r|` and a constant `alpha_s'`. A turn of constant rate
+/// gives `(0, 0)` exactly; on a ramp `omega_r = k t` the solution is
+/// `delta = -2 c^2 k^3 t^2 / (1 - 2 c k)`.
+pub fn slip_angle_lead(c: f64, omega_ahead: impl Fn(f64) -> f64, horizon: f64, nodes: usize) -> (f64, f64) {
+    if horizon.is_nan() || horizon <= 0.0 || nodes == 0 {
+        return (0.0, 0.0);
+    }
+    let steady = |w: f64| -c * w * w.abs();
+    let node = |k: usize| horizon * (k as f64 / nodes as f64).powi(2);
+    let (mut delta, mut w_end) = (0.0, omega_ahead(horizon));
+    for k in (0..nodes).rev() {
+        let dt = node(k + 1) - node(k);
+        let w = omega_ahead(node(k));
+        // on [k dt, (k + 1) dt]: delta' = delta / lag - forcing, forcing * lag the particular solution
+        let forcing = (steady(w_end) - steady(w)) / dt;
+        let lag = c * 0.5 * (w.abs() + w_end.abs());
+        if k == nodes - 1 {
+            // at the horizon, delta's quasi-steady value (delta' small against delta / lag)
+            delta = forcing * lag;
+        }
+        let decay = if lag > 0.0 { (-dt / lag).exp() } else { 0.0 };
+        let departure = (delta - forcing * lag) * decay;
+        if k == 0 {
+            let rate = if lag > 0.0 { departure / lag } else { 0.0 };
+            return (forcing * lag + departure, rate);
+        }
+        delta = forcing * lag + departure;
+        w_end = w;
+    }
+    unreachable!("nodes > 0")
 }
 
 /// How far below [`course_response_zero`] the kinematic loops stay.
@@ -588,6 +658,80 @@ mod tests {
         }
         // 2 mu_t g / (l yaw v_r k_theta) = 15.696 / (5 * 1.0 * 1.0 * 3.3)
         assert!((yaw_rate_cap(&g, &p, 1.0, &GainMargins::default()) - 0.95127).abs() < 1e-4);
+    }
+
+    #[test]
+    fn the_course_slip_angle_is_the_steady_one_without_the_fade() {
+        let p = params();
+        // (v_r, omega, v_dot, omega_dot): forwards, backwards, clockwise, at the footprint's end
+        for (v_r, omega, v_dot, omega_dot) in [
+            (1.0, 0.4, 0.0, 0.1),
+            (8.0, -0.8, 0.5, 0.0),
+            (-2.0, 0.5, 0.0, -0.2),
+            (8.0, -3.0, 0.0, 0.0),
+            (1.0, 0.0, 1.0, 0.16),
+        ] {
+            let r = RefSample { v: v_r, omega, v_dot, omega_dot, ..Default::default() };
+            let (course, course_dot) = reference_course_slip_angle(&p, &r);
+            let (faded, faded_dot) = reference_slip_angle(&p, &r, 1e-9);
+            assert!(
+                (course - faded).abs() < 1e-12 && (course_dot - faded_dot).abs() < 1e-12,
+                "v_r {v_r} omega {omega}"
+            );
+        }
+        // Off the footprint's end it does not depend on the speed, down to standstill (its limit).
+        let at = |v: f64| {
+            reference_course_slip_angle(&p, &RefSample { v, omega: 0.4, omega_dot: 0.1, ..Default::default() })
+        };
+        let (one, one_dot) = at(1.0);
+        assert!((one - (-0.16f64 * 5.0 / (2.0 * 0.8 * 9.81)).atan()).abs() < 1e-12);
+        for v in [8.0, 1e-9, 0.0] {
+            assert!((at(v).0 - one).abs() < 1e-12 && (at(v).1 - one_dot).abs() < 1e-12, "v {v}");
+        }
+    }
+
+    #[test]
+    fn the_slip_angle_lead_is_the_bounded_solution_of_the_course_balance() {
+        let c = 0.3;
+        // A turn of constant rate: none, exactly.
+        for w in [0.0, 0.4, -0.8] {
+            assert_eq!(slip_angle_lead(c, |_| w, 2.0, 16), (0.0, 0.0));
+        }
+        // A ramp omega_r = k t: delta = -2 c^2 k^3 t^2 / (1 - 2 c |k|), delta' = -4 c^2 k^3 t / (...).
+        for k in [0.2f64, -0.2, 0.5] {
+            for t in [1.0, 2.0, 4.0] {
+                let d: f64 = 1.0 - 2.0 * c * k.abs();
+                let (want, want_rate) = (-2.0 * c * c * k.powi(3) * t * t / d, -4.0 * c * c * k.powi(3) * t / d);
+                // 16 intervals over six lags ahead as the controller takes them, within 2 %; and
+                // converging, refined and looking further (a ramp's lag grows without end)
+                for (nodes, horizon, tol) in [(16, 6.0 * c * k.abs() * (t + 3.0), 2e-2), (1024, 30.0, 2e-4)] {
+                    let (delta, rate) = slip_angle_lead(c, |s| k * (t + s), horizon, nodes);
+                    assert!((delta - want).abs() < tol * want.abs(), "k {k} t {t} nodes {nodes}: {delta} vs {want}");
+                    assert!((rate - want_rate).abs() < tol * want_rate.abs(), "k {k} t {t}: {rate} vs {want_rate}");
+                }
+            }
+        }
+        // Along a corner of the waypoint path's shape (omega_r = 0.4 sin^2(pi t / 3) over 3 s),
+        // looking past its end (where the slip vanishes, so nothing is cut off): the rate returned
+        // is the derivative of the departure, and alpha_s + delta solves
+        // alpha' = omega_r + alpha / (c |omega_r|).
+        let omega =
+            |t: f64| if (0.0..3.0).contains(&t) { 0.4 * (std::f64::consts::PI * t / 3.0).sin().powi(2) } else { 0.0 };
+        let exact = |t: f64| slip_angle_lead(c, |s| omega(t + s), 4.0, 1024);
+        let steady = |t: f64| -c * omega(t) * omega(t).abs();
+        let (h, peak_rate) = (1e-4, 0.02);
+        for t in [0.5, 1.0, 1.5, 2.2, 2.8] {
+            let numeric = (exact(t + h).0 - exact(t - h).0) / (2.0 * h);
+            let (delta, rate) = exact(t);
+            assert!((numeric - rate).abs() < 1e-3 * rate.abs().max(1e-3), "t {t}: {numeric} vs {rate}");
+            let alpha_dot = (steady(t + h) - steady(t - h)) / (2.0 * h) + rate;
+            let balance = omega(t) + (steady(t) + delta) / (c * omega(t).abs());
+            assert!((alpha_dot - balance).abs() < 1e-3 * alpha_dot.abs(), "t {t}: {alpha_dot} vs {balance}");
+            // the controller's 16 intervals over six lags at the peak rate: within 2 % of the
+            // largest departure (5.8e-3 rad) and of the largest rate
+            let (d16, r16) = slip_angle_lead(c, |s| omega(t + s), 6.0 * c * 0.4, 16);
+            assert!((d16 - delta).abs() < 2e-2 * 5.8e-3 && (r16 - rate).abs() < 2e-2 * peak_rate, "t {t}");
+        }
     }
 
     #[test]

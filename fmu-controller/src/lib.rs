@@ -433,6 +433,9 @@ impl Model for TrackedVehicleController {
             bind!(Variable::input("state_age", "How long before the communication point the fed-back state stands (the estimator's output of the same name): the law first carries it over that time with the commands that acted then. 0, the start value, which an unconnected input keeps: the fed-back state is the state at the communication point (perfect state feedback, or the estimator at steps up to its h_design)", Some("s")), |s: Self| &mut s.state_age)
                 .range(Some(0.0), Some(STATE_AGE_MAX)),
         );
+        vars.push(
+            bind!(Variable::boolean_parameter("slip_preview", "The reference slip angle as the vehicle must slide to follow a turn whose rate changes (a waypoint path's corners), looking ahead along the reference, in the heading error and, as its rate alpha_r', fed forward into the yaw command: omega_c = omega_r - alpha_r' + ... (off: the steady slip of the reference's current turn rate, and eq. 38's omega_r + ..., which make up alpha_r' through the lateral and heading errors: 1.2 cm off the path at each corner of the waypoint path at 1 m/s). A reference of constant turn rate is not changed"), |s: Self| &mut s.settings.options.slip_preview),
+        );
         vars
     }
 

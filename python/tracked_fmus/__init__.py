@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import pathlib
 
-__version__ = "0.6.0"
+__version__ = "0.7.0.dev0"
 
 __all__ = ["__version__", "default_fmus", "find_fmus", "campaign_spec"]
 

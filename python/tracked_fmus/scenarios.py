@@ -63,7 +63,7 @@ PAPER_START = {"x0": -1.0, "y0": -2.0, "theta0": 0.0}
 #: Every engineering addition switched off: eq. (42) verbatim.
 PAPER_LAW = {"limit_traction": False, "limit_sprocket_speed": False, "anti_windup": False,
              "filter_derivative": False, "limit_twist": False, "limit_gains": False,
-             "predict_track_speed": False, "filter_track_speed": False, "course_speed": False, "friction_at_command": False,
+             "predict_track_speed": False, "filter_track_speed": False, "course_speed": False, "friction_at_command": False, "slip_preview": False,
              "weigh_slip": False}
 
 
@@ -130,6 +130,9 @@ SCENARIOS = {
         Scenario("E_unknown_ground_tramming", "E: tramming circle on ground the loop was not told (plant mu_t 0.60)",
                  plant={**PAPER_START, "mu_t": 0.60}, controller={"v_ref": 1.0, "omega_ref": -0.1}, t_end=20.0,
                  t_metrics=10.0, estimator={}, sensors=dict(NOISY)),
+        Scenario("E_unknown_ground_waypoints", "E: the waypoint path on ground the loop was not told (plant mu_t 0.60)",
+                 plant={**PAPER_START, "mu_t": 0.60}, controller={"v_ref": 1.0, "trajectory": 1}, t_end=90.0,
+                 t_metrics=10.0, circle=None, estimator={}, sensors=dict(NOISY)),
         Scenario("E_ground_change_paper", "E: paper's turn, the plant's mu_t steps from 0.80 to 0.74 at t = 8 s",
                  plant=dict(PAPER_START), controller={}, t_end=14.0, t_metrics=12.0, estimator={}, sensors=dict(NOISY),
                  changes=[(8.0, "plant", "mu_t", 0.74)]),

@@ -2,15 +2,17 @@
 with noisy sensors, the estimator and the controller at the default ground
 (mu_t 0.8), the plant's lateral friction mu_t one of CELLS. One campaign per
 cell (`tracked_fmus.campaign.tables`) of the paper's turn
-(E_unknown_ground_paper, distance from t = 8 s) and the tramming circle
-(E_unknown_ground_tramming, from t = 10 s), SEEDS noise seeds each (run i:
-seed 1000 + i), then one campaign of DRAWN_RUNS runs of the paper's turn that
-draws the ground and the load: mu_t uniform in [0.66, 1.0], c, phi and K
-each +-20 %, m +-5 %. Median, 95th percentile and worst of the distance to
-the path and of the estimate's errors, and the pass rate against the goals: the paper's
-turn 5 cm on mu_t >= 0.72 and 10 cm below, tramming 2 cm; the estimate's
-position RMS 2 cm and heading RMS 0.5 deg over [2 s, T] (the campaigns'
-estimate metrics; the goal's [5 s, T] is the easier window).
+(E_unknown_ground_paper, distance from t = 8 s; from mu_t 0.66, PAPER_CELLS),
+the tramming circle (E_unknown_ground_tramming, from t = 10 s) and the
+waypoint path (E_unknown_ground_waypoints, from t = 10 s), SEEDS noise seeds
+each (run i: seed 1000 + i), then one campaign of DRAWN_RUNS runs of the
+paper's turn that draws the ground and the load: mu_t uniform in [0.66, 1.0],
+c, phi and K each +-20 %, m +-5 %. Median, 95th percentile and worst of the
+distance to the path and of the estimate's errors, and the pass rate against
+the goals: the paper's turn 5 cm on mu_t >= 0.72 and 10 cm below, tramming
+and the waypoint path 2 cm; the estimate's position RMS 2 cm and heading RMS
+0.5 deg over [2 s, T] (the campaigns' estimate metrics; the goal's [5 s, T]
+is the easier window).
 
     tracked-fmus study terrain [--fmus dist] [--seeds 50] [--workers 2]
 """
@@ -20,9 +22,13 @@ from __future__ import annotations
 import pathlib
 
 
-CELLS = [0.66, 0.72, 0.80, 0.88, 0.96, 1.0]
+CELLS = [0.60, 0.66, 0.72, 0.80, 0.88, 0.96, 1.0]
+#: The paper's turn needs mu_t >= 0.652 (v^2 / (R g)): below, its goal is another one (slowed,
+#: not lost: the mismatch study), so its cells start at 0.66.
+PAPER_CELLS = CELLS[1:]
 SCENARIOS = {"E_unknown_ground_paper": "paper's turn, 8 m/s (from t = 8 s)",
-             "E_unknown_ground_tramming": "tramming circle, 1 m/s (from t = 10 s)"}
+             "E_unknown_ground_tramming": "tramming circle, 1 m/s (from t = 10 s)",
+             "E_unknown_ground_waypoints": "waypoint path, 1 m/s (from t = 10 s)"}
 SEEDS = 50
 FIRST_SEED = 1000
 DRAWN_RUNS = 200
@@ -34,8 +40,8 @@ DRAWN = {"mu_t": {"uniform": [0.66, 1.0]}, "c": {"uniform": [56000.0, 84000.0]},
 
 def path_goal(scenario: str, mu_t: float) -> float:
     """The issue's path goal, m: the paper's turn 5 cm on mu_t >= 0.72 and
-    10 cm below (the turn needs mu_t >= 0.652), tramming 2 cm."""
-    if scenario == "E_unknown_ground_tramming":
+    10 cm below (the turn needs mu_t >= 0.652), tramming and the waypoint path 2 cm."""
+    if scenario in ("E_unknown_ground_tramming", "E_unknown_ground_waypoints"):
         return 0.02
     return 0.05 if mu_t >= 0.72 else 0.10
 
@@ -45,7 +51,7 @@ def cells(seeds: int = SEEDS, first_seed: int = FIRST_SEED):
 
     out = []
     for name in SCENARIOS:
-        for mu_t in CELLS:
+        for mu_t in PAPER_CELLS if name == "E_unknown_ground_paper" else CELLS:
             spec = tables.cell_spec(name, seeds, first_seed, plant={"mu_t": float(mu_t)},
                                     criteria=tables.goals(True, path_goal(name, mu_t)))
             out.append(tables.Cell((mu_t, name), f"{name}/mu_t_{mu_t:.2f}", spec))
@@ -89,7 +95,8 @@ def table(results) -> str:
     lines = ["Three-FMU loop, noisy sensors (acc 0.02 m/s^2, GPS 0.02 m at 10 Hz, encoders 0.01 rad/s), "
              "estimator and controller at the default mu_t 0.8, the plant's mu_t as in the row; one campaign "
              f"per cell, {first.spec.runs} runs (noise seeds {seeds}); median / 95th percentile / worst over the "
-             "seeds. Passed: distance (paper's turn 5 cm on mu_t >= 0.72, 10 cm below; tramming 2 cm), the "
+             "seeds. Passed: distance (paper's turn 5 cm on mu_t >= 0.72, 10 cm below; tramming and the waypoint "
+             "path 2 cm), the "
              "estimate's position RMS 2 cm and heading RMS 0.5 deg over [2 s, T], no failure, no spin-out "
              "(tracked_fmus.jobs.terrain_study).", "",
              "| plant mu_t | " + " | ".join(f"{title}: distance max [cm] | est. position RMS [cm] | passed"
@@ -98,7 +105,10 @@ def table(results) -> str:
     for mu_t in CELLS:
         row = []
         for name in SCENARIOS:
-            r = by[(mu_t, name)]
+            r = by.get((mu_t, name))
+            if r is None:
+                row += ["-", "-", "-"]
+                continue
             row += [tables.triple(r, "path_max_m", 100.0, 2), tables.triple(r, "est_position_rms_m", 100.0, 2),
                     tables.pass_rate(r)]
         lines.append(f"| {mu_t:.2f} | " + " | ".join(row) + " |")
