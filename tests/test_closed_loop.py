@@ -71,8 +71,9 @@ def test_B_engineered_controller_meets_the_goal_on_the_real_plant(runs):
 
 @pytest.mark.parametrize("name", ["C_tramming_circle", "C_tramming_waypoints"])
 def test_C_tramming_stays_within_2_cm_of_the_path(runs, name):
-    # Goal: distance to the path < 2 cm for t >= 5 s. Measured: 0.84 cm (circle,
-    # the approach), 0.05 cm (waypoints; 1.2 cm without slip_preview).
+    # Goal: distance to the path < 2 cm for t >= 5 s. Measured: 0.84 cm (circle)
+    # and 1.42 cm (waypoints), both the tail of the approach from the start 2.2 m
+    # off (the waypoint path's corners, from 10 s: 0.05 cm, the test below).
     scenario, data, m = runs(name)
     assert not m["spin_out"]
     assert m["distance_max_m"] < 0.02

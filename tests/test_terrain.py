@@ -59,15 +59,16 @@ def test_the_papers_turn_holds_on_ground_the_loop_was_not_told(fmus, mu_t, seed,
 
 WAYPOINTS = S.SCENARIOS["D_estimated_waypoints_noisy"]
 
-#: (loop, plant mu_t, seed, master, distance goal from t = 10 s, m). Tramming:
-#: its 2 cm, 8 seeds, both masters. The waypoint path: the issue's goal is
-#: 2 cm, which the loop misses on matched ground already (the many-seed
-#: study's worst is 2.9 cm); held at matched ground's worst, so that ground
-#: the loop was not told costs nothing beyond it; 90 s runs, so four seeds
-#: under the ordered master and one under Jacobi (the masters give the
-#: bit-identical three-unit loop, tests/test_estimator.py).
+#: (loop, plant mu_t, seed, master, distance goal from t = 10 s, m). Tramming
+#: and the waypoint path: their 2 cm on mu_t 0.6-1.0. Tramming over 8 seeds
+#: and both masters; the waypoint path's runs take 90 s, so four seeds under
+#: the ordered master and one under Jacobi (the masters give the
+#: bit-identical three-unit loop, tests/test_estimator.py). Over 50 seeds
+#: per mu_t (`tracked-fmus study terrain`) one seed's estimate strays 1.9 cm
+#: across the track and that run ends 2.0 cm off: the distribution is the
+#: study's, the goal on these seeds the test's.
 TRACKING = ([("tramming", mu_t, seed, master, 0.02) for mu_t in (0.6, 0.8, 1.0) for seed in SEEDS for master in MASTERS]
-            + [("waypoints", mu_t, seed, master, 0.03) for mu_t in (0.7, 0.8, 1.0)
+            + [("waypoints", mu_t, seed, master, 0.02) for mu_t in (0.6, 0.7, 0.8, 1.0)
                for seed, master in [(1000, "jacobi")] + [(seed, "ordered") for seed in range(1000, 1004)]])
 
 
@@ -151,9 +152,8 @@ def test_an_estimator_told_the_ground_learns_nothing(fmus):
 
 @pytest.mark.parametrize("seed", range(1000, 1004))
 def test_on_the_least_friction_the_waypoint_path_loses_nothing_to_not_being_told(fmus, seed):
-    # mu_t 0.6: 2.1 cm with perfect state feedback told the ground, 2.4-3.0 cm
-    # noisy told it (the lateral transient at the turn entries on slippery
-    # ground, not its knowledge). Not told, the loop does as well, within 10 %.
+    # mu_t 0.6, the loop told the ground against the loop not told: what the
+    # estimator has to learn costs the path nothing, within 10 %.
     _, unknown = run(fmus, WAYPOINTS, 0.6, seed, "ordered")
     scenario = dataclasses.replace(WAYPOINTS, sensors={**WAYPOINTS.sensors, "seed": seed},
                                    controller={**WAYPOINTS.controller, "mu_t": 0.6})
@@ -161,4 +161,4 @@ def test_on_the_least_friction_the_waypoint_path_loses_nothing_to_not_being_told
                       estimator_overrides={"mu_t": 0.6, "mu_t_prior_std": 0.0})
     told_cm, unknown_cm = (S.distance_from(scenario, d, 10.0) for d in (told, unknown))
     assert unknown_cm < 1.1 * told_cm + 1e-3, f"not told {unknown_cm:.4f} m, told {told_cm:.4f} m"
-    assert unknown_cm < 0.05
+    assert unknown_cm < 0.02

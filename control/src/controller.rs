@@ -141,17 +141,16 @@ pub struct Options {
     /// lateral term balances with a steady lateral offset `e2 = -k_theta sin(e3/L) / k_y`
     /// (1.5 cm in the paper's turn with the limited gains).
     pub course_speed: bool,
-    /// On a path, the reference slip angle as the vehicle must slide to follow the reference's
-    /// turn while its rate changes: the course's steady slip
-    /// angle ([`reference_course_slip_angle`]) plus its look-ahead departure
-    /// ([`slip_angle_lead`]), in the heading error (36) (see [`Options::slip_weight`]); and on
-    /// any reference its rate fed forward into the yaw command, `omega_c = omega_r - alpha_r' +
-    /// ...` (eq. 38 has `omega_r`). The heading error holds the heading at `theta_r - alpha_r`,
-    /// whose rate is `omega_r - alpha_r'`: without the term the law makes `alpha_r'` up through
-    /// its lateral and heading errors wherever the turn rate changes (1.2 cm at each corner apex
-    /// of the waypoint path, docs/model.md §11.1). A reference of constant turn rate has
-    /// `alpha_r' = 0`, and a circle keeps [`reference_slip_angle`]: their runs are the same bit
-    /// for bit, unless pacing changes the turn rate.
+    /// On a path, the reference slip angle the vehicle must slide at to follow the reference's
+    /// turn while its rate changes: the course's steady slip angle
+    /// ([`reference_course_slip_angle`]) plus its look-ahead departure ([`slip_angle_lead`]), in
+    /// the heading error (36) (see [`Options::slip_weight`]), and its rate fed forward into the
+    /// yaw command, `omega_c = omega_r - alpha_r' + ...` (eq. 38 has `omega_r`). The heading
+    /// error holds the heading at `theta_r - alpha_r`, whose rate is `omega_r - alpha_r'`:
+    /// without the term the law makes `alpha_r'` up through its lateral and heading errors
+    /// wherever the turn rate changes (1.2 cm at each corner apex of the waypoint path,
+    /// docs/model.md §11.1). A circle is not changed: its turn rate is constant (where pacing
+    /// changes it, the pace's own changes are feedback, with no preview to take them from).
     pub slip_preview: bool,
     /// On: the track speeds at which the slip law is inverted are
     /// the fed-back twist through a complementary filter (time constant
@@ -550,7 +549,7 @@ impl Controller {
         }
         let (mut v_c, mut omega_c) = kinematic_command(&r, &e_k, g, big_l);
         let (mut v_c_dot, mut omega_c_dot) = kinematic_command_rate(&r, &e_k, &e_k_dot, g, big_l);
-        if self.options.slip_preview {
+        if self.options.slip_preview && matches!(self.reference, Reference::Waypoints(_)) {
             omega_c -= reference_slip.1;
         }
         if self.options.course_speed {
@@ -584,18 +583,17 @@ impl Controller {
     }
 
     /// The reference turn's slip angle and its rate, rad and rad/s, for the followed reference `r`
-    /// at `pace`: the steady one of [`reference_slip_angle`]; with [`Options::slip_preview`] on
-    /// a path, the course's own ([`reference_course_slip_angle`]: a path's yaw rate `v_r kappa`
-    /// vanishes with its speed, so the fade towards standstill is not needed, where a circle may
-    /// turn on the spot) plus its departure while the turn rate changes ([`slip_angle_lead`],
-    /// over the reference's yaw rate ahead as followed at the current pace).
+    /// at `pace`: on a circle the steady one of [`reference_slip_angle`]; with
+    /// [`Options::slip_preview`] on a path, the course's own ([`reference_course_slip_angle`]:
+    /// a path's yaw rate `v_r kappa` vanishes with its speed, so the fade towards standstill is
+    /// not needed, where a circle may turn on the spot) plus its departure while the turn rate
+    /// changes ([`slip_angle_lead`], over the reference's yaw rate ahead as followed at the
+    /// current pace).
     fn reference_slip(&self, r: &RefSample, pace: &Pace) -> (f64, f64) {
-        let Reference::Waypoints(path) = &self.reference else {
-            return reference_slip_angle(&self.model, r, self.options.v_alpha);
+        let path = match &self.reference {
+            Reference::Waypoints(path) if self.options.slip_preview => path,
+            _ => return reference_slip_angle(&self.model, r, self.options.v_alpha),
         };
-        if !self.options.slip_preview {
-            return reference_slip_angle(&self.model, r, self.options.v_alpha);
-        }
         let (alpha_r, alpha_r_dot) = reference_course_slip_angle(&self.model, r);
         let t = &self.model.terrain;
         let c = self.model.vehicle.l / (2.0 * t.mu_t * t.g);

@@ -166,10 +166,12 @@ pub fn reference_course_slip_angle(p: &PlantParams, r: &RefSample) -> (f64, f64)
 /// that widen quadratically (the rate at the start needs the finest), on each the rate
 /// `omega_ahead` at its ends (`omega_ahead(sigma)`, the reference's yaw rate `sigma` s ahead,
 /// rad/s) and the exact solution for a constant lag `c |omega_r|` and a constant `alpha_s'`. A turn of constant rate
-/// gives `(0, 0)` exactly; on a ramp `omega_r = k t` the solution is
+/// gives `(0, 0)` exactly, and so does `omega_ahead(0) = 0`; on a ramp `omega_r = k t` the solution is
 /// `delta = -2 c^2 k^3 t^2 / (1 - 2 c k)`.
 pub fn slip_angle_lead(c: f64, omega_ahead: impl Fn(f64) -> f64, horizon: f64, nodes: usize) -> (f64, f64) {
-    if horizon.is_nan() || horizon <= 0.0 || nodes == 0 {
+    // where the reference does not turn the balance gives alpha = 0 whatever lies ahead (and
+    // alpha_s = 0, alpha' = 0): no departure, and no work on a path's straight edges
+    if horizon.is_nan() || horizon <= 0.0 || nodes == 0 || omega_ahead(0.0) == 0.0 {
         return (0.0, 0.0);
     }
     let steady = |w: f64| -c * w * w.abs();

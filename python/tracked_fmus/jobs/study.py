@@ -5,8 +5,8 @@ writes a Markdown table; together they make docs/results.md.
 - `robustness`: a plant that differs from the controller's model (mu_t, c,
   phi, m), perfect feedback and the estimator in the loop;
 - `terrain`: ground the estimator and the controller were not told about,
-  the paper's turn and the tramming circle, and a campaign that draws the
-  ground and the load;
+  the paper's turn, the tramming circle and the waypoint path, and a
+  campaign that draws the ground and the load;
 - `estimation`: the estimate's errors against the sensors' noise levels;
 - `estimation_study`: the estimator in the loop over many seeds, both
   masters, and the heading alignment from an unknown start;
