@@ -434,7 +434,7 @@ impl Model for TrackedVehicleController {
                 .range(Some(0.0), Some(STATE_AGE_MAX)),
         );
         vars.push(
-            bind!(Variable::boolean_parameter("slip_preview", "The reference slip angle as the vehicle must slide to follow a turn whose rate changes (a waypoint path's corners), looking ahead along the reference, in the heading error and, as its rate alpha_r', fed forward into the yaw command: omega_c = omega_r - alpha_r' + ... (off: the steady slip of the reference's current turn rate, and eq. 38's omega_r + ..., which make up alpha_r' through the lateral and heading errors: 1.2 cm off the path at each corner of the waypoint path at 1 m/s). A reference of constant turn rate is not changed"), |s: Self| &mut s.settings.options.slip_preview),
+            bind!(Variable::boolean_parameter("slip_preview", "On a waypoint path, the reference slip angle the vehicle must slide at for its course to follow a turn whose rate changes (the corners), looking ahead along the path, in the heading error, and its rate alpha_r' fed forward into the yaw command: omega_c = omega_r - alpha_r' + ... (off: the steady slip of the current turn rate, and eq. 38's omega_r + ..., which make up alpha_r' through the lateral and heading errors: 1.2 cm off the path at each corner at 1 m/s, 0.05 cm with it). A circle is not changed"), |s: Self| &mut s.settings.options.slip_preview),
         );
         vars
     }
