@@ -549,7 +549,7 @@ impl Controller {
         }
         let (mut v_c, mut omega_c) = kinematic_command(&r, &e_k, g, big_l);
         let (mut v_c_dot, mut omega_c_dot) = kinematic_command_rate(&r, &e_k, &e_k_dot, g, big_l);
-        if self.options.slip_preview && matches!(self.reference, Reference::Waypoints(_)) {
+        if self.previews_slip() {
             omega_c -= reference_slip.1;
         }
         if self.options.course_speed {
@@ -582,6 +582,11 @@ impl Controller {
         KinematicCommand { reference: r, pace, e, v_c, omega_c, v_c_dot, omega_c_dot, twist_limited }
     }
 
+    /// Whether [`Options::slip_preview`] acts: on a path (a circle is left as it was).
+    fn previews_slip(&self) -> bool {
+        self.options.slip_preview && matches!(self.reference, Reference::Waypoints(_))
+    }
+
     /// The reference turn's slip angle and its rate, rad and rad/s, for the followed reference `r`
     /// at `pace`: on a circle the steady one of [`reference_slip_angle`]; with
     /// [`Options::slip_preview`] on a path, the course's own ([`reference_course_slip_angle`]:
@@ -591,7 +596,7 @@ impl Controller {
     /// current pace).
     fn reference_slip(&self, r: &RefSample, pace: &Pace) -> (f64, f64) {
         let path = match &self.reference {
-            Reference::Waypoints(path) if self.options.slip_preview => path,
+            Reference::Waypoints(path) if self.previews_slip() => path,
             _ => return reference_slip_angle(&self.model, r, self.options.v_alpha),
         };
         let (alpha_r, alpha_r_dot) = reference_course_slip_angle(&self.model, r);
