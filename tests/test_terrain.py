@@ -63,13 +63,15 @@ WAYPOINTS = S.SCENARIOS["D_estimated_waypoints_noisy"]
 #: and the waypoint path: their 2 cm on mu_t 0.6-1.0. Tramming over 8 seeds
 #: and both masters; the waypoint path's runs take 90 s, so four seeds under
 #: the ordered master and one under Jacobi (the masters give the
-#: bit-identical three-unit loop, tests/test_estimator.py). Over 50 seeds
-#: per mu_t (`tracked-fmus study terrain`) one seed's estimate strays 1.9 cm
-#: across the track and that run ends 2.0 cm off: the distribution is the
-#: study's, the goal on these seeds the test's.
+#: bit-identical three-unit loop, tests/test_estimator.py); on 0.6 the
+#: ordered four are the runs not told of the test below, which holds them to
+#: the same goals. Over 50 seeds per mu_t (`tracked-fmus study terrain`) one
+#: seed's estimate strays 1.9 cm across the track and that run ends 2.0 cm
+#: off: the distribution is the study's, the goal on these seeds the test's.
+WAYPOINT_SEEDS = range(1000, 1004)
 TRACKING = ([("tramming", mu_t, seed, master, 0.02) for mu_t in (0.6, 0.8, 1.0) for seed in SEEDS for master in MASTERS]
-            + [("waypoints", mu_t, seed, master, 0.02) for mu_t in (0.6, 0.7, 0.8, 1.0)
-               for seed, master in [(1000, "jacobi")] + [(seed, "ordered") for seed in range(1000, 1004)]])
+            + [("waypoints", mu_t, 1000, "jacobi", 0.02) for mu_t in (0.6, 0.7, 0.8, 1.0)]
+            + [("waypoints", mu_t, seed, "ordered", 0.02) for mu_t in (0.7, 0.8, 1.0) for seed in WAYPOINT_SEEDS])
 
 
 @pytest.mark.parametrize("loop, mu_t, seed, master, goal", TRACKING)
@@ -150,11 +152,14 @@ def test_an_estimator_told_the_ground_learns_nothing(fmus):
     assert (data["estimator.mu_t_est"] == 0.8).all() and (data["estimator.mu_t_std"] == 0.0).all()
 
 
-@pytest.mark.parametrize("seed", range(1000, 1004))
+@pytest.mark.parametrize("seed", WAYPOINT_SEEDS)
 def test_on_the_least_friction_the_waypoint_path_loses_nothing_to_not_being_told(fmus, seed):
     # mu_t 0.6, the loop told the ground against the loop not told: what the
-    # estimator has to learn costs the path nothing, within 10 %.
+    # estimator has to learn costs the path nothing, within 10 %; and the loop
+    # not told meets the goals of TRACKING above.
     _, unknown = run(fmus, WAYPOINTS, 0.6, seed, "ordered")
+    pos, head = estimate_errors(unknown)
+    assert pos < 0.02 and np.degrees(head) < 0.5
     scenario = dataclasses.replace(WAYPOINTS, sensors={**WAYPOINTS.sensors, "seed": seed},
                                    controller={**WAYPOINTS.controller, "mu_t": 0.6})
     told = S.simulate(fmus, scenario, plant_overrides={"mu_t": 0.6},

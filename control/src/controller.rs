@@ -600,8 +600,7 @@ impl Controller {
             _ => return reference_slip_angle(&self.model, r, self.options.v_alpha),
         };
         let (alpha_r, alpha_r_dot) = reference_course_slip_angle(&self.model, r);
-        let t = &self.model.terrain;
-        let c = self.model.vehicle.l / (2.0 * t.mu_t * t.g);
+        let c = slip_coefficient(&self.model);
         let (_, omega_peak) = self.reference.peak_twist();
         let horizon = SLIP_PREVIEW_LAGS * c * omega_peak * pace.pace.max(1.0);
         let ahead = |sigma: f64| pace.pace * path.twist(pace.ref_time + pace.pace * sigma).1;

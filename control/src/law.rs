@@ -113,12 +113,23 @@ pub fn reference_slip_angle(p: &PlantParams, r: &RefSample, v_alpha: f64) -> (f6
     (slip_angle(v, v_lat, v_alpha), slip_angle_rate(v, v_lat, v_alpha, &rate))
 }
 
+/// `c = l / (2 mu_t g)`, s^2: the steady slip of the footprint friction (eq. 25) is
+/// `tan(alpha) = -c omega |omega|`, and `c |omega|` the lag of its lateral balance (the inverse of
+/// [`course_response_zero`]).
+pub fn slip_coefficient(p: &PlantParams) -> f64 {
+    p.vehicle.l / (2.0 * p.terrain.mu_t * p.terrain.g)
+}
+
+/// `tan(alpha)` of the reference twist's steady turn and its rate: `-c omega |omega|`.
+fn steady_slip_tangent(p: &PlantParams, r: &RefSample) -> (f64, f64) {
+    let c = slip_coefficient(p);
+    (-r.omega * r.omega.abs() * c, -2.0 * r.omega.abs() * r.omega_dot * c)
+}
+
 /// The reference twist split as in a steady turn (see [`reference_slip_angle`]): `(v, v_lat)`
 /// and their rates.
 fn steady_turn_split(p: &PlantParams, r: &RefSample) -> (f64, f64, TwistRate) {
-    let c = p.vehicle.l / (2.0 * p.terrain.mu_t * p.terrain.g);
-    let tan = -r.omega * r.omega.abs() * c;
-    let tan_dot = -2.0 * r.omega.abs() * r.omega_dot * c;
+    let (tan, tan_dot) = steady_slip_tangent(p, r);
     let secant = (1.0 + tan * tan).sqrt();
     let (cos, sin) = (1.0 / secant, tan / secant);
     let angle_dot = tan_dot / (1.0 + tan * tan);
@@ -140,10 +151,9 @@ fn steady_turn_split(p: &PlantParams, r: &RefSample) -> (f64, f64, TwistRate) {
 /// limit), but where `|u|` is held within the footprint's half length as there.
 pub fn reference_course_slip_angle(p: &PlantParams, r: &RefSample) -> (f64, f64) {
     if r.v == 0.0 {
-        // the limit as the speed vanishes: the free turn's angle, tan(alpha) = -omega |omega| c
-        let c = p.vehicle.l / (2.0 * p.terrain.mu_t * p.terrain.g);
-        let tan = -r.omega * r.omega.abs() * c;
-        return (tan.atan(), -2.0 * r.omega.abs() * r.omega_dot * c / (1.0 + tan * tan));
+        // the limit as the speed vanishes: the free turn's angle
+        let (tan, tan_dot) = steady_slip_tangent(p, r);
+        return (tan.atan(), tan_dot / (1.0 + tan * tan));
     }
     let (v, v_lat, rate) = steady_turn_split(p, r);
     (slip_angle(v, v_lat, 0.0), slip_angle_rate(v, v_lat, 0.0, &rate))
@@ -165,8 +175,9 @@ pub fn reference_course_slip_angle(p: &PlantParams, r: &RefSample) -> (f64, f64)
 /// what it misses there weighs about `exp(-horizon / (c |omega_r|))`) over `nodes` intervals
 /// that widen quadratically (the rate at the start needs the finest), on each the rate
 /// `omega_ahead` at its ends (`omega_ahead(sigma)`, the reference's yaw rate `sigma` s ahead,
-/// rad/s) and the exact solution for a constant lag `c |omega_r|` and a constant `alpha_s'`. A turn of constant rate
-/// gives `(0, 0)` exactly, and so does `omega_ahead(0) = 0`; on a ramp `omega_r = k t` the solution is
+/// rad/s) and the exact solution for a constant lag `c |omega_r|` and a constant `alpha_s'`
+/// (`c` is [`slip_coefficient`]). A turn of constant rate gives `(0, 0)` exactly, and so does
+/// `omega_ahead(0) = 0`; on a ramp `omega_r = k t` the solution is
 /// `delta = -2 c^2 k^3 t^2 / (1 - 2 c k)`.
 pub fn slip_angle_lead(c: f64, omega_ahead: impl Fn(f64) -> f64, horizon: f64, nodes: usize) -> (f64, f64) {
     // where the reference does not turn the balance gives alpha = 0 whatever lies ahead (and
