@@ -7,9 +7,10 @@ other number is a change of behaviour, to be made on purpose (rewrite the
 baselines and say why in the CHANGELOG).
 
 Each baseline names the version that wrote it: those written by the 0.6.0
-FMUs (every circle, paced or not) still hold, and this test passing is what
-"bit-identical to 0.6.0" means there; the waypoint path's were rewritten by
-0.7.0-dev for the controller's `slip_preview` (CHANGELOG).
+FMUs (the ideal loops, perfect feedback and exact sensors on the paper's
+turn) still hold, and this test passing is what "bit-identical to 0.6.0"
+means there; the others were rewritten by 0.7.0-dev for the controller's
+`slip_preview` (the waypoint path) and its deficit observer (CHANGELOG).
 
 The comparison is also shown to catch small changes: a plant 1 % heavier, a
 controller gain 2 % off and an estimator noise figure changed each fail it."""

@@ -57,6 +57,45 @@ def test_the_papers_turn_holds_on_ground_the_loop_was_not_told(fmus, mu_t, seed,
     assert data["estimator.health"].max() < 1.0
 
 
+#: Traction the loop is not told: corners of the drawn campaign's box (c, phi and K +-20 % of
+#: Table 1's, m +5 %) on the ground whose turning moment asks most of the tracks (mu_t 1.0). The
+#: stiff corner (c and phi 20 % above, K 20 % below) is the worst: without the controller's
+#: deficit observer 4.3 / 6.3 cm (median / worst of these 8 seeds) from 8 s.
+TRACTION = {"weaker": {"c": 56000.0, "phi": 0.536, "K": 0.012, "m": 3885.0},
+            "stiffer": {"c": 84000.0, "phi": 0.804, "K": 0.008, "m": 3885.0}}
+
+
+@pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.parametrize("seed", SEEDS)
+@pytest.mark.parametrize("traction", TRACTION)
+def test_the_papers_turn_holds_on_traction_the_loop_was_not_told(fmus, traction, seed, master):
+    scenario = dataclasses.replace(PAPER, sensors={**PAPER.sensors, "seed": seed})
+    data = S.simulate(fmus, scenario, plant_overrides={"mu_t": 1.0, **TRACTION[traction]}, master=master)
+    assert data["failure"] is None, data["failure"]
+    assert S.distance_from(scenario, data, 8.0) < 0.05
+    pos, head = estimate_errors(data)
+    assert pos < 0.02 and np.degrees(head) < 0.5
+
+
+@pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.parametrize("traction", TRACTION)
+def test_the_deficit_observer_makes_up_the_traction_the_model_does_not_have(fmus, traction, master):
+    # perfect state feedback, the controller told the lateral friction: what is left is the
+    # traction law's and the mass's mismatch (0.66 and 3.67 cm from 8 s with the observer off)
+    scenario = S.SCENARIOS["B_engineered_real_plant"]
+    plant = {"mu_t": 1.0, **TRACTION[traction]}
+    record = {"controller": ["yaw_accel_deficit"]}
+    on, off = (S.simulate(fmus, scenario, plant_overrides=plant, master=master, record_more=record,
+                          controller_overrides={"mu_t": 1.0, "observe_deficit": observe})
+               for observe in (True, False))
+    d_on, d_off = (S.distance_from(scenario, data, 8.0) for data in (on, off))
+    assert d_on < 0.005 and d_off > 2.5 * d_on, (d_on, d_off)
+    # what it makes up is steady on the circle, and nothing while off
+    deficit = on["controller.yaw_accel_deficit"][on["time"] >= 8.0]
+    assert np.all(np.abs(deficit) > 0.0) and np.ptp(deficit) < 0.2 * np.abs(deficit).min(), deficit
+    assert np.all(off["controller.yaw_accel_deficit"] == 0.0)
+
+
 WAYPOINTS = S.SCENARIOS["D_estimated_waypoints_noisy"]
 
 #: (loop, plant mu_t, seed, master, distance goal from t = 10 s, m). Tramming

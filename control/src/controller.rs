@@ -8,6 +8,7 @@
 //! adds what a real plant with slip and traction limits needs (docs/model.md §8).
 
 use crate::actuation::{sprocket_command, ActuatorLimits, TrackCommand};
+use crate::deficit::{DeficitObserver, DeficitSettings, DEFICIT_MAX};
 use crate::friction::{friction_per_unit_mu, lateral_specific_force, FrictionObserver, OMEGA_MIN};
 use crate::law::*;
 use crate::pacing::{ground_pace, next_pace, paced_sample, target_pace, Pace, Pacing, LOOK_AHEAD_SAMPLES, NO_LIMIT};
@@ -187,6 +188,9 @@ pub struct Options {
     /// Learn the ground's lateral friction from the fed-back twist ([`crate::friction`]), for a
     /// controller without an estimator to tell it; see [`Controller::learnt_friction`].
     pub learn_friction: bool,
+    /// On: ask for the yaw acceleration the vehicle has withheld from the model's promise as well,
+    /// less a dead band ([`crate::deficit`]); off: eq. (42)'s acceleration.
+    pub deficit_observer: Switch<DeficitSettings>,
 }
 
 impl Options {
@@ -210,6 +214,7 @@ impl Options {
             slip_weight: e.slip_weight.off(),
             pacing: e.pacing.off(),
             learn_friction: false,
+            deficit_observer: e.deficit_observer.off(),
         }
     }
 
@@ -240,6 +245,7 @@ impl Options {
             slip_weight: Switch::on(0.5),
             pacing: Switch::on(Pacing::default()),
             learn_friction: false,
+            deficit_observer: Switch::on(DeficitSettings { tau: 1.0, band: 0.03 }),
         }
     }
 
@@ -269,6 +275,8 @@ pub struct ControllerState {
     /// `applied` of the previous [`Controller::step_with_latency`]): what carries a fed-back
     /// state a sample old.
     pub before: Option<ActedRate>,
+    /// The acceleration the plant withholds (with `deficit_observer`).
+    pub deficit: DeficitObserver,
 }
 
 /// Everything the controller computes at one sample.
@@ -304,6 +312,8 @@ pub struct ControlOutput {
     /// The reference is followed slower than its own timing, because the ground cannot carry its
     /// turn (or could not, and the lag is not yet made up).
     pub speed_limited: bool,
+    /// The yaw acceleration deficit the law made up (`deficit_observer`; else 0), rad/s2.
+    pub deficit: f64,
 }
 
 impl ControlOutput {
@@ -660,7 +670,8 @@ impl Controller {
         let tw = &fb.twist;
         let (u, u_dot) = icr_offset_and_rate(tw.v_lat, tw.omega, rate, p.vehicle.l / 2.0);
         let command = Vector2::new(k.v_c, big_l * k.omega_c);
-        let command_dot = Vector2::new(k.v_c_dot, big_l * k.omega_c_dot);
+        let deficit = self.options.deficit_observer.get().map_or(0.0, |d| self.state.deficit.credited(d.band));
+        let command_dot = Vector2::new(k.v_c_dot, big_l * (k.omega_c_dot + deficit));
         let e_v = command - Vector2::new(tw.v, big_l * tw.omega);
         let e_v_dot = match (self.options.derivative_filter.get(), self.state.previous) {
             (Some(_), _) => command_dot - Vector2::new(rate.v_dot, big_l * rate.omega_dot),
@@ -700,6 +711,7 @@ impl Controller {
             track_twist,
             track_accel,
             limited_accel,
+            deficit,
         }
     }
 
@@ -773,6 +785,19 @@ impl Controller {
     /// the limits acting since.
     pub fn step_with_latency(&mut self, applied: &Sample, fb: &PlanarState, h: f64, age: f64) -> Sample {
         self.advance(h, &applied.feedback, &applied.out);
+        // Beyond the design step the sprocket commands are rate-limited and held over a sample in
+        // which the track speed moves: the model's promise for the sample is no measure of the
+        // plant (the paper's turn at 50 ms with noisy sensors: 0.2 to 2 m off with it).
+        let observing = h <= self.largest_design_step();
+        if let (Some(settings), true) = (self.options.deficit_observer.get(), observing) {
+            let deficit = &mut self.state.deficit;
+            deficit.measure(applied.t - age, fb.twist.omega, settings.tau, DEFICIT_MAX);
+            let promised = match ActedRate::limited(&applied.out) {
+                ActedRate::Model([_, omega_dot]) if !applied.out.actuator_limited() => Some(omega_dot),
+                _ => None,
+            };
+            deficit.acts(applied.t, promised);
+        }
         let limited = ActedRate::limited(&applied.out);
         let before = self.state.before.replace(limited);
         let (now, acting) = if age > 0.0 {
@@ -1105,6 +1130,26 @@ mod tests {
     }
 
     #[test]
+    fn the_deficit_observer_learns_within_the_design_step_only() {
+        // A yaw rate that falls short of what the law promised, sample after sample.
+        let run = |h: f64| {
+            let mut c = controller();
+            let mut fb = PlanarState { pose: Pose { x: -1.0, y: -2.0, theta: 0.0 }, ..PlanarState::default() };
+            fb.twist = Twist { v: 8.0, v_lat: 0.0, omega: -0.8 };
+            let mut applied = Sample { t: 0.0, feedback: fb, out: c.evaluate(0.0, &fb) };
+            for _ in 0..20 {
+                applied = c.step_with_latency(&applied, &fb, h, 0.0);
+                fb.twist.omega += 0.5 * h; // the vehicle turns more slowly than promised
+            }
+            (c.largest_design_step(), c.state.deficit.deficit)
+        };
+        let (h_max, _) = run(1e-3);
+        assert!(h_max > 2e-3 && h_max < 0.05, "{h_max}");
+        assert!(run(1e-3).1.abs() > 0.0, "learns at 1 ms");
+        assert_eq!(run(0.05).1, 0.0, "nothing beyond the design step");
+    }
+
+    #[test]
     fn a_step_with_latency_evaluates_the_law_at_the_predicted_feedback_of_the_next_sample() {
         let mut c = controller();
         let fb0 = PlanarState { pose: Pose { x: -1.0, y: -2.0, theta: 0.0 }, ..PlanarState::default() };
@@ -1119,6 +1164,9 @@ mod tests {
         assert_eq!(next.out, reference.evaluate(1e-3, &predicted));
         assert_eq!(c.state.before, Some(ActedRate::limited(&applied.out)), "the rate that acted is kept");
         reference.state.before = c.state.before;
+        // The deficit observer holds its first measurement and the output acting: nothing learnt.
+        assert_eq!(c.state.deficit.deficit, 0.0);
+        reference.state.deficit = c.state.deficit;
         assert_eq!(c.state, reference.state, "the memory advanced over the applied sample");
     }
 

@@ -3,6 +3,7 @@
 
 pub mod actuation;
 pub mod controller;
+pub mod deficit;
 pub mod friction;
 pub mod law;
 pub mod pacing;

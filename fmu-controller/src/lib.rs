@@ -325,6 +325,20 @@ impl TrackedVehicleController {
     }
 }
 
+impl TrackedVehicleController {
+    /// The acceleration deficit observer (appended last, so that the value references of every
+    /// earlier variable stay).
+    #[rustfmt::skip]
+    fn deficit_variables() -> Vec<Variable<Self>> {
+        vec![
+            bind!(Variable::boolean_parameter("observe_deficit", "Observe the yaw acceleration the vehicle withholds from what the law's model promised (a traction law or a mass other than the model's) and ask for that much more, less deficit_band: the promised yaw acceleration of each sample less the one the fed-back yaw rate shows over it, low-passed with tau_deficit (off: eq. 42's acceleration, whose integral gain k_i acts in N/m and meets a steady deficit only through k_p e_v, which the kinematic law turns into a lateral offset on a turn: 3.7 cm on the paper's turn with perfect feedback on mu_t 1.0 whose c and phi are 20 % above the model and K 20 % below, 0.25 cm with it). Not beyond the design step h_max, where the commands are rate-limited and the model's promise for a step is no measure of the plant"), |s: Self| &mut s.settings.options.deficit_observer.on),
+            bind!(Variable::parameter("tau_deficit", "observe_deficit: the observer's time constant", Some("s")), |s: Self| &mut s.settings.options.deficit_observer.value.tau).range(Some(1e-3), Some(1e3)),
+            bind!(Variable::parameter("deficit_band", "observe_deficit: the dead band, what the fed-back state's own errors make of the deficit on ground the model matches: on the paper's turn with the estimator and noisy sensors nothing is credited after the first 1.1 s; at 1 m/s up to 0.05 rad/s2 is, at no cost to the path. A traction 20 % off the model withholds 0.09-0.46 rad/s2", Some("rad/s2")), |s: Self| &mut s.settings.options.deficit_observer.value.band).range(Some(0.0), Some(10.0)),
+            law(bind!(Variable::output("yaw_accel_deficit", "observe_deficit: the yaw acceleration the law makes up, what the vehicle withheld from its model beyond deficit_band (0 while off)", Some("rad/s2")), |s: Self| s.out.deficit)),
+        ]
+    }
+}
+
 impl Model for TrackedVehicleController {
     type Running = ControllerRun;
 
@@ -436,6 +450,7 @@ impl Model for TrackedVehicleController {
         vars.push(
             bind!(Variable::boolean_parameter("slip_preview", "On a waypoint path, the reference slip angle the vehicle must slide at for its course to follow a turn whose rate changes (the corners), looking ahead along the path, in the heading error, and its rate alpha_r' fed forward into the yaw command: omega_c = omega_r - alpha_r' + ... (off: the steady slip of the current turn rate, and eq. 38's omega_r + ..., which make up alpha_r' through the lateral and heading errors: 1.2 cm off the path at each corner at 1 m/s, 0.05 cm with it). A circle is not changed"), |s: Self| &mut s.settings.options.slip_preview),
         );
+        vars.extend(Self::deficit_variables());
         vars
     }
 

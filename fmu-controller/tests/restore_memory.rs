@@ -1,6 +1,7 @@
 //! A restored controller continues exactly, and only with all of its memory: the continuation
 //! after a restore that resets any one field of the law's memory (integral, derivative filter,
-//! previous sample, track-speed filter, the pace of the reference, the friction it has learnt)
+//! previous sample, track-speed filter, the pace of the reference, the friction it has learnt,
+//! the yaw acceleration its deficit observer makes up)
 //! or the evaluation acting over the coming step differs from that of the intact restore; and so
 //! does one that resets or moves any single field of the engine, each found in its serde form,
 //! apart from the listed fields that are not memory. What the FMU-state round trips of
@@ -75,6 +76,17 @@ impl Loop {
         })
     }
 
+    /// The paper's turn on ground whose traction is 20 % below the controller's model (`c` and
+    /// `phi`): the deficit observer is at work.
+    fn weak_traction() -> Self {
+        let mut system = Loop::new(0.8, H, false, |_| {});
+        let mut params = PlantParams::default();
+        (params.terrain.c, params.terrain.phi) = (0.8 * params.terrain.c, 0.8 * params.terrain.phi);
+        system.plant =
+            Plant::new(params, Tolerances::default(), Pose { x: -1.0, y: -2.0, theta: 0.0 }, Twist::default());
+        system
+    }
+
     fn drive(out: &ControlOutput) -> Drive {
         Drive::SprocketSpeeds { omega_l: out.left.sprocket_speed, omega_r: out.right.sprocket_speed }
     }
@@ -120,6 +132,7 @@ const FIELDS: &[(&str, fn(&mut ControllerRun))] = &[
     // memory over the sample that evaluation covers) rebuilds `state.track_twist`.
     ("track-speed filter (its filtered twist)", |r| r.applied.out.track_twist = Default::default()),
     ("track-speed filter (the acceleration it predicts with)", |r| r.applied.out.track_accel = Default::default()),
+    ("deficit observer", |r| r.controller.state.deficit = Default::default()),
     ("evaluation acting over the coming step", |r| r.applied = Default::default()),
 ];
 
@@ -131,7 +144,12 @@ fn differences(a: &[ControlOutput], b: &[ControlOutput]) -> usize {
 
 #[test]
 fn a_restore_that_resets_any_one_field_of_the_memory_changes_the_continuation() {
-    for (name, mut system) in [("tramming", Loop::tramming()), ("slippery turn", Loop::slippery_turn())] {
+    let loops = [
+        ("tramming", Loop::tramming()),
+        ("slippery turn", Loop::slippery_turn()),
+        ("weak traction", Loop::weak_traction()),
+    ];
+    for (name, mut system) in loops {
         system.run(2000); // mid-run: 2 s into the turn-in
         let saved = system.clone();
         let uninterrupted = system.run(300);
@@ -141,17 +159,24 @@ fn a_restore_that_resets_any_one_field_of_the_memory_changes_the_continuation() 
         assert!(memory.controller.state.previous.is_some() && memory.controller.state.track_twist.is_some());
         let learning = memory.controller.learnt_friction().is_some();
         let slowed = memory.controller.state.pace.is_some_and(|p| p.pace < 0.99);
-        assert_eq!((learning, slowed), (name != "tramming", name != "tramming"), "{name}: pacing and learning at work");
+        let slippery = name == "slippery turn";
+        assert_eq!((learning, slowed), (slippery, slippery), "{name}: pacing and learning at work");
+        let band = memory.controller.options.deficit_observer.get().unwrap().band;
+        let making_up = memory.controller.state.deficit.credited(band) != 0.0;
+        assert_eq!(making_up, name == "weak traction", "{name}: the deficit observer at work");
         for (field, reset) in FIELDS {
             let mut restored = saved.clone();
             let run = restored.controller.running.as_mut().unwrap();
             reset(run);
-            if name == "tramming" && (field.starts_with("pace") || field.starts_with("friction")) {
-                // idle while tramming: the ground carries the reference's own timing (pace 1,
-                // reference time = time, which is also what a reset restarts from), and nothing
-                // is learnt
+            if !slippery && (field.starts_with("pace") || field.starts_with("friction")) {
+                // idle on ground that carries the reference's own timing (pace 1, reference time =
+                // time, which is also what a reset restarts from), and nothing is learnt
                 let p = memory.controller.state.pace.unwrap();
                 assert!(p.pace == 1.0 && p.ref_time == p.time && !learning, "{name}: {field} is idle: {p:?}");
+                continue;
+            }
+            if !making_up && field.starts_with("deficit") {
+                // idle where the model's traction is the plant's: inside its dead band
                 continue;
             }
             assert!(run != memory, "{name}: {field}: the reset changes the memory");
@@ -174,7 +199,6 @@ fn a_restore_that_resets_any_one_field_of_the_memory_changes_the_continuation() 
 /// pace carries the time, and the law reads the pose only at its own sample). An FMU state
 /// carries them, and moving any one of them alone leaves the continuation as it was (checked).
 const NOT_MEMORY: &[&str] = &[
-    "/applied/t",
     "/applied/feedback/pose",
     "/applied/out/e",
     "/applied/out/f_l_demand",
@@ -193,6 +217,7 @@ const NOT_MEMORY: &[&str] = &[
     "/applied/out/reference",
     "/applied/out/speed_limited",
     "/applied/out/twist_limited",
+    "/applied/out/deficit",
     "/controller/state/pace",
     "/controller/state/track_twist",
 ];
@@ -235,7 +260,7 @@ fn every_field_of_the_memory_is_needed_by_the_continuation() {
     // found in its serde form, so that a field added later is caught without a new row: reset
     // (zeros, or `None` for an option) or moved off its value alone, it changes the continuation
     // in one of the three loops, or it is one of `NOT_MEMORY`, where it changes nothing.
-    let runs = [Loop::tramming(), Loop::slippery_turn(), Loop::aged_turn()].map(|mut system| {
+    let runs = [Loop::tramming(), Loop::slippery_turn(), Loop::aged_turn(), Loop::weak_traction()].map(|mut system| {
         system.run(2000);
         let saved = system.clone();
         let uninterrupted = system.run(300);

@@ -64,7 +64,8 @@ PAPER_START = {"x0": -1.0, "y0": -2.0, "theta0": 0.0}
 PAPER_LAW = {"limit_traction": False, "limit_sprocket_speed": False, "anti_windup": False,
              "filter_derivative": False, "limit_twist": False, "limit_gains": False,
              "predict_track_speed": False, "filter_track_speed": False, "course_speed": False,
-             "friction_at_command": False, "slip_preview": False, "weigh_slip": False}
+             "friction_at_command": False, "slip_preview": False, "weigh_slip": False,
+             "observe_deficit": False}
 
 
 @dataclass

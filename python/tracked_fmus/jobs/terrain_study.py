@@ -7,7 +7,8 @@ the tramming circle (E_unknown_ground_tramming, from t = 10 s) and the
 waypoint path (E_unknown_ground_waypoints, from t = 10 s), SEEDS noise seeds
 each (run i: seed 1000 + i), then one campaign of DRAWN_RUNS runs of the
 paper's turn that draws the ground and the load: mu_t uniform in [0.66, 1.0],
-c, phi and K each +-20 %, m +-5 %. Median, 95th percentile and worst of the
+c, phi and K each +-20 %, m +-5 % (and the same runs with the controller's
+deficit observer off). Median, 95th percentile and worst of the
 distance to the path and of the estimate's errors, and the pass rate against
 the goals: the paper's turn 5 cm on mu_t >= 0.72 and 10 cm below, tramming
 and the waypoint path 2 cm; the estimate's position RMS 2 cm and heading RMS
@@ -58,15 +59,18 @@ def cells(seeds: int = SEEDS, first_seed: int = FIRST_SEED):
     return out
 
 
-def drawn_cell(runs: int = DRAWN_RUNS, first_seed: int = FIRST_SEED):
+def drawn_cell(runs: int = DRAWN_RUNS, first_seed: int = FIRST_SEED, observe_deficit: bool = True):
     """The campaign that draws the ground and the load (criteria: the 10 cm
     goal of the least friction; each run is judged by its own mu_t's goal in
-    `drawn_passes`)."""
+    `drawn_passes`); `observe_deficit=False`: the same runs with the
+    controller's deficit observer off, what it is for."""
     from tracked_fmus.campaign import tables
 
-    spec = tables.cell_spec("E_unknown_ground_paper", runs, first_seed, plant=DRAWN,
+    controller = None if observe_deficit else {"observe_deficit": False}
+    spec = tables.cell_spec("E_unknown_ground_paper", runs, first_seed, plant=DRAWN, controller=controller,
                             criteria=tables.goals(True, 0.10))
-    return tables.Cell(("drawn", "E_unknown_ground_paper"), "E_unknown_ground_paper/drawn", spec)
+    label = "drawn" if observe_deficit else "drawn_no_deficit_observer"
+    return tables.Cell((label, "E_unknown_ground_paper"), f"E_unknown_ground_paper/{label}", spec)
 
 
 def drawn_passes(result) -> tuple[int, int]:
@@ -83,7 +87,8 @@ def study(fmus: pathlib.Path, out: pathlib.Path, seeds: int = SEEDS, workers: in
           drawn_runs: int = DRAWN_RUNS, log=print):
     from tracked_fmus.campaign import tables
 
-    return tables.run_cells(cells(seeds) + [drawn_cell(drawn_runs)], out, fmus, workers=workers, log=log)
+    drawn = [drawn_cell(drawn_runs), drawn_cell(drawn_runs, observe_deficit=False)]
+    return tables.run_cells(cells(seeds) + drawn, out, fmus, workers=workers, log=log)
 
 
 def table(results) -> str:
@@ -121,6 +126,12 @@ def table(results) -> str:
                   f"{tables.triple(drawn, 'est_position_rms_m', 100.0, 2)} cm, heading RMS "
                   f"{tables.triple(drawn, 'est_heading_rms_deg', 1.0, 3)} deg; passed {ok} / {n}, each run "
                   "against its own mu_t's goal."]
+    off = by.get(("drawn_no_deficit_observer", "E_unknown_ground_paper"))
+    if off is not None:
+        ok, n = drawn_passes(off)
+        lines += ["", f"The same {n} runs with the controller's `observe_deficit` off (eq. 42's acceleration, the "
+                  f"traction and the mass the model's): distance from t = 8 s "
+                  f"{tables.triple(off, 'path_max_m', 100.0, 2)} cm; passed {ok} / {n}."]
     return "\n".join(lines)
 
 
