@@ -5,7 +5,7 @@ bounded approach angle, the slip law inverted at a filtered track speed), so
 the vehicle is back within 5 cm of the undisturbed run 0.5 s after the glitch
 (one seed here; over 20 seeds and both masters `tracked-fmus study glitch`
 measures at most 0.09 cm on the paper's turn, with and without the
-estimator, and 0.03 cm tramming). The glitch is the study's own hook."""
+estimator, and 0.04 cm tramming). The glitch is the study's own hook."""
 
 import copy
 

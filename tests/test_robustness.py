@@ -22,8 +22,8 @@ def test_tramming_circle_holds_the_path_on_a_mismatched_plant(plant_fmu, label, 
 
 @pytest.mark.parametrize("label", [v for v in VARIANTS if not v.startswith("mu_t")])
 def test_paper_turn_holds_its_goal_on_a_plant_of_other_traction_or_mass(plant_fmu, label):
-    # Goal: the paper's turn within 5 cm for t >= 5 s. Measured (docs/results.md): 0.48 - 1.28 cm
-    # on the c, phi and m rows, 0.59 cm nominal.
+    # Goal: the paper's turn within 5 cm for t >= 5 s. Measured (docs/results.md): 0.48 - 0.98 cm
+    # on the c, phi and m rows (1.28 cm before the controller's deficit observer), 0.59 cm nominal.
     scenario = S.SCENARIOS["B_engineered_real_plant"]
     m = S.metrics(scenario, S.simulate(plant_fmu.parent, scenario, plant_overrides=VARIANTS[label]))
     assert not m["spin_out"]
@@ -33,7 +33,7 @@ def test_paper_turn_holds_its_goal_on_a_plant_of_other_traction_or_mass(plant_fm
 
 def test_paper_turn_on_more_lateral_friction_misses_its_goal_unless_the_controller_learns_it(plant_fmu):
     # The controller that believes mu_t = 0.8 on 0.96 ground (its reference slip angle from its own
-    # mu_t) misses the 5 cm goal, as docs/studies.md says (16 cm measured); with learn_mu_t it fits
+    # mu_t) misses the 5 cm goal, as docs/studies.md says (19 cm measured); with learn_mu_t it fits
     # the ground from the fed-back twist and holds it (0.26 cm measured for t >= 5 s).
     scenario = S.SCENARIOS["B_engineered_real_plant"]
     unlearnt = S.metrics(scenario, S.simulate(plant_fmu.parent, scenario, plant_overrides=VARIANTS["mu_t +20 %"]))
