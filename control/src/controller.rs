@@ -245,7 +245,7 @@ impl Options {
             slip_weight: Switch::on(0.5),
             pacing: Switch::on(Pacing::default()),
             learn_friction: false,
-            deficit_observer: Switch::on(DeficitSettings { tau: 1.0, band: 0.03 }),
+            deficit_observer: Switch::on(DeficitSettings::default()),
         }
     }
 
@@ -788,17 +788,17 @@ impl Controller {
         // Beyond the design step the sprocket commands are rate-limited and held over a sample in
         // which the track speed moves: the model's promise for the sample is no measure of the
         // plant (the paper's turn at 50 ms with noisy sensors: 0.2 to 2 m off with it).
+        let limited = ActedRate::limited(&applied.out);
         let observing = h <= self.largest_design_step();
         if let (Some(settings), true) = (self.options.deficit_observer.get(), observing) {
             let deficit = &mut self.state.deficit;
             deficit.measure(applied.t - age, fb.twist.omega, settings.tau, DEFICIT_MAX);
-            let promised = match ActedRate::limited(&applied.out) {
+            let promised = match limited {
                 ActedRate::Model([_, omega_dot]) if !applied.out.actuator_limited() => Some(omega_dot),
                 _ => None,
             };
             deficit.acts(applied.t, promised);
         }
-        let limited = ActedRate::limited(&applied.out);
         let before = self.state.before.replace(limited);
         let (now, acting) = if age > 0.0 {
             (before.map_or(*fb, |b| self.carry(fb, b, age)), limited)
