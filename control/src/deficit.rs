@@ -17,9 +17,10 @@
 //!
 //! The observer compares the yaw rate the model promised over each sample (the acceleration the
 //! limited track forces give on the reduced model) with the yaw rate the fed-back twist shows over
-//! it, and low-passes the difference. The law asks for that much more, less a dead band. The
-//! promise does not depend on the estimate, so there is no loop through it, and on a plant that
-//! matches the model the deficit is only what the fed-back state's own errors make of it. The dead
+//! it, and low-passes the difference. The law asks for that much more, less a dead band. What is
+//! made up raises the promise and, on the model, what the vehicle does alike, so their difference
+//! does not depend on it: there is no loop through the observer's own estimate. On a plant that
+//! matches the model the deficit is only what the fed-back state's own errors make of it; the dead
 //! band keeps most of that part out (see [`DeficitSettings::band`]).
 
 use serde::{Deserialize, Serialize};
