@@ -452,6 +452,12 @@ pub fn sampled_time_constant(tau: f64, h: f64) -> f64 {
     tau.max((FILTER_SAMPLES * h).min(FILTER_STRETCH_MAX * tau))
 }
 
+/// The gain `1 - exp(-dt / tau)` of a first-order low-pass of time constant `tau` over an interval
+/// `dt` (both s): exact for an input held over the interval.
+pub fn low_pass_gain(dt: f64, tau: f64) -> f64 {
+    -(-dt / tau).exp_m1()
+}
+
 /// The `(v', omega')` an output gives the fed-back twist over the sample it acts, for carrying a
 /// state across that sample.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -727,7 +733,7 @@ impl Controller {
         if let (Some(tau), Some(pred), Some((_, _, h))) =
             (self.options.track_speed_filter.get(), self.state.track_twist, self.state.previous)
         {
-            let a = -(-h / sampled_time_constant(tau, h)).exp_m1();
+            let a = low_pass_gain(h, sampled_time_constant(tau, h));
             v_track = pred[0] + a * (v - pred[0]);
             w_track = pred[1] + a * (omega - pred[1]);
         }
@@ -789,8 +795,8 @@ impl Controller {
         // which the track speed moves: the model's promise for the sample is no measure of the
         // plant (the paper's turn at 50 ms with noisy sensors: 0.2 to 2 m off with it).
         let limited = ActedRate::limited(&applied.out);
-        let observing = h <= self.largest_design_step();
-        if let (Some(settings), true) = (self.options.deficit_observer.get(), observing) {
+        let beyond_design = h > self.largest_design_step();
+        if let (Some(settings), false) = (self.options.deficit_observer.get(), beyond_design) {
             let deficit = &mut self.state.deficit;
             deficit.measure(applied.t - age, fb.twist.omega, settings.tau, DEFICIT_MAX);
             let promised = match limited {
@@ -813,7 +819,7 @@ impl Controller {
         // sprocket change than the bound (0.004 to 1.5 rad/s in the first millisecond of the
         // paper's run, the law inverting the slip at the track speed it predicts at the commanded
         // acceleration), and the runs within the design steps are kept as they were.
-        if h > self.largest_design_step() {
+        if beyond_design {
             self.limit_sprocket_rate(&mut out, &applied.out, [fb, &feedback], h);
         }
         Sample { t, feedback, out }
@@ -941,7 +947,7 @@ impl Controller {
         let now = twist_of(fb);
         match (self.options.derivative_filter.get(), self.state.previous) {
             (Some(tau), Some(_)) => {
-                let a = -(-h / sampled_time_constant(tau, h)).exp_m1();
+                let a = low_pass_gain(h, sampled_time_constant(tau, h));
                 for (filtered, now) in self.state.filtered.iter_mut().zip(now) {
                     *filtered += a * (now - *filtered);
                 }

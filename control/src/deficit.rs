@@ -23,6 +23,7 @@
 //! matches the model the deficit is only what the fed-back state's own errors make of it; the dead
 //! band keeps most of that part out (see [`DeficitSettings::band`]).
 
+use crate::controller::low_pass_gain;
 use serde::{Deserialize, Serialize};
 
 /// How the observer is set.
@@ -79,7 +80,7 @@ impl DeficitObserver {
             let dt = t - t_prev;
             let promised = self.acted.iter().flatten().find(|(start, _)| same_time(*start, t_prev));
             if let (true, Some((_, Some(rate)))) = (dt > 0.0, promised) {
-                let a = -(-dt / tau).exp_m1();
+                let a = low_pass_gain(dt, tau);
                 let sample = rate - (omega - prev) / dt;
                 self.deficit = (self.deficit + a * (sample - self.deficit)).clamp(-cap, cap);
             }
