@@ -44,7 +44,7 @@ pub use settings::{
 };
 
 use crate::strapdown::{Strapdown, StrapdownSolution};
-use model::{Belief, Inputs, ProcessNoise, StateMat, StateVec, IMU, IS, ITH, IV, IVL, IW, IX, IY, N};
+use model::{Belief, Inputs, Moments, ProcessNoise, StateMat, StateVec, IMU, IS, ITH, IV, IVL, IW, IX, IY};
 use nalgebra::SMatrix;
 use serde::{Deserialize, Serialize};
 use vehicle::{PlanarState, Pose, Twist};
@@ -79,10 +79,8 @@ pub struct Estimator {
     settings: FilterSettings,
     init: InitialState,
     strapdown: Strapdown,
-    /// Posterior mean at `time` (meaningful once `time` is set).
-    state: [f64; N],
-    /// Posterior covariance, row-major.
-    cov: [[f64; N]; N],
+    /// Posterior mean and covariance at `time` (meaningful once `time` is set).
+    posterior: Belief,
     /// Time of the posterior, s; `None` before the first readings.
     time: Option<f64>,
     /// Strapdown solution of the last readings.
@@ -104,8 +102,7 @@ impl Estimator {
             settings,
             init,
             strapdown,
-            state: [0.0; N],
-            cov: [[0.0; N]; N],
+            posterior: Belief { s: StateVec::zeros(), p: StateMat::zeros() },
             time: None,
             last,
             consistency: Consistency::default(),
@@ -182,10 +179,6 @@ impl Estimator {
         Belief { s, p }
     }
 
-    fn belief(&self) -> Belief {
-        Belief { s: StateVec::from(self.state), p: StateMat::from_fn(|i, j| self.cov[i][j]) }
-    }
-
     fn process_noise(&self, interval: f64) -> ProcessNoise {
         let s = &self.settings;
         let uc = self.strapdown.unit_covariance();
@@ -249,7 +242,7 @@ impl Estimator {
                     AccModel::StepMean | AccModel::PointHold => u1,
                     AccModel::PointLinear => inputs(&self.last),
                 };
-                (model::propagate(&self.belief(), &u0, &u1, dt, &self.process_noise(dt))?, dt)
+                (model::propagate(&self.posterior, &u0, &u1, dt, &self.process_noise(dt))?, dt)
             }
         };
         let consistency = self.correct(&mut b, &sol, r, dt);
@@ -260,12 +253,7 @@ impl Estimator {
     }
 
     fn commit(&mut self, next: Posterior) {
-        self.state = next.belief.s.into();
-        for i in 0..N {
-            for j in 0..N {
-                self.cov[i][j] = next.belief.p[(i, j)];
-            }
-        }
+        self.posterior = next.belief;
         self.time = Some(next.t);
         self.last = next.last;
         self.consistency = next.consistency;
@@ -342,13 +330,18 @@ impl Estimator {
 
     /// The committed posterior, with what came with it.
     fn committed(&self) -> Option<Posterior> {
-        self.time.map(|t| Posterior { t, belief: self.belief(), last: self.last, consistency: self.consistency })
+        self.time.map(|t| Posterior {
+            t,
+            belief: self.posterior.clone(),
+            last: self.last,
+            consistency: self.consistency,
+        })
     }
 
     /// The posterior at the time of the last readings (the prior at the origin before any).
     pub fn posterior(&self) -> Estimate {
         match self.committed() {
-            Some(p) => self.to_estimate(p.t, &p.belief, &p.last, &p.consistency),
+            Some(p) => self.to_estimate(p.t, &Moments::of(&p.belief), &p.last, &p.consistency),
             None => self.prior_estimate(0.0, None),
         }
     }
@@ -367,7 +360,8 @@ impl Estimator {
     fn extrapolate(&self, p: &Posterior, t: f64) -> Result<Estimate, String> {
         let dt = interval(p.t, t, "cannot predict back to")?;
         let u = inputs(&p.last);
-        let b = model::propagate(&p.belief, &u, &u, dt, &self.process_noise(dt))?;
+        // (only what the estimate reports: the same numbers as `model::propagate`'s)
+        let b = model::propagate_moments(&p.belief, &u, &u, dt, &self.process_noise(dt))?;
         if !b.is_finite() {
             return Err(format!("the prediction to t = {t} s is not finite"));
         }
@@ -376,11 +370,11 @@ impl Estimator {
 
     /// The prior (see [`Estimator::prior`]) as an estimate for time `t`.
     fn prior_estimate(&self, t: f64, fix: Option<[f64; 2]>) -> Estimate {
-        self.to_estimate(t, &self.prior(fix), &self.last, &self.consistency)
+        self.to_estimate(t, &Moments::of(&self.prior(fix)), &self.last, &self.consistency)
     }
 
-    fn to_estimate(&self, t: f64, b: &Belief, sol: &StrapdownSolution, consistency: &Consistency) -> Estimate {
-        let sd = |i: usize| b.p[(i, i)].max(0.0).sqrt();
+    fn to_estimate(&self, t: f64, b: &Moments, sol: &StrapdownSolution, consistency: &Consistency) -> Estimate {
+        let sd = |i: usize| b.var[i].max(0.0).sqrt();
         Estimate {
             t,
             planar: PlanarState {
@@ -397,9 +391,9 @@ impl Estimator {
             std_theta: sd(ITH),
             std_v: sd(IV),
             std_omega: sd(IW),
-            cov_x_y: b.p[(IX, IY)],
-            cov_x_theta: b.p[(IX, ITH)],
-            cov_y_theta: b.p[(IY, ITH)],
+            cov_x_y: b.pose_cov[0],
+            cov_x_theta: b.pose_cov[1],
+            cov_y_theta: b.pose_cov[2],
             acc_residual: sol.residual_norm,
             consistency: *consistency,
         }

@@ -121,8 +121,8 @@ fn differences(a: &[(Estimate, u64)], b: &[(Estimate, u64)]) -> usize {
 /// (what, JSON pointer into the engine, reset to `None` rather than to zeros, with point samples
 /// interpolated linearly, see [`Loop::new`]).
 const FIELDS: &[(&str, &str, bool, bool)] = &[
-    ("filter mean", "/estimator/state", false, false),
-    ("filter covariance", "/estimator/cov", false, false),
+    ("filter mean", "/estimator/posterior/s", false, false),
+    ("filter covariance", "/estimator/posterior/p", false, false),
     ("time of the posterior", "/estimator/time", true, false),
     ("last strapdown solution", "/estimator/last", false, true),
     ("consistency monitor", "/estimator/consistency", false, false),

@@ -1,6 +1,6 @@
 //! Measurement updates of the filter: sequential scalar EKF updates in Joseph form.
 
-use super::model::{Belief, IMU, IS, ITH, IV, IVL, IW, IX, IY, N};
+use super::model::{Belief, StateMat, IMU, IS, ITH, IV, IVL, IW, IX, IY, N};
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 use vehicle::{perp, rotate};
 
@@ -11,7 +11,7 @@ use vehicle::{perp, rotate};
 /// positive and finite.
 pub fn scalar_update(b: &mut Belief, hrow: &[f64; N], innov: f64, var: f64) -> Option<f64> {
     let h = SVector::<f64, N>::from_row_slice(hrow);
-    let ph = b.p * h;
+    let ph = cov_times(&b.p, hrow);
     let sv = h.dot(&ph) + var;
     if !(sv.is_finite() && sv > 0.0 && innov.is_finite()) {
         return None;
@@ -30,10 +30,36 @@ pub fn scalar_update(b: &mut Belief, hrow: &[f64; N], innov: f64, var: f64) -> O
     Some(innov * innov / sv)
 }
 
-/// Innovation variance `h P h^T + var` of a scalar measurement.
+/// `P h^T`, summed as nalgebra's `P * h` sums (over the columns in ascending order), skipping the
+/// zeros of `h`: a measurement row has two to six nonzeros of nine.
+fn cov_times(p: &StateMat, hrow: &[f64; N]) -> SVector<f64, N> {
+    let mut ph = SVector::<f64, N>::zeros();
+    for (k, &hk) in hrow.iter().enumerate() {
+        if hk != 0.0 {
+            for i in 0..N {
+                ph[i] += p[(i, k)] * hk;
+            }
+        }
+    }
+    ph
+}
+
+/// Innovation variance `h P h^T + var` of a scalar measurement, summed as nalgebra's
+/// `(h * P) * h^T` sums, skipping the zeros of `h`.
 fn innovation_variance(b: &Belief, hrow: &[f64; N], var: f64) -> f64 {
-    let hv = SMatrix::<f64, 1, N>::from_row_slice(hrow);
-    (hv * b.p * hv.transpose())[(0, 0)] + var
+    let mut hph = 0.0;
+    for (j, &hj) in hrow.iter().enumerate() {
+        if hj != 0.0 {
+            let mut hp_j = 0.0; // (h P)_j
+            for (k, &hk) in hrow.iter().enumerate() {
+                if hk != 0.0 {
+                    hp_j += hk * b.p[(k, j)];
+                }
+            }
+            hph += hp_j * hj;
+        }
+    }
+    hph + var
 }
 
 /// The strapdown's squared yaw rate `z` against the model: `omega^2` for a point sample, the mean
@@ -255,6 +281,24 @@ mod tests {
 
     fn belief(s: [f64; N], var: f64) -> Belief {
         Belief { s: StateVec::from(s), p: StateMat::identity() * var }
+    }
+
+    #[test]
+    fn the_sparse_row_products_give_nalgebras_numbers() {
+        // rows as the updates build them: one, two, three and six nonzeros
+        let b = crate::filter::model::tests::random_belief(11);
+        let rows = [
+            [0.0, 0.0, 0.0, 0.0, 0.0, 1.7, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, -0.3],
+            [0.0, 0.0, 0.0, 1.01, 0.0, 0.56, 0.4, 0.0, 0.0],
+            [1.0, 0.0, 0.2, -0.01, 0.02, -0.1, 0.0, 0.0, 0.0],
+        ];
+        for hrow in rows {
+            let h = SVector::<f64, N>::from_row_slice(&hrow);
+            let hv = SMatrix::<f64, 1, N>::from_row_slice(&hrow);
+            assert_eq!(cov_times(&b.p, &hrow), b.p * h);
+            assert_eq!(innovation_variance(&b, &hrow, 0.25), (hv * b.p * hv.transpose())[(0, 0)] + 0.25);
+        }
     }
 
     #[test]

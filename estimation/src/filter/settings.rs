@@ -392,11 +392,15 @@ impl Readings {
                 }
             }
         }
-        let mut vals = vec![("enc_l", self.enc[0]), ("enc_r", self.enc[1])];
-        if let Some(fix) = &self.gps {
-            vals.extend([("gps_x", fix.position[0]), ("gps_y", fix.position[1]), ("GPS fix age", fix.age)]);
-        }
-        for (name, v) in vals {
+        let fix = self.gps.as_ref();
+        let vals = [
+            ("enc_l", Some(self.enc[0])),
+            ("enc_r", Some(self.enc[1])),
+            ("gps_x", fix.map(|f| f.position[0])),
+            ("gps_y", fix.map(|f| f.position[1])),
+            ("GPS fix age", fix.map(|f| f.age)),
+        ];
+        for (name, v) in vals.into_iter().filter_map(|(name, v)| Some((name, v?))) {
             if !v.is_finite() {
                 return Err(format!("reading {name} is not finite: {v}"));
             }
@@ -456,9 +460,20 @@ pub const HEALTH_FALSE_ALARM: f64 = 1e-9;
 /// chi-square of `dof (2 - w) / w` degrees of freedom, Wilson-Hilferty quantile).
 pub fn ema_chi_square_bound(dof: f64, w: f64, alpha: f64) -> f64 {
     let nu = dof * (2.0 - w) / w;
-    let z = standard_normal_quantile(1.0 - alpha);
+    let z = upper_normal_quantile(alpha);
     let q = nu * (1.0 - 2.0 / (9.0 * nu) + z * (2.0 / (9.0 * nu)).sqrt()).powi(3);
     q / nu * dof
+}
+
+/// The standard normal quantile exceeded with probability `alpha`, that of [`HEALTH_FALSE_ALARM`]
+/// computed once (the monitors ask for it at every step).
+fn upper_normal_quantile(alpha: f64) -> f64 {
+    static HEALTH_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    if alpha == HEALTH_FALSE_ALARM {
+        *HEALTH_Z.get_or_init(|| standard_normal_quantile(1.0 - HEALTH_FALSE_ALARM))
+    } else {
+        standard_normal_quantile(1.0 - alpha)
+    }
 }
 
 /// Quantile of the standard normal distribution (Acklam's rational approximation, relative error
