@@ -242,7 +242,9 @@ impl Estimator {
                     AccModel::StepMean | AccModel::PointHold => u1,
                     AccModel::PointLinear => inputs(&self.last),
                 };
-                (model::propagate(&self.posterior, &u0, &u1, dt, &self.process_noise(dt))?, dt)
+                let mut b = self.posterior.clone();
+                model::propagate_in_place(&mut b, &u0, &u1, dt, &self.process_noise(dt))?;
+                (b, dt)
             }
         };
         let consistency = self.correct(&mut b, &sol, r, dt);

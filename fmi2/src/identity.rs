@@ -50,9 +50,32 @@ pub fn library() -> usize {
 /// A hash of the model type, telling two models apart inside one binary
 /// (the ABI tests export several models into the same executable).
 pub fn model_tag<M: 'static>() -> u64 {
-    let mut h = std::collections::hash_map::DefaultHasher::new();
+    let mut h = Fold(FOLD_START);
     TypeId::of::<M>().hash(&mut h);
     h.finish()
+}
+
+/// Start of [`Fold`] (FNV-1a's offset basis).
+const FOLD_START: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// The hasher of [`model_tag`]: a type id is already a hash of its type, so folding in what it
+/// writes (FNV-1a's step per word, a bijection for the one word it writes) keeps distinct ids
+/// distinct, at a fraction of the cost of the standard library's SipHash, which every FMI call
+/// paid to check its instance.
+struct Fold(u64);
+
+impl Hasher for Fold {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0 ^ x).wrapping_mul(0x0100_0000_01b3);
+    }
+    fn finish(&self) -> u64 {
+        self.0
+    }
 }
 
 /// The model tag of instances and FMU states of `M` made through `api`: an FMI 3.0 instance of a
@@ -126,5 +149,27 @@ impl Header {
         }
         let bytes = std::slice::from_raw_parts(self.model_identifier, self.model_identifier_len.min(256));
         String::from_utf8_lossy(bytes).into_owned()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn models_and_their_two_apis_have_distinct_tags() {
+        struct A;
+        struct B;
+        let tags = [
+            api_model_tag::<A>(Api::Fmi2),
+            api_model_tag::<A>(Api::Fmi3),
+            api_model_tag::<B>(Api::Fmi2),
+            api_model_tag::<B>(Api::Fmi3),
+            model_tag::<u8>(),
+        ];
+        for (i, a) in tags.iter().enumerate() {
+            assert!(tags[i + 1..].iter().all(|b| a != b), "{tags:x?}");
+        }
+        assert_eq!(model_tag::<A>(), api_model_tag::<A>(Api::Fmi2), "the same type, the same tag");
     }
 }

@@ -137,6 +137,7 @@ fn kinematic_jacobian(s: &StateVec, sc: (f64, f64)) -> SMatrix<f64, NK, NK> {
 /// `a * b` with the numbers of nalgebra's `a * b` (each entry summed over the inner index in
 /// ascending order), in a loop the compiler inlines and vectorises at these small fixed sizes,
 /// where nalgebra's generic product is an out-of-line call.
+#[inline(always)]
 fn mul<const R: usize, const K: usize, const C: usize>(
     a: &SMatrix<f64, R, K>,
     b: &SMatrix<f64, K, C>,
@@ -156,6 +157,7 @@ fn mul<const R: usize, const K: usize, const C: usize>(
 /// `a * b^T` with `b` sparse, summed as nalgebra's `a * b.transpose()` sums (see [`mul`]),
 /// skipping the products with an exact zero of `b` (a zero result may differ in sign): a fraction
 /// of the work for the transition and the Jacobian, which are sparse.
+#[inline(always)]
 fn mul_transpose_sparse<const R: usize, const K: usize, const C: usize>(
     a: &SMatrix<f64, R, K>,
     b: &SMatrix<f64, C, K>,
@@ -307,15 +309,21 @@ fn decay_slips(s1: &mut StateVec, s: &StateVec, plan: &Plan) {
 /// transition matrix and process noise for the kinematic block, exact Gauss-Markov slips, an exact
 /// random walk of mu_t), in at most [`MAX_SUBSTEPS`] sub-steps. Err when `h` needs more.
 pub fn propagate(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &ProcessNoise) -> Result<Belief, String> {
+    let mut out = b.clone();
+    propagate_in_place(&mut out, u0, u1, h, q)?;
+    Ok(out)
+}
+
+/// [`propagate`] applied to `b` in place (on `Err` `b` is unchanged).
+pub fn propagate_in_place(b: &mut Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &ProcessNoise) -> Result<(), String> {
     let Some(plan) = Plan::over(h, q)? else {
-        return Ok(b.clone());
+        return Ok(());
     };
-    let (mut s, mut p) = (b.s, b.p);
-    let mut sc = heading_sin_cos(&s);
+    let mut sc = heading_sin_cos(&b.s);
     for k in 0..plan.n {
-        substep(&mut s, &mut sc, &mut p, k, &plan, u0, u1, q);
+        substep(&mut b.s, &mut sc, &mut b.p, k, &plan, u0, u1, q);
     }
-    Ok(Belief { s, p })
+    Ok(())
 }
 
 /// Sub-step `k` of `plan` applied to the mean `s` (with `sc` its [`heading_sin_cos`]) and the
@@ -388,13 +396,16 @@ pub fn propagate_moments(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &Proce
     let Some(plan) = Plan::over(h, q)? else {
         return Ok(Moments::of(b));
     };
-    let (mut s, mut p) = (b.s, b.p);
-    let mut sc = heading_sin_cos(&s);
+    // the sub-steps before the last in full, on a copy (none at one sub-step, a step of 5 ms or less)
+    let mut before = None;
+    let mut sc = heading_sin_cos(&b.s);
     for k in 0..plan.n - 1 {
-        substep(&mut s, &mut sc, &mut p, k, &plan, u0, u1, q);
+        let copy = before.get_or_insert_with(|| b.clone());
+        substep(&mut copy.s, &mut sc, &mut copy.p, k, &plan, u0, u1, q);
     }
-    let KinematicStep { mut s1, phi, qd, .. } = kinematic_step(&s, sc, plan.n - 1, &plan, u0, u1, q);
-    decay_slips(&mut s1, &s, &plan);
+    let Belief { s, p } = before.as_ref().unwrap_or(b);
+    let KinematicStep { mut s1, phi, qd, .. } = kinematic_step(s, sc, plan.n - 1, &plan, u0, u1, q);
+    decay_slips(&mut s1, s, &plan);
     // the entries (i, j) of phi P_kk phi^T + qd that are reported, summed as `substep` sums them
     let m = mul(&phi, &p.fixed_view::<NK, NK>(0, 0).into_owned());
     let kk = |i: usize, j: usize| {
