@@ -70,9 +70,14 @@ pub struct Instance<M: Model> {
     preview: Option<Option<M::Running>>,
     /// Keeps the strings returned by `fmi2GetString` alive until the next call.
     strings: Vec<CString>,
-    /// Positions in `variables` of the Real outputs, each checked finite after every step.
-    real_outputs: Vec<usize>,
+    /// The Real outputs, each checked finite after every step: their positions in `variables`
+    /// and their getters (at hand in a short list: the variables themselves are large and
+    /// scattered, and the check runs at every step).
+    real_outputs: Vec<RealOutput<M>>,
 }
+
+/// A Real output: its position in the variables and its getter.
+type RealOutput<M> = (usize, fn(&M) -> f64);
 
 impl<M: Model> Instance<M> {
     pub fn new(guid: String, logger: Logger, logging_on: bool) -> Self {
@@ -85,9 +90,11 @@ impl<M: Model> Instance<M> {
         let logger = logger.with_model_categories(M::log_categories(), logging_on);
         let variables = M::variables();
         let real_outputs = (0..variables.len())
-            .filter(|&i| {
-                let v = &variables[i];
-                v.causality == model_description::Causality::Output && v.base_type() == BaseType::Real
+            .filter_map(|i| match variables[i].access {
+                Access::Real { get, .. } if variables[i].causality == model_description::Causality::Output => {
+                    Some((i, get))
+                }
+                _ => None,
             })
             .collect();
         Instance {
@@ -808,16 +815,13 @@ impl<M: Model> Instance<M> {
     }
 }
 
-/// `Err` naming the first of the Real outputs at positions `outputs` of `variables` whose value in
-/// `model` is not finite (checked after every step).
-fn finite_outputs<M>(variables: &[Variable<M>], outputs: &[usize], model: &M) -> Result<(), String> {
-    for &i in outputs {
-        let v = &variables[i];
-        if let Access::Real { get, .. } = &v.access {
-            let x = get(model);
-            if !x.is_finite() {
-                return Err(format!("the output '{}' came out {}, not finite", v.name, Num(x)));
-            }
+/// `Err` naming the first of the Real outputs `outputs` (of `variables`) whose value in `model` is
+/// not finite (checked after every step).
+fn finite_outputs<M>(variables: &[Variable<M>], outputs: &[RealOutput<M>], model: &M) -> Result<(), String> {
+    for &(i, get) in outputs {
+        let x = get(model);
+        if !x.is_finite() {
+            return Err(format!("the output '{}' came out {}, not finite", variables[i].name, Num(x)));
         }
     }
     Ok(())
