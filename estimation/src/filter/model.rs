@@ -408,7 +408,14 @@ pub fn propagate_moments(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &Proce
     decay_slips(&mut s1, s, &plan);
     // the entries (i, j) of phi P_kk phi^T + qd that are reported, summed as `substep` sums them
     let m = mul(&phi, &p.fixed_view::<NK, NK>(0, 0).into_owned());
-    let kk = |i: usize, j: usize| {
+    #[inline(always)]
+    fn entry(
+        m: &SMatrix<f64, NK, NK>,
+        phi: &SMatrix<f64, NK, NK>,
+        qd: &SMatrix<f64, NK, NK>,
+        i: usize,
+        j: usize,
+    ) -> f64 {
         let mut x = 0.0;
         for k in 0..NK {
             if phi[(j, k)] != 0.0 {
@@ -416,7 +423,8 @@ pub fn propagate_moments(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &Proce
             }
         }
         x + qd[(i, j)]
-    };
+    }
+    let kk = |i: usize, j: usize| entry(&m, &phi, &qd, i, j);
     let mut var = StateVec::zeros();
     for i in 0..NK {
         var[i] = kk(i, i); // symmetrised: (a + a) / 2 = a

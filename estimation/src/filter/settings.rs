@@ -521,7 +521,8 @@ impl Consistency {
     /// Above 1: the readings disagree with the model (a mounting, noise figure, terrain or
     /// sensor fault), and the filter's own standard deviations no longer describe its error.
     pub fn health(&self) -> f64 {
-        let gps = ema_chi_square_bound(2.0, 1.0 / NIS_WINDOW, HEALTH_FALSE_ALARM);
+        static GPS_BOUND: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+        let gps = *GPS_BOUND.get_or_init(|| ema_chi_square_bound(2.0, 1.0 / NIS_WINDOW, HEALTH_FALSE_ALARM));
         let gps_health = if self.gps_fixes >= NIS_WINDOW as u64 { self.gps_nis_mean / gps } else { 0.0 };
         let acc_health = if self.acc_nis_weight > 0.0 {
             self.acc_nis_mean / ema_chi_square_bound(2.0, self.acc_nis_weight, HEALTH_FALSE_ALARM)

@@ -6,7 +6,7 @@
 //! turn, start from rest), and of each FMU in the closed loop plant ->
 //! controller -> plant of the paper's scenario (engineered controller). For
 //! the three-FMU loop plant -> estimator -> controller -> plant with noisy sensors, each FMU's
-//! `fmi2DoStep` timed apart. For
+//! `fmi2DoStep` timed apart, and the estimator's again alone on the readings the loop gave it. For
 //! the plant it also prints the work of its internal integrator per
 //! communication step, read from its `diag_*` local variables: accepted and
 //! rejected internal steps, Newton failures and iterations, Jacobian
@@ -157,6 +157,8 @@ fn three_unit_loop(plant: &PackagedFmu, estimator: &PackagedFmu, controller: &Pa
     let plant_parameters: Vec<(&str, f64)> = [("x0", -1.0), ("y0", -2.0)].into_iter().chain(noise).collect();
     let (mut t_plant, mut t_est, mut t_ctl) = (Vec::new(), Vec::new(), Vec::new());
     let n = 10_000;
+    // the estimator's inputs of the first run, replayed below to the estimator alone
+    let mut recorded = Vec::with_capacity(n);
     for run in 0..RUNS {
         let mut p = plant.instance(&plant_parameters, &[("seed", run as i32 + 1)]);
         let mut e = estimator.instance(&noise, &[]);
@@ -165,8 +167,12 @@ fn three_unit_loop(plant: &PackagedFmu, estimator: &PackagedFmu, controller: &Pa
         let (mut dp, mut de, mut dc) = (0.0, 0.0, 0.0);
         for _ in 0..n {
             p.get_many(&plant_sensors, &mut readings);
+            let fixes = p.get_integer("gps_fix_count");
+            if run == 0 {
+                recorded.push((readings, fixes));
+            }
             e.set_many(&est_sensors, &readings);
-            e.set_integer("gps_fix_count", p.get_integer("gps_fix_count"));
+            e.set_integer("gps_fix_count", fixes);
             e.get_many(&est_state, &mut estimate);
             c.set_many(&ctl_state, &estimate);
             c.get_many(&ctl_commands, &mut us);
@@ -190,6 +196,22 @@ fn three_unit_loop(plant: &PackagedFmu, estimator: &PackagedFmu, controller: &Pa
     for (name, ns) in ["plant", "estimator", "controller"].iter().zip(t) {
         println!("  {:<36} {:>8.0} ns/step", format!("{name} fmi2DoStep"), ns);
     }
+    // The same steps of the estimator without the other two units between them: what the filter
+    // and the FMI layer cost, apart from what the loop's other code does to the caches.
+    let mut alone = Vec::new();
+    for _ in 0..RUNS {
+        let mut e = estimator.instance(&noise, &[]);
+        let mut de = 0.0;
+        for (readings, fixes) in &recorded {
+            e.set_many(&est_sensors, readings);
+            e.set_integer("gps_fix_count", *fixes);
+            let s = Instant::now();
+            e.step(H);
+            de += s.elapsed().as_secs_f64();
+        }
+        alone.push(de / recorded.len() as f64);
+    }
+    println!("  {:<36} {:>8.0} ns/step", "estimator alone, the loop's readings", median(alone) * 1e9);
     t
 }
 
