@@ -321,24 +321,15 @@ pub fn propagate_in_place(b: &mut Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &
     };
     let mut sc = heading_sin_cos(&b.s);
     for k in 0..plan.n {
-        substep(&mut b.s, &mut sc, &mut b.p, k, &plan, u0, u1, q);
+        substep(b, &mut sc, k, &plan, u0, u1, q);
     }
     Ok(())
 }
 
-/// Sub-step `k` of `plan` applied to the mean `s` (with `sc` its [`heading_sin_cos`]) and the
-/// covariance `p`, in place.
-#[allow(clippy::too_many_arguments)]
-fn substep(
-    s: &mut StateVec,
-    sc: &mut (f64, f64),
-    p: &mut StateMat,
-    k: usize,
-    plan: &Plan,
-    u0: &Inputs,
-    u1: &Inputs,
-    q: &ProcessNoise,
-) {
+/// Sub-step `k` of `plan` applied to `b` in place, `sc` the [`heading_sin_cos`] of its mean
+/// (then of the new one).
+fn substep(b: &mut Belief, sc: &mut (f64, f64), k: usize, plan: &Plan, u0: &Inputs, u1: &Inputs, q: &ProcessNoise) {
+    let Belief { s, p } = b;
     let KinematicStep { mut s1, sc1, phi, qd } = kinematic_step(s, *sc, k, plan, u0, u1, q);
     let (d, qx) = (&plan.d, &plan.qx);
     let pkk = p.fixed_view::<NK, NK>(0, 0).into_owned();
@@ -401,7 +392,7 @@ pub fn propagate_moments(b: &Belief, u0: &Inputs, u1: &Inputs, h: f64, q: &Proce
     let mut sc = heading_sin_cos(&b.s);
     for k in 0..plan.n - 1 {
         let copy = before.get_or_insert_with(|| b.clone());
-        substep(&mut copy.s, &mut sc, &mut copy.p, k, &plan, u0, u1, q);
+        substep(copy, &mut sc, k, &plan, u0, u1, q);
     }
     let Belief { s, p } = before.as_ref().unwrap_or(b);
     let KinematicStep { mut s1, phi, qd, .. } = kinematic_step(s, sc, plan.n - 1, &plan, u0, u1, q);
