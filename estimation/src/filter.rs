@@ -342,8 +342,8 @@ impl Estimator {
 
     /// The posterior at the time of the last readings (the prior at the origin before any).
     pub fn posterior(&self) -> Estimate {
-        match self.committed() {
-            Some(p) => self.to_estimate(p.t, &Moments::of(&p.belief), &p.last, &p.consistency),
+        match self.time {
+            Some(t) => self.to_estimate(t, &Moments::of(&self.posterior), &self.last, &self.consistency),
             None => self.prior_estimate(0.0, None),
         }
     }

@@ -45,18 +45,14 @@ fn cov_times(p: &StateMat, hrow: &[f64; N]) -> SVector<f64, N> {
 }
 
 /// Innovation variance `h P h^T + var` of a scalar measurement, summed as nalgebra's
-/// `(h * P) * h^T` sums, skipping the zeros of `h`.
+/// `(h * P) * h^T` sums, skipping the zeros of `h` (for the symmetric `P`, `(h P)_j` is
+/// [`cov_times`]'s entry `j`, its terms in the same order).
 fn innovation_variance(b: &Belief, hrow: &[f64; N], var: f64) -> f64 {
+    let hp = cov_times(&b.p, hrow);
     let mut hph = 0.0;
     for (j, &hj) in hrow.iter().enumerate() {
         if hj != 0.0 {
-            let mut hp_j = 0.0; // (h P)_j
-            for (k, &hk) in hrow.iter().enumerate() {
-                if hk != 0.0 {
-                    hp_j += hk * b.p[(k, j)];
-                }
-            }
-            hph += hp_j * hj;
+            hph += hp[j] * hj;
         }
     }
     hph + var

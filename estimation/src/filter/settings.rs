@@ -400,7 +400,8 @@ impl Readings {
             ("gps_y", fix.map(|f| f.position[1])),
             ("GPS fix age", fix.map(|f| f.age)),
         ];
-        for (name, v) in vals.into_iter().filter_map(|(name, v)| Some((name, v?))) {
+        for (name, v) in vals {
+            let Some(v) = v else { continue }; // (no fix: nothing to check)
             if !v.is_finite() {
                 return Err(format!("reading {name} is not finite: {v}"));
             }
