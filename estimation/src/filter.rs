@@ -40,7 +40,7 @@ pub use model::{max_interval, MAX_SUBSTEP, MAX_SUBSTEPS};
 pub use settings::{
     ema_chi_square_bound, standard_normal_quantile, AccModel, Consistency, Estimate, FilterSettings, GpsFix,
     InitialState, LateralAid, Readings, SensorGeometry, ACC_NIS_WINDOW, ACC_STD_FLOOR, AID_NIS_WINDOW, ENC_STD_FLOOR,
-    GPS_STD_FLOOR, HEALTH_FALSE_ALARM, NIS_WINDOW, YAW_RATE_MAGNITUDE_MIN,
+    GPS_STD_FLOOR, HEALTH_FALSE_ALARM, NIS_WINDOW, PSD_FULL_INTERVAL, YAW_RATE_MAGNITUDE_MIN,
 };
 
 use crate::strapdown::{Strapdown, StrapdownSolution};
@@ -186,9 +186,10 @@ impl Estimator {
         // (the readings held over an interval stand for one as long: at a constant step the same)
         let var = s.acc_var_over(interval);
         let mut q = SMatrix::<f64, 3, 3>::from_fn(|i, j| uc[i][j] * var * interval);
-        q[(0, 0)] += s.accel_psd;
-        q[(1, 1)] += s.accel_psd;
-        q[(2, 2)] += s.yaw_accel_psd;
+        let share = FilterSettings::psd_share(interval);
+        q[(0, 0)] += s.accel_psd * share;
+        q[(1, 1)] += s.accel_psd * share;
+        q[(2, 2)] += s.yaw_accel_psd * share;
         let aid = self.friction_model();
         let rate = if self.consistency.ground_change { aid.mu_t_change_std } else { aid.mu_t_rate_std };
         let mu_t_psd = if aid.learns() { rate * rate } else { 0.0 };

@@ -279,8 +279,8 @@ impl Model for TrackedVehicleEstimator {
         vars.extend(fmu_common::sensor_figures());
         vars.extend([
             // Parameters: the filter's models.
-            bind!(Variable::parameter("accel_psd", "Process noise: PSD of unmodelled body acceleration, m^2/s^3", None), |s: Self| &mut s.accel_psd).range(NONNEG, NONE),
-            bind!(Variable::parameter("yaw_accel_psd", "Process noise: PSD of unmodelled yaw acceleration, rad^2/s^3", None), |s: Self| &mut s.yaw_accel_psd).range(NONNEG, NONE),
+            bind!(Variable::parameter("accel_psd", "Process noise: PSD of unmodelled body acceleration, m^2/s^3, between readings 10 ms or more apart; closer readings take it in proportion to their interval", None), |s: Self| &mut s.accel_psd).range(NONNEG, NONE),
+            bind!(Variable::parameter("yaw_accel_psd", "Process noise: PSD of unmodelled yaw acceleration, rad^2/s^3, scaled with the interval as accel_psd", None), |s: Self| &mut s.yaw_accel_psd).range(NONNEG, NONE),
             bind!(Variable::boolean_parameter("use_encoders", "Fuse the track encoders (each track's slip ratio is a Gauss-Markov state of the filter). Off by default: a zero-mean slip model biases the yaw rate in a steady turn, where the inner track brakes"), |s: Self| &mut s.use_encoders),
             bind!(Variable::parameter("slip_std", "Encoders: stationary standard deviation of each track's slip ratio (a first-order Gauss-Markov state)", None), |s: Self| &mut s.slip_std).range(NONNEG, NONE),
             bind!(Variable::parameter("slip_corr_time", "Encoders: correlation time of the slip ratio (0: white)", Some("s")), |s: Self| &mut s.slip_corr_time).range(NONNEG, NONE),

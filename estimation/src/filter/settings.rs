@@ -80,9 +80,10 @@ pub struct FilterSettings {
     pub enc_std: f64,
     /// What the accelerometer readings stand for.
     pub acc_model: AccModel,
-    /// PSD of unmodelled body acceleration (process noise on v, v_lat), m^2/s^3.
+    /// PSD of unmodelled body acceleration (process noise on v, v_lat), m^2/s^3, over intervals of
+    /// [`PSD_FULL_INTERVAL`] and longer (shorter ones: [`FilterSettings::psd_share`] of it).
     pub accel_psd: f64,
-    /// PSD of unmodelled yaw acceleration (process noise on omega), rad^2/s^3.
+    /// PSD of unmodelled yaw acceleration (process noise on omega), rad^2/s^3, as `accel_psd`.
     pub yaw_accel_psd: f64,
     /// Stationary std of each track's slip ratio (a first-order Gauss-Markov state).
     pub slip_std: f64,
@@ -111,6 +112,17 @@ pub struct FilterSettings {
 /// 1.88 cm), the paper's turn at 20 ms 4.12 and 4.13 cm at worst over 16 seeds (not averaged at
 /// all, 5.8 cm).
 pub const AID_AVERAGING_MAX: f64 = 0.01;
+
+/// The interval, s, from which the process noise's PSDs ([`FilterSettings::accel_psd`],
+/// [`FilterSettings::yaw_accel_psd`]) apply in full; over a shorter interval they shrink in
+/// proportion ([`FilterSettings::psd_share`]). Measured, not derived: the noisy three-FMU loop
+/// over 50 seeds at a 1 ms step has the pose's NEES 2.54 (waypoint path) and 2.62 (tramming) for
+/// 3 with the full PSDs (1e-7), 2.79 and 2.84 with a tenth of them, and the waypoint path's worst
+/// run 2.00-2.02 cm with the full PSDs, 1.93-1.96 cm with a tenth, on every ground from 0.6 to 1.0;
+/// at 10-50 ms the full PSDs hold the host-step goals, and a tenth of them (tramming at 20 ms:
+/// 2.24 cm at worst of 16 seeds, 1.93 in full) or a linear growth past 10 ms (tramming at 50 ms,
+/// 5e-7: 2.14 cm at worst of 32 seeds, 1.46 in full) do not.
+pub const PSD_FULL_INTERVAL: f64 = 0.01;
 
 /// Smallest `|omega|`, rad/s, at which the `theta_dot^2` update is applied (besides three of the
 /// filter's own standard deviations): below it the update's gradient `2 omega` carries almost no
@@ -285,6 +297,13 @@ impl FilterSettings {
             AccModel::StepMean => vehicle::step_mean_noise_std(1.0, self.acc_sample_period, dt),
             AccModel::PointHold | AccModel::PointLinear => 1.0,
         }
+    }
+
+    /// The share of the process noise's PSDs that applies over the interval `dt`, s: `dt` over
+    /// [`PSD_FULL_INTERVAL`], at most 1. The unmodelled acceleration is what the model misses over
+    /// one interval between readings, and a shorter interval misses less.
+    pub fn psd_share(dt: f64) -> f64 {
+        (dt / PSD_FULL_INTERVAL).min(1.0)
     }
 
     pub(crate) fn gps_var(&self) -> f64 {
@@ -576,6 +595,14 @@ pub struct Estimate {
 mod tests {
     use super::*;
     use crate::testsim::Rng;
+
+    #[test]
+    fn the_process_noise_grows_with_the_interval_up_to_its_full_psd() {
+        // (interval s, share of the PSDs): in proportion up to PSD_FULL_INTERVAL, in full beyond
+        for (dt, share) in [(0.0, 0.0), (1e-3, 0.1), (2e-3, 0.2), (5e-3, 0.5), (1e-2, 1.0), (2e-2, 1.0), (0.1, 1.0)] {
+            assert!((FilterSettings::psd_share(dt) - share).abs() < 1e-12, "{dt}: {}", FilterSettings::psd_share(dt));
+        }
+    }
 
     #[test]
     fn normal_quantiles_match_the_tables() {
