@@ -14,6 +14,7 @@ import zipfile
 
 import numpy as np
 import pytest
+from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from tracked_fmus import consistency as C
@@ -218,7 +219,8 @@ def nees_runs(runs, loop, master, state):
 def test_nees_of_the_pose_upper_bound_holds_over_the_seeds(runs, loop, master):
     # The filter never reports less uncertainty than its error has: the
     # verdict is not "optimistic". On these eight seeds it is "conservative"
-    # on all three loops (time averages 2.15, 1.99 and 2.25 for 3); over 50
+    # on the paper's turn and tramming, "consistent" on the waypoint path
+    # (time averages 2.17, 2.14 and 2.48 for 3); over 50
     # seeds (tracked-fmus study estimation_study) the paper's turn is
     # consistent (3.00, interval [2.49, 3.52]) and tramming conservative by
     # 13 % (2.62 [2.24, 3.00]). A run's NEES level varies much from run to run
@@ -242,7 +244,7 @@ def test_the_nees_test_rejects_the_pose_covariance_scaled_by_1_25_on_these_runs(
 
 @pytest.mark.parametrize("loop", list(LOOPS))
 def test_nees_of_the_terrain_state_is_conservative_by_design(runs, loop):
-    # mu_t against the plant's: conservative (NEES 0.29, 0.05 and 0.32 for 1 on
+    # mu_t against the plant's: conservative (NEES 0.30, 0.10 and 0.30 for 1 on
     # these seeds; 0.26 over 50 seeds of the paper's turn): its random walk
     # (mu_t_rate_std) anticipates ground that changes, and the aid's
     # model-error terms (lateral_aid_std, lateral_aid_rel_std) cover mismatches
@@ -250,6 +252,64 @@ def test_nees_of_the_terrain_state_is_conservative_by_design(runs, loop):
     # have (docs/model.md §12). The upper bound holds.
     report = C.evaluate(nees_runs(runs, loop, "ordered", "mu_t"), 1, NEES_BATCHES)
     assert report.verdict == C.CONSERVATIVE, f"{loop}: {report}"
+
+
+#: The random walk of mu_t the estimator's filter assumes, 1/sqrt(s): its default mu_t_rate_std.
+MU_T_RATE_STD = 0.001
+
+
+@pytest.fixture(scope="module")
+def wandering_runs(plant_fmu, controller_fmu, estimator_fmu):
+    """The noisy loops on wandering ground: the plant's mu_t a random walk at the filter's own
+    rate (`scenarios.wandering_ground`), drawn from the run's seed."""
+    cache = {}
+
+    def get(name, seed, master="ordered"):
+        if (name, seed, master) not in cache:
+            base = copy.deepcopy(S.SCENARIOS[name])
+            base.sensors["seed"] = seed
+            scenario = S.wandering_ground(base, MU_T_RATE_STD, seed)
+            data = S.simulate(plant_fmu.parent, scenario, master=master)
+            cache[(name, seed, master)] = (scenario, data, S.metrics(scenario, data))
+        return cache[(name, seed, master)]
+
+    return get
+
+
+def test_the_wandering_ground_is_the_filters_random_walk(estimator_fmu):
+    # the estimator's default is the rate the tests walk at
+    md = read_model_description(str(estimator_fmu))
+    assert next(float(v.start) for v in md.modelVariables if v.name == "mu_t_rate_std") == MU_T_RATE_STD
+    # the walk of a 20 s run: a change every 0.1 s, increments of std rate sqrt(0.1) (200 walks)
+    walks = [S.wandering_ground(S.SCENARIOS["D_estimated_tramming_noisy"], MU_T_RATE_STD, seed) for seed in range(200)]
+    assert [c[0] for c in walks[0].changes] == pytest.approx([0.1 * k for k in range(1, 200)])
+    assert all(c[1:3] == ("plant", "mu_t") for c in walks[0].changes)
+    steps = np.diff([[0.8] + [c[3] for c in w.changes] for w in walks], axis=1)
+    assert np.std(steps) == pytest.approx(MU_T_RATE_STD * math.sqrt(0.1), rel=0.02)
+    assert abs(np.mean(steps)) < 4 * MU_T_RATE_STD * math.sqrt(0.1) / math.sqrt(steps.size)
+
+
+@pytest.mark.parametrize("master", MASTERS)
+@pytest.mark.parametrize("loop", ["paper", "tramming"])
+def test_on_wandering_ground_the_loop_meets_the_goals(wandering_runs, loop, master):
+    for seed in SEEDS:
+        _, _, m = wandering_runs(LOOPS[loop][0], seed, master)
+        assert_estimation_goals(m, f"{loop} wandering seed {seed} {master}")
+
+
+@pytest.mark.parametrize("loop", ["paper", "tramming"])
+def test_nees_of_the_terrain_state_is_consistent_on_the_ground_its_model_assumes(wandering_runs, loop):
+    # The seeds of the conservative verdict above, the plant's mu_t now a random walk at the
+    # filter's mu_t_rate_std: consistent (time averages 0.64 and 0.80 for 1 on these seeds; over
+    # 50 seeds: tracked-fmus study estimation_study). The filter's covariance of mu_t is that of
+    # the ground it models, which changes; on ground that does not change it is conservative.
+    def nees(state):
+        return np.array([S.nees_series(*wandering_runs(LOOPS[loop][0], seed)[:2])[state] for seed in SEEDS])
+
+    report = C.evaluate(nees("mu_t"), 1, NEES_BATCHES)
+    assert report.verdict == C.CONSISTENT, f"{loop}: {report}"
+    pose = C.evaluate(nees("pose"), 3, NEES_BATCHES)
+    assert pose.verdict != C.OPTIMISTIC, f"{loop}: {pose}"
 
 
 @pytest.mark.parametrize("master", MASTERS)

@@ -342,6 +342,26 @@ def plant_mu_t(scenario: Scenario, t):
     return mu
 
 
+#: How often wandering ground takes its next mu_t, s (`wandering_ground`).
+WANDER_PERIOD_S = 0.1
+
+
+def wandering_ground(scenario: Scenario, rate_std: float, seed: int, period: float = WANDER_PERIOD_S) -> Scenario:
+    """`scenario` on ground whose mu_t wanders: a random walk from the
+    plant's mu_t with a standard deviation of `rate_std` over one second,
+    1/sqrt(s), sampled every `period` s from t = `period` on (increments
+    normal, variance `rate_std^2 period`, drawn from `seed`), as changes of
+    the plant's tunable mu_t appended to the scenario's. With `rate_std` the
+    estimator's `mu_t_rate_std` the ground is what the filter's random walk
+    of mu_t assumes: the ground its covariance of mu_t is to be consistent
+    on."""
+    times = period * np.arange(1, math.ceil(scenario.t_end / period - 1e-9))
+    walk = float(scenario.plant.get("mu_t", TABLE1_MU_T)) + np.cumsum(
+        np.random.default_rng(seed).normal(0.0, rate_std * math.sqrt(period), len(times)))
+    changes = [(float(t), "plant", "mu_t", float(m)) for t, m in zip(times, walk)]
+    return dataclasses.replace(scenario, changes=list(scenario.changes) + changes)
+
+
 def nees_series(scenario: Scenario, data, t_from=2.0, t_to=math.inf, every=10):
     """Per-time NEES of one run, every `every` samples over [t_from, t_to]:
     {'time', 'pose' (3 dof, [x, y, theta]), 'mu_t' (1 dof, the terrain

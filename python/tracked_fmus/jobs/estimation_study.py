@@ -5,7 +5,11 @@ estimation errors (RMS over [2, T] s) and of the distance to the path
 (t >= 5 s): median, 95th percentile and worst. Then the same seeds with the
 estimator's initial heading 20 deg off (theta0_std 0.6 rad): the heading
 error after 6 s and the distance to the path from 6 s (paper) or 10 s
-(tramming). The consistency of the estimate over the seeds, Bar-Shalom's
+(tramming). The paper's turn and tramming also run on wandering ground: the
+plant's mu_t a random walk at the estimator's own `mu_t_rate_std`
+(`scenarios.wandering_ground`, the walk drawn from the run's seed), the
+ground the filter's model of mu_t assumes. The consistency of the estimate
+over the seeds, Bar-Shalom's
 NEES test (`tracked_fmus.consistency`): for the pose [x, y, theta] and for
 the terrain state mu_t, the time average over [2, T] s of the NEES averaged
 over the seeds, its 99 % interval (the wider of the NEES_BATCHES batch means'
@@ -22,12 +26,17 @@ import copy
 import pathlib
 
 import numpy as np
+from fmpy import read_model_description
 
 from tracked_fmus import consistency as C
 from tracked_fmus import scenarios as S
 
-LOOPS = [("paper turn, 8 m/s", "D_estimated_paper_noisy"), ("tramming circle, 1 m/s", "D_estimated_tramming_noisy"),
-         ("waypoint bench path, 1 m/s", "D_estimated_waypoints_noisy")]
+#: (label, scenario, whether its ground wanders)
+LOOPS = [("paper turn, 8 m/s", "D_estimated_paper_noisy", False),
+         ("tramming circle, 1 m/s", "D_estimated_tramming_noisy", False),
+         ("waypoint bench path, 1 m/s", "D_estimated_waypoints_noisy", False),
+         ("paper turn, ground wandering", "D_estimated_paper_noisy", True),
+         ("tramming circle, ground wandering", "D_estimated_tramming_noisy", True)]
 METRICS = [("est_position_rms_m", "position RMS [cm]", 100.0, 2), ("est_heading_rms_deg", "heading RMS [deg]", 1.0, 3),
            ("est_yaw_rate_rms_rad_s", "yaw-rate RMS [rad/s]", 1.0, 4), ("distance_max_m", "distance to the path [cm]", 100.0, 2),
            ("est_health_max", "health max", 1.0, 3)]
@@ -50,20 +59,31 @@ def heading_error_after_deg(data, t_from: float) -> float:
     return float(np.degrees(np.abs(S.wrap(data["estimator.theta"] - data["plant.theta"]))[late].max()))
 
 
-def runs(fmus: pathlib.Path, name: str, seeds: int, master: str):
-    """(scenario, data) of each seed of the loop `name`."""
+def mu_t_rate_std(fmus: pathlib.Path) -> float:
+    """The estimator's default `mu_t_rate_std`, 1/sqrt(s): the random walk of mu_t its filter
+    assumes (the start value in its model description)."""
+    md = read_model_description(str(pathlib.Path(fmus) / "TrackedVehicleEstimator.fmu"))
+    return float(next(v.start for v in md.modelVariables if v.name == "mu_t_rate_std"))
+
+
+def runs(fmus: pathlib.Path, name: str, seeds: int, master: str, wandering: bool = False):
+    """(scenario, data) of each seed of the loop `name` (on wandering ground: the walk drawn from
+    the seed)."""
+    rate = mu_t_rate_std(fmus) if wandering else 0.0
     for k in range(seeds):
         scenario = copy.deepcopy(S.SCENARIOS[name])
         scenario.sensors["seed"] = FIRST_SEED + k
+        if wandering:
+            scenario = S.wandering_ground(scenario, rate, FIRST_SEED + k)
         yield scenario, S.simulate(fmus, scenario, master=master)
 
 
 def study(fmus: pathlib.Path, seeds: int = 50, masters=("ordered", "jacobi"), progress=print):
     rows, alignment = [], []
-    for label, name in LOOPS:
+    for label, name, wandering in LOOPS:
         for master in masters:
             ms, series = [], []
-            for sc, d in runs(fmus, name, seeds, master):
+            for sc, d in runs(fmus, name, seeds, master, wandering):
                 ms.append(S.metrics(sc, d))
                 if "est_position_rms_m" in ms[-1]:
                     series.append(S.nees_series(sc, d))
