@@ -221,9 +221,10 @@ def test_nees_of_the_pose_upper_bound_holds_over_the_seeds(runs, loop, master):
     # verdict is not "optimistic". On these eight seeds it is "conservative"
     # on the paper's turn and tramming, "consistent" on the waypoint path
     # (time averages 2.17, 2.14 and 2.48 for 3); over 50
-    # seeds (tracked-fmus study estimation_study) the paper's turn is
-    # consistent (3.00, interval [2.49, 3.52]) and tramming conservative by
-    # 13 % (2.62 [2.24, 3.00]). A run's NEES level varies much from run to run
+    # seeds (tracked-fmus study estimation_study) the paper's turn and
+    # tramming are consistent (3.03, interval [2.51, 3.55]; 2.84 [2.42, 3.27])
+    # and the waypoint path conservative by the band's count (2.79 [2.41,
+    # 3.18], 85 % of the times in the band). A run's NEES level varies much from run to run
     # (1.3 to 7.8 over 50 seeds of the paper's turn, 1.1 to 2.9 on seeds
     # 2-9), and eight runs do not pin it.
     report = C.evaluate(nees_runs(runs, loop, master, "pose"), 3, NEES_BATCHES)
@@ -245,7 +246,7 @@ def test_the_nees_test_rejects_the_pose_covariance_scaled_by_1_25_on_these_runs(
 @pytest.mark.parametrize("loop", list(LOOPS))
 def test_nees_of_the_terrain_state_is_conservative_by_design(runs, loop):
     # mu_t against the plant's: conservative (NEES 0.30, 0.10 and 0.30 for 1 on
-    # these seeds; 0.26 over 50 seeds of the paper's turn): its random walk
+    # these seeds; 0.27 over 50 seeds of the paper's turn): its random walk
     # (mu_t_rate_std) anticipates ground that changes, and the aid's
     # model-error terms (lateral_aid_std, lateral_aid_rel_std) cover mismatches
     # of l, g and unmodelled lateral forces that the matched plant does not
@@ -301,8 +302,9 @@ def test_on_wandering_ground_the_loop_meets_the_goals(wandering_runs, loop, mast
 def test_nees_of_the_terrain_state_is_consistent_on_the_ground_its_model_assumes(wandering_runs, loop):
     # The seeds of the conservative verdict above, the plant's mu_t now a random walk at the
     # filter's mu_t_rate_std: consistent (time averages 0.64 and 0.80 for 1 on these seeds; over
-    # 50 seeds: tracked-fmus study estimation_study). The filter's covariance of mu_t is that of
-    # the ground it models, which changes; on ground that does not change it is conservative.
+    # 50 seeds 0.79 [0.58, 1.00], conservative by a hair, and 1.10 [0.61, 1.60], consistent:
+    # tracked-fmus study estimation_study). The filter's covariance of mu_t is that of the ground
+    # it models, which changes; on ground that does not change it is conservative.
     def nees(state):
         return np.array([S.nees_series(*wandering_runs(LOOPS[loop][0], seed)[:2])[state] for seed in SEEDS])
 

@@ -120,8 +120,9 @@ pub const AID_AVERAGING_MAX: f64 = 0.01;
 /// 3 with the full PSDs (1e-7), 2.79 and 2.84 with a tenth of them, and the waypoint path's worst
 /// run 2.00-2.02 cm with the full PSDs, 1.93-1.96 cm with a tenth, on every ground from 0.6 to 1.0;
 /// at 10-50 ms the full PSDs hold the host-step goals, and a tenth of them (tramming at 20 ms:
-/// 2.24 cm at worst of 16 seeds, 1.93 in full) or a linear growth past 10 ms (tramming at 50 ms,
-/// 5e-7: 2.14 cm at worst of 32 seeds, 1.46 in full) do not.
+/// 2.24 cm from 5 s at worst of 16 seeds, 1.93 in full) or a linear growth past 10 ms (tramming at 50 ms,
+/// 5e-7: 2.14 cm at worst of 32 seeds, 1.46 in full) do not (these two measured by hand with the
+/// PSDs set per step; the rest by the estimation and terrain studies before and after).
 pub const PSD_FULL_INTERVAL: f64 = 0.01;
 
 /// Smallest `|omega|`, rad/s, at which the `theta_dot^2` update is applied (besides three of the
