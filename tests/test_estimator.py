@@ -298,18 +298,20 @@ def test_on_wandering_ground_the_loop_meets_the_goals(wandering_runs, loop, mast
         assert_estimation_goals(m, f"{loop} wandering seed {seed} {master}")
 
 
-@pytest.mark.parametrize("loop", ["paper", "tramming"])
-def test_nees_of_the_terrain_state_is_consistent_on_the_ground_its_model_assumes(wandering_runs, loop):
+@pytest.mark.parametrize("loop, verdicts", [("paper", (C.CONSISTENT, C.CONSERVATIVE)), ("tramming", (C.CONSISTENT,))])
+def test_nees_of_the_terrain_state_is_near_its_band_on_the_ground_its_model_assumes(wandering_runs, loop, verdicts):
     # The seeds of the conservative verdict above, the plant's mu_t now a random walk at the
-    # filter's mu_t_rate_std: consistent (time averages 0.64 and 0.80 for 1 on these seeds; over
-    # 50 seeds 0.79 [0.58, 1.00], conservative by a hair, and 1.10 [0.61, 1.60], consistent:
-    # tracked-fmus study estimation_study). The filter's covariance of mu_t is that of the ground
-    # it models, which changes; on ground that does not change it is conservative.
+    # filter's mu_t_rate_std: consistent on these seeds (time averages 0.64 and 0.80 for 1,
+    # against 0.30 and 0.10 on constant ground). Over 50 seeds (tracked-fmus study
+    # estimation_study) tramming is consistent (1.10 [0.61, 1.60]) and the paper's turn
+    # conservative, its mu_t_std 7-23 % above its error over four draws (0.79 [0.58, 1.00] in
+    # the study's: docs/model.md §12), which eight runs cannot tell from consistent; mu_t is
+    # never optimistic. The pose, 3.05-3.41 over those draws, is not optimistic on these seeds.
     def nees(state):
         return np.array([S.nees_series(*wandering_runs(LOOPS[loop][0], seed)[:2])[state] for seed in SEEDS])
 
     report = C.evaluate(nees("mu_t"), 1, NEES_BATCHES)
-    assert report.verdict == C.CONSISTENT, f"{loop}: {report}"
+    assert report.verdict in verdicts, f"{loop}: {report}"
     pose = C.evaluate(nees("pose"), 3, NEES_BATCHES)
     assert pose.verdict != C.OPTIMISTIC, f"{loop}: {pose}"
 
