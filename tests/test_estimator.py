@@ -288,6 +288,10 @@ def test_the_wandering_ground_is_the_filters_random_walk(estimator_fmu):
     steps = np.diff([[0.8] + [c[3] for c in w.changes] for w in walks], axis=1)
     assert np.std(steps) == pytest.approx(MU_T_RATE_STD * math.sqrt(0.1), rel=0.02)
     assert abs(np.mean(steps)) < 4 * MU_T_RATE_STD * math.sqrt(0.1) / math.sqrt(steps.size)
+    # bad input is refused, by name
+    for rate, period in [(-1e-3, 0.1), (math.nan, 0.1), (1e-3, 0.0), (1e-3, math.inf)]:
+        with pytest.raises(ValueError, match="rate_std" if rate != 1e-3 else "period"):
+            S.wandering_ground(S.SCENARIOS["D_estimated_tramming_noisy"], rate, 1, period=period)
 
 
 @pytest.mark.parametrize("master", MASTERS)

@@ -355,6 +355,10 @@ def wandering_ground(scenario: Scenario, rate_std: float, seed: int, period: flo
     estimator's `mu_t_rate_std` the ground is what the filter's random walk
     of mu_t assumes: the ground its covariance of mu_t is to be consistent
     on."""
+    if not (math.isfinite(rate_std) and rate_std >= 0.0):
+        raise ValueError(f"wandering_ground: rate_std must be finite and >= 0, got {rate_std!r}")
+    if not (math.isfinite(period) and period > 0.0):
+        raise ValueError(f"wandering_ground: period must be finite and > 0 s, got {period!r}")
     times = period * np.arange(1, math.ceil(scenario.t_end / period - 1e-9))
     walk = float(scenario.plant.get("mu_t", TABLE1_MU_T)) + np.cumsum(
         np.random.default_rng(seed).normal(0.0, rate_std * math.sqrt(period), len(times)))
