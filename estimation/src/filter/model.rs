@@ -442,6 +442,7 @@ fn symmetrise(p: &mut StateMat) {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::testsim::Rng;
 
     fn quiet() -> ProcessNoise {
         ProcessNoise { inputs: SMatrix::zeros(), slip_var: 0.0, slip_tau: 1.0, mu_t_psd: 0.0 }
@@ -510,35 +511,23 @@ pub(crate) mod tests {
         assert!((out.p[(IMU, IMU)] - 2.5e-4).abs() < 1e-15, "{}", out.p[(IMU, IMU)]);
     }
 
-    /// Uniform numbers in [-1, 1) from a fixed seed (SplitMix64).
-    pub(crate) fn uniform(seed: u64) -> impl FnMut() -> f64 {
-        let mut x = seed;
-        move || {
-            x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = x;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-        }
-    }
-
-    /// A random belief: a mean of order one and a positive definite covariance `a a^T + I/10`.
+    /// A random belief: a mean of order one and a positive definite covariance `a a^T + I/10`
+    /// (normal numbers of [`Rng`], the test simulator's generator).
     pub(crate) fn random_belief(seed: u64) -> Belief {
-        let mut r = uniform(seed);
-        let s = StateVec::from_fn(|_, _| r());
-        let a = StateMat::from_fn(|_, _| r());
+        let mut r = Rng::new(seed);
+        let s = StateVec::from_fn(|_, _| r.gauss());
+        let a = StateMat::from_fn(|_, _| r.gauss());
         Belief { s, p: a * a.transpose() + StateMat::identity() * 0.1 }
     }
 
     #[test]
     fn the_inlined_products_give_nalgebras_numbers() {
         // a left factor with the zeros of the Jacobian, of the transition and none
-        let mut r = uniform(7);
-        let dense = SMatrix::<f64, NK, NK>::from_fn(|_, _| r());
+        let mut r = Rng::new(7);
+        let dense = SMatrix::<f64, NK, NK>::from_fn(|_, _| r.gauss());
         let f = kinematic_jacobian(&random_belief(1).s, (0.3f64.sin(), 0.3f64.cos()));
         let phi = SMatrix::<f64, NK, NK>::identity() + f * 1e-3 + f * f * 5e-7;
-        let b = SMatrix::<f64, NK, NK>::from_fn(|_, _| r());
+        let b = SMatrix::<f64, NK, NK>::from_fn(|_, _| r.gauss());
         for a in [f, phi, dense] {
             assert_eq!(mul(&a, &b), a * b);
             assert_eq!(mul_transpose_sparse(&b, &a), b * a.transpose());
