@@ -38,9 +38,9 @@ mod settings;
 
 pub use model::{max_interval, MAX_SUBSTEP, MAX_SUBSTEPS};
 pub use settings::{
-    ema_chi_square_bound, standard_normal_quantile, AccModel, Consistency, Estimate, FilterSettings, GpsFix,
-    InitialState, LateralAid, Readings, SensorGeometry, ACC_NIS_WINDOW, ACC_STD_FLOOR, AID_NIS_WINDOW, ENC_STD_FLOOR,
-    GPS_STD_FLOOR, HEALTH_FALSE_ALARM, NIS_WINDOW, PSD_FULL_INTERVAL, YAW_RATE_MAGNITUDE_MIN,
+    ema_chi_square_bound, health_bound, standard_normal_quantile, AccModel, Consistency, Estimate, FilterSettings,
+    GpsFix, InitialState, LateralAid, Readings, SensorGeometry, ACC_NIS_WINDOW, ACC_STD_FLOOR, AID_NIS_WINDOW,
+    ENC_STD_FLOOR, GPS_STD_FLOOR, HEALTH_FALSE_ALARM, NIS_WINDOW, PSD_FULL_INTERVAL, YAW_RATE_MAGNITUDE_MIN,
 };
 
 use crate::strapdown::{Strapdown, StrapdownSolution};
@@ -313,7 +313,7 @@ impl Estimator {
             }
             // beyond what the aid's own noise explains (its chi-square bound at the false-alarm
             // rate of the health monitors)
-            let bound = ema_chi_square_bound(1.0, w.max(1e-6), HEALTH_FALSE_ALARM);
+            let bound = health_bound(1.0, w.max(1e-6));
             c.ground_change = aid.learns() && w > 0.0 && c.aid_nis_mean > bound;
         }
         // The first fix of a run without an initial position placed the prior: not used twice.

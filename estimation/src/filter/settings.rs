@@ -480,21 +480,22 @@ pub const HEALTH_FALSE_ALARM: f64 = 1e-9;
 /// `dof` degrees of freedom exceeds with probability `alpha` (the mean matched to a scaled
 /// chi-square of `dof (2 - w) / w` degrees of freedom, Wilson-Hilferty quantile).
 pub fn ema_chi_square_bound(dof: f64, w: f64, alpha: f64) -> f64 {
-    let nu = dof * (2.0 - w) / w;
-    let z = upper_normal_quantile(alpha);
-    let q = nu * (1.0 - 2.0 / (9.0 * nu) + z * (2.0 / (9.0 * nu)).sqrt()).powi(3);
-    q / nu * dof
+    ema_chi_square_bound_at(dof, w, standard_normal_quantile(1.0 - alpha))
 }
 
-/// The standard normal quantile exceeded with probability `alpha`, that of [`HEALTH_FALSE_ALARM`]
-/// computed once (the monitors ask for it at every step).
-fn upper_normal_quantile(alpha: f64) -> f64 {
+/// [`ema_chi_square_bound`] at the health monitors' [`HEALTH_FALSE_ALARM`], its normal quantile
+/// computed once (the monitors ask for the bound at every step).
+pub fn health_bound(dof: f64, w: f64) -> f64 {
     static HEALTH_Z: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
-    if alpha == HEALTH_FALSE_ALARM {
-        *HEALTH_Z.get_or_init(|| standard_normal_quantile(1.0 - HEALTH_FALSE_ALARM))
-    } else {
-        standard_normal_quantile(1.0 - alpha)
-    }
+    let z = *HEALTH_Z.get_or_init(|| standard_normal_quantile(1.0 - HEALTH_FALSE_ALARM));
+    ema_chi_square_bound_at(dof, w, z)
+}
+
+/// [`ema_chi_square_bound`] for the standard normal quantile `z` of the false-alarm probability.
+fn ema_chi_square_bound_at(dof: f64, w: f64, z: f64) -> f64 {
+    let nu = dof * (2.0 - w) / w;
+    let q = nu * (1.0 - 2.0 / (9.0 * nu) + z * (2.0 / (9.0 * nu)).sqrt()).powi(3);
+    q / nu * dof
 }
 
 /// Quantile of the standard normal distribution (Acklam's rational approximation, relative error
@@ -543,13 +544,10 @@ impl Consistency {
     /// sensor fault), and the filter's own standard deviations no longer describe its error.
     pub fn health(&self) -> f64 {
         static GPS_BOUND: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
-        let gps = *GPS_BOUND.get_or_init(|| ema_chi_square_bound(2.0, 1.0 / NIS_WINDOW, HEALTH_FALSE_ALARM));
+        let gps = *GPS_BOUND.get_or_init(|| health_bound(2.0, 1.0 / NIS_WINDOW));
         let gps_health = if self.gps_fixes >= NIS_WINDOW as u64 { self.gps_nis_mean / gps } else { 0.0 };
-        let acc_health = if self.acc_nis_weight > 0.0 {
-            self.acc_nis_mean / ema_chi_square_bound(2.0, self.acc_nis_weight, HEALTH_FALSE_ALARM)
-        } else {
-            0.0
-        };
+        let acc_health =
+            if self.acc_nis_weight > 0.0 { self.acc_nis_mean / health_bound(2.0, self.acc_nis_weight) } else { 0.0 };
         gps_health.max(acc_health)
     }
 }
@@ -630,6 +628,14 @@ mod tests {
         }
         let rate = above as f64 / n as f64;
         assert!(rate > alpha / 3.0 && rate < alpha * 3.0, "bound {bound}: exceeded at rate {rate}");
+    }
+
+    #[test]
+    fn the_health_bound_is_the_general_bound_at_the_health_false_alarm() {
+        // (dof, weight): the GPS, accelerometer and aid monitors' kinds
+        for (dof, w) in [(2.0, 1.0 / NIS_WINDOW), (2.0, 0.01), (1.0, 1e-6), (1.0, 1.0)] {
+            assert_eq!(health_bound(dof, w), ema_chi_square_bound(dof, w, HEALTH_FALSE_ALARM), "{dof} {w}");
+        }
     }
 
     #[test]
