@@ -24,6 +24,8 @@ from tracked_fmus.cosim import Fmu, System, status_of
 OK, DISCARD, ERROR = 0, 2, 3
 SEEDS = list(range(2, 10))
 MASTERS = ["ordered", "jacobi"]
+#: The random walk of mu_t the estimator's filter assumes, 1/sqrt(s): its default mu_t_rate_std.
+MU_T_RATE_STD = 0.001
 #: (scenario with noisy sensors, the same with exact sensors)
 LOOPS = {
     "paper": ("D_estimated_paper_noisy", "D_estimated_paper_exact"),
@@ -122,12 +124,16 @@ def test_collinear_accelerometers_are_refused(estimator_fmu):
 def runs(plant_fmu, controller_fmu, estimator_fmu):
     cache = {}
 
-    def get(name, seed=None, master="ordered"):
-        key = (name, seed, master)
+    def get(name, seed=None, master="ordered", wandering=False):
+        """`wandering`: on wandering ground, the plant's mu_t a random walk at the filter's own
+        rate (`scenarios.wandering_ground`), drawn from the run's seed."""
+        key = (name, seed, master, wandering)
         if key not in cache:
             scenario = copy.deepcopy(S.SCENARIOS[name])
             if seed is not None:
                 scenario.sensors["seed"] = seed
+            if wandering:
+                scenario = S.wandering_ground(scenario, MU_T_RATE_STD, seed)
             data = S.simulate(plant_fmu.parent, scenario, master=master)
             cache[key] = (scenario, data, S.metrics(scenario, data))
         return cache[key]
@@ -255,28 +261,6 @@ def test_nees_of_the_terrain_state_is_conservative_by_design(runs, loop):
     assert report.verdict == C.CONSERVATIVE, f"{loop}: {report}"
 
 
-#: The random walk of mu_t the estimator's filter assumes, 1/sqrt(s): its default mu_t_rate_std.
-MU_T_RATE_STD = 0.001
-
-
-@pytest.fixture(scope="module")
-def wandering_runs(plant_fmu, controller_fmu, estimator_fmu):
-    """The noisy loops on wandering ground: the plant's mu_t a random walk at the filter's own
-    rate (`scenarios.wandering_ground`), drawn from the run's seed."""
-    cache = {}
-
-    def get(name, seed, master="ordered"):
-        if (name, seed, master) not in cache:
-            base = copy.deepcopy(S.SCENARIOS[name])
-            base.sensors["seed"] = seed
-            scenario = S.wandering_ground(base, MU_T_RATE_STD, seed)
-            data = S.simulate(plant_fmu.parent, scenario, master=master)
-            cache[(name, seed, master)] = (scenario, data, S.metrics(scenario, data))
-        return cache[(name, seed, master)]
-
-    return get
-
-
 def test_the_wandering_ground_is_the_filters_random_walk(estimator_fmu):
     # the estimator's default is the rate the tests walk at
     md = read_model_description(str(estimator_fmu))
@@ -296,14 +280,14 @@ def test_the_wandering_ground_is_the_filters_random_walk(estimator_fmu):
 
 @pytest.mark.parametrize("master", MASTERS)
 @pytest.mark.parametrize("loop", ["paper", "tramming"])
-def test_on_wandering_ground_the_loop_meets_the_goals(wandering_runs, loop, master):
+def test_on_wandering_ground_the_loop_meets_the_goals(runs, loop, master):
     for seed in SEEDS:
-        _, _, m = wandering_runs(LOOPS[loop][0], seed, master)
+        _, _, m = runs(LOOPS[loop][0], seed, master, wandering=True)
         assert_estimation_goals(m, f"{loop} wandering seed {seed} {master}")
 
 
 @pytest.mark.parametrize("loop, verdicts", [("paper", (C.CONSISTENT, C.CONSERVATIVE)), ("tramming", (C.CONSISTENT,))])
-def test_nees_of_the_terrain_state_is_near_its_band_on_the_ground_its_model_assumes(wandering_runs, loop, verdicts):
+def test_nees_of_the_terrain_state_is_near_its_band_on_the_ground_its_model_assumes(runs, loop, verdicts):
     # The seeds of the conservative verdict above, the plant's mu_t now a random walk at the
     # filter's mu_t_rate_std: consistent on these seeds (time averages 0.64 and 0.80 for 1,
     # against 0.30 and 0.10 on constant ground). Over 50 seeds (tracked-fmus study
@@ -312,7 +296,7 @@ def test_nees_of_the_terrain_state_is_near_its_band_on_the_ground_its_model_assu
     # the study's: docs/model.md §12), which eight runs cannot tell from consistent; mu_t is
     # never optimistic. The pose, 3.05-3.41 over those draws, is not optimistic on these seeds.
     def nees(state):
-        return np.array([S.nees_series(*wandering_runs(LOOPS[loop][0], seed)[:2])[state] for seed in SEEDS])
+        return np.array([S.nees_series(*runs(LOOPS[loop][0], seed, wandering=True)[:2])[state] for seed in SEEDS])
 
     report = C.evaluate(nees("mu_t"), 1, NEES_BATCHES)
     assert report.verdict in verdicts, f"{loop}: {report}"
