@@ -16,6 +16,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
 import pytest
@@ -246,6 +247,7 @@ def test_failing_runs_are_rows_with_the_fmus_message(fmus, two_workers, tmp_path
 
 
 CHANGE = 'scenario = "C_tramming_circle"\nruns = 2\n[[change]]\n'
+WANDER = 'scenario = "C_tramming_circle"\nruns = 2\n[[wander]]\n'
 BAD = [
     ("scenario", 'scenario = "Z_no_such_scenario"\nruns = 2\n'),
     ("scenario", "runs = 2\n"),
@@ -297,6 +299,20 @@ BAD = [
     ("change1.plant.mu_l", CHANGE + 'parameter = "plant.mu_l"\ntime = 1.0\nvalue = { uniform = [0.3, 11.0] }\n'),
     ("change2.plant.K", CHANGE + 'parameter = "plant.mu_l"\ntime = 1.0\nvalue = 0.3\n'
      '[[change]]\nparameter = "plant.K"\ntime = 2.0\nvalue = "soft"\n'),
+    ("wander", 'scenario = "C_tramming_circle"\nruns = 2\nwander = 3\n'),
+    ("wander1.parameter", WANDER + 'parameter = "plant.m"\nrate_std = 1.0\n'),
+    ("wander1.parameter", WANDER + 'parameter = "controller.mu_t"\nrate_std = 0.001\n'),
+    ("wander1.parameter", WANDER + 'parameter = "mu_t"\nrate_std = 0.001\n'),
+    ("wander1.rate_std", WANDER + 'parameter = "plant.mu_t"\n'),
+    ("wander1.step", WANDER + 'parameter = "plant.mu_t"\nrate_std = 0.001\nstep = 0.1\n'),
+    ("wander1.plant.mu_t.rate_std", WANDER + 'parameter = "plant.mu_t"\nrate_std = -0.001\n'),
+    ("wander1.plant.mu_t.rate_std", WANDER.replace("runs = 2", "runs = 20")
+     + 'parameter = "plant.mu_t"\nrate_std = { normal = [0.0, 0.001] }\n'),
+    ("wander1.period", WANDER + 'parameter = "plant.mu_t"\nrate_std = 0.001\nperiod = 0.0\n'),
+    ("wander1.period", WANDER + 'parameter = "plant.mu_t"\nrate_std = 0.001\nperiod = 30.0\n'),
+    ("wander1.period", WANDER + 'parameter = "plant.mu_t"\nrate_std = 0.001\nperiod = { uniform = [0.1, 0.2] }\n'),
+    # a walk of std 1 over a second leaves phi's range [0, 1.5] within the 20 s run
+    ("wander1.plant.phi.rate_std", WANDER + 'parameter = "plant.phi"\nrate_std = 1.0\n'),
 ]
 
 
@@ -326,7 +342,6 @@ def test_a_change_is_drawn_per_run_and_made_during_it(fmus, two_workers, tmp_pat
     import dataclasses
 
     from tracked_fmus import scenarios as S
-    from tracked_fmus.campaign import metrics as M
 
     spec = parse(CHANGING, fmus)
     assert [(c.unit, c.name) for c in spec.changes] == [("plant", "mu_l"), ("plant", "c")]
@@ -351,15 +366,99 @@ def test_a_change_is_drawn_per_run_and_made_during_it(fmus, two_workers, tmp_pat
     # run 1 again by hand with the drawn values: the same figures, and not those of the ground unchanged
     values = draws[1]
     scenario = dataclasses.replace(S.SCENARIOS["C_tramming_circle"], t_end=6.0, changes=spec.scheduled(values))
-    overrides = {"mu_t": values["plant.mu_t"], "seed": 11}
-    figures = {}
-    for name, run in [("changed", scenario), ("unchanged", dataclasses.replace(scenario, changes=[]))]:
-        figures[name] = M.extract(S.metrics(run, S.simulate(fmus, run, plant_overrides=overrides)), False)
-    row = frame.iloc[1]
-    assert row["change1.plant.mu_l"] == values["change1.plant.mu_l"] and row["seed"] == 11
+    assert frame.iloc[1]["change1.plant.mu_l"] == values["change1.plant.mu_l"]
+    assert_the_row_is_the_run(frame.iloc[1], fmus, scenario, {"mu_t": values["plant.mu_t"], "seed": 11},
+                              dataclasses.replace(scenario, changes=[]))
+
+
+def assert_the_row_is_the_run(row, fmus, scenario, overrides, other):
+    """The campaign's row holds the metrics of `scenario` run by hand with the plant's `overrides`
+    (its seed among them), and those differ from the metrics of the `other` scenario."""
+    from tracked_fmus import scenarios as S
+    from tracked_fmus.campaign import metrics as M
+
+    figures = [M.extract(S.metrics(run, S.simulate(fmus, run, plant_overrides=overrides)), False)
+               for run in (scenario, other)]
+    assert row["seed"] == overrides["seed"]
     names = [m.name for m in M.metrics_for(False)]
-    assert [row[m] for m in names] == [figures["changed"][m] for m in names]
-    assert figures["changed"]["along_track_lag_final_m"] != figures["unchanged"]["along_track_lag_final_m"]
+    assert [row[m] for m in names] == [figures[0][m] for m in names]
+    assert figures[0]["along_track_lag_final_m"] != figures[1]["along_track_lag_final_m"]
+
+
+#: The ground wanders during each run: mu_t from its drawn value and its
+#: step at 3.05 s, at a drawn rate; c from the FMU's start value, every 0.5 s.
+WANDERING = """
+scenario = "C_tramming_circle"
+runs = 3
+seed = 10
+t_end = 6.0
+
+[plant]
+mu_t = { uniform = [0.72, 0.88] }
+
+[[change]]
+parameter = "plant.mu_t"
+time = 3.05
+value = 0.7
+
+[[wander]]
+parameter = "plant.mu_t"
+rate_std = { uniform = [0.01, 0.02] }
+
+[[wander]]
+parameter = "plant.c"
+rate_std = 2000.0
+period = 0.5
+"""
+
+
+def test_a_wander_is_drawn_per_run_and_made_during_it(fmus, two_workers, tmp_path):
+    import dataclasses
+
+    from tracked_fmus.campaign.spec import _key_id
+
+    spec = parse(WANDERING, fmus)
+    assert [(w.unit, w.name, w.start) for w in spec.wanders] == [("plant", "mu_t", 0.8), ("plant", "c", 70000.0)]
+    keys = ["plant.mu_t", "change1.time", "change1.plant.mu_t", "wander1.plant.mu_t.rate_std", "wander1.period",
+            "wander2.plant.c.rate_std", "wander2.period"]
+    assert [p.key for p in spec.parameters] == keys
+    draws = spec.draw_all()
+    assert len({d["wander1.plant.mu_t.rate_std"] for d in draws}) == 3
+    assert all(d["wander1.period"] == 0.1 and d["wander2.period"] == 0.5 for d in draws)
+    walk_times = [0.1 * k for k in range(1, 60)]
+    for i, values in enumerate(draws):
+        assert 0.01 <= values["wander1.plant.mu_t.rate_std"] <= 0.02
+        changes = spec.run_scenario(values, i).changes
+        mu_t = [(t, v) for t, unit, name, v in changes if name == "mu_t"]
+        # a step every 0.1 s, and the change at 3.05 s; around the drawn mu_t, then around 0.7
+        assert [t for t, _ in mu_t] == pytest.approx(sorted(walk_times + [3.05]), abs=1e-12)
+        walk = np.cumsum(np.random.default_rng([10, i, _key_id("wander1.walk")]).normal(
+            0.0, values["wander1.plant.mu_t.rate_std"] * math.sqrt(0.1), 59))
+        base = [values["plant.mu_t"] if t < 3.05 else 0.7 for t in walk_times]
+        assert [v for t, v in mu_t if t != 3.05] == pytest.approx(list(np.add(base, walk)), rel=1e-14)
+        assert dict(mu_t)[3.05] == pytest.approx(0.7 + walk[29], rel=1e-14), "the walk as it stood at 3.0 s"
+        c = [(t, v) for t, unit, name, v in changes if name == "c"]
+        assert [t for t, _ in c] == pytest.approx([0.5 * k for k in range(1, 12)], abs=1e-12)
+        assert np.std(np.diff([70000.0] + [v for _, v in c])) > 0
+    # the walk's steps come from its own stream, whatever else the spec holds
+    alone = parse(WANDERING.split("[plant]")[0] + "[[wander]]" + WANDERING.split("[[wander]]")[1], fmus)
+    assert [w.name for w in alone.wanders] == ["mu_t"]
+    for i, values in enumerate(alone.draw_all()):
+        assert values["wander1.plant.mu_t.rate_std"] == draws[i]["wander1.plant.mu_t.rate_std"]
+        walked = [v - 0.8 for _, _, _, v in alone.run_scenario(values, i).changes]
+        ours = [v - (draws[i]["plant.mu_t"] if t < 3.05 else 0.7)
+                for t, _, name, v in spec.run_scenario(draws[i], i).changes if name == "mu_t" and t != 3.05]
+        assert walked == pytest.approx(ours, abs=1e-12)
+    # a spec without [[wander]] keeps its identity
+    assert "wander" not in json.dumps(parse(CHANGING, fmus).identity())
+
+    frame = runner.run_campaign(spec, tmp_path, fmus, client=two_workers, progress=False, log=lambda *a: None).frame
+    assert [c for c in keys if c not in frame.columns] == []
+    assert "`wander1.plant.mu_t.rate_std` | uniform [0.01, 0.02]" in (tmp_path / "summary.md").read_text()
+    # run 2 again by hand with its scenario: the same figures, and not those of ground that does not wander
+    scenario = spec.run_scenario(draws[2], 2)
+    assert_the_row_is_the_run(frame.iloc[2], fmus, scenario, {"mu_t": draws[2]["plant.mu_t"], "seed": 12},
+                              dataclasses.replace(scenario, changes=[(3.05, "plant", "mu_t", 0.7)]))
 
 
 @pytest.mark.parametrize("key, text", BAD, ids=[f"{k}-{i}" for i, (k, _) in enumerate(BAD)])

@@ -267,3 +267,41 @@ def test_system_changes_work_on_instances_without_scenarios(plant_fmu):
     np.testing.assert_array_equal(data["plant.R_l"][5:], 0.0)
     # no resistance, no force: the speed holds from the change on
     assert np.all(data["plant.v"][5:] == data["plant.v"][5])
+
+
+@pytest.mark.parametrize("master", MASTERS)
+def test_a_wandering_parameter_is_the_scenarios_value_plus_the_walk(fmus, master):
+    # the scenario's own step of mu_t at 0.25 s stays; the walk, steps every 0.1 s, rides on it
+    base = dataclasses.replace(S.SCENARIOS["C_tramming_circle"], t_end=0.6, changes=[(0.25, "plant", "mu_t", 0.7),
+                                                                                       (0.3, "plant", "mu_l", 0.5)])
+    rate = 0.05
+    wandering = S.wander(base, "plant", "mu_t", rate, 7, period=0.1, start=paper.MU_T)
+    walk = np.cumsum(np.random.default_rng(7).normal(0.0, rate * np.sqrt(0.1), 5))
+    expected = [(0.1, paper.MU_T + walk[0]), (0.2, paper.MU_T + walk[1]), (0.25, 0.7 + walk[1]),
+                (0.3, 0.7 + walk[2]), (0.4, 0.7 + walk[3]), (0.5, 0.7 + walk[4])]
+    mu_t = [(t, v) for t, unit, name, v in wandering.changes if (unit, name) == ("plant", "mu_t")]
+    assert [t for t, _ in mu_t] == pytest.approx([t for t, _ in expected], abs=1e-12)
+    assert [v for _, v in mu_t] == pytest.approx([v for _, v in expected], rel=1e-15)
+    assert (0.3, "plant", "mu_l", 0.5) in wandering.changes, "the other parameters' changes stay"
+    # the plant drives on it: its mu_t at every point is the last value due by then
+    data = S.simulate(fmus, wandering, master=master, record_more={"plant": ["mu_t", "mu_l"]})
+    t = data["time"]
+    truth = np.full(t.shape, paper.MU_T)
+    for when, value in expected:
+        truth[t >= when - 1e-9] = value
+    np.testing.assert_array_equal(data["plant.mu_t"], truth)
+    np.testing.assert_array_equal(S.plant_mu_t(wandering, t), truth)
+    assert data["plant.mu_l"][-1] == 0.5 and data["failure"] is None
+    # without a walk it is the scenario as it was
+    still = S.wander(base, "plant", "mu_t", 0.0, 7, period=0.1, start=paper.MU_T)
+    assert sorted(set(S.plant_mu_t(still, t))) == [0.7, paper.MU_T]
+
+
+def test_a_wander_needs_a_start_and_a_rate_and_period_it_can_use():
+    scenario = S.SCENARIOS["C_tramming_circle"]
+    with pytest.raises(ValueError, match="plant.mu_l has no value"):
+        S.wander(scenario, "plant", "mu_l", 0.01, 1)
+    for rate, period, what in [(-0.01, 0.1, "rate_std"), (np.inf, 0.1, "rate_std"), (0.01, -0.1, "period"),
+                               (0.01, np.nan, "period")]:
+        with pytest.raises(ValueError, match=what):
+            S.wander(scenario, "plant", "mu_l", rate, 1, period=period, start=0.6)

@@ -346,24 +346,50 @@ def plant_mu_t(scenario: Scenario, t):
 WANDER_PERIOD_S = 0.1
 
 
-def wandering_ground(scenario: Scenario, rate_std: float, seed: int, period: float = WANDER_PERIOD_S) -> Scenario:
-    """`scenario` on ground whose mu_t wanders: a random walk from the
-    plant's mu_t with a standard deviation of `rate_std` over one second,
-    1/sqrt(s), sampled every `period` s from t = `period` on (increments
-    normal, variance `rate_std^2 period`, drawn from `seed`), as changes of
-    the plant's tunable mu_t appended to the scenario's. With `rate_std` the
-    estimator's `mu_t_rate_std` the ground is what the filter's random walk
-    of mu_t assumes: the ground its covariance of mu_t is to be consistent
-    on."""
+def wander(scenario: Scenario, unit: str, name: str, rate_std: float, seed, period: float = WANDER_PERIOD_S,
+           start: float | None = None) -> Scenario:
+    """`scenario` with the Real parameter `unit.name` on a random walk: its
+    value at time t is what the scenario gives it then (`start`, else the
+    scenario's `unit` section, from t = 0; its own `changes` of the
+    parameter from their time on) plus a walk with a standard deviation of
+    `rate_std` over one second, 1/sqrt(s), that takes a step every `period`
+    s from t = `period` on (increments normal, variance `rate_std^2 period`,
+    drawn from `seed`, an integer or a `numpy.random.Generator`). The walk is
+    made of changes of the parameter (at every step and at the scenario's
+    own changes of it, which it replaces), so the parameter must be tunable
+    in its FMU."""
     if not (math.isfinite(rate_std) and rate_std >= 0.0):
-        raise ValueError(f"wandering_ground: rate_std must be finite and >= 0, got {rate_std!r}")
+        raise ValueError(f"wander: rate_std must be finite and >= 0, got {rate_std!r}")
     if not (math.isfinite(period) and period > 0.0):
-        raise ValueError(f"wandering_ground: period must be finite and > 0 s, got {period!r}")
+        raise ValueError(f"wander: period must be finite and > 0 s, got {period!r}")
+    if start is None:
+        start = getattr(scenario, unit).get(name)
+        if start is None:
+            raise ValueError(f"wander: {unit}.{name} has no value in the scenario: give its start")
     times = period * np.arange(1, math.ceil(scenario.t_end / period - 1e-9))
-    walk = float(scenario.plant.get("mu_t", TABLE1_MU_T)) + np.cumsum(
-        np.random.default_rng(seed).normal(0.0, rate_std * math.sqrt(period), len(times)))
-    changes = [(float(t), "plant", "mu_t", float(m)) for t, m in zip(times, walk)]
-    return dataclasses.replace(scenario, changes=list(scenario.changes) + changes)
+    walk = np.cumsum(np.random.default_rng(seed).normal(0.0, rate_std * math.sqrt(period), len(times)))
+    own = sorted((c for c in scenario.changes if c[1:3] == (unit, name)), key=lambda c: c[0])
+    others = [c for c in scenario.changes if c[1:3] != (unit, name)]
+
+    def base(t):  # the scenario's value at t: its last own change due by then
+        due = [c[3] for c in own if c[0] <= t + 1e-9]
+        return float(due[-1]) if due else float(start)
+
+    def offset(t):  # the walk at t: its last step taken by then
+        k = int(np.searchsorted(times, t + 1e-9))
+        return walk[k - 1] if k else 0.0
+
+    points = sorted({float(t) for t in times} | {float(c[0]) for c in own})
+    changes = [(t, unit, name, float(base(t) + offset(t))) for t in points]
+    return dataclasses.replace(scenario, changes=others + changes)
+
+
+def wandering_ground(scenario: Scenario, rate_std: float, seed, period: float = WANDER_PERIOD_S) -> Scenario:
+    """`scenario` on ground whose mu_t wanders: `wander` of the plant's mu_t
+    (from the scenario's, else Table 1's). With `rate_std` the estimator's
+    `mu_t_rate_std` the ground is what the filter's random walk of mu_t
+    assumes: the ground its covariance of mu_t is to be consistent on."""
+    return wander(scenario, "plant", "mu_t", rate_std, seed, period, float(scenario.plant.get("mu_t", TABLE1_MU_T)))
 
 
 def nees_series(scenario: Scenario, data, t_from=2.0, t_to=math.inf, every=10):

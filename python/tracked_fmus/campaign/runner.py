@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import dataclasses
 import functools
 import hashlib
 import logging
@@ -203,14 +202,7 @@ def _slots(client) -> int:
 
 
 def _tasks(spec: Spec, draws: list[dict], runs: list[int], key: str) -> list[dict]:
-    scenario = spec.scenario_object()
-
-    def of_run(i):  # the scenario with the run's drawn changes, if the spec has any
-        if not spec.changes:
-            return scenario
-        return dataclasses.replace(scenario, changes=list(scenario.changes) + spec.scheduled(draws[i]))
-
-    return [{"run": i, "seed": spec.noise_seed(i), "scenario": of_run(i), "master": spec.master,
+    return [{"run": i, "seed": spec.noise_seed(i), "scenario": spec.run_scenario(draws[i], i), "master": spec.master,
              "overrides": spec.overrides(draws[i]), "has_estimator": spec.has_estimator, "fmus": key}
             for i in runs]
 

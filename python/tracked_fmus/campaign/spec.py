@@ -24,6 +24,11 @@ parameters of every run drawn from it.
     time = { uniform = [8.0, 12.0] }           # s, fixed or drawn, in [0, t_end]
     value = { uniform = [0.3, 0.4] }           # fixed or drawn, in its declared range
 
+    [[wander]]                                 # optional, any number: a tunable
+    parameter = "plant.mu_t"                   # Real parameter on a random walk
+    rate_std = 0.001                           # 1/sqrt(s), fixed or drawn, >= 0
+    period = 0.1                               # optional: s between its steps
+
 A value is fixed (a number, a boolean, a string, as the parameter's type
 asks) or a distribution: `uniform = [low, high]`, `normal = [mean, std]`,
 `loguniform = [low, high]` (0 < low) for Real parameters, `choice = [v, ...]`
@@ -38,6 +43,17 @@ time and value are drawn like parameters, under the keys `change<k>.time`
 and `change<k>.<unit>.<name>` (k = 1, 2, ... in the spec's order), which
 are also their columns in runs.parquet.
 
+A `[[wander]]` puts a tunable Real parameter on a random walk
+(`scenarios.wander`): at every time it is the value the run gives it (drawn
+or fixed in its section, else the scenario's or the FMU's start, and its
+`[[change]]`s from their time on) plus a walk of standard deviation
+`rate_std` over one second that takes a step every `period` s (default
+`scenarios.WANDER_PERIOD_S`). `rate_std` is drawn like a parameter, under
+the key `wander<k>.<unit>.<name>.rate_std`; the period is a fixed number,
+its key `wander<k>.period`; the walk's steps come from their own generator,
+`numpy.random.default_rng([seed, i, id("wander<k>.walk")])`. Every value the
+walk takes in every run must lie in the parameter's declared range.
+
 Everything is checked before any run starts, and a `SpecError` names the key
 at fault: an unknown scenario, section or top-level key, a name that is not a
 parameter of that FMU (an input, an output, a misspelling), a value of the
@@ -45,7 +61,9 @@ wrong type or outside the range the model description declares (a
 distribution's bounds, and every value a normal distribution draws for the
 campaign's runs), a malformed distribution, an unknown metric or a bad limit
 in [criteria], a change of a parameter that is not tunable or at a time
-outside [0, t_end].
+outside [0, t_end], a wander of a parameter that is not tunable and Real, a
+negative rate, a period that is not in (0, t_end], a walk that leaves the
+parameter's range.
 
 Draws are reproducible whatever executes them: the value of parameter `key`
 in run `i` comes from its own generator, `numpy.random.default_rng([seed, i,
@@ -72,9 +90,12 @@ from . import metrics as M
 #: The FMU of each section.
 UNITS = {"plant": "TrackedVehiclePlant.fmu", "controller": "TrackedVehicleController.fmu",
          "estimator": "TrackedVehicleEstimator.fmu"}
-TOP_KEYS = ["scenario", "runs", "seed", "t_end", "master", "plant", "controller", "estimator", "criteria", "change"]
+TOP_KEYS = ["scenario", "runs", "seed", "t_end", "master", "plant", "controller", "estimator", "criteria", "change",
+            "wander"]
 #: The keys of one [[change]].
 CHANGE_KEYS = ("parameter", "time", "value")
+#: The keys of one [[wander]] (`period` optional).
+WANDER_KEYS = ("parameter", "rate_std", "period")
 MASTERS = ("ordered", "jacobi")
 #: Parameters the campaign sets itself.
 OWNED = {"plant.seed": "the campaign sets the noise seed (run i: seed + i); set the top-level `seed` instead"}
@@ -100,6 +121,8 @@ class Variable:
     variability: str
     min: float | int | None
     max: float | int | None
+    #: the start value (None where the model description gives none)
+    start: float | int | None = None
 
 
 def _bound(value, type_):
@@ -120,7 +143,8 @@ def _variable(v) -> Variable:
     if v.type == "Enumeration":
         values = [int(item.value) for item in v.declaredType.items]
         return Variable(v.name, "Integer", v.causality, v.variability, min(values), max(values))
-    return Variable(v.name, v.type, v.causality, v.variability, _bound(v.min, v.type), _bound(v.max, v.type))
+    start = _bound(v.start, v.type) if v.type in ("Real", "Integer") else None
+    return Variable(v.name, v.type, v.causality, v.variability, _bound(v.min, v.type), _bound(v.max, v.type), start)
 
 
 def variables(fmus: pathlib.Path, unit: str) -> dict[str, Variable]:
@@ -251,6 +275,28 @@ class Change:
     value: Parameter
 
 
+@dataclass(frozen=True)
+class Wander:
+    """One [[wander]]: the tunable Real parameter `unit.name` on a random
+    walk during each run (`scenarios.wander`), from `start` (the FMU's start
+    value) unless the run or the scenario sets it, with the rate and the
+    period its two `Parameter`s give (unit `wander<k>`, keys
+    `wander<k>.<unit>.<name>.rate_std` and `wander<k>.period`)."""
+
+    unit: str
+    name: str
+    start: float | None
+    #: the parameter's declared range (None: unbounded), which the walk must keep within
+    bounds: tuple
+    rate_std: Parameter
+    period: Parameter
+
+    @property
+    def walk_key(self) -> str:
+        """The key of the generator of the walk's steps."""
+        return f"{self.rate_std.unit}.walk"
+
+
 # -- the spec ----------------------------------------------------------------
 
 
@@ -275,6 +321,8 @@ class Spec:
     source: str = "spec"
     #: the [[change]] tables (their time and value are among `parameters`)
     changes: list[Change] = dataclasses.field(default_factory=list)
+    #: the [[wander]] tables (their rate and period are among `parameters`)
+    wanders: list[Wander] = dataclasses.field(default_factory=list)
 
     @property
     def metric_names(self) -> list[str]:
@@ -304,8 +352,38 @@ class Spec:
                 if (lo is not None and v < lo) or (hi is not None and v > hi):
                     raise SpecError(f"{key}: run {i} draws {v:.6g}, outside the declared range {_range(lo, hi)} "
                                     f"of the parameter ({table[key].dist}); narrow the distribution")
+            if self.wanders:
+                self._check_walks(i, values)
             out.append(values)
         return out
+
+    def _check_walks(self, run: int, values: dict):
+        """Refuses the campaign where run `run`'s walks leave their parameters' declared ranges."""
+        changes = self.run_scenario(values, run).changes
+        for k, w in enumerate(self.wanders, 1):
+            lo, hi = w.bounds
+            walk = [c[3] for c in changes if c[1:3] == (w.unit, w.name)]
+            low, high = min(walk, default=math.inf), max(walk, default=-math.inf)
+            if (lo is not None and low < lo) or (hi is not None and high > hi):
+                raise SpecError(f"{w.rate_std.key}: run {run}'s walk of {w.unit}.{w.name} reaches "
+                                f"[{_fmt(low)}, {_fmt(high)}], outside the declared range {_range(lo, hi)} of the "
+                                "parameter; lower the rate")
+
+    def run_scenario(self, values: dict, run: int):
+        """The scenario of run `run` from its values by key: the campaign's
+        (`scenario_object`) with the run's [[change]]s and [[wander]]s as its
+        `changes` (the section values are set apart, `overrides`)."""
+        from tracked_fmus import scenarios as S
+
+        scenario = self.scenario_object()
+        if not self.changes and not self.wanders:
+            return scenario
+        scenario = dataclasses.replace(scenario, changes=list(scenario.changes) + self.scheduled(values))
+        for w in self.wanders:
+            start = values.get(f"{w.unit}.{w.name}", getattr(scenario, w.unit).get(w.name, w.start))
+            rng = np.random.default_rng([self.seed, run, _key_id(w.walk_key)])
+            scenario = S.wander(scenario, w.unit, w.name, values[w.rate_std.key], rng, values[w.period.key], start)
+        return scenario
 
     def overrides(self, values: dict) -> dict[str, dict]:
         """{unit: {name: value}} from a run's values by key."""
@@ -441,42 +519,80 @@ def _parameters(unit: str, table, fmus: pathlib.Path) -> list[Parameter]:
     return out
 
 
+def _tables(kind: str, tables, keys: tuple, required: tuple):
+    """`(where, table)` of each [[kind]] table, `where` = "<kind><k>" (k = 1, 2, ...), each
+    checked to hold only `keys` and every one of `required`."""
+    has = ", ".join(keys) + ("" if required == keys else f" ({', '.join(k for k in keys if k not in required)} "
+                                                         "optional)")
+    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
+        raise SpecError(f"{kind}: expected [[{kind}]] tables of {has}, got {tables!r}")
+    for k, table in enumerate(tables, 1):
+        where = f"{kind}{k}"
+        for key in table:
+            if key not in keys:
+                raise SpecError(f"{where}.{key}: unknown key (a [[{kind}]] has: {has})")
+        for key in required:
+            if key not in table:
+                raise SpecError(f"{where}.{key}: required (a [[{kind}]] has: {has})")
+        yield where, table
+
+
 def _changes(tables, fmus: pathlib.Path, has_estimator: bool, t_end: float) -> list[Change]:
     """The [[change]] tables, checked: each names a tunable parameter of a
     unit of the loop, with a time in [0, t_end] and a value in the
     parameter's declared range, fixed or drawn."""
-    if not isinstance(tables, list) or not all(isinstance(t, dict) for t in tables):
-        raise SpecError(f"change: expected [[change]] tables of {', '.join(CHANGE_KEYS)}, got {tables!r}")
     out = []
-    for k, table in enumerate(tables, 1):
-        where = f"change{k}"
-        for key in table:
-            if key not in CHANGE_KEYS:
-                raise SpecError(f"{where}.{key}: unknown key (a [[change]] has: {', '.join(CHANGE_KEYS)})")
-        for key in CHANGE_KEYS:
-            if key not in table:
-                raise SpecError(f"{where}.{key}: required (a [[change]] has: {', '.join(CHANGE_KEYS)})")
+    for where, table in _tables("change", tables, CHANGE_KEYS, CHANGE_KEYS):
         target = table["parameter"]
-        unit, _, name = target.partition(".") if isinstance(target, str) else ("", "", "")
-        if unit not in UNITS or not name:
-            raise SpecError(f"{where}.parameter: expected \"<unit>.<name>\" with unit one of {', '.join(UNITS)}, "
-                            f"got {target!r}")
-        if unit == "estimator" and not has_estimator:
-            raise SpecError(f"{where}.parameter: the scenario has no estimator in the loop")
-        known = variables(fmus, unit)
-        var = known.get(name)
-        if var is None:
-            raise SpecError(f"{where}.parameter: {UNITS[unit]} has no parameter {name!r}")
-        if var.causality != "parameter" or var.variability != "tunable":
-            what = f"a {var.variability} parameter" if var.causality == "parameter" else f"a {var.causality}"
-            tunable = sorted(v.name for v in known.values() if v.causality == "parameter" and v.variability == "tunable")
-            raise SpecError(f"{where}.parameter: {target} is {what} of {UNITS[unit]}, not a tunable parameter: only "
-                            f"those can change during a run ({', '.join(tunable) or 'it has none'})")
+        unit, name, var = _tunable(f"{where}.parameter", target, fmus, has_estimator)
         clock = Variable("time", "Real", "parameter", "fixed", 0.0, t_end)
         time = Parameter(where, "time", "Real", _distribution(f"{where}.time", clock, table["time"]))
         value = Parameter(where, target, var.type, _distribution(f"{where}.{target}", var, table["value"]))
         out.append(Change(unit, name, time, value))
     return out
+
+
+def _wanders(tables, fmus: pathlib.Path, has_estimator: bool, t_end: float) -> list[Wander]:
+    """The [[wander]] tables, checked: each names a tunable Real parameter
+    of a unit of the loop, with a rate >= 0, fixed or drawn, and a fixed
+    period in (0, t_end]."""
+    from tracked_fmus.scenarios import WANDER_PERIOD_S
+
+    out = []
+    for where, table in _tables("wander", tables, WANDER_KEYS, ("parameter", "rate_std")):
+        unit, name, var = _tunable(f"{where}.parameter", table["parameter"], fmus, has_estimator)
+        if var.type != "Real":
+            raise SpecError(f"{where}.parameter: {unit}.{name} is {var.type}: only a Real parameter can wander")
+        rate = Variable("rate_std", "Real", "parameter", "fixed", 0.0, None)
+        rate_std = Parameter(where, f"{unit}.{name}.rate_std", "Real",
+                             _distribution(f"{where}.{unit}.{name}.rate_std", rate, table["rate_std"]))
+        period = table.get("period", WANDER_PERIOD_S)
+        if not _is_number(period) or not (0.0 < period <= t_end):
+            raise SpecError(f"{where}.period: a fixed number of seconds in (0, t_end = {_fmt(t_end)}], "
+                            f"got {period!r}")
+        period = Parameter(where, "period", "Real", Fixed(float(period)))
+        out.append(Wander(unit, name, var.start, (var.min, var.max), rate_std, period))
+    return out
+
+
+def _tunable(where: str, target, fmus: pathlib.Path, has_estimator: bool) -> tuple[str, str, Variable]:
+    """`(unit, name, variable)` of the tunable parameter "<unit>.<name>" that a [[change]] or a
+    [[wander]] names at `where`, checked."""
+    unit, _, name = target.partition(".") if isinstance(target, str) else ("", "", "")
+    if unit not in UNITS or not name:
+        raise SpecError(f"{where}: expected \"<unit>.<name>\" with unit one of {', '.join(UNITS)}, got {target!r}")
+    if unit == "estimator" and not has_estimator:
+        raise SpecError(f"{where}: the scenario has no estimator in the loop")
+    known = variables(fmus, unit)
+    var = known.get(name)
+    if var is None:
+        raise SpecError(f"{where}: {UNITS[unit]} has no parameter {name!r}")
+    if var.causality != "parameter" or var.variability != "tunable":
+        what = f"a {var.variability} parameter" if var.causality == "parameter" else f"a {var.causality}"
+        tunable = sorted(v.name for v in known.values() if v.causality == "parameter" and v.variability == "tunable")
+        raise SpecError(f"{where}: {target} is {what} of {UNITS[unit]}, not a tunable parameter: only "
+                        f"those can change during a run ({', '.join(tunable) or 'it has none'})")
+    return unit, name, var
 
 
 def parse(spec: str | dict, fmus: pathlib.Path, source: str = "spec") -> Spec:
@@ -533,6 +649,9 @@ def parse(spec: str | dict, fmus: pathlib.Path, source: str = "spec") -> Spec:
     changes = _changes(spec["change"], fmus, has_estimator, t_run) if "change" in spec else []
     for c in changes:
         parameters += [c.time, c.value]
+    wanders = _wanders(spec["wander"], fmus, has_estimator, t_run) if "wander" in spec else []
+    for w in wanders:
+        parameters += [w.rate_std, w.period]
     names = {m.name for m in M.metrics_for(has_estimator)}
     if "criteria" in spec:
         table = spec["criteria"]
@@ -552,7 +671,7 @@ def parse(spec: str | dict, fmus: pathlib.Path, source: str = "spec") -> Spec:
     else:
         criteria, default = M.default_criteria(has_estimator), True
     result = Spec(name, runs, seed, t_end, master, parameters, criteria, default, has_estimator, text, source,
-                  changes)
+                  changes, wanders)
     for p in parameters:
         if p.unit in UNITS:
             var = variables(fmus, p.unit)[p.name]
@@ -561,6 +680,8 @@ def parse(spec: str | dict, fmus: pathlib.Path, source: str = "spec") -> Spec:
         var = variables(fmus, c.unit)[c.name]
         result._bounds[c.time.key] = (0.0, t_run)
         result._bounds[c.value.key] = (var.min, var.max)
+    for w in wanders:
+        result._bounds[w.rate_std.key] = (0.0, None)
     return result
 
 
