@@ -22,6 +22,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import tracked_fmus
+from conftest import ROOT
 from tracked_fmus.campaign import runner, storage
 from tracked_fmus.campaign.spec import SpecError, parse
 
@@ -590,3 +591,13 @@ def test_a_refused_cluster_leaves_the_output_folder_as_it_was(reference, fmus, t
         runner.run_campaign(spec, tmp_path / "new", fmus, client=_RefusedCluster(), progress=False,
                             log=lambda *a: None)
     assert not (tmp_path / "new").exists()
+
+
+def test_every_shipped_spec_is_valid_and_draws_in_range(fmus):
+    from tracked_fmus.campaign.spec import load
+
+    specs = sorted((ROOT / "campaigns").glob("*.toml"))
+    assert "paper_wandering.toml" in [p.name for p in specs]
+    for path in specs:
+        spec = load(path, fmus)
+        assert len(spec.draw_all()) == spec.runs, path.name
