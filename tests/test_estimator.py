@@ -286,6 +286,33 @@ def test_on_wandering_ground_the_loop_meets_the_goals(runs, loop, master):
         assert_estimation_goals(m, f"{loop} wandering seed {seed} {master}")
 
 
+#: Ground that wanders twenty times faster than the filter's random walk of mu_t, 1/sqrt(s).
+FAST_WANDER = 20 * MU_T_RATE_STD
+
+
+@pytest.mark.parametrize("master", MASTERS)
+def test_on_ground_wandering_faster_than_the_filter_assumes_a_missed_goal_raises_health(fmus, master):
+    # mu_t_est lags such ground by several of its mu_t_std, and the goals fail (6-20 cm from the
+    # path on these seeds). The estimator says so: health above 1, from mu_t_drift above its
+    # bound in all but one (seed 7: there the GPS innovations' mean raises health).
+    bound = 37.3245  # chi-square(1) exceeded with probability 1e-9 (tables), as health's monitors
+    missed = 0
+    for seed in SEEDS:
+        scenario = copy.deepcopy(S.SCENARIOS["D_estimated_paper_noisy"])
+        scenario.sensors["seed"] = seed
+        scenario = S.wandering_ground(scenario, FAST_WANDER, seed)
+        data = S.simulate(fmus, scenario, master=master)
+        m = {**S.metrics(scenario, data), **S.estimation_metrics(data)}
+        late = data["time"] >= 2.0
+        health, drift = data["estimator.health"][late], data["estimator.mu_t_drift"][late]
+        # health is the worse monitor over its bound, the drift's among them
+        assert np.all(health >= drift / bound * (1 - 1e-4)), seed  # (the FMU computes the quantile to 1e-5)
+        if m["distance_max_m"] > 0.05 or m["est_position_rms_m"] > 0.02 or m["est_heading_rms_deg"] > 0.5:
+            missed += 1
+            assert health.max() > 1.0, f"seed {seed}: missed silently ({m['distance_max_m']:.3f} m, health {health.max():.2f})"
+    assert missed >= len(SEEDS) // 2, "the ground is meant to be more than the filter follows"
+
+
 @pytest.mark.parametrize("loop, verdicts", [("paper", (C.CONSISTENT, C.CONSERVATIVE)), ("tramming", (C.CONSISTENT,))])
 def test_nees_of_the_terrain_state_is_near_its_band_on_the_ground_its_model_assumes(runs, loop, verdicts):
     # The seeds of the conservative verdict above, the plant's mu_t now a random walk at the

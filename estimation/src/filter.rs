@@ -38,9 +38,10 @@ mod settings;
 
 pub use model::{max_interval, MAX_SUBSTEP, MAX_SUBSTEPS};
 pub use settings::{
-    ema_chi_square_bound, health_bound, standard_normal_quantile, AccModel, Consistency, Estimate, FilterSettings,
-    GpsFix, InitialState, LateralAid, Readings, SensorGeometry, ACC_NIS_WINDOW, ACC_STD_FLOOR, AID_NIS_WINDOW,
-    ENC_STD_FLOOR, GPS_STD_FLOOR, HEALTH_FALSE_ALARM, NIS_WINDOW, PSD_FULL_INTERVAL, YAW_RATE_MAGNITUDE_MIN,
+    drift_bound, ema_chi_square_bound, health_bound, standard_normal_quantile, AccModel, Consistency, Estimate,
+    FilterSettings, GpsFix, InitialState, LateralAid, Readings, SensorGeometry, ACC_NIS_WINDOW, ACC_STD_FLOOR,
+    AID_NIS_WINDOW, DRIFT_WINDOW, ENC_STD_FLOOR, GPS_STD_FLOOR, HEALTH_FALSE_ALARM, NIS_WINDOW, PSD_FULL_INTERVAL,
+    YAW_RATE_MAGNITUDE_MIN,
 };
 
 use crate::strapdown::{Strapdown, StrapdownSolution};
@@ -269,6 +270,7 @@ impl Estimator {
         let s = &self.settings;
         let uc = self.strapdown.unit_covariance();
         let mut c = self.consistency;
+        let (mu_t_before, mu_t_var_before) = (b.s[IMU], b.p[(IMU, IMU)]);
         let acc_var = s.acc_var_over(dt);
         c.acc_nis = sol.residual_norm.powi(2) / acc_var;
         if self.updates == 0 {
@@ -327,6 +329,17 @@ impl Estimator {
                 let w = 1.0 / (c.gps_fixes as f64).min(NIS_WINDOW);
                 c.gps_nis_mean += w * (nis.min(1e6) - c.gps_nis_mean);
             }
+        }
+        if c.ground_change {
+            // mu_t catches up with a step of the ground at mu_t_change_std: the monitor of its
+            // walk starts again once it has
+            c.mu_t_drift_mean = 0.0;
+            c.mu_t_drift_var = 0.0;
+        } else if s.lateral_aid.is_some_and(|aid| aid.learns()) {
+            // every correction of mu_t by these readings (the aid's, and the GPS's through the
+            // covariance), against the variance they took from it
+            let w = if self.updates == 0 { 1.0 } else { (dt / DRIFT_WINDOW).clamp(0.0, 1.0) };
+            c.record_mu_t_correction(b.s[IMU] - mu_t_before, mu_t_var_before - b.p[(IMU, IMU)], w);
         }
         c
     }

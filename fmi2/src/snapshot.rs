@@ -21,14 +21,15 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 pub const MAGIC: &[u8; 8] = b"FMI2RSST";
-/// Version of the serialized layout: 9 since the controller's options and memory hold the
-/// acceleration deficit observer. Earlier: 8, the controller's options hold `slip_preview`; 7, the plant's and the estimator's sensor group holds the accelerometers' sample
+/// Version of the serialized layout: 10 since the estimator's consistency monitor holds the
+/// running mean of mu_t's corrections. Earlier: 9, the controller's options and memory hold the
+/// acceleration deficit observer; 8, the controller's options hold `slip_preview`; 7, the plant's and the estimator's sensor group holds the accelerometers' sample
 /// period `acc_sample_period`; 6, the estimator holds its design step `h_design` and whether a
 /// step beyond it was taken; 5, the controller holds its design step `h_max` and whether a step
 /// beyond it was taken; 4, the estimator's filter holds the ground's mu_t and the controller's
 /// memory its pace and friction observer; 3, the plant's outputs embed its planar state and
 /// forces, and the plant and estimator count GPS fixes.
-pub const FORMAT_VERSION: u32 = 9;
+pub const FORMAT_VERSION: u32 = 10;
 
 /// Everything needed to continue a run exactly.
 #[derive(Clone, Serialize, Deserialize)]

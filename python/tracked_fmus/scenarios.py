@@ -42,7 +42,7 @@ TERRAIN = WIRING["groups"]["TERRAIN"]
 STATE_AGE = WIRING["groups"]["STATE_AGE"]
 ESTIMATOR_RECORD = STATE + ["theta_ddot", "std_x", "std_y", "std_theta", "std_v", "std_omega", "cov_x_y",
                             "cov_x_theta", "cov_y_theta", "slip_l", "slip_r", "nis_gps", "nis_enc", "acc_nis", "health",
-                    "mu_t_est", "mu_t_std", "nis_aid"]
+                    "mu_t_est", "mu_t_std", "nis_aid", "mu_t_drift"]
 
 #: The noise figures of the estimator issue's test (also set in the estimator).
 NOISY = {"acc_noise_std": 0.02, "gps_noise_std": 0.02, "gps_period": 0.1, "enc_noise_std": 0.01, "seed": 1}

@@ -464,6 +464,13 @@ pub struct Consistency {
     /// [`HEALTH_FALSE_ALARM`] ([`ema_chi_square_bound`]): the footprint friction no longer agrees
     /// with the filter's mu_t, and mu_t is let move at `mu_t_change_std`.
     pub ground_change: bool,
+    /// Exponentially weighted mean over about [`DRIFT_WINDOW`] s of the corrections of mu_t, one
+    /// per set of readings (the change of its mean that the readings made).
+    pub mu_t_drift_mean: f64,
+    /// The variance that mean has where the ground wanders as the filter's random walk says: the
+    /// same weights, squared, on the variance each set of readings took from mu_t's (where the
+    /// model holds, the corrections are independent, each of variance what its update took).
+    pub mu_t_drift_var: f64,
 }
 
 /// Length of the NIS running means: GPS fixes, or seconds for the encoders.
@@ -473,8 +480,18 @@ pub const ACC_NIS_WINDOW: f64 = 0.1;
 /// Length of the running mean of the lateral aid's NIS, s.
 pub const AID_NIS_WINDOW: f64 = 0.2;
 
+/// Length of the running mean of mu_t's corrections ([`Consistency::mu_t_drift`]), s.
+pub const DRIFT_WINDOW: f64 = 1.0;
+
 /// False-alarm probability per evaluation of each monitor of [`Consistency::health`].
 pub const HEALTH_FALSE_ALARM: f64 = 1e-9;
+
+/// The bound [`Consistency::mu_t_drift`] (chi-square of one degree of freedom where the ground
+/// wanders as the filter's random walk says) exceeds with probability [`HEALTH_FALSE_ALARM`].
+pub fn drift_bound() -> f64 {
+    static BOUND: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    *BOUND.get_or_init(|| standard_normal_quantile(1.0 - HEALTH_FALSE_ALARM / 2.0).powi(2))
+}
 
 /// The bound that an exponentially weighted mean (weight `w` per sample) of chi-square samples of
 /// `dof` degrees of freedom exceeds with probability `alpha` (the mean matched to a scaled
@@ -537,18 +554,39 @@ pub fn standard_normal_quantile(p: f64) -> f64 {
 }
 
 impl Consistency {
+    /// The running mean of mu_t's corrections, squared, over the variance it has where the ground
+    /// wanders as the filter's random walk says: chi-square of one degree of freedom there (mean
+    /// 1), and larger where the readings keep moving mu_t the same way, faster than the walk
+    /// lets it follow. 0 while mu_t is not learnt.
+    pub fn mu_t_drift(&self) -> f64 {
+        if self.mu_t_drift_var > 0.0 {
+            self.mu_t_drift_mean * self.mu_t_drift_mean / self.mu_t_drift_var
+        } else {
+            0.0
+        }
+    }
+
+    /// Takes the correction `delta` of mu_t's mean by one set of readings, and `taken`, the
+    /// variance the readings took from mu_t's, into the running mean of weight `w`.
+    pub(crate) fn record_mu_t_correction(&mut self, delta: f64, taken: f64, w: f64) {
+        self.mu_t_drift_mean += w * (delta - self.mu_t_drift_mean);
+        self.mu_t_drift_var = (1.0 - w).powi(2) * self.mu_t_drift_var + w * w * taken.max(0.0);
+    }
+
     /// The health of the estimate: the largest of the running means of the GPS innovations and
     /// of the strapdown residual, each divided by the bound it exceeds with probability
-    /// [`HEALTH_FALSE_ALARM`] when the filter's model matches the sensors. Below 1: consistent.
-    /// Above 1: the readings disagree with the model (a mounting, noise figure, terrain or
-    /// sensor fault), and the filter's own standard deviations no longer describe its error.
+    /// [`HEALTH_FALSE_ALARM`] when the filter's model matches the sensors, and of
+    /// [`Consistency::mu_t_drift`] over [`drift_bound`]. Below 1: consistent. Above 1: the
+    /// readings disagree with the model (a mounting, noise figure, terrain or sensor fault, or
+    /// ground that changes faster than mu_t's random walk), and the filter's own standard
+    /// deviations no longer describe its error.
     pub fn health(&self) -> f64 {
         static GPS_BOUND: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
         let gps = *GPS_BOUND.get_or_init(|| health_bound(2.0, 1.0 / NIS_WINDOW));
         let gps_health = if self.gps_fixes >= NIS_WINDOW as u64 { self.gps_nis_mean / gps } else { 0.0 };
         let acc_health =
             if self.acc_nis_weight > 0.0 { self.acc_nis_mean / health_bound(2.0, self.acc_nis_weight) } else { 0.0 };
-        gps_health.max(acc_health)
+        gps_health.max(acc_health).max(self.mu_t_drift() / drift_bound())
     }
 }
 
@@ -652,5 +690,47 @@ mod tests {
         assert!((c.health() - 1.0).abs() < 1e-12);
         let c = Consistency { gps_fixes: 3, gps_nis_mean: 1e3, ..c };
         assert!((c.health() - 0.5).abs() < 1e-12, "{}", c.health());
+        // mu_t's drift over its bound, where it is the worse monitor
+        let drifting = Consistency { mu_t_drift_mean: 2.0, mu_t_drift_var: 2.0 / drift_bound(), ..c };
+        assert!((drifting.mu_t_drift() / drift_bound() - 2.0).abs() < 1e-12);
+        assert!((drifting.health() - 2.0).abs() < 1e-12, "{}", drifting.health());
+        // nothing learnt (no variance taken): no drift
+        assert_eq!(Consistency { mu_t_drift_mean: 1.0, ..c }.mu_t_drift(), 0.0);
+    }
+
+    #[test]
+    fn the_drift_bound_is_the_chi_square_quantile_of_the_health_false_alarm() {
+        // chi-square(1) exceeds q with probability erfc(sqrt(q / 2)): 1e-9 at q = 37.3245 (tables)
+        assert!((drift_bound() - 37.3245).abs() < 1e-3, "{}", drift_bound());
+    }
+
+    #[test]
+    fn the_drift_of_corrections_as_the_model_says_is_chi_square_and_of_one_way_ones_far_above() {
+        // corrections as the filter's model has them: independent, each normal of the variance
+        // its update took (here varying over four decades, as while mu_t is learnt): mu_t_drift
+        // is chi-square of one degree of freedom at every step, mean 1
+        // (a window of 50 samples: 20 000 windows in a million)
+        let mut rng = Rng::new(11);
+        let (mut c, mut sum, mut above, n) = (Consistency::default(), 0.0, 0usize, 1_000_000);
+        for k in 0..n {
+            let taken = 1e-8 * 10f64.powf(4.0 * ((k as f64) * 1e-4).sin().abs());
+            c.record_mu_t_correction(taken.sqrt() * rng.gauss(), taken, if k == 0 { 1.0 } else { 0.02 });
+            sum += c.mu_t_drift();
+            above += (c.mu_t_drift() > 6.635) as usize; // chi-square(1) exceeds 6.635 with probability 0.01
+        }
+        let mean = sum / n as f64;
+        assert!((mean - 1.0).abs() < 0.05, "mean {mean}");
+        let rate = above as f64 / n as f64;
+        assert!(rate > 0.004 && rate < 0.02, "above the 1 % quantile at rate {rate}");
+        // corrections that keep one sign, one standard deviation each: the ground moves faster
+        // than the walk lets mu_t follow; within three windows (at 1 ms, from the first
+        // correction's full weight) the drift exceeds its bound
+        let w = 1e-3 / DRIFT_WINDOW;
+        let mut c = Consistency::default();
+        for k in 0..(3.0 * DRIFT_WINDOW / 1e-3) as usize {
+            c.record_mu_t_correction(1e-4, 1e-8, if k == 0 { 1.0 } else { w });
+        }
+        assert!(c.mu_t_drift() > drift_bound(), "{}", c.mu_t_drift());
+        assert!(c.health() > 1.0);
     }
 }
