@@ -313,6 +313,16 @@ def test_on_ground_wandering_faster_than_the_filter_assumes_a_missed_goal_raises
     assert missed >= len(SEEDS) // 2, "the ground is meant to be more than the filter follows"
 
 
+@pytest.mark.parametrize("h, reads", [(0.001, True), (0.01, True), (0.02, False), (0.05, False)])
+def test_the_drift_monitor_reads_only_where_the_corrections_are_independent(fmus, h, reads):
+    # up to the aid's averaging (10 ms) the corrections of mu_t are independent where the model
+    # holds; beyond, the aid's error is the same from one reading to the next: mu_t_drift 0 after
+    # the first readings (those place the prior, at no interval)
+    scenario = dataclasses.replace(S.SCENARIOS["D_estimated_paper_noisy"], h=h, t_end=4.0)
+    drift = S.simulate(fmus, scenario)["estimator.mu_t_drift"][2:]
+    assert (drift.max() > 0.0) == reads and drift.max() < 37.3245, drift.max()
+
+
 @pytest.mark.parametrize("loop, verdicts", [("paper", (C.CONSISTENT, C.CONSERVATIVE)), ("tramming", (C.CONSISTENT,))])
 def test_nees_of_the_terrain_state_is_near_its_band_on_the_ground_its_model_assumes(runs, loop, verdicts):
     # The seeds of the conservative verdict above, the plant's mu_t now a random walk at the

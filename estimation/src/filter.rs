@@ -40,8 +40,8 @@ pub use model::{max_interval, MAX_SUBSTEP, MAX_SUBSTEPS};
 pub use settings::{
     drift_bound, ema_chi_square_bound, health_bound, standard_normal_quantile, AccModel, Consistency, Estimate,
     FilterSettings, GpsFix, InitialState, LateralAid, Readings, SensorGeometry, ACC_NIS_WINDOW, ACC_STD_FLOOR,
-    AID_NIS_WINDOW, DRIFT_WINDOW, ENC_STD_FLOOR, GPS_STD_FLOOR, HEALTH_FALSE_ALARM, NIS_WINDOW, PSD_FULL_INTERVAL,
-    YAW_RATE_MAGNITUDE_MIN,
+    AID_AVERAGING_MAX, AID_NIS_WINDOW, DRIFT_WINDOW, ENC_STD_FLOOR, GPS_STD_FLOOR, HEALTH_FALSE_ALARM, NIS_WINDOW,
+    PSD_FULL_INTERVAL, YAW_RATE_MAGNITUDE_MIN,
 };
 
 use crate::strapdown::{Strapdown, StrapdownSolution};
@@ -330,9 +330,11 @@ impl Estimator {
                 c.gps_nis_mean += w * (nis.min(1e6) - c.gps_nis_mean);
             }
         }
-        if c.ground_change {
+        if c.ground_change || dt > AID_AVERAGING_MAX * (1.0 + 1e-9) {
             // mu_t catches up with a step of the ground at mu_t_change_std: the monitor of its
-            // walk starts again once it has
+            // walk starts again once it has. Over intervals longer than the aid's averaging the
+            // aid's error is the model's own, the same from one reading to the next, and the
+            // corrections are not independent: the monitor does not apply there.
             c.mu_t_drift_mean = 0.0;
             c.mu_t_drift_var = 0.0;
         } else if s.lateral_aid.is_some_and(|aid| aid.learns()) {

@@ -557,7 +557,9 @@ impl Consistency {
     /// The running mean of mu_t's corrections, squared, over the variance it has where the ground
     /// wanders as the filter's random walk says: chi-square of one degree of freedom there (mean
     /// 1), and larger where the readings keep moving mu_t the same way, faster than the walk
-    /// lets it follow. 0 while mu_t is not learnt.
+    /// lets it follow. 0 while mu_t is not learnt, and between readings further apart than
+    /// [`AID_AVERAGING_MAX`] (there the aid's error is the same from one reading to the next, and
+    /// the corrections are not independent).
     pub fn mu_t_drift(&self) -> f64 {
         if self.mu_t_drift_var > 0.0 {
             self.mu_t_drift_mean * self.mu_t_drift_mean / self.mu_t_drift_var
