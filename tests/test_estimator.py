@@ -124,16 +124,16 @@ def test_collinear_accelerometers_are_refused(estimator_fmu):
 def runs(plant_fmu, controller_fmu, estimator_fmu):
     cache = {}
 
-    def get(name, seed=None, master="ordered", wandering=False):
-        """`wandering`: on wandering ground, the plant's mu_t a random walk at the filter's own
-        rate (`scenarios.wandering_ground`), drawn from the run's seed."""
-        key = (name, seed, master, wandering)
+    def get(name, seed=None, master="ordered", wandering=False, rate=MU_T_RATE_STD):
+        """`wandering`: on wandering ground, the plant's mu_t a random walk at `rate` (by default
+        the filter's own: `scenarios.wandering_ground`), drawn from the run's seed."""
+        key = (name, seed, master, wandering, rate)
         if key not in cache:
             scenario = copy.deepcopy(S.SCENARIOS[name])
             if seed is not None:
                 scenario.sensors["seed"] = seed
             if wandering:
-                scenario = S.wandering_ground(scenario, MU_T_RATE_STD, seed)
+                scenario = S.wandering_ground(scenario, rate, seed)
             data = S.simulate(plant_fmu.parent, scenario, master=master)
             cache[key] = (scenario, data, S.metrics(scenario, data))
         return cache[key]
@@ -288,25 +288,23 @@ def test_on_wandering_ground_the_loop_meets_the_goals(runs, loop, master):
 
 #: Ground that wanders twenty times faster than the filter's random walk of mu_t, 1/sqrt(s).
 FAST_WANDER = 20 * MU_T_RATE_STD
+#: The bound of mu_t_drift: chi-square(1) exceeded with probability 1e-9 (tables), as health's
+#: other monitors.
+DRIFT_BOUND = 37.3245
 
 
 @pytest.mark.parametrize("master", MASTERS)
-def test_on_ground_wandering_faster_than_the_filter_assumes_a_missed_goal_raises_health(fmus, master):
+def test_on_ground_wandering_faster_than_the_filter_assumes_a_missed_goal_raises_health(runs, master):
     # mu_t_est lags such ground by several of its mu_t_std, and the goals fail (6-20 cm from the
     # path on these seeds). The estimator says so: health above 1, from mu_t_drift above its
     # bound in all but one (seed 7: there the GPS innovations' mean raises health).
-    bound = 37.3245  # chi-square(1) exceeded with probability 1e-9 (tables), as health's monitors
     missed = 0
     for seed in SEEDS:
-        scenario = copy.deepcopy(S.SCENARIOS["D_estimated_paper_noisy"])
-        scenario.sensors["seed"] = seed
-        scenario = S.wandering_ground(scenario, FAST_WANDER, seed)
-        data = S.simulate(fmus, scenario, master=master)
-        m = {**S.metrics(scenario, data), **S.estimation_metrics(data)}
+        _, data, m = runs(LOOPS["paper"][0], seed, master, wandering=True, rate=FAST_WANDER)
         late = data["time"] >= 2.0
         health, drift = data["estimator.health"][late], data["estimator.mu_t_drift"][late]
         # health is the worse monitor over its bound, the drift's among them
-        assert np.all(health >= drift / bound * (1 - 1e-4)), seed  # (the FMU computes the quantile to 1e-5)
+        assert np.all(health >= drift / DRIFT_BOUND * (1 - 1e-4)), seed  # (the FMU's quantile: to 1e-5)
         if m["distance_max_m"] > 0.05 or m["est_position_rms_m"] > 0.02 or m["est_heading_rms_deg"] > 0.5:
             missed += 1
             assert health.max() > 1.0, f"seed {seed}: missed silently ({m['distance_max_m']:.3f} m, health {health.max():.2f})"
@@ -320,7 +318,7 @@ def test_the_drift_monitor_reads_only_where_the_corrections_are_independent(fmus
     # the first readings (those place the prior, at no interval)
     scenario = dataclasses.replace(S.SCENARIOS["D_estimated_paper_noisy"], h=h, t_end=4.0)
     drift = S.simulate(fmus, scenario)["estimator.mu_t_drift"][2:]
-    assert (drift.max() > 0.0) == reads and drift.max() < 37.3245, drift.max()
+    assert (drift.max() > 0.0) == reads and drift.max() < DRIFT_BOUND, drift.max()
 
 
 @pytest.mark.parametrize("loop, verdicts", [("paper", (C.CONSISTENT, C.CONSERVATIVE)), ("tramming", (C.CONSISTENT,))])

@@ -332,14 +332,21 @@ def pose_errors(data):
 TABLE1_MU_T = 0.8
 
 
+def parameter_at(scenario: Scenario, unit: str, name: str, t, start: float):
+    """The value of the parameter `unit.name` at the times `t`: `start`, then
+    each of the scenario's `changes` of it from the first point t >= its time
+    (changes due at the same time in their list order, the last one standing,
+    as `cosim.System.run` makes them)."""
+    value = np.full(np.shape(t), float(start))
+    for when, _, _, v in sorted((c for c in scenario.changes if c[1:3] == (unit, name)), key=lambda c: c[0]):
+        value[np.asarray(t) >= when - 1e-9] = v
+    return value
+
+
 def plant_mu_t(scenario: Scenario, t):
     """The plant's mu_t at the times `t`: the scenario's (else Table 1's),
     with its `changes` of the plant's mu_t from the first point t >= their time."""
-    mu = np.full(np.shape(t), float(scenario.plant.get("mu_t", TABLE1_MU_T)))
-    for when, unit, name, value in sorted(scenario.changes):
-        if unit == "plant" and name == "mu_t":
-            mu[np.asarray(t) >= when - 1e-9] = value
-    return mu
+    return parameter_at(scenario, "plant", "mu_t", t, scenario.plant.get("mu_t", TABLE1_MU_T))
 
 
 #: How often wandering ground takes its next mu_t, s (`wandering_ground`).
@@ -368,19 +375,13 @@ def wander(scenario: Scenario, unit: str, name: str, rate_std: float, seed, peri
             raise ValueError(f"wander: {unit}.{name} has no value in the scenario: give its start")
     times = period * np.arange(1, math.ceil(scenario.t_end / period - 1e-9))
     walk = np.cumsum(np.random.default_rng(seed).normal(0.0, rate_std * math.sqrt(period), len(times)))
-    own = sorted((c for c in scenario.changes if c[1:3] == (unit, name)), key=lambda c: c[0])
+    own = [c for c in scenario.changes if c[1:3] == (unit, name)]
     others = [c for c in scenario.changes if c[1:3] != (unit, name)]
-
-    def base(t):  # the scenario's value at t: its last own change due by then
-        due = [c[3] for c in own if c[0] <= t + 1e-9]
-        return float(due[-1]) if due else float(start)
-
-    def offset(t):  # the walk at t: its last step taken by then
-        k = int(np.searchsorted(times, t + 1e-9))
-        return walk[k - 1] if k else 0.0
-
-    points = sorted({float(t) for t in times} | {float(c[0]) for c in own})
-    changes = [(t, unit, name, float(base(t) + offset(t))) for t in points]
+    points = np.array(sorted({float(t) for t in times} | {float(c[0]) for c in own}))
+    # at each point: the scenario's value then, plus the walk as its last step by then left it
+    steps = np.searchsorted(times, points + 1e-9)
+    values = parameter_at(scenario, unit, name, points, start) + np.concatenate(([0.0], walk))[steps]
+    changes = [(float(t), unit, name, float(v)) for t, v in zip(points, values)]
     return dataclasses.replace(scenario, changes=others + changes)
 
 

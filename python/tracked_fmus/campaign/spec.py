@@ -360,7 +360,7 @@ class Spec:
     def _check_walks(self, run: int, values: dict):
         """Refuses the campaign where run `run`'s walks leave their parameters' declared ranges."""
         changes = self.run_scenario(values, run).changes
-        for k, w in enumerate(self.wanders, 1):
+        for w in self.wanders:
             lo, hi = w.bounds
             walk = [c[3] for c in changes if c[1:3] == (w.unit, w.name)]
             low, high = min(walk, default=math.inf), max(walk, default=-math.inf)
