@@ -289,7 +289,7 @@ impl Model for TrackedVehicleEstimator {
             bind!(fmu_common::G.bind(), |s: Self| &mut s.lateral_aid.g),
             bind!(fmu_common::L.bind(), |s: Self| &mut s.lateral_aid.l),
             bind!(Variable::parameter("lateral_aid_std", "Uncertainty of the lateral aid independent of its size (unmodelled lateral forces)", ms), |s: Self| &mut s.lateral_aid.std).range(Some(1e-9), NONE),
-            bind!(Variable::parameter("lateral_aid_rel_std", "Uncertainty of the lateral aid relative to the lateral velocity it predicts (mismatch of mu_t or l)", None), |s: Self| &mut s.lateral_aid.rel_std).range(Some(0.0), NONE),
+            bind!(Variable::parameter("lateral_aid_rel_std", "Uncertainty of the lateral aid relative to the lateral velocity it predicts: what the state mu_t does not explain (how the load spreads over the footprint, unmodelled lateral forces)", None), |s: Self| &mut s.lateral_aid.rel_std).range(Some(0.0), NONE),
             // Parameters: initialisation (the position comes from the first GPS fix).
             bind!(fmu_common::THETA0.bind(), |s: Self| &mut s.init.theta),
             bind!(Variable::parameter("theta0_std", "Standard deviation of the initial heading", rad), |s: Self| &mut s.init.theta_std).range(Some(1e-9), Some(1e3)),

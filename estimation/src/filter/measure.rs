@@ -243,7 +243,11 @@ pub fn lateral_aid(b: &mut Belief, a_cy: f64, aid: &super::LateralAid, acc_y_var
     }
     let gain = aid.l * w.abs() / (2.0 * mu_t * aid.g);
     let model = -a_cy * gain;
+    // the row of v_lat - model(omega, mu_t): the model is proportional to |omega| and to 1/mu_t,
+    // and both are states, so both are in the row (without omega's term, the filter took the
+    // yaw rate's error for the aid's and the pose's NEES read optimistic)
     hrow[IVL] = 1.0;
+    hrow[IW] = -model / w;
     hrow[IMU] = model / mu_t;
     let var = aid.std * aid.std + (aid.rel_std * model).powi(2) + gain * gain * acc_y_var;
     match scalar_update(b, &hrow, model - b.s[IVL], var) {
@@ -447,6 +451,33 @@ mod tests {
         }
         assert!((b.s[IMU] - mu_true).abs() < 1e-4, "{}", b.s[IMU]);
         assert!(b.p[(IMU, IMU)] < 1e-5);
+    }
+
+    #[test]
+    fn the_footprint_aid_row_is_the_derivative_of_its_model() {
+        // With a diagonal prior of equal variances, a scalar update moves each state by its row
+        // entry times one common factor: the moves over v_lat's (whose entry is 1) are the row, to
+        // hold against central differences of v_lat - model(omega, mu_t) in every state, turning
+        // either way (a missing or mis-signed term fails)
+        let (l, g) = (aid().l, aid().g);
+        for (w, a_cy) in [(-0.8, 4.0), (0.6, -4.0)] {
+            let f = |s: &StateVec| s[IVL] + a_cy * l * s[IW].abs() / (2.0 * s[IMU] * g);
+            let before = belief([0.3, -0.2, 0.1, 8.0, 1.2, w, 0.01, -0.02, 0.75], 1e-4);
+            let mut b = before.clone();
+            assert_eq!(lateral_aid(&mut b, a_cy, &aid(), 1e-6).0, AidUse::Footprint);
+            let moves = b.s - before.s;
+            for i in 0..N {
+                let (mut up, mut down) = (before.s, before.s);
+                up[i] += 1e-6;
+                down[i] -= 1e-6;
+                let derivative = (f(&up) - f(&down)) / 2e-6;
+                let row = moves[i] / moves[IVL];
+                assert!(
+                    (row - derivative).abs() < 1e-6 * derivative.abs().max(1.0),
+                    "state {i}: {row} against {derivative}"
+                );
+            }
+        }
     }
 
     #[test]

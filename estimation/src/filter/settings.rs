@@ -179,7 +179,7 @@ impl Default for LateralAid {
             g: 9.81,
             l: 5.0,
             std: 0.01,
-            rel_std: 0.03,
+            rel_std: 0.02,
             fraction: 0.9,
             omega_min: 0.0,
         }
